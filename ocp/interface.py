@@ -1,0 +1,148 @@
+"""The one interface every controller implements, and the data it exchanges with the simulator.
+
+A controller is an object with
+
+* ``name`` (str) and ``dt`` (control period [s]);
+* ``reset(t0, measurement)`` — clears all internal state (integrators, filters, warm starts);
+* ``step(t, measurement) -> (command, info)`` — ``command`` is the 6-vector jet command
+  ``[Jdes_A, Jdes_B, Jdes_C, phides_A, phides_B, phides_C]`` [N, rad] and ``info`` a small dict
+  (solver status, iterations, solve time, desired wrench ...).
+
+The simulator knows nothing else about controllers; it picks them by name from
+:mod:`ocp.registry`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from model.validation import check_finite, check_positive, check_vector
+
+
+def _ro(a) -> np.ndarray:
+    a = np.array(a, dtype=float).reshape(-1)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What a controller is given at each step.
+
+    Attributes
+    ----------
+    t : float
+        Time [s].
+    eta : numpy.ndarray
+        Position and heading ``[x, y, psi]`` in {I} [m, m, rad] (true or filtered GPS/compass).
+    nu : numpy.ndarray
+        Body velocities ``[u, v, r]`` [m/s, m/s, rad/s] (true, or from the differenced estimate).
+    eta_dot : numpy.ndarray
+        Inertial velocity ``[x_dot, y_dot, psi_dot]`` [m/s, m/s, rad/s] (true or estimated).
+    eta_ddot : numpy.ndarray
+        Inertial acceleration [m/s^2, m/s^2, rad/s^2] (true or estimated).
+    J : numpy.ndarray
+        Actual jet thrusts [N], as reported by the jets.
+    phi : numpy.ndarray
+        Actual jet angles [rad], as reported by the jets.
+    """
+
+    t: float
+    eta: np.ndarray
+    nu: np.ndarray
+    eta_dot: np.ndarray
+    eta_ddot: np.ndarray
+    J: np.ndarray
+    phi: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name in ("eta", "nu", "eta_dot", "eta_ddot", "J", "phi"):
+            object.__setattr__(self, name, _ro(getattr(self, name)))
+            if getattr(self, name).size != 3:
+                raise ValueError(f"Measurement.{name} must have 3 entries")
+
+    @property
+    def x(self) -> np.ndarray:
+        """The 12-state ``[eta, nu, J, phi]`` this measurement describes."""
+        return np.concatenate([self.eta, self.nu, self.J, self.phi])
+
+    @property
+    def finite(self) -> bool:
+        """``True`` when every entry is finite (a controller must never act on NaN)."""
+        return bool(np.all(np.isfinite(self.x)) and np.all(np.isfinite(self.eta_dot))
+                    and np.all(np.isfinite(self.eta_ddot)))
+
+
+@dataclass(frozen=True)
+class ControlProblem:
+    """What a controller is asked to do: one task of Sec. V, seen from the controller.
+
+    Attributes
+    ----------
+    name : str
+        Task name (``"A"`` or ``"B"``); controllers may keep per-task tuning under it.
+    eta_start : numpy.ndarray
+        Start pose ``[x, y, psi]`` [m, m, rad].
+    eta_target : numpy.ndarray
+        Target pose [m, m, rad].
+    t_final : float
+        Task duration T [s].
+    target_radius : float
+        Radius of the target circle [m].
+    heading_tolerance : float
+        Heading tolerance around the target heading [rad].
+    """
+
+    name: str
+    eta_start: np.ndarray
+    eta_target: np.ndarray
+    t_final: float = 600.0
+    target_radius: float = 5.0
+    heading_tolerance: float = math.radians(10.0)
+    extra: dict = field(default_factory=dict, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "eta_start", check_vector("eta_start", self.eta_start, 3))
+        object.__setattr__(self, "eta_target", check_vector("eta_target", self.eta_target, 3))
+        check_positive("t_final", self.t_final, " s")
+        check_positive("target_radius", self.target_radius, " m")
+        check_positive("heading_tolerance", self.heading_tolerance, " rad")
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """Structural type of a controller (see the module docstring)."""
+
+    name: str
+    dt: float
+
+    def reset(self, t0: float, measurement: Measurement) -> None: ...
+
+    def step(self, t: float, measurement: Measurement) -> tuple[np.ndarray, dict[str, Any]]: ...
+
+
+def check_dt(dt) -> float:
+    """A control period in (0, 10] s."""
+    v = check_finite("dt", dt)
+    if not 0.0 < v <= 10.0:
+        raise ValueError(f"dt={v:g} s is outside the allowed range (0, 10] s")
+    return v
+
+
+def config_from_settings(cls, settings: dict, base=None):
+    """Build the ``*Config`` dataclass ``cls`` from ``settings`` (on top of ``base``).
+
+    Unknown names raise ``ValueError`` listing the allowed ones, instead of a ``TypeError``.
+    """
+    import dataclasses
+
+    names = [f.name for f in dataclasses.fields(cls) if f.init]
+    unknown = sorted(set(settings) - set(names))
+    if unknown:
+        raise ValueError(f"setting {unknown[0]!r} is not known to {cls.__name__}; "
+                         f"allowed: {', '.join(names)}")
+    return dataclasses.replace(base, **settings) if base is not None else cls(**settings)

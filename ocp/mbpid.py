@@ -1,0 +1,137 @@
+"""Model-based PID (MB-PID) of Sec. IV-B-1: eq. (77) with a PID on the inertial errors.
+
+``f_fb = -K_p e - K_d e_dot - K_i int(e) dt`` with ``e = eta - eta_target`` (heading error
+wrapped to (-pi, pi]); ``tau_des`` from eq. (77) (:mod:`ocp.model_based`), then the allocation
+of Sec. II-C with or without the parasitic-thrust reduction of eq. (11).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from model import Platform, wrap_to_pi
+from model.validation import check_choice, check_vector
+
+from .allocation import make_allocator
+from .interface import ControlProblem, Measurement, check_dt, config_from_settings
+from .model_based import ModelBasedWrench
+
+
+@dataclass(frozen=True)
+class MBPIDConfig:
+    """Settings of the MB-PID.
+
+    Attributes
+    ----------
+    kp : tuple of 3 float
+        Proportional gains on (x, y, psi) errors [1/s^2].
+    kd : tuple of 3 float
+        Derivative gains [1/s].
+    ki : tuple of 3 float
+        Integral gains [1/s^3].
+    integral_zone : tuple of 3 float
+        The integrator only runs while ``|e_k|`` is below this [m, m, rad] (conditional
+        integration against wind-up during the approach).
+    integral_limit : tuple of 3 float
+        Clamp of each integral [m s, m s, rad s].
+    dt : float
+        Control period [s].
+    parasitic : bool
+        Parasitic-thrust reduction of eq. (11) on or off.
+    allocation : str
+        Allocation scheme name (``"pinv"``).
+
+    Notes
+    -----
+    Tuning (both tasks). With eq. (77) each axis is a double integrator ``e_ddot = f_fb``, so
+    the PID places the closed-loop poles of ``s^3 + k_d s^2 + k_p s + k_i``. We place a triple
+    pole at ``-omega`` (``k_d = 3 omega``, ``k_p = 3 omega^2``, ``k_i = omega^3``):
+
+    * x, y: ``omega = 0.025 rad/s``. The platform (658 730 kg with added mass) then asks for
+      about 0.0375 m/s^2, 25 kN per axis, at Task A's 20 m start error: inside the 60 kN
+      the three jets give, so the jets are not sat on their bound for long. A faster
+      ``omega = 0.04`` saturated the jets for most of the approach and overshot the circle.
+    * psi: ``omega = 0.04 rad/s``, 5.8e5 N m at the 20 deg start error, about 40 % of the jets'
+      yaw capacity, so that yaw does not starve the translation.
+    * The integrator removes the steady push of a 0.5 m/s current (about 9 kN); it runs only
+      within 10 m / 15 deg of the target so that the approach does not wind it up.
+    """
+
+    kp: tuple = (1.875e-3, 1.875e-3, 4.8e-3)
+    kd: tuple = (0.075, 0.075, 0.12)
+    ki: tuple = (1.5625e-5, 1.5625e-5, 6.4e-5)
+    integral_zone: tuple = (10.0, 10.0, np.radians(15.0))
+    integral_limit: tuple = (2000.0, 2000.0, 50.0)
+    dt: float = 0.1
+    parasitic: bool = True
+    allocation: str = "pinv"
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "kd", "integral_zone", "integral_limit"):
+            v = check_vector(name, getattr(self, name), 3, nonnegative=True)
+            if np.any(v <= 0):
+                raise ValueError(f"{name}={v.tolist()} is not allowed; every gain must be > 0")
+            object.__setattr__(self, name, tuple(v))
+        object.__setattr__(self, "ki", tuple(check_vector("ki", self.ki, 3, nonnegative=True)))
+        check_dt(self.dt)
+        check_choice("allocation", self.allocation, ("pinv",))
+
+    def scaled(self, scale: float) -> MBPIDConfig:
+        """Copy with the closed-loop bandwidth scaled (poles at ``scale * omega``)."""
+        s = float(scale)
+        return dataclasses.replace(
+            self, kp=tuple(np.multiply(self.kp, s**2)), kd=tuple(np.multiply(self.kd, s)),
+            ki=tuple(np.multiply(self.ki, s**3)))
+
+
+class MBPID:
+    """The MB-PID controller (see :class:`MBPIDConfig`)."""
+
+    name = "mbpid"
+
+    def __init__(self, platform: Platform, problem: ControlProblem, config: MBPIDConfig):
+        self.platform = platform
+        self.problem = problem
+        self.config = config
+        self.dt = config.dt
+        self.wrench = ModelBasedWrench(platform)
+        self.allocator = make_allocator(config.allocation, platform, parasitic=config.parasitic)
+        self._kp, self._kd, self._ki = (np.array(v) for v in (config.kp, config.kd, config.ki))
+        self.reset(0.0, None)
+
+    def reset(self, t0: float, measurement: Measurement | None) -> None:
+        self._integral = np.zeros(3)
+        self._t_last = None
+        self.allocator.reset()
+
+    def error(self, eta) -> np.ndarray:
+        e = np.asarray(eta, float) - self.problem.eta_target
+        e[2] = wrap_to_pi(e[2])
+        return e
+
+    def step(self, t: float, m: Measurement) -> tuple[np.ndarray, dict]:
+        t0 = time.perf_counter()
+        e = self.error(m.eta)
+        dt = self.dt if self._t_last is None else max(t - self._t_last, 0.0)
+        self._t_last = t
+        active = np.abs(e) < np.asarray(self.config.integral_zone)
+        lim = np.asarray(self.config.integral_limit)
+        self._integral = np.clip(self._integral + np.where(active, e * dt, 0.0), -lim, lim)
+        f_fb = -self._kp * e - self._kd * m.eta_dot - self._ki * self._integral
+        tau = self.wrench(m.eta, m.eta_dot, f_fb)
+        u, info = self.allocator.allocate(tau, m)
+        info.update(f_fb=f_fb, solve_time_s=time.perf_counter() - t0, status="ok")
+        return u, info
+
+
+def make_mbpid(platform: Platform, problem: ControlProblem, **settings) -> MBPID:
+    """Registry factory: the shipped tuning with ``settings`` overriding its fields."""
+    scale = settings.pop("aggressiveness", None)
+    cfg = config_from_settings(MBPIDConfig, settings)
+    if scale is not None:
+        cfg = cfg.scaled(scale)
+    return MBPID(platform, problem, cfg)

@@ -1,0 +1,40 @@
+"""The model-based wrench of eq. (77), shared by the MB-PID and the Laguerre MPC.
+
+``tau_c,des = M R^-1 f_fb - M R^-1 R_dot R^-1 eta_dot - q``: with it the plant (5) becomes the
+double integrator ``eta_ddot = f_fb - R M^-1 q_dist`` of eq. (78). ``R_dot`` comes from CasADi's
+automatic differentiation of the model's R(psi); ``q`` is the model's calm-water Morison wrench at
+``nu = R^-1 eta_dot``.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from model import Platform
+
+
+def model_based_wrench_function(platform: Platform) -> ca.Function:
+    """CasADi Function ``(eta, eta_dot, f_fb) -> tau_des`` of eq. (77)."""
+    eta = ca.SX.sym("eta", 3)
+    eta_dot = ca.SX.sym("eta_dot", 3)
+    f_fb = ca.SX.sym("f_fb", 3)
+    R = platform.R(eta[2])
+    R_dot = ca.jacobian(ca.vec(R), eta[2]) * eta_dot[2]       # dR/dpsi * psi_dot, by AD
+    R_dot = ca.reshape(R_dot, 3, 3)
+    R_inv = R.T                                                # R is orthogonal
+    M = ca.DM(platform.M)
+    nu = R_inv @ eta_dot
+    tau = M @ R_inv @ f_fb - M @ R_inv @ R_dot @ R_inv @ eta_dot - platform.q(nu)
+    return ca.Function("model_based_wrench", [eta, eta_dot, f_fb], [tau],
+                       ["eta", "eta_dot", "f_fb"], ["tau_des"])
+
+
+class ModelBasedWrench:
+    """Callable NumPy wrapper of :func:`model_based_wrench_function`."""
+
+    def __init__(self, platform: Platform):
+        self.function = model_based_wrench_function(platform)
+
+    def __call__(self, eta, eta_dot, f_fb) -> np.ndarray:
+        return np.asarray(self.function(eta, eta_dot, f_fb)).reshape(3)

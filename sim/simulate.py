@@ -1,0 +1,238 @@
+"""Closed-loop simulation of one task with one controller, and its result.
+
+The loop, per control period ``dt``: measure the plant (sensor), ask the controller for a command,
+sample the disturbance on the plant's sub-step grid, advance the plant by one Function call.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform as _pyplatform
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from model import COMMAND_NAMES, STATE_NAMES, Platform, PowerCurve, VerenikiParams
+from model.validation import check_positive
+from ocp.registry import make_controller
+
+from .environment import CalmWater
+from .metrics import compute_metrics
+from .plant import Plant
+from .sensors import IdealSensor
+from .tasks import Task, get_task
+
+
+@dataclass
+class SimulationResult:
+    """Time series and metrics of one run.
+
+    Attributes
+    ----------
+    t : (N,) array  — sample times [s]
+    x : (N, 12) array — plant states (layout :data:`model.STATE_NAMES`)
+    u : (N, 6) array — commands applied from each sample on
+    xdot : (N, 12) array — true state derivatives
+    tau_des : (N, 3) array — the controller's desired wrench where it reports one (else NaN)
+    solve_time_s : (N,) array — controller compute time per step [s]
+    status : list of str — controller status per step
+    metrics : dict — see :func:`sim.metrics.compute_metrics`
+    config : dict — full configuration of the run
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    xdot: np.ndarray
+    tau_des: np.ndarray
+    solve_time_s: np.ndarray
+    status: list
+    metrics: dict
+    config: dict
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def summary(self) -> dict:
+        """JSON-ready summary: task, controller, seed, metrics and the configuration."""
+        return {"task": self.config["task"]["name"], "controller": self.config["controller"],
+                "seed": self.config.get("seed"), "metrics": self.metrics, "config": self.config}
+
+    def save(self, out_dir: str | Path, stem: str | None = None) -> dict[str, Path]:
+        """Write ``<stem>.npz`` (time series) and ``<stem>.json`` (summary) atomically."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        stem = stem or f"task{self.config['task']['name']}_{self.config['controller']}"
+        paths = {"npz": out / f"{stem}.npz", "json": out / f"{stem}.json"}
+        arrays = dict(t=self.t, x=self.x, u=self.u, xdot=self.xdot, tau_des=self.tau_des,
+                      solve_time_s=self.solve_time_s, status=np.array(self.status),
+                      state_names=np.array(STATE_NAMES), command_names=np.array(COMMAND_NAMES))
+        arrays.update({k: np.asarray(v) for k, v in self.extra.items()})
+        _atomic_write(paths["npz"], lambda f: np.savez_compressed(f, **arrays), binary=True)
+        _atomic_write(paths["json"], lambda f: json.dump(_jsonable(self.summary), f, indent=2))
+        return paths
+
+
+def _atomic_write(path: Path, writer, binary: bool = False) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb" if binary else "w") as f:
+            writer(f)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (np.bool_,)):
+        return bool(obj)
+    return obj
+
+
+def software_versions() -> dict:
+    """Versions that a result depends on."""
+    import scipy
+
+    return {"python": _pyplatform.python_version(), "casadi": ca.__version__,
+            "numpy": np.__version__, "scipy": scipy.__version__}
+
+
+def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict | None = None,
+             params: VerenikiParams | None = None, mass_factor: float = 1.0,
+             environment=None, sensor=None, plant_dt: float = 0.05,
+             t_final: float | None = None, seed: int | None = 0,
+             power_curve: PowerCurve | None = None, progress=None) -> SimulationResult:
+    """Simulate ``task`` in closed loop with ``controller``.
+
+    Parameters
+    ----------
+    task : Task or str
+        A :class:`sim.tasks.Task` or its name (``"A"``, ``"B"``).
+    controller : str or Controller
+        A registry name (built for the nominal platform and this task) or a controller object.
+    controller_settings : dict, optional
+        Overrides of the controller's ``*Config`` fields.
+    params : VerenikiParams, optional
+        Nominal parameters (default the paper's); the controller always gets these.
+    mass_factor : float
+        The *plant's* mass and inertia are ``mass_factor`` times the nominal ones.
+    environment : object, optional
+        Disturbance source (default calm water), see :mod:`sim.environment`.
+    sensor : object, optional
+        Measurement model (default the ideal sensor), see :mod:`sim.sensors`.
+    plant_dt : float
+        RK4 step of the plant [s].
+    t_final : float, optional
+        Duration [s]; default the task's T.
+    seed : int, optional
+        Seed of the environment's and sensor's random processes.
+    power_curve : model.PowerCurve, optional
+        Curve for the energy metric (default the shipped one).
+    progress : callable, optional
+        Called as ``progress(k, n)`` every few hundred steps.
+    """
+    task = get_task(task) if isinstance(task, str) else task
+    if t_final is not None:
+        task = task.with_duration(check_positive("t_final", t_final, " s"))
+    params = params if params is not None else VerenikiParams()
+    check_positive("mass_factor", mass_factor)
+    nominal = Platform(params)
+    plant_platform = nominal if mass_factor == 1.0 else Platform(params.with_mass_factor(mass_factor))
+    problem = task.problem()
+    if isinstance(controller, str):
+        ctrl = make_controller(controller, nominal, problem, **(controller_settings or {}))
+    else:
+        ctrl = controller
+    environment = environment if environment is not None else CalmWater()
+    sensor = sensor if sensor is not None else IdealSensor(nominal)
+    power_curve = power_curve if power_curve is not None else PowerCurve()
+    plant = Plant(plant_platform, control_dt=ctrl.dt, plant_dt=plant_dt)
+
+    n = int(round(task.t_final / ctrl.dt))
+    t = ctrl.dt * np.arange(n + 1)
+    X = np.zeros((n + 1, 12))
+    Xd = np.zeros((n + 1, 12))
+    U = np.zeros((n + 1, 6))
+    TAU = np.full((n + 1, 3), np.nan)
+    ST = np.zeros(n + 1)
+    status = []
+    environment.reset(seed)
+    x = plant_platform.initial_state(task.eta_start)
+    u_prev = np.concatenate([x[6:9], x[9:12]])          # jets hold what they do at t = 0
+    W = environment.sample(plant.substep_times(0.0), x)
+    xdot = plant.xdot(x, u_prev, W[:, 0])
+    sensor.reset(0.0, x, xdot)
+    ctrl.reset(0.0, sensor.measure(0.0, x, xdot))
+    wall0 = time.perf_counter()
+    for k in range(n + 1):
+        tk = t[k]
+        if k > 0:
+            W = environment.sample(plant.substep_times(tk), x)
+            # the body acceleration does not depend on the command, only on x and w
+            xdot = plant.xdot(x, u_prev, W[:, 0])
+        u, info = ctrl.step(tk, sensor.measure(tk, x, xdot))
+        u = np.asarray(u, float).reshape(6)
+        X[k], U[k] = x, u
+        Xd[k] = plant.xdot(x, u, W[:, 0])
+        if "tau_des" in info:
+            TAU[k] = info["tau_des"]
+        ST[k] = info.get("solve_time_s", np.nan)
+        status.append(str(info.get("status", "ok")))
+        if k < n:
+            x = plant.advance(x, u, W)
+        u_prev = u
+        if progress is not None and (k % 500 == 0 or k == n):
+            progress(k, n)
+    wall = time.perf_counter() - wall0
+    metrics = compute_metrics(t, X, U, Xd, power_curve, task.eta_target, task.target_radius,
+                              task.heading_tolerance, params.J_max, params.phi_rate_max)
+    finite_st = ST[np.isfinite(ST)]
+    metrics.update({
+        "solve_time_median_ms": float(np.median(finite_st) * 1e3) if finite_st.size else None,
+        "solve_time_max_ms": float(np.max(finite_st) * 1e3) if finite_st.size else None,
+        "wall_time_s": wall,
+        "sim_seconds_per_wall_second": task.t_final / wall if wall > 0 else None,
+        "controller_failures": int(sum(s not in ("ok", "solved") for s in status)),
+    })
+    config = {
+        "task": {"name": task.name, "eta_start": list(task.eta_start),
+                 "eta_target": list(task.eta_target), "t_final": task.t_final,
+                 "target_radius_m": task.target_radius,
+                 "heading_tolerance_rad": task.heading_tolerance},
+        "controller": getattr(ctrl, "name", str(controller)),
+        "controller_config": _config_dict(ctrl),
+        "mass_factor": mass_factor,
+        "params": {k: getattr(params, k) for k in params.__dataclass_fields__ if k != "_h"},
+        "environment": environment.describe() if hasattr(environment, "describe") else {},
+        "sensor": sensor.describe() if hasattr(sensor, "describe") else {},
+        "control_dt_s": ctrl.dt, "plant_dt_s": plant.plant_dt, "seed": seed,
+        "power_curve": power_curve.path, "software": software_versions(),
+    }
+    return SimulationResult(t, X, U, Xd, TAU, ST, status, metrics, _jsonable(config))
+
+
+def _config_dict(ctrl) -> dict:
+    cfg = getattr(ctrl, "config", None)
+    if cfg is None or not hasattr(cfg, "__dataclass_fields__"):
+        return {}
+    import dataclasses
+
+    return _jsonable(dataclasses.asdict(cfg))
