@@ -1,0 +1,515 @@
+"""Backstepping (BS) controller of Sec. IV-A, eqs. (12)-(74), with CasADi derivatives.
+
+The system under control is the kinematics (14) = (4), the dynamics (15) = (5) without the
+disturbance, and the second-order build-up of the jets' wrench, eq. (12):
+
+    tau_c_ddot = -(1/tau1) tau_c_dot - (1/tau2) tau_c + (1/tau3) tau_c,des,     tau_c,des = u_F.
+
+Eq. (16) repeats tau1 three times; (12) with tau1, tau2, tau3 is meant (DESIGN.md). The paper's
+first-order form (17) carries sign slips relative to (12) (it has ``- (1/tau1) tau_c,des``); from
+(12) with ``p = tau_c_dot`` (18) we use
+
+    tau_c_dot = p,    p_dot = -(1/tau1) p - (1/tau2) tau_c + (1/tau3) u_F,
+
+so that (42) reads ``z_p_dot = -(1/tau1) p - (1/tau2) tau_c + (1/tau3) u_F - p_des_dot`` and
+the inputs (45), (68) are ``u_F = tau3 (-rho3 z_F + p/tau1 + tau_c/tau2 + p_des_dot - c_p z_p)``.
+The wrench is not measured: ``(tau_c, p)`` is the state of the model (12) integrated inside the
+controller (exact zero-order-hold discretisation), driven by the controller's own command.
+
+Recursive design, x/y (body frame of the platform, R2 = R(psi)[0:2, 0:2]):
+
+* (22) ``[u_e,des, v_e,des] = -(k + k1) R2^T [x_e, y_e]``;
+* (33) ``F_des = -q_xy + m11 (nu_R_dot + alpha_uv_dot - rho1 R2^T e_xy - C_uv z_uv)``;
+* (39) ``p_des = F_des_dot - rho2 z_uv - C_F z_F``;
+* (45) ``u_F = tau3 (-rho3 z_F + p/tau1 + F/tau2 + p_des_dot - C_p z_p)``;
+
+yaw: (48) ``r_e,des = -c_psi psi_e``, (56) ``M_z,des = -q_z + m33 (r_R_dot + r_e,des_dot -
+rho1 psi_e - c_r z_r)``, (62) ``p_z,des = M_z,des_dot - rho2 z_r - c_Mz z_Mz``, (68) ``u_Mz``.
+Each virtual control is written once as a CasADi expression of the extended state
+``X = [eta, nu, tau_c, p]`` and the reference jet; every time derivative (``alpha_dot``,
+``F_des_dot``, ``p_des_dot``, ``nu_R_dot``, ...) is a Jacobian-times-vector (``casadi.jtimes``)
+along the nominal extended dynamics ``[R nu, M^-1 (q(nu) + tau_c), p, .]`` and the reference's own
+derivatives. With ``derivatives="paper"`` the angular rate of the platform frame is neglected in
+those derivatives (the rotation R2(psi) is frozen), which reproduces the approximation (24)
+exactly for the first step and extends it consistently to the later ones.
+
+Lyapunov weights. The paper's V_f = 1/2 |w|^2 (70) adds m^2, (m/s)^2, N^2 and (N/s)^2, which fixes
+the cross-couplings of (74) at ``rho1 = 1 s^-2``, ``rho2 = 1/m11`` and ``rho3 = 1 s^-2`` in SI
+units. Cancelling ``rho1 = 1 s^-2`` forces a position stiffness of at least ``m11 * 1 s^-2``
+= 659 kN/m, so 9 cm of error already asks for the jets' whole 60 kN. We therefore keep the
+design with the *weighted* ``V_f = 1/2 sum (w_i / s_i)^2``, the scales ``s_i`` given per chain as
+``scales_xy = (L, V, F, P)`` [m, m/s, N, N/s] and ``scales_psi`` [rad, rad/s, N m, N m/s]. Then
+``rho1 = (V/L)^2``, ``rho2 = (F/V)^2 / m11``, ``rho3 = (P/F)^2`` (:meth:`BacksteppingConfig.couplings`);
+all scales 1 is the paper's (70) exactly. In the scaled errors ``w_i / s_i`` the matrix A of (74)
+is ``-diag(gains) + skew`` (coupling rates ``kappa = (V/L, F/(m11 V), P/F)``), hence Hurwitz for
+every positive gain and every heading.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import scipy.linalg
+
+from model import Platform
+from model.validation import check_choice, check_positive, check_vector
+
+from .allocation import make_allocator
+from .interface import ControlProblem, Measurement, check_dt, config_from_settings
+from .reference import make_reference
+
+#: Reference jet columns the law uses: pose and derivatives 1..4 (p_des_dot needs the fourth).
+REF_COLUMNS = 5
+#: Order of the error vector w of (70) / (74).
+ERROR_NAMES = ("x_e", "y_e", "psi_e", "z_u", "z_v", "z_r", "z_Fx", "z_Fy", "z_Mz",
+               "z_px", "z_py", "z_pz")
+GAIN_NAMES = ("k", "k1", "c_u", "c_v", "c_psi", "c_r", "c_Fx", "c_Fy", "c_Mz",
+              "c_px", "c_py", "c_pz")
+
+
+@dataclass(frozen=True)
+class BacksteppingConfig:
+    """Settings of the backstepping controller (Sec. IV-A).
+
+    Attributes
+    ----------
+    k, k1 : float
+        Gains of (22) [1/s]; x/y errors converge at ``k + k1`` in (23), k1 also bounds the
+        residual ``|delta|^2 / 4 k1`` of (26).
+    c_u, c_v : float
+        Surge/sway velocity-error gains of (33) [1/s].
+    c_psi, c_r : float
+        Heading gain of (48) and yaw-rate-error gain of (56) [1/s].
+    c_Fx, c_Fy, c_Mz : float
+        Wrench-error gains of (39), (62) [1/s].
+    c_px, c_py, c_pz : float
+        Wrench-rate-error gains of (45), (68) [1/s].
+    tau1, tau2, tau3 : float
+        Coefficients of the wrench model (12) [s]: ``1/tau1`` multiplies the wrench rate,
+        ``1/tau2`` the wrench and ``1/tau3`` the command. (The paper calls all three time
+        constants; dimensionally tau2 and tau3 are in s^2. Paper: 50 each.)
+    scales_xy : tuple of 4 float
+        Lyapunov scales (L [m], V [m/s], F [N], P [N/s]) of ``(x_e, y_e)``, ``z_u, z_v``,
+        ``z_Fx, z_Fy`` and ``z_px, z_py`` in ``V_f = 1/2 sum (w_i / s_i)^2``; all 1 is the
+        paper's (70).
+    scales_psi : tuple of 4 float
+        Same for ``psi_e`` [rad], ``z_r`` [rad/s], ``z_Mz`` [N m], ``z_pz`` [N m/s].
+    derivatives : {"ad", "paper"}
+        Time derivatives of the virtual controls: exact by CasADi AD along the nominal
+        dynamics, or with the platform's angular rate neglected as in (24).
+    reference : {"auto", "quintic", "constant"}
+        Reference of Sec. V (see :func:`ocp.reference.make_reference`): ``"auto"`` is the
+        quintic when the task moves the platform (Task A), the constant target otherwise
+        (Task B).
+    reference_duration : float
+        Duration T_R of the quintic [s].
+    model_input : {"saturated", "raw"}
+        What drives the controller's model (12): ``"raw"`` the law's output u_F as printed in
+        (13); ``"saturated"`` the wrench the jets can give for it (pseudo-inverse allocation
+        with each jet capped at J_max), so that the model does not wind up beyond the jets'
+        capacity. Identical while u_F is feasible.
+    dt : float
+        Control period [s].
+    parasitic : bool
+        Parasitic-thrust reduction of eq. (11) in the allocation (Fig. 7).
+    allocation : str
+        Allocation scheme (``"pinv"``).
+
+    Notes
+    -----
+    Tuning (Task A and B; the reasoning, measured with ``vereniki run --controller bs``):
+
+    * see :data:`TASK_DEFAULTS` and the report in the module's README section.
+    """
+
+    k: float = 0.075
+    k1: float = 0.075
+    c_u: float = 0.15
+    c_v: float = 0.15
+    c_psi: float = 0.08
+    c_r: float = 0.08
+    c_Fx: float = 0.15
+    c_Fy: float = 0.15
+    c_Mz: float = 0.08
+    c_px: float = 0.15
+    c_py: float = 0.15
+    c_pz: float = 0.08
+    tau1: float = 50.0
+    tau2: float = 50.0
+    tau3: float = 50.0
+    scales_xy: tuple = (1.0, 0.15, 15e3, 2.25e3)
+    scales_psi: tuple = (1.0, 0.08, 2.0e6, 1.6e5)
+    derivatives: str = "ad"
+    reference: str = "auto"
+    reference_duration: float = 150.0
+    model_input: str = "saturated"
+    dt: float = 0.1
+    parasitic: bool = True
+    allocation: str = "pinv"
+
+    def __post_init__(self) -> None:
+        for name in GAIN_NAMES:
+            check_positive(name, getattr(self, name), " 1/s")
+        for name in ("tau1", "tau2", "tau3"):
+            check_positive(name, getattr(self, name), " s")
+        for name in ("scales_xy", "scales_psi"):
+            v = check_vector(name, getattr(self, name), 4)
+            if np.any(v <= 0):
+                raise ValueError(f"{name}={v.tolist()} is not allowed; every scale must be > 0")
+            object.__setattr__(self, name, tuple(float(s) for s in v))
+        check_choice("derivatives", self.derivatives, ("ad", "paper"))
+        check_choice("reference", self.reference, ("auto", "quintic", "constant"))
+        check_positive("reference_duration", self.reference_duration, " s")
+        check_choice("model_input", self.model_input, ("saturated", "raw"))
+        check_dt(self.dt)
+        check_choice("allocation", self.allocation, ("pinv",))
+
+    # --- derived ------------------------------------------------------------------------------
+    def gains(self) -> dict:
+        """The twelve gains by name."""
+        return {n: getattr(self, n) for n in GAIN_NAMES}
+
+    def couplings(self, m11: float, m33: float) -> dict:
+        """Cross-coupling factors of the weighted design.
+
+        ``rho1`` [1/s^2] multiplies ``R2^T e`` in (33) (``psi_e`` in (56)), ``rho2`` multiplies
+        ``z_uv`` in (39) (``z_r`` in (62)), ``rho3`` [1/s^2] multiplies ``z_F`` in (45) (``z_Mz``
+        in (68)). Paper (all scales 1): ``(1, 1/m11, 1)`` and ``(1, 1/m33, 1)``.
+        """
+        out = {}
+        for chain, (L, V, F, P), m in (("xy", self.scales_xy, m11), ("psi", self.scales_psi, m33)):
+            out[chain] = {"rho1": (V / L) ** 2, "rho2": (F / V) ** 2 / m, "rho3": (P / F) ** 2}
+        return out
+
+    def coupling_rates(self, m11: float, m33: float) -> dict:
+        """Skew coupling rates of A in the scaled errors [1/s]: ``(V/L, F/(m V), P/F)``."""
+        out = {}
+        for chain, (L, V, F, P), m in (("xy", self.scales_xy, m11), ("psi", self.scales_psi, m33)):
+            out[chain] = (V / L, F / (m * V), P / F)
+        return out
+
+    def weights(self) -> np.ndarray:
+        """Diagonal of the weight matrix of ``V_f = 1/2 w^T diag(weights) w`` in ERROR_NAMES order."""
+        L, V, F, P = self.scales_xy
+        Lp, Vp, Fp, Pp = self.scales_psi
+        s = np.array([L, L, Lp, V, V, Vp, F, F, Fp, P, P, Pp])
+        return 1.0 / s**2
+
+    def scaled(self, scale: float) -> BacksteppingConfig:
+        """Copy whose closed-loop error dynamics (74) run ``scale`` times faster.
+
+        Every gain (k, k1, c_*) is multiplied by ``scale`` and the scales are changed so that the
+        coupling rates ``(V/L, F/(m V), P/F)`` are too (``V *= s, F *= s^2, P *= s^3``): the
+        eigenvalues of A in (74) are exactly ``scale`` times the unscaled ones. The wrench model
+        and the reference are not changed.
+        """
+        s = check_positive("aggressiveness", scale)
+        kw = {n: getattr(self, n) * s for n in GAIN_NAMES}
+        for name in ("scales_xy", "scales_psi"):
+            L, V, F, P = getattr(self, name)
+            kw[name] = (L, V * s, F * s**2, P * s**3)
+        return dataclasses.replace(self, **kw)
+
+
+# --- the control law as CasADi expressions ----------------------------------------------------
+
+def _rot2(psi):
+    c, s = ca.cos(psi), ca.sin(psi)
+    return ca.vertcat(ca.horzcat(c, -s), ca.horzcat(s, c))
+
+
+class BacksteppingLaw:
+    """The control law (22)-(68) as CasADi Functions.
+
+    Parameters
+    ----------
+    platform : model.Platform
+        Nominal model: M and the calm-water wrench ``q`` (eq. 3).
+    config : BacksteppingConfig
+
+    Attributes
+    ----------
+    law : casadi.Function
+        ``(X, ref) -> (u_F, w)``: the command u_F = tau_c,des (3) of (45), (68) and the error
+        vector w (12) of (70), for the extended state ``X = [eta, nu, tau_c, p]`` (12) and the
+        reference jet ``ref`` (3 x 5: pose and derivatives 1..4).
+    diagnostics : casadi.Function
+        ``(X, ref) -> (virtual, virtual_dot, delta, w, u_F)``: the virtual controls
+        ``[u_e,des, v_e,des, F_x,des, F_y,des, p_x,des, p_y,des, r_e,des, M_z,des, p_z,des]`` (9),
+        their time derivatives as the law uses them (AD, or the paper's approximation), the
+        disturbance delta of (21) and w, u_F.
+    extended_ode : casadi.Function
+        ``(X, tau_c_des) -> X_dot``: the nominal extended model the design assumes (4), (15),
+        (12); used by tests and harnesses, not by the controller.
+    """
+
+    def __init__(self, platform: Platform, config: BacksteppingConfig):
+        self.platform = platform
+        self.config = config
+        c = config
+        m11, m33 = float(platform.M[0, 0]), float(platform.M[2, 2])
+        self.m11, self.m33 = m11, m33
+        cpl = c.couplings(m11, m33)
+        rho_xy, rho_psi = cpl["xy"], cpl["psi"]
+
+        X = ca.SX.sym("X", 12)
+        ref = ca.SX.sym("ref", 3, REF_COLUMNS)
+        psi_f = ca.SX.sym("psi_f")          # angle of the body frame's rotation R2
+        eta, nu, tau, p = X[0:3], X[3:6], X[6:9], X[9:12]
+        M_inv = ca.DM(platform.M_inv)
+        q = platform.q(nu)
+        R2f = _rot2(psi_f)
+
+        # nominal extended dynamics; p_dot is never needed by a derivative (checked below)
+        X_dot = ca.vertcat(R2f @ nu[0:2], nu[2], M_inv @ (q + tau), p, ca.SX.zeros(3))
+        ref_dot = ca.horzcat(ref[:, 1:], ca.SX.zeros(3, 1))
+        psi_f_dot = nu[2] if c.derivatives == "ad" else ca.SX(0.0)
+        z_all = ca.vertcat(X, psi_f, ca.vec(ref))
+        z_dot = ca.vertcat(X_dot, psi_f_dot, ca.vec(ref_dot))
+
+        def D(expr):
+            """Time derivative of ``expr`` along the nominal dynamics (Jacobian-times-vector)."""
+            for sym, what in ((p, "p"), (ref[:, REF_COLUMNS - 1], "the last reference column")):
+                if ca.depends_on(expr, sym):
+                    raise RuntimeError(f"internal: a differentiated virtual control depends on {what}")
+            return ca.jtimes(expr, z_all, z_dot)
+
+        # references: nu_R from (4) inverted, in the reference's own frame
+        eta_R, eta_R_dot = ref[:, 0], ref[:, 1]
+        nu_R = ca.vertcat(_rot2(eta_R[2]).T @ eta_R_dot[0:2], eta_R_dot[2])
+        nu_R_dot = D(nu_R)
+        e_xy = eta[0:2] - eta_R[0:2]
+        dpsi = eta[2] - eta_R[2]
+        psi_e = ca.atan2(ca.sin(dpsi), ca.cos(dpsi))          # heading error wrapped to (-pi, pi]
+        nu_e = nu - nu_R
+
+        # --- x/y: (22), (27), (33), (35), (39), (41), (45)
+        Kxy = c.k + c.k1
+        C_uv = ca.diag(ca.DM([c.c_u, c.c_v]))
+        C_F = ca.diag(ca.DM([c.c_Fx, c.c_Fy]))
+        C_p = ca.diag(ca.DM([c.c_px, c.c_py]))
+        alpha_uv = -Kxy * (R2f.T @ e_xy)                                          # (22)
+        alpha_uv_dot = D(alpha_uv)                                                 # (24) exact
+        z_uv = nu_e[0:2] - alpha_uv                                                # (27)
+        F_des = -q[0:2] + m11 * (nu_R_dot[0:2] + alpha_uv_dot
+                                 - rho_xy["rho1"] * (R2f.T @ e_xy) - C_uv @ z_uv)  # (33)
+        z_F = tau[0:2] - F_des                                                     # (35)
+        F_des_dot = D(F_des)
+        p_des = F_des_dot - rho_xy["rho2"] * z_uv - C_F @ z_F                      # (39)
+        z_p = p[0:2] - p_des                                                       # (41)
+        p_des_dot = D(p_des)
+        u_xy = c.tau3 * (-rho_xy["rho3"] * z_F + p[0:2] / c.tau1 + tau[0:2] / c.tau2
+                         + p_des_dot - C_p @ z_p)                                 # (45)
+
+        # --- yaw: (48), (50), (56), (57), (62), (63), (68)
+        alpha_r = -c.c_psi * psi_e                                                 # (48)
+        alpha_r_dot = D(alpha_r)
+        z_r = nu_e[2] - alpha_r                                                    # (50)
+        M_des = -q[2] + m33 * (nu_R_dot[2] + alpha_r_dot
+                               - rho_psi["rho1"] * psi_e - c.c_r * z_r)            # (56)
+        z_M = tau[2] - M_des                                                       # (57)
+        M_des_dot = D(M_des)
+        pz_des = M_des_dot - rho_psi["rho2"] * z_r - c.c_Mz * z_M                  # (62)
+        z_pz = p[2] - pz_des                                                       # (63)
+        pz_des_dot = D(pz_des)
+        u_z = c.tau3 * (-rho_psi["rho3"] * z_M + p[2] / c.tau1 + tau[2] / c.tau2
+                        + pz_des_dot - c.c_pz * z_pz)                              # (68)
+
+        u_F = ca.vertcat(u_xy, u_z)
+        w = ca.vertcat(e_xy, psi_e, z_uv, z_r, z_F, z_M, z_p, z_pz)
+        virtual = ca.vertcat(alpha_uv, F_des, p_des, alpha_r, M_des, pz_des)
+        virtual_dot = ca.vertcat(alpha_uv_dot, F_des_dot, p_des_dot, alpha_r_dot, M_des_dot,
+                                 pz_des_dot)
+        delta = (_rot2(eta[2]) - _rot2(eta_R[2])) @ nu_R[0:2]                      # (21)
+
+        def sub(e):
+            return ca.substitute(e, psi_f, eta[2])
+
+        self.law = ca.Function("bs_law", [X, ref], [sub(u_F), sub(w)], ["X", "ref"], ["u_F", "w"])
+        self.diagnostics = ca.Function(
+            "bs_diagnostics", [X, ref],
+            [sub(virtual), sub(virtual_dot), delta, sub(w), sub(u_F)],
+            ["X", "ref"], ["virtual", "virtual_dot", "delta", "w", "u_F"])
+        u_in = ca.SX.sym("tau_c_des", 3)
+        X_dot_full = ca.vertcat(_rot2(eta[2]) @ nu[0:2], nu[2], M_inv @ (q + tau), p,
+                                -p / c.tau1 - tau / c.tau2 + u_in / c.tau3)       # (4), (15), (12)
+        self.extended_ode = ca.Function("bs_extended_ode", [X, u_in], [X_dot_full],
+                                        ["X", "tau_c_des"], ["X_dot"])
+
+    def closed_loop_matrix(self, psi: float = 0.0) -> np.ndarray:
+        """A of (74) for heading ``psi`` [rad], in the order of :data:`ERROR_NAMES`.
+
+        Built from the stabilised subsystems (28), (37), (43), (47), (51), (58)/(64), (69) with
+        the weighted couplings (:meth:`BacksteppingConfig.couplings`).
+        """
+        return closed_loop_matrix(self.config, self.m11, self.m33, psi)
+
+    def error_weights(self) -> np.ndarray:
+        """Diagonal weights of V_f (70)."""
+        return self.config.weights()
+
+
+def closed_loop_matrix(config: BacksteppingConfig, m11: float, m33: float,
+                       psi: float = 0.0) -> np.ndarray:
+    """A (12 x 12) of the closed-loop error dynamics ``w_dot = A w + [delta; 0]`` (74).
+
+    Rows, from the stabilised subsystems:
+
+    * (28) ``e_dot = -(k + k1) e + R2(psi) z_uv (+ delta)``
+    * (51) ``psi_e_dot = -c_psi psi_e + z_r``
+    * (37) ``z_uv_dot = -C_uv z_uv - rho1 R2^T e + z_F / m11``
+    * (58) ``z_r_dot = -c_r z_r - rho1' psi_e + z_Mz / m33``
+    * (43) ``z_F_dot = -C_F z_F - rho2 z_uv + z_p``;  (64) the same for z_Mz
+    * (47) ``z_p_dot = -C_p z_p - rho3 z_F``;  (69) the same for z_pz
+    """
+    c = config
+    cp = c.couplings(m11, m33)
+    xy, yz = cp["xy"], cp["psi"]
+    g = c.gains()
+    A = np.zeros((12, 12))
+    cs, sn = math.cos(psi), math.sin(psi)
+    R2 = np.array([[cs, -sn], [sn, cs]])
+    ix = {n: i for i, n in enumerate(ERROR_NAMES)}
+    e, uv, F, pp = [0, 1], [3, 4], [6, 7], [9, 10]
+    A[np.ix_(e, e)] = -(c.k + c.k1) * np.eye(2)
+    A[np.ix_(e, uv)] = R2
+    A[np.ix_(uv, uv)] = -np.diag([g["c_u"], g["c_v"]])
+    A[np.ix_(uv, e)] = -xy["rho1"] * R2.T
+    A[np.ix_(uv, F)] = np.eye(2) / m11
+    A[np.ix_(F, F)] = -np.diag([g["c_Fx"], g["c_Fy"]])
+    A[np.ix_(F, uv)] = -xy["rho2"] * np.eye(2)
+    A[np.ix_(F, pp)] = np.eye(2)
+    A[np.ix_(pp, pp)] = -np.diag([g["c_px"], g["c_py"]])
+    A[np.ix_(pp, F)] = -xy["rho3"] * np.eye(2)
+    i_psi, i_r, i_M, i_pz = ix["psi_e"], ix["z_r"], ix["z_Mz"], ix["z_pz"]
+    A[i_psi, i_psi], A[i_psi, i_r] = -c.c_psi, 1.0
+    A[i_r, i_r], A[i_r, i_psi], A[i_r, i_M] = -c.c_r, -yz["rho1"], 1.0 / m33
+    A[i_M, i_M], A[i_M, i_r], A[i_M, i_pz] = -c.c_Mz, -yz["rho2"], 1.0
+    A[i_pz, i_pz], A[i_pz, i_M] = -c.c_pz, -yz["rho3"]
+    return A
+
+
+# --- the controller ---------------------------------------------------------------------------
+
+class WrenchModel:
+    """Eq. (12) per axis, integrated exactly over a held input (zero-order hold).
+
+    State ``(tau_c, p)`` (3 each); :meth:`advance` moves it by ``h`` seconds under input ``u``.
+    """
+
+    def __init__(self, tau1: float, tau2: float, tau3: float):
+        self.A = np.array([[0.0, 1.0], [-1.0 / tau2, -1.0 / tau1]])
+        self.b = np.array([0.0, 1.0 / tau3])
+        self._cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+
+    def _discrete(self, h: float):
+        key = round(h, 12)
+        if key not in self._cache:
+            Mx = np.zeros((3, 3))
+            Mx[0:2, 0:2] = self.A
+            Mx[0:2, 2] = self.b
+            E = scipy.linalg.expm(Mx * h)
+            self._cache[key] = (E[0:2, 0:2], E[0:2, 2])
+        return self._cache[key]
+
+    def advance(self, tau_c, p, u, h: float):
+        Ad, bd = self._discrete(h)
+        s = np.vstack([tau_c, p])                           # (2, 3): rows tau_c, p
+        s = Ad @ s + np.outer(bd, u)
+        return s[0].copy(), s[1].copy()
+
+
+class Backstepping:
+    """The BS controller of Sec. IV-A behind the common interface (Fig. 7).
+
+    Per step: the reference jet at ``t``, the law ``u_F(X, ref)`` (one CasADi call), the
+    allocation of u_F (pseudo-inverse, parasitic-thrust reduction), and the advance of the
+    controller's model (12) over the control period with the held input.
+    """
+
+    name = "bs"
+
+    def __init__(self, platform: Platform, problem: ControlProblem, config: BacksteppingConfig):
+        self.platform = platform
+        self.problem = problem
+        self.config = config
+        self.dt = config.dt
+        self.law = BacksteppingLaw(platform, config)
+        self._law = self.law.law
+        self.reference = make_reference(problem, config.reference, config.reference_duration)
+        self.allocator = make_allocator(config.allocation, platform, parasitic=config.parasitic)
+        self.wrench_model = WrenchModel(config.tau1, config.tau2, config.tau3)
+        self._B = platform.B
+        self._B_pinv = np.linalg.pinv(platform.B)
+        self._J_max = platform.params.J_max
+        self._weights = config.weights()
+        self.reset(0.0, None)
+
+    def reset(self, t0: float, measurement: Measurement | None) -> None:
+        # the jets idle at J_min when a task starts: the model's wrench starts at rest
+        self.tau_c = np.zeros(3)
+        self.p = np.zeros(3)
+        self._u_model = np.zeros(3)
+        self._t_last = None
+        self.allocator.reset()
+
+    def saturated_wrench(self, u_F) -> np.ndarray:
+        """The wrench of the pseudo-inverse allocation of ``u_F`` with every jet capped at J_max."""
+        f = (self._B_pinv @ np.asarray(u_F, float)).reshape(3, 2)
+        J = np.hypot(f[:, 0], f[:, 1])
+        f *= np.minimum(1.0, self._J_max / np.maximum(J, 1e-12))[:, None]
+        return self._B @ f.reshape(6)
+
+    def step(self, t: float, m: Measurement) -> tuple[np.ndarray, dict]:
+        t_start = time.perf_counter()
+        if self._t_last is not None and t > self._t_last:
+            self.tau_c, self.p = self.wrench_model.advance(self.tau_c, self.p, self._u_model,
+                                                           t - self._t_last)
+        self._t_last = t
+        ref = self.reference.jet(t)[:, :REF_COLUMNS]
+        X = np.concatenate([m.eta, m.nu, self.tau_c, self.p])
+        u_F, w = self._law(X, ref)
+        u_F = np.asarray(u_F).reshape(3)
+        w = np.asarray(w).reshape(12)
+        if not (np.all(np.isfinite(u_F)) and m.finite):
+            return np.concatenate([np.full(3, self.platform.params.J_min), np.mod(m.phi, 2 * np.pi)]), {
+                "status": "nonfinite", "solve_time_s": time.perf_counter() - t_start,
+                "tau_des": np.full(3, np.nan)}
+        self._u_model = self.saturated_wrench(u_F) if self.config.model_input == "saturated" else u_F
+        command, info = self.allocator.allocate(u_F, m)
+        info.update(status="ok", solve_time_s=time.perf_counter() - t_start, tau_des=u_F,
+                    w=w, V_f=0.5 * float(w @ (self._weights * w)), tau_model=self.tau_c.copy(),
+                    eta_ref=ref[:, 0].copy())
+        return command, info
+
+
+# --- tuning and factory -----------------------------------------------------------------------
+
+#: Per-task defaults (overrides of the dataclass defaults), keyed by ControlProblem.name.
+TASK_DEFAULTS: dict[str, dict] = {
+    "A": {},
+    "B": {},
+}
+
+
+def default_config(problem_name: str | None = None) -> BacksteppingConfig:
+    """The shipped tuning for a task (the dataclass defaults for an unknown task)."""
+    return BacksteppingConfig(**TASK_DEFAULTS.get(problem_name or "", {}))
+
+
+def make_backstepping(platform: Platform, problem: ControlProblem, **settings) -> Backstepping:
+    """Registry factory: the task's shipped tuning with ``settings`` overriding its fields.
+
+    ``aggressiveness`` (float > 0) scales the closed-loop error dynamics (74)
+    (:meth:`BacksteppingConfig.scaled`).
+    """
+    scale = settings.pop("aggressiveness", None)
+    cfg = config_from_settings(BacksteppingConfig, settings, base=default_config(problem.name))
+    if scale is not None:
+        cfg = cfg.scaled(scale)
+    return Backstepping(platform, problem, cfg)
