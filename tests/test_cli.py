@@ -1,0 +1,52 @@
+"""The command line, run as a user would: in a subprocess."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+
+def vereniki(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "sim.cli", *args], capture_output=True, text=True,
+                          cwd=cwd, timeout=300)
+
+
+@pytest.mark.parametrize("args,fragment", [
+    (["run", "--task", "C"], "task='C'"),
+    (["run", "--controller", "nope"], "controller='nope'"),
+    (["run", "--mass-factor", "abc"], "--mass-factor"),
+    (["run", "--mass-factor", "-1"], "mass_factor"),
+    (["run", "--current", "2"], "current"),
+    (["run", "--t-final", "nan"], "--t-final"),
+    (["run", "--set", "kp=-1,1,1"], "kp"),
+    (["run", "--set", "nonsense=1"], "nonsense"),
+    (["frobnicate"], "frobnicate"),
+    ([], "command"),
+])
+def test_bad_input_gives_exit_2_and_one_line(args, fragment):
+    r = vereniki(*args)
+    assert r.returncode == 2, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1, r.stderr
+    assert "Traceback" not in r.stderr and fragment in lines[0]
+
+
+def test_run_writes_results_and_prints_metrics(tmp_path):
+    r = vereniki("run", "--task", "B", "--controller", "mbpid", "--t-final", "20",
+                 "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    assert "energy E" in r.stdout and "PI" in r.stdout
+    summary = json.loads((tmp_path / "taskB_mbpid.json").read_text())
+    assert summary["task"] == "B" and summary["controller"] == "mbpid"
+    for name in ("taskB_mbpid.npz", "taskB_mbpid_path.png", "taskB_mbpid_jets.png"):
+        assert (tmp_path / name).stat().st_size > 0
+
+
+def test_console_script_is_installed():
+    import shutil
+
+    exe = shutil.which("vereniki")
+    assert exe is not None, "the console script 'vereniki' is not on PATH"
+    r = subprocess.run([exe, "list"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and "mbpid" in r.stdout
