@@ -24,7 +24,10 @@ def base(n=6001, T=600.0):
     return t, X, U, Xd
 
 
-def run(t, X, U, Xd, pc, radius=5.0, tol=math.radians(10)):
+TOL = math.radians(10.0)
+
+
+def run(t, X, U, Xd, pc, radius=5.0, tol=TOL):
     return compute_metrics(t, X, U, Xd, pc, (0.0, 0.0, 0.0), radius, tol, 20e3, 0.84)
 
 
