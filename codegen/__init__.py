@@ -69,7 +69,7 @@ Findings (CasADi 3.8.2, gcc 12.2, 2-core x86-64, checked while writing this pack
 
 from __future__ import annotations
 
-from .build import BuildResult, build, cache_key, describe
+from .builder import BuildResult, build, cache_key, describe
 from .cache import cache_root, clear_cache
 from .errors import CodegenUnsupportedError, CompilationError, CompilerNotFoundError
 from .options import DEFAULT_FLAGS, DEFAULT_LINK_FLAGS, CompileOptions
