@@ -139,24 +139,33 @@ def _generate(fn: ca.Function, directory: Path) -> Path:
     return c_path
 
 
+def _try_serialize(fn: ca.Function) -> str | None:
+    """``fn.serialize()``, or None if this Function cannot be serialised."""
+    try:
+        return fn.serialize()
+    except RuntimeError:
+        return None
+
+
 def _key_parts(
     fn: ca.Function,
     options: CompileOptions,
     solver_options: dict | None,
     info: toolchain.CompilerInfo,
+    serialized: str | None,
     c_text: str | None,
 ) -> dict:
-    try:
+    if serialized is not None:
         # fn.serialize() is deterministic across processes for the same expression graph
         # (checked for SX Functions and sqpmethod/fatrop/ipopt nlpsols built in MX, also with
         # unrelated symbols created first), it includes the plugin options, and it is cheap
         # compared with generating C. That lets a reuse skip code generation entirely.
-        fn_digest = "serialize:" + _sha256(fn.serialize())
-    except RuntimeError:
+        fn_digest = "serialize:" + _sha256(serialized)
+    elif c_text is not None:
         # Not serialisable: fall back to the generated C, which is what gets compiled.
-        if c_text is None:
-            raise
         fn_digest = "c-source:" + _sha256(c_text)
+    else:  # pragma: no cover - callers always pass one of them
+        raise ValueError("either serialized or c_text is required")
     return {
         "format": CACHE_FORMAT,
         "name": fn.name(),
@@ -179,14 +188,6 @@ def _key_parts(
 
 def _digest_parts(parts: dict) -> str:
     return _sha256(json.dumps(parts, sort_keys=True))
-
-
-def _serialisable(fn: ca.Function) -> bool:
-    try:
-        fn.serialize()
-    except RuntimeError:
-        return False
-    return True
 
 
 def cache_key(
@@ -220,11 +221,11 @@ def cache_key(
     options = options if options is not None else CompileOptions()
     _check_inputs(fn, options)
     info = toolchain.compiler_info(options)
-    c_text = None
-    if not _serialisable(fn):
+    serialized, c_text = _try_serialize(fn), None
+    if serialized is None:
         with tempfile.TemporaryDirectory(prefix="vereniki-codegen-") as tmp:
             c_text = _generate(fn, Path(tmp)).read_text()
-    return _digest_parts(_key_parts(fn, options, solver_options, info, c_text))
+    return _digest_parts(_key_parts(fn, options, solver_options, info, serialized, c_text))
 
 
 def _load(fn: ca.Function, entry: Path, manifest: dict) -> ca.Function:
@@ -273,10 +274,16 @@ def _compile_into(
     try:
         compile_time = toolchain.run_compiler(cmd, cwd=tmp)
     except CompilationError as exc:
-        if not options.link_casadi_libs and "#include <" in c_text and "No such file" in str(exc):
+        known, unknown = toolchain.wheel_headers(c_text)
+        if not options.link_casadi_libs and (known or unknown):
             raise CompilationError(
-                f"{exc}\nhint: this C includes solver headers from the CasADi wheel; "
-                "use CompileOptions(link_casadi_libs=True)"
+                f"{exc}\nhint: this C includes {', '.join(known + unknown)} from the CasADi "
+                "wheel; use CompileOptions(link_casadi_libs=True)"
+            ) from None
+        if unknown:
+            raise CompilationError(
+                f"{exc}\nhint: the C includes {', '.join(unknown)}, for which codegen knows no "
+                "library of the CasADi wheel; add it with CompileOptions(extra_link_flags=...)"
             ) from None
         raise
     manifest = {
@@ -356,13 +363,14 @@ def build(
     entries = _cache.entries_dir(cache_dir)
 
     # Non-serialisable Functions are keyed by their C, so generate it first.
+    serialized = _try_serialize(fn)
     c_pre: Path | None = None
     tmp: Path | None = None
-    if not _serialisable(fn):
+    if serialized is None:
         tmp = _cache.new_tmp_dir(entries, "unserialisable")
         c_pre = _generate(fn, tmp)
     try:
-        parts = _key_parts(fn, options, solver_options, info,
+        parts = _key_parts(fn, options, solver_options, info, serialized,
                            c_pre.read_text() if c_pre else None)
         key = _digest_parts(parts)
         entry = _cache.entry_dir(entries, key)
@@ -383,6 +391,7 @@ def build(
                     _cache.discard(entry)
 
             if tmp is None:
+                _cache.sweep_stale(entries)
                 tmp = _cache.new_tmp_dir(entries, key)
             _compile_into(fn, tmp, key, parts, options, info, c_pre)
             if force:

@@ -20,6 +20,7 @@ import hashlib
 import json
 import os
 import shutil
+import time
 import uuid
 from pathlib import Path
 
@@ -121,6 +122,24 @@ def new_tmp_dir(root_entries: Path, key: str) -> Path:
     d = root_entries / f".tmp-{key[:_KEY_DIR_LEN]}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
     d.mkdir()
     return d
+
+
+def sweep_stale(root_entries: Path, max_age_s: float = 24 * 3600.0) -> None:
+    """Delete ``.tmp-*`` / ``.trash-*`` directories older than ``max_age_s`` seconds.
+
+    They are left behind only by processes killed mid-build; a day is far longer than any
+    compile, so a live build is never swept.
+    """
+    if not root_entries.is_dir():
+        return
+    now = time.time()
+    for p in root_entries.iterdir():
+        if p.name.startswith((".tmp-", ".trash-")):
+            try:
+                if now - p.stat().st_mtime > max_age_s:
+                    shutil.rmtree(p, ignore_errors=True)
+            except OSError:
+                pass
 
 
 def discard(path: Path) -> None:

@@ -169,6 +169,26 @@ def have_compiler(options: CompileOptions | None = None) -> bool:
     return _can_build_shared(info.argv)
 
 
+def wheel_headers(c_source: str) -> tuple[list[str], list[str]]:
+    """Non-standard headers that ``c_source`` includes.
+
+    Returns
+    -------
+    known : list of str
+        Headers that map to a library of the CasADi wheel (see ``_WHEEL_LIBS``).
+    unknown : list of str
+        Other non-standard headers.
+    """
+    known: list[str] = []
+    unknown: list[str] = []
+    for header in _INCLUDE_RE.findall(c_source):
+        if header in _STD_HEADERS:
+            continue
+        is_known = any(header.startswith(prefix) for prefix, _, _ in _WHEEL_LIBS)
+        (known if is_known else unknown).append(header)
+    return known, unknown
+
+
 def link_flags_for(c_source: str, options: CompileOptions) -> tuple[list[str], list[str]]:
     """Flags needed to compile and link ``c_source`` against libraries of the CasADi wheel.
 
@@ -188,7 +208,8 @@ def link_flags_for(c_source: str, options: CompileOptions) -> tuple[list[str], l
     """
     if not options.link_casadi_libs:
         return [], []
-    headers = [h for h in _INCLUDE_RE.findall(c_source) if h not in _STD_HEADERS]
+    known, unknown = wheel_headers(c_source)
+    headers = known + unknown
     if not headers:
         return [], []
     libdir = casadi_lib_dir()
