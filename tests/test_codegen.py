@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 import codegen
-from codegen import toolchain
+from codegen import builder, toolchain
 
 # ---------------------------------------------------------------------------------------------
 # fixtures
@@ -365,6 +365,30 @@ def test_corrupt_manifest_is_rebuilt(cc, compiler_calls, tmp_path, tmp_cache):
     assert json.loads((again.path / "manifest.json").read_text())["key"] == again.key
 
 
+def test_unserialisable_function_is_keyed_by_its_c(cc, compiler_calls, monkeypatch):
+    # No plugin at hand fails fn.serialize(); simulate one to exercise the C-source fallback.
+    monkeypatch.setattr(builder, "_try_serialize", lambda fn: None)
+    fn = rosenbrock_grad()
+    first = codegen.build(fn)
+    parts = json.loads((first.path / "manifest.json").read_text())["key_parts"]
+    assert parts["function"].startswith("c-source:")
+    second = codegen.build(fn)
+    assert second.reused and len(compiler_calls) == 1
+    assert codegen.cache_key(fn) == first.key
+    assert float(second.function([1, 1])[1]) == 0.0
+
+
+def test_stale_build_dirs_are_swept(cc, tmp_cache):
+    d = tmp_cache / "codegen"
+    d.mkdir(parents=True)
+    old, fresh = d / ".tmp-dead-1-abc", d / ".tmp-live-2-def"
+    old.mkdir()
+    fresh.mkdir()
+    os.utime(old, (0, 0))
+    codegen.build(rosenbrock_grad())
+    assert not old.exists() and fresh.exists()
+
+
 _CHILD = textwrap.dedent(
     """
     import json, pathlib, sys, time
@@ -429,6 +453,21 @@ def test_concurrent_builds_of_one_key(cc, tmp_path, tmp_cache):
     assert len(entries) == 1 and not leftovers(tmp_cache)
     assert codegen.cache.read_valid_manifest(entries[0], outs[0]["key"]) is not None
     assert sorted(p.name for p in entries[0].iterdir()) == ["conc.c", "conc.so", "manifest.json"]
+
+
+def test_link_flags_detected_from_includes():
+    on, off = codegen.CompileOptions(), codegen.CompileOptions(link_casadi_libs=False)
+    plain = "#include <math.h>\n#include <stdio.h>\n"
+    assert toolchain.link_flags_for(plain, on) == ([], [])
+    fat = plain + "#include <fatrop/ocp/OCPCInterface.h>\n"
+    pre, post = toolchain.link_flags_for(fat, on)
+    libdir = codegen.casadi_lib_dir()
+    assert pre == [f"-I{libdir / 'include'}"]
+    assert post == [f"-L{libdir}", f"-Wl,-rpath,{libdir}", "-lfatrop", "-lblasfeo"]
+    assert toolchain.link_flags_for(fat, off) == ([], [])
+    assert toolchain.wheel_headers(fat + "#include <foo/bar.h>\n") == (
+        ["fatrop/ocp/OCPCInterface.h"], ["foo/bar.h"]
+    )
 
 
 # ---------------------------------------------------------------------------------------------
