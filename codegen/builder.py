@@ -400,11 +400,14 @@ def build(
             tmp = None  # moved into place, or deleted by install()
             try:
                 loaded = _load(fn, entry, manifest)
-            except RuntimeError:
+            except RuntimeError as exc:
                 # Only if a concurrent process replaced the entry under us, or the freshly built
                 # library does not load at all; retry once, then report.
                 if attempt == 1:
-                    raise
+                    raise RuntimeError(
+                        f"the library compiled for {fn.name()!r} ({entry}) cannot be loaded "
+                        f"with casadi.external: {exc}"
+                    ) from exc
                 force, c_pre = False, None
                 continue
             return _result(fn, entry, manifest, loaded, reused=False)
