@@ -38,7 +38,8 @@ Findings (CasADi 3.8.2, gcc 12.2, 2-core x86-64, checked while writing this pack
 - Build the NLP in MX calling an SX stage Function per interval. On a 20-interval, 6-state
   RK4 (4 sub-steps) problem with sqpmethod + qrqp: MX + SX stage gives 0.96 MB of C, 7.1 s
   at -O2 and a 1.8 ms solve; the same problem written entirely in SX gives 5.5 MB of C, 56 s
-  at -O2 and a 2.5 ms solve.
+  at -O2 and a 2.5 ms solve. (Single runs on a shared 2-core machine, so the timings are
+  noisy; ``benchmarks/codegen_flags.py --forms mx,sx`` reproduces them.)
 - -O2 is the default: -O3 had the same solve time (1.9 ms) and compiles slower, and
   -march=native gave no speedup; -O1 compiles in about 60 % of the time for a solve about 15 %
   slower.
