@@ -33,16 +33,23 @@ derivatives. With ``derivatives="paper"`` the angular rate of the platform frame
 those derivatives (the rotation R2(psi) is frozen), which reproduces the approximation (24)
 exactly for the first step and extends it consistently to the later ones.
 
-Lyapunov weights. The paper's V_f = 1/2 |w|^2 (70) adds m^2, (m/s)^2, N^2 and (N/s)^2, which fixes
-the cross-couplings of (74) at ``rho1 = 1 s^-2``, ``rho2 = 1/m11`` and ``rho3 = 1 s^-2`` in SI
-units. Cancelling ``rho1 = 1 s^-2`` forces a position stiffness of at least ``m11 * 1 s^-2``
-= 659 kN/m, so 9 cm of error already asks for the jets' whole 60 kN. We therefore keep the
-design with the *weighted* ``V_f = 1/2 sum (w_i / s_i)^2``, the scales ``s_i`` given per chain as
-``scales_xy = (L, V, F, P)`` [m, m/s, N, N/s] and ``scales_psi`` [rad, rad/s, N m, N m/s]. Then
-``rho1 = (V/L)^2``, ``rho2 = (F/V)^2 / m11``, ``rho3 = (P/F)^2`` (:meth:`BacksteppingConfig.couplings`);
-all scales 1 is the paper's (70) exactly. In the scaled errors ``w_i / s_i`` the matrix A of (74)
-is ``-diag(gains) + skew`` (coupling rates ``kappa = (V/L, F/(m11 V), P/F)``), hence Hurwitz for
-every positive gain and every heading.
+Lyapunov weights (a deviation, see below). The paper's V_f = 1/2 |w|^2 (70) adds m^2, (m/s)^2,
+N^2 and (N/s)^2, which fixes the cross-couplings of (74) at ``rho1 = 1 s^-2``, ``rho2 = 1/m11`` and
+``rho3 = 1 s^-2`` in SI units. Cancelling ``rho1 = 1 s^-2`` forces a position stiffness of at least
+``m11 * 1 s^-2`` = 659 kN/m, so 9 cm of error already asks for the jets' whole 60 kN; measured,
+the jets then sit on J_max 99.6-100 % of every task and E is 28 times that of the shipped tuning.
+We therefore keep the design with the *weighted* ``V_f = 1/2 sum (w_i / s_i)^2``, the scales
+``s_i`` given per chain as ``scales_xy = (L, V, F, P)`` [m, m/s, N, N/s] and ``scales_psi``
+[rad, rad/s, N m, N m/s]. Then ``rho1 = (V/L)^2``, ``rho2 = (F/V)^2 / m11``, ``rho3 = (P/F)^2``
+(:meth:`BacksteppingConfig.couplings`); all scales 1 is the paper's (70) exactly
+(``--set scales_xy=1,1,1,1 --set scales_psi=1,1,1,1``). In the scaled errors ``w_i / s_i`` the
+matrix A of (74) is ``-diag(gains) + skew`` (coupling rates ``(V/L, F/(m11 V), P/F)``), hence
+Hurwitz for every positive gain and every heading, with every real part <= -min(gain) (71).
+
+Reference (Sec. V, :mod:`ocp.reference`): Task A the quintic from the problem's start to its
+target, Task B the constant target (the paper's "psi_R = 5 deg" is read as the start heading).
+The law needs the reference's derivatives up to the fourth (``p_des_dot``); the quintic's jerk
+jumps at its ends, so u_F (and z_p, z_pz) jump there once.
 """
 
 from __future__ import annotations
@@ -61,7 +68,7 @@ from model.validation import check_choice, check_positive, check_vector
 
 from .allocation import make_allocator
 from .interface import ControlProblem, Measurement, check_dt, config_from_settings
-from .reference import make_reference
+from .reference import DEFAULT_DURATION, make_reference
 
 #: Reference jet columns the law uses: pose and derivatives 1..4 (p_des_dot needs the fourth).
 REF_COLUMNS = 5
@@ -122,31 +129,58 @@ class BacksteppingConfig:
 
     Notes
     -----
-    Tuning (Task A and B; the reasoning, measured with ``vereniki run --controller bs``):
+    Tuning, the same for Task A and B (:data:`TASK_DEFAULTS` holds no override). Measured with
+    ``vereniki run --task {A,B} --controller bs [--current 0.5] [--no-parasitic]`` and
+    ``--set aggressiveness=S``; the requirement: end inside the 5 m circle at 0 +- 10 deg with
+    the jets off their 20 kN bound, calm and against a constant 0.5 m/s current.
 
-    * see :data:`TASK_DEFAULTS` and the report in the module's README section.
+    * Structure: in each chain every gain and every coupling rate equals one rate omega
+      (``k + k1 = c_u = c_F = c_p = V/L = F/(m11 V) = P/F = omega``), so that A of (74) is
+      ``-omega I + skew`` per chain: eigenvalues ``-omega (1 +- 1.618 i)`` and
+      ``-omega (1 +- 0.618 i)`` (damping 0.53 and 0.85); ``k = k1`` (the paper's split of (26)).
+    * x/y: omega = 0.1 1/s. The static stiffness is then about 3.7 kN/m: a 0.5 m/s current
+      (8.9 kN of drag) holds the platform 2.4 m off the target in Task B and 1.7 m per axis in
+      Task A, inside the circle with margin. The instantaneous gains of u_F grow like omega^4
+      times tau3 (the model (12) with 50 s asks ``u_F ~ tau_c + 50 tau_c_dot + 50 tau_c_ddot``):
+      at omega = 0.15 the jets, slewing from 0 deg at the start, chase their own rotations for
+      40 s when the parasitic reduction is off.
+    * Yaw: omega_psi = 0.055 1/s (0.55 omega). The jets' yaw authority, ~1.4 MN m for
+      m33 = 3.2e8 kg m^2 (4.4e-3 rad/s^2), is far below their 0.09 m/s^2 in translation, and the
+      first yaw command grows like omega_psi^4: Task B's 5 deg start asks for 0.06 MN m at 0.055,
+      0.69 MN m (half the jets' torque) at 0.1 and 3.5 MN m (jets on their bound) at 0.15. At
+      0.055 the heading never competes with the station keeping; it ends within 1 deg.
+    * tau1 = tau2 = tau3 = 50 s as in the paper. Robust range measured over aggressiveness
+      0.5-1.75 (Task A calm, A and B with 0.5 m/s, parasitic on and off): every run is off the
+      thrust bound for 0.5-1.25; at 1.5 Task A calm without the parasitic reduction is on it 5 %
+      of the time (79 % at 1.75); below 0.75 the current pushes the platform out of the circle
+      (9.6 m at 0.5: no integral action in BS). With tau = 10 s the whole range 0.5-1.5 stays off
+      the bound with the same E, G: the knob for a more aggressive BS.
+    * Reference duration 150 s (:data:`ocp.reference.DEFAULT_DURATION`): the quintic asks for
+      at most 46 % of the jets' 60 kN against a 1 kn current.
+    * ``model_input="saturated"``: with the paper's unit scales, ``"raw"`` winds the model up
+      beyond the jets and the platform is lost (Task A calm ends 51 m away).
     """
 
-    k: float = 0.075
-    k1: float = 0.075
-    c_u: float = 0.15
-    c_v: float = 0.15
-    c_psi: float = 0.08
-    c_r: float = 0.08
-    c_Fx: float = 0.15
-    c_Fy: float = 0.15
-    c_Mz: float = 0.08
-    c_px: float = 0.15
-    c_py: float = 0.15
-    c_pz: float = 0.08
+    k: float = 0.05
+    k1: float = 0.05
+    c_u: float = 0.1
+    c_v: float = 0.1
+    c_psi: float = 0.055
+    c_r: float = 0.055
+    c_Fx: float = 0.1
+    c_Fy: float = 0.1
+    c_Mz: float = 0.055
+    c_px: float = 0.1
+    c_py: float = 0.1
+    c_pz: float = 0.055
     tau1: float = 50.0
     tau2: float = 50.0
     tau3: float = 50.0
-    scales_xy: tuple = (1.0, 0.15, 15e3, 2.25e3)
-    scales_psi: tuple = (1.0, 0.08, 2.0e6, 1.6e5)
+    scales_xy: tuple = (1.0, 0.1, 6.6e3, 660.0)
+    scales_psi: tuple = (1.0, 0.055, 9.6e5, 5.28e4)
     derivatives: str = "ad"
     reference: str = "auto"
-    reference_duration: float = 150.0
+    reference_duration: float = DEFAULT_DURATION
     model_input: str = "saturated"
     dt: float = 0.1
     parasitic: bool = True

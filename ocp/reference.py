@@ -30,6 +30,13 @@ from model.validation import check_choice, check_finite, check_positive, check_v
 #: Number of columns of a reference jet: pose and derivatives 1..5.
 JET_COLUMNS = 6
 
+#: Default quintic duration [s]. Task A moves L = 28.3 m: the quintic peaks at 1.875 L / T =
+#: 0.35 m/s. Against the paper's strongest current (1 kn = 0.514 m/s, flowing against the motion)
+#: it asks by itself for at most 27.6 kN (:func:`quintic_peak_demand`), 46 % of the 60 kN the
+#: three jets give together, which leaves the other half for the feedback, the heading and the
+#: jets' rotations; 100 s would ask for 41 kN (69 %), 80 s for 53 kN (89 %).
+DEFAULT_DURATION = 150.0
+
 
 def _quintic_shape(s: float) -> np.ndarray:
     """``sigma(s) = 10 s^3 - 15 s^4 + 6 s^5`` and its derivatives 1..5 in ``s`` (s in [0, 1])."""
@@ -86,9 +93,10 @@ class QuinticReference:
         T = self.duration
         s = (float(t) - self.t0) / T
         out = np.zeros((3, JET_COLUMNS))
-        if s <= 0.0:
+        # on the closed interval the polynomial (so that at t0 the jerk of the motion is seen)
+        if s < 0.0:
             out[:, 0] = self.eta_start
-        elif s >= 1.0:
+        elif s > 1.0:
             out[:, 0] = self.eta_start + self.delta
         else:
             sig = _quintic_shape(s) / T ** np.arange(JET_COLUMNS)
@@ -135,7 +143,7 @@ def body_velocity(jet: np.ndarray) -> np.ndarray:
     return np.array([c * xd + s * yd, -s * xd + c * yd, psid])
 
 
-def make_reference(problem, kind: str = "auto", duration: float = 150.0, t0: float = 0.0):
+def make_reference(problem, kind: str = "auto", duration: float = DEFAULT_DURATION, t0: float = 0.0):
     """The reference for a :class:`ocp.interface.ControlProblem`.
 
     Parameters
@@ -157,3 +165,25 @@ def make_reference(problem, kind: str = "auto", duration: float = 150.0, t0: flo
     if kind == "constant":
         return ConstantReference(problem.eta_target)
     return QuinticReference(problem.eta_start, problem.eta_target, duration, t0)
+
+
+def quintic_peak_demand(platform, reference: QuinticReference, current_speed: float = 0.0,
+                        samples: int = 601) -> float:
+    """Peak force [N] the quintic asks of the jets by itself, against a uniform current.
+
+    ``max_t |m11 a_R(t) - q(v_R(t) - v_c)|`` with ``q`` the model's Morison drag (eq. 3,
+    :attr:`model.Platform.q`) at the platform's speed relative to a current of ``current_speed``
+    [m/s] flowing against the motion (from the target towards the start), heading and yaw
+    terms left out. Used to justify the default duration (:data:`DEFAULT_DURATION`).
+    """
+    d = reference.delta[0:2]
+    dist = float(np.hypot(*d))
+    v_c = -current_speed * d / dist if dist > 0 else np.zeros(2)
+    m11 = float(platform.M[0, 0])
+    peak = 0.0
+    for t in reference.t0 + np.linspace(0.0, reference.duration, samples):
+        jet = reference.jet(t)
+        rel = jet[0:2, 1] - v_c
+        q = np.asarray(platform.q(np.r_[rel, 0.0])).reshape(3)[0:2]   # heading 0: {B} = {I}
+        peak = max(peak, float(np.hypot(*(m11 * jet[0:2, 2] - q))))
+    return peak
