@@ -14,6 +14,7 @@ from collections.abc import Callable
 # name -> ("module:factory", one-line description)
 _BUILTIN: dict[str, tuple[str, str]] = {
     "mbpid": ("ocp.mbpid:make_mbpid", "model-based PID of eq. (77) with pseudo-inverse allocation"),
+    "lmpc": ("ocp.laguerre_mpc:make_lmpc", "Laguerre MPC of Sec. IV-B (eqs. 75-100) with pinv allocation"),
 }
 _REGISTERED: dict[str, tuple[Callable, str]] = {}
 
