@@ -22,12 +22,12 @@ Sign of ``alpha`` (DESIGN.md)
 We keep the paper's formulas literally: the cost (84) weights the prediction by
 ``exp(-2 alpha tau)`` and the design model is ``A_alpha = A - alpha I`` (89). Then
 
-* ``alpha > 0`` (what the text of Sec. IV-B-4/7 asks for) *discounts* the future: the
-  eigenvalues of ``A_alpha`` move to ``-alpha`` (well-conditioned prediction for long horizons),
-  but the gain is optimal for ``A_alpha``, and the real closed loop is
-  ``eig(A - B K) = eig(A_alpha - B K) + alpha``: it is *less* damped than the design, and for
-  ``alpha`` above a bound it is unstable (eventually with ``alpha`` at about the closed-loop
-  bandwidth);
+* ``alpha > 0`` (what the text of Sec. IV-B-4/7 asks for: "positive enough so that all
+  eigenvalues have negative real parts" -- the eigenvalues of ``A_alpha``, all ``-alpha``, not
+  those of the closed loop) *discounts* the future: a well-conditioned prediction for long
+  horizons, but the gain is optimal for ``A_alpha``, and the real closed loop is
+  ``eig(A - B K) = eig(A_alpha - B K) + alpha``: less damped than the design, and unstable
+  above a bound (0.143 1/s for the Task A tuning, about twice its bandwidth);
 * ``alpha < 0`` (the number the paper quotes, ``a = -0.00001``) weights the future *more*:
   with a long horizon every closed-loop eigenvalue has ``Re < alpha`` (a prescribed degree of
   stability ``|alpha|``), faster convergence -- "a higher a would increase the convergence rate
@@ -133,7 +133,8 @@ class LaguerreMPCConfig:
         Number of Laguerre functions ``N_j`` per channel, >= 1.
     alpha : float
         Exponential data weighting of (84), ``A_alpha = A - alpha I`` [1/s] (sign: module
-        docstring). Must differ from every ``p_j`` (eq. (93) is singular there).
+        docstring). Where ``alpha = p_j`` the Sylvester equation (93) is singular and
+        ``phi(tau)`` comes from the block exponential instead (K_mpc never needs (93)).
     dt : float
         Control period [s]; ``f_fb`` is integrated by explicit Euler over it.
     parasitic : bool
@@ -152,50 +153,56 @@ class LaguerreMPCConfig:
     Notes
     -----
     **Tuning (Sec. IV-B-7).** With eq. (77) every axis is a triple integrator from
-    ``f_fb_dot`` to the pose error; Q, W and the Laguerre set place its closed loop.
+    ``f_fb_dot`` to the pose error (eq. 80); ``Q``, ``W`` and the Laguerre set place its closed
+    loop. Per axis ``Q = diag(q_v, q_a, q_e)`` and ``w``; the three axes share the numbers.
 
-    * *Bandwidth from the jets' capacity.* The three jets give 60 kN in any direction, i.e.
-      0.091 m/s^2 on the 658 730 kg (with added mass) platform, and Task A starts 28 m away,
-      diagonally (both axes at once) and 20 deg off in heading. A closed loop with position poles
-      near ``omega = 0.03 rad/s`` asks for a peak ``|f_fb|`` of about 0.015 m/s^2 per axis
-      (14 kN diagonally) and peak speeds of about 0.4 m/s (drag compensation ``q`` of eq. (77):
-      ~6 kN): inside the 20 kN per jet with room for the heading, the current and the jet lags.
-      ``Q = diag(q_v, q_a, q_e)`` per axis with ``q_e = 1 m^-2``, ``q_v = 400 (m/s)^-2`` (speed
-      penalty: the approach is damped, no overshoot of the circle), ``q_a = 0`` (the
-      acceleration is not penalised for its own sake; ``W`` does that indirectly), and
-      ``w = 1e9 (m/s^3)^-2`` on the derivative of ``f_fb`` ("very small W -> inputs above the
-      limits", Sec. V-A): this gives dominant poles about ``-0.03 rad/s``, see the table below.
-    * *Heading*: ``m33 = 3.17e8 kg m^2`` and the jets' yaw capacity of ~1.5e6 N m; the heading
-      loop is made a little faster than the translation (poles ~ -0.04 rad/s,
-      ``q_psi = 1 rad^-2``, ``q_r = 400 (rad/s)^-2``, ``w_psi = 2e8``) so that the platform turns
-      to 0 deg while it travels, without starving the translation of thrust.
-    * ``N_j = 3`` ("two or three Laguerre functions are adequate"), ``p_j = 0.1 1/s``, a few
-      times the closed-loop bandwidth, "not given high values to avoid zero input at the very
-      beginning of the horizon". With these the gain is within a few per cent of the
-      infinite-horizon LQR gain of the same (Q, W) (see tests).
-    * ``T_p = 200 s``: "sufficiently large to capture the evolution of the state vector", about
-      one settling time of the slowest closed-loop mode (the Laguerre functions with
-      ``p = 0.1`` have decayed to ``e^{-20}`` of their initial value well before).
-    * ``alpha = -1e-5 1/s``, the paper's value: no conditioning problem at this horizon, and
-      a negative ``alpha`` can only add stability margin. Positive ``alpha`` up to about
-      the value in the table keeps the loop stable but slows and under-damps it.
+    * *Q and W from the jets' capacity.* The jets give 60 kN in any direction, 0.091 m/s^2 on
+      the 658 730 kg platform (with added mass); Task A starts 28 m away (both axes at once) and
+      20 deg off. "Very high Q -> thrust above the limits; very small W -> inputs above the
+      limits; very high W -> cannot overcome the disturbances" (Sec. V-A): we fix
+      ``q_e = 1 m^-2`` and lowered ``w`` (raising the bandwidth) until a 0.5 m/s head current,
+      the worst case of the paper's current, brought the peak *commanded* thrust to 17.5 kN;
+      1.25x this bandwidth reaches 18.9 kN, 1.5x commands 33 kN (on the bound 5 % of the time).
+      ``w = 3e6 (m/s^3)^-2``. ``q_v = 300 (m/s)^-2`` damps the approach (no overshoot of the
+      circle; linear model from 20 m: peak 0.023 m/s^2 and 0.39 m/s per axis); ``q_a = 0``:
+      acceleration is not penalised for itself, ``w`` does that. The heading uses the same
+      numbers in rad: 20 deg then asks for only ~0.1 MN m, a tenth of the jets' yaw capacity,
+      so the turn never starves the translation.
+    * ``N_j = 3`` ("two or three Laguerre functions are adequate"): with ``N = 1`` the slowest
+      closed-loop pole is at -0.005 1/s, with ``N = 2`` at -0.018, with 3 at -0.055; 4 adds
+      oscillation (-0.083 +- 0.064j) and computation for nothing.
+    * ``p_j = 0.06 1/s``, at the closed-loop bandwidth (|eig| 0.055-0.078): "not given high
+      values to avoid zero input at the very beginning of the horizon" -- ``p = 0.1`` gives
+      a less damped loop (-0.10 +- 0.07j) and a gain 40 % off the LQR gain of the same (Q, W);
+      ``p = 0.06`` is 5 % off it, ``p = 0.03`` 37 % and sluggish.
+    * ``T_p = 250 s``, "sufficiently large to capture the evolution of the state vector":
+      14 time constants of the slowest mode (18 s); K changes by < 8 % for T_p in 50-1000 s,
+      while cond(Omega) grows from 9e1 to 6e6 (2e4 at 250 s).
+    * ``alpha = -1e-5 1/s``, the paper's value: no weighting in effect (see the module
+      docstring for the sign). Stability over alpha, ``max Re eig(A - B K_mpc)`` [1/s]
+      (:func:`stability_table`, :func:`critical_alpha`; ``benchmarks/lmpc_report.py``):
 
-    Task B (station keeping under disturbances, :data:`TUNINGS`): the same structure with the
-    position weight 10x (``q_e = 10``), i.e. poles ~1.4x faster, so that the step of a 0.5 m/s
-    current (~9 kN, 0.0135 m/s^2) displaces the platform by well under the 5 m radius; the
-    horizon is shortened accordingly.
+      ===========  =========  =========  =========  =========  =========  =========  ========
+      alpha [1/s]    -0.05      -0.01      -1e-5       0.02       0.05       0.10      0.20
+      ===========  =========  =========  =========  =========  =========  =========  ========
+      Task A        -0.1096    -0.0662    -0.0553    -0.0387    -0.0245    -0.0060    +0.0018
+      Task B        -0.1704    -0.1211    -0.1106    -0.0923    -0.0712    -0.0490    -0.0121
+      ===========  =========  =========  =========  =========  =========  =========  ========
 
-    ``aggressiveness`` of the registry factory (:meth:`scaled`) scales the closed-loop bandwidth
-    exactly: see :meth:`scaled`.
+      Stable for every ``alpha`` below 0.143 1/s (Task A) and 0.286 1/s (Task B); unstable
+      above. ``alpha < 0`` only adds damping and speed (Re eig < alpha for a long horizon).
 
-    Stability over alpha (``max Re eig(A - B K_mpc)`` [1/s], from :func:`stability_table`) —
-    filled in below in the module's ``STABILITY_NOTE``.
+    Task B (:data:`TUNINGS`, station keeping): Task A's closed loop time-scaled 2x
+    (:meth:`scaled`: ``q_v = 4800, q_e = 64, p = 0.12, T_p = 125 s``, alpha kept at -1e-5): the
+    errors are small, so the bandwidth is limited by the jets' lags, not their capacity; the
+    step of a 0.5 m/s current (~9 kN) then displaces the platform by 0.23 m (0.75 m at 1x) with
+    7 kN peak commands. The evaluation's same-d_max tuning scales it with ``aggressiveness``.
     """
 
-    Q: tuple = (400.0, 400.0, 400.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0)
-    W: tuple = (1e9, 1e9, 2e8)
-    T_p: float = 200.0
-    p: tuple = (0.1, 0.1, 0.1)
+    Q: tuple = (300.0, 300.0, 300.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0)
+    W: tuple = (3e6, 3e6, 3e6)
+    T_p: float = 250.0
+    p: tuple = (0.06, 0.06, 0.06)
     N: tuple = (3, 3, 3)
     alpha: float = -1e-5
     dt: float = 0.1
@@ -223,11 +230,7 @@ class LaguerreMPCConfig:
         N = tuple(check_int(f"N[{j}]", v, 1, 30) for j, v in enumerate(N))
         object.__setattr__(self, "p", p)
         object.__setattr__(self, "N", N)
-        a = check_finite("alpha", self.alpha)
-        for j, pj in enumerate(p):
-            if abs(a - pj) <= 1e-6 * pj:
-                raise ValueError(f"alpha={a:g} 1/s equals p[{j}]={pj:g}: eq. (93) is singular "
-                                 f"there; choose alpha != p_j")
+        check_finite("alpha", self.alpha)
         check_dt(self.dt)
         check_choice("allocation", self.allocation, ("pinv",))
         check_choice("derivatives", self.derivatives, ("measurement", "difference"))
@@ -420,9 +423,37 @@ def stability_table(config: LaguerreMPCConfig, alphas) -> list[dict]:
     return rows
 
 
+def critical_alpha(config: LaguerreMPCConfig, alpha_max: float = 2.0, tol: float = 1e-5) -> float:
+    """Smallest ``alpha > config.alpha`` at which ``A - B K_mpc`` loses asymptotic stability.
+
+    Scans a geometric grid up to ``alpha_max`` [1/s], then bisects to ``tol``. Returns ``inf``
+    if the loop stays stable on the whole grid.
+    """
+    def max_real(a):
+        return LaguerreMPCDesign(dataclasses.replace(config, alpha=float(a))) \
+            .closed_loop_eigenvalues()[0].real
+
+    lo = float(config.alpha)
+    if max_real(lo) >= 0.0:
+        raise ValueError(f"the closed loop is not stable at alpha={lo:g}; nothing to bound")
+    for hi in np.geomspace(max(abs(lo), 1e-3), alpha_max, 40):
+        if hi <= lo:
+            continue
+        if max_real(hi) >= 0.0:
+            break
+        lo = hi
+    else:
+        return float("inf")
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if max_real(mid) < 0.0 else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
 TUNINGS: dict[str, LaguerreMPCConfig] = {
     "A": LaguerreMPCConfig(),
-    "B": LaguerreMPCConfig(Q=(400.0, 400.0, 400.0, 0.0, 0.0, 0.0, 10.0, 10.0, 1.0), T_p=150.0),
+    # Task A's closed loop time-scaled 2x (see LaguerreMPCConfig, Notes), the paper's alpha kept
+    "B": dataclasses.replace(LaguerreMPCConfig().scaled(2.0), alpha=-1e-5),
 }
 
 

@@ -107,6 +107,8 @@ def _print_metrics(result) -> None:
         ("max angle rate [rad/s]", f"{m['max_angle_rate_rad_s']:.3f}"),
         ("time on angle-rate bound [%]",
          " / ".join(f"{100 * v:.1f}" for v in m["angle_rate_on_bound_fraction"])),
+        ("time thrust command >= J_max [%]",
+         " / ".join(f"{100 * v:.1f}" for v in m["thrust_command_on_bound_fraction"])),
         ("controller time median/max [ms]",
          f"{m['solve_time_median_ms']:.3f} / {m['solve_time_max_ms']:.3f}"),
         ("wall time [s]", f"{m['wall_time_s']:.2f}"),
