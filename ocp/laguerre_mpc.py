@@ -27,7 +27,7 @@ We keep the paper's formulas literally: the cost (84) weights the prediction by
   those of the closed loop) *discounts* the future: a well-conditioned prediction for long
   horizons, but the gain is optimal for ``A_alpha``, and the real closed loop is
   ``eig(A - B K) = eig(A_alpha - B K) + alpha``: less damped than the design, and unstable
-  above a bound (0.143 1/s for the Task A tuning, about twice its bandwidth);
+  above a bound (0.030 1/s for the Task A tuning, about its closed-loop bandwidth);
 * ``alpha < 0`` (the number the paper quotes, ``a = -0.00001``) weights the future *more*:
   with a long horizon every closed-loop eigenvalue has ``Re < alpha`` (a prescribed degree of
   stability ``|alpha|``), faster convergence -- "a higher a would increase the convergence rate
@@ -154,55 +154,63 @@ class LaguerreMPCConfig:
     -----
     **Tuning (Sec. IV-B-7).** With eq. (77) every axis is a triple integrator from
     ``f_fb_dot`` to the pose error (eq. 80); ``Q``, ``W`` and the Laguerre set place its closed
-    loop. Per axis ``Q = diag(q_v, q_a, q_e)`` and ``w``; the three axes share the numbers.
+    loop. Per axis ``Q = diag(q_v, q_a, q_e)`` and ``w``; the three axes share the numbers (the
+    heading in rad: 20 deg then asks for ~0.1 MN m, a tenth of the jets' yaw capacity, so the
+    turn never starves the translation).
 
-    * *Q and W from the jets' capacity.* The jets give 60 kN in any direction, 0.091 m/s^2 on
-      the 658 730 kg platform (with added mass); Task A starts 28 m away (both axes at once) and
-      20 deg off. "Very high Q -> thrust above the limits; very small W -> inputs above the
-      limits; very high W -> cannot overcome the disturbances" (Sec. V-A): we fix
-      ``q_e = 1 m^-2`` and lowered ``w`` (raising the bandwidth) until a 0.5 m/s head current,
-      the worst case of the paper's current, brought the peak *commanded* thrust to 17.5 kN;
-      1.25x this bandwidth reaches 18.9 kN, 1.5x commands 33 kN (on the bound 5 % of the time).
-      ``w = 3e6 (m/s^3)^-2``. ``q_v = 300 (m/s)^-2`` damps the approach (no overshoot of the
-      circle; linear model from 20 m: peak 0.023 m/s^2 and 0.39 m/s per axis); ``q_a = 0``:
-      acceleration is not penalised for itself, ``w`` does that. The heading uses the same
-      numbers in rad: 20 deg then asks for only ~0.1 MN m, a tenth of the jets' yaw capacity,
-      so the turn never starves the translation.
+    * *What limits the bandwidth.* Two things the design model (80) leaves out: the jets'
+      thrust lag (tau_J = 2 s) and the lag of the measured velocity and acceleration, which a
+      real sensor gets by differencing low-passed GPS (e.g. 4th-order Butterworth at 0.1 Hz:
+      4.2 s group delay). The acceleration feedback ``K_a`` closes a loop around both; its
+      crossover is about ``K_a`` [rad/s]. :meth:`LaguerreMPCDesign.lagged_loop_eigenvalues`
+      gives the linear loop with those lags: we require a damping ratio >= 0.3 there and >= 0.65
+      in the design model, and then maximise the position gain. That gives ``K_a ~ 0.12 1/s``.
+      A first tuning at 1.6x this bandwidth (``w = 3e6``, ``q_v = 300``, ``p = 0.06``) was
+      better with exact measurements (Task A G = 1178 vs 1333) but has damping 0.02 with the
+      filtered GPS (in simulation with such a sensor, Task A then commanded 28 kN and Task B at
+      2x oscillated with the thrust on its bound 80 % of the time).
+    * *Q and W.* ``q_e = 1 m^-2`` fixes the scale; ``w = 1e8 (m/s^3)^-2`` ("very small W ->
+      inputs above the limits; very high W -> cannot overcome the disturbances", Sec. V-A);
+      ``q_v = 100 (m/s)^-2`` damps the approach (linear model from 20 m: 0.09 m overshoot, peak
+      0.015 m/s^2 and 0.35 m/s per axis); ``q_a = 0`` (``w`` already penalises the change of
+      acceleration). On the plant, Task A against a 0.5 m/s head current commands at most
+      13.7 kN (15.2 kN with the filtered-GPS stand-in of ``benchmarks/lmpc_report.py``): room
+      below 20 kN for waves and wind.
     * ``N_j = 3`` ("two or three Laguerre functions are adequate"): with ``N = 1`` the slowest
-      closed-loop pole is at -0.005 1/s, with ``N = 2`` at -0.018, with 3 at -0.055; 4 adds
-      oscillation (-0.083 +- 0.064j) and computation for nothing.
-    * ``p_j = 0.06 1/s``, at the closed-loop bandwidth (|eig| 0.055-0.078): "not given high
-      values to avoid zero input at the very beginning of the horizon" -- ``p = 0.1`` gives
-      a less damped loop (-0.10 +- 0.07j) and a gain 40 % off the LQR gain of the same (Q, W);
-      ``p = 0.06`` is 5 % off it, ``p = 0.03`` 37 % and sluggish.
+      pole is at -0.005 1/s, with ``N = 2`` at -0.024, with 3 at -0.039 +- 0.040j; 4 is slower
+      again (-0.023 +- 0.044j).
+    * ``p_j = 0.045 1/s`` (Task A), near the closed-loop bandwidth: "not given high values to
+      avoid zero input at the very beginning of the horizon" -- ``p = 0.1`` gives a poorly
+      damped loop (-0.013 +- 0.048j; damping 0.22 with the lags), ``p = 0.03`` a slower one.
+      Task B uses ``p = 0.06``: 20 % more position gain (K_p 1.69e-4 vs 1.40e-4) for a little
+      less damping (0.55 nominal, 0.36 with the lags), since station keeping needs far less
+      thrust than Task A's 28 m approach.
     * ``T_p = 250 s``, "sufficiently large to capture the evolution of the state vector":
-      14 time constants of the slowest mode (18 s); K changes by < 8 % for T_p in 50-1000 s,
-      while cond(Omega) grows from 9e1 to 6e6 (2e4 at 250 s).
-    * ``alpha = -1e-5 1/s``, the paper's value: no weighting in effect (see the module
-      docstring for the sign). Stability over alpha, ``max Re eig(A - B K_mpc)`` [1/s]
-      (:func:`stability_table`, :func:`critical_alpha`; ``benchmarks/lmpc_report.py``):
+      8-10 time constants of the slowest mode (26 s Task A, 30 s Task B). K moves by 10-35 % for T_p in
+      50-1000 s (a finite horizon with three functions is not the LQR: 29 % from the LQR gain
+      of the same (Q, W)); cond(Omega) grows from 3 to 2e6 (7e3 at 250 s).
+    * ``alpha = -1e-5 1/s``, the paper's value: no weighting in effect (module docstring for
+      the sign). Stability over alpha, ``max Re eig(A - B K_mpc)`` [1/s]
+      (:func:`stability_table`, :func:`critical_alpha`, ``benchmarks/lmpc_report.py``):
 
       ===========  =========  =========  =========  =========  =========  =========  ========
-      alpha [1/s]    -0.05      -0.01      -1e-5       0.02       0.05       0.10      0.20
+      alpha [1/s]    -0.05      -0.01      -1e-5       0.01       0.02       0.03      0.10
       ===========  =========  =========  =========  =========  =========  =========  ========
-      Task A        -0.1096    -0.0662    -0.0553    -0.0387    -0.0245    -0.0060    +0.0018
-      Task B        -0.1704    -0.1211    -0.1106    -0.0923    -0.0712    -0.0490    -0.0121
+      Task A        -0.0944    -0.0535    -0.0387    -0.0211    -0.0074    +0.0001    +0.0044
+      Task B        -0.1095    -0.0566    -0.0335    -0.0143    -0.0039    +0.0009    +0.0045
       ===========  =========  =========  =========  =========  =========  =========  ========
 
-      Stable for every ``alpha`` below 0.143 1/s (Task A) and 0.286 1/s (Task B); unstable
-      above. ``alpha < 0`` only adds damping and speed (Re eig < alpha for a long horizon).
+      Stable for every ``alpha`` below 0.0298 1/s (Task A) and 0.0276 1/s (Task B), unstable
+      above (checked to 0.3). ``alpha < 0`` only adds damping and speed.
 
-    Task B (:data:`TUNINGS`, station keeping): Task A's closed loop time-scaled 2x
-    (:meth:`scaled`: ``q_v = 4800, q_e = 64, p = 0.12, T_p = 125 s``, alpha kept at -1e-5): the
-    errors are small, so the bandwidth is limited by the jets' lags, not their capacity; the
-    step of a 0.5 m/s current (~9 kN) then displaces the platform by 0.23 m (0.75 m at 1x) with
-    7 kN peak commands. The evaluation's same-d_max tuning scales it with ``aggressiveness``.
+    ``aggressiveness`` (:meth:`scaled`) time-scales the design-model loop exactly; note that
+    with the lagged measurements above the damping falls to ~0.19 at 1.2x and ~0 at 1.5x.
     """
 
-    Q: tuple = (300.0, 300.0, 300.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0)
-    W: tuple = (3e6, 3e6, 3e6)
+    Q: tuple = (100.0, 100.0, 100.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0)
+    W: tuple = (1e8, 1e8, 1e8)
     T_p: float = 250.0
-    p: tuple = (0.06, 0.06, 0.06)
+    p: tuple = (0.045, 0.045, 0.045)
     N: tuple = (3, 3, 3)
     alpha: float = -1e-5
     dt: float = 0.1
@@ -345,6 +353,54 @@ class LaguerreMPCDesign:
         """Every closed-loop eigenvalue strictly in the left half plane."""
         return bool(np.max(self.closed_loop_eigenvalues().real) < 0.0)
 
+    def lagged_loop_eigenvalues(self, jet_lag_s: float = 2.0, filter_order: int = 4,
+                                cutoff_hz: float = 0.1) -> np.ndarray:
+        """Eigenvalues of the linear loop with the lags the design model (80) leaves out.
+
+        Per axis: the jets' thrust lag ``a = f_fb / (1 + jet_lag_s s)`` (eq. (1), tau_J) between
+        ``f_fb`` and the acceleration, and a Butterworth low-pass of ``filter_order`` at
+        ``cutoff_hz`` on the measured pose, the measured velocity and acceleration being its
+        first and second derivatives (finite differences of filtered GPS, as a realistic sensor
+        gives them; ``filter_order = 0``: exact measurements). Linear, continuous; ignores the
+        jets' angle slew, the limits and the sampling. An analysis aid for the robustness of a
+        tuning: the group delay of a 4th-order 0.1 Hz filter is 4.2 s.
+        """
+        import scipy.signal as sig
+
+        tau = check_positive("jet_lag_s", jet_lag_s, " s")
+        order = check_int("filter_order", filter_order, 0, 8)
+        if order in (1, 2):
+            raise ValueError(f"filter_order={order} is not allowed; use 0 (no filter) or 3..8 "
+                             f"(the acceleration is the filter output's second derivative)")
+        nf = order
+        if order:
+            b, a = sig.butter(order, 2.0 * np.pi * check_positive("cutoff_hz", cutoff_hz, " Hz"),
+                              analog=True)
+            Af, Bf, Cf, _ = sig.tf2ss(b, a)
+        n = 12 + 3 * nf                 # [a_true, v, p, f_fb] x 3 axes, then the filters
+        M = np.zeros((n, n))
+        I3 = np.eye(3)
+        ia, iv, ip, i_f = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12)
+        M[ia, ia] = -I3 / tau
+        M[ia, i_f] = I3 / tau
+        M[iv, ia] = I3
+        M[ip, iv] = I3
+        Kv, Ka, Kp = self.K[:, 0:3], self.K[:, 3:6], self.K[:, 6:9]
+        if order:
+            for k in range(3):
+                ik = slice(12 + k * nf, 12 + (k + 1) * nf)
+                M[ik, ik] = Af
+                M[ik, 6 + k] = Bf[:, 0]
+                rows = {"p": Cf[0], "v": (Cf @ Af)[0], "a": (Cf @ Af @ Af)[0]}
+                for Kx, key in ((Kv, "v"), (Ka, "a"), (Kp, "p")):
+                    M[i_f, ik] -= np.outer(Kx[:, k], rows[key])
+        else:
+            M[i_f, iv] = -Kv
+            M[i_f, ia] = -Ka
+            M[i_f, ip] = -Kp
+        lam = np.linalg.eigvals(M)
+        return lam[np.argsort(-lam.real)]
+
     def lqr_gain(self) -> np.ndarray:
         """Infinite-horizon LQR gain of the same ``(Q, W)`` on ``(A_alpha, B)``: ``W^-1 B^T P``.
 
@@ -452,8 +508,8 @@ def critical_alpha(config: LaguerreMPCConfig, alpha_max: float = 2.0, tol: float
 
 TUNINGS: dict[str, LaguerreMPCConfig] = {
     "A": LaguerreMPCConfig(),
-    # Task A's closed loop time-scaled 2x (see LaguerreMPCConfig, Notes), the paper's alpha kept
-    "B": dataclasses.replace(LaguerreMPCConfig().scaled(2.0), alpha=-1e-5),
+    # stiffer on position: Task B is limited by the measurement lag only, not by thrust (Notes)
+    "B": LaguerreMPCConfig(p=(0.06, 0.06, 0.06)),
 }
 
 

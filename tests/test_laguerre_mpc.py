@@ -96,7 +96,8 @@ def test_sylvester_is_refused_where_it_is_singular_and_the_design_falls_back():
     A, B = augmented_model()
     with pytest.raises(ValueError, match="singular"):
         phi_sylvester(A - 0.1 * np.eye(9), B, BASIS, 3.0)      # alpha = p_2
-    d = LaguerreMPCDesign(LaguerreMPCConfig(alpha=0.06))          # alpha = p_j of the tuning
+    cfg = TUNINGS["A"]
+    d = LaguerreMPCDesign(dataclasses.replace(cfg, alpha=cfg.p[0]))  # alpha = p_j of the tuning
     ref = phi_block_exponential(d.A_alpha, d.B, d.basis, 3.0)
     assert np.allclose(d.phi(3.0), ref, rtol=0, atol=1e-12 * np.abs(ref).max())
 
@@ -135,13 +136,13 @@ def test_augmented_model_is_controllable_and_position_weight_gives_detectability
 def test_gain_approaches_the_continuous_lqr_gain():
     """alpha = 0, long horizon, many Laguerre functions: K_mpc -> W^-1 B^T P of the CARE.
 
-    Measured (Task A weights): N = 3, T_p = 250 s: 5.0e-2 relative (Frobenius);
-    N = 12, T_p = 1000 s, p = 0.1: ~1e-4.
+    Measured (Task A weights), relative Frobenius difference: the shipped N = 3, p = 0.045,
+    T_p = 250 s: 0.29; N = 12, p = 0.05, T_p = 1000 s: 9.4e-4; N = 14, T_p = 2000 s: 3.0e-4.
     """
     base = dataclasses.replace(TUNINGS["A"], alpha=0.0)
     coarse = LaguerreMPCDesign(base)
-    fine = LaguerreMPCDesign(dataclasses.replace(base, T_p=1000.0, N=(12, 12, 12),
-                                                 p=(0.1, 0.1, 0.1)))
+    fine = LaguerreMPCDesign(dataclasses.replace(base, T_p=2000.0, N=(14, 14, 14),
+                                                 p=(0.05, 0.05, 0.05)))
     A, B = augmented_model()
     P = sla.solve_continuous_are(A, B, base.Q_matrix, base.W_matrix)
     K_lqr = np.linalg.solve(base.W_matrix, B.T @ P)
@@ -188,6 +189,26 @@ def test_which_alpha_keeps_the_closed_loop_stable(task):
     # negative alpha (growing weight) adds stability margin, positive alpha removes it
     m = [r["max_real"] for r in rows]
     assert m[0] < m[1] < m[2] < m[4] < m[5]
+
+
+@pytest.mark.parametrize("task", ["A", "B"])
+def test_shipped_tunings_tolerate_the_jet_lag_and_a_filtered_gps(task):
+    d = LaguerreMPCDesign(TUNINGS[task])
+    # consistency: with a negligible jet lag and no filter the loop is the design's (80)
+    lam = d.lagged_loop_eigenvalues(jet_lag_s=1e-4, filter_order=0)
+    slow = lam[np.abs(lam) < 1.0]
+    assert slow.size == 9
+    dist = np.abs(slow[:, None] - d.closed_loop_eigenvalues()[None, :]).min(axis=1)
+    assert dist.max() < 1e-3
+    # 2 s thrust lag and a 4th-order 0.1 Hz Butterworth (4.2 s group delay) on the pose
+    lam = d.lagged_loop_eigenvalues(jet_lag_s=2.0, filter_order=4, cutoff_hz=0.1)
+    zeta = -lam.real / np.abs(lam)
+    assert zeta.min() > 0.3
+    # the same lags destabilise the loop at twice the bandwidth: the analysis discriminates
+    fast = LaguerreMPCDesign(TUNINGS[task].scaled(2.0)).lagged_loop_eigenvalues()
+    assert fast.real.max() > 0.0
+    with pytest.raises(ValueError, match="filter_order"):
+        d.lagged_loop_eigenvalues(filter_order=2)
 
 
 def test_aggressiveness_time_scales_the_closed_loop_exactly():
