@@ -163,8 +163,9 @@ class LaguerreMPCConfig:
       real sensor gets by differencing low-passed GPS (e.g. 4th-order Butterworth at 0.1 Hz:
       4.2 s group delay). The acceleration feedback ``K_a`` closes a loop around both; its
       crossover is about ``K_a`` [rad/s]. :meth:`LaguerreMPCDesign.lagged_loop_eigenvalues`
-      gives the linear loop with those lags: we require a damping ratio >= 0.3 there and >= 0.65
-      in the design model, and then maximise the position gain. That gives ``K_a ~ 0.12 1/s``.
+      gives the linear loop with those lags: for Task A we required a damping ratio >= 0.3 there
+      and >= 0.65 in the design model, and then maximised the position gain (a grid over
+      q_v, w, p). That gives ``K_a ~ 0.12 1/s``.
       A first tuning at 1.6x this bandwidth (``w = 3e6``, ``q_v = 300``, ``p = 0.06``) was
       better with exact measurements (Task A G = 1178 vs 1333) but has damping 0.02 with the
       filtered GPS (in simulation with such a sensor, Task A then commanded 28 kN and Task B at
@@ -186,9 +187,9 @@ class LaguerreMPCConfig:
       less damping (0.55 nominal, 0.36 with the lags), since station keeping needs far less
       thrust than Task A's 28 m approach.
     * ``T_p = 250 s``, "sufficiently large to capture the evolution of the state vector":
-      8-10 time constants of the slowest mode (26 s Task A, 30 s Task B). K moves by 10-35 % for T_p in
-      50-1000 s (a finite horizon with three functions is not the LQR: 29 % from the LQR gain
-      of the same (Q, W)); cond(Omega) grows from 3 to 2e6 (7e3 at 250 s).
+      8-10 time constants of the slowest mode (26 s Task A, 30 s Task B). Task A's K moves by
+      10-35 % for T_p in 50-1000 s (a finite horizon with three functions is not the LQR: 29 %
+      from the LQR gain of the same (Q, W)); cond(Omega) grows from 3 to 2e6 (7e3 at 250 s).
     * ``alpha = -1e-5 1/s``, the paper's value: no weighting in effect (module docstring for
       the sign). Stability over alpha, ``max Re eig(A - B K_mpc)`` [1/s]
       (:func:`stability_table`, :func:`critical_alpha`, ``benchmarks/lmpc_report.py``):
