@@ -175,6 +175,8 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
     ST = np.zeros(n + 1)
     status = []
     environment.reset(seed)
+    if hasattr(sensor, "reseed"):                       # a noisy sensor draws from the run's seed
+        sensor.reseed(seed)
     x = plant_platform.initial_state(task.eta_start)
     u_prev = np.concatenate([x[6:9], x[9:12]])          # jets hold what they do at t = 0
     W = environment.sample(plant.substep_times(0.0), x)
