@@ -56,8 +56,7 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--task", default="A", help=f"task: {', '.join(TASKS)} (default A)")
     p.add_argument("--mass-factor", type=_float, default=1.0,
                    help="plant mass and inertia times F; the controllers keep the nominal model")
-    p.add_argument("--current", type=_float, default=None, metavar="SPEED",
-                   help="constant current [m/s] against the task (0 to 0.514)")
+    _add_sea_options(p)
     p.add_argument("--t-final", type=_float, default=None, metavar="SECONDS",
                    help="simulated duration (default the task's 600 s)")
     p.add_argument("--power-curve", default=None, metavar="CSV",
@@ -78,15 +77,125 @@ def build_parser() -> argparse.ArgumentParser:
                      help="override a field of the controller's config (repeatable)")
     run.add_argument("--no-plots", action="store_true", help="skip the figures")
     sub.add_parser("list", help="list tasks and controllers")
+    _add_disturbances_parser(sub)
     return parser
 
 
-def _environment(args, task):
-    from .environment import CalmWater, ConstantCurrent
+# ---- sea and sensors (issue 3) ---------------------------------------------------------------
+# `run` (and every command built on _add_common) simulates the realistic sea of
+# sim.environment.SeaEnvironment and the GPS/compass sensor of sim.sensors by default:
+#   --calm            calm water (no waves, wind or current) ...
+#   --calm --current S  ... or a constant current S [m/s] alone (the behaviour of --current before
+#                     the sea existed);
+#   --current S       otherwise the *mean* current speed of the sea [m/s] (Gauss-Markov around it);
+#   --hs, --tp, --wind  significant wave height [m], peak period [s], mean wind speed [m/s];
+#   --frozen          current and wind held at their means (no gusts, no Gauss-Markov);
+#   --seed N          seed of every random process (sea and sensor noise), default 0;
+#   --sensor          gps (default: noise, Butterworth, differencing) or ideal (true state).
+# Every disturbance pushes against the task (Task.disturbance_direction).
+def _add_sea_options(p: argparse.ArgumentParser, with_sensor: bool = True) -> None:
+    p.add_argument("--seed", type=int, default=0, metavar="N",
+                   help="seed of the sea's and the sensor's random processes (default 0)")
+    p.add_argument("--calm", action="store_true",
+                   help="calm water instead of the realistic sea (with --current: that current only)")
+    p.add_argument("--current", type=_float, default=None, metavar="SPEED",
+                   help="mean current speed of the sea [m/s], 0 to 0.514 (default 0.4); with "
+                        "--calm a constant current")
+    p.add_argument("--hs", type=_float, default=None, metavar="M",
+                   help="significant wave height [m], 0 to 2.5 (default 0.5, Douglas 2)")
+    p.add_argument("--tp", type=_float, default=None, metavar="S",
+                   help="peak wave period [s] (default 3.4)")
+    p.add_argument("--wind", type=_float, default=None, metavar="SPEED",
+                   help="mean wind speed [m/s], 0 to 7.9 (default 6)")
+    p.add_argument("--frozen", action="store_true",
+                   help="hold current and wind at their means (no gusts)")
+    if with_sensor:
+        p.add_argument("--sensor", default="gps",
+                       help="gps (noisy GPS/compass, Butterworth, differencing; default) or ideal")
 
-    if args.current is not None:
-        return ConstantCurrent(args.current, task.disturbance_direction)
-    return CalmWater()
+
+def _sea_config(args):
+    from .environment import SeaConfig
+
+    settings = {k: v for k, v in (("current_speed", args.current), ("hs", args.hs),
+                                  ("tp", args.tp), ("wind_speed", args.wind)) if v is not None}
+    if args.frozen:
+        settings["frozen"] = True
+    return SeaConfig(**settings)
+
+
+def _environment(args, task):
+    from .environment import CalmWater, ConstantCurrent, SeaEnvironment
+
+    if args.calm:
+        given = [o for o, v in (("--hs", args.hs), ("--tp", args.tp), ("--wind", args.wind),
+                                ("--frozen", args.frozen or None)) if v is not None]
+        if given:
+            raise UsageError(f"{given[0]} does not go with --calm (calm water has no waves or wind)")
+        if args.current is not None:
+            return ConstantCurrent(args.current, task.disturbance_direction)
+        return CalmWater()
+    return SeaEnvironment(_sea_config(args), task=task)
+
+
+def _sensor(args):
+    from model import Platform
+
+    from .sensors import make_sensor
+
+    return make_sensor(args.sensor, Platform(), seed=args.seed)
+
+
+def _conditions(args, env, sensor) -> str:
+    d = env.describe()
+    if d["kind"] == "sea":
+        c = d["config"]
+        sea = (f"sea (current {c['current_speed']:g} m/s, Hs {c['hs']:g} m, Tp {c['tp']:g} s, "
+               f"wind {c['wind_speed']:g} m/s{', frozen' if c['frozen'] else ''})")
+    elif d["kind"] == "current":
+        sea = f"constant current {d['speed_m_s']:g} m/s"
+    else:
+        sea = "calm water"
+    return f"{sea}, sensor {sensor.name}, seed {args.seed}"
+
+
+def _add_disturbances_parser(sub) -> None:
+    p = sub.add_parser("disturbances",
+                       help="plot a sample of the sea's forces on the platform at rest (Fig. 3)")
+    p.add_argument("--task", default="A", help=f"task: {', '.join(TASKS)} (default A)")
+    _add_sea_options(p, with_sensor=False)
+    p.add_argument("--duration", type=_float, default=600.0, metavar="SECONDS",
+                   help="length of the sample (default 600 s)")
+    p.add_argument("--out", default=None, metavar="DIR", help="output directory (default results)")
+
+
+def cmd_disturbances(args) -> int:
+    import json
+
+    from model.validation import check_range
+
+    from .disturbances import force_sizes, format_sizes, plot_disturbances, rest_forces
+    from .tasks import get_task
+
+    task = get_task(args.task)
+    if args.calm:
+        raise UsageError("--calm leaves no disturbances to plot; drop it")
+    check_range("duration", args.duration, 0.0, 86400.0, " s", low_open=True)
+    series = rest_forces(task, _sea_config(args), seed=args.seed, duration=args.duration)
+    sizes = force_sizes(series)
+    print(f"  sea forces on the platform at rest, task {task.name}, seed {args.seed}, "
+          f"{args.duration:g} s (in {{B}} at the start pose):")
+    print("\n".join("  " + line for line in format_sizes(sizes).splitlines()))
+    out = Path(args.out or "results")
+    out.mkdir(parents=True, exist_ok=True)
+    stem = f"disturbances_task{task.name}_seed{args.seed}"
+    plot_disturbances(series, out / f"{stem}.png")
+    summary = {"task": task.name, "seed": args.seed, "duration_s": args.duration,
+               "sizes": sizes, "environment": series["environment"].describe()}
+    (out / f"{stem}.json").write_text(json.dumps(summary, indent=2, default=str))
+    print(f"  written {out}/{stem}.png and .json")
+    return 0
+# ---- end of sea and sensors block -------------------------------------------------------------
 
 
 def _print_metrics(result) -> None:
@@ -129,9 +238,11 @@ def cmd_run(args) -> int:
     settings = dict(args.set)
     if args.no_parasitic:
         settings["parasitic"] = False
+    env, sensor = _environment(args, task), _sensor(args)
+    print(f"  conditions: {_conditions(args, env, sensor)}")
     result = simulate(task, args.controller, controller_settings=settings,
-                      mass_factor=args.mass_factor, environment=_environment(args, task),
-                      t_final=args.t_final,
+                      mass_factor=args.mass_factor, environment=env, sensor=sensor,
+                      t_final=args.t_final, seed=args.seed,
                       power_curve=PowerCurve(args.power_curve) if args.power_curve else None)
     _print_metrics(result)
     out = Path(args.out or "results")
@@ -152,7 +263,7 @@ def cmd_list(args) -> int:
     return 0
 
 
-COMMANDS = {"run": cmd_run, "list": cmd_list}
+COMMANDS = {"run": cmd_run, "list": cmd_list, "disturbances": cmd_disturbances}
 
 
 def main(argv=None) -> int:
