@@ -51,19 +51,26 @@ class MBPIDConfig:
     the PID places the closed-loop poles of ``s^3 + k_d s^2 + k_p s + k_i``. We place a triple
     pole at ``-omega`` (``k_d = 3 omega``, ``k_p = 3 omega^2``, ``k_i = omega^3``):
 
-    * x, y: ``omega = 0.025 rad/s``. The platform (658 730 kg with added mass) then asks for
-      about 0.0375 m/s^2, 25 kN per axis, at Task A's 20 m start error: inside the 60 kN
-      the three jets give, so the jets are not sat on their bound for long. A faster
-      ``omega = 0.04`` saturated the jets for most of the approach and overshot the circle.
+    * x, y: ``omega = 0.035 rad/s``, set by disturbance rejection in the realistic sea of
+      :class:`sim.environment.SeaEnvironment`. Its mean push is up to ~11 kN (a current near
+      0.5 m/s, 6-8 m/s of wind), ``d = 0.017 m/s^2`` on the platform's 658 730 kg; for a step
+      ``d`` the triple pole's error is ``d t^2 exp(-omega t) / 2``, peaking at ``t = 2/omega``
+      at ``2 exp(-2) d / omega^2``: 7.2 m at the earlier ``omega = 0.025`` (Task B left the
+      5 m circle for 2 of 5 seeds, d_max up to 6.6 m), 3.7 m at 0.035 (d_max 2.4-3.6 m over
+      5 seeds with the GPS/compass sensor). The price: at Task A's 20 m start error the
+      controller asks for 3 omega^2 * 20 m * M = 48 kN per axis: up to 26-31 kN commanded per
+      jet, though the parasitic-thrust factor and the jets' lags keep the actual thrust off the
+      20 kN bound but for a few seconds. The approach enters the circle once and stays (time to
+      target 46 s calm, 86 s against a constant 0.5 m/s current, 70-90 s against the sea).
     * psi: ``omega = 0.04 rad/s``, 5.8e5 N m at the 20 deg start error, about 40 % of the jets'
       yaw capacity, so that yaw does not starve the translation.
-    * The integrator removes the steady push of a 0.5 m/s current (about 9 kN); it runs only
+    * The integrator removes the steady push of the sea (about 9-11 kN); it runs only
       within 10 m / 15 deg of the target so that the approach does not wind it up.
     """
 
-    kp: tuple = (1.875e-3, 1.875e-3, 4.8e-3)
-    kd: tuple = (0.075, 0.075, 0.12)
-    ki: tuple = (1.5625e-5, 1.5625e-5, 6.4e-5)
+    kp: tuple = (3.675e-3, 3.675e-3, 4.8e-3)
+    kd: tuple = (0.105, 0.105, 0.12)
+    ki: tuple = (4.2875e-5, 4.2875e-5, 6.4e-5)
     integral_zone: tuple = (10.0, 10.0, np.radians(15.0))
     integral_limit: tuple = (2000.0, 2000.0, 50.0)
     dt: float = 0.1
