@@ -189,10 +189,11 @@ class SeaConfig:
     Defaults. *Current*: 0.4 m/s mean, 0.05 m/s standard deviation, 300 s correlation time:
     a strong current near the paper's 0.514 m/s bound that visibly wanders over a task; about
     5.7 kN of drag. *Wind*: 6 m/s mean with NORSOK gusts (standard deviation 0.51 m/s, 0.46 m/s
-    of it in the synthesised band), held <= 7.9 m/s; about 3 kN. *Waves*: ``H_s = 0.5 m`` (the top of Douglas 2) and ``T_p = 3.4 s`` with
-    the JONSWAP ``gamma = 3.3``: the JONSWAP fetch laws (``g H_s/U^2 = 0.0016 (g F/U^2)^0.5``,
-    ``omega_p = 22 (g^2/(U F))^(1/3)``) give ``H_s = 0.50 m`` and ``T_p = 3.40 s`` for the default
-    6 m/s wind over a 27 km fetch, so wind and sea are consistent.
+    of it in the synthesised band), held <= 7.9 m/s; about 3 kN. *Waves*: ``H_s = 0.5 m`` (the
+    top of Douglas 2) and ``T_p = 3.4 s`` with the JONSWAP ``gamma = 3.3``: the JONSWAP fetch
+    laws (``g H_s/U^2 = 0.0016 (g F/U^2)^0.5``, ``omega_p = 22 (g^2/(U F))^(1/3)``) give
+    ``H_s = 0.50 m`` and ``T_p = 3.40 s`` for the default 6 m/s wind over a 27 km fetch, so wind
+    and sea are consistent.
     """
 
     current_speed: float = 0.4
