@@ -45,8 +45,10 @@ def test_run_writes_results_and_prints_metrics(tmp_path):
 
 def test_console_script_is_installed():
     import shutil
+    from pathlib import Path
 
-    exe = shutil.which("vereniki")
+    # the script sits beside the interpreter of the environment it was installed into
+    exe = shutil.which("vereniki", path=str(Path(sys.executable).parent)) or shutil.which("vereniki")
     assert exe is not None, "the console script 'vereniki' is not on PATH"
     r = subprocess.run([exe, "list"], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and "mbpid" in r.stdout
