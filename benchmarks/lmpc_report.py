@@ -16,54 +16,10 @@ import numpy as np
 
 from ocp.laguerre_mpc import TUNINGS, LaguerreMPCDesign, critical_alpha, stability_table
 from sim import TASKS, simulate
-from sim.environment import CalmWater, ConstantCurrent
+from sim.environment import CalmWater, ConstantCurrent, SeaConfig, SeaEnvironment
+from sim.sensors import GPSCompassSensor
 
 ALPHAS = (-0.05, -0.01, -1e-5, 0.0, 0.01, 0.02, 0.03, 0.05, 0.1, 0.3)
-
-
-class FilteredGPSStandIn:
-    """Stand-in for a realistic sensor until one is on main (not part of the package).
-
-    GPS/compass white noise (0.1 m, 0.0035 rad = 0.2 deg), a causal 4th-order Butterworth at 0.1 Hz per
-    channel, velocity and acceleration by differencing the filtered pose.
-    """
-
-    def __init__(self, pos_std=0.1, head_std=0.0035, order=4, cutoff_hz=0.1, dt=0.1, seed=0):
-        self.std = np.array([pos_std, pos_std, head_std])
-        self.order, self.cutoff_hz, self.dt, self.seed = order, cutoff_hz, dt, seed
-
-    def reset(self, t0, x0, xdot0):
-        import scipy.signal as sig
-
-        self._rng = np.random.default_rng(self.seed)
-        self._sos = sig.butter(self.order, self.cutoff_hz, fs=1.0 / self.dt, output="sos")
-        x0 = np.asarray(x0, float)[0:3]
-        self._zi = [sig.sosfilt_zi(self._sos) * x0[k] for k in range(3)]
-        self._sosfilt = sig.sosfilt
-        self._t, self._prev, self._v, self._a = None, x0.copy(), np.zeros(3), np.zeros(3)
-
-    def measure(self, t, x, xdot):
-        from ocp.interface import Measurement
-
-        x = np.asarray(x, float)
-        if self._t is not None and t <= self._t:          # the same instant again
-            return self._last
-        raw = x[0:3] + self.std * self._rng.standard_normal(3)
-        f = np.empty(3)
-        for k in range(3):
-            y, self._zi[k] = self._sosfilt(self._sos, [raw[k]], zi=self._zi[k])
-            f[k] = y[0]
-        if self._t is not None:
-            h = t - self._t
-            v = (f - self._prev) / h
-            self._a, self._v = (v - self._v) / h, v
-        self._t, self._prev = t, f
-        self._last = Measurement(t=t, eta=f, nu=x[3:6], eta_dot=self._v, eta_ddot=self._a,
-                                 J=x[6:9], phi=x[9:12])
-        return self._last
-
-    def describe(self):
-        return {"kind": "filtered-gps-stand-in", "cutoff_hz": self.cutoff_hz, "order": self.order}
 
 
 def lqr_rows() -> list[dict]:
@@ -81,25 +37,34 @@ def lqr_rows() -> list[dict]:
     return rows
 
 
-def run_rows(sensors) -> list[dict]:
+CASES = (("calm", "ideal"), ("current 0.5", "ideal"), ("calm", "gps"), ("current 0.5", "gps"),
+         ("sea", "gps"), ("sea, current 0.5", "gps"))
+
+
+def run_rows(seeds=(0,)) -> list[dict]:
     rows = []
-    for sensor_name in sensors:
+    for env_name, sensor_name in CASES:
         for task in ("A", "B"):
-            for speed in (0.0, 0.5):
-                rows.append(_run(task, speed, sensor_name))
+            for seed in (seeds if env_name.startswith("sea") else (0,)):
+                rows.append(_run(task, env_name, sensor_name, seed))
     return rows
 
 
-def _run(task, speed, sensor_name) -> dict:
-    env = ConstantCurrent(speed, TASKS[task].disturbance_direction) if speed else CalmWater()
-    sensor = FilteredGPSStandIn() if sensor_name == "filtered-gps" else None
-    res = simulate(task, "lmpc", environment=env, sensor=sensor)
+def _run(task, env_name, sensor_name, seed) -> dict:
+    from model import Platform
+
+    d = TASKS[task].disturbance_direction
+    env = {"calm": CalmWater(), "current 0.5": ConstantCurrent(0.5, d), "sea": SeaEnvironment(
+        SeaConfig(), task=task), "sea, current 0.5": SeaEnvironment(SeaConfig(current_speed=0.5),
+                                                                   task=task)}[env_name]
+    sensor = GPSCompassSensor(Platform(), seed=seed) if sensor_name == "gps" else None
+    res = simulate(task, "lmpc", environment=env, sensor=sensor, seed=seed)
     m = res.metrics
     busy = res.u[:, 0:3] > 1e3                                # jets commanded above 1 kN
     rate_on = np.abs(res.xdot[:, 9:12]) >= res.config["params"]["phi_rate_max"] * (1 - 1e-6)
     return {
-        "sensor": sensor_name, "task": task, "current_m_s": speed, "E_MJ": m["E_J"] / 1e6,
-        "G": m["G"], "PI": m["PI"], "d_max_m": m["d_max_m"],
+        "env": env_name, "sensor": sensor_name, "seed": seed, "task": task,
+        "E_MJ": m["E_J"] / 1e6, "G": m["G"], "PI": m["PI"], "d_max_m": m["d_max_m"],
         "time_to_target_s": m["time_to_target_s"], "in_target_at_end": m["in_target_at_end"],
         "final_heading_deg": m["final_heading_deg"], "max_thrust_kN": m["max_thrust_N"] / 1e3,
         "max_cmd_thrust_kN": m["max_commanded_thrust_N"] / 1e3,
@@ -112,9 +77,10 @@ def _run(task, speed, sensor_name) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(Path(__file__).parent / "results"))
+    ap.add_argument("--seeds", type=int, default=3, help="seeds of the realistic-sea runs")
     args = ap.parse_args()
     out = {"lqr": lqr_rows(), "stability": {}, "critical_alpha": {}, "lagged_loop": {},
-           "runs": run_rows(("ideal", "filtered-gps"))}
+           "runs": run_rows(tuple(range(args.seeds)))}
     print("K_mpc vs continuous LQR (Task A weights, alpha = 0):")
     for r in out["lqr"]:
         print(f"  T_p={r['T_p']:6.0f} s  N={r['N']:2d}  p={r['p']:.3f}  |K-K_lqr|/|K_lqr| = "
@@ -137,7 +103,7 @@ def main() -> None:
               f"{lam.real.max():+.4f}, min damping = {out['lagged_loop'][task]['min_damping']:.2f}")
     print("closed loop (600 s; G with psi in rad; % of samples per jet A/B/C):")
     for r in out["runs"]:
-        print(f"  {r['sensor']:<12} {r['task']} current {r['current_m_s']:.1f}: "
+        print(f"  {r['env']:<16} {r['sensor']:<5} seed {r['seed']} task {r['task']}: "
               f"E={r['E_MJ']:.2f} MJ G={r['G']:.1f} "
               f"PI={r['PI']:.4g} d_max={r['d_max_m']:.2f} m t_target={r['time_to_target_s']} "
               f"in={r['in_target_at_end']} psi_end={r['final_heading_deg']:.2f} deg "

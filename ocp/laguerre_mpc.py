@@ -169,14 +169,15 @@ class LaguerreMPCConfig:
       A first tuning at 1.6x this bandwidth (``w = 3e6``, ``q_v = 300``, ``p = 0.06``) was
       better with exact measurements (Task A G = 1178 vs 1333) but has damping 0.02 with the
       filtered GPS (in simulation with such a sensor, Task A then commanded 28 kN and Task B at
-      2x oscillated with the thrust on its bound 80 % of the time).
+      2x oscillated with the thrust on its bound 80 % of the time; the shipped tuning at
+      ``aggressiveness = 1.5`` commands 49 kN in the realistic sea).
     * *Q and W.* ``q_e = 1 m^-2`` fixes the scale; ``w = 1e8 (m/s^3)^-2`` ("very small W ->
       inputs above the limits; very high W -> cannot overcome the disturbances", Sec. V-A);
       ``q_v = 100 (m/s)^-2`` damps the approach (linear model from 20 m: 0.09 m overshoot, peak
       0.015 m/s^2 and 0.35 m/s per axis); ``q_a = 0`` (``w`` already penalises the change of
       acceleration). On the plant, Task A against a 0.5 m/s head current commands at most
-      13.7 kN (15.2 kN with the filtered-GPS stand-in of ``benchmarks/lmpc_report.py``): room
-      below 20 kN for waves and wind.
+      13.7 kN (15.4 kN with the GPS/compass sensor of :mod:`sim.sensors`; 17.0 kN in the
+      realistic sea with a 0.5 m/s mean current, seed 0): below the 20 kN bound throughout.
     * ``N_j = 3`` ("two or three Laguerre functions are adequate"): with ``N = 1`` the slowest
       pole is at -0.005 1/s, with ``N = 2`` at -0.024, with 3 at -0.039 +- 0.040j; 4 is slower
       again (-0.023 +- 0.044j).

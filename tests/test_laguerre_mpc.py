@@ -319,6 +319,17 @@ def test_task_b_holds_station_against_a_current_with_differenced_derivatives():
     assert res.config["controller_config"]["derivatives"] == "difference"
 
 
+def test_task_b_in_the_realistic_sea_with_gps_stays_in_the_circle_below_the_thrust_bound():
+    from sim.environment import SeaConfig, SeaEnvironment
+    from sim.sensors import GPSCompassSensor
+
+    res = simulate("B", "lmpc", environment=SeaEnvironment(SeaConfig(), task="B"),
+                   sensor=GPSCompassSensor(Platform(), seed=0), t_final=300.0, seed=0)
+    assert _in_target(res) and res.metrics["d_max_m"] < 5.0
+    # tuned for the sensor's lag: no limit cycle that would drive the jets onto their bound
+    assert max(res.metrics["thrust_command_on_bound_fraction"]) == 0.0
+
+
 def test_info_reports_thrust_commands_above_the_limit_like_the_metric():
     ctrl = _Recorder(LaguerreMPC(Platform(), TASKS["A"].problem(), TUNINGS["A"].scaled(2.5)))
     res = simulate("A", ctrl, t_final=60.0)
