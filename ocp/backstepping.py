@@ -155,6 +155,12 @@ class BacksteppingConfig:
       of the time (79 % at 1.75); below 0.75 the current pushes the platform out of the circle
       (9.6 m at 0.5: no integral action in BS). With tau = 10 s the whole range 0.5-1.5 stays off
       the bound with the same E, G: the knob for a more aggressive BS.
+    * In the realistic sea with the GPS/compass sensor (the CLI's default; seed 0, also seeds 1,
+      2 and plant mass x1.5, x1.9) the shipped tuning stays off the bound, ends in the circle
+      (2.4 m off in Task A, 2.5 m in Task B, d_max 3.5 m); it tolerates aggressiveness 0.75-1.1
+      there, at 1.25 the jets chatter on 20 kN for 54-91 % of the time (the filter's ~4 s lag on
+      top of the model's lead). With tau = 10 s the sea runs are clean up to aggressiveness 2
+      (Task B d_max 3.2 m at 1, 2.3 m at 1.25, 1.2 m at 2).
     * Reference duration 150 s (:data:`ocp.reference.DEFAULT_DURATION`): the quintic asks for
       at most 46 % of the jets' 60 kN against a 1 kn current.
     * ``model_input="saturated"``: with the paper's unit scales, ``"raw"`` winds the model up

@@ -251,6 +251,18 @@ def test_task_b_holds_the_target_against_a_current(platform):
     assert abs(m["final_heading_deg"]) < 10.0
 
 
+def test_task_a_in_the_realistic_sea_with_gps_reaches_the_target_off_the_thrust_bound(platform):
+    from sim.environment import SeaConfig, SeaEnvironment
+    from sim.sensors import GPSCompassSensor
+
+    res = simulate("A", "bs", environment=SeaEnvironment(SeaConfig(), task="A"),
+                   sensor=GPSCompassSensor(platform, seed=0), t_final=300.0, seed=0)
+    m = res.metrics
+    assert m["in_target_at_end"] and abs(m["final_heading_deg"]) < 10.0
+    assert max(m["thrust_command_on_bound_fraction"]) == 0.0
+    assert m["max_angle_rate_rad_s"] <= platform.params.phi_rate_max * (1 + 1e-9)
+
+
 def test_cli_runs_bs_for_both_tasks(tmp_path, capsys):
     from sim.cli import main
 
