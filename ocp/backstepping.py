@@ -481,7 +481,6 @@ class Backstepping:
         self.dt = config.dt
         self.law = BacksteppingLaw(platform, config)
         self._law = self.law.law
-        self.reference = make_reference(problem, config.reference, config.reference_duration)
         self.allocator = make_allocator(config.allocation, platform, parasitic=config.parasitic)
         self.wrench_model = WrenchModel(config.tau1, config.tau2, config.tau3)
         self._B = platform.B
@@ -491,7 +490,10 @@ class Backstepping:
         self.reset(0.0, None)
 
     def reset(self, t0: float, measurement: Measurement | None) -> None:
-        # the jets idle at J_min when a task starts: the model's wrench starts at rest
+        # the reference starts with the task; the jets idle at J_min when a task starts, so
+        # the model's wrench starts at rest
+        self.reference = make_reference(self.problem, self.config.reference,
+                                        self.config.reference_duration, t0=t0)
         self.tau_c = np.zeros(3)
         self.p = np.zeros(3)
         self._u_model = np.zeros(3)

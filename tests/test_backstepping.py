@@ -371,3 +371,19 @@ def test_default_quintic_duration_leaves_half_the_jets_for_feedback(platform):
     assert quintic_peak_demand(platform, ref, 0.514) <= 0.5 * cap
     faster = QuinticReference(problem.eta_start, problem.eta_target, 0.67 * DEFAULT_DURATION)
     assert quintic_peak_demand(platform, faster, 0.514) > 0.5 * cap
+
+
+def test_reset_restarts_the_reference_and_clears_the_wrench_model(platform):
+    from sim.sensors import IdealSensor
+
+    ctrl = make_controller("bs", platform, TASKS["A"].problem())
+    x0 = platform.initial_state(TASKS["A"].eta_start)
+    sensor = IdealSensor(platform)
+    m = sensor.measure(0.0, x0, np.zeros(12))
+    for k in range(20):
+        ctrl.step(0.1 * k, m)
+    assert np.any(ctrl.tau_c != 0.0)
+    ctrl.reset(50.0, m)
+    assert np.all(ctrl.tau_c == 0.0) and np.all(ctrl.p == 0.0)
+    assert np.allclose(ctrl.reference.jet(50.0)[:, 0], TASKS["A"].eta_start)
+    assert np.any(ctrl.reference.jet(50.0)[:, 3] != 0.0)       # the quintic starts at t0 = 50 s
