@@ -282,6 +282,12 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("vereniki: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # `vereniki ... | head`: the reader left; silence the flush at exit, no traceback
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
 
 
 if __name__ == "__main__":
