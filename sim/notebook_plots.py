@@ -1,0 +1,240 @@
+"""Figures of the notebooks (``notebooks/``), from the results of :mod:`sim.analysis`.
+
+Figures are built on :class:`matplotlib.figure.Figure` directly, not through ``pyplot``: they
+do not depend on the backend (the tests run with ``MPLBACKEND=Agg``), are never shown twice, and
+are freed when dropped. :func:`show` renders one to a PNG image that a notebook displays.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from model import JETS
+
+from .analysis import Comparison, Sweep, jet_demand, label, sweep_stats
+from .tasks import get_task
+
+#: One colour per controller, the same in every figure.
+COLORS = {"lmpc": "tab:blue", "nmpc": "tab:red", "mbpid": "tab:green", "bs": "tab:purple",
+          "lmpc+qp": "tab:cyan", "lmpc-constrained": "tab:olive"}
+BOUND_STYLE = {"color": "k", "ls": "--", "lw": 1.0}
+
+
+def color(name: str) -> str:
+    """The colour of a controller (or variant) in every figure."""
+    return COLORS.get(name, "tab:gray")
+
+
+def show(fig: Figure, dpi: int = 90):
+    """Render ``fig`` to a PNG :class:`IPython.display.Image` (what a notebook cell returns)."""
+    from IPython.display import Image
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    return Image(data=buf.getvalue(), format="png")
+
+
+def png_bytes(fig: Figure, dpi: int = 90) -> bytes:
+    """``fig`` as PNG bytes (for saving or tests)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    return buf.getvalue()
+
+
+def plot_paths(comp: Comparison) -> Figure:
+    """Plane paths of every run of ``comp`` with the target circle, and the heading vs time with
+    the heading tolerance."""
+    task = get_task(comp.task)
+    fig = Figure(figsize=(12, 4.8))
+    ax, axh = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1, 1.5]})
+    tgt = np.asarray(task.eta_target)
+    c = np.linspace(0, 2 * np.pi, 200)
+    ax.plot(tgt[0] + task.target_radius * np.cos(c), tgt[1] + task.target_radius * np.sin(c),
+            **BOUND_STYLE, label=f"{task.target_radius:g} m target circle")
+    for name, r in comp.results.items():
+        ax.plot(r.x[:, 0], r.x[:, 1], color=color(name), lw=1.3, label=label(name))
+        ax.plot(r.x[-1, 0], r.x[-1, 1], "o", color=color(name), ms=5)
+        axh.plot(r.t, np.degrees(r.x[:, 2]), color=color(name), lw=1.2, label=label(name))
+    ax.plot(*task.eta_start[:2], "ks", ms=5, label="start")
+    tol = np.degrees(task.heading_tolerance)
+    axh.axhspan(np.degrees(tgt[2]) - tol, np.degrees(tgt[2]) + tol, color="g", alpha=0.1,
+                label=f"±{tol:g}° tolerance")
+    ax.set(xlabel="x [m]", ylabel="y [m]", title=f"Task {comp.task}: path in the plane")
+    ax.set_aspect("equal", adjustable="datalim")
+    axh.set(xlabel="t [s]", ylabel="heading ψ [deg]", title="heading")
+    for a in (ax, axh):
+        a.grid(True, alpha=0.4)
+        a.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def plot_jet_demand(result, name: str | None = None) -> Figure:
+    """Per jet (columns A, B, C): thrust commanded vs achieved with the thrust bound, angle
+    commanded vs achieved, and angle rate asked for (``wrap(φ_des − φ)/τ_φ``) vs achieved with
+    the rate bounds. Where a command is beyond a bound the axis is shaded."""
+    d = jet_demand(result)
+    name = name or result.config.get("controller", "")
+    fig = Figure(figsize=(13, 8))
+    axes = fig.subplots(3, 3, sharex=True)
+    t = d.t
+    col = color(name)
+    for i, jet in enumerate(JETS):
+        a, b, c = axes[0, i], axes[1, i], axes[2, i]
+        # commands are held over the control period: drawn as steps
+        a.plot(t, d.thrust_command[:, i] / 1e3, color=col, lw=0.9, alpha=0.8, label="commanded",
+               drawstyle="steps-post")
+        a.plot(t, d.thrust_actual[:, i] / 1e3, color="k", lw=1.0, label="achieved")
+        a.axhline(d.J_max / 1e3, **BOUND_STYLE, label=f"{d.J_max / 1e3:g} kN bound")
+        _shade(a, t, d.thrust_command[:, i] > d.J_max * (1 + 1e-6))
+        a.set(title=f"jet {jet}", ylabel="thrust [kN]")
+        a.set_ylim(bottom=0)
+        b.plot(t, np.degrees(d.angle_command[:, i]), color=col, lw=0.9, alpha=0.8,
+               label="commanded", drawstyle="steps-post")
+        b.plot(t, np.degrees(d.angle_actual[:, i]), color="k", lw=1.0, label="achieved")
+        b.set(ylabel="angle [deg]")
+        c.plot(t, d.rate_demand[:, i], color=col, lw=0.9, alpha=0.8, label="asked for")
+        c.plot(t, d.rate_actual[:, i], color="k", lw=1.0, label="achieved")
+        for s in (-1, 1):
+            c.axhline(s * d.phi_rate_max, **BOUND_STYLE)
+        _shade(c, t, np.abs(d.rate_demand[:, i]) > d.phi_rate_max * (1 + 1e-6))
+        lim = max(1.5 * d.phi_rate_max, min(float(np.abs(d.rate_demand[:, i]).max()) * 1.05,
+                                            math.pi / d.tau_phi))
+        c.set(ylabel="angle rate [rad/s]", xlabel="t [s]", ylim=(-lim, lim))
+        for ax in (a, b, c):
+            ax.grid(True, alpha=0.4)
+    axes[0, 0].legend(fontsize=8, loc="upper right")
+    axes[1, 0].legend(fontsize=8, loc="upper right")
+    axes[2, 0].legend(fontsize=8, loc="upper right")
+    fig.suptitle(f"{label(name)}: what the jets were asked for and what they gave "
+                 "(shaded: command beyond a bound)")
+    fig.tight_layout()
+    return fig
+
+
+def _shade(ax, t, mask) -> None:
+    """Shade the time spans where ``mask`` holds."""
+    mask = np.asarray(mask, bool)
+    if not mask.any():
+        return
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
+    for k0, k1 in zip(edges[0::2], edges[1::2], strict=True):
+        t0 = t[k0]
+        t1 = t[min(k1, t.size - 1)]
+        ax.axvspan(t0, max(t1, t0 + 1e-9), color="orange", alpha=0.25, lw=0)
+
+
+def plot_parasitic(comp: Comparison) -> Figure:
+    """Parasitic thrust ``J |sin(φ − φ_des)|`` of every jet vs time for every run of ``comp``,
+    and its running integral (the impulse spent off the commanded direction)."""
+    fig = Figure(figsize=(14, 3.8))
+    axes = fig.subplots(1, 4)
+    for name, r in comp.results.items():
+        d = jet_demand(r)
+        for i, jet in enumerate(JETS):
+            axes[i].plot(d.t, d.parasitic[:, i] / 1e3, color=color(name), lw=0.8,
+                         label=label(name))
+            axes[i].set(title=f"jet {jet}", xlabel="t [s]", ylabel="parasitic thrust [kN]")
+        s = d.parasitic.sum(axis=1)
+        cum = np.concatenate([[0.0], np.cumsum(0.5 * (s[1:] + s[:-1]) * np.diff(d.t))])
+        axes[3].plot(d.t, cum / 1e3, color=color(name), lw=1.2, label=label(name))
+    axes[3].set(title="running integral, all jets", xlabel="t [s]", ylabel="impulse [kN s]")
+    for a in axes:
+        a.grid(True, alpha=0.4)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(f"Task {comp.task}: thrust normal to the commanded direction (Sec. III)")
+    fig.tight_layout()
+    return fig
+
+
+def plot_step_times(times: dict, period_s: float, title: str = "NMPC compute time per step"
+                    ) -> Figure:
+    """Histogram (log time axis) of controller step times per variant, with the control period.
+
+    Parameters
+    ----------
+    times : dict
+        Variant name -> step times [s] (array).
+    period_s : float
+        Control period [s], drawn as a vertical line.
+    """
+    fig = Figure(figsize=(9, 4.2))
+    ax = fig.subplots()
+    allv = np.concatenate([np.asarray(v, float)[np.isfinite(v)] for v in times.values()]
+                          + [np.array([period_s])])
+    lo = max(float(allv[allv > 0].min()) / 1.5, 1e-5)
+    hi = max(float(allv.max()) * 1.5, period_s * 1.5)
+    bins = np.logspace(math.log10(lo), math.log10(hi), 60)
+    palette = ["tab:red", "tab:gray", "tab:blue", "tab:orange", "tab:green"]
+    for k, (name, v) in enumerate(times.items()):
+        v = np.asarray(v, float)
+        v = v[np.isfinite(v)]
+        ax.hist(v, bins=bins, alpha=0.55, color=palette[k % len(palette)],
+                label=f"{name} (median {1e3 * np.median(v):.3g} ms)" if v.size else name)
+    ax.axvline(period_s, **BOUND_STYLE, label=f"control period {period_s:g} s")
+    ax.set_xscale("log")
+    ax.set(xlabel="compute time per step [s]", ylabel="steps", title=title)
+    ax.grid(True, alpha=0.4, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+SWEEP_LABELS = {"E_J": ("energy E [MJ]", 1e-6), "G": ("accuracy G [m s]", 1.0),
+                "PI": ("PI = (E/T)(G/T) [W m]", 1.0), "d_max_m": ("d_max [m]", 1.0),
+                "final_error_m": ("final error [m]", 1.0)}
+
+
+def plot_mass_sweep(sweep: Sweep, task: str, keys=("E_J", "G", "PI")) -> Figure:
+    """``keys`` against the plant's mass increase for every controller of ``sweep``: the mean
+    over seeds with ± one standard deviation, and each seed's run as a dot."""
+    fig = Figure(figsize=(4.6 * len(keys), 4.0))
+    axes = np.atleast_1d(fig.subplots(1, len(keys)))
+    ctrls = [c for c in sweep.controllers if sweep.select(task, c)]
+    for k, key in enumerate(keys):
+        ax = axes[k]
+        ylabel, scale = SWEEP_LABELS.get(key, (key, 1.0))
+        for j, c in enumerate(ctrls):
+            st = sweep_stats(sweep, task, c, key)
+            x = 100 * st["mass_increase"] + (j - (len(ctrls) - 1) / 2) * 0.8   # side by side
+            ax.errorbar(x, st["mean"] * scale, yerr=st["std"] * scale, color=color(c),
+                        marker="o", ms=4, capsize=3, lw=1.2, label=label(c))
+            for xi, vals in zip(x, st["values"], strict=True):
+                ax.plot(np.full(vals.size, xi), vals * scale, ".", color=color(c), alpha=0.35,
+                        ms=4)
+        ax.set(xlabel="plant mass increase [%]", ylabel=ylabel)
+        ax.grid(True, alpha=0.4)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(f"Task {task}: robustness to the plant's mass (controllers keep the nominal "
+                 "model); mean ± std over seeds, dots: single seeds")
+    fig.tight_layout()
+    return fig
+
+
+def plot_seed_sweep(sweep: Sweep, task: str, mass_increase: float = 0.0,
+                    keys=("E_J", "G", "PI")) -> Figure:
+    """Per-seed ``keys`` of every controller at one plant mass: the spread of the sea's seed."""
+    fig = Figure(figsize=(4.6 * len(keys), 4.0))
+    axes = np.atleast_1d(fig.subplots(1, len(keys)))
+    ctrls = [c for c in sweep.controllers if sweep.select(task, c, mass_increase)]
+    for k, key in enumerate(keys):
+        ax = axes[k]
+        ylabel, scale = SWEEP_LABELS.get(key, (key, 1.0))
+        for j, c in enumerate(ctrls):
+            rows = [r for r in sweep.select(task, c, mass_increase) if r[key] is not None]
+            v = np.array([float(r[key]) for r in rows]) * scale
+            jitter = np.linspace(-0.15, 0.15, v.size) if v.size > 1 else np.zeros(v.size)
+            ax.plot(j + jitter, v, "o", color=color(c), alpha=0.7, ms=5)
+            if v.size:
+                ax.hlines(v.mean(), j - 0.3, j + 0.3, color=color(c), lw=2)
+        ax.set_xticks(range(len(ctrls)), [label(c) for c in ctrls], rotation=15, fontsize=8)
+        ax.set(ylabel=ylabel)
+        ax.grid(True, alpha=0.4, axis="y")
+    fig.suptitle(f"Task {task}, plant mass +{100 * mass_increase:.0f} %: one dot per sea seed, "
+                 "bar: mean")
+    fig.tight_layout()
+    return fig
