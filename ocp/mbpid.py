@@ -16,7 +16,7 @@ import numpy as np
 from model import Platform, wrap_to_pi
 from model.validation import check_choice, check_vector
 
-from .allocation import make_allocator
+from .allocation import ALLOCATIONS, make_allocator
 from .interface import ControlProblem, Measurement, check_dt, config_from_settings
 from .model_based import ModelBasedWrench
 
@@ -43,7 +43,9 @@ class MBPIDConfig:
     parasitic : bool
         Parasitic-thrust reduction of eq. (11) on or off.
     allocation : str
-        Allocation scheme name (``"pinv"``).
+        Allocation scheme: ``"pinv"`` (pseudo-inverse, eqs. 9-11) or ``"qp"`` (OSQP on the
+        linearised eq. (8), :class:`ocp.allocation.QPAllocator`; ``parasitic`` then only
+        applies to its pseudo-inverse fallback).
 
     Notes
     -----
@@ -78,7 +80,7 @@ class MBPIDConfig:
             object.__setattr__(self, name, tuple(v))
         object.__setattr__(self, "ki", tuple(check_vector("ki", self.ki, 3, nonnegative=True)))
         check_dt(self.dt)
-        check_choice("allocation", self.allocation, ("pinv",))
+        check_choice("allocation", self.allocation, ALLOCATIONS)
 
     def scaled(self, scale: float) -> MBPIDConfig:
         """Copy with the closed-loop bandwidth scaled (poles at ``scale * omega``)."""
@@ -99,7 +101,8 @@ class MBPID:
         self.config = config
         self.dt = config.dt
         self.wrench = ModelBasedWrench(platform)
-        self.allocator = make_allocator(config.allocation, platform, parasitic=config.parasitic)
+        self.allocator = make_allocator(config.allocation, platform, parasitic=config.parasitic,
+                                        dt=config.dt)
         self._kp, self._kd, self._ki = (np.array(v) for v in (config.kp, config.kd, config.ki))
         self.reset(0.0, None)
 
@@ -124,7 +127,9 @@ class MBPID:
         f_fb = -self._kp * e - self._kd * m.eta_dot - self._ki * self._integral
         tau = self.wrench(m.eta, m.eta_dot, f_fb)
         u, info = self.allocator.allocate(tau, m)
-        info.update(f_fb=f_fb, solve_time_s=time.perf_counter() - t0, status="ok")
+        # an allocator may report its own status (the QP's fallback); "ok" otherwise
+        info.update(f_fb=f_fb, solve_time_s=time.perf_counter() - t0,
+                    status=info.get("status", "ok"))
         return u, info
 
 

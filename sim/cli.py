@@ -77,6 +77,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--set", type=_setting, action="append", default=[], metavar="KEY=VALUE",
                      help="override a field of the controller's config (repeatable)")
     run.add_argument("--no-plots", action="store_true", help="skip the figures")
+    # --- allocation choice (QP thrust allocation, issue 8) ---
+    run.add_argument("--allocation", default=None, choices=("pinv", "qp"),
+                     help="thrust allocation of an allocation-based controller: pinv "
+                          "(pseudo-inverse, eqs. 9-11) or qp (OSQP); default the controller's")
+    # --- end allocation choice ---
     sub.add_parser("list", help="list tasks and controllers")
     return parser
 
@@ -129,6 +134,8 @@ def cmd_run(args) -> int:
     settings = dict(args.set)
     if args.no_parasitic:
         settings["parasitic"] = False
+    if args.allocation is not None:         # allocation choice (issue 8)
+        settings["allocation"] = args.allocation
     result = simulate(task, args.controller, controller_settings=settings,
                       mass_factor=args.mass_factor, environment=_environment(args, task),
                       t_final=args.t_final,

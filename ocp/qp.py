@@ -1,0 +1,146 @@
+"""A small OSQP wrapper for QPs whose sparsity is fixed and whose values change every step.
+
+Used by the QP thrust allocation (:mod:`ocp.allocation`) and the constrained Laguerre MPC. The
+problem ``min 1/2 z^T P z + q^T z  s.t.  l <= A z <= u`` is set up once from CasADi sparsity
+patterns (so that the pattern never depends on a value that happens to be zero); each step only
+the nonzeros of ``P`` and ``A`` and the vectors ``q, l, u`` are passed to ``OSQP.update``. OSQP
+warm-starts from the previous primal-dual solution.
+
+Works with OSQP 0.6 and 1.x (setting names and ``solve`` signature differ between them).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import scipy.sparse as sp
+
+from model.validation import check_int, check_positive
+
+
+@dataclass(frozen=True)
+class OsqpSettings:
+    """OSQP settings used by the project's QPs.
+
+    Attributes
+    ----------
+    max_iter : int
+        ADMM iteration limit [-].
+    eps_abs, eps_rel : float
+        Absolute and relative tolerances [-] (on the scaled problem).
+    polish : bool
+        Solution polishing (active-set refinement: exact solutions of these small QPs).
+    time_limit : float
+        Wall-clock limit per solve [s]; 0 means none.
+    rho : float
+        ADMM step size [-] (OSQP's default 0.1).
+    adaptive_rho : bool
+        Let OSQP adapt ``rho`` during the solve (its default). Either choice has its hard cases
+        on the allocation QP: with adaptation ~1 % of cold random problems stall (primal
+        residual 1e-9, dual 1e-2 for 1e5 iterations) that a fixed ``rho`` solves in a few
+        hundred, but without it a third of the requests beyond capacity fail.
+    """
+
+    max_iter: int = 4000
+    eps_abs: float = 1e-6
+    eps_rel: float = 1e-6
+    polish: bool = True
+    time_limit: float = 0.0
+    rho: float = 0.1
+    adaptive_rho: bool = True
+
+    def __post_init__(self) -> None:
+        check_int("max_iter", self.max_iter, 1)
+        check_positive("eps_abs", self.eps_abs)
+        check_positive("eps_rel", self.eps_rel)
+        check_positive("rho", self.rho)
+        if not (np.isfinite(self.time_limit) and self.time_limit >= 0):
+            raise ValueError(f"time_limit={self.time_limit!r} is not allowed; it must be >= 0 s")
+
+
+def csc_from_sparsity(sparsity: ca.Sparsity, values=None) -> sp.csc_matrix:
+    """A SciPy CSC matrix with exactly CasADi's (column-major, CCS) pattern, zeros kept."""
+    colind = np.asarray(sparsity.colind(), dtype=np.int64)
+    row = np.asarray(sparsity.row(), dtype=np.int64)
+    data = np.ones(row.size) if values is None else np.asarray(values, float).reshape(-1)
+    return sp.csc_matrix((data, row, colind), shape=(sparsity.size1(), sparsity.size2()))
+
+
+class FixedPatternQP:
+    """OSQP problem with fixed sparsity; values are updated in place.
+
+    Parameters
+    ----------
+    P_sparsity, A_sparsity : casadi.Sparsity
+        Patterns of the (upper-triangular) Hessian and of the constraint matrix.
+    settings : OsqpSettings
+    P, A, q, l, u : initial values (nonzeros of P and A in CasADi order; vectors).
+    """
+
+    def __init__(self, P_sparsity: ca.Sparsity, A_sparsity: ca.Sparsity, settings: OsqpSettings,
+                 P, A, q, l, u):
+        import osqp
+
+        self._osqp = osqp
+        self.settings = settings
+        self.n = P_sparsity.size1()
+        self.m = A_sparsity.size1()
+        self.P0 = csc_from_sparsity(P_sparsity, P)
+        self.A0 = csc_from_sparsity(A_sparsity, A)
+        if not _is_upper(self.P0):
+            raise ValueError("the Hessian pattern must be upper triangular for OSQP")
+        self.solver = osqp.OSQP()
+        major = int(str(getattr(osqp, "__version__", "0")).split(".")[0] or 0)
+        self._v1 = major >= 1
+        kw = dict(verbose=False, max_iter=int(settings.max_iter), eps_abs=settings.eps_abs,
+                  eps_rel=settings.eps_rel, rho=float(settings.rho),
+                  adaptive_rho=bool(settings.adaptive_rho))
+        if settings.time_limit > 0:
+            kw["time_limit"] = float(settings.time_limit)
+        if self._v1:
+            kw.update(polishing=bool(settings.polish), warm_starting=True)
+        else:
+            kw.update(polish=bool(settings.polish), warm_start=True)
+        self.solver.setup(P=self.P0, q=np.asarray(q, float), A=self.A0,
+                          l=np.asarray(l, float), u=np.asarray(u, float), **kw)
+
+    def update(self, P=None, A=None, q=None, l=None, u=None) -> None:
+        """New values (same patterns). ``None`` keeps the present value."""
+        kw = {}
+        if P is not None:
+            kw["Px"] = np.asarray(P, float).reshape(-1)
+        if A is not None:
+            kw["Ax"] = np.asarray(A, float).reshape(-1)
+        for name, v in (("q", q), ("l", l), ("u", u)):
+            if v is not None:
+                kw[name] = np.asarray(v, float).reshape(-1)
+        if kw:
+            self.solver.update(**kw)
+
+    def reset_warm_start(self) -> None:
+        """Forget the previous solution (warm start from zero)."""
+        self.solver.warm_start(x=np.zeros(self.n), y=np.zeros(self.m))
+
+    def solve(self) -> tuple[np.ndarray, dict]:
+        """Solve; ``(z, info)`` with ``info`` keys ``status`` (OSQP's string), ``solved``,
+        ``iter``, ``y`` (the duals, OSQP's sign: ``P z + q + A^T y = 0``),
+        ``polished`` (polishing succeeded), ``solve_time_s`` (OSQP's own, setup-free time) and
+        ``wall_time_s``."""
+        t0 = time.perf_counter()
+        res = self.solver.solve(raise_error=False) if self._v1 else self.solver.solve()
+        wall = time.perf_counter() - t0
+        status = str(res.info.status)
+        z = np.array(res.x, dtype=float) if res.x is not None else np.full(self.n, np.nan)
+        y = np.array(res.y, dtype=float) if res.y is not None else np.full(self.m, np.nan)
+        solved = status == "solved" and bool(np.all(np.isfinite(z)))
+        return z, {"status": status, "solved": solved, "iter": int(res.info.iter), "y": y,
+                   "polished": int(getattr(res.info, "status_polish", 0)) == 1,
+                   "solve_time_s": float(res.info.solve_time), "wall_time_s": wall}
+
+
+def _is_upper(M: sp.csc_matrix) -> bool:
+    coo = M.tocoo()
+    return bool(np.all(coo.row <= coo.col))
