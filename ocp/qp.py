@@ -37,6 +37,10 @@ class OsqpSettings:
         Wall-clock limit per solve [s]; 0 means none.
     rho : float
         ADMM step size [-] (OSQP's default 0.1).
+    polish_refine_iter : int
+        Iterative-refinement steps of the polished solution [-] (OSQP's default 3). Polishing
+        solves the active set's KKT system regularised by 1e-6; refinement removes that
+        regularisation's error, which on an ill-conditioned Hessian is ~1e-5 relative.
     adaptive_rho : bool
         Let OSQP adapt ``rho`` during the solve (its default). Either choice has its hard cases
         on the allocation QP: with adaptation ~1 % of cold random problems stall (primal
@@ -51,12 +55,14 @@ class OsqpSettings:
     time_limit: float = 0.0
     rho: float = 0.1
     adaptive_rho: bool = True
+    polish_refine_iter: int = 3
 
     def __post_init__(self) -> None:
         check_int("max_iter", self.max_iter, 1)
         check_positive("eps_abs", self.eps_abs)
         check_positive("eps_rel", self.eps_rel)
         check_positive("rho", self.rho)
+        check_int("polish_refine_iter", self.polish_refine_iter, 0)
         if not (np.isfinite(self.time_limit) and self.time_limit >= 0):
             raise ValueError(f"time_limit={self.time_limit!r} is not allowed; it must be >= 0 s")
 
@@ -97,7 +103,8 @@ class FixedPatternQP:
         self._v1 = major >= 1
         kw = dict(verbose=False, max_iter=int(settings.max_iter), eps_abs=settings.eps_abs,
                   eps_rel=settings.eps_rel, rho=float(settings.rho),
-                  adaptive_rho=bool(settings.adaptive_rho))
+                  adaptive_rho=bool(settings.adaptive_rho),
+                  polish_refine_iter=int(settings.polish_refine_iter))
         if settings.time_limit > 0:
             kw["time_limit"] = float(settings.time_limit)
         if self._v1:
