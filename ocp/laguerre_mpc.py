@@ -58,7 +58,7 @@ from model.validation import (
     check_positive,
 )
 
-from .allocation import make_allocator
+from .allocation import ALLOCATIONS, make_allocator
 from .interface import ControlProblem, Measurement, check_dt, config_from_settings
 from .laguerre import LaguerreBasis, phi_block_exponential, phi_sylvester, prediction_gramian
 from .model_based import ModelBasedWrench
@@ -140,7 +140,7 @@ class LaguerreMPCConfig:
     parasitic : bool
         Parasitic-thrust reduction of eq. (11) on or off.
     allocation : str
-        Allocation scheme name (``"pinv"``).
+        Allocation scheme: ``"pinv"`` or ``"qp"`` (:data:`ocp.allocation.ALLOCATIONS`).
     derivatives : str
         Where ``x_aug`` gets velocity and acceleration: ``"measurement"`` (the Measurement's
         ``eta_dot``, ``eta_ddot``: true values from the ideal sensor, finite differences of
@@ -242,7 +242,7 @@ class LaguerreMPCConfig:
         object.__setattr__(self, "N", N)
         check_finite("alpha", self.alpha)
         check_dt(self.dt)
-        check_choice("allocation", self.allocation, ("pinv",))
+        check_choice("allocation", self.allocation, ALLOCATIONS)
         check_choice("derivatives", self.derivatives, ("measurement", "difference"))
         check_nonnegative("derivative_filter_s", self.derivative_filter_s, " s")
         if not isinstance(self.parasitic, (bool, np.bool_)):
@@ -536,7 +536,8 @@ class LaguerreMPC:
         self.design = LaguerreMPCDesign(config)
         self.K = self.design.K
         self.wrench = ModelBasedWrench(platform)
-        self.allocator = make_allocator(config.allocation, platform, parasitic=config.parasitic)
+        self.allocator = make_allocator(config.allocation, platform, parasitic=config.parasitic,
+                                        dt=config.dt)
         self.reset(0.0, None)
 
     def reset(self, t0: float, measurement: Measurement | None) -> None:
@@ -598,7 +599,8 @@ class LaguerreMPC:
         self._u_last = u
         info.update(f_fb=self.f_fb.copy(), f_fb_dot=f_fb_dot, x_aug=x_aug,
                     thrust_command_over_limit=bool(np.any(info["saturated"])),
-                    solve_time_s=time.perf_counter() - t0, status="ok")
+                    solve_time_s=time.perf_counter() - t0,
+                    status=info.get("status", "ok"))    # the QP allocation's fallback shows
         return u, info
 
 

@@ -15,6 +15,9 @@ from collections.abc import Callable
 _BUILTIN: dict[str, tuple[str, str]] = {
     "mbpid": ("ocp.mbpid:make_mbpid", "model-based PID of eq. (77) with pseudo-inverse allocation"),
     "lmpc": ("ocp.laguerre_mpc:make_lmpc", "Laguerre MPC of Sec. IV-B (eqs. 75-100) with pinv allocation"),
+    "lmpc+qp": ("ocp.laguerre_mpc_constrained:make_lmpc_qp", "Laguerre MPC with the OSQP thrust allocation"),
+    "lmpc-constrained": ("ocp.laguerre_mpc_constrained:make_lmpc_constrained",
+                         "Laguerre MPC with eta from an OSQP QP: jets' capacity and wrench-rate constraints"),
 }
 _REGISTERED: dict[str, tuple[Callable, str]] = {}
 
