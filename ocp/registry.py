@@ -18,6 +18,7 @@ _BUILTIN: dict[str, tuple[str, str]] = {
     "lmpc+qp": ("ocp.laguerre_mpc_constrained:make_lmpc_qp", "Laguerre MPC with the OSQP thrust allocation"),
     "lmpc-constrained": ("ocp.laguerre_mpc_constrained:make_lmpc_constrained",
                          "Laguerre MPC with eta from an OSQP QP: jets' capacity and wrench-rate constraints"),
+    "bs": ("ocp.backstepping:make_backstepping", "backstepping of Sec. IV-A, AD derivatives, allocation"),
 }
 _REGISTERED: dict[str, tuple[Callable, str]] = {}
 
