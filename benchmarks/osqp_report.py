@@ -36,6 +36,8 @@ from sim.environment import CalmWater, ConstantCurrent
 VARIANTS = {
     "mbpid": ("mbpid", {}),
     "mbpid+qp": ("mbpid", {"allocation": "qp"}),
+    "bs": ("bs", {}),
+    "bs+qp": ("bs", {"allocation": "qp"}),
     "lmpc": ("lmpc", {}),
     "lmpc+qp": ("lmpc+qp", {}),
     "lmpc-constrained": ("lmpc-constrained", {}),

@@ -260,3 +260,15 @@ def test_cli_allocation_option(tmp_path):
     bad = vereniki("run", "--allocation", "lsq")
     lines = [ln for ln in bad.stderr.splitlines() if ln.strip()]
     assert bad.returncode == 2 and len(lines) == 1 and "--allocation" in lines[0]
+
+
+@pytest.mark.parametrize("name", ["mbpid", "lmpc", "bs"])
+def test_every_allocation_based_controller_takes_the_qp(plat, name):
+    from ocp.registry import make_controller
+    from sim import TASKS, simulate
+
+    ctrl = make_controller(name, plat, TASKS["A"].problem(), allocation="qp")
+    assert isinstance(ctrl.allocator, QPAllocator) and ctrl.allocator.dt == ctrl.dt
+    r = simulate("A", ctrl, t_final=10.0)
+    assert set(r.status) == {"solved"}                # the allocator's status reaches the run
+    assert r.u[:, :3].max() <= plat.params.J_max
