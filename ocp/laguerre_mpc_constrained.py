@@ -157,8 +157,13 @@ class ConstrainedLaguerreMPCConfig(LaguerreMPCConfig):
     slack_l2 : float
         Quadratic slack penalty relative to the linear one [-] (strict convexity).
     osqp : OsqpSettings
-        Solver settings (tolerances 1e-6 with polishing: the first move must equal the
-        unconstrained law to 1e-6 when nothing is active).
+        Solver settings: tolerances 1e-4 (on the O(1)-scaled QP) with polishing and 20
+        refinement steps. Polishing solves the active set exactly, so with nothing active the
+        first move equals the unconstrained law to ~1e-13; the tolerance only decides when ADMM
+        stops. Task A, 0.5 m/s current, aggressiveness 2 (constraints active in 5 % of the
+        steps), 200 s: 1e-6 took up to 3075 iterations (64 ms, p99 23 ms), 1e-4 at most 325
+        (12 ms, p99 6 ms) for the same closed loop (E, G equal to 0.1 %); polishing succeeded
+        in 88 % of the steps (in the rest the ADMM solution stands, within the tolerance).
     """
 
     wrench_instants: tuple = (0.1, 1.0, 2.0, 4.0, 8.0)
@@ -168,7 +173,7 @@ class ConstrainedLaguerreMPCConfig(LaguerreMPCConfig):
     rate_time_s: float = 0.0
     slack_l1: float = 100.0
     slack_l2: float = 1.0
-    osqp: OsqpSettings = field(default_factory=lambda: OsqpSettings(eps_abs=1e-6, eps_rel=1e-6,
+    osqp: OsqpSettings = field(default_factory=lambda: OsqpSettings(eps_abs=1e-4, eps_rel=1e-4,
                                                                      polish_refine_iter=20))
 
     def __post_init__(self) -> None:
@@ -377,7 +382,7 @@ class ConstrainedLaguerreMPC(LaguerreMPC):
         # in units of the polytopes: <= 1 inside; the margin tells which constraints bind
         use_w = np.abs(tau_pred @ self.facets.T).max(axis=1)
         use_r = np.abs(tau_dot_pred @ self.rate_facets.T).max(axis=1)
-        tol = 1e-6
+        tol = max(1e-6, 2 * self.config.osqp.eps_abs)     # "on a bound" to OSQP's tolerance
         eta = self.S * xi
         info.update(fallback=False, eta=eta, tau_pred=tau_pred, tau_dot_pred=tau_dot_pred,
                     tau_pred_gain=data["T_w"] / self.S,

@@ -30,6 +30,11 @@ def ctrl_a(plat):
     return make_lmpc_constrained(plat, TASKS["A"].problem())
 
 
+# OSQP's tolerance on the (O(1)-scaled) constrained QP: where polishing does not find the
+# active set, a binding constraint holds to this, in units of the polytope (2 N per 20 kN)
+QP_TOL = 1e-4
+
+
 def meas(eta, eta_dot=(0, 0, 0), eta_ddot=(0, 0, 0)):
     z = np.zeros(3)
     return Measurement(0.0, np.asarray(eta, float), z, np.asarray(eta_dot, float),
@@ -94,7 +99,7 @@ def test_active_capacity_constraint_holds_on_the_predicted_wrench(ctrl_a):
     u, info = first_step(ctrl_a, m)
     assert info["status"] == "solved" and info["constraints_active"]
     use = info["capacity_use"]
-    assert use.max() <= 1 + 1e-6 and use.max() >= 1 - 1e-6          # binding, and respected
+    assert 1 - QP_TOL <= use.max() <= 1 + QP_TOL                    # binding, and respected
     # the unconstrained coefficients would break it at the same instants
     eta_unc = ctrl_a.design.coefficients(info["x_aug"])
     tau_unc = info["tau_pred"] + info["tau_pred_gain"] @ (eta_unc - info["eta"])
@@ -109,7 +114,7 @@ def test_active_rate_constraint_holds_on_the_predicted_rate(plat):
     ctrl = make_lmpc_constrained(plat, TASKS["A"].problem(), rate_time_s=400.0)
     u, info = first_step(ctrl, meas((-20.0, -20.0, math.radians(-20))))
     assert info["status"] == "solved" and info["constraints_active"]
-    assert info["rate_use"].max() <= 1 + 1e-6 and info["rate_use"].max() >= 1 - 1e-6
+    assert 1 - QP_TOL <= info["rate_use"].max() <= 1 + QP_TOL
     law = -ctrl.K @ info["x_aug"]
     assert np.linalg.norm(info["f_fb_dot"]) < 0.9 * np.linalg.norm(law)
 
