@@ -55,20 +55,30 @@ class PseudoInverseAllocator:
         Apply the factor of eq. (11).
     a : float, optional
         Exponent of eq. (11) [1/rad], default the platform's ``a_parasitic`` (0.735).
+    hold_below : float, optional
+        Allocated thrust [N] below which a jet keeps its present angle; default ``J_min``.
+        ``0`` gives the paper's eq. (9) everywhere but for the zero vector.
 
     Notes
     -----
-    Where a jet's allocated thrust is below ``J_min`` its angle is held at the jet's present
-    angle: eq. (9) gives no direction for a zero vector, and turning a jet that barely pushes
-    only wastes its slew time. The commanded thrust is not capped at ``J_max``: the plant clips
+    Where a jet's allocated thrust is below ``hold_below`` its angle is held at the jet's
+    present angle: eq. (9) gives no direction for a zero vector and a noisy one for a tiny
+    vector, and turning a jet that barely pushes only wastes its slew time. Measured on calm
+    Task B (LMPC, ideal sensor): with ``hold_below = 0`` the idle jets sit on their rate bound
+    ~70 % of the time, with ``J_min`` (10 N) ~10 %, with 200 N ~6 % but G doubles (3.7 -> 8.4),
+    because small yaw moments are then not produced; hence the default ``J_min``. In a sea
+    the share is below 1 % for every value. The commanded thrust is not capped at ``J_max``: the plant clips
     it, as in the paper; ``info["saturated"]`` says where the command exceeded the limit.
     """
 
     name = "pinv"
 
-    def __init__(self, platform: Platform, parasitic: bool = True, a: float | None = None):
+    def __init__(self, platform: Platform, parasitic: bool = True, a: float | None = None,
+                 hold_below: float | None = None):
         self.platform = platform
         self.params = platform.params
+        self.hold_below = check_nonnegative(
+            "hold_below", self.params.J_min if hold_below is None else hold_below, " N")
         self.B = platform.B
         self.B_pinv = np.linalg.pinv(self.B)
         self.parasitic = bool(parasitic)
@@ -81,7 +91,7 @@ class PseudoInverseAllocator:
         tau_des = np.asarray(tau_des, dtype=float).reshape(3)
         J, phi = resolve_jets(self.B_pinv @ tau_des)
         phi_now = np.mod(measurement.phi, 2.0 * np.pi)
-        phi = np.where(J < self.params.J_min, phi_now, phi)
+        phi = np.where(J < max(self.hold_below, 1e-9), phi_now, phi)
         c = parasitic_factor(phi, phi_now, self.a) if self.parasitic else np.ones(3)
         J_cmd = np.maximum(c * J, self.params.J_min)
         info = {"tau_des": tau_des, "J_alloc": J, "parasitic_factor": c,

@@ -81,3 +81,18 @@ def test_commanded_thrust_never_below_idle(plat):
     u, _ = alloc.allocate(np.zeros(3), meas([1.0, 2.0, 3.0]))
     assert np.all(u[:3] >= plat.params.J_min)
     np.testing.assert_allclose(u[3:], [1.0, 2.0, 3.0])        # no direction: hold the angle
+
+
+def test_small_allocations_hold_the_jet_angle(plat):
+    hold = PseudoInverseAllocator(plat, parasitic=False, hold_below=200.0)
+    paper = PseudoInverseAllocator(plat, parasitic=False, hold_below=0.0)
+    tau = np.array([30.0, 0.0, 0.0])                  # a few tens of newtons: no jet above 200 N
+    phi_now = np.array([0.3, 1.0, 2.0])
+    u_hold, info = hold.allocate(tau, meas(phi_now))
+    u_paper, _ = paper.allocate(tau, meas(phi_now))
+    assert np.all(info["J_alloc"] < hold.hold_below)
+    np.testing.assert_allclose(u_hold[3:], phi_now)
+    assert not np.allclose(u_paper[3:], phi_now)      # eq. (9) turns them
+    assert PseudoInverseAllocator(plat).hold_below == plat.params.J_min
+    big, _ = hold.allocate(100 * tau * 10, meas(phi_now))
+    assert not np.allclose(big[3:], phi_now)          # a real demand still turns them
