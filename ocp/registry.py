@@ -14,6 +14,7 @@ from collections.abc import Callable
 # name -> ("module:factory", one-line description)
 _BUILTIN: dict[str, tuple[str, str]] = {
     "mbpid": ("ocp.mbpid:make_mbpid", "model-based PID of eq. (77) with pseudo-inverse allocation"),
+    "nmpc": ("ocp.nmpc:make_nmpc", "constrained NMPC: jet bounds in the OCP, power-optimal, EKF offset-free"),
 }
 _REGISTERED: dict[str, tuple[Callable, str]] = {}
 

@@ -1,0 +1,309 @@
+"""Constrained NMPC for Vereniki: thrust and jet angle-rate bounds inside the optimisation, the
+energy-optimal allocation embedded, offset-free under unknown disturbances.
+
+Per control step: the EKF (:mod:`ocp.observer`) updates the state and the disturbance wrench from
+the measurement; the OCP (:mod:`ocp.nmpc_ocp`) is solved from the shifted previous solution for
+the jets' thrusts and angles directly (no allocation, no parasitic-thrust heuristic); the first
+command of the plan is applied and the EKF predicts with it.
+
+Robustness
+----------
+* Warm start: the previous primal solution and the multipliers, shifted by the intervals elapsed
+  since it was computed.
+* Solvers: the main solver (default ``sqp``: sqpmethod + qrqp with the exact Hessian, fastest
+  when warm, self-contained C) and a cold-start solver (default ``fatrop``: an interior point
+  that copes with a poor guess) for the first step and whenever the main solver fails.
+* A returned plan is accepted when it is finite and (solver statistics where available, else
+  the Function's own indicators) converged, or — in the real-time mode — when its constraint
+  violation is below ``accept_violation``. Otherwise the step applies the previous accepted plan,
+  shifted (``info["status"]`` names the failure), and the next step tries again from it: the
+  controller recovers as soon as a solver does.
+* The command sent is always finite and inside the bounds: thrust in [J_min, J_max] (a jet out
+  of service at J_min), angle within 0.84 tau_phi of the measured jet angle. An out-of-bound
+  value (only possible from a fallback plan or a solver tolerance) is clipped, and
+  ``info["clipped"]`` says so. A non-finite measurement gives the shifted plan (or the idle
+  command: J_min, present angles) and ``status="measurement_not_finite"``.
+
+Control period: 1 s, the OCP's interval. The command is held over the period by the simulator,
+exactly as the OCP's zero-order hold assumes, so the first interval of the plan is what the plant
+does; the platform's time constants are tens of seconds (mass 659 t, 60 kN: 0.09 m/s^2) and the
+jets' are 1-2 s, which 1 s intervals resolve (RK4 on the 1 s angle lag is accurate to 2 %). A
+0.5 s period would halve the delay in rejecting a gust but double the solver load; the sea's
+first-order wave motion (0.15-1 Hz) is filtered out by the sensor anyway.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from model import NX, Platform, PowerCurve
+
+from .interface import ControlProblem, Measurement, config_from_settings
+from .nmpc_config import NMPCConfig
+from .nmpc_ocp import FUNCTION_OUTPUTS, NMPCProblem
+from .observer import DisturbanceEKF, unwrap_like
+
+__all__ = ["NMPC", "NMPCConfig", "NMPCProblem", "make_nmpc"]
+
+
+class NMPC:
+    """The constrained NMPC controller (see the module docstring and :class:`NMPCConfig`).
+
+    Parameters
+    ----------
+    platform : model.Platform
+        The controller's nominal model.
+    problem : ControlProblem
+        The task (its target pose is the reference).
+    config : NMPCConfig, optional
+    power_curve : model.PowerCurve, optional
+        For the energy term (default the shipped curve).
+
+    Attributes
+    ----------
+    ocp : NMPCProblem
+        The OCP and its solvers.
+    observer : DisturbanceEKF or None
+    functions : dict
+        Solver name -> a CasADi Function with the signature of :meth:`NMPCProblem.function`
+        (e.g. the generated C loaded by ``casadi.external``) used instead of the in-memory
+        solver; see :meth:`use_function`.
+    """
+
+    name = "nmpc"
+
+    def __init__(self, platform: Platform, problem: ControlProblem,
+                 config: NMPCConfig | None = None, power_curve: PowerCurve | None = None):
+        self.platform = platform
+        self.params = platform.params
+        self.problem = problem
+        self.config = cfg = config if config is not None else NMPCConfig()
+        self.dt = cfg.control_dt
+        self.ocp = NMPCProblem(platform, cfg, power_curve)
+        self.eta_ref = np.asarray(problem.eta_target, float)
+        self.observer = DisturbanceEKF(platform, self.dt, cfg) if cfg.observer == "ekf" else None
+        self.functions: dict = {}
+        self.reset(0.0, None)
+
+    # --- setup ----------------------------------------------------------------------------------
+    def use_function(self, solver: str, function) -> None:
+        """Solve with ``function`` (same signature as ``ocp.function(solver)``) for ``solver``.
+
+        The codegen integration passes the generated, compiled and loaded solver here; it has
+        no statistics, so acceptance then rests on its ``max_violation`` and ``kkt_inf``.
+        """
+        if solver not in ("sqp", "fatrop", "ipopt"):
+            raise ValueError(f"solver={solver!r} is not known; choose one of sqp, fatrop, ipopt")
+        if list(function.name_out()) != list(FUNCTION_OUTPUTS):
+            raise ValueError(f"function outputs {function.name_out()} differ from the OCP's "
+                             f"{list(FUNCTION_OUTPUTS)}")
+        self.functions[solver] = function
+
+    def solver_overrides(self, solver: str, cold: bool = False) -> dict:
+        """Settings by which a solve differs from the config: a cold solve (the first step, or
+        the rescue after the main solver failed) runs up to ``cold_start_max_iter``."""
+        return {"max_iter": self.config.cold_start_max_iter} if cold else {}
+
+    def solver_specs(self) -> dict:
+        """Solver name -> ``(function, solver_options)`` for every solver this controller uses.
+
+        What the codegen integration builds: ``codegen.build(fn, solver_options=opts)`` for each,
+        then :meth:`use_function` with the loaded result.
+        """
+        cfg = self.config
+        cold = cfg.cold_start_solver or cfg.solver
+        if cold == cfg.solver:       # one solver for every solve: the larger iteration limit
+            it = max(cfg.max_iter, cfg.cold_start_max_iter)
+            return {cfg.solver: self.ocp.solver_function(cfg.solver, max_iter=it)}
+        return {cfg.solver: self.ocp.solver_function(cfg.solver),
+                cold: self.ocp.solver_function(cold, **self.solver_overrides(cold, True))}
+
+    def reset(self, t0: float, measurement: Measurement | None) -> None:
+        self._w = None            # last accepted primal solution (scaled)
+        self._lam_x = None
+        self._lam_g = None
+        self._plan = None         # its command plan (N, 6)
+        self._age = 0             # intervals since the accepted plan's first command
+        self._x_last = None       # last finite (unwrapped) measured state
+        self._failures = 0        # consecutive failed steps
+        if measurement is not None and measurement.finite:
+            self._x_last = np.asarray(measurement.x, float)
+        if self.observer is not None:
+            self.observer.reset(self._x_last if self._x_last is not None else np.zeros(NX))
+
+    # --- one step -------------------------------------------------------------------------------
+    def step(self, t: float, m: Measurement) -> tuple[np.ndarray, dict]:
+        t_start = time.perf_counter()
+        cfg = self.config
+        info = {"iterations": None, "cost": np.nan, "max_violation": np.nan, "kkt_inf": np.nan,
+                "solver": None, "fallback": False, "converged": False, "attempts": []}
+        self._age += cfg.shift
+        if not m.finite:
+            info["status"] = "measurement_not_finite"
+            u = self._fallback_command()
+            info["fallback"] = True
+            self._failures += 1
+        else:
+            y = m.x if self._x_last is None else unwrap_like(m.x, self._x_last)
+            self._x_last = y
+            if self.observer is not None:
+                self.observer.update(y)
+                d_hat = self.observer.d
+                x0 = self.observer.x if cfg.use_estimated_state else y
+            else:
+                d_hat = np.zeros(3)
+                x0 = y
+            info["d_hat"] = d_hat
+            out, status = self._solve(x0, d_hat, info)
+            info["status"] = status
+            if out is not None:
+                self._accept(out)
+                u = out["u_plan"][:, 0].copy()
+                self._failures = 0
+            else:
+                u = self._fallback_command()
+                info["fallback"] = True
+                self._failures += 1
+        u, clipped = self._enforce_bounds(u)
+        info["clipped"] = clipped
+        if self.observer is not None:
+            self.observer.predict(u)
+        info["tau_des"] = np.asarray(self.platform.jet_wrench(u[0:3], u[3:6])).reshape(3)
+        info["solve_time_s"] = time.perf_counter() - t_start
+        return u, info
+
+    # --- internals ------------------------------------------------------------------------------
+    def _solve(self, x0, d_hat, info) -> tuple[dict | None, str]:
+        cfg = self.config
+        ocp = self.ocp
+        cold = cfg.cold_start_solver or cfg.solver
+        if self._w is None:
+            w0 = ocp.initial_guess(x0)
+            lx = lg = None
+            sequence = [(cold, True)]
+        else:
+            w0 = ocp.shift_primal(self._w, x0, self._age)
+            lx, lg = ocp.shift_dual(self._lam_x, self._lam_g, self._age)
+            sequence = [(cfg.solver, False)]
+            if cold != cfg.solver:
+                sequence.append((cold, True))
+        status = "solver_failed"
+        for solver, is_cold in sequence:
+            overrides = self.solver_overrides(solver, is_cold)
+            out = self._call(solver, x0, d_hat, w0, lx, lg, overrides)
+            ok, why = self._judge(out, solver, overrides)
+            info["attempts"].append({"solver": solver, "status": why,
+                                     "iterations": out.get("iterations")})
+            info.update(solver=solver, iterations=out.get("iterations"), cost=out["cost"],
+                        max_violation=out["max_violation"], kkt_inf=out["kkt_inf"],
+                        return_status=out.get("return_status"))
+            if ok:
+                info["converged"] = why == "solved"
+                return out, ("solved" if why == "solved" else "ok")
+            status = f"solver_failed:{solver}:{why}"
+        return None, status
+
+    def _call(self, solver, x0, d_hat, w0, lx, lg, overrides) -> dict:
+        ocp = self.ocp
+        lx = np.zeros(ocp.nw) if lx is None else lx
+        lg = np.zeros(ocp.ng) if lg is None else lg
+        fn = self.functions.get(solver)
+        try:
+            if fn is not None:
+                res = fn(x0, self.eta_ref, d_hat, w0, lx, lg)
+                out = {k: np.asarray(v, float) for k, v in zip(FUNCTION_OUTPUTS, res, strict=True)}
+                for k in ("cost", "max_violation", "kkt_inf"):
+                    out[k] = float(out[k].reshape(-1)[0])
+                out["stats"] = None
+            else:
+                out = ocp.solve(solver, x0, self.eta_ref, d_hat, w0, lx, lg, **overrides)
+        except RuntimeError as exc:         # a solver that raises counts as a failure
+            out = {"w": np.full(ocp.nw, np.nan), "u_plan": np.full((6, ocp.N), np.nan),
+                   "cost": np.nan, "max_violation": np.nan, "kkt_inf": np.nan, "stats": None,
+                   "error": str(exc).splitlines()[0] if str(exc) else "RuntimeError"}
+        st = out.get("stats")
+        if st:
+            out["iterations"] = int(st.get("iter_count", -1))
+            out["return_status"] = str(st.get("return_status"))
+        return out
+
+    def _judge(self, out, solver, overrides) -> tuple[bool, str]:
+        cfg = self.config
+        if "error" in out:
+            return False, "exception"
+        finite = all(np.all(np.isfinite(out[k])) for k in ("w", "u_plan", "max_violation"))
+        if not finite:
+            return False, "nonfinite"
+        viol, kkt = out["max_violation"], out["kkt_inf"]
+        rti = solver == "sqp" and cfg.real_time_iterations > 0 and not overrides
+        st = out.get("stats")
+        if st:
+            if st.get("success"):
+                return True, "solved"
+            if rti and viol <= cfg.accept_violation:
+                return True, "real_time"
+            if viol <= cfg.accept_violation and np.isfinite(kkt) and kkt <= cfg.max_kkt:
+                return True, "acceptable"
+            return False, str(st.get("return_status", "not_converged"))
+        # no statistics (a generated solver): the Function's own indicators
+        if rti:
+            return (viol <= cfg.accept_violation), ("real_time" if viol <= cfg.accept_violation
+                                                    else "violation")
+        if viol <= cfg.accept_violation and np.isfinite(kkt) and kkt <= cfg.max_kkt:
+            return True, "solved"
+        return False, "violation" if viol > cfg.accept_violation else "not_stationary"
+
+    def _accept(self, out) -> None:
+        self._w = out["w"].reshape(-1)
+        self._lam_x = out["lam_x"].reshape(-1)
+        self._lam_g = out["lam_g"].reshape(-1)
+        self._plan = out["u_plan"].T.copy()
+        self._age = 0
+
+    def _safe_command(self) -> np.ndarray:
+        """Jets idling (thrust at the lower bound) at their present angles."""
+        phi = self._x_last[9:12] if self._x_last is not None else np.zeros(3)
+        return np.concatenate([self.ocp.u_lower[0:3], phi])
+
+    def _fallback_command(self) -> np.ndarray:
+        """The previous accepted plan shifted to now, or the idle command past its end."""
+        if self._plan is not None and self._age < self.ocp.N:
+            return self._plan[self._age].copy()
+        return self._safe_command()
+
+    def _enforce_bounds(self, u) -> tuple[np.ndarray, bool]:
+        """Finite and inside the bounds (thrust, and angle within 0.84 tau_phi of the jet)."""
+        u = np.asarray(u, float).reshape(6).copy()
+        safe = self._safe_command()
+        bad = ~np.isfinite(u)
+        u[bad] = safe[bad]
+        J = np.clip(u[0:3], self.ocp.u_lower[0:3], self.ocp.u_upper[0:3])
+        phi_now = safe[3:6]
+        dmax = self.ocp.dphi_max
+        phi = np.clip(u[3:6], phi_now - dmax, phi_now + dmax)
+        v = np.concatenate([J, phi])
+        tol = 1e-9 * np.maximum(1.0, np.abs(u))
+        clipped = bool(np.any(bad) or np.any(np.abs(v - u) > tol))
+        return v, clipped
+
+
+def make_nmpc(platform: Platform, problem: ControlProblem, **settings) -> NMPC:
+    """Registry factory: :class:`NMPCConfig` with ``settings`` overriding its fields.
+
+    ``aggressiveness`` scales the pose weights (:meth:`NMPCConfig.scaled`); ``parasitic`` is
+    accepted and ignored (the NMPC has no allocation step: its power term replaces the
+    parasitic-thrust reduction of eq. (11)); ``power_curve`` (a path or a
+    :class:`model.PowerCurve`) sets the curve of the energy term.
+    """
+    settings = dict(settings)
+    scale = settings.pop("aggressiveness", None)
+    settings.pop("parasitic", None)
+    pc = settings.pop("power_curve", None)
+    if pc is not None and not isinstance(pc, PowerCurve):
+        pc = PowerCurve(pc)
+    cfg = config_from_settings(NMPCConfig, settings)
+    if scale is not None:
+        cfg = cfg.scaled(scale)
+    return NMPC(platform, problem, cfg, power_curve=pc)

@@ -1,0 +1,253 @@
+"""Settings of the constrained NMPC (:mod:`ocp.nmpc`), its OCP (:mod:`ocp.nmpc_ocp`) and its EKF
+(:mod:`ocp.observer`), as one flat frozen dataclass so that ``vereniki run --set KEY=VALUE`` reaches
+every field.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from model.validation import (
+    check_choice,
+    check_finite,
+    check_int,
+    check_nonnegative,
+    check_positive,
+    check_vector,
+)
+
+from .interface import check_dt
+
+SOLVERS = ("sqp", "fatrop", "ipopt")
+HESSIANS = ("exact", "gauss-newton")
+
+
+def _weights(name: str, value, size: int) -> tuple:
+    """A non-negative weight vector of exactly ``size`` entries (ValueError otherwise)."""
+    return tuple(float(v) for v in check_vector(name, value, size, nonnegative=True))
+
+
+def _flag_vector(name: str, value, size: int) -> tuple:
+    try:
+        vals = tuple(value)
+    except TypeError:
+        raise ValueError(f"{name}={value!r} is not a sequence of {size} booleans") from None
+    if len(vals) != size:
+        raise ValueError(f"{name} has {len(vals)} entries; exactly {size} booleans are required")
+    out = []
+    for v in vals:
+        if isinstance(v, (bool, np.bool_)):
+            out.append(bool(v))
+        elif isinstance(v, (int, float)) and v in (0, 1):
+            out.append(bool(v))              # the CLI gives numbers: 1,1,0
+        else:
+            raise ValueError(f"{name}={list(vals)!r} must hold booleans (or 0/1)")
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class NMPCConfig:
+    """Settings of the constrained NMPC.
+
+    OCP (see :class:`ocp.nmpc_ocp.NMPCProblem` for the formulation and the tuning rationale)
+
+    Attributes
+    ----------
+    horizon : int
+        Number of shooting intervals N (>= 1). Default 40.
+    interval : float
+        Length of one shooting interval [s] (> 0). Default 1 s.
+    rk4_steps : int
+        Explicit RK4 steps per interval (>= 1). Default 1.
+    dt : float or None
+        Control period [s]; ``None`` (default) means one interval. The warm start is shifted by
+        ``round(dt / interval)`` intervals.
+    q_eta : tuple of 3 float
+        Stage weights on the pose error ``[x - x_r, y - y_r, 2 sin((psi - psi_r)/2)]``
+        [1/(m^2 s), 1/(m^2 s), 1/(rad^2 s)].
+    q_nu : tuple of 3 float
+        Stage weights on the body velocities ``[u, v, r]`` [s/m^2, s/m^2, s/rad^2].
+    w_power : float
+        Weight on the jets' shaft power ``sum_i P(J_des,i)`` [1/(kW s)], P the smooth view of the
+        power curve.
+    r_thrust : tuple of 3 float
+        Weights on the thrust change ``(J_des,i - J_i) / 1 kN`` per jet [1/s].
+    r_angle : tuple of 3 float
+        Weights on the angle change ``phi_des,i - phi_i`` per jet [1/(rad^2 s)].
+    terminal_eta, terminal_nu : tuple of 3 float
+        Terminal weights on the pose error and the velocities at the end of the horizon
+        [1/m^2, 1/m^2, 1/rad^2] and [s^2/m^2, s^2/m^2, s^2/rad^2].
+    thrust_rate_max : float
+        Optional bound on the jets' thrust rate ``|J_des,i - J_i| / tau_J`` [N/s]; ``inf``
+        (default) leaves it out of the OCP.
+    jets_available : tuple of 3 bool
+        A jet out of service (``False``) has its thrust command held at ``J_min`` (the plant's
+        idle thrust, ~0) over the whole horizon.
+
+    Solver
+
+    Attributes
+    ----------
+    solver : str
+        ``"sqp"`` (CasADi sqpmethod + qrqp: generates self-contained C, fastest warm),
+        ``"fatrop"`` (structure-exploiting interior point, generates C, cold-starts) or
+        ``"ipopt"`` (in-memory reference).
+    hessian : str
+        ``"gauss-newton"`` (default: J_r^T J_r of the least-squares terms plus the exact
+        curvature of the power term, positive semidefinite) or ``"exact"`` (Lagrangian Hessian
+        by AD; indefinite where a jet idles, see :mod:`ocp.nmpc_ocp`).
+    max_iter : int
+        Iteration limit of one solve (>= 0; 0 is only useful to inject a failure in a test).
+    tol : float
+        Convergence tolerance (primal and dual, in the solver's scaled units).
+    real_time_iterations : int
+        0 (default): iterate to ``tol``. k > 0: a real-time scheme with exactly k SQP
+        iterations per control step (full steps, no line search), only with ``solver="sqp"``.
+    cold_start_solver : str
+        Solver for the first step and after a failure, when the warm start is poor:
+        ``""`` (the main solver) or one of :data:`SOLVERS`.
+    accept_violation : float
+        Largest constraint violation [scaled units] of a returned plan that is applied when the
+        solver did not report convergence (real-time iterations, generated solvers).
+    max_kkt : float
+        Largest inf-norm of the Lagrangian gradient of an applied plan (scaled units).
+    verbose : bool
+        Solver printout.
+
+    Observer (see :class:`ocp.observer.DisturbanceEKF`)
+
+    Attributes
+    ----------
+    observer : str
+        ``"ekf"`` (default) or ``"none"`` (no disturbance estimate, measured state).
+    use_estimated_state : bool
+        Start the prediction from the EKF's state estimate (``True``) or from the measurement
+        (``False``, default: the jets' and the platform's sensors are taken as they come; the EKF
+        then only supplies the disturbance).
+    ekf_disturbance_rate : tuple of 3 float
+        Random-walk intensity of the disturbance wrench in {I}: standard deviation of its change
+        per sqrt(second) [N/sqrt(s), N/sqrt(s), N m/sqrt(s)].
+    ekf_process_std : tuple of 4 float
+        Process noise (std per sqrt(s)) of the position, the heading, the linear and the angular
+        velocity [m, rad, m/s, rad/s per sqrt(s)] (model error of the prediction).
+    ekf_measurement_std : tuple of 4 float
+        Measurement noise std of position, heading, linear and angular velocity
+        [m, rad, m/s, rad/s]; the jets' thrusts and angles are reported by the jets (1 N, 1e-3 rad).
+    ekf_disturbance_max : tuple of 3 float
+        Clamp of the disturbance estimate [N, N, N m] (a fault in a sensor must not make the
+        OCP infeasible).
+    """
+
+    horizon: int = 40
+    interval: float = 1.0
+    rk4_steps: int = 1
+    dt: float | None = None
+    q_eta: tuple = (1.0, 1.0, 400.0)
+    q_nu: tuple = (100.0, 100.0, 4.0e4)
+    w_power: float = 0.3
+    r_thrust: tuple = (0.05, 0.05, 0.05)
+    r_angle: tuple = (0.01, 0.01, 0.01)
+    terminal_eta: tuple = (20.0, 20.0, 8000.0)
+    terminal_nu: tuple = (2000.0, 2000.0, 8.0e5)
+    thrust_rate_max: float = math.inf
+    jets_available: tuple = (True, True, True)
+    solver: str = "sqp"
+    hessian: str = "exact"
+    max_iter: int = 10
+    tol: float = 1e-6
+    real_time_iterations: int = 0
+    cold_start_solver: str = "fatrop"
+    cold_start_max_iter: int = 300
+    accept_violation: float = 1e-3
+    max_kkt: float = 1e-3
+    verbose: bool = False
+    observer: str = "ekf"
+    use_estimated_state: bool = False
+    ekf_disturbance_rate: tuple = (30.0, 30.0, 1.0e3)
+    ekf_process_std: tuple = (1e-3, 1e-5, 1e-4, 1e-6)
+    ekf_measurement_std: tuple = (0.1, 3.5e-3, 0.02, 5e-4)
+    ekf_disturbance_max: tuple = (6e4, 6e4, 2e6)
+
+    def __post_init__(self) -> None:
+        set_ = lambda k, v: object.__setattr__(self, k, v)
+        set_("horizon", check_int("horizon", self.horizon, 1, 1000))
+        check_positive("interval", self.interval, " s")
+        if self.interval > 10.0:
+            raise ValueError(f"interval={self.interval:g} s is not allowed; it must be in (0, 10] s")
+        set_("interval", float(self.interval))
+        set_("rk4_steps", check_int("rk4_steps", self.rk4_steps, 1, 100))
+        if self.dt is not None:
+            set_("dt", check_dt(self.dt))
+            if self.dt > self.horizon * self.interval:
+                raise ValueError(f"dt={self.dt:g} s is longer than the horizon "
+                                 f"({self.horizon} x {self.interval:g} s)")
+        for name in ("q_eta", "q_nu", "r_thrust", "r_angle", "terminal_eta", "terminal_nu"):
+            set_(name, _weights(name, getattr(self, name), 3))
+        set_("w_power", check_nonnegative("w_power", self.w_power, " 1/(kW s)"))
+        if not (isinstance(self.thrust_rate_max, (int, float)) and self.thrust_rate_max > 0):
+            raise ValueError(f"thrust_rate_max={self.thrust_rate_max!r} is not allowed; "
+                             "it must be > 0 N/s (inf to leave it out)")
+        set_("thrust_rate_max", float(self.thrust_rate_max))
+        set_("jets_available", _flag_vector("jets_available", self.jets_available, 3))
+        if not any(self.jets_available):
+            raise ValueError("jets_available=(False, False, False) leaves no jet; at least one "
+                             "jet must be available")
+        check_choice("solver", self.solver, SOLVERS)
+        check_choice("hessian", self.hessian, HESSIANS)
+        if self.hessian == "gauss-newton" and self.solver == "fatrop":
+            raise ValueError("hessian='gauss-newton' is not available with solver='fatrop' "
+                             "(its CasADi interface takes no custom Hessian); use 'exact'")
+        set_("max_iter", check_int("max_iter", self.max_iter, 0, 100000))
+        check_positive("tol", self.tol)
+        set_("real_time_iterations",
+             check_int("real_time_iterations", self.real_time_iterations, 0, 100))
+        if self.real_time_iterations and self.solver != "sqp":
+            raise ValueError(f"real_time_iterations={self.real_time_iterations} needs solver='sqp' "
+                             f"(got solver={self.solver!r})")
+        check_choice("cold_start_solver", self.cold_start_solver, ("",) + SOLVERS)
+        set_("cold_start_max_iter", check_int("cold_start_max_iter", self.cold_start_max_iter, 0,
+                                              100000))
+        check_positive("accept_violation", self.accept_violation)
+        check_positive("max_kkt", self.max_kkt)
+        set_("verbose", bool(self.verbose))
+        check_choice("observer", self.observer, ("ekf", "none"))
+        set_("use_estimated_state", bool(self.use_estimated_state))
+        set_("ekf_disturbance_rate", _weights("ekf_disturbance_rate", self.ekf_disturbance_rate, 3))
+        set_("ekf_process_std", _weights("ekf_process_std", self.ekf_process_std, 4))
+        std = check_vector("ekf_measurement_std", self.ekf_measurement_std, 4)
+        if np.any(std <= 0):
+            raise ValueError(f"ekf_measurement_std={std.tolist()} is not allowed; every std must "
+                             "be > 0")
+        set_("ekf_measurement_std", tuple(float(v) for v in std))
+        dmax = check_vector("ekf_disturbance_max", self.ekf_disturbance_max, 3)
+        if np.any(dmax <= 0):
+            raise ValueError(f"ekf_disturbance_max={dmax.tolist()} is not allowed; it must be > 0")
+        set_("ekf_disturbance_max", tuple(float(v) for v in dmax))
+        check_finite("tol", self.tol)
+
+    @property
+    def control_dt(self) -> float:
+        """The control period [s]."""
+        return self.interval if self.dt is None else self.dt
+
+    @property
+    def shift(self) -> int:
+        """Intervals by which the previous solution is shifted for the warm start."""
+        return int(round(self.control_dt / self.interval))
+
+    def scaled(self, scale: float) -> NMPCConfig:
+        """Copy with the pose weights (stage and terminal) times ``scale**2``.
+
+        The tracking bandwidth of a double integrator under a quadratic cost grows with the
+        square root of the position weight over the velocity weight; ``scale**2`` on the pose
+        weights alone therefore makes the approach roughly ``scale`` times faster, like the
+        bandwidth scale of the MB-PID.
+        """
+        s = check_positive("aggressiveness", scale)
+        return dataclasses.replace(
+            self, q_eta=tuple(np.multiply(self.q_eta, s**2)),
+            terminal_eta=tuple(np.multiply(self.terminal_eta, s**2)))

@@ -1,0 +1,576 @@
+"""The NMPC's optimal control problem, formulated once and exposed as one CasADi Function.
+
+Formulation
+-----------
+Multiple shooting over N intervals of length h on the model's :attr:`model.Platform.smooth_ode`
+(platform eqs. (2)-(8), jets as the plain linear lags of eq. (1), unwrapped angles): the limits
+that the plant's jets impose by clipping are constraints here. One SX Function does one interval
+(``rk4_steps`` explicit RK4 steps of its own, not the simulator's integrator) and the MX NLP calls
+it once per interval: inlining every step in SX makes the generated C huge (see issue 7).
+
+Variables, stage by stage (fatrop needs this order), in scaled units ``z = x / X_SCALE``,
+``v = u / U_SCALE``::
+
+    w = [z_0, v_0, z_1, v_1, ..., z_{N-1}, v_{N-1}, z_N]
+
+``z_0`` is fixed to the measured/estimated state through equal bounds. Constraints, per interval
+``k`` (a gap first, then the path constraints of that stage — fatrop's structure detection)::
+
+    z_{k+1} - F(z_k, v_k; d) = 0                                  (12, shooting gap)
+    -0.84 tau_phi <= phi_des,k - phi_k <= 0.84 tau_phi           (3, angle-rate bound)
+    -tau_J Jdot_max <= J_des,k - J_k <= tau_J Jdot_max           (3, optional thrust rate)
+    J_min <= J_des,k <= J_max (J_min <= J_des,k <= J_min for a jet out of service)   (bounds)
+
+With the 1 s angle lag the rate of eq. (1) is ``(phi_des - phi)/tau_phi``, largest at the start of
+the interval and decaying along it, so the first constraint keeps the predicted (and the plant's)
+angle rate inside 0.84 rad/s on every interval; the jet then never reaches the plant's clip.
+
+Cost
+----
+``sum_k h (|r_k|^2 + w_power sum_i P(J_des,k,i)/kW) + |r_N|^2`` with the weighted residuals
+
+* pose ``[x - x_r, y - y_r, 2 sin((psi - psi_r)/2)]``: the heading term ``4 sin^2(e/2)
+  = 2 (1 - cos e)`` is wrap-safe (same value for psi and psi + 2 pi) and is e^2 for small e;
+* velocities ``[u, v, r]``;
+* thrust and angle changes ``(J_des,i - J_i)/1 kN`` and ``phi_des,i - phi_i``: the command
+  against the jet's present state, i.e. the jet's rate (eq. 1). Unlike ``u_k - u_{k-1}`` these
+  keep the cost stage-wise (one stage's variables per term), which fatrop and the block-diagonal
+  Gauss-Newton Hessian need;
+* the jets' shaft power ``P`` from the smooth view of the power curve that the metric E uses
+  (:meth:`model.PowerCurve.smooth`, a cubic B-spline; it evaluates in SX, differentiates twice
+  and generates C). This term makes the NMPC share the thrust among the jets at least power
+  instead of by minimum norm; with ``P ~ J^1.5`` it spreads the thrust over the jets.
+
+Terminal cost: the stage pose and velocity weights times ~20 (``NMPCConfig.terminal_*``): 20 s
+of stage cost at the final state, i.e. half the horizon's weight again on where the platform is
+and how fast it goes when the horizon ends. A long horizon (40 s, longer than a minimum-time
+approach of Task A: 28 m at the 60 kN the jets give to 658 t take about 2 sqrt(28/0.09) = 35 s)
+already covers the transients, so the terminal cost only needs to stop the plan from drifting at
+the end (and to penalise ending with speed).
+
+Hessian
+-------
+Where a jet idles at ``J_min`` its angle has (almost) no effect; the exact Lagrangian Hessian
+then has the block ``[[h_JJ, lam cos phi], [lam cos phi, ~0]]`` (the bilinear ``J sin phi`` of
+eq. (8)) and is indefinite, so an SQP with the exact Hessian fails from a cold start. The default
+``hessian="gauss-newton"`` uses ``2 h J_r^T J_r`` of the least-squares terms plus the exact
+(non-negative) curvature of the power term: positive semidefinite and stage-wise block diagonal,
+and — because every command component has its own residual (the change terms) — positive
+definite on the null space of the dynamics. The QPs are then convex, the SQP cold-starts and
+its real-time iteration is well defined. It drops the constraint curvature, so it converges
+linearly, not quadratically, to the same solution (same KKT conditions).
+
+Scaling
+-------
+Thrusts in kN, body velocities in 0.1 m/s and 0.01 rad/s, positions in m, angles in rad: every
+variable of a typical plan is O(0.1..30).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from model import NU, NW, NX, Platform, PowerCurve
+
+from .nmpc_config import NMPCConfig
+
+X_SCALE = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.01, 1e3, 1e3, 1e3, 1.0, 1.0, 1.0])
+U_SCALE = np.array([1e3, 1e3, 1e3, 1.0, 1.0, 1.0])
+ND = 3          # disturbance wrench [X, Y, N] in {I}
+NREF = 3        # reference pose [x_r, y_r, psi_r]
+NJ = 3          # steady-state thrust target of the jets [N]
+
+# Names of the OCP Function's inputs and outputs (the contract with ocp.nmpc and codegen).
+FUNCTION_INPUTS = ("x0", "eta_ref", "d_hat", "w0", "lam_x0", "lam_g0")
+FUNCTION_OUTPUTS = ("w", "lam_x", "lam_g", "u_plan", "x_plan", "cost", "max_violation",
+                    "kkt_inf", "J_target")
+
+
+def disturbance_w(x, d):
+    """The model's disturbance input (15) for a wrench ``d = [X, Y, N]`` given in {I}.
+
+    The wrench enters through the wind slot ``w[12:15]``, which is in {B}: the force is turned
+    into the body frame with the heading of ``x``.
+    """
+    c, s = ca.cos(x[2]), ca.sin(x[2])
+    fx_b = c * d[0] + s * d[1]
+    fy_b = -s * d[0] + c * d[1]
+    return ca.vertcat(ca.SX.zeros(NW - 3), fx_b, fy_b, d[2])
+
+
+class NMPCProblem:
+    """The OCP of the NMPC (see the module docstring) and its solvers.
+
+    Parameters
+    ----------
+    platform : model.Platform
+        The controller's (nominal) model.
+    config : NMPCConfig
+        Horizon, weights, bounds and solver settings.
+    power_curve : model.PowerCurve, optional
+        Thrust -> power table (default the shipped one).
+
+    Attributes
+    ----------
+    F : casadi.Function
+        ``(x, u, d) -> x_next``: one interval of the prediction model in physical units.
+    stage : casadi.Function
+        The same in scaled units ``(z, v, d) -> z_next`` (what the NLP calls).
+    nlp : dict
+        ``{"x", "p", "f", "g"}`` MX expressions of the NLP.
+    nw, ng : int
+        Numbers of variables and constraints.
+    lbw, ubw, lbg, ubg : numpy.ndarray
+        Bounds (``lbw``/``ubw`` of ``z_0`` are replaced by the state at each call).
+    """
+
+    def __init__(self, platform: Platform, config: NMPCConfig | None = None,
+                 power_curve: PowerCurve | None = None):
+        self.platform = platform
+        self.params = platform.params
+        self.config = cfg = config if config is not None else NMPCConfig()
+        self.power_curve = power_curve if power_curve is not None else PowerCurve()
+        self.N = N = cfg.horizon
+        self.h = cfg.interval
+        self.nx, self.nu = NX, NU
+        self.with_thrust_rate = bool(np.isfinite(cfg.thrust_rate_max))
+        self.n_path = 3 + (3 if self.with_thrust_rate else 0)
+        self.nw = N * (NX + NU) + NX
+        self.ng = N * (NX + self.n_path)
+        self.np = NX + NREF + ND + NJ
+        self._sx = ca.DM(X_SCALE)
+        self._su = ca.DM(U_SCALE)
+        self._build_stage_functions()
+        self._build_target()
+        self._build_bounds()
+        self._build_nlp()
+        self._solvers: dict = {}
+        self._functions: dict = {}
+
+    # --- layout ---------------------------------------------------------------------------------
+    def state_index(self, k: int) -> slice:
+        """Slice of ``z_k`` in ``w``."""
+        o = k * (NX + NU)
+        return slice(o, o + NX)
+
+    def command_index(self, k: int) -> slice:
+        """Slice of ``v_k`` in ``w``."""
+        o = k * (NX + NU) + NX
+        return slice(o, o + NU)
+
+    def unpack(self, w) -> tuple[np.ndarray, np.ndarray]:
+        """``w`` -> (states (N+1, 12), commands (N, 6)) in physical units."""
+        w = np.asarray(w, float).reshape(-1)
+        X = np.array([w[self.state_index(k)] for k in range(self.N + 1)]) * X_SCALE
+        U = np.array([w[self.command_index(k)] for k in range(self.N)]) * U_SCALE
+        return X, U
+
+    def pack(self, X, U) -> np.ndarray:
+        """Inverse of :meth:`unpack`."""
+        w = np.zeros(self.nw)
+        X = np.asarray(X, float)
+        U = np.asarray(U, float)
+        for k in range(self.N + 1):
+            w[self.state_index(k)] = X[k] / X_SCALE
+        for k in range(self.N):
+            w[self.command_index(k)] = U[k] / U_SCALE
+        return w
+
+    # --- stage functions -------------------------------------------------------------------------
+    def _build_stage_functions(self) -> None:
+        cfg = self.config
+        ode = self.platform.smooth_ode
+        x = ca.SX.sym("x", NX)
+        u = ca.SX.sym("u", NU)
+        d = ca.SX.sym("d", ND)
+        n = cfg.rk4_steps
+        hs = self.h / n
+        f = lambda xx: ode(xx, u, disturbance_w(xx, d))
+        xk = x
+        for _ in range(n):
+            k1 = f(xk)
+            k2 = f(xk + hs / 2 * k1)
+            k3 = f(xk + hs / 2 * k2)
+            k4 = f(xk + hs * k3)
+            xk = xk + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        self.F = ca.Function("nmpc_rk4", [x, u, d], [xk], ["x", "u", "d"], ["x_next"])
+
+        z = ca.SX.sym("z", NX)
+        v = ca.SX.sym("v", NU)
+        xz = self._sx * z
+        uv = self._su * v
+        self.stage = ca.Function("nmpc_stage", [z, v, d], [self.F(xz, uv, d) / self._sx],
+                                 ["z", "v", "d"], ["z_next"])
+
+        ref = ca.SX.sym("eta_ref", NREF)
+        pose = ca.vertcat(xz[0] - ref[0], xz[1] - ref[1], 2 * ca.sin((xz[2] - ref[2]) / 2))
+        nu = xz[3:6]
+        sq = lambda wts: ca.DM(np.sqrt(np.asarray(wts, float)))
+        r_stage = ca.vertcat(sq(cfg.q_eta) * pose, sq(cfg.q_nu) * nu,
+                             sq(cfg.r_thrust) * (uv[0:3] - xz[6:9]) / 1e3,
+                             sq(cfg.r_angle) * (uv[3:6] - xz[9:12]))
+        r_term = ca.vertcat(sq(cfg.terminal_eta) * pose, sq(cfg.terminal_nu) * nu)
+        # Power above its tangent at the steady-state target J_s (a Bregman divergence of the
+        # convex power curve): the same curvature as P, but no first-order saving for running
+        # a jet below what holding station needs, so the optimum sits on the reference.
+        P = self.power_curve.smooth()
+        self.P = P
+        Js = ca.SX.sym("J_s", NJ)
+        excess = [P(uv[i]) - P(Js[i]) - ca.jacobian(P(Js[i]), Js[i]) * (uv[i] - Js[i])
+                  for i in range(3)]
+        power_kw = sum(excess) / 1e3
+        l_stage = self.h * (ca.sumsqr(r_stage) + cfg.w_power * power_kw)
+        self.stage_cost = ca.Function("nmpc_stage_cost", [z, v, ref, Js], [l_stage],
+                                      ["z", "v", "eta_ref", "J_s"], ["l"])
+        self.terminal_cost = ca.Function("nmpc_terminal_cost", [z, ref], [ca.sumsqr(r_term)],
+                                         ["z", "eta_ref"], ["l"])
+        # Gauss-Newton blocks: 2 h J_r^T J_r + h w_power P''(J_des) (clipped at 0: convex part).
+        zv = ca.vertcat(z, v)
+        Jr = ca.jacobian(r_stage, zv)
+        d2P = ca.vertcat(*[ca.fmax(ca.hessian(P(uv[i]), v[i])[0], 0) for i in range(3)]) / 1e3
+        H_power = ca.diag(ca.vertcat(ca.DM.zeros(NX), d2P, ca.DM.zeros(3)))
+        H_stage = 2 * self.h * ca.mtimes(Jr.T, Jr) + self.h * cfg.w_power * H_power
+        self.gn_stage = ca.Function("nmpc_gn_stage", [z, v, ref], [H_stage])
+        Jt = ca.jacobian(r_term, z)
+        self.gn_terminal = ca.Function("nmpc_gn_terminal", [z, ref], [2 * ca.mtimes(Jt.T, Jt)])
+
+    def _build_target(self) -> None:
+        """Steady-state target: the power-optimal jet thrusts that hold the platform at the
+        reference heading against the disturbance estimate (offset-free MPC's target problem).
+
+        In the jets' Cartesian forces ``c_i = (J_i sin phi_i, J_i cos phi_i)`` the problem
+        ``min sum_i P(J_i) + rho |B c - tau_s|^2`` with ``J_i = sqrt(|c_i|^2 + J_min^2)`` is smooth
+        and convex (P convex and increasing), so a few Newton steps of sqpmethod from the
+        minimum-norm allocation ``c = B^+ tau_s`` solve it; the penalty (rho: 1e4 per kN^2)
+        keeps it solvable when the estimate exceeds the jets' capacity. A jet out of service
+        has ``c_i = 0``. Result clipped to the thrust bounds.
+        """
+        p, cfg = self.params, self.config
+        c = ca.SX.sym("c", 6)
+        tau = ca.SX.sym("tau", 3)
+        B = ca.DM(self.platform.B)
+        J = ca.vertcat(*[ca.sqrt(ca.sumsqr(c[2 * i:2 * i + 2]) + p.J_min**2) for i in range(3)])
+        cost = sum(self.P(J[i]) for i in range(3)) / 1e3 + 1e4 * ca.sumsqr((B @ c - tau) / 1e3)
+        # scaled variables (kN): every entry O(1)
+        cs = ca.SX.sym("cs", 6)
+        nlp = {"x": cs, "p": tau, "f": ca.substitute(cost, c, 1e3 * cs)}
+        opts = {"print_time": False, "error_on_fail": False, "qpsol": "qrqp",
+                "qpsol_options": {"print_iter": False, "print_header": False,
+                                  "print_info": False, "error_on_fail": False},
+                "print_header": False, "print_iteration": False, "print_status": False,
+                "max_iter": 30, "tol_pr": 1e-10, "tol_du": 1e-10}
+        self._target_solver = ca.nlpsol("nmpc_target", "sqpmethod", nlp, opts)
+        avail = np.repeat(np.asarray(cfg.jets_available, float), 2)
+        eta_ref = ca.MX.sym("eta_ref", NREF)
+        d_hat = ca.MX.sym("d_hat", ND)
+        cp, sp = ca.cos(eta_ref[2]), ca.sin(eta_ref[2])
+        # what the jets must give at rest at the reference heading: -d in {B}
+        tau_s = -ca.vertcat(cp * d_hat[0] + sp * d_hat[1], -sp * d_hat[0] + cp * d_hat[1],
+                            d_hat[2])
+        B_av = self.platform.B * avail[None, :]
+        c0 = ca.DM(np.linalg.pinv(B_av)) @ tau_s / 1e3
+        lim = ca.DM(np.where(avail > 0, np.inf, 0.0))
+        sol = self._target_solver(x0=c0, p=tau_s, lbx=-lim, ubx=lim)
+        cs_opt = sol["x"] * 1e3
+        Jt = ca.vertcat(*[ca.sqrt(ca.sumsqr(cs_opt[2 * i:2 * i + 2]) + p.J_min**2)
+                          for i in range(3)])
+        J_hi = ca.DM(np.where(cfg.jets_available, p.J_max, p.J_min))
+        Jt = ca.fmin(ca.fmax(Jt, p.J_min), J_hi)
+        self.target = ca.Function("nmpc_target_thrust", [eta_ref, d_hat], [Jt],
+                                  ["eta_ref", "d_hat"], ["J_target"])
+        self.target_forces = ca.Function("nmpc_target_forces", [eta_ref, d_hat], [cs_opt, tau_s],
+                                         ["eta_ref", "d_hat"], ["c", "tau"])
+
+    def _build_bounds(self) -> None:
+        cfg, p = self.config, self.params
+        J_lo = np.full(3, p.J_min)
+        J_hi = np.where(cfg.jets_available, p.J_max, p.J_min)
+        self.u_lower = np.concatenate([J_lo, np.full(3, -np.inf)])
+        self.u_upper = np.concatenate([J_hi, np.full(3, np.inf)])
+        lbw = np.full(self.nw, -np.inf)
+        ubw = np.full(self.nw, np.inf)
+        for k in range(self.N):
+            lbw[self.command_index(k)] = self.u_lower / U_SCALE
+            ubw[self.command_index(k)] = self.u_upper / U_SCALE
+        self.lbw, self.ubw = lbw, ubw
+        self.dphi_max = p.phi_rate_max * p.tau_phi
+        path_hi = [self.dphi_max] * 3
+        if self.with_thrust_rate:
+            path_hi += [p.tau_J * cfg.thrust_rate_max / 1e3] * 3
+        path_hi = np.array(path_hi)
+        hi = np.concatenate([np.zeros(NX), path_hi])
+        lo = np.concatenate([np.zeros(NX), -path_hi])
+        self.lbg = np.tile(lo, self.N)
+        self.ubg = np.tile(hi, self.N)
+
+    def _build_nlp(self) -> None:
+        N = self.N
+        w = ca.MX.sym("w", self.nw)
+        par = ca.MX.sym("p", self.np)
+        ref = par[NX:NX + NREF]
+        d = par[NX + NREF:NX + NREF + ND]
+        Js = par[NX + NREF + ND:]
+        Z = [w[self.state_index(k)] for k in range(N + 1)]
+        V = [w[self.command_index(k)] for k in range(N)]
+        g, f = [], 0
+        for k in range(N):
+            g.append(Z[k + 1] - self.stage(Z[k], V[k], d))
+            g.append(V[k][3:6] - Z[k][9:12])
+            if self.with_thrust_rate:
+                g.append(V[k][0:3] - Z[k][6:9])
+            f += self.stage_cost(Z[k], V[k], ref, Js)
+        f += self.terminal_cost(Z[N], ref)
+        g = ca.vertcat(*g)
+        self.nlp = {"x": w, "p": par, "f": f, "g": g}
+        self.equality = [True] * NX + [False] * self.n_path
+        self.equality = self.equality * N
+        self.g_fn = ca.Function("nmpc_g", [w, par], [g], ["w", "p"], ["g"])
+        self.f_fn = ca.Function("nmpc_f", [w, par], [f], ["w", "p"], ["f"])
+        # Gauss-Newton Hessian, block diagonal stage by stage.
+        blocks = [self.gn_stage(Z[k], V[k], ref) for k in range(N)]
+        blocks.append(self.gn_terminal(Z[N], ref))
+        self._gn_hessian = ca.diagcat(*blocks)
+        self._w, self._p = w, par
+        lg = ca.MX.sym("lam_g", self.ng)
+        grad_lag = ca.gradient(f, w) + ca.jtimes(g, w, lg, True)
+        self.grad_lag_fn = ca.Function("nmpc_grad_lag", [w, par, lg], [grad_lag],
+                                       ["w", "p", "lam_g"], ["grad_lag"])
+        self.post = self._build_post()
+
+    # --- solvers ---------------------------------------------------------------------------------
+    def _hess_lag(self, solver: str) -> ca.Function:
+        """The Gauss-Newton ``nlp_hess_l`` in the signature each plugin expects."""
+        w, par = self._w, self._p
+        lam_f = ca.MX.sym("lam_f")
+        lam_g = ca.MX.sym("lam_g", self.ng)
+        H = lam_f * self._gn_hessian
+        ins = [w, par, lam_f, lam_g]
+        names = ["x", "p", "lam_f", "lam_g"]
+        if solver == "ipopt":
+            return ca.Function("nlp_hess_l", ins, [ca.triu(H)], names, ["triu_hess_gamma_x_x"])
+        if solver == "fatrop":
+            grad = lam_f * ca.gradient(self.nlp["f"], w) + ca.jtimes(self.nlp["g"], w, lam_g, True)
+            return ca.Function("nlp_hess_l", ins, [grad, H], names,
+                               ["grad_gamma_x", "hess_gamma_x_x"])
+        return ca.Function("nlp_hess_l", ins, [H], names, ["hess_gamma_x_x"])
+
+    def solver_options(self, solver: str | None = None, **overrides) -> tuple[str, dict]:
+        """The nlpsol plugin and options for ``solver`` (``"sqp"``, ``"fatrop"``, ``"ipopt"``).
+
+        ``overrides`` replace config fields for this solver only (``max_iter``, ``tol``,
+        ``real_time_iterations``, ``hessian``, ``verbose``).
+        """
+        cfg = self.config
+        solver = solver or cfg.solver
+        max_iter = overrides.get("max_iter", cfg.max_iter)
+        tol = overrides.get("tol", cfg.tol)
+        rti = overrides.get("real_time_iterations", cfg.real_time_iterations)
+        verbose = overrides.get("verbose", cfg.verbose)
+        common = {"print_time": False, "error_on_fail": False}
+        if solver == "sqp":
+            opts = dict(common)
+            opts.update({
+                "qpsol": "qrqp",
+                "qpsol_options": {"print_iter": False, "print_header": False,
+                                  "print_info": False, "error_on_fail": False,
+                                  # avoids a very long first QP after an interior-point start
+                                  "min_lam": 1e-6, "max_iter": 100},
+                "print_header": verbose, "print_iteration": verbose, "print_status": verbose,
+                "max_iter": int(rti) if rti else int(max_iter),
+                "tol_pr": tol, "tol_du": tol,
+                "min_step_size": 1e-14,
+            })
+            if rti:
+                opts["max_iter_ls"] = 0          # full steps: a real-time iteration
+            return "sqpmethod", opts
+        if solver == "fatrop":
+            opts = dict(common)
+            opts.update({
+                "structure_detection": "auto", "equality": self.equality, "debug": False,
+                "fatrop": {"print_level": 5 if verbose else 0, "max_iter": int(max_iter),
+                           "tol": tol, "mu_init": 1.0},
+            })
+            return "fatrop", opts
+        if solver == "ipopt":
+            opts = dict(common)
+            opts.update({"ipopt": {"print_level": 5 if verbose else 0, "max_iter": int(max_iter),
+                                   "tol": tol, "sb": "yes", "acceptable_tol": 1e-6,
+                                   "acceptable_iter": 5}})
+            return "ipopt", opts
+        raise ValueError(f"solver={solver!r} is not known; choose one of sqp, fatrop, ipopt")
+
+    def nlpsol(self, solver: str | None = None, **overrides) -> ca.Function:
+        """The CasADi nlpsol of this OCP (cached per solver and overrides)."""
+        solver = solver or self.config.solver
+        key = (solver, tuple(sorted(overrides.items())))
+        if key not in self._solvers:
+            plugin, opts = self.solver_options(solver, **overrides)
+            hessian = overrides.get("hessian", self.config.hessian)
+            if hessian == "gauss-newton" and solver != "fatrop":     # fatrop: always exact
+                opts = dict(opts, hess_lag=self._hess_lag(solver))
+            self._solvers[key] = ca.nlpsol(f"nmpc_{solver}", plugin, self.nlp, opts)
+        return self._solvers[key]
+
+    def _build_post(self) -> ca.Function:
+        """``(x0, eta_ref, d_hat, w, lam_x, lam_g) -> (u_plan, x_plan, max_violation, kkt_inf)``."""
+        x0 = ca.MX.sym("x0", NX)
+        eta_ref = ca.MX.sym("eta_ref", NREF)
+        d_hat = ca.MX.sym("d_hat", ND)
+        J_s = ca.MX.sym("J_s", NJ)
+        w = ca.MX.sym("w", self.nw)
+        lam_x = ca.MX.sym("lam_x", self.nw)
+        lam_g = ca.MX.sym("lam_g", self.ng)
+        par = ca.vertcat(x0, eta_ref, d_hat, J_s)
+        lbw, ubw = self._bounds_mx(x0)
+        g = self.g_fn(w, par)
+        viol = ca.mmax(ca.vertcat(ca.DM.zeros(1, 1), lbw - w, w - ubw,
+                                  ca.DM(self.lbg) - g, g - ca.DM(self.ubg)))
+        kkt = ca.norm_inf(self.grad_lag_fn(w, par, lam_g) + lam_x)
+        Zs = ca.horzcat(*[w[self.state_index(k)] for k in range(self.N + 1)])
+        Vs = ca.horzcat(*[w[self.command_index(k)] for k in range(self.N)])
+        u_plan = ca.repmat(self._su, 1, self.N) * Vs
+        x_plan = ca.repmat(self._sx, 1, self.N + 1) * Zs
+        return ca.Function("nmpc_post", [x0, eta_ref, d_hat, J_s, w, lam_x, lam_g],
+                           [u_plan, x_plan, viol, kkt],
+                           ["x0", "eta_ref", "d_hat", "J_s", "w", "lam_x", "lam_g"],
+                           ["u_plan", "x_plan", "max_violation", "kkt_inf"])
+
+    def _bounds_mx(self, x0):
+        z0 = x0 / self._sx
+        return (ca.vertcat(z0, ca.DM(self.lbw[NX:])), ca.vertcat(z0, ca.DM(self.ubw[NX:])))
+
+    def bounds(self, x0) -> tuple[np.ndarray, np.ndarray]:
+        """Variable bounds (scaled) with ``z_0`` fixed to the state ``x0``."""
+        lbw, ubw = self.lbw.copy(), self.ubw.copy()
+        lbw[:NX] = ubw[:NX] = np.asarray(x0, float).reshape(NX) / X_SCALE
+        return lbw, ubw
+
+    def function(self, solver: str | None = None, **overrides) -> ca.Function:
+        """The OCP as one CasADi Function — exactly what the codegen issue generates to C.
+
+        Inputs ``(x0 (12), eta_ref (3), d_hat (3), w0 (nw), lam_x0 (nw), lam_g0 (ng))``: the
+        measured or estimated state [SI], the reference pose [m, m, rad], the disturbance
+        wrench estimate in {I} [N, N, N m], and the warm start (primal, and the bound and
+        constraint multipliers; fatrop ignores the latter) in scaled units.
+
+        Outputs ``(w, lam_x, lam_g, u_plan (6 x N), x_plan (12 x N+1), cost, max_violation,
+        kkt_inf)``: the solution and its multipliers (scaled, for the next warm start), the plan
+        in physical units, the cost, and two status indicators computed inside the Function so
+        that a generated solver without ``stats()`` still reports: the largest violation of any
+        bound or constraint, and the inf-norm of the gradient of the Lagrangian (scaled units).
+
+        It is the nlpsol composed with :attr:`post`; :meth:`solve` evaluates the same two pieces
+        in memory (to also read the solver's statistics).
+        """
+        solver = solver or self.config.solver
+        key = (solver, tuple(sorted(overrides.items())))
+        if key in self._functions:
+            return self._functions[key]
+        S = self.nlpsol(solver, **overrides)
+        x0 = ca.MX.sym("x0", NX)
+        eta_ref = ca.MX.sym("eta_ref", NREF)
+        d_hat = ca.MX.sym("d_hat", ND)
+        w0 = ca.MX.sym("w0", self.nw)
+        lam_x0 = ca.MX.sym("lam_x0", self.nw)
+        lam_g0 = ca.MX.sym("lam_g0", self.ng)
+        J_s = self.target(eta_ref, d_hat)
+        par = ca.vertcat(x0, eta_ref, d_hat, J_s)
+        lbw, ubw = self._bounds_mx(x0)
+        sol = S(x0=w0, p=par, lbx=lbw, ubx=ubw, lbg=ca.DM(self.lbg), ubg=ca.DM(self.ubg),
+                lam_x0=lam_x0, lam_g0=lam_g0)
+        u_plan, x_plan, viol, kkt = self.post(x0, eta_ref, d_hat, J_s, sol["x"], sol["lam_x"],
+                                              sol["lam_g"])
+        fn = ca.Function(f"nmpc_ocp_{solver}", [x0, eta_ref, d_hat, w0, lam_x0, lam_g0],
+                         [sol["x"], sol["lam_x"], sol["lam_g"], u_plan, x_plan, sol["f"], viol,
+                          kkt, J_s],
+                         list(FUNCTION_INPUTS), list(FUNCTION_OUTPUTS))
+        self._functions[key] = fn
+        return fn
+
+    def solve(self, solver: str | None, x0, eta_ref, d_hat, w0, lam_x0=None, lam_g0=None,
+              **overrides) -> dict:
+        """Solve in memory: the outputs of :meth:`function` (NumPy) plus the solver's ``stats``."""
+        S = self.nlpsol(solver, **overrides)
+        x0 = np.asarray(x0, float).reshape(NX)
+        lam_x0 = np.zeros(self.nw) if lam_x0 is None else lam_x0
+        lam_g0 = np.zeros(self.ng) if lam_g0 is None else lam_g0
+        J_s = np.asarray(self.target(eta_ref, d_hat), float).reshape(NJ)
+        par = np.concatenate([x0, np.asarray(eta_ref, float), np.asarray(d_hat, float), J_s])
+        lbw, ubw = self.bounds(x0)
+        sol = S(x0=w0, p=par, lbx=lbw, ubx=ubw, lbg=self.lbg, ubg=self.ubg, lam_x0=lam_x0,
+                lam_g0=lam_g0)
+        post = self.post(x0, eta_ref, d_hat, J_s, sol["x"], sol["lam_x"], sol["lam_g"])
+        out = {"w": sol["x"], "lam_x": sol["lam_x"], "lam_g": sol["lam_g"], "u_plan": post[0],
+               "x_plan": post[1], "cost": sol["f"], "max_violation": post[2], "kkt_inf": post[3],
+               "J_target": J_s}
+        out = {k: np.asarray(v, float) for k, v in out.items()}
+        for k in ("cost", "max_violation", "kkt_inf"):
+            out[k] = float(out[k].reshape(-1)[0])
+        out["stats"] = S.stats()
+        return out
+
+    def solver_function(self, solver: str | None = None, **overrides) -> tuple[ca.Function, dict]:
+        """What the codegen integration builds: ``(function, solver_options)``.
+
+        ``function`` is :meth:`function` (the nlpsol wrapped with the status outputs);
+        ``solver_options`` names the nlpsol plugin and its options (without the Hessian
+        Function, which is part of the Function itself), for the cache key and the link step
+        (fatrop links against ``libfatrop``/``libblasfeo``; sqpmethod+qrqp is self-contained).
+        """
+        solver = solver or self.config.solver
+        plugin, opts = self.solver_options(solver, **overrides)
+        meta = {"plugin": plugin, "options": opts,
+                "hessian": overrides.get("hessian", self.config.hessian),
+                "horizon": self.N, "interval_s": self.h}
+        return self.function(solver, **overrides), meta
+
+    # --- helpers ---------------------------------------------------------------------------------
+    def rollout(self, x0, U, d=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """Forward simulation of the prediction model under commands ``U`` (N, 6): (N+1, 12)."""
+        X = [np.asarray(x0, float).reshape(NX)]
+        for u in np.asarray(U, float):
+            X.append(np.asarray(self.F(X[-1], u, d)).reshape(NX))
+        return np.array(X)
+
+    def initial_guess(self, x0) -> np.ndarray:
+        """A cold start: the present state held over the horizon, jets idling at their angles."""
+        x0 = np.asarray(x0, float).reshape(NX)
+        xs = x0.copy()
+        xs[3:6] = 0.0
+        xs[6:9] = self.params.J_min
+        X = np.tile(xs, (self.N + 1, 1))
+        X[0] = x0
+        U = np.tile(np.concatenate([np.full(3, self.params.J_min), x0[9:12]]), (self.N, 1))
+        return self.pack(X, U)
+
+    def shift_primal(self, w, x0, m: int = 1) -> np.ndarray:
+        """Shift a solution by ``m`` intervals for the warm start; the tail repeats the last
+        command and propagates the model; ``z_0`` is set to the new state ``x0``."""
+        X, U = self.unpack(w)
+        if m > 0:
+            m = min(m, self.N)
+            U = np.vstack([U[m:], np.repeat(U[-1:], m, axis=0)])
+            X = np.vstack([X[m:], np.zeros((m, NX))])
+            for k in range(self.N + 1 - m, self.N + 1):
+                X[k] = np.asarray(self.F(X[k - 1], U[k - 1], np.zeros(ND))).reshape(NX)
+        X = X.copy()
+        X[0] = np.asarray(x0, float).reshape(NX)
+        return self.pack(X, U)
+
+    def shift_dual(self, lam_x, lam_g, m: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """Shift multipliers by ``m`` stages (the tail repeats the last stage's)."""
+        lam_x = np.asarray(lam_x, float).reshape(-1)
+        lam_g = np.asarray(lam_g, float).reshape(-1)
+        if m <= 0:
+            return lam_x.copy(), lam_g.copy()
+        m = min(m, self.N)
+        s = NX + NU
+        body = lam_x[: self.N * s].reshape(self.N, s)
+        body = np.vstack([body[m:], np.repeat(body[-1:], m, axis=0)])
+        lx = np.concatenate([body.reshape(-1), lam_x[self.N * s:]])
+        lx[:NX] = 0.0
+        sg = NX + self.n_path
+        gb = lam_g.reshape(self.N, sg)
+        lg = np.vstack([gb[m:], np.repeat(gb[-1:], m, axis=0)]).reshape(-1)
+        return lx, lg

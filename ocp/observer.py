@@ -1,0 +1,151 @@
+"""Offset-free estimation for the NMPC: an EKF on the state augmented with a disturbance wrench.
+
+The augmented state is ``z = [x (12), d (3)]`` with ``d = [X, Y, N]`` a wrench in the inertial
+frame {I} [N, N, N m] modelled as a random walk. The prediction is the model's
+:attr:`model.Platform.smooth_ode` (the same physics as the OCP) integrated by RK4 over one
+control period, with ``d`` entering through the wind slot ``w[12:15]`` turned into {B}
+(:func:`ocp.nmpc_ocp.disturbance_w`); its Jacobian comes from CasADi's AD of that same
+expression. The measurement is the whole state ``[eta, nu, J, phi]`` (pose from GPS/compass,
+velocities estimated by the sensor, thrusts and angles reported by the jets), so the update is
+the linear Kalman update.
+
+Why {I}: what the controller cannot model — current, mean wind, wave drift — has a direction
+fixed in {I} while the platform turns; a random walk in {I} therefore stays (nearly) constant
+when the heading changes, whereas a body-frame estimate would have to re-converge after every
+turn. Why a wrench and not a current velocity: the wrench is what enters the prediction
+linearly (eq. 5), so every residual force — wind, current drag, added mass or drag mismatch —
+is absorbed by the same three numbers, and at rest the current's push is exactly a constant
+wrench (the drag's velocity dependence only matters while the platform moves).
+
+Offset-free argument: at a steady state of the closed loop the innovation is zero, so the
+model with ``d_hat`` reproduces the measured (steady) motion; the OCP, given the same model and
+``d_hat``, steers this model to the reference, hence the plant sits at the reference.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from model import NU, NX, Platform, wrap_to_pi
+
+from .nmpc_config import NMPCConfig
+from .nmpc_ocp import ND, disturbance_w
+
+ANGLE_INDEX = (2, 9, 10, 11)   # psi and the jet angles: innovations are wrapped, states unwrapped
+
+
+def unwrap_like(x, ref) -> np.ndarray:
+    """``x`` with its angles (psi, phi_A..C) moved by multiples of 2 pi next to ``ref``."""
+    x = np.array(x, float)
+    for i in ANGLE_INDEX:
+        x[i] = ref[i] + wrap_to_pi(x[i] - ref[i])
+    return x
+
+
+class DisturbanceEKF:
+    """Extended Kalman filter on ``[x, d]`` (see the module docstring).
+
+    Parameters
+    ----------
+    platform : model.Platform
+        The controller's model.
+    dt : float
+        Period between two updates [s] (the control period).
+    config : NMPCConfig
+        Noise settings (``ekf_*`` fields).
+
+    Attributes
+    ----------
+    z : numpy.ndarray (15,)
+        Present estimate ``[x, d]``.
+    P : numpy.ndarray (15, 15)
+        Its covariance.
+    predict_fn : casadi.Function
+        ``(z, P, u) -> (z_next, P_next)``.
+    """
+
+    def __init__(self, platform: Platform, dt: float, config: NMPCConfig):
+        self.platform = platform
+        self.dt = float(dt)
+        self.config = config
+        nz = NX + ND
+        self.nz = nz
+        z = ca.SX.sym("z", nz)
+        u = ca.SX.sym("u", NU)
+        x, d = z[:NX], z[NX:]
+        f = lambda xx: platform.smooth_ode(xx, u, disturbance_w(xx, d))
+        n = max(1, int(np.ceil(self.dt / 0.5)))       # RK4 steps of <= 0.5 s
+        h = self.dt / n
+        xk = x
+        for _ in range(n):
+            k1 = f(xk)
+            k2 = f(xk + h / 2 * k1)
+            k3 = f(xk + h / 2 * k2)
+            k4 = f(xk + h * k3)
+            xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        z_next = ca.vertcat(xk, d)
+        A = ca.jacobian(z_next, z)
+        P = ca.SX.sym("P", nz, nz)
+        Q = ca.DM(self._process_noise())
+        P_next = A @ P @ A.T + Q
+        self.predict_fn = ca.Function("ekf_predict", [z, P, u], [z_next, P_next],
+                                      ["z", "P", "u"], ["z_next", "P_next"])
+        self.R = np.diag(self._measurement_std() ** 2)
+        self.H = np.hstack([np.eye(NX), np.zeros((NX, ND))])
+        self.d_max = np.asarray(config.ekf_disturbance_max, float)
+        self.z = np.zeros(nz)
+        self.P = np.eye(nz)
+
+    def _process_noise(self) -> np.ndarray:
+        """Discrete process covariance for one period: intensities times dt."""
+        c = self.config
+        pos, psi, vel, rate = c.ekf_process_std
+        std = np.concatenate([[pos, pos, psi, vel, vel, rate], np.full(3, 1.0),
+                              np.full(3, 1e-4), c.ekf_disturbance_rate])
+        return np.diag(std**2 * self.dt)
+
+    def _measurement_std(self) -> np.ndarray:
+        pos, psi, vel, rate = self.config.ekf_measurement_std
+        return np.concatenate([[pos, pos, psi, vel, vel, rate], np.full(3, 1.0),
+                               np.full(3, 1e-3)])
+
+    def reset(self, x0, d0=None) -> None:
+        """Start at state ``x0`` with disturbance ``d0`` (default 0) and a wide prior on ``d``."""
+        self.z = np.concatenate([np.asarray(x0, float).reshape(NX),
+                                 np.zeros(ND) if d0 is None else np.asarray(d0, float)])
+        std0 = np.concatenate([self._measurement_std(), 0.5 * self.d_max])
+        self.P = np.diag(std0**2)
+
+    @property
+    def x(self) -> np.ndarray:
+        """State estimate (12,)."""
+        return self.z[:NX].copy()
+
+    @property
+    def d(self) -> np.ndarray:
+        """Disturbance wrench estimate in {I} [N, N, N m] (3,)."""
+        return self.z[NX:].copy()
+
+    def update(self, y) -> np.ndarray:
+        """Measurement update with the full state ``y`` (12); returns the innovation."""
+        y = np.asarray(y, float).reshape(NX)
+        innov = y - self.z[:NX]
+        for i in ANGLE_INDEX:
+            innov[i] = wrap_to_pi(innov[i])
+        S = self.P[:NX, :NX] + self.R
+        K = np.linalg.solve(S, self.P[:NX, :]).T          # P H^T S^-1, H = [I 0]
+        self.z = self.z + K @ innov
+        self.z[NX:] = np.clip(self.z[NX:], -self.d_max, self.d_max)
+        IKH = np.eye(self.nz) - K @ self.H
+        self.P = IKH @ self.P @ IKH.T + K @ self.R @ K.T   # Joseph form: stays symmetric PSD
+        return innov
+
+    def predict(self, u) -> None:
+        """Time update over one period under the applied command ``u`` (6)."""
+        z, P = self.predict_fn(self.z, self.P, np.asarray(u, float).reshape(NU))
+        z = np.asarray(z).reshape(-1)
+        P = np.asarray(P)
+        if np.all(np.isfinite(z)) and np.all(np.isfinite(P)):
+            self.z = z
+            self.P = 0.5 * (P + P.T)

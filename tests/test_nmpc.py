@@ -1,0 +1,319 @@
+"""The constrained NMPC: its OCP, its EKF and its closed loop on the real plant.
+
+Closed loops use the ideal sensor unless said otherwise and the default solvers (sqpmethod with
+a fatrop cold start), which are also the fastest in memory; durations are as short as the
+property allows.
+"""
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from model import Platform
+from ocp.interface import Measurement
+from ocp.nmpc import NMPC, NMPCConfig, make_nmpc
+from ocp.nmpc_ocp import X_SCALE, NMPCProblem
+from ocp.observer import DisturbanceEKF
+from ocp.registry import make_controller
+from sim import TASKS, simulate
+from sim.environment import ConstantCurrent
+from sim.plant import Plant
+
+PLATFORM = Platform()
+P = PLATFORM.params
+DPHI = P.phi_rate_max * P.tau_phi
+
+
+def task_a_start():
+    return PLATFORM.initial_state(TASKS["A"].eta_start)
+
+
+@pytest.fixture(scope="module")
+def task_a_solution():
+    """The OCP at the Task A start: fatrop from the cold guess, then sqpmethod to 1e-10."""
+    ocp = NMPCProblem(PLATFORM, NMPCConfig())
+    x0 = task_a_start()
+    ref, d = np.zeros(3), np.zeros(3)
+    first = ocp.solve("fatrop", x0, ref, d, ocp.initial_guess(x0), max_iter=500)
+    assert first["stats"]["success"], first["stats"]["return_status"]
+    out = ocp.solve("sqp", x0, ref, d, first["w"], first["lam_x"], first["lam_g"],
+                    tol=1e-10, max_iter=50)
+    return ocp, x0, out
+
+
+def assert_commands_in_bounds(res, jets_available=(True, True, True)):
+    """Every command inside the thrust bounds and within 0.84 tau_phi of the jet's angle."""
+    J_hi = np.where(jets_available, P.J_max, P.J_min)
+    U, X = res.u, res.x
+    assert np.all(np.isfinite(U))
+    assert np.all(U[:, 0:3] >= P.J_min - 1e-9) and np.all(U[:, 0:3] <= J_hi + 1e-9)
+    assert np.all(np.abs(U[:, 3:6] - X[:, 9:12]) <= DPHI + 1e-9)
+    # so the plant's jets never hit their slew limit by more than round-off
+    assert np.abs(res.xdot[:, 9:12]).max() <= P.phi_rate_max + 1e-9
+
+
+# --- the OCP -----------------------------------------------------------------------------------
+def test_ocp_solves_at_task_a_start_to_tolerance(task_a_solution):
+    ocp, x0, out = task_a_solution
+    st = out["stats"]
+    assert st["success"], st["return_status"]
+    assert float(out["kkt_inf"]) < 1e-8
+    assert float(out["max_violation"]) < 1e-8
+    # the plan does something: it pushes towards the target
+    assert out["u_plan"][0:3, :10].max() > 10e3
+
+
+def test_ocp_solution_satisfies_every_bound(task_a_solution):
+    ocp, x0, out = task_a_solution
+    U = out["u_plan"].T                    # (N, 6)
+    X = out["x_plan"].T                    # (N+1, 12)
+    # to 1e-8 in the solver's units (thrust in kN, angles in rad)
+    kN = U[:, 0:3] / 1e3
+    assert np.all(kN >= P.J_min / 1e3 - 1e-8) and np.all(kN <= P.J_max / 1e3 + 1e-8)
+    assert np.all(np.abs(U[:, 3:6] - X[:-1, 9:12]) <= DPHI + 1e-8)
+    np.testing.assert_allclose(X[0], x0, atol=1e-12)
+    # some bounds are active: the constraints do shape this plan
+    assert np.isclose(U[:, 0:3], P.J_max, atol=1e-6).any()
+    assert np.isclose(np.abs(U[:, 3:6] - X[:-1, 9:12]), DPHI, atol=1e-8).any()
+
+
+def test_predicted_trajectory_is_a_forward_simulation_of_the_model(task_a_solution):
+    ocp, x0, out = task_a_solution
+    U = out["u_plan"].T
+    X = out["x_plan"].T
+    X_sim = ocp.rollout(x0, U)
+    # shooting gaps, in the solver's units (m, rad, 0.1 m/s, 0.01 rad/s, kN)
+    gaps = np.array([(ocp.F(X[k], U[k], np.zeros(3)).full().ravel() - X[k + 1]) / X_SCALE
+                     for k in range(ocp.N)])
+    assert np.abs(gaps).max() < 1e-8
+    assert np.abs((X_sim - X) / X_SCALE).max() < 1e-8
+
+
+def test_prediction_matches_the_plant_under_the_plan(task_a_solution):
+    # The plan's RK4 (1 s) against the simulator's plant (RK4 at 0.05 s, clipped jets): the
+    # commands respect the limits, so the plant follows the smooth model; the difference is the
+    # RK4 error of 1 s steps, small against the 28 m the plan travels.
+    ocp, x0, out = task_a_solution
+    U = out["u_plan"].T
+    plant = Plant(PLATFORM, control_dt=ocp.h, plant_dt=0.05)
+    x = x0.copy()
+    X = out["x_plan"].T
+    err = []
+    for k in range(ocp.N):
+        x = plant.advance(x, U[k], np.zeros((15, plant.n_sub)))
+        err.append(np.abs(x - X[k + 1]))
+    err = np.array(err)
+    assert err[:, 0:2].max() < 0.05 and err[:, 2].max() < 1e-3
+    assert err[:, 6:9].max() < 50.0           # thrust [N]: lag error of RK4 with h = tau_J / 2
+
+
+def test_ocp_function_is_generatable_to_c():
+    # what codegen will compile: no plugin that writes '#error' into the C, and one stage
+    # Function called per interval (the C stays small)
+    ocp = NMPCProblem(PLATFORM, NMPCConfig(horizon=5))
+    for solver in ("sqp", "fatrop"):
+        fn, meta = ocp.solver_function(solver)
+        assert fn.name_in() == ["x0", "eta_ref", "d_hat", "w0", "lam_x0", "lam_g0"]
+        cg = ca.CodeGenerator(f"nmpc_probe_{solver}", {"with_header": False})
+        cg.add(fn)
+        src = cg.dump()
+        assert "#error" not in src
+        assert meta["plugin"] in ("sqpmethod", "fatrop")
+
+
+def test_function_equals_in_memory_solve():
+    ocp = NMPCProblem(PLATFORM, NMPCConfig(horizon=10))
+    x0 = task_a_start()
+    w0 = ocp.initial_guess(x0)
+    a = ocp.solve("fatrop", x0, np.zeros(3), np.zeros(3), w0, max_iter=300)
+    fn = ocp.function("fatrop", max_iter=300)
+    b = fn(x0, np.zeros(3), np.zeros(3), w0, np.zeros(ocp.nw), np.zeros(ocp.ng))
+    np.testing.assert_allclose(np.asarray(b[0]).ravel(), a["w"].ravel(), atol=1e-10)
+    assert float(b[6]) == pytest.approx(float(a["max_violation"]), abs=1e-12)
+
+
+def test_jet_out_of_service_is_held_at_idle_in_the_plan():
+    ocp = NMPCProblem(PLATFORM, NMPCConfig(jets_available=(True, True, False)))
+    x0 = task_a_start()
+    out = ocp.solve("fatrop", x0, np.zeros(3), np.zeros(3), ocp.initial_guess(x0), max_iter=500)
+    assert out["stats"]["success"]
+    np.testing.assert_allclose(out["u_plan"][2], P.J_min, atol=1e-6)
+    assert out["u_plan"][0:2].max() > 10e3
+
+
+@pytest.mark.parametrize("d_hat", [(-8.9e3, 0.0, 0.0), (3e3, -5e3, 2e5), (-2e3, 7e3, -1e5)])
+def test_steady_state_target_is_the_power_optimal_allocation(d_hat):
+    # The target the OCP tracks: the jets' forces give exactly the wrench that holds the
+    # platform against d_hat, at less power than the minimum-norm (pseudo-inverse) allocation.
+    from model import PowerCurve
+
+    ocp = NMPCProblem(PLATFORM, NMPCConfig())
+    ref = np.array([0.0, 0.0, 0.2])
+    c, tau = (np.asarray(v).ravel() for v in ocp.target_forces(ref, d_hat))
+    np.testing.assert_allclose(PLATFORM.B @ c, tau, atol=2.0)
+    R = PLATFORM.R(ref[2]).full()
+    np.testing.assert_allclose(R @ tau, -np.asarray(d_hat), atol=2.0)   # holds against d_hat
+    J = np.asarray(ocp.target(ref, d_hat)).ravel()
+    J_pinv = np.hypot(*(np.linalg.pinv(PLATFORM.B) @ tau).reshape(3, 2).T)
+    pc = PowerCurve()
+    assert pc.power(J).sum() < pc.power(J_pinv).sum()
+
+
+def test_target_with_a_jet_out_of_service_uses_the_other_two():
+    ocp = NMPCProblem(PLATFORM, NMPCConfig(jets_available=(True, True, False)))
+    c, tau = (np.asarray(v).ravel() for v in ocp.target_forces(np.zeros(3), (-8.9e3, 0, 0)))
+    np.testing.assert_allclose(c[4:6], 0.0, atol=1e-9)
+    np.testing.assert_allclose(PLATFORM.B @ c, tau, atol=2.0)
+
+
+# --- the observer ------------------------------------------------------------------------------
+def test_ekf_estimates_a_constant_inertial_wrench():
+    cfg = NMPCConfig()
+    ekf = DisturbanceEKF(PLATFORM, 1.0, cfg)
+    plant = Plant(PLATFORM, control_dt=1.0, plant_dt=0.05)
+    d_true = np.array([4e3, -2.5e3, 3e4])             # in {I}
+    x = PLATFORM.initial_state([0, 0, 0.3], J=[3e3, 3e3, 3e3], phi=[0.5, 2.0, -1.0])
+    ekf.reset(x)
+    u = np.concatenate([x[6:9], x[9:12]])
+    for _ in range(60):
+        c, s = math.cos(x[2]), math.sin(x[2])         # wind slot of w is in {B}
+        W = np.zeros((15, plant.n_sub))
+        W[12:15] = np.array([c * d_true[0] + s * d_true[1], -s * d_true[0] + c * d_true[1],
+                             d_true[2]])[:, None]
+        x = plant.advance(x, u, W)
+        ekf.predict(u)
+        ekf.update(x)
+    np.testing.assert_allclose(ekf.d, d_true, rtol=0.02, atol=50.0)
+
+
+# --- closed loop on the real plant ---------------------------------------------------------------
+@pytest.fixture(scope="module")
+def task_a_calm():
+    return simulate("A", "nmpc", t_final=200.0)
+
+
+def test_task_a_calm_true_state_ends_on_target(task_a_calm):
+    r = task_a_calm
+    assert_commands_in_bounds(r)
+    assert r.metrics["controller_failures"] == 0
+    assert math.hypot(*r.metrics["final_position_m"]) < 0.1
+    assert abs(r.metrics["final_heading_deg"]) < 0.5
+    assert r.metrics["in_target_at_end"]
+    # the constraints are used: some jet at full thrust during the approach
+    assert r.u[:, 0:3].max() > 0.99 * P.J_max
+
+
+def test_constant_current_against_task_a_no_steady_offset():
+    env = ConstantCurrent(0.5, TASKS["A"].disturbance_direction)
+    r = simulate("A", "nmpc", environment=env, t_final=300.0)
+    assert_commands_in_bounds(r)
+    assert math.hypot(*r.metrics["final_position_m"]) < 0.5
+    assert abs(r.metrics["final_heading_deg"]) < 1.0
+
+
+def test_without_the_observer_the_current_leaves_an_offset():
+    # the contrast to the test above: it is the disturbance estimate that removes the offset
+    env = ConstantCurrent(0.5, TASKS["B"].disturbance_direction)
+    r = simulate("B", "nmpc", environment=env, t_final=150.0,
+                 controller_settings={"observer": "none"})
+    assert_commands_in_bounds(r)
+    assert math.hypot(*r.metrics["final_position_m"]) > 0.5
+
+
+def test_task_b_with_jet_c_out_of_service_holds_station():
+    env = ConstantCurrent(0.3, TASKS["B"].disturbance_direction)
+    r = simulate("B", "nmpc", environment=env, t_final=200.0,
+                 controller_settings={"jets_available": (True, True, False)})
+    assert_commands_in_bounds(r, jets_available=(True, True, False))
+    np.testing.assert_allclose(r.u[:, 2], P.J_min)
+    assert r.metrics["in_target_at_end"] and r.metrics["d_max_m"] < 5.0
+
+
+# --- failures ------------------------------------------------------------------------------------
+def _measurement(x, t=0.0):
+    return Measurement(t, x[0:3], x[3:6], np.zeros(3), np.zeros(3), x[6:9], x[9:12])
+
+
+def assert_safe(u, x, jets_available=(True, True, True)):
+    J_hi = np.where(jets_available, P.J_max, P.J_min)
+    assert np.all(np.isfinite(u))
+    assert np.all(u[0:3] >= P.J_min) and np.all(u[0:3] <= J_hi)
+    assert np.all(np.abs(u[3:6] - x[9:12]) <= DPHI + 1e-12)
+
+
+def test_iteration_limit_zero_gives_a_safe_command_and_reports_failure():
+    ctrl = make_nmpc(PLATFORM, TASKS["A"].problem(), max_iter=0, cold_start_solver="",
+                     cold_start_max_iter=0)
+    x = task_a_start()
+    ctrl.reset(0.0, _measurement(x))
+    u, info = ctrl.step(0.0, _measurement(x))
+    assert_safe(u, x)
+    assert info["status"].startswith("solver_failed") and info["fallback"]
+    np.testing.assert_allclose(u, np.concatenate([np.full(3, P.J_min), x[9:12]]))
+
+
+def test_nan_measurement_and_solver_failure_then_recovery(monkeypatch):
+    ctrl = NMPC(PLATFORM, TASKS["A"].problem())
+    plant = Plant(PLATFORM, control_dt=ctrl.dt, plant_dt=0.05)
+    x = task_a_start()
+    ctrl.reset(0.0, _measurement(x))
+    W = np.zeros((15, plant.n_sub))
+    statuses = []
+    for k in range(8):
+        m = _measurement(x, float(k))
+        if k == 3:                                        # a sensor drop-out
+            m = _measurement(np.full(12, np.nan), float(k))
+        if k == 5:                                        # every solver raises for one step
+            def broken(*a, **kw):
+                raise RuntimeError("injected failure")
+            monkeypatch.setattr(ctrl.ocp, "solve", broken)
+        u, info = ctrl.step(float(k), m)
+        if k == 5:
+            monkeypatch.undo()
+        statuses.append(info["status"])
+        assert_safe(u, x)
+        if k in (3, 5):
+            assert info["fallback"]
+            # the shifted previous plan, not the idle command: the platform keeps pushing
+            assert u[0:3].max() > 1e3
+        x = plant.advance(x, u, W)
+    assert statuses[3] == "measurement_not_finite"
+    assert statuses[5].startswith("solver_failed")
+    assert all(s in ("solved", "ok") for i, s in enumerate(statuses) if i not in (3, 5))
+
+
+def test_nan_measurement_at_the_start_gives_the_idle_command():
+    ctrl = NMPC(PLATFORM, TASKS["B"].problem())
+    x = PLATFORM.initial_state(TASKS["B"].eta_start)
+    ctrl.reset(0.0, _measurement(x))
+    u, info = ctrl.step(0.0, _measurement(np.full(12, np.nan)))
+    assert info["status"] == "measurement_not_finite"
+    assert_safe(u, x)
+
+
+# --- settings ------------------------------------------------------------------------------------
+@pytest.mark.parametrize("settings", [
+    {"horizon": 0}, {"horizon": -3}, {"horizon": 2.5}, {"interval": 0.0}, {"interval": -1.0},
+    {"q_eta": (1.0, 1.0)}, {"q_nu": (1.0, -1.0, 1.0)}, {"r_thrust": (1, 2, 3, 4)},
+    {"terminal_eta": (1.0, float("nan"), 1.0)}, {"w_power": -0.1}, {"solver": "snopt"},
+    {"jets_available": (True, False)}, {"jets_available": (False, False, False)},
+    {"dt": 0.0}, {"max_iter": -1}, {"no_such_field": 1},
+])
+def test_invalid_settings_raise_value_error(settings):
+    with pytest.raises(ValueError):
+        make_controller("nmpc", PLATFORM, TASKS["A"].problem(), **settings)
+
+
+def test_cli_rejects_a_bad_horizon_with_exit_code_2():
+    exe = Path(sys.executable).with_name("vereniki")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "sim.cli"]
+    r = subprocess.run(cmd + ["run", "--task", "A", "--controller", "nmpc", "--calm",
+                              "--sensor", "ideal", "--set", "horizon=0", "--no-plots"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2
+    assert "horizon" in r.stderr and len(r.stderr.strip().splitlines()) == 1
