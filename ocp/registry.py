@@ -19,6 +19,7 @@ _BUILTIN: dict[str, tuple[str, str]] = {
     "lmpc-constrained": ("ocp.laguerre_mpc_constrained:make_lmpc_constrained",
                          "Laguerre MPC with eta from an OSQP QP: jets' capacity and wrench-rate constraints"),
     "bs": ("ocp.backstepping:make_backstepping", "backstepping of Sec. IV-A, AD derivatives, allocation"),
+    "nmpc": ("ocp.nmpc:make_nmpc", "constrained NMPC: jet bounds in the OCP, power-optimal, EKF offset-free"),
 }
 _REGISTERED: dict[str, tuple[Callable, str]] = {}
 
