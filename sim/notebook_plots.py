@@ -238,3 +238,30 @@ def plot_seed_sweep(sweep: Sweep, task: str, mass_increase: float = 0.0,
                  "bar: mean")
     fig.tight_layout()
     return fig
+
+
+def plot_solver_bench(data: dict, period_s: float = 1.0) -> Figure:
+    """Per-step solve time of every variant of the solver benchmark (median bar, p90 and max
+    markers, log axis) for the benchmark OCP and the project's NMPC, with the control period."""
+    from .analysis import BENCH_LABELS, BENCH_SECTIONS, BENCH_VARIANTS
+
+    sections = [s for s in BENCH_SECTIONS if isinstance(data.get(s), dict)]
+    fig = Figure(figsize=(11, 1.2 + 1.6 * max(len(sections), 1)))
+    axes = np.atleast_1d(fig.subplots(max(len(sections), 1), 1, sharex=True))
+    for ax, sec in zip(axes, sections, strict=False):
+        entries = [(v, data[sec][v]) for v in BENCH_VARIANTS
+                   if isinstance(data[sec].get(v), dict) and data[sec][v].get("median_ms")]
+        y = np.arange(len(entries))
+        med = np.array([e["median_ms"] for _, e in entries]) / 1e3
+        ax.barh(y, med, color="tab:blue", alpha=0.6, label="median")
+        ax.plot([e.get("p90_ms", np.nan) / 1e3 for _, e in entries], y, "k|", ms=14, label="p90")
+        ax.plot([e.get("max_ms", np.nan) / 1e3 for _, e in entries], y, "rx", ms=7, label="max")
+        ax.set_yticks(y, [BENCH_LABELS.get(v, v) for v, _ in entries], fontsize=8)
+        ax.axvline(period_s, **BOUND_STYLE, label=f"control period {period_s:g} s")
+        ax.set_xscale("log")
+        ax.set_title(BENCH_SECTIONS[sec], fontsize=10)
+        ax.grid(True, alpha=0.4, which="both", axis="x")
+    axes[0].legend(fontsize=8, loc="lower right")
+    axes[-1].set_xlabel("solve time per closed-loop step [s]")
+    fig.tight_layout()
+    return fig
