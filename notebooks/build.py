@@ -105,11 +105,18 @@ def execute(path: str | Path, quick: bool, cache_dir: str | None = None,
     path = Path(path)
     nb = nbformat.read(path, as_version=4)
     with tempfile.TemporaryDirectory(prefix="vereniki-kernel-") as spec_dir:
-        client = NotebookClient(nb, timeout=timeout, km=_kernel_manager(spec_dir),
-                                kernel_name=KERNEL_NAME, allow_errors=False,
-                                record_timing=False,
+        km = _kernel_manager(spec_dir)
+        client = NotebookClient(nb, timeout=timeout, km=km, kernel_name=KERNEL_NAME,
+                                allow_errors=False, record_timing=False,
                                 resources={"metadata": {"path": str(path.parent)}})
-        client.execute(env=kernel_env(quick, cache_dir))
+        try:
+            client.execute(env=kernel_env(quick, cache_dir))
+        finally:
+            # a kernel manager passed in is not shut down by nbclient: end the kernel here
+            if getattr(client, "kc", None) is not None:
+                client.kc.stop_channels()
+            if km.has_kernel:
+                km.shutdown_kernel(now=True)
     return strip(nb, "quick" if quick else "full")
 
 

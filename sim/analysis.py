@@ -1148,6 +1148,8 @@ BENCH_VARIANTS = ("ipopt_inmemory", "inmemory", "generated_converged", "generate
 BENCH_LABELS = {"ipopt_inmemory": "IPOPT in memory", "inmemory": "CasADi solver in memory",
                 "generated_converged": "generated C, converged",
                 "generated_rti": "generated C, real-time iteration"}
+#: What a quick-mode notebook runs of the benchmark when it has no saved results (no compiling).
+QUICK_BENCH_VARIANTS = ("ipopt_inmemory", "inmemory")
 BENCH_SECTIONS = {"benchmark_ocp": "benchmark OCP (fixed, N = 40 × 1 s)",
                   "project_nmpc": "the project's NMPC"}
 
@@ -1187,9 +1189,13 @@ def solver_bench_conclusions(data: dict, period_s: float = 1.0) -> list[str]:
     out = []
     m = data.get("machine") or {}
     if m:
-        out.append(f"Measured on {m.get('cpu', m.get('cpu_model', '?'))} ({m.get('cores', '?')} "
-                   f"cores), CasADi {m.get('casadi', m.get('casadi_version', '?'))}, flags "
-                   f"{m.get('flags', m.get('compiler_flags', '?'))}.")
+        flags = m.get("flags", "?")
+        flags = " ".join(flags) if isinstance(flags, (list, tuple)) else flags
+        load = m.get("loadavg_start")
+        load = (f"; load average {load[0]:.1f} at the start (the machine is shared)"
+                if isinstance(load, (list, tuple)) and load else "")
+        out.append(f"Measured on {m.get('cpu', '?')} ({m.get('cores', '?')} cores), CasADi "
+                   f"{m.get('casadi', '?')}, compiler flags {flags}{load}.")
     for section, name in BENCH_SECTIONS.items():
         sec = data.get(section) or {}
         for v, target in (("generated_rti", 60.0), ("generated_converged", 10.0)):
@@ -1211,13 +1217,16 @@ def solver_bench_conclusions(data: dict, period_s: float = 1.0) -> list[str]:
         out.append(f"The project's NMPC with the {BENCH_LABELS.get(v, v)} spends {pct:.2f} % of its "
                    f"{period_s:g} s control period solving at the median — {verdict} the 2 % "
                    "target.")
-    two = (data.get("benchmark_ocp") or {}).get("two_cores") or data.get("two_cores")
-    if isinstance(two, dict):
-        one = two.get("single_loop_solves_per_s") or two.get("single_solves_per_s")
-        par = two.get("two_loops_solves_per_s") or two.get("parallel_solves_per_s")
-        if one and par:
-            out.append(f"On 2 cores, two closed loops at once give {par:.3g} solves/s against "
-                       f"{one:.3g} for one loop alone ({par / one:.2f} ×).")
+    for section, name in BENCH_SECTIONS.items():
+        for v, e in (data.get(section) or {}).items():
+            two = e.get("two_cores") if isinstance(e, dict) else None
+            if not isinstance(two, dict) or not v.startswith("generated"):
+                continue
+            one, par = two.get("single_solves_per_s"), two.get("parallel_solves_per_s")
+            if one and par:
+                out.append(f"{name}, {BENCH_LABELS.get(v, v)} on 2 cores: two closed loops at "
+                           f"once (one per core) solve {par:.3g} times per second against "
+                           f"{one:.3g} for one loop alone ({par / one:.2f} ×).")
     return out
 
 
@@ -1360,8 +1369,9 @@ def solver_bench(quick: bool = False, steps: int | None = None, path=None,
                                    "codegen issue's benchmark): no benchmark table."])
     with tempfile.TemporaryDirectory(prefix="solver-bench-") as out:
         argv = [sys.executable, str(script), "--out", out]
-        if quick:
-            argv += ["--quick"] + (["--steps", str(int(steps))] if steps else [])
+        if quick:   # in-memory variants only: the generated ones would compile for minutes
+            argv += ["--quick", "--problems", "benchmark_ocp", "--variants",
+                     ",".join(QUICK_BENCH_VARIANTS)] + (["--steps", str(int(steps))] if steps else [])
         t0 = time.perf_counter()
         proc = subprocess.run(argv, capture_output=True, text=True, timeout=timeout_s,
                               cwd=repo_root())
@@ -1371,7 +1381,8 @@ def solver_bench(quick: bool = False, steps: int | None = None, path=None,
         tail = (proc.stderr or proc.stdout or "").strip().splitlines()[-1:] or ["no output"]
         return BenchResults(None, [f"benchmarks/solver_bench.py failed (exit {proc.returncode}): "
                                    f"{tail[0]}"])
-    mode = (f"a shortened run ({steps} steps, quick mode): the timings illustrate, they are not "
-            "the benchmark" if quick else "a full run")
+    mode = (f"a shortened run (quick mode: {steps or 'its quick'} steps, the benchmark OCP, "
+            f"in-memory variants {', '.join(QUICK_BENCH_VARIANTS)} only, nothing compiled): the "
+            "timings illustrate the table, they are not the benchmark" if quick else "a full run")
     return BenchResults(data, [f"No saved results: benchmarks/solver_bench.py was run now, {mode}, "
                                f"in {wall:.0f} s."])

@@ -353,10 +353,12 @@ def bench(ratio_rti, ratio_conv, nmpc_ms):
                 "final_error_m": 0.01, "max_bound_violation": 0.0, "ratio_to_ipopt": ratio}
 
     ip = 100.0
-    return {"machine": {"cpu": "Test CPU", "cores": 2, "casadi": "3.8.2", "flags": "-O2"},
+    rti = entry(ip / ratio_rti, ratio_rti)
+    rti["two_cores"] = {"single_solves_per_s": 100.0, "parallel_solves_per_s": 180.0}
+    return {"machine": {"cpu": "Test CPU", "cores": 2, "casadi": "3.8.2", "flags": ["-O2"]},
             "benchmark_ocp": {"ipopt_inmemory": entry(ip, 1.0), "inmemory": entry(50.0, 2.0),
                               "generated_converged": entry(ip / ratio_conv, ratio_conv),
-                              "generated_rti": entry(ip / ratio_rti, ratio_rti)},
+                              "generated_rti": rti},
             "project_nmpc": {"ipopt_inmemory": entry(300.0, 1.0),
                              "generated_converged": entry(nmpc_ms, 300.0 / nmpc_ms)}}
 
@@ -366,7 +368,8 @@ def test_solver_bench_sentences_hold_or_miss_the_targets_from_the_numbers():
     assert "generated C, real-time iteration is 65.0 × faster than IPOPT" in text
     assert "meets the 60 × target" in text and "meets the 10 × target" in text
     assert "spends 1.00 % of its 1 s control period solving at the median — meets the 2 %" in text
-    assert "Test CPU (2 cores)" in text
+    assert "Test CPU (2 cores), CasADi 3.8.2, compiler flags -O2" in text
+    assert "solve 180 times per second against 100 for one loop alone (1.80 ×)" in text
     text = " ".join(an.solver_bench_conclusions(bench(30.0, 5.0, 40.0)))
     assert "misses the 60 × target" in text and "misses the 10 × target" in text
     assert "spends 4.00 %" in text and "misses the 2 % target" in text
