@@ -625,180 +625,10 @@ def step_time_conclusions(stats: dict, reference: str | None = None) -> list[str
     return out
 
 
-@dataclass
-class StepTimes:
-    """NMPC step times per solver variant (see :func:`nmpc_step_times`).
-
-    Attributes
-    ----------
-    step_times : dict
-        Variant label -> step times [s] (array), for the variants that ran.
-    stats : dict
-        Variant label -> :func:`step_time_stats`, or -> why it did not run (str).
-    reference : str or None
-        The label the others are compared with (the in-memory solver).
-    period_s : float
-        The NMPC's control period [s].
-    notes : list of str
-        Sentences on what ran and why (e.g. a solver that was not available).
-    results : dict
-        Variant label -> :class:`sim.SimulationResult`.
-    """
-
-    step_times: dict
-    stats: dict
-    reference: str | None
-    period_s: float
-    notes: list
-    results: dict
-
-
-#: Labels of the NMPC's solver variants in the step-time comparison.
-GENERATED, IN_MEMORY = "generated C", "in-memory CasADi"
-
-
-def _codegen():
-    """The ``codegen`` package (imported here only: it takes the NMPC's Functions, built in
-    ``ocp``; the simulation itself never needs it)."""
-    import codegen
-
-    return codegen
-
-
-def solver_cached(fn, solver_options: dict | None = None) -> bool:
-    """Whether a valid compiled library of ``fn`` is in the codegen cache (nothing is built).
-
-    ``False`` also when no C compiler exists (its version is part of the key)."""
-    cg = _codegen()
-    from codegen import cache as cg_cache
-
-    try:
-        key = cg.cache_key(fn, solver_options=solver_options)
-    except cg.CompilerNotFoundError:
-        return False
-    entry = cg_cache.entry_dir(cg_cache.entries_dir(), key)
-    return cg_cache.read_valid_manifest(entry, key) is not None
-
-
-def generated_solvers(controller, *, build: bool = True) -> tuple[dict, list]:
-    """Build (or load from the cache) the generated C of every solver ``controller`` uses.
-
-    The NMPC's own integration path: :meth:`ocp.nmpc.NMPC.solver_specs` gives each solver's
-    CasADi Function and options, :func:`codegen.build` generates, compiles, caches and loads
-    it (``casadi.external``).
-
-    Parameters
-    ----------
-    controller : ocp.nmpc.NMPC
-    build : bool
-        ``False``: only load solvers already compiled in the cache (never run the compiler).
-
-    Returns
-    -------
-    (builds, notes)
-        ``builds``: solver name -> :class:`codegen.BuildResult` (all of them, or empty when one
-        is missing); ``notes``: sentences on why nothing was built.
-    """
-    cg = _codegen()
-    if not cg.have_compiler():
-        return {}, ["No C compiler was found: the generated solver cannot be built here."]
-    specs = controller.solver_specs()
-    if not build:
-        missing = [s for s, (fn, opts) in specs.items() if not solver_cached(fn, opts)]
-        if missing:
-            return {}, [f"The generated solver(s) {', '.join(missing)} of the NMPC are not compiled "
-                        f"in the cache ({cg.cache_root()}), and compiling them takes minutes: "
-                        "the quick mode does not build them."]
-    return {s: cg.build(fn, solver_options=opts) for s, (fn, opts) in specs.items()}, []
-
-
-def use_generated(controller, builds: dict) -> None:
-    """Make ``controller`` (an NMPC) solve with the loaded libraries of ``builds``."""
-    for solver, b in builds.items():
-        controller.use_function(solver, b.function)
-
-
-def nmpc_solver_variants(quick: bool = False) -> tuple[dict, list]:
-    """The NMPC solver variants to time: label -> a function ``(task) -> controller`` (or a
-    string saying why the variant cannot run), and notes.
-
-    :data:`IN_MEMORY`: the NMPC as configured, solving in memory. :data:`GENERATED`: the same
-    NMPC with its solvers generated to C (:func:`generated_solvers`); in quick mode only if they
-    are already compiled.
-    """
-    ok, why = available("nmpc")
-    if not ok:
-        return {}, [f"The NMPC step times cannot be measured: {why}."]
-    from ocp.registry import make_controller
-
-    def in_memory(task):
-        return make_controller("nmpc", Platform(VerenikiParams()), get_task(task).problem())
-
-    notes: list = []
-    probe = in_memory("A")
-    try:
-        builds, why_not = generated_solvers(probe, build=not quick)
-    except Exception as exc:  # a compiler failure is reported, the notebook goes on
-        builds, why_not = {}, [f"Building the generated solver failed: {type(exc).__name__}: "
-                               f"{str(exc).splitlines()[0] if str(exc) else ''}"]
-    variants: dict = {}
-    if builds:
-        def generated(task, builds=builds):
-            ctrl = in_memory(task)
-            use_generated(ctrl, builds)
-            return ctrl
-
-        variants[GENERATED] = generated
-        notes += [f"Generated solver {s}: {_codegen().describe(b)}." for s, b in builds.items()]
-    else:
-        variants[GENERATED] = " ".join(why_not)
-        notes += why_not + ["Only the in-memory CasADi solver is timed."]
-    variants[IN_MEMORY] = in_memory
-    return variants, notes
-
-
-def nmpc_step_times(task: str = "A", *, seed: int = 0, t_final: float | None = None,
-                    quick: bool = False, variants: dict | None = None) -> StepTimes:
-    """Run the NMPC on ``task`` (realistic sea, GPS sensor, one seed) once per solver variant
-    and collect its compute time per step.
-
-    Parameters
-    ----------
-    task : str
-    seed : int
-    t_final : float, optional
-        Duration [s] (default the task's T).
-    quick : bool
-        Quick mode: a generated solver that is not compiled yet is not built (compiling the
-        project's NMPC takes minutes); a note says so.
-    variants : dict, optional
-        Label -> ``(task) -> controller`` or a reason string (default
-        :func:`nmpc_solver_variants`).
-    """
-    notes: list = []
-    if variants is None:
-        variants, notes = nmpc_solver_variants(quick)
-    times, stats, results = {}, {}, {}
-    period = math.nan
-    for lab, make in variants.items():
-        if isinstance(make, str):
-            stats[lab] = make
-            continue
-        r = _run_one(task, make(task), seed=seed, t_final=t_final)
-        period = float(r.config["control_dt_s"])
-        times[lab] = np.asarray(r.solve_time_s, float)
-        stats[lab] = step_time_stats(times[lab], period)
-        results[lab] = r
-    ref = IN_MEMORY if IN_MEMORY in times else None
-    if len(results) == 2 and GENERATED in results and IN_MEMORY in results:
-        dx = float(np.max(np.abs(results[GENERATED].x - results[IN_MEMORY].x)))
-        notes.append(f"Generated and in-memory closed loops differ by at most {dx:.2e} in any "
-                     "state (same inputs give the same solutions).")
-    return StepTimes(times, stats, ref, period if math.isfinite(period) else 1.0, notes, results)
-
-
-def _run_one(task, controller, *, seed, t_final, environment="sea", sensor="gps"):
-    """One run of a controller object on the seeded sea and sensor of :func:`run_controllers`."""
+def run_one(task, controller, *, seed: int = 0, t_final: float | None = None,
+            environment: str = "sea", sensor: str = "gps"):
+    """One run of a controller (name or object) on the seeded sea and sensor of
+    :func:`run_controllers`; returns the :class:`sim.SimulationResult`."""
     from .environment import make_environment
     from .sensors import make_sensor
     from .simulate import simulate
@@ -862,7 +692,7 @@ def _row(task, controller, mass_increase, seed, status, metrics) -> dict:
 def mass_seed_sweep(tasks=("A",), controllers=("lmpc", "nmpc"), mass_increases=(0.0, 0.9),
                     seeds: int = 2, t_final: float | None = None, *, out_dir=None,
                     jobs: int | None = None, environment: str | None = None,
-                    sensor: str | None = None) -> Sweep:
+                    sensor: str | None = None, settings: dict | None = None) -> Sweep:
     """Every (task, controller, plant mass increase, seed) run, on the campaign's default sea.
 
     With :mod:`sim.campaign` (the evaluation campaign) the runs go through
@@ -886,8 +716,11 @@ def mass_seed_sweep(tasks=("A",), controllers=("lmpc", "nmpc"), mass_increases=(
         Worker processes (default every core).
     environment, sensor : str, optional
         Kinds (default the campaign's: the realistic sea and the GPS sensor).
+    settings : dict, optional
+        Controller name -> settings overrides, on every run of that controller.
     """
     seeds = check_int("seeds", seeds, low=1)
+    settings = {c: dict(v) for c, v in (settings or {}).items() if v}
     incs = tuple(float(m) for m in mass_increases)
     wall = time.perf_counter()
     try:
@@ -898,7 +731,8 @@ def mass_seed_sweep(tasks=("A",), controllers=("lmpc", "nmpc"), mass_increases=(
         cfg = campaign.CampaignConfig(studies=("robustness",), tasks=tuple(tasks),
                                       controllers=tuple(controllers), seeds=seeds,
                                       t_final=t_final, mass_increases=incs,
-                                      environment=environment, sensor=sensor)
+                                      environment=environment, sensor=sensor,
+                                      settings=settings)
         out = Path(out_dir) if out_dir is not None else Path(tempfile.mkdtemp(prefix="sweep-"))
         import warnings
 
@@ -915,10 +749,12 @@ def mass_seed_sweep(tasks=("A",), controllers=("lmpc", "nmpc"), mass_increases=(
         rows.sort(key=lambda r: (r["task"], r["controller"], r["mass_increase"], r["seed"]))
         return Sweep(rows, dict(res.unavailable), time.perf_counter() - wall,
                      f"sim.campaign ({res.backend})")
-    return _sequential_sweep(tasks, controllers, incs, seeds, t_final, environment, sensor, wall)
+    return _sequential_sweep(tasks, controllers, incs, seeds, t_final, environment, sensor, wall,
+                             settings)
 
 
-def _sequential_sweep(tasks, controllers, incs, seeds, t_final, environment, sensor, wall):
+def _sequential_sweep(tasks, controllers, incs, seeds, t_final, environment, sensor, wall,
+                      settings):
     rows, unavailable = [], {}
     for c in controllers:
         ok, why = available(c)
@@ -933,7 +769,8 @@ def _sequential_sweep(tasks, controllers, incs, seeds, t_final, environment, sen
                     try:
                         comp = run_controllers(task, (c,), seed=s, t_final=t_final,
                                                environment=environment or "sea",
-                                               sensor=sensor or "gps", mass_factor=1.0 + inc)
+                                               sensor=sensor or "gps", mass_factor=1.0 + inc,
+                                               controller_settings=settings)
                         m, status = comp.results[c].metrics, "ok"
                     except Exception as exc:  # recorded like the campaign does
                         m, status = None, f"failed: {type(exc).__name__}: {exc}"
@@ -1053,336 +890,3 @@ def sweep_conclusions(sweep: Sweep, focus=("lmpc", "nmpc")) -> list[str]:
             out.append(f"Task {task}: {label(b)} has a lower mean PI than {label(a)} at "
                        f"{better} of {len(both)} mass factor(s).")
     return out
-
-
-# --------------------------------------------------------------------------------------------
-# The generated solver: what it is, same answers, the benchmark's results
-# --------------------------------------------------------------------------------------------
-
-def function_summary(fn) -> dict:
-    """Name, inputs and outputs (name and shape) of a CasADi Function."""
-    return {"name": fn.name(),
-            "inputs": [(fn.name_in(i), fn.size1_in(i), fn.size2_in(i)) for i in range(fn.n_in())],
-            "outputs": [(fn.name_out(i), fn.size1_out(i), fn.size2_out(i))
-                        for i in range(fn.n_out())]}
-
-
-def functions_table(specs: dict) -> str:
-    """Markdown table of the NMPC's solver Functions: ``solver -> (Function, options)``."""
-    header = ["solver", "Function", "plugin", "horizon", "inputs", "outputs"]
-    body = []
-    for s, (fn, opts) in specs.items():
-        f = function_summary(fn)
-        shape = lambda io: ", ".join(f"{n} ({r}×{c})" if c > 1 else f"{n} ({r})" for n, r, c in io)
-        body.append([s, f"`{f['name']}`", str(opts.get("plugin", "")), str(opts.get("horizon", "")),
-                     shape(f["inputs"]), shape(f["outputs"])])
-    return markdown_table(header, body)
-
-
-def nmpc_ocp_inputs(controller, task: str = "A", warm_from=None) -> list:
-    """Inputs of the NMPC's OCP Function at the task's start (platform at rest, jets idle, no
-    disturbance estimate).
-
-    Parameters
-    ----------
-    controller : ocp.nmpc.NMPC
-    task : str
-    warm_from : casadi.Function, optional
-        Warm-start from this Function's solution of the cold problem, shifted by one interval
-        as in closed loop (default: the initial guess and zero multipliers, a cold start).
-    """
-    t = get_task(task)
-    ocp = controller.ocp
-    x0 = np.asarray(controller.platform.initial_state(t.eta_start), float).reshape(-1)
-    args = [x0, np.asarray(t.eta_target, float), np.zeros(3), ocp.initial_guess(x0),
-            np.zeros(ocp.nw), np.zeros(ocp.ng)]
-    if warm_from is None:
-        return args
-    res = warm_from(*args)
-    w, lam_x, lam_g = (np.asarray(r, float).reshape(-1) for r in res[:3])
-    x1 = np.asarray(res[4], float)[:, 1]           # the plan's state one interval later
-    lx, lg = ocp.shift_dual(lam_x, lam_g, 1)
-    return [x1, args[1], args[2], ocp.shift_primal(w, x1, 1), lx, lg]
-
-
-def compare_functions(reference, other, args, repeats: int = 3) -> dict:
-    """Evaluate two Functions of one signature on the same inputs.
-
-    Returns
-    -------
-    dict
-        ``max_abs_diff`` (output name -> max |difference|), ``max_abs_diff_all``,
-        ``reference_ms``, ``other_ms`` (median wall time per call over ``repeats``) and
-        ``reference_name``, ``other_name``.
-    """
-    repeats = check_int("repeats", repeats, low=1)
-    outs, ms = [], []
-    for fn in (reference, other):
-        times = []
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            res = fn(*args)
-            times.append(time.perf_counter() - t0)
-        res = res if isinstance(res, (list, tuple)) else [res]
-        outs.append([np.asarray(r, float) for r in res])
-        ms.append(1e3 * float(np.median(times)))
-    diffs = {reference.name_out(i): float(np.max(np.abs(a - b))) if a.size else 0.0
-             for i, (a, b) in enumerate(zip(outs[0], outs[1], strict=True))}
-    return {"max_abs_diff": diffs, "max_abs_diff_all": max(diffs.values()) if diffs else 0.0,
-            "reference_ms": ms[0], "other_ms": ms[1], "reference_name": reference.name(),
-            "other_name": other.name()}
-
-
-def repo_root() -> Path:
-    """The source tree this package runs from (``benchmarks/`` lives there)."""
-    return Path(__file__).resolve().parent.parent
-
-
-def solver_bench_path() -> Path:
-    """Where ``benchmarks/solver_bench.py`` writes its JSON."""
-    return repo_root() / "benchmarks" / "results" / "solver_bench.json"
-
-
-#: Variants of the solver benchmark (issue 7), in table order.
-BENCH_VARIANTS = ("ipopt_inmemory", "inmemory", "generated_converged", "generated_rti")
-BENCH_LABELS = {"ipopt_inmemory": "IPOPT in memory", "inmemory": "CasADi solver in memory",
-                "generated_converged": "generated C, converged",
-                "generated_rti": "generated C, real-time iteration"}
-#: What a quick-mode notebook runs of the benchmark when it has no saved results (no compiling).
-QUICK_BENCH_VARIANTS = ("ipopt_inmemory", "inmemory")
-BENCH_SECTIONS = {"benchmark_ocp": "benchmark OCP (fixed, N = 40 × 1 s)",
-                  "project_nmpc": "the project's NMPC"}
-
-
-def load_solver_bench(path=None) -> dict | None:
-    """The solver benchmark's results (``None`` when the file does not exist)."""
-    import json
-
-    p = Path(path) if path is not None else solver_bench_path()
-    if not p.is_file():
-        return None
-    return json.loads(p.read_text())
-
-
-def solver_bench_table(data: dict, section: str = "benchmark_ocp") -> str:
-    """Markdown table of one section of the solver benchmark (median / p90 / max per step,
-    iterations, ratio to IPOPT, final error, bound violation)."""
-    sec = data.get(section) or {}
-    header = ["variant", "median [ms]", "p90 [ms]", "max [ms]", "iterations (median)",
-              "× faster than IPOPT", "final error [m]", "max bound violation"]
-    body = []
-    for v in list(BENCH_VARIANTS) + [k for k in sec if k not in BENCH_VARIANTS]:
-        e = sec.get(v)
-        if not isinstance(e, dict) or "median_ms" not in e:
-            continue
-        body.append([BENCH_LABELS.get(v, v), _fmt(e.get("median_ms"), ".3g"),
-                     _fmt(e.get("p90_ms"), ".3g"), _fmt(e.get("max_ms"), ".3g"),
-                     _fmt(e.get("iterations_median"), ".3g"), _fmt(e.get("ratio_to_ipopt"), ".1f"),
-                     _fmt(e.get("final_error_m"), ".3g"), _fmt(e.get("max_bound_violation"), ".1e")])
-    return markdown_table(header, body)
-
-
-def solver_bench_conclusions(data: dict, period_s: float = 1.0) -> list[str]:
-    """Sentences from the solver benchmark: the speed-ups over IPOPT measured in the same run
-    against the targets of the codegen issue (real-time iteration ≥ 60 ×, converged ≥ 10 ×),
-    and the share of the control period the project's NMPC spends solving (target < 2 %)."""
-    out = []
-    m = data.get("machine") or {}
-    if m:
-        flags = m.get("flags", "?")
-        flags = " ".join(flags) if isinstance(flags, (list, tuple)) else flags
-        load = m.get("loadavg_start")
-        load = (f"; load average {load[0]:.1f} at the start (the machine is shared)"
-                if isinstance(load, (list, tuple)) and load else "")
-        out.append(f"Measured on {m.get('cpu', '?')} ({m.get('cores', '?')} cores), CasADi "
-                   f"{m.get('casadi', '?')}, compiler flags {flags}{load}.")
-    for section, name in BENCH_SECTIONS.items():
-        sec = data.get(section) or {}
-        for v, target in (("generated_rti", 60.0), ("generated_converged", 10.0)):
-            e = sec.get(v)
-            if not isinstance(e, dict) or e.get("ratio_to_ipopt") is None:
-                continue
-            r = float(e["ratio_to_ipopt"])
-            verdict = "meets" if r >= target else "misses"
-            out.append(f"{name}: {BENCH_LABELS[v]} is {r:.1f} × faster than IPOPT in memory at the "
-                       f"median ({e['median_ms']:.3g} ms per step) — {verdict} the {target:g} × "
-                       "target.")
-    proj = data.get("project_nmpc") or {}
-    best = [(e["median_ms"], v) for v, e in proj.items()
-            if v.startswith("generated") and isinstance(e, dict) and e.get("median_ms")]
-    if best:
-        ms, v = min(best)
-        pct = 100.0 * ms / (1e3 * period_s)
-        verdict = "meets" if pct < 2.0 else "misses"
-        out.append(f"The project's NMPC with the {BENCH_LABELS.get(v, v)} spends {pct:.2f} % of its "
-                   f"{period_s:g} s control period solving at the median — {verdict} the 2 % "
-                   "target.")
-    for section, name in BENCH_SECTIONS.items():
-        for v, e in (data.get(section) or {}).items():
-            two = e.get("two_cores") if isinstance(e, dict) else None
-            if not isinstance(two, dict) or not v.startswith("generated"):
-                continue
-            one, par = two.get("single_solves_per_s"), two.get("parallel_solves_per_s")
-            if one and par:
-                out.append(f"{name}, {BENCH_LABELS.get(v, v)} on 2 cores: two closed loops at "
-                           f"once (one per core) solve {par:.3g} times per second against "
-                           f"{one:.3g} for one loop alone ({par / one:.2f} ×).")
-    return out
-
-
-@dataclass
-class CodegenDemo:
-    """What the codegen notebook generates (see :func:`codegen_demo`).
-
-    Attributes
-    ----------
-    controller : ocp.nmpc.NMPC
-    specs : dict
-        Solver name -> ``(Function, solver options)`` to build.
-    note : str
-        What was chosen and why.
-    """
-
-    controller: object
-    specs: dict
-    note: str
-
-
-#: Horizon of the NMPC built by the codegen notebook in quick mode when the project's solver is
-#: not compiled yet (the quick mode must not spend minutes in the compiler).
-QUICK_CODEGEN_HORIZON = 5
-
-
-def codegen_demo(quick: bool = False) -> CodegenDemo:
-    """The NMPC whose solvers the codegen notebook generates.
-
-    Full mode: the project's NMPC (default settings), every solver it uses. Quick mode: the same
-    if its solvers are already compiled in the cache; otherwise only its main solver, with a
-    :data:`QUICK_CODEGEN_HORIZON`-interval horizon (the same code path, seconds instead of
-    minutes of compilation), and the note says so.
-    """
-    from ocp.registry import make_controller
-
-    platform, problem = Platform(VerenikiParams()), get_task("A").problem()
-    ctrl = make_controller("nmpc", platform, problem)
-    specs = ctrl.solver_specs()
-    N = ctrl.config.horizon
-    if not quick:
-        return CodegenDemo(ctrl, specs, f"The project's NMPC (default settings: {N} intervals of "
-                           f"{ctrl.config.interval:g} s), solvers {', '.join(specs)}.")
-    try:
-        cached = all(solver_cached(fn, opts) for fn, opts in specs.values())
-    except Exception:  # e.g. no compiler: the build step reports it
-        cached = False
-    if cached:
-        return CodegenDemo(ctrl, specs, f"Quick mode: the project's NMPC ({N} intervals), whose "
-                           f"solvers {', '.join(specs)} are already compiled in the cache.")
-    short = make_controller("nmpc", platform, problem, horizon=QUICK_CODEGEN_HORIZON)
-    main = short.config.solver
-    return CodegenDemo(short, {main: short.solver_specs()[main]},
-                       f"Quick mode: the project's solvers are not compiled in this cache, and "
-                       f"compiling them takes minutes; this run generates the NMPC's main solver "
-                       f"({main}) with a {QUICK_CODEGEN_HORIZON}-interval horizon instead of {N} — "
-                       "the same code path.")
-
-
-def build_solvers(specs: dict) -> tuple[dict, list]:
-    """:func:`codegen.build` every ``solver -> (Function, options)`` of ``specs``; timed.
-
-    Returns
-    -------
-    (builds, notes)
-        ``builds``: solver -> ``(BuildResult, wall time of the call [s])``; ``notes``: one
-        sentence per build (or why nothing was built).
-    """
-    cg = _codegen()
-    if not cg.have_compiler():
-        return {}, ["No C compiler was found: nothing is generated (the NMPC then solves in "
-                    "memory)."]
-    builds, notes = {}, []
-    for s, (fn, opts) in specs.items():
-        t0 = time.perf_counter()
-        b = cg.build(fn, solver_options=opts)
-        wall = time.perf_counter() - t0
-        builds[s] = (b, wall)
-        how = ("loaded from the cache without compiling" if b.reused else
-               f"generated and compiled ({b.compile_time_s:.1f} s in the compiler)")
-        notes.append(f"{s}: {how} in {wall:.2f} s; key {b.key[:16]}, C source "
-                     f"{b.c_size_bytes / 1e6:.2f} MB, library {b.so_path.stat().st_size / 1e6:.2f} MB.")
-    return builds, notes
-
-
-def manifest_summary(build) -> dict:
-    """The cache entry's manifest of a :class:`codegen.BuildResult`, and its files with sizes."""
-    import json
-
-    man = json.loads((build.path / "manifest.json").read_text())
-    files = {p.name: p.stat().st_size for p in sorted(build.path.iterdir()) if p.is_file()}
-    return {"manifest": man, "files": files}
-
-
-@dataclass
-class BenchResults:
-    """The solver benchmark's results as a notebook shows them (see :func:`solver_bench`).
-
-    Attributes
-    ----------
-    data : dict or None
-        The JSON of ``benchmarks/solver_bench.py``.
-    notes : list of str
-        Where the numbers come from (saved results or a run made now), or why there are none.
-    """
-
-    data: dict | None
-    notes: list
-
-
-def solver_bench(quick: bool = False, steps: int | None = None, path=None,
-                 timeout_s: float = 7200.0) -> BenchResults:
-    """The solver benchmark's results: its saved JSON where it exists, else a run made now.
-
-    Parameters
-    ----------
-    quick : bool
-        Run, when there is no saved result, a shortened benchmark (``steps`` closed-loop steps)
-        instead of the full one; the notes say so.
-    steps : int, optional
-        Closed-loop steps of a quick run.
-    path : path, optional
-        The JSON (default :func:`solver_bench_path`).
-    timeout_s : float
-        Longest run allowed [s].
-    """
-    import datetime
-    import subprocess
-    import sys
-
-    p = Path(path) if path is not None else solver_bench_path()
-    data = load_solver_bench(p)
-    if data is not None:
-        when = datetime.datetime.fromtimestamp(p.stat().st_mtime).strftime("%Y-%m-%d %H:%M")
-        return BenchResults(data, [f"Saved results of benchmarks/solver_bench.py ({p}, written "
-                                   f"{when}); `python benchmarks/solver_bench.py` remakes them."])
-    script = repo_root() / "benchmarks" / "solver_bench.py"
-    if not script.is_file():
-        return BenchResults(None, ["benchmarks/solver_bench.py is not on this installation (the "
-                                   "codegen issue's benchmark): no benchmark table."])
-    with tempfile.TemporaryDirectory(prefix="solver-bench-") as out:
-        argv = [sys.executable, str(script), "--out", out]
-        if quick:   # in-memory variants only: the generated ones would compile for minutes
-            argv += ["--quick", "--problems", "benchmark_ocp", "--variants",
-                     ",".join(QUICK_BENCH_VARIANTS)] + (["--steps", str(int(steps))] if steps else [])
-        t0 = time.perf_counter()
-        proc = subprocess.run(argv, capture_output=True, text=True, timeout=timeout_s,
-                              cwd=repo_root())
-        wall = time.perf_counter() - t0
-        data = load_solver_bench(Path(out) / "solver_bench.json")
-    if proc.returncode != 0 or data is None:
-        tail = (proc.stderr or proc.stdout or "").strip().splitlines()[-1:] or ["no output"]
-        return BenchResults(None, [f"benchmarks/solver_bench.py failed (exit {proc.returncode}): "
-                                   f"{tail[0]}"])
-    mode = (f"a shortened run (quick mode: {steps or 'its quick'} steps, the benchmark OCP, "
-            f"in-memory variants {', '.join(QUICK_BENCH_VARIANTS)} only, nothing compiled): the "
-            "timings illustrate the table, they are not the benchmark" if quick else "a full run")
-    return BenchResults(data, [f"No saved results: benchmarks/solver_bench.py was run now, {mode}, "
-                               f"in {wall:.0f} s."])

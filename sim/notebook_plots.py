@@ -243,7 +243,7 @@ def plot_seed_sweep(sweep: Sweep, task: str, mass_increase: float = 0.0,
 def plot_solver_bench(data: dict, period_s: float = 1.0) -> Figure:
     """Per-step solve time of every variant of the solver benchmark (median bar, p90 and max
     markers, log axis) for the benchmark OCP and the project's NMPC, with the control period."""
-    from .analysis import BENCH_LABELS, BENCH_SECTIONS, BENCH_VARIANTS
+    from .nmpc_solvers import BENCH_LABELS, BENCH_SECTIONS, BENCH_VARIANTS
 
     sections = [s for s in BENCH_SECTIONS if isinstance(data.get(s), dict)]
     fig = Figure(figsize=(11, 1.2 + 1.6 * max(len(sections), 1)))
