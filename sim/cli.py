@@ -78,6 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="override a field of the controller's config (repeatable)")
     run.add_argument("--no-plots", action="store_true", help="skip the figures")
     sub.add_parser("list", help="list tasks and controllers")
+    _add_campaign_commands(sub)  # campaign block below
     return parser
 
 
@@ -153,6 +154,206 @@ def cmd_list(args) -> int:
 
 
 COMMANDS = {"run": cmd_run, "list": cmd_list}
+
+
+# ============================================================================================
+# >>> campaign commands (issue 9): compare, parasitic, robustness, reproduce
+# Logic lives in sim/campaign.py (runs, scheduling, persistence) and sim/report.py (tables,
+# conclusions, report.md, metrics.json); this block only parses and validates options.
+# ============================================================================================
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{v} is not allowed; it must be an integer >= 1")
+    return v
+
+
+def _nonneg_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"{v} is not allowed; it must be an integer >= 0")
+    return v
+
+
+def _name_list(text: str) -> tuple:
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    if not names:
+        raise argparse.ArgumentTypeError(f"{text!r} names no controller")
+    return names
+
+
+def _float_list(text: str) -> tuple:
+    try:
+        vals = tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma list of numbers") from None
+    if not vals or not all(math.isfinite(v) for v in vals):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma list of finite numbers")
+    return vals
+
+
+def _ctrl_setting(text: str):
+    """``CONTROLLER.KEY=VALUE``."""
+    key, value = _setting(text)
+    if "." not in key:
+        raise argparse.ArgumentTypeError(f"--set {text!r}: expected CONTROLLER.KEY=VALUE")
+    ctrl, field = key.split(".", 1)
+    return ctrl, field, value
+
+
+def _add_campaign_options(p: argparse.ArgumentParser, *, task_default: str, studies: str) -> None:
+    from .campaign import PAPER_CONTROLLERS
+
+    p.add_argument("--task", default=task_default,
+                   help=f"task: A, B or all (default {task_default})")
+    p.add_argument("--controllers", type=_name_list, default=PAPER_CONTROLLERS, metavar="LIST",
+                   help="comma list of controllers, the table rows "
+                        f"(default {','.join(PAPER_CONTROLLERS)}; unregistered ones are "
+                        "reported as unavailable)")
+    p.add_argument("--extra-controllers", type=_name_list, default=(), metavar="LIST",
+                   help="further rows, e.g. lmpc+qp,lmpc-constrained")
+    p.add_argument("--seeds", type=_positive_int, default=None, metavar="N",
+                   help="disturbance seeds per scenario: mean ± std and share ending in target")
+    p.add_argument("--seed", type=_nonneg_int, default=0, help="first seed (default 0)")
+    p.add_argument("--t-final", type=_float, default=None, metavar="SECONDS",
+                   help="duration of every run (default the tasks' 600 s)")
+    p.add_argument("--match-dmax", type=_float, default=None, metavar="METRES",
+                   help="Task B protocol: tune each controller's aggressiveness to this d_max")
+    if studies in ("robustness", "all"):
+        p.add_argument("--mass-increases", type=_float_list, default=None, metavar="LIST",
+                       help="plant mass increases as fractions (default 0,0.1,0.3,0.5,0.7,0.9)")
+    p.add_argument("--environment", default=None, metavar="KIND",
+                   help="disturbance kind: calm, current or the realistic sea (default: the "
+                        "realistic sea where available)")
+    p.add_argument("--current", type=_float, default=None, metavar="SPEED",
+                   help="shorthand: a constant current of SPEED m/s against the task")
+    p.add_argument("--env-set", type=_setting, action="append", default=[], metavar="KEY=VALUE",
+                   help="environment setting (repeatable)")
+    p.add_argument("--sensor", default=None, metavar="KIND",
+                   help="measurement model: ideal or the GPS/compass one (default: the "
+                        "realistic one where available)")
+    p.add_argument("--set", dest="ctrl_set", type=_ctrl_setting, action="append", default=[],
+                   metavar="CONTROLLER.KEY=VALUE",
+                   help="override a controller config field on all its runs (repeatable)")
+    p.add_argument("--jobs", type=_positive_int, default=None, metavar="N",
+                   help="worker processes (default every core)")
+    p.add_argument("--dask", default=None, metavar="ADDRESS",
+                   help="run on a Dask distributed scheduler (tcp://HOST:PORT) instead")
+    p.add_argument("--resume", action="store_true",
+                   help="reuse the finished runs found in the output directory")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="with --resume, run the failed runs again")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="output directory (default results/<command>)")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+
+
+def _add_campaign_commands(sub) -> None:
+    p = sub.add_parser("compare", help="all controllers on the same seeded sea (Tables V/XV)")
+    _add_campaign_options(p, task_default="all", studies="performance")
+    p = sub.add_parser("parasitic", help="parasitic-thrust reduction on/off (Tables VI/XVI)")
+    _add_campaign_options(p, task_default="all", studies="parasitic")
+    p = sub.add_parser("robustness", help="plant mass +0..90 %% (Tables VII-IX/XVII-XIX)")
+    _add_campaign_options(p, task_default="all", studies="robustness")
+    p = sub.add_parser("reproduce", help="the paper's whole evaluation: report.md, metrics.json")
+    _add_campaign_options(p, task_default="all", studies="all")
+    p.add_argument("--quick", action="store_true",
+                   help="shorter runs (T = 300 s), one seed, mass +0/50/90 %% (a smoke run)")
+    p.add_argument("--no-match", action="store_true",
+                   help="keep the shipped tunings in Task B (no same-d_max matching)")
+
+
+_QUICK = {"t_final": 300.0, "seeds": 1, "mass_increases": (0.0, 0.5, 0.9),
+          "match_tolerance": 0.5, "match_max_evals": 6}
+
+
+def _campaign_config(args, command: str):
+    from .campaign import MASS_INCREASES, PAPER_DMAX_B, STUDIES, CampaignConfig
+
+    tasks = tuple(TASKS) if args.task == "all" else (args.task,)
+    for t in tasks:
+        if t not in TASKS:
+            raise ValueError(f"task={args.task!r} is not known; choose one of "
+                             f"{', '.join(TASKS)}, all")
+    quick = getattr(args, "quick", False)
+    studies = STUDIES if command == "reproduce" else (command if command != "compare"
+                                                      else "performance",)
+    match = args.match_dmax
+    if command == "reproduce" and match is None and not args.no_match and "B" in tasks:
+        match = PAPER_DMAX_B
+    env, env_cfg = args.environment, dict(args.env_set)
+    if args.current is not None:
+        if env not in (None, "current"):
+            raise UsageError("--current and --environment contradict each other")
+        env, env_cfg = "current", {**env_cfg, "speed": args.current}
+    settings: dict = {}
+    for ctrl, field, value in args.ctrl_set:
+        settings.setdefault(ctrl, {})[field] = value
+    masses = getattr(args, "mass_increases", None)
+    kw = dict(studies=studies, tasks=tasks, controllers=args.controllers,
+              extra_controllers=args.extra_controllers,
+              seeds=args.seeds if args.seeds is not None else (_QUICK["seeds"] if quick else 1),
+              seed0=args.seed,
+              t_final=args.t_final if args.t_final is not None else (
+                  _QUICK["t_final"] if quick else None),
+              mass_increases=masses if masses is not None else (
+                  _QUICK["mass_increases"] if quick else MASS_INCREASES),
+              match_dmax=match, environment=env, environment_config=env_cfg,
+              sensor=args.sensor, settings=settings)
+    if quick:
+        kw.update(match_tolerance=_QUICK["match_tolerance"],
+                  match_max_evals=_QUICK["match_max_evals"])
+    return CampaignConfig(**kw)
+
+
+def cmd_campaign(args) -> int:
+    import warnings
+
+    from .campaign import make_backend, run_campaign
+    from .report import build_report, print_summary
+
+    command = args.command
+    cfg = _campaign_config(args, command)       # every option checked before any work
+    if args.retry_failed and not args.resume:
+        raise UsageError("--retry-failed needs --resume")
+    name = command + ("-quick" if getattr(args, "quick", False) else "")
+    out = Path(args.out or Path("results") / name)
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        print(f"vereniki: warning: {message}", file=sys.stderr)
+
+    backend = make_backend(args.jobs, args.dask)   # an unreachable scheduler fails here
+    with warnings.catch_warnings():
+        warnings.showwarning = show
+        warnings.simplefilter("always", UserWarning)
+        result = run_campaign(cfg, out, resume=args.resume, retry_failed=args.retry_failed,
+                              progress=not args.quiet, backend=backend)
+    metrics = build_report(result, command, argv=sys.argv[1:] if sys.argv else None,
+                           jobs=args.jobs, figures=not args.no_figures,
+                           title={"reproduce": "the paper's evaluation (Sec. V)",
+                                  "compare": "comparison (Tables V/XV)",
+                                  "parasitic": "parasitic-thrust reduction (Tables VI/XVI)",
+                                  "robustness": "mass robustness (Tables VII-IX, XVII-XIX)"}[command])
+    print_summary(metrics)
+    camp = metrics["campaign"]
+    print(f"  {camp['n_runs']} runs ({camp['n_executed']} executed, {camp['n_reused']} reused, "
+          f"{camp['n_failed']} failed) in {result.wall_time_s:.1f} s; "
+          f"report: {out / 'report.md'}, metrics: {out / 'metrics.json'}")
+    return 0
+
+
+COMMANDS.update({"compare": cmd_campaign, "parasitic": cmd_campaign,
+                 "robustness": cmd_campaign, "reproduce": cmd_campaign})
+# <<< end of campaign commands
+# ============================================================================================
 
 
 def main(argv=None) -> int:
