@@ -540,11 +540,15 @@ class DaskBackend:
         return self.client.submit(execute, spec, pure=False)
 
     def wait(self, handles) -> list:
-        from distributed import wait as dwait
-
-        res = dwait(list(handles), return_when="FIRST_COMPLETED")
+        # polling: distributed.wait() wants a default client, and runs last seconds anyway
+        handles = list(handles)
+        while True:
+            done = [f for f in handles if f.done()]
+            if done:
+                break
+            time.sleep(0.02)
         out = []
-        for f in res.done:
+        for f in done:
             try:
                 rec, series = f.result()
             except Exception as exc:  # worker lost, deserialisation... -> recorded below
@@ -840,6 +844,10 @@ class CampaignConfig:
         check_positive("match_tolerance", self.match_tolerance, " m")
         check_int("match_max_evals", self.match_max_evals)
         check_positive("plant_dt", self.plant_dt, " s")
+        if self.environment is not None:
+            check_choice("environment", self.environment, available_environments())
+        if self.sensor is not None:
+            check_choice("sensor", self.sensor, available_sensors())
         object.__setattr__(self, "environment_config", _pairs(self.environment_config))
         object.__setattr__(self, "sensor_config", _pairs(self.sensor_config))
         object.__setattr__(self, "settings", tuple(sorted(
@@ -1134,9 +1142,9 @@ def run_campaign(config: CampaignConfig, out_dir: str | Path, *, jobs: int | Non
                     accept(k, rec, series)
         finally:
             be.close(abort=True, handles=list(inflight))
-        if progress:
-            sys.stderr.write(f"\n[campaign] interrupted: {len(records)} finished run(s) are in "
-                             f"{store.dir}; run again with --resume to finish\n")
+        # whatever ``progress`` says: the user must learn how to continue
+        sys.stderr.write(f"\n[campaign] interrupted: {len(records)} finished run(s) are in "
+                         f"{store.dir}; run again with --resume to finish\n")
         raise
     be.close()
     wall = time.perf_counter() - t_start
