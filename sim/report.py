@@ -614,49 +614,73 @@ def conclusions_table(conclusions: list) -> str:
 # Figures
 # --------------------------------------------------------------------------------------------
 
-def _series_result(result: CampaignResult, key: str):
-    rec = result.records.get(key)
-    spec = result.specs.get(key)
-    if rec is None or spec is None or rec.get("config") is None:
-        return None
-    series = result.store.load_series(spec)
-    if series is None:
-        return None
-    x = series["x"].astype(float)
-    xdot = np.full_like(x, np.nan)            # only the angle rates are kept (plot_jets)
-    xdot[:, 9:12] = series["phi_rate"]
-    return SimpleNamespace(t=series["t"].astype(float), x=x, u=series["u"].astype(float),
-                           xdot=xdot, config=rec["config"])
+def _load_series(npz_path: str, config: dict):
+    with np.load(npz_path) as z:
+        x = z["x"].astype(float)
+        xdot = np.full_like(x, np.nan)          # only the angle rates are kept (plot_jets)
+        xdot[:, 9:12] = z["phi_rate"]
+        return SimpleNamespace(t=z["t"].astype(float), x=x, u=z["u"].astype(float), xdot=xdot,
+                               config=config)
 
 
-def make_figures(result: CampaignResult, metrics: dict, out_dir: Path) -> dict:
-    """Per task and controller: path (with target circle, heading) and jets, like Figs. 9-20,
-    from the first seed's nominal run; and all controllers' paths together per task."""
+def _render(job: tuple) -> str:
+    """One figure: ``(kind, [(npz, config), ...], labels, out_path)``; runs in a worker."""
     from .plots import plot_jets, plot_path
 
+    kind, runs, labels, out_path = job
+    results = [_load_series(p, c) for p, c in runs]
+    if kind == "jets":
+        plot_jets(results[0], out_path)
+    else:
+        plot_path(results if len(results) > 1 else results[0], out_path, labels=labels)
+    return out_path
+
+
+def make_figures(result: CampaignResult, metrics: dict, out_dir: Path, jobs: int | None = None
+                 ) -> dict:
+    """Per task and controller: path (with target circle, heading) and jets, like Figs. 9-20,
+    from the first seed's nominal run; and all controllers' paths together per task. Rendered
+    by ``jobs`` processes (default every core; about 1 s of CPU per figure)."""
     fig_dir = out_dir / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
     figures: dict = {}
+    jobs_list = []
     for task, sec in metrics["performance"].items():
         together, labels = [], []
         for c, cell in sec.items():
             if not cell.get("available") or not cell.get("run_keys"):
                 continue
-            r = _series_result(result, cell["run_keys"][0])
-            if r is None:
+            k = cell["run_keys"][0]
+            rec, spec = result.records.get(k), result.specs.get(k)
+            if rec is None or spec is None or rec.get("config") is None:
                 continue
+            npz = result.store.npz_path(spec)
+            if not npz.exists():
+                continue
+            run = (str(npz), rec["config"])
             stem = f"task{task}_{c.replace('+', 'plus')}"
             p_path, p_jets = fig_dir / f"{stem}_path.png", fig_dir / f"{stem}_jets.png"
-            plot_path(r, p_path)
-            plot_jets(r, p_jets)
+            jobs_list += [("path", [run], [label(c)], str(p_path)),
+                          ("jets", [run], [label(c)], str(p_jets))]
             figures.setdefault(task, {})[c] = {"path": str(p_path.relative_to(out_dir)),
                                                "jets": str(p_jets.relative_to(out_dir))}
-            together.append(r)
+            together.append(run)
             labels.append(label(c))
         if len(together) > 1:
             p = fig_dir / f"task{task}_all_paths.png"
-            plot_path(together, p, labels=labels)
+            jobs_list.append(("path", together, labels, str(p)))
             figures.setdefault(task, {})["_all"] = {"path": str(p.relative_to(out_dir))}
+    n = min(len(jobs_list), jobs or os.cpu_count() or 1)
+    if n > 1:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+        with ProcessPoolExecutor(n, mp_context=ctx) as ex:
+            list(ex.map(_render, jobs_list))
+    else:
+        for job in jobs_list:
+            _render(job)
     return figures
 
 
@@ -757,7 +781,7 @@ def build_report(result: CampaignResult, command: str, argv=None, jobs=None,
     out = Path(result.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     metrics = finalize_metrics(result, command, argv, jobs)
-    figs = make_figures(result, metrics, out) if figures else {}
+    figs = make_figures(result, metrics, out, jobs) if figures else {}
     _atomic_write(out / "metrics.json", lambda f: json.dump(metrics, f, indent=1))
     text = render_report(metrics, figs, title)
     _atomic_write(out / "report.md", lambda f: f.write(text))
@@ -776,4 +800,4 @@ def print_summary(metrics: dict, stream=None) -> None:
 
 
 __all__ = ["build_report", "evaluate_conclusions", "finalize_metrics", "load_schema",
-           "mass_key", "render_report", "schema_errors", "validate"]
+           "make_figures", "mass_key", "render_report", "schema_errors", "validate"]
