@@ -232,65 +232,59 @@ def available_environments() -> tuple[str, ...]:
     from . import environment as env
 
     kinds = ["calm", "current"]
-    extra = getattr(env, "ENVIRONMENT_KINDS", None)
-    if extra:
-        kinds += [k for k in extra if k not in kinds]
+    kinds += [k for k in getattr(env, "ENVIRONMENTS", ()) if k not in kinds]
     return tuple(kinds)
 
 
 def default_environment() -> tuple[str, dict]:
-    """The campaign's default sea: the realistic one where :mod:`sim.environment` has it, else a
-    constant 0.25 m/s current against the task (with a warning)."""
-    kinds = available_environments()
-    for kind in ("sea", "realistic"):
-        if kind in kinds:
-            return kind, {}
-    warnings.warn("sim.environment has no realistic sea yet; the campaign uses a constant "
-                  "0.25 m/s current against the task", stacklevel=2)
+    """The campaign's default sea: the realistic one (``"sea"``, its default settings) where
+    :mod:`sim.environment` has it, else a constant 0.25 m/s current against the task (with a
+    warning)."""
+    if "sea" in available_environments():
+        return "sea", {}
+    warnings.warn("sim.environment has no realistic sea on this installation; the campaign uses "
+                  "a constant 0.25 m/s current against the task", stacklevel=2)
     return "current", {"speed": 0.25}
 
 
 def build_environment(kind: str, config: dict, task):
-    """Environment object of ``kind`` for ``task`` (disturbances pushing against the task)."""
+    """Environment object of ``kind`` for ``task`` (disturbances pushing against the task), via
+    :func:`sim.environment.make_environment` where it exists."""
     from . import environment as env
 
+    factory = getattr(env, "make_environment", None)
+    if factory is not None:
+        return factory(kind, task=task, **dict(config))
     cfg = dict(config)
     if kind == "calm":
         return env.CalmWater()
     if kind == "current":
         return env.ConstantCurrent(cfg.pop("speed", 0.25),
                                    cfg.pop("direction", task.disturbance_direction))
-    factory = getattr(env, "make_environment", None)
-    if factory is None:
-        raise ValueError(f"environment={kind!r} is not known; choose one of "
-                         f"{', '.join(available_environments())}")
-    return factory(kind, task=task, **cfg)
+    raise ValueError(f"environment={kind!r} is not known; choose one of "
+                     f"{', '.join(available_environments())}")
 
 
 def available_sensors() -> tuple[str, ...]:
     from . import sensors
 
     kinds = ["ideal"]
-    extra = getattr(sensors, "SENSOR_KINDS", None)
-    if extra:
-        kinds += [k for k in extra if k not in kinds]
+    kinds += [k for k in getattr(sensors, "SENSORS", ()) if k not in kinds]
     return tuple(kinds)
 
 
 def default_sensor() -> str:
-    """The realistic GPS/compass sensor where :mod:`sim.sensors` has it, else the ideal one."""
-    kinds = available_sensors()
-    for kind in ("gps", "realistic"):
-        if kind in kinds:
-            return kind
-    return "ideal"
+    """The GPS/compass sensor (noise, Butterworth filter, differenced rates) where
+    :mod:`sim.sensors` has it, else the ideal one."""
+    return "gps" if "gps" in available_sensors() else "ideal"
 
 
 def build_sensor(kind: str, config: dict, platform, seed: int):
-    """Sensor object of ``kind`` (``None`` for the simulator's default ideal sensor)."""
+    """Sensor object of ``kind`` (``None`` for the simulator's default ideal sensor). The
+    simulator reseeds a noisy sensor with the run's seed as well."""
     from . import sensors
 
-    if kind == "ideal":
+    if kind == "ideal" and not config:
         return None
     factory = getattr(sensors, "make_sensor", None)
     if factory is None:
