@@ -26,11 +26,13 @@ recorded as unavailable, with the reason, instead of failing the campaign.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import heapq
 import json
 import math
 import os
+import subprocess
 import sys
 import time
 import traceback
@@ -297,6 +299,24 @@ def build_sensor(kind: str, config: dict, platform, seed: int):
 # One run
 # --------------------------------------------------------------------------------------------
 
+@functools.lru_cache(maxsize=1)
+def git_commit() -> str | None:
+    """The commit of the source tree this package runs from (``+dirty`` if modified), or
+    ``None`` outside a git checkout. Recorded with every run: ``--resume`` warns when it reuses
+    runs made by other sources."""
+    here = Path(__file__).resolve().parent.parent
+    try:
+        rev = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True,
+                             text=True, timeout=5)
+        if rev.returncode != 0:
+            return None
+        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain",
+                                "--untracked-files=no"], capture_output=True, text=True, timeout=5)
+        return rev.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
 def execute(spec: RunSpec) -> tuple[dict, dict | None]:
     """Simulate ``spec``; return ``(record, series)``.
 
@@ -312,7 +332,8 @@ def execute(spec: RunSpec) -> tuple[dict, dict | None]:
 
     record = {"format": RUN_FORMAT, "key": spec.key, "spec": spec.to_dict(), "status": "failed",
               "error": None, "traceback": None, "metrics": None, "config": None,
-              "failed_steps": None, "host": os.uname().nodename if hasattr(os, "uname") else ""}
+              "failed_steps": None, "source": git_commit(),
+              "host": os.uname().nodename if hasattr(os, "uname") else ""}
     t0 = time.perf_counter()
     try:
         task = get_task(spec.task)
@@ -1059,8 +1080,12 @@ def run_campaign(config: CampaignConfig, out_dir: str | Path, *, jobs: int | Non
             search.update(scale, d, rec.get("error"))
             if search.done:
                 best = search.best
-                s = best[0] if best else 1.0
-                add_scenarios(task, controller, base_spec(task, controller, {"aggressiveness": s}))
+                if best is None:   # no run worked (e.g. no ``aggressiveness`` setting)
+                    search.message += "; the shipped tuning is used instead"
+                    add_scenarios(task, controller, base_spec(task, controller))
+                else:
+                    add_scenarios(task, controller,
+                                  base_spec(task, controller, {"aggressiveness": best[0]}))
             else:
                 ask(search.next_scale)
 
@@ -1141,6 +1166,12 @@ def run_campaign(config: CampaignConfig, out_dir: str | Path, *, jobs: int | Non
                          f"{store.dir}; run again with --resume to finish\n")
         raise
     be.close()
+    here = git_commit()
+    foreign = sum(1 for k in specs if k in records and records[k].get("source") != here)
+    if resume and foreign:
+        warnings.warn(f"{foreign} run(s) reused from {store.dir} were made by other sources "
+                      f"than {here or 'this installation'}; use a fresh --out to rerun them",
+                      stacklevel=2)
     wall = time.perf_counter() - t_start
     metrics = aggregate(cfg, scenarios, records, unavailable, searches, rows)
     return CampaignResult(cfg, metrics, records, specs, unavailable, searches, out, wall,

@@ -16,14 +16,20 @@ import math
 import os
 import platform as _pyplatform
 import re
-import subprocess
 import sys
 from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 
-from .campaign import NO_ALLOCATION, PAPER_CONTROLLERS, CampaignResult, mass_key, unavailable_entry
+from .campaign import (
+    NO_ALLOCATION,
+    PAPER_CONTROLLERS,
+    CampaignResult,
+    git_commit,
+    mass_key,
+    unavailable_entry,
+)
 from .simulate import _atomic_write, _jsonable, software_versions
 
 SCHEMA_PATH = Path(__file__).parent / "data" / "metrics.schema.json"
@@ -385,21 +391,6 @@ def evaluate_conclusions(metrics: dict) -> list[dict]:
 # --------------------------------------------------------------------------------------------
 # metrics.json
 # --------------------------------------------------------------------------------------------
-
-def git_commit() -> str | None:
-    """The commit of the source tree this package runs from (``+dirty`` if modified)."""
-    here = Path(__file__).resolve().parent.parent
-    try:
-        rev = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True,
-                             text=True, timeout=5)
-        if rev.returncode != 0:
-            return None
-        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=5)
-        return rev.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
-    except (OSError, subprocess.SubprocessError):
-        return None
-
 
 def all_versions() -> dict:
     v = software_versions()

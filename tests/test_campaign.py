@@ -23,6 +23,8 @@ from sim.campaign import (
     DmaxSearch,
     InlineBackend,
     RunSpec,
+    available_environments,
+    available_sensors,
     deterministic_view,
     run_campaign,
 )
@@ -72,11 +74,22 @@ register_controller("test-soft-mbpid", _soft_mbpid, "MB-PID at 0.6 bandwidth (te
 register_controller("test-boom", lambda p, pr, **s: _Boom(make_mbpid(p, pr, **s)), "raises (tests)")
 register_controller("test-flaky", lambda p, pr, **s: _Flaky(make_mbpid(p, pr, **s)), "fails (tests)")
 
-# seed-dependent disturbances where the realistic sea exists, else a constant current
+
+def _no_aggressiveness(platform, problem, **settings):
+    if "aggressiveness" in settings:
+        raise ValueError("setting 'aggressiveness' is not known to this controller")
+    return make_mbpid(platform, problem, **settings)
+
+
+register_controller("test-noagg", _no_aggressiveness, "no aggressiveness setting (tests)")
+
+# seed-dependent disturbances and sensor noise where the realistic sea exists, else a current
+SEA = "sea" in available_environments()
 REDUCED = dict(studies=("performance", "robustness"), tasks=("A",),
                controllers=("mbpid", "test-soft-mbpid"), seeds=2, t_final=20.0,
-               mass_increases=(0.0, 0.3), environment="current",
-               environment_config={"speed": 0.3}, sensor="ideal")
+               mass_increases=(0.0, 0.3), environment="sea" if SEA else "current",
+               environment_config={} if SEA else {"speed": 0.3},
+               sensor="gps" if "gps" in available_sensors() else "ideal")
 
 
 def _quiet_campaign(cfg, out, **kw):
@@ -128,6 +141,8 @@ def test_two_jobs_give_the_same_metrics_as_one(reference, tmp_path):
     assert perf["mbpid"]["E_J"] != perf["test-soft-mbpid"]["E_J"]
     rob = ref_metrics["robustness"]["A"]["mbpid"]
     assert rob["0"]["G"] != rob["0.3"]["G"]
+    if SEA:                                        # and the seeds give different seas
+        assert perf["mbpid"]["std"]["E_J"] > 0
     # mass increase 0 is the performance run itself (shared by hash)
     assert rob["0"]["run_keys"] == perf["mbpid"]["run_keys"]
 
@@ -259,6 +274,17 @@ def test_match_dmax_tunes_task_b_and_records_the_scale(tmp_path):
     assert tun["aggressiveness"] < 1.0 and abs(tun["d_max_m"] - target) <= 0.02 * target
     assert perf["aggressiveness"] == tun["aggressiveness"] and perf["d_max_m"] == tun["d_max_m"]
     assert len(res.records) == len(tun["evaluations"])     # the chosen run is not run twice
+
+
+def test_a_controller_that_cannot_be_tuned_keeps_its_shipped_tuning(tmp_path):
+    cfg = CampaignConfig(studies=("performance",), tasks=("B",), controllers=("test-noagg",),
+                         t_final=10.0, environment="current", sensor="ideal", match_dmax=5.0)
+    res = _quiet_campaign(cfg, tmp_path, jobs=1)
+    tun = res.metrics["tuning"]["B"]["test-noagg"]
+    assert not tun["matched"] and "shipped tuning" in tun["message"]
+    assert "aggressiveness" in tun["message"]
+    perf = res.metrics["performance"]["B"]["test-noagg"]
+    assert perf["status"] == "ok" and perf["aggressiveness"] is None
 
 
 # -- metrics.json and its schema -----------------------------------------------------------------
