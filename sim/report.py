@@ -295,7 +295,7 @@ def _parasitic_lowers(metrics, cid, text, source, task, among):
             missing.append(why)
         else:
             rels[ctrl] = r
-    listing = ", ".join(f"{label(k)} {100 * r:+.1f} %" for k, r in rels.items())
+    listing = ", ".join(f"{label(k)} {100 * r:+.2f} %" for k, r in rels.items())
     if missing:
         c["evidence"] = "cannot be judged: " + "; ".join(missing) + (f" (have: {listing})"
                                                                     if listing else "")
@@ -314,7 +314,7 @@ def _parasitic_most(metrics, cid, text, source, task, target, among):
             missing.append(why)
         else:
             rels[ctrl] = r
-    listing = ", ".join(f"{label(k)} {100 * r:+.1f} %" for k, r in rels.items())
+    listing = ", ".join(f"{label(k)} {100 * r:+.2f} %" for k, r in rels.items())
     if missing:
         c["evidence"] = "cannot be judged: " + "; ".join(missing) + (f" (have: {listing})"
                                                                     if listing else "")
