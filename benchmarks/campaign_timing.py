@@ -37,14 +37,18 @@ def _run(argv: list[str], out: Path, jobs: int) -> dict:
     t1 = time.perf_counter()
     build_report(res, "reproduce", argv=argv, jobs=jobs)
     t2 = time.perf_counter()
-    per = {}
+    per, cpu = {}, {}
     for rec in res.records.values():
         per.setdefault(rec["spec"]["controller"], []).append(rec.get("run_wall_time_s") or 0.0)
+        cpu.setdefault(rec["spec"]["controller"], []).append(rec.get("run_cpu_time_s") or 0.0)
     return {"jobs": jobs, "campaign_s": t1 - t0, "report_s": t2 - t1, "total_s": t2 - t0,
             "runs": len(res.records), "failed": sum(r["status"] == "failed"
                                                     for r in res.records.values()),
-            "per_run_s": {c: {"n": len(v), "mean": sum(v) / len(v), "max": max(v)}
+            "per_run_s": {c: {"n": len(v), "mean": sum(v) / len(v), "max": max(v),
+                              "cpu_mean": sum(cpu[c]) / len(v), "cpu_sum": sum(cpu[c])}
                           for c, v in sorted(per.items())},
+            "cpu_s": sum(sum(v) for v in cpu.values()),
+            "load_after": os.getloadavg()[0],
             "t_final": cfg.t_final, "seeds": cfg.seeds, "masses": list(cfg.mass_increases)}
 
 
@@ -63,13 +67,18 @@ def main() -> None:
     print(f"\nvereniki {' '.join(argv)} on {os.cpu_count()} cores "
           f"(load average at the end: {os.getloadavg()[0]:.1f})")
     print(f"{'jobs':>4} {'runs':>5} {'campaign [s]':>13} {'report [s]':>11} {'total [s]':>10} "
-          f"{'speed-up':>9}")
+          f"{'speed-up':>9} {'CPU of runs [s]':>16} {'load after':>11}")
     for r in rows:
         print(f"{r['jobs']:>4} {r['runs']:>5} {r['campaign_s']:>13.1f} {r['report_s']:>11.1f} "
-              f"{r['total_s']:>10.1f} {base / r['total_s']:>9.2f}")
-    print("\nwall time of one run (1-job campaign) per controller:")
+              f"{r['total_s']:>10.1f} {base / r['total_s']:>9.2f} {r['cpu_s']:>16.1f} "
+              f"{r['load_after']:>11.1f}")
+    print("\none run (1-job campaign) per controller, wall and CPU time:")
     for c, v in rows[0]["per_run_s"].items():
-        print(f"  {c:<18} n={v['n']:<3} mean {v['mean']:6.2f} s  max {v['max']:6.2f} s")
+        print(f"  {c:<18} n={v['n']:<3} wall mean {v['mean']:6.2f} s  max {v['max']:6.2f} s  "
+              f"CPU mean {v['cpu_mean']:6.2f} s")
+    print(f"  CPU of all runs {rows[0]['cpu_s']:.0f} s: on 2 idle cores the campaign needs about "
+          f"{rows[0]['cpu_s'] / 2:.0f} s plus the report (the machine is shared: wall times above "
+          "include other users' load)")
     est = None
     if a.estimate_full:
         # the full campaign: T = 600 s (x 600/T per run), 6 masses, the same search length

@@ -334,7 +334,7 @@ def execute(spec: RunSpec) -> tuple[dict, dict | None]:
               "error": None, "traceback": None, "metrics": None, "config": None,
               "failed_steps": None, "source": git_commit(),
               "host": os.uname().nodename if hasattr(os, "uname") else ""}
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()   # thread CPU: right for Dask threads too
     try:
         task = get_task(spec.task)
         environment = build_environment(spec.environment, dict(spec.environment_config), task)
@@ -347,12 +347,13 @@ def execute(spec: RunSpec) -> tuple[dict, dict | None]:
         record["error"] = f"{type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc) else ''}"
         record["traceback"] = "".join(traceback.format_exception(exc)[-6:])
         record["run_wall_time_s"] = time.perf_counter() - t0
+        record["run_cpu_time_s"] = time.thread_time() - c0
         return record, None
     bad = [(float(t), s) for t, s in zip(result.t, result.status, strict=True)
            if s not in OK_STATUSES]
     record.update(status="ok" if not bad else "solver_failures", metrics=_jsonable(result.metrics),
                   config=result.config, failed_steps=len(bad),
-                  run_wall_time_s=time.perf_counter() - t0)
+                  run_wall_time_s=time.perf_counter() - t0, run_cpu_time_s=time.thread_time() - c0)
     if bad:
         record["error"] = (f"controller reported {len(bad)} failed step(s) of {len(result.t)}; "
                            f"first at t={bad[0][0]:g} s: {bad[0][1]}")
