@@ -432,11 +432,12 @@ def finalize_metrics(result: CampaignResult, command: str, argv: list | None = N
     not_run = {c: f"{c} was not selected for this campaign (--controllers)" for c in rows
                if c not in cfg.row_names}
     for study in ("performance", "parasitic", "robustness"):
-        for sec in m[study].values():
+        for task, sec in m[study].items():
             for c, why in not_run.items():
                 u = unavailable_entry(why if c in known else result.unavailable.get(c, why))
                 sec[c] = u if study != "parasitic" else {"applicable": None, "on": u, "off": u,
                                                           "relative_change_E": None}
+            m[study][task] = {c: sec[c] for c in rows}      # the paper's rows first
     controllers = {}
     for c in rows:
         entry = {"available": c in known, "description": known.get(c),
