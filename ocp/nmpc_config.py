@@ -53,27 +53,28 @@ def _flag_vector(name: str, value, size: int) -> tuple:
 class NMPCConfig:
     """Settings of the constrained NMPC.
 
-    OCP (see :class:`ocp.nmpc_ocp.NMPCProblem` for the formulation and the tuning rationale)
+    OCP (formulation in :mod:`ocp.nmpc_ocp`)
 
     Attributes
     ----------
     horizon : int
         Number of shooting intervals N (>= 1). Default 40.
     interval : float
-        Length of one shooting interval [s] (> 0). Default 1 s.
+        Length of one shooting interval [s], in (0, 10]. Default 1 s.
     rk4_steps : int
-        Explicit RK4 steps per interval (>= 1). Default 1.
+        Explicit RK4 steps per interval (>= 1). Default 1 (RK4 with h = tau_phi: the angle lag's
+        one-step factor is 0.375 against exp(-1) = 0.368).
     dt : float or None
-        Control period [s]; ``None`` (default) means one interval. The warm start is shifted by
-        ``round(dt / interval)`` intervals.
+        Control period [s], a whole multiple of ``interval``; ``None`` (default): one interval.
+        The warm start is shifted by ``dt / interval`` intervals.
     q_eta : tuple of 3 float
         Stage weights on the pose error ``[x - x_r, y - y_r, 2 sin((psi - psi_r)/2)]``
         [1/(m^2 s), 1/(m^2 s), 1/(rad^2 s)].
     q_nu : tuple of 3 float
         Stage weights on the body velocities ``[u, v, r]`` [s/m^2, s/m^2, s/rad^2].
     w_power : float
-        Weight on the jets' shaft power ``sum_i P(J_des,i)`` [1/(kW s)], P the smooth view of the
-        power curve.
+        Weight on the jets' shaft power above its tangent at the steady-state target
+        [1/(kW s)] (P the smooth view of the power curve).
     r_thrust : tuple of 3 float
         Weights on the thrust change ``(J_des,i - J_i) / 1 kN`` per jet [1/s].
     r_angle : tuple of 3 float
@@ -86,35 +87,57 @@ class NMPCConfig:
         (default) leaves it out of the OCP.
     jets_available : tuple of 3 bool
         A jet out of service (``False``) has its thrust command held at ``J_min`` (the plant's
-        idle thrust, ~0) over the whole horizon.
+        idle thrust, the least it can be told; 10 N against 20 kN) over the whole horizon, and
+        the steady-state target leaves it out. CLI: ``--set jets_available=1,1,0``.
+
+    Tuning (Task A and B; reasoning and the runs behind it)
+    -------------------------------------------------------
+    * ``q_nu / q_eta = 100 s^2`` on x, y and psi: a 10 s time scale between position and speed,
+      i.e. a well damped approach that still uses the full 60 kN during Task A's first 15 s;
+      heading weighted 400 times the position (1 m ~ 2.9 deg), so that the 20 deg of Task A
+      are turned out alongside the 28 m.
+    * ``w_power = 0.3``: on Task A (calm, true state, 600 s) the paper's PI = (E/T)(G/T) was
+      7.2e4 W m at 0.01, 6.3e4 at 0.1, 6.1e4 at 0.2-0.4 and 6.1e4 at 1.0 (the approach slows
+      and G grows as fast as E falls); 0.3 sits in this flat optimum (MB-PID: 7.1e4).
+    * ``r_angle = 0.01``: at 1.0 turning a jet by 0.5 rad cost as much as 0.1 m of position
+      error for the whole horizon, so the jets idled at J_min with their 10 N pointing the same
+      way and the platform drifted off by 0.14 m in 100 s before the NMPC reacted.
+    * ``r_thrust = 0.05`` per kN^2: ten times more changed that PI by 0.4 %.
+    * ``terminal_* = 20 x`` the stage weights (see :mod:`ocp.nmpc_ocp`).
 
     Solver
 
     Attributes
     ----------
     solver : str
-        ``"sqp"`` (CasADi sqpmethod + qrqp: generates self-contained C, fastest warm),
-        ``"fatrop"`` (structure-exploiting interior point, generates C, cold-starts) or
-        ``"ipopt"`` (in-memory reference).
+        ``"sqp"`` (default: CasADi sqpmethod + qrqp, exact Hessian; self-contained C, fastest
+        warm), ``"fatrop"`` (structure-exploiting interior point; generates C linked to the
+        wheel's libfatrop; cold-starts) or ``"ipopt"`` (in-memory reference).
     hessian : str
-        ``"gauss-newton"`` (default: J_r^T J_r of the least-squares terms plus the exact
-        curvature of the power term, positive semidefinite) or ``"exact"`` (Lagrangian Hessian
-        by AD; indefinite where a jet idles, see :mod:`ocp.nmpc_ocp`).
+        ``"exact"`` (default; Lagrangian Hessian by AD) or ``"gauss-newton"`` (J_r^T J_r of the
+        least-squares terms plus the exact curvature of the power term: convex QPs, but slow
+        convergence on this OCP; see :mod:`ocp.nmpc_ocp`). For sqp and ipopt; fatrop always uses
+        the exact Hessian (its CasADi interface takes no custom one).
     max_iter : int
-        Iteration limit of one solve (>= 0; 0 is only useful to inject a failure in a test).
+        Iteration limit of a warm-started solve (>= 0; 0 only to inject a failure). 10 suits
+        sqp (1 iteration median; a solve that needs more goes to the cold-start solver); with
+        fatrop or ipopt as the only solver give 50-100.
     tol : float
         Convergence tolerance (primal and dual, in the solver's scaled units).
     real_time_iterations : int
         0 (default): iterate to ``tol``. k > 0: a real-time scheme with exactly k SQP
-        iterations per control step (full steps, no line search), only with ``solver="sqp"``.
+        iterations per control step (full steps, no line search), only with ``solver="sqp"``;
+        a plan is applied when its constraint violation is below ``accept_violation``.
     cold_start_solver : str
-        Solver for the first step and after a failure, when the warm start is poor:
-        ``""`` (the main solver) or one of :data:`SOLVERS`.
+        Solver for the first step and the rescue after the main solver failed: ``"fatrop"``
+        (default), ``"ipopt"``, ``"sqp"`` or ``""`` (the main solver alone).
+    cold_start_max_iter : int
+        Iteration limit of those cold solves (first step: 80 fatrop iterations at Task A).
     accept_violation : float
-        Largest constraint violation [scaled units] of a returned plan that is applied when the
+        Largest constraint violation [scaled units] of a plan that is applied although the
         solver did not report convergence (real-time iterations, generated solvers).
     max_kkt : float
-        Largest inf-norm of the Lagrangian gradient of an applied plan (scaled units).
+        Largest inf-norm of the Lagrangian gradient of such a plan (scaled units).
     verbose : bool
         Solver printout.
 
@@ -123,11 +146,11 @@ class NMPCConfig:
     Attributes
     ----------
     observer : str
-        ``"ekf"`` (default) or ``"none"`` (no disturbance estimate, measured state).
+        ``"ekf"`` (default) or ``"none"`` (no disturbance estimate).
     use_estimated_state : bool
         Start the prediction from the EKF's state estimate (``True``) or from the measurement
-        (``False``, default: the jets' and the platform's sensors are taken as they come; the EKF
-        then only supplies the disturbance).
+        (``False``, default: what the sensor chain reports; the EKF then only supplies the
+        disturbance).
     ekf_disturbance_rate : tuple of 3 float
         Random-walk intensity of the disturbance wrench in {I}: standard deviation of its change
         per sqrt(second) [N/sqrt(s), N/sqrt(s), N m/sqrt(s)].
@@ -138,8 +161,15 @@ class NMPCConfig:
         Measurement noise std of position, heading, linear and angular velocity
         [m, rad, m/s, rad/s]; the jets' thrusts and angles are reported by the jets (1 N, 1e-3 rad).
     ekf_disturbance_max : tuple of 3 float
-        Clamp of the disturbance estimate [N, N, N m] (a fault in a sensor must not make the
-        OCP infeasible).
+        Clamp of the disturbance estimate [N, N, N m] (a sensor fault must not make the plan
+        absurd).
+
+    EKF tuning: the measurement noise of the GPS/compass chain (0.1 m, 0.2 deg; differenced
+    rates 0.02 m/s, 5e-4 rad/s after its Butterworth filter) and a random walk of 30 N/sqrt(s)
+    (1 kN m/sqrt(s)): the estimate follows a steady push on a time scale of about a minute. With
+    100-300 N/sqrt(s) it followed the sensor's 4 s lag and the waves (+-40 kN, +-400 kN m in the
+    sea) and the OCP had to be rescued every few steps; with the ideal sensor a constant 0.5 m/s
+    current (8.9 kN) is still learnt within the first minute of Task A.
     """
 
     horizon: int = 40
@@ -182,9 +212,13 @@ class NMPCConfig:
         set_("rk4_steps", check_int("rk4_steps", self.rk4_steps, 1, 100))
         if self.dt is not None:
             set_("dt", check_dt(self.dt))
-            if self.dt > self.horizon * self.interval:
-                raise ValueError(f"dt={self.dt:g} s is longer than the horizon "
-                                 f"({self.horizon} x {self.interval:g} s)")
+            m = self.dt / self.interval
+            if abs(m - round(m)) > 1e-9 * max(1.0, m) or round(m) < 1:
+                raise ValueError(f"dt={self.dt:g} s is not allowed; it must be a whole multiple "
+                                 f"of interval={self.interval:g} s")
+            if round(m) >= self.horizon:
+                raise ValueError(f"dt={self.dt:g} s is not allowed; it must be shorter than the "
+                                 f"horizon ({self.horizon} x {self.interval:g} s)")
         for name in ("q_eta", "q_nu", "r_thrust", "r_angle", "terminal_eta", "terminal_nu"):
             set_(name, _weights(name, getattr(self, name), 3))
         set_("w_power", check_nonnegative("w_power", self.w_power, " 1/(kW s)"))

@@ -27,38 +27,61 @@ angle rate inside 0.84 rad/s on every interval; the jet then never reaches the p
 
 Cost
 ----
-``sum_k h (|r_k|^2 + w_power sum_i P(J_des,k,i)/kW) + |r_N|^2`` with the weighted residuals
+``sum_k h (|r_k|^2 + w_power sum_i D_P(J_des,k,i; J_s,i)/kW) + |r_N|^2`` with the weighted
+residuals
 
 * pose ``[x - x_r, y - y_r, 2 sin((psi - psi_r)/2)]``: the heading term ``4 sin^2(e/2)
   = 2 (1 - cos e)`` is wrap-safe (same value for psi and psi + 2 pi) and is e^2 for small e;
 * velocities ``[u, v, r]``;
 * thrust and angle changes ``(J_des,i - J_i)/1 kN`` and ``phi_des,i - phi_i``: the command
   against the jet's present state, i.e. the jet's rate (eq. 1). Unlike ``u_k - u_{k-1}`` these
-  keep the cost stage-wise (one stage's variables per term), which fatrop and the block-diagonal
-  Gauss-Newton Hessian need;
-* the jets' shaft power ``P`` from the smooth view of the power curve that the metric E uses
-  (:meth:`model.PowerCurve.smooth`, a cubic B-spline; it evaluates in SX, differentiates twice
-  and generates C). This term makes the NMPC share the thrust among the jets at least power
-  instead of by minimum norm; with ``P ~ J^1.5`` it spreads the thrust over the jets.
+  keep the cost stage-wise (one stage's variables per term), which fatrop's structure
+  detection and a block-diagonal Hessian need;
+* the jets' shaft power from the smooth view of the power curve that the metric E uses
+  (:meth:`model.PowerCurve.smooth`, a cubic B-spline of the CSV: it evaluates inside SX,
+  differentiates twice and generates C, so no closed-form fit is needed), taken above its
+  tangent at the steady-state target ``J_s``:
+  ``D_P(J; J_s) = P(J) - P(J_s) - P'(J_s)(J - J_s)``. In calm water ``J_s = J_min`` and this
+  is the jets' power (less a constant and a 0.4 W/N slope); against a steady push it keeps the
+  curvature of P but removes the first-order saving of letting a jet run below what holding
+  station needs. With the plain power term the plan "holds now, saves later" (it lets the
+  platform drift towards the end of every horizon) and the closed loop settles up-stream of the
+  target: 0.7 m against a 0.5 m/s current in Task B, whatever the terminal weights.
 
-Terminal cost: the stage pose and velocity weights times ~20 (``NMPCConfig.terminal_*``): 20 s
-of stage cost at the final state, i.e. half the horizon's weight again on where the platform is
-and how fast it goes when the horizon ends. A long horizon (40 s, longer than a minimum-time
-approach of Task A: 28 m at the 60 kN the jets give to 658 t take about 2 sqrt(28/0.09) = 35 s)
-already covers the transients, so the terminal cost only needs to stop the plan from drifting at
-the end (and to penalise ending with speed).
+The energy term is what makes the NMPC allocate thrust among the three jets at least power
+instead of by minimum norm. ``J_s`` comes from the target problem of offset-free MPC, solved
+inside the same Function (:meth:`NMPCProblem._build_target`): the power-optimal jet forces that
+hold the platform at the reference heading against the disturbance estimate.
+
+Terminal cost: the stage pose and velocity weights times 20 (``NMPCConfig.terminal_*``): 20 s of
+stage cost at the final state, i.e. half the horizon's weight again on where the platform is and
+how fast it moves when the horizon ends. The horizon (40 x 1 s) is longer than a minimum-time
+approach of Task A (28 m with 60 kN on 659 t: 2 sqrt(28/0.09) = 35 s, plus the jets' 4 s to turn
+round) so the plan always sees the stop; the terminal cost only has to keep the end of the plan
+from drifting and from ending with speed. 20 was chosen over 1 (the plan then coasts through the
+end) and 100 (no change of the closed loop, stiffer NLP).
 
 Hessian
 -------
 Where a jet idles at ``J_min`` its angle has (almost) no effect; the exact Lagrangian Hessian
 then has the block ``[[h_JJ, lam cos phi], [lam cos phi, ~0]]`` (the bilinear ``J sin phi`` of
-eq. (8)) and is indefinite, so an SQP with the exact Hessian fails from a cold start. The default
-``hessian="gauss-newton"`` uses ``2 h J_r^T J_r`` of the least-squares terms plus the exact
-(non-negative) curvature of the power term: positive semidefinite and stage-wise block diagonal,
-and — because every command component has its own residual (the change terms) — positive
-definite on the null space of the dynamics. The QPs are then convex, the SQP cold-starts and
-its real-time iteration is well defined. It drops the constraint curvature, so it converges
-linearly, not quadratically, to the same solution (same KKT conditions).
+eq. (8)) and is indefinite, and sqpmethod cannot cold-start (the QP solver stalls). Measured on
+this OCP (``benchmarks/nmpc_inmemory.py``):
+
+* exact Hessian, warm-started from the shifted solution (default): 1 iteration median, quadratic
+  convergence; about 1 % of the steps (jets turning round during the approach) stall and are
+  rescued by fatrop;
+* ``hessian="gauss-newton"`` (``2 h J_r^T J_r`` of the least-squares terms plus the exact,
+  non-negative curvature of the power term; stage-wise block diagonal and positive semidefinite):
+  the QPs are convex, but the constraint curvature it drops is where the jets' angles get their
+  curvature (``lam J sin phi``), and the residuals are large during the approach (20 m), so it
+  converges slowly: 22 % of the steps needed the rescue. Kept as an option, not the default;
+* a diagonal regularisation of the angles (tried: 0.01-1) or CasADi's ``convexify`` either only
+  slowed the SQP down or failed inside CasADi 3.8.2.
+
+So the structure-suited pair is: sqpmethod + qrqp with the exact Hessian for the warm steps (self-
+contained C, fastest) and fatrop (interior point with inertia correction; it cold-starts, also
+generated to C) for the first step and as the rescue.
 
 Scaling
 -------

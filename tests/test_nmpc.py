@@ -21,8 +21,9 @@ from ocp.nmpc_ocp import X_SCALE, NMPCProblem
 from ocp.observer import DisturbanceEKF
 from ocp.registry import make_controller
 from sim import TASKS, simulate
-from sim.environment import ConstantCurrent
+from sim.environment import ConstantCurrent, SeaConfig, SeaEnvironment
 from sim.plant import Plant
+from sim.sensors import GPSCompassSensor
 
 PLATFORM = Platform()
 P = PLATFORM.params
@@ -194,7 +195,7 @@ def test_ekf_estimates_a_constant_inertial_wrench():
 # --- closed loop on the real plant ---------------------------------------------------------------
 @pytest.fixture(scope="module")
 def task_a_calm():
-    return simulate("A", "nmpc", t_final=200.0)
+    return simulate("A", "nmpc", t_final=150.0)
 
 
 def test_task_a_calm_true_state_ends_on_target(task_a_calm):
@@ -210,7 +211,7 @@ def test_task_a_calm_true_state_ends_on_target(task_a_calm):
 
 def test_constant_current_against_task_a_no_steady_offset():
     env = ConstantCurrent(0.5, TASKS["A"].disturbance_direction)
-    r = simulate("A", "nmpc", environment=env, t_final=300.0)
+    r = simulate("A", "nmpc", environment=env, t_final=250.0)
     assert_commands_in_bounds(r)
     assert math.hypot(*r.metrics["final_position_m"]) < 0.5
     assert abs(r.metrics["final_heading_deg"]) < 1.0
@@ -219,7 +220,7 @@ def test_constant_current_against_task_a_no_steady_offset():
 def test_without_the_observer_the_current_leaves_an_offset():
     # the contrast to the test above: it is the disturbance estimate that removes the offset
     env = ConstantCurrent(0.5, TASKS["B"].disturbance_direction)
-    r = simulate("B", "nmpc", environment=env, t_final=150.0,
+    r = simulate("B", "nmpc", environment=env, t_final=100.0,
                  controller_settings={"observer": "none"})
     assert_commands_in_bounds(r)
     assert math.hypot(*r.metrics["final_position_m"]) > 0.5
@@ -227,11 +228,21 @@ def test_without_the_observer_the_current_leaves_an_offset():
 
 def test_task_b_with_jet_c_out_of_service_holds_station():
     env = ConstantCurrent(0.3, TASKS["B"].disturbance_direction)
-    r = simulate("B", "nmpc", environment=env, t_final=200.0,
+    r = simulate("B", "nmpc", environment=env, t_final=120.0,
                  controller_settings={"jets_available": (True, True, False)})
     assert_commands_in_bounds(r, jets_available=(True, True, False))
     np.testing.assert_allclose(r.u[:, 2], P.J_min)
     assert r.metrics["in_target_at_end"] and r.metrics["d_max_m"] < 5.0
+
+
+def test_task_a_in_the_realistic_sea_with_gps_ends_in_the_target_circle():
+    # the default sea (current, waves, gusty wind against the task) and the GPS/compass chain
+    task = TASKS["A"]
+    r = simulate(task, "nmpc", environment=SeaEnvironment(SeaConfig(), task=task),
+                 sensor=GPSCompassSensor(PLATFORM, seed=0), seed=0, t_final=150.0)
+    assert_commands_in_bounds(r)
+    assert r.metrics["in_target_at_end"]
+    assert r.metrics["time_to_target_s"] is not None and r.metrics["time_to_target_s"] < 100.0
 
 
 # --- failures ------------------------------------------------------------------------------------
@@ -302,7 +313,8 @@ def test_nan_measurement_at_the_start_gives_the_idle_command():
     {"q_eta": (1.0, 1.0)}, {"q_nu": (1.0, -1.0, 1.0)}, {"r_thrust": (1, 2, 3, 4)},
     {"terminal_eta": (1.0, float("nan"), 1.0)}, {"w_power": -0.1}, {"solver": "snopt"},
     {"jets_available": (True, False)}, {"jets_available": (False, False, False)},
-    {"dt": 0.0}, {"max_iter": -1}, {"no_such_field": 1},
+    {"dt": 0.0}, {"dt": 1.5}, {"max_iter": -1}, {"hessian": "bfgs"}, {"no_such_field": 1},
+    {"real_time_iterations": 1, "solver": "fatrop"}, {"aggressiveness": -1.0},
 ])
 def test_invalid_settings_raise_value_error(settings):
     with pytest.raises(ValueError):
