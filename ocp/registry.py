@@ -14,6 +14,11 @@ from collections.abc import Callable
 # name -> ("module:factory", one-line description)
 _BUILTIN: dict[str, tuple[str, str]] = {
     "mbpid": ("ocp.mbpid:make_mbpid", "model-based PID of eq. (77) with pseudo-inverse allocation"),
+    "lmpc": ("ocp.laguerre_mpc:make_lmpc", "Laguerre MPC of Sec. IV-B (eqs. 75-100) with pinv allocation"),
+    "lmpc+qp": ("ocp.laguerre_mpc_constrained:make_lmpc_qp", "Laguerre MPC with the OSQP thrust allocation"),
+    "lmpc-constrained": ("ocp.laguerre_mpc_constrained:make_lmpc_constrained",
+                         "Laguerre MPC with eta from an OSQP QP: jets' capacity and wrench-rate constraints"),
+    "bs": ("ocp.backstepping:make_backstepping", "backstepping of Sec. IV-A, AD derivatives, allocation"),
     "nmpc": ("ocp.nmpc:make_nmpc", "constrained NMPC: jet bounds in the OCP, power-optimal, EKF offset-free"),
 }
 _REGISTERED: dict[str, tuple[Callable, str]] = {}

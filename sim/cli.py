@@ -76,6 +76,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--set", type=_setting, action="append", default=[], metavar="KEY=VALUE",
                      help="override a field of the controller's config (repeatable)")
     run.add_argument("--no-plots", action="store_true", help="skip the figures")
+    # --- allocation choice (QP thrust allocation, issue 8) ---
+    run.add_argument("--allocation", default=None, choices=("pinv", "qp"),
+                     help="thrust allocation of an allocation-based controller: pinv "
+                          "(pseudo-inverse, eqs. 9-11) or qp (OSQP); default the controller's")
+    # --- end allocation choice ---
     sub.add_parser("list", help="list tasks and controllers")
     _add_disturbances_parser(sub)
     return parser
@@ -216,6 +221,8 @@ def _print_metrics(result) -> None:
         ("max angle rate [rad/s]", f"{m['max_angle_rate_rad_s']:.3f}"),
         ("time on angle-rate bound [%]",
          " / ".join(f"{100 * v:.1f}" for v in m["angle_rate_on_bound_fraction"])),
+        ("time thrust command >= J_max [%]",
+         " / ".join(f"{100 * v:.1f}" for v in m["thrust_command_on_bound_fraction"])),
         ("controller time median/max [ms]",
          f"{m['solve_time_median_ms']:.3f} / {m['solve_time_max_ms']:.3f}"),
         ("wall time [s]", f"{m['wall_time_s']:.2f}"),
@@ -238,6 +245,8 @@ def cmd_run(args) -> int:
     settings = dict(args.set)
     if args.no_parasitic:
         settings["parasitic"] = False
+    if args.allocation is not None:         # allocation choice (issue 8)
+        settings["allocation"] = args.allocation
     env, sensor = _environment(args, task), _sensor(args)
     print(f"  conditions: {_conditions(args, env, sensor)}")
     result = simulate(task, args.controller, controller_settings=settings,
@@ -280,6 +289,12 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("vereniki: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # `vereniki ... | head`: the reader left; silence the flush at exit, no traceback
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
 
 
 if __name__ == "__main__":
