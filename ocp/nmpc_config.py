@@ -168,8 +168,9 @@ class NMPCConfig:
     rates 0.02 m/s, 5e-4 rad/s after its Butterworth filter) and a random walk of 30 N/sqrt(s)
     (1 kN m/sqrt(s)): the estimate follows a steady push on a time scale of about a minute. With
     100-300 N/sqrt(s) it followed the sensor's 4 s lag and the waves (+-40 kN, +-400 kN m in the
-    sea) and the OCP had to be rescued every few steps; with the ideal sensor a constant 0.5 m/s
-    current (8.9 kN) is still learnt within the first minute of Task A.
+    sea) and the OCP had to be rescued every few steps. Against a constant 0.5 m/s current in
+    Task A (ideal sensor) the estimate follows the larger drag while the platform moves into the
+    current (up to 29 kN at 60 s) and settles on the current's 8.9 kN at rest by 180 s.
     """
 
     horizon: int = 40

@@ -57,9 +57,12 @@ Terminal cost: the stage pose and velocity weights times 20 (``NMPCConfig.termin
 stage cost at the final state, i.e. half the horizon's weight again on where the platform is and
 how fast it moves when the horizon ends. The horizon (40 x 1 s) is longer than a minimum-time
 approach of Task A (28 m with 60 kN on 659 t: 2 sqrt(28/0.09) = 35 s, plus the jets' 4 s to turn
-round) so the plan always sees the stop; the terminal cost only has to keep the end of the plan
-from drifting and from ending with speed. 20 was chosen over 1 (the plan then coasts through the
-end) and 100 (no change of the closed loop, stiffer NLP).
+round), so the plan always contains the stop and the terminal cost only has to keep the plan's
+end near rest. The closed loop is insensitive to it: on Task A (calm, 600 s) terminal weights of
+1, 20 and 100 times the stage weights gave PI = 6.08e4, 6.08e4 and 6.11e4 W m. A cost-to-go from
+an LQR of the linearisation at the target was not used: with the jets idling there the angles'
+authority is 10 N against 20 kN (the degeneracy below), which makes that Riccati problem badly
+conditioned, and it would describe small thrust changes only.
 
 Hessian
 -------

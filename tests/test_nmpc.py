@@ -211,7 +211,7 @@ def test_task_a_calm_true_state_ends_on_target(task_a_calm):
 
 def test_constant_current_against_task_a_no_steady_offset():
     env = ConstantCurrent(0.5, TASKS["A"].disturbance_direction)
-    r = simulate("A", "nmpc", environment=env, t_final=250.0)
+    r = simulate("A", "nmpc", environment=env, t_final=200.0)
     assert_commands_in_bounds(r)
     assert math.hypot(*r.metrics["final_position_m"]) < 0.5
     assert abs(r.metrics["final_heading_deg"]) < 1.0
@@ -329,3 +329,18 @@ def test_cli_rejects_a_bad_horizon_with_exit_code_2():
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2
     assert "horizon" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_cli_runs_the_nmpc_through_the_registry(tmp_path):
+    import json
+
+    exe = Path(sys.executable).with_name("vereniki")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "sim.cli"]
+    r = subprocess.run(cmd + ["run", "--task", "B", "--controller", "nmpc", "--calm", "--sensor",
+                              "ideal", "--t-final", "5", "--no-plots", "--out", str(tmp_path)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    summary = json.loads((tmp_path / "taskB_nmpc.json").read_text())
+    assert summary["controller"] == "nmpc"
+    assert summary["config"]["controller_config"]["horizon"] == 40
+    assert summary["metrics"]["controller_failures"] == 0
