@@ -1,0 +1,503 @@
+"""The fixed benchmark OCP of issue 7, its solvers, and its closed loop.
+
+Kept apart from the project's NMPC on purpose: the benchmark must stay the same problem over time
+so that its figures stay comparable, whereas the NMPC's cost (power curve, wrap-safe heading,
+command-change terms, a steady-state target solved inside its Function) is tuned as the project
+evolves. :class:`ocp.nmpc_ocp.NMPCProblem` cannot express this cost as a configuration: it has no
+quadratic thrust term ``(J_des/1e4)^2`` (its thrust terms are the power curve and the change
+``J_des - J``), its heading term is ``4 sin^2(e/2)`` instead of ``psi^2``, and its Function always
+contains the target sub-solver. So the problem is written here, compactly, from the model's
+:attr:`model.Platform.smooth_ode` (no physics of its own).
+
+Problem (issue 7, "The benchmark OCP")
+--------------------------------------
+N = 40 intervals of h = 1 s, one RK4 step each, multiple shooting; thrusts (the jets' states
+and commands) in kN inside the solver, everything else SI. Variables stage by stage (fatrop's
+order) ``w = [z_0, v_0, ..., z_{N-1}, v_{N-1}, z_N]``, ``z_0`` fixed to the measured state by
+equal bounds. Per interval a gap ``z_{k+1} - F(z_k, v_k) = 0`` then the angle-rate bound
+``|phi_des,k - phi_k| <= 0.84 rad/s * tau_phi``; ``10 N <= J_des <= 20 kN`` as variable bounds.
+
+Stage cost ``1e-1 (x^2 + y^2) + 1e2 psi^2 + 1e2 (u^2 + v^2) + 1e5 r^2 + sum_i (J_des,i/1e4)^2
++ 1e-2 sum_i (phi_des,i - phi_i)^2`` (J in N), terminal cost ``10 x`` the state terms. Start
+``x = y = -20 m, psi = -20 deg, nu = 0, J = 1000 N, phi = 0``, calm water; the target is the
+origin.
+
+Hessian: every cost term is the square of a linear function of ``w``, so the objective's Hessian
+is constant, yet a Gauss-Newton SQP (that constant Hessian, no constraint curvature) does not
+converge here (checked: 20 iterations, violation 0.1, from a converged shifted guess where the
+exact-Hessian SQP needs 3): the curvature of the bilinear jet forces ``J sin phi`` times the
+dynamics' multipliers dominates the tiny command weights (1e-2 per kN^2 and per rad^2). Every
+SQP variant therefore uses the exact Lagrangian Hessian.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import casadi as ca
+import numpy as np
+
+from model import NU, NW, NX, Platform
+from sim.plant import Plant
+
+N_DEFAULT = 40
+H = 1.0
+X_SCALE = np.array([1.0] * 6 + [1e3] * 3 + [1.0] * 3)      # thrust in kN inside the solver
+U_SCALE = np.array([1e3] * 3 + [1.0] * 3)
+Q_STATE = np.array([1e-1, 1e-1, 1e2, 1e2, 1e2, 1e5])        # x, y, psi, u, v, r
+R_THRUST = 1.0 / 1e4**2                                        # (J_des / 1e4)^2, J in N
+R_ANGLE = 1e-2
+TERMINAL_FACTOR = 10.0
+START_ETA = (-20.0, -20.0, math.radians(-20.0))
+START_J = 1000.0
+FN_INPUTS = ("x0", "w0", "lam_x0", "lam_g0")
+FN_OUTPUTS = ("w", "lam_x", "lam_g", "cost", "max_violation", "kkt_inf")
+# min_lam: avoids a very long first QP after an interior-point warm start (issue 7's probe).
+QRQP_OPTIONS = {"print_iter": False, "print_header": False, "print_info": False,
+                "error_on_fail": False, "min_lam": 1e-6}
+
+
+def start_state(platform: Platform) -> np.ndarray:
+    """The benchmark's initial plant state (12)."""
+    return np.asarray(platform.initial_state(START_ETA, (0.0, 0.0, 0.0), J=[START_J] * 3,
+                                             phi=(0.0, 0.0, 0.0)), float).reshape(NX)
+
+
+class BenchOCP:
+    """The benchmark OCP (module docstring) and its CasADi solvers.
+
+    Parameters
+    ----------
+    platform : model.Platform
+    N : int
+        Number of 1 s intervals (40 for the benchmark; smaller only for quick checks).
+    """
+
+    def __init__(self, platform: Platform, N: int = N_DEFAULT):
+        self.platform = platform
+        p = platform.params
+        self.N = N
+        self.nw = N * (NX + NU) + NX
+        self.ng = N * (NX + 3)
+        self.dphi_max = p.phi_rate_max * p.tau_phi
+        self.J_min, self.J_max = p.J_min, p.J_max
+        self._build()
+
+    # --- layout ------------------------------------------------------------------------------
+    def zi(self, k: int) -> slice:
+        o = k * (NX + NU)
+        return slice(o, o + NX)
+
+    def vi(self, k: int) -> slice:
+        o = k * (NX + NU) + NX
+        return slice(o, o + NU)
+
+    def unpack(self, w) -> tuple[np.ndarray, np.ndarray]:
+        """``w`` -> states (N+1, 12), commands (N, 6), SI."""
+        w = np.asarray(w, float).reshape(-1)
+        X = np.array([w[self.zi(k)] for k in range(self.N + 1)]) * X_SCALE
+        U = np.array([w[self.vi(k)] for k in range(self.N)]) * U_SCALE
+        return X, U
+
+    def pack(self, X, U) -> np.ndarray:
+        w = np.zeros(self.nw)
+        for k in range(self.N + 1):
+            w[self.zi(k)] = np.asarray(X[k], float) / X_SCALE
+        for k in range(self.N):
+            w[self.vi(k)] = np.asarray(U[k], float) / U_SCALE
+        return w
+
+    # --- problem -----------------------------------------------------------------------------
+    def _build(self) -> None:
+        N = self.N
+        ode = self.platform.smooth_ode
+        z = ca.SX.sym("z", NX)
+        v = ca.SX.sym("v", NU)
+        x, u = ca.DM(X_SCALE) * z, ca.DM(U_SCALE) * v
+        f = lambda xx: ode(xx, u, ca.DM.zeros(NW))
+        k1 = f(x)
+        k2 = f(x + H / 2 * k1)
+        k3 = f(x + H / 2 * k2)
+        k4 = f(x + H * k3)
+        x_next = x + H / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        self.F = ca.Function("bench_rk4", [z, v], [x_next / ca.DM(X_SCALE)], ["z", "v"], ["z1"])
+        state_terms = ca.dot(ca.DM(Q_STATE), x[0:6] ** 2)
+        l_stage = (state_terms + R_THRUST * ca.sumsqr(u[0:3])
+                   + R_ANGLE * ca.sumsqr(u[3:6] - x[9:12]))
+        self.L = ca.Function("bench_l", [z, v], [l_stage], ["z", "v"], ["l"])
+        self.LN = ca.Function("bench_lN", [z], [TERMINAL_FACTOR * state_terms], ["z"], ["l"])
+
+        w = ca.MX.sym("w", self.nw)
+        Z = [w[self.zi(k)] for k in range(N + 1)]
+        V = [w[self.vi(k)] for k in range(N)]
+        g, J = [], 0
+        for k in range(N):
+            g += [Z[k + 1] - self.F(Z[k], V[k]), V[k][3:6] - Z[k][9:12]]
+            J += self.L(Z[k], V[k])
+        J += self.LN(Z[N])
+        self.nlp = {"x": w, "f": J, "g": ca.vertcat(*g)}
+        self.equality = ([True] * NX + [False] * 3) * N
+        self.lbg = np.tile(np.r_[np.zeros(NX), -self.dphi_max * np.ones(3)], N)
+        self.ubg = np.tile(np.r_[np.zeros(NX), self.dphi_max * np.ones(3)], N)
+        lbw, ubw = np.full(self.nw, -np.inf), np.full(self.nw, np.inf)
+        for k in range(N):
+            s = self.vi(k).start
+            lbw[s:s + 3] = self.J_min / 1e3
+            ubw[s:s + 3] = self.J_max / 1e3
+        self.lbw, self.ubw = lbw, ubw
+        self._H = None
+        self._solvers: dict = {}
+        self._post = None
+        self._w = w
+        self.g_fn = ca.Function("bench_g", [w], [self.nlp["g"]])
+
+    def hess_cost(self) -> ca.DM:
+        """The constant Hessian of the objective (sparse DM)."""
+        if self._H is None:
+            Hf = ca.Function("bench_hess_f", [self._w], [ca.hessian(self.nlp["f"], self._w)[0]])
+            self._H = ca.sparsify(Hf(np.zeros(self.nw)))
+        return self._H
+
+    def gauss_newton_hess_lag(self) -> ca.Function:
+        """``nlp_hess_l`` for sqpmethod: ``lam_f * H_cost`` (no constraint curvature)."""
+        w = ca.MX.sym("x", self.nw)
+        p = ca.MX.sym("p", 0)
+        lam_f = ca.MX.sym("lam_f")
+        lam_g = ca.MX.sym("lam_g", self.ng)
+        return ca.Function("nlp_hess_l", [w, p, lam_f, lam_g], [lam_f * ca.DM(self.hess_cost())],
+                           ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
+
+    def bounds(self, x0) -> tuple[np.ndarray, np.ndarray]:
+        lbw, ubw = self.lbw.copy(), self.ubw.copy()
+        lbw[:NX] = ubw[:NX] = np.asarray(x0, float).reshape(NX) / X_SCALE
+        return lbw, ubw
+
+    def violation(self, w, x0) -> float:
+        """Largest violation of any bound or constraint of ``w`` (scaled units: kN, rad, m)."""
+        w = np.asarray(w, float).reshape(-1)
+        lbw, ubw = self.bounds(x0)
+        g = np.asarray(self.g_fn(w)).reshape(-1)
+        return float(max(0.0, np.max(lbw - w), np.max(w - ubw), np.max(self.lbg - g),
+                         np.max(g - self.ubg)))
+
+    # --- warm start --------------------------------------------------------------------------
+    def initial_guess(self, x0) -> np.ndarray:
+        """The state held over the horizon, the jets at their present thrust and angle."""
+        x0 = np.asarray(x0, float).reshape(NX)
+        X = np.tile(x0, (self.N + 1, 1))
+        U = np.tile(np.r_[x0[6:9], x0[9:12]], (self.N, 1))
+        return self.pack(X, U)
+
+    def shift(self, w, x0) -> np.ndarray:
+        """Shift by one interval; the tail repeats the last command through the model."""
+        w = np.asarray(w, float).reshape(-1)
+        s = NX + NU
+        out = np.empty_like(w)
+        out[: (self.N - 1) * s] = w[s: self.N * s]
+        zl = w[self.N * s:]
+        vl = w[(self.N - 1) * s + NX: self.N * s]
+        out[(self.N - 1) * s: (self.N - 1) * s + NX] = zl
+        out[(self.N - 1) * s + NX: self.N * s] = vl
+        out[self.N * s:] = np.asarray(self.F(zl, vl)).reshape(-1)
+        out[:NX] = np.asarray(x0, float).reshape(NX) / X_SCALE
+        return out
+
+    def shift_dual(self, lam_x, lam_g) -> tuple[np.ndarray, np.ndarray]:
+        s = NX + NU
+        lx = np.asarray(lam_x, float).reshape(-1).copy()
+        body = lx[: self.N * s].reshape(self.N, s)
+        lx[: self.N * s] = np.vstack([body[1:], body[-1:]]).reshape(-1)
+        lx[:NX] = 0.0
+        gb = np.asarray(lam_g, float).reshape(self.N, NX + 3)
+        lg = np.vstack([gb[1:], gb[-1:]]).reshape(-1)
+        return lx, lg
+
+    # --- solvers -----------------------------------------------------------------------------
+    def nlpsol(self, kind: str, **kw) -> ca.Function:
+        """The nlpsol of this OCP for ``kind``.
+
+        ``"ipopt"``: IPOPT with its defaults (exact Hessian, MUMPS, tol 1e-8), quiet — what a
+        typical do-mpc user runs. ``"fatrop"``: structure-exploiting interior point, exact
+        Hessian. ``"sqp"``: sqpmethod + qrqp, Gauss-Newton (= objective) Hessian; ``max_iter``
+        (default 50) and ``rti=True`` (full steps, no line search) as keywords.
+        """
+        key = (kind, tuple(sorted(kw.items())))
+        if key not in self._solvers:
+            self._solvers[key] = self._nlpsol(kind, **kw)
+        return self._solvers[key]
+
+    def _nlpsol(self, kind: str, **kw) -> ca.Function:
+        common = {"print_time": False}
+        if kind == "ipopt":
+            opts = dict(common, ipopt={"print_level": 0, "sb": "yes"})
+            return ca.nlpsol("bench_ipopt", "ipopt", self.nlp, opts)
+        if kind == "fatrop":
+            opts = dict(common, structure_detection="auto", equality=self.equality,
+                        fatrop={"print_level": 0, "max_iter": kw.get("max_iter", 200),
+                                "tol": kw.get("tol", 1e-8), "mu_init": kw.get("mu_init", 1e-1)},
+                        error_on_fail=False)
+            return ca.nlpsol(kw.get("name", "bench_fatrop"), "fatrop", self.nlp, opts)
+        if kind == "sqp":
+            rti = kw.get("rti", False)
+            opts = dict(common, qpsol="qrqp", qpsol_options=dict(QRQP_OPTIONS),
+                        print_header=False, print_iteration=False, print_status=False,
+                        max_iter=1 if rti else kw.get("max_iter", 50),
+                        tol_pr=kw.get("tol", 1e-8), tol_du=kw.get("tol", 1e-8),
+                        error_on_fail=False)
+            if kw.get("gauss_newton", False):
+                opts["hess_lag"] = self.gauss_newton_hess_lag()
+            if rti:
+                opts["max_iter_ls"] = 0
+            return ca.nlpsol(kw.get("name", "bench_sqp_rti" if rti else "bench_sqp"),
+                             "sqpmethod", self.nlp, opts)
+        raise ValueError(f"kind={kind!r} is not known; ipopt, fatrop or sqp")
+
+
+    # --- Functions that are generated to C -------------------------------------------------
+    def _bounds_mx(self, x0):
+        z0 = x0 / ca.DM(X_SCALE)
+        return (ca.vertcat(z0, ca.DM(self.lbw[NX:])), ca.vertcat(z0, ca.DM(self.ubw[NX:])))
+
+    def _violation_mx(self, w, lbw, ubw):
+        g = self.g_fn(w)
+        return ca.mmax(ca.vertcat(ca.DM.zeros(1, 1), lbw - w, w - ubw, ca.DM(self.lbg) - g,
+                                  g - ca.DM(self.ubg)))
+
+    def post(self) -> ca.Function:
+        """``(x0, w, lam_x, lam_g) -> (cost, max_violation, kkt_inf)`` of a returned point.
+
+        ``max_violation``: largest violation of any bound or constraint (scaled units: kN, rad,
+        m, m/s); ``kkt_inf``: inf-norm of the gradient of the Lagrangian. They are what a
+        generated solver without ``stats()`` is judged by.
+        """
+        if self._post is None:
+            x0 = ca.MX.sym("x0", NX)
+            w = ca.MX.sym("w", self.nw)
+            lx = ca.MX.sym("lam_x", self.nw)
+            lg = ca.MX.sym("lam_g", self.ng)
+            lbw, ubw = self._bounds_mx(x0)
+            f = ca.Function("bench_f", [self._w], [self.nlp["f"]])(w)
+            lam = ca.MX.sym("lam", self.ng)
+            gl = ca.Function("bench_grad_lag", [self._w, lam],
+                             [ca.gradient(self.nlp["f"], self._w)
+                              + ca.jtimes(self.nlp["g"], self._w, lam, True)])
+            kkt = ca.norm_inf(gl(w, lg) + lx)
+            self._post = ca.Function("bench_post", [x0, w, lx, lg],
+                                     [f, self._violation_mx(w, lbw, ubw), kkt],
+                                     ["x0", "w", "lam_x", "lam_g"],
+                                     ["cost", "max_violation", "kkt_inf"])
+        return self._post
+
+    def function(self, kind: str, **kw) -> ca.Function:
+        """The solver of :meth:`nlpsol` wrapped as one Function, what is generated to C.
+
+        ``(x0 (12, SI), w0, lam_x0, lam_g0) -> (w, lam_x, lam_g, cost, max_violation,
+        kkt_inf)``: the bounds with ``z_0 = x0`` are built inside; the last three outputs are
+        those of :meth:`post` at the returned point.
+        """
+        S = self.nlpsol(kind, **kw)
+        x0 = ca.MX.sym("x0", NX)
+        w0 = ca.MX.sym("w0", self.nw)
+        lx0 = ca.MX.sym("lam_x0", self.nw)
+        lg0 = ca.MX.sym("lam_g0", self.ng)
+        lbw, ubw = self._bounds_mx(x0)
+        sol = S(x0=w0, lbx=lbw, ubx=ubw, lbg=ca.DM(self.lbg), ubg=ca.DM(self.ubg),
+                lam_x0=lx0, lam_g0=lg0)
+        cost, viol, kkt = self.post()(x0, sol["x"], sol["lam_x"], sol["lam_g"])
+        return ca.Function(S.name() + "_fn", [x0, w0, lx0, lg0],
+                           [sol["x"], sol["lam_x"], sol["lam_g"], cost, viol, kkt],
+                           list(FN_INPUTS), list(FN_OUTPUTS))
+
+    def rti_function(self) -> ca.Function:
+        """One real-time SQP iteration as one Function (same signature as :meth:`function`).
+
+        The step ``sqpmethod`` takes with ``max_iter=1, max_iter_ls=0`` (exact Lagrangian
+        Hessian, qrqp, full step, multipliers from the QP) — identical results — without the
+        Jacobian evaluation at the new point that ``sqpmethod`` adds to test convergence: its
+        derivative Functions (``nlp_jac_fg``, ``nlp_hess_l``) are taken from the sqpmethod
+        itself. ``cost`` and ``max_violation`` are evaluated at the returned point (constraint
+        values only, no Jacobian); ``kkt_inf`` is NaN (not computed: a real-time iteration is
+        not converged by design).
+        """
+        S = self.nlpsol("sqp", rti=True)
+        jac_fg, hess_l = S.get_function("nlp_jac_fg"), S.get_function("nlp_hess_l")
+        x0 = ca.MX.sym("x0", NX)
+        w0 = ca.MX.sym("w0", self.nw)
+        lx0 = ca.MX.sym("lam_x0", self.nw)
+        lg0 = ca.MX.sym("lam_g0", self.ng)
+        p = ca.MX(0, 1)
+        jo = jac_fg(x=w0, p=p)
+        Hm = hess_l(x=w0, p=p, lam_f=1.0, lam_g=lg0)["hess_gamma_x_x"]
+        A = jo["jac_g_x"]
+        qp = ca.conic("bench_rti_qp", "qrqp", {"h": Hm.sparsity(), "a": A.sparsity()},
+                      dict(QRQP_OPTIONS))
+        lbw, ubw = self._bounds_mx(x0)
+        g0 = jo["g"]
+        q = qp(h=Hm, g=jo["grad_f_x"], a=A, lba=ca.DM(self.lbg) - g0, uba=ca.DM(self.ubg) - g0,
+               lbx=lbw - w0, ubx=ubw - w0, x0=ca.DM.zeros(self.nw), lam_x0=lx0, lam_a0=lg0)
+        w = w0 + q["x"]
+        cost = ca.Function("bench_f", [self._w], [self.nlp["f"]])(w)
+        return ca.Function("bench_rti_fn", [x0, w0, lx0, lg0],
+                           [w, q["lam_x"], q["lam_a"], cost, self._violation_mx(w, lbw, ubw),
+                            ca.DM.nan(1, 1)],
+                           list(FN_INPUTS), list(FN_OUTPUTS))
+
+    def qp_parts(self) -> dict:
+        """The pieces of one real-time iteration as separate Functions, for profiling.
+
+        ``jac_fg`` (objective, its gradient, constraints and their Jacobian), ``hess_l``
+        (Lagrangian Hessian), ``qp`` (the qrqp QP with the SQP's sparsity) and ``qp_data``
+        (``(x0, w0, lam_g0) -> the QP's inputs``, to time ``qp`` on real data).
+        """
+        S = self.nlpsol("sqp", rti=True)
+        jac_fg, hess_l = S.get_function("nlp_jac_fg"), S.get_function("nlp_hess_l")
+        x0 = ca.MX.sym("x0", NX)
+        w0 = ca.MX.sym("w0", self.nw)
+        lg0 = ca.MX.sym("lam_g0", self.ng)
+        p = ca.MX(0, 1)
+        jo = jac_fg(x=w0, p=p)
+        Hm = hess_l(x=w0, p=p, lam_f=1.0, lam_g=lg0)["hess_gamma_x_x"]
+        A = jo["jac_g_x"]
+        lbw, ubw = self._bounds_mx(x0)
+        g0 = jo["g"]
+        qp = ca.conic("bench_rti_qp", "qrqp", {"h": Hm.sparsity(), "a": A.sparsity()},
+                      dict(QRQP_OPTIONS))
+        data = ca.Function("bench_qp_data", [x0, w0, lg0],
+                           [Hm, jo["grad_f_x"], A, ca.DM(self.lbg) - g0, ca.DM(self.ubg) - g0,
+                            lbw - w0, ubw - w0],
+                           ["x0", "w0", "lam_g0"], ["h", "g", "a", "lba", "uba", "lbx", "ubx"])
+        return {"jac_fg": jac_fg, "hess_l": hess_l, "qp": qp, "qp_data": data}
+
+
+def plant(platform: Platform) -> Plant:
+    """The benchmark's plant: the model's :attr:`Platform.ode` with RK4 at 0.1 s over 1 s."""
+    return Plant(platform, control_dt=H, plant_dt=0.1)
+
+
+def closed_loop(ocp: BenchOCP, step_fn, steps: int, x0=None) -> dict:
+    """Run ``steps`` closed-loop steps of 1 s; ``step_fn(x) -> (u, info)`` is one controller step.
+
+    Returns per-step solve times (s), the states (steps+1, 12), the commands and the infos.
+    """
+    pl = plant(ocp.platform)
+    x = start_state(ocp.platform) if x0 is None else np.asarray(x0, float)
+    # the solve time is measured by step_fn itself (info["solve_s"]) when it reports it
+    W = np.zeros((NW, pl.n_sub))
+    xs, us, infos, times = [x], [], [], []
+    for _ in range(steps):
+        t0 = time.perf_counter()
+        u, info = step_fn(x)
+        times.append(info.get("solve_s", time.perf_counter() - t0))
+        x = pl.advance(x, u, W)
+        xs.append(x)
+        us.append(u)
+        infos.append(info)
+    return {"times_s": np.array(times), "x": np.array(xs), "u": np.array(us), "infos": infos}
+
+
+class InMemory:
+    """An in-memory nlpsol of :class:`BenchOCP` called like :meth:`BenchOCP.function`.
+
+    Calls the nlpsol itself (so that ``stats()`` gives the iterations), then
+    :meth:`BenchOCP.post`; ``last_solve_s`` is the time of the nlpsol call alone.
+    """
+
+    def __init__(self, ocp: BenchOCP, kind: str, **kw):
+        self.ocp, self.S = ocp, ocp.nlpsol(kind, **kw)
+        self.post = ocp.post()
+        self.last_solve_s = 0.0
+        self.last_iterations = None
+
+    def __call__(self, x0, w0, lam_x0, lam_g0):
+        lbw, ubw = self.ocp.bounds(x0)
+        t0 = time.perf_counter()
+        sol = self.S(x0=w0, lbx=lbw, ubx=ubw, lbg=self.ocp.lbg, ubg=self.ocp.ubg,
+                     lam_x0=lam_x0, lam_g0=lam_g0)
+        self.last_solve_s = time.perf_counter() - t0
+        self.last_iterations = int(self.S.stats()["iter_count"])
+        cost, viol, kkt = self.post(x0, sol["x"], sol["lam_x"], sol["lam_g"])
+        return sol["x"], sol["lam_x"], sol["lam_g"], cost, viol, kkt
+
+
+class BenchController:
+    """Closed-loop controller of the benchmark OCP around Functions of :data:`FN_OUTPUTS`.
+
+    Parameters
+    ----------
+    ocp : BenchOCP
+    main : casadi.Function
+        The per-step solver (``(x0, w0, lam_x0, lam_g0) -> FN_OUTPUTS``), in memory or loaded
+        from generated C, warm-started from the shifted previous solution and multipliers.
+    cold : casadi.Function or None
+        Solver for the first step and as fallback (converged, robust: fatrop); ``None`` uses
+        ``main`` for the first step too (IPOPT cold-starts).
+    rescue : sequence of casadi.Function
+        Tried in order after ``main`` when its result is not acceptable (then ``cold``).
+    accept : str
+        ``"converged"``: a result is accepted when ``max_violation <= viol_tol`` and
+        ``kkt_inf <= kkt_tol``; ``"rti"``: when ``max_violation <= rti_tol`` (a real-time
+        iteration is not converged by design).
+
+    A solver is any callable with that signature; an :class:`InMemory` solver also reports its
+    solve time (without the evaluation of :meth:`BenchOCP.post`) and iterations.
+    """
+
+    def __init__(self, ocp, main, cold=None, rescue=(), accept="converged",
+                 viol_tol=1e-6, kkt_tol=1e-3, rti_tol=1e-2):
+        self.ocp, self.main, self.cold, self.rescue = ocp, main, cold, tuple(rescue)
+        self.accept = accept
+        self.viol_tol, self.kkt_tol, self.rti_tol = viol_tol, kkt_tol, rti_tol
+        self.reset()
+
+    def reset(self) -> None:
+        self.w = self.lam_x = self.lam_g = None
+
+    def _ok(self, out, rti: bool) -> bool:
+        if not all(np.all(np.isfinite(out[k])) for k in ("w", "lam_x", "lam_g")):
+            return False
+        if rti:
+            return out["max_violation"] <= self.rti_tol
+        return out["max_violation"] <= self.viol_tol and out["kkt_inf"] <= self.kkt_tol
+
+    def _call(self, fn, x, w0, lx, lg) -> tuple[dict, float, int | None]:
+        t0 = time.perf_counter()
+        res = fn(x, w0, lx, lg)
+        dt = time.perf_counter() - t0
+        out = {k: np.asarray(v, float).reshape(-1) for k, v in zip(FN_OUTPUTS, res, strict=True)}
+        for k in ("cost", "max_violation", "kkt_inf"):
+            out[k] = float(out[k][0])
+        return out, getattr(fn, "last_solve_s", dt), getattr(fn, "last_iterations", None)
+
+    def step(self, x) -> tuple[np.ndarray, dict]:
+        ocp = self.ocp
+        first = self.w is None
+        if first:
+            w0, lx, lg = ocp.initial_guess(x), np.zeros(ocp.nw), np.zeros(ocp.ng)
+            seq = [(self.cold or self.main, self.cold is not None or self.accept != "rti")]
+        else:
+            w0 = ocp.shift(self.w, x)
+            lx, lg = ocp.shift_dual(self.lam_x, self.lam_g)
+            seq = [(self.main, self.accept != "rti")] + [(f, True) for f in self.rescue]
+            if self.cold is not None:
+                seq.append((self.cold, True))
+        solve_s, attempts, out, it = 0.0, 0, None, None
+        for fn, converged in seq:
+            out, dt, it = self._call(fn, x, w0, lx, lg)
+            solve_s += dt
+            attempts += 1
+            if self._ok(out, rti=not converged):
+                break
+        ok = self._ok(out, rti=False) or self._ok(out, rti=True)
+        self.w, self.lam_x, self.lam_g = out["w"], out["lam_x"], out["lam_g"]
+        u = ocp.unpack(out["w"])[1][0]
+        return u, {"solve_s": solve_s, "attempts": attempts, "first": first, "iterations": it,
+                   "max_violation": out["max_violation"], "kkt_inf": out["kkt_inf"], "ok": ok,
+                   "w0": w0, "lam_x0": lx, "lam_g0": lg, "w_out": out["w"].copy()}
+
+
+def command_violation(ocp: BenchOCP, x, u) -> float:
+    """How far a command leaves ``10 N <= J_des <= 20 kN`` [kN] and the angle-rate bound [rad]."""
+    J, dphi = np.asarray(u[:3]), np.asarray(u[3:6]) - np.asarray(x[9:12])
+    return float(max(0.0, np.max(ocp.J_min - J) / 1e3, np.max(J - ocp.J_max) / 1e3,
+                     np.max(np.abs(dphi)) - ocp.dphi_max))

@@ -1,0 +1,589 @@
+"""Generated C solvers against in-memory CasADi solvers (IPOPT and the structure-suited ones),
+on the fixed benchmark OCP of issue 7 and on the project's NMPC, in closed loop, on this machine.
+
+Not a test: it prints and saves tables and asserts nothing about time.
+
+Problems
+--------
+``benchmark_ocp``: the fixed problem of issue 7 (:mod:`bench_ocp`): 40 x 1 s, RK4, 150
+closed-loop steps of 1 s from x = y = -20 m, psi = -20 deg on the model's plant (RK4 at 0.1 s),
+calm water, warm-started from the shifted solution (primal and multipliers).
+``project_nmpc``: the project's NMPC (:mod:`ocp.nmpc`) on Task A, calm water, ideal sensor,
+150 s; the time is the whole control step (EKF, target, solve, checks).
+
+Variants (one entry each, same names under both problems)
+---------------------------------------------------------
+``ipopt_inmemory``   IPOPT in memory (defaults: exact Hessian, MUMPS, tol 1e-8) every step —
+                     what a typical do-mpc user runs.
+``inmemory``         the structure-suited CasADi solver in memory: sqpmethod + qrqp with the
+                     exact Hessian, converged (tol 1e-8), warm-started; fatrop for the first step
+                     and as fallback.
+``generated_converged``  the same solvers generated to C, compiled, loaded by casadi.external.
+``generated_rti``    a generated real-time iteration: one full SQP step per control step (exact
+                     Hessian, qrqp) after a converged fatrop first step; a step whose result
+                     violates the constraints by more than 1e-2 falls back to the converged SQP
+                     (counted in ``fallbacks``).
+Extras on the benchmark OCP: ``inmemory_rti`` (the same RTI in memory) and ``generated_fatrop``
+(generated fatrop every step, the robust interior point).
+
+Per variant: ``median_ms``, ``p90_ms``, ``max_ms`` of the solver time per step over steps
+2..N (the cold first step is ``first_step_ms``), ``iterations_median`` (generated solvers have no
+``stats()``: for the converged ones the in-memory twin is replayed on the recorded inputs, which
+also checks that both agree, ``twin_max_abs_diff``; an RTI is 1 by construction),
+``final_error_m``, ``max_bound_violation`` (of the applied commands: thrust [kN], angle step
+[rad]), ``ratio_to_ipopt`` (IPOPT median / this median, same run), the compile time and library
+size of what it loads, and ``two_cores`` (one closed loop alone on core 0 vs two at once, one
+per core, in separate processes: solver throughput in solves per second of solver time).
+
+Usage::
+
+    python benchmarks/solver_bench.py                 # everything (compiles once, then cached)
+    python benchmarks/solver_bench.py --quick         # 20 steps, no two-core runs, no profile
+    python benchmarks/solver_bench.py --problems benchmark_ocp --variants generated_rti
+    python benchmarks/solver_bench.py --profile       # also time jac / hess / QP separately
+    python benchmarks/solver_bench.py --flags "-O3 -march=native"
+
+The cache is codegen's (``$VERENIKI_CACHE_DIR`` or ``--cache-dir``). Results:
+``benchmarks/results/solver_bench.json`` and ``.md`` (git-ignored).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import json
+import os
+import platform as _platform
+import shlex
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import bench_ocp as bo  # noqa: E402
+
+import codegen  # noqa: E402
+from model import Platform  # noqa: E402
+
+REQUIRED = ("ipopt_inmemory", "inmemory", "generated_converged", "generated_rti")
+OCP_VARIANTS = REQUIRED + ("inmemory_rti", "generated_fatrop")
+NMPC_VARIANTS = REQUIRED
+PROBLEMS = ("benchmark_ocp", "project_nmpc")
+TARGETS = {"generated_rti": 60.0, "generated_converged": 10.0}
+
+
+# --- helpers -----------------------------------------------------------------------------------
+def _stats(ms: np.ndarray) -> dict:
+    if ms.size == 0:
+        return {"median_ms": None, "p90_ms": None, "max_ms": None}
+    return {"median_ms": float(np.median(ms)), "p90_ms": float(np.percentile(ms, 90)),
+            "max_ms": float(ms.max())}
+
+
+def _median_or_none(vals) -> float | None:
+    vals = [v for v in vals if v is not None]
+    return float(np.median(vals)) if vals else None
+
+
+def machine_info(options: codegen.CompileOptions) -> dict:
+    cpu = _platform.processor() or _platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next(ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    try:
+        cc = codegen.toolchain.compiler_info(options)
+        compiler = f"{cc.path}: {cc.version.splitlines()[0]}"
+    except RuntimeError as exc:
+        compiler = f"unavailable ({exc})"
+    return {
+        "cpu": cpu, "cores": os.cpu_count(),
+        "cores_available": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+        else None,
+        "casadi": ca.__version__, "numpy": np.__version__, "python": _platform.python_version(),
+        "compiler": compiler, "flags": list(options.flags),
+        "link_flags": list(options.extra_link_flags),
+        "loadavg_start": _loadavg(),
+        "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+    }
+
+
+def _loadavg() -> list | None:
+    try:
+        return [float(v) for v in Path("/proc/loadavg").read_text().split()[:3]]
+    except OSError:
+        return None
+
+
+class Builder:
+    """``codegen.build`` with one compile options / cache, remembering what it built."""
+
+    def __init__(self, options: codegen.CompileOptions, cache_dir, verbose=True):
+        self.options, self.cache_dir, self.verbose = options, cache_dir, verbose
+        self.built: dict = {}
+
+    def __call__(self, fn: ca.Function) -> ca.Function:
+        if fn.name() not in self.built:
+            if self.verbose:
+                print(f"  building {fn.name()} ...", flush=True)
+            res = codegen.build(fn, options=self.options, cache_dir=self.cache_dir)
+            if self.verbose:
+                print("  " + codegen.describe(res), flush=True)
+            self.built[fn.name()] = res
+        return self.built[fn.name()].function
+
+    def describe(self, names) -> dict:
+        out = {}
+        for n in names:
+            r = self.built[n]
+            out[n] = {"key": r.key[:16], "c_size_bytes": r.c_size_bytes,
+                      "so_size_bytes": r.so_path.stat().st_size,
+                      "compile_time_s": r.compile_time_s, "reused": r.reused}
+        return out
+
+
+# --- benchmark OCP -----------------------------------------------------------------------------
+def ocp_controller(ocp: bo.BenchOCP, variant: str, build: Builder | None):
+    """``(controller, generated Function names, twin)`` of ``variant`` on the benchmark OCP."""
+    mem = lambda kind, **kw: bo.InMemory(ocp, kind, **kw)  # noqa: E731
+    C = bo.BenchController
+    if variant == "ipopt_inmemory":
+        return C(ocp, mem("ipopt")), [], None
+    if variant == "inmemory":
+        return C(ocp, mem("sqp"), cold=mem("fatrop")), [], None
+    if variant == "inmemory_rti":
+        return C(ocp, mem("sqp", rti=True), cold=mem("fatrop"), rescue=[mem("sqp")],
+                 accept="rti"), [], None
+    if build is None:
+        raise RuntimeError(f"{variant} needs a C compiler")
+    sqp, fat = ocp.function("sqp"), ocp.function("fatrop")
+    if variant == "generated_converged":
+        return (C(ocp, build(sqp), cold=build(fat)), [sqp.name(), fat.name()],
+                ("sqp", {}))
+    if variant == "generated_rti":
+        rti = ocp.rti_function()
+        return (C(ocp, build(rti), cold=build(fat), rescue=[build(sqp)], accept="rti"),
+                [rti.name(), sqp.name(), fat.name()], None)
+    if variant == "generated_fatrop":
+        return C(ocp, build(fat)), [fat.name()], ("fatrop", {})
+    raise ValueError(f"variant={variant!r} is not known; one of {OCP_VARIANTS}")
+
+
+def run_ocp_loop(ocp, ctrl, steps) -> dict:
+    ctrl.reset()
+    r = bo.closed_loop(ocp, ctrl.step, steps)
+    x, u, infos = r["x"], r["u"], r["infos"]
+    return {"times_s": r["times_s"], "x": x, "u": u, "infos": infos}
+
+
+def ocp_entry(ocp, variant, loop, build, names, twin) -> dict:
+    infos, x, u = loop["infos"], loop["x"], loop["u"]
+    ms = loop["times_s"][1:] * 1e3
+    entry = {"variant": variant, "steps": len(infos), **_stats(ms),
+             "first_step_ms": float(loop["times_s"][0] * 1e3)}
+    its = [i["iterations"] for i in infos[1:]]
+    source = "solver stats"
+    diff = None
+    if twin is not None:
+        # generated solvers have no stats(): replay the in-memory twin on the recorded inputs
+        # of the steps the main solver answered alone (same inputs -> same iterates)
+        T = bo.InMemory(ocp, twin[0], **twin[1])
+        its, diff = [], 0.0
+        for k, i in enumerate(infos[1:], start=1):
+            if i["attempts"] != 1:
+                continue
+            out = T(x[k], i["w0"], i["lam_x0"], i["lam_g0"])
+            its.append(T.last_iterations)
+            w_mem = np.asarray(out[0]).reshape(-1)
+            diff = max(diff, float(np.max(np.abs(w_mem - ctrl_w(loop, k)))))
+        source = f"in-memory {twin[0]} replayed on the same inputs"
+    elif variant in ("generated_rti", "inmemory_rti"):
+        its = [1 for i in infos[1:] if i["attempts"] == 1]
+        source = "1 by construction (real-time iteration)"
+    entry.update({
+        "iterations_median": _median_or_none(its), "iterations_source": source,
+        "twin_max_abs_diff": diff,
+        "fallbacks": int(sum(i["attempts"] > 1 for i in infos[1:])),
+        "not_ok_steps": int(sum(not i["ok"] for i in infos)),
+        "final_error_m": float(np.hypot(x[-1, 0], x[-1, 1])),
+        "final_heading_deg": float(np.degrees(x[-1, 2])),
+        "max_bound_violation": float(max(bo.command_violation(ocp, x[k], u[k])
+                                         for k in range(len(u)))),
+        "max_ocp_violation": float(max(i["max_violation"] for i in infos)),
+    })
+    if names:
+        entry["compiled"] = build.describe(names)
+    return entry
+
+
+def ctrl_w(loop, k) -> np.ndarray:
+    return loop["infos"][k]["w_out"]
+
+
+# --- project NMPC ------------------------------------------------------------------------------
+def nmpc_settings(variant: str) -> dict:
+    if variant == "ipopt_inmemory":
+        return {"solver": "ipopt", "cold_start_solver": ""}
+    if variant in ("inmemory", "generated_converged"):
+        return {}
+    if variant == "generated_rti":
+        return {"real_time_iterations": 1, "accept_violation": 0.05}
+    raise ValueError(f"variant={variant!r} is not known; one of {NMPC_VARIANTS}")
+
+
+def nmpc_controller(variant: str, build: Builder | None):
+    """``(controller, generated Function names)`` of ``variant`` on the project's NMPC."""
+    from ocp.nmpc import make_nmpc
+
+    from sim import TASKS
+
+    ctrl = make_nmpc(Platform(), TASKS["A"].problem(), **nmpc_settings(variant))
+    names = []
+    if variant.startswith("generated"):
+        if build is None:
+            raise RuntimeError(f"{variant} needs a C compiler")
+        for solver, (fn, _meta) in ctrl.solver_specs().items():
+            ctrl.use_function(solver, build(fn))
+            names.append(fn.name())
+    return ctrl, names
+
+
+def run_nmpc_loop(ctrl, t_final: float) -> dict:
+    from sim import simulate
+
+    infos, states, commands = [], [], []
+    step = ctrl.step
+
+    def recording_step(t, m):
+        u, info = step(t, m)
+        infos.append(info)
+        states.append(np.asarray(m.x, float))
+        commands.append(np.asarray(u, float))
+        return u, info
+
+    ctrl.step = recording_step
+    try:
+        res = simulate("A", ctrl, t_final=t_final)
+    finally:
+        ctrl.step = step
+    return {"times_s": np.array([i["solve_time_s"] for i in infos]), "infos": infos,
+            "x": np.array(states), "u": np.array(commands), "result": res}
+
+
+def nmpc_entry(ctrl, variant, loop, build, names) -> dict:
+    infos = loop["infos"]
+    ms = loop["times_s"][1:] * 1e3
+    p = ctrl.params
+    entry = {"variant": variant, "steps": len(infos), **_stats(ms),
+             "first_step_ms": float(loop["times_s"][0] * 1e3),
+             "settings": nmpc_settings(variant)}
+    its = [i.get("iterations") for i in infos[1:]]
+    viol = 0.0
+    for x, u in zip(loop["x"], loop["u"], strict=True):
+        J, dphi = u[:3], u[3:6] - x[9:12]
+        viol = max(viol, np.max(p.J_min - J) / 1e3, np.max(J - p.J_max) / 1e3,
+                   np.max(np.abs(dphi)) - p.phi_rate_max * p.tau_phi)
+    m = loop["result"].metrics
+    entry.update({
+        "iterations_median": _median_or_none(its),
+        "iterations_source": "solver stats" if not names else
+        "none: generated solvers have no stats()",
+        "fallbacks": int(sum(len(i.get("attempts", [])) > 1 for i in infos[1:])),
+        "not_ok_steps": int(sum(str(i.get("status", "")).startswith(("solver_failed",
+                                                                      "measurement"))
+                                for i in infos)),
+        "final_error_m": float(m["final_error_m"]),
+        "final_heading_deg": float(m["final_heading_deg"]),
+        "max_bound_violation": float(max(viol, 0.0)),
+        "max_ocp_violation": float(np.nanmax([i.get("max_violation", np.nan) for i in infos])),
+        "fraction_of_period_median": float(np.median(ms) / (ctrl.dt * 1e3)),
+        "fraction_of_period_p90": float(np.percentile(ms, 90) / (ctrl.dt * 1e3)),
+        "E_MJ": float(m["E_J"] / 1e6),
+    })
+    if names:
+        entry["compiled"] = build.describe(names)
+    return entry
+
+
+# --- two cores ---------------------------------------------------------------------------------
+def _worker_cmd(args, problem, variant, steps, core) -> list[str]:
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", problem, variant,
+           "--steps", str(steps), "--core", str(core), "--flags", " ".join(args.flags)]
+    if args.cache_dir:
+        cmd += ["--cache-dir", str(args.cache_dir)]
+    return cmd
+
+
+def _run_workers(cmds) -> list[dict]:
+    procs = [subprocess.Popen(c, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+             for c in cmds]
+    for p in procs:                       # wait until every worker has built its solvers
+        line = p.stdout.readline()
+        if line.strip() != "READY":
+            raise RuntimeError(f"worker did not start: {line!r}")
+    for p in procs:                       # then start them together
+        p.stdin.write("go\n")
+        p.stdin.flush()
+    outs = []
+    for p in procs:
+        out, _ = p.communicate()
+        if p.returncode != 0:
+            raise RuntimeError(f"worker failed with exit {p.returncode}")
+        outs.append(json.loads(out.strip().splitlines()[-1]))
+    return outs
+
+
+def two_cores(args, problem, variant, steps) -> dict:
+    single = _run_workers([_worker_cmd(args, problem, variant, steps, 0)])[0]
+    pair = _run_workers([_worker_cmd(args, problem, variant, steps, c) for c in (0, 1)])
+    thr = lambda r: r["solves"] / r["solve_s"]  # noqa: E731
+    return {
+        "steps": steps,
+        "single_solves_per_s": thr(single), "single_median_ms": single["median_ms"],
+        "parallel_solves_per_s": sum(thr(r) for r in pair),
+        "parallel_per_loop_solves_per_s": [thr(r) for r in pair],
+        "parallel_median_ms": [r["median_ms"] for r in pair],
+        "speedup": sum(thr(r) for r in pair) / thr(single),
+        "note": "solves per second of solver time (steps 2..N), each loop in its own process "
+                "pinned to one core; the machine is shared, so the second core may be busy",
+    }
+
+
+def worker(args) -> int:
+    problem, variant = args.worker
+    if args.core is not None and hasattr(os, "sched_setaffinity"):
+        try:
+            os.sched_setaffinity(0, {args.core})
+        except OSError:
+            pass
+    build = Builder(codegen.CompileOptions(flags=tuple(args.flags)), args.cache_dir,
+                    verbose=False) if variant.startswith("generated") else None
+    if problem == "benchmark_ocp":
+        ocp = bo.BenchOCP(Platform())
+        ctrl, _, _ = ocp_controller(ocp, variant, build)
+        run = lambda: run_ocp_loop(ocp, ctrl, args.steps)  # noqa: E731
+    else:
+        ctrl, _ = nmpc_controller(variant, build)
+        run = lambda: run_nmpc_loop(ctrl, float(args.steps))  # noqa: E731
+    print("READY", flush=True)
+    sys.stdin.readline()
+    loop = run()
+    t = loop["times_s"][1:]
+    print(json.dumps({"solves": int(t.size), "solve_s": float(t.sum()),
+                      "median_ms": float(np.median(t) * 1e3)}), flush=True)
+    return 0
+
+
+# --- profile -----------------------------------------------------------------------------------
+def profile_rti(ocp: bo.BenchOCP, build: Builder, loop: dict) -> dict:
+    """Time the pieces of one generated real-time iteration on a recorded mid-run step."""
+    parts = ocp.qp_parts()
+    k = len(loop["infos"]) // 3
+    i = loop["infos"][k]
+    x0, w0, lg0 = loop["x"][k], i["w0"], i["lam_g0"]
+
+    def timeit(fn, args, n=200):
+        fn(*args)
+        t0 = time.perf_counter()
+        for _ in range(n):
+            fn(*args)
+        return (time.perf_counter() - t0) / n * 1e3
+
+    p = np.zeros(0)
+    out = {}
+    jac = build(parts["jac_fg"])
+    hess = build(parts["hess_l"])
+    out["nlp_jac_fg_ms"] = timeit(jac, [w0, p])
+    out["nlp_hess_l_ms"] = timeit(hess, [w0, p, 1.0, lg0])
+    data = parts["qp_data"](x0, w0, lg0)
+    qp = build(parts["qp"])
+    qp_in = dict(zip(["h", "g", "a", "lba", "uba", "lbx", "ubx"], data, strict=True))
+    names = qp.name_in()
+    args = [qp_in.get(n, i["lam_x0"] if n == "lam_x0" else lg0 if n == "lam_a0" else
+                      np.zeros(qp.sparsity_in(j).shape)) for j, n in enumerate(names)]
+    out["qp_qrqp_ms"] = timeit(qp, args)
+    full = build(ocp.rti_function())
+    out["rti_total_ms"] = timeit(full, [x0, w0, i["lam_x0"], lg0])
+    S = ocp.nlpsol("sqp", rti=True)
+    lbw, ubw = ocp.bounds(x0)
+    S(x0=w0, lbx=lbw, ubx=ubw, lbg=ocp.lbg, ubg=ocp.ubg, lam_x0=i["lam_x0"], lam_g0=lg0)
+    st = S.stats()
+    out["inmemory_sqpmethod_rti_t_wall_ms"] = {
+        k.replace("t_wall_", ""): v * 1e3 for k, v in st.items()
+        if k.startswith("t_wall_") and v > 0}
+    out["step"] = k
+    out["note"] = ("generated pieces timed separately (200 calls each) on one recorded step; "
+                   "sqpmethod evaluates nlp_jac_fg twice per iteration (again at the new point "
+                   "to test convergence), the generated RTI Function once")
+    return out
+
+
+# --- main --------------------------------------------------------------------------------------
+def fmt(v, spec=".2f"):
+    return "–" if v is None else format(v, spec)
+
+
+def markdown(doc: dict) -> str:
+    m = doc["machine"]
+    lines = [f"Machine: {m['cpu']}, {m['cores']} cores, CasADi {m['casadi']}, "
+             f"{m['compiler']}, flags `{' '.join(m['flags'])}`, load average at start "
+             f"{m['loadavg_start']}, {m['date']}.", ""]
+    for prob in PROBLEMS:
+        rows = doc.get(prob)
+        if not rows:
+            continue
+        lines += [f"**{prob}**", "",
+                  "| variant | median ms | p90 ms | max ms | iterations (median) | "
+                  "× IPOPT | final error m | max bound violation | fallbacks | "
+                  "1 core solves/s | 2 cores solves/s |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|"]
+        for name, e in rows.items():
+            tc = e.get("two_cores") or {}
+            lines.append(
+                f"| {name} | {fmt(e['median_ms'])} | {fmt(e['p90_ms'])} | {fmt(e['max_ms'])} | "
+                f"{fmt(e['iterations_median'], 'g')} | {fmt(e.get('ratio_to_ipopt'), '.1f')} | "
+                f"{fmt(e['final_error_m'], '.3g')} | {fmt(e['max_bound_violation'], '.1e')} | "
+                f"{e['fallbacks']} | {fmt(tc.get('single_solves_per_s'), '.0f')} | "
+                f"{fmt(tc.get('parallel_solves_per_s'), '.0f')} |")
+        lines.append("")
+    comp = {}
+    for prob in PROBLEMS:
+        for e in (doc.get(prob) or {}).values():
+            comp.update(e.get("compiled", {}))
+    if comp:
+        lines += ["**compiled solvers**", "", "| Function | C kB | .so kB | compile s |",
+                  "|---|---|---|---|"]
+        for n, c in comp.items():
+            lines.append(f"| {n} | {c['c_size_bytes'] / 1e3:.0f} | "
+                         f"{c['so_size_bytes'] / 1e3:.0f} | {c['compile_time_s']:.1f} |")
+        lines.append("")
+    if doc.get("profile"):
+        pr = doc["profile"]
+        lines += ["**profile of one generated RTI step (benchmark OCP)**: "
+                  f"nlp_jac_fg {pr['nlp_jac_fg_ms']:.2f} ms, nlp_hess_l "
+                  f"{pr['nlp_hess_l_ms']:.2f} ms, QP (qrqp) {pr['qp_qrqp_ms']:.2f} ms, "
+                  f"whole RTI Function {pr['rti_total_ms']:.2f} ms.", ""]
+    if doc.get("targets"):
+        lines += ["**targets**: " + "; ".join(f"{k}: {v}" for k, v in doc["targets"].items()),
+                  ""]
+    return "\n".join(lines)
+
+
+def targets(doc) -> dict:
+    out = {}
+    ocp = doc.get("benchmark_ocp") or {}
+    for v, need in TARGETS.items():
+        r = (ocp.get(v) or {}).get("ratio_to_ipopt")
+        if r is not None:
+            out[f"benchmark_ocp {v} >= {need:g}x IPOPT"] = \
+                f"{r:.1f}x ({'met' if r >= need else 'missed'})"
+    nm = doc.get("project_nmpc") or {}
+    for v in ("generated_converged", "generated_rti"):
+        f = (nm.get(v) or {}).get("fraction_of_period_median")
+        if f is not None:
+            out[f"project_nmpc {v} < 2 % of the period"] = \
+                f"{100 * f:.2f} % ({'met' if f < 0.02 else 'missed'})"
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true",
+                    help="20 steps, no two-core runs, no profile (for tests and notebooks)")
+    ap.add_argument("--steps", type=int, default=None,
+                    help="closed-loop steps (1 s each); default 150, 20 with --quick")
+    ap.add_argument("--problems", default=",".join(PROBLEMS))
+    ap.add_argument("--variants", default=None, help="comma-separated subset")
+    ap.add_argument("--no-two-cores", action="store_true")
+    ap.add_argument("--profile", action="store_true")
+    ap.add_argument("--flags", type=shlex.split, default=list(codegen.DEFAULT_FLAGS),
+                    help='compiler flags, one string (default "-O2")')
+    ap.add_argument("--cache-dir", default=None)
+    ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"))
+    ap.add_argument("--worker", nargs=2, metavar=("PROBLEM", "VARIANT"), help=argparse.SUPPRESS)
+    ap.add_argument("--core", type=int, default=None, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.worker:
+        args.steps = args.steps or 150
+        return worker(args)
+    steps = args.steps or (20 if args.quick else 150)
+    two = not (args.quick or args.no_two_cores)
+    options = codegen.CompileOptions(flags=tuple(args.flags))
+    have_cc = codegen.have_compiler(options)
+    if not have_cc:
+        print("no working C compiler: generated variants are skipped", flush=True)
+    build = Builder(options, args.cache_dir) if have_cc else None
+    doc = {"machine": machine_info(options), "steps": steps,
+           "timing": "solver time per closed-loop step, steps 2..N (first step separately)"}
+    problems = [p for p in args.problems.split(",") if p]
+    for prob in problems:
+        if prob not in PROBLEMS:
+            raise SystemExit(f"--problems: {prob!r} is not one of {PROBLEMS}")
+    wanted = args.variants.split(",") if args.variants else None
+
+    if "benchmark_ocp" in problems:
+        print(f"benchmark OCP, {steps} steps", flush=True)
+        ocp = bo.BenchOCP(Platform())
+        rows = {}
+        for v in OCP_VARIANTS:
+            if (wanted and v not in wanted) or (v.startswith("generated") and not have_cc):
+                continue
+            ctrl, names, twin = ocp_controller(ocp, v, build)
+            loop = run_ocp_loop(ocp, ctrl, steps)
+            rows[v] = ocp_entry(ocp, v, loop, build, names, twin)
+            if v == "generated_rti" and args.profile:
+                doc["profile"] = profile_rti(ocp, build, loop)
+            for i in loop["infos"]:
+                for key in ("w0", "lam_x0", "lam_g0", "w_out"):
+                    i.pop(key, None)
+            _print_row(v, rows[v])
+        doc["benchmark_ocp"] = rows
+
+    if "project_nmpc" in problems:
+        print(f"project NMPC (Task A, calm, ideal sensor), {steps} s", flush=True)
+        rows = {}
+        for v in NMPC_VARIANTS:
+            if (wanted and v not in wanted) or (v.startswith("generated") and not have_cc):
+                continue
+            ctrl, names = nmpc_controller(v, build)
+            loop = run_nmpc_loop(ctrl, float(steps))
+            rows[v] = nmpc_entry(ctrl, v, loop, build, names)
+            _print_row(v, rows[v])
+        doc["project_nmpc"] = rows
+
+    for prob in problems:
+        rows = doc.get(prob, {})
+        ip = (rows.get("ipopt_inmemory") or {}).get("median_ms")
+        for e in rows.values():
+            e["ratio_to_ipopt"] = ip / e["median_ms"] if ip and e["median_ms"] else None
+        if two:
+            for v, e in rows.items():
+                print(f"two cores: {prob} {v} ...", flush=True)
+                e["two_cores"] = two_cores(args, prob, v, steps)
+    doc["machine"]["loadavg_end"] = _loadavg()
+    doc["targets"] = targets(doc)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "solver_bench.json").write_text(json.dumps(doc, indent=2))
+    md = markdown(doc)
+    (out / "solver_bench.md").write_text(md + "\n")
+    print(md)
+    print(f"written {out / 'solver_bench.json'} and {out / 'solver_bench.md'}")
+    return 0
+
+
+def _print_row(v, e) -> None:
+    print(f"  {v:<20} median {fmt(e['median_ms']):>8} ms  p90 {fmt(e['p90_ms']):>8}  "
+          f"max {fmt(e['max_ms']):>8}  first {e['first_step_ms']:8.1f}  it "
+          f"{fmt(e['iterations_median'], 'g')}  fallbacks {e['fallbacks']}  "
+          f"err {e['final_error_m']:.3g} m  viol {e['max_bound_violation']:.1e}", flush=True)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
