@@ -66,7 +66,7 @@ import scipy.linalg
 from model import Platform
 from model.validation import check_choice, check_positive, check_vector
 
-from .allocation import make_allocator
+from .allocation import ALLOCATIONS, make_allocator
 from .interface import ControlProblem, Measurement, check_dt, config_from_settings
 from .reference import DEFAULT_DURATION, make_reference
 
@@ -125,7 +125,8 @@ class BacksteppingConfig:
     parasitic : bool
         Parasitic-thrust reduction of eq. (11) in the allocation (Fig. 7).
     allocation : str
-        Allocation scheme (``"pinv"``).
+        Allocation scheme: ``"pinv"`` or ``"qp"`` (:data:`ocp.allocation.ALLOCATIONS`; with
+        ``"qp"``, ``model_input="saturated"`` still uses the pseudo-inverse capped estimate).
 
     Notes
     -----
@@ -207,7 +208,7 @@ class BacksteppingConfig:
         check_positive("reference_duration", self.reference_duration, " s")
         check_choice("model_input", self.model_input, ("saturated", "raw"))
         check_dt(self.dt)
-        check_choice("allocation", self.allocation, ("pinv",))
+        check_choice("allocation", self.allocation, ALLOCATIONS)
 
     # --- derived ------------------------------------------------------------------------------
     def gains(self) -> dict:
@@ -481,7 +482,8 @@ class Backstepping:
         self.dt = config.dt
         self.law = BacksteppingLaw(platform, config)
         self._law = self.law.law
-        self.allocator = make_allocator(config.allocation, platform, parasitic=config.parasitic)
+        self.allocator = make_allocator(config.allocation, platform, parasitic=config.parasitic,
+                                        dt=config.dt)
         self.wrench_model = WrenchModel(config.tau1, config.tau2, config.tau3)
         self._B = platform.B
         self._B_pinv = np.linalg.pinv(platform.B)
@@ -524,7 +526,8 @@ class Backstepping:
                 "tau_des": np.full(3, np.nan)}
         self._u_model = self.saturated_wrench(u_F) if self.config.model_input == "saturated" else u_F
         command, info = self.allocator.allocate(u_F, m)
-        info.update(status="ok", solve_time_s=time.perf_counter() - t_start, tau_des=u_F,
+        info.update(status=info.get("status", "ok"),      # the QP allocation's fallback shows
+                    solve_time_s=time.perf_counter() - t_start, tau_des=u_F,
                     w=w, V_f=0.5 * float(w @ (self._weights * w)), tau_model=self.tau_c.copy(),
                     eta_ref=ref[:, 0].copy())
         return command, info
