@@ -85,6 +85,14 @@ class NMPC:
         self.eta_ref = np.asarray(problem.eta_target, float)
         self.observer = DisturbanceEKF(platform, self.dt, cfg) if cfg.observer == "ekf" else None
         self.functions: dict = {}
+        # --- generated solver (issue 7): the default, see ocp.nmpc_codegen ---
+        self.codegen_builds: dict = {}
+        self.codegen_status = "in-memory: codegen=False"
+        if cfg.codegen:
+            from .nmpc_codegen import attach_generated
+
+            self.codegen_status = attach_generated(self)
+        # --- end generated solver ---
         self.reset(0.0, None)
 
     # --- setup ----------------------------------------------------------------------------------
@@ -137,7 +145,8 @@ class NMPC:
     def step(self, t: float, m: Measurement) -> tuple[np.ndarray, dict]:
         t_start = time.perf_counter()
         cfg = self.config
-        info = {"iterations": None, "cost": np.nan, "max_violation": np.nan, "kkt_inf": np.nan,
+        info = {"codegen": self.codegen_status,  # generated solver or why not (issue 7)
+                "iterations": None, "cost": np.nan, "max_violation": np.nan, "kkt_inf": np.nan,
                 "solver": None, "fallback": False, "converged": False, "attempts": []}
         self._age += cfg.shift
         if not m.finite:

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import shlex
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,6 +49,32 @@ def _flag_vector(name: str, value, size: int) -> tuple:
         else:
             raise ValueError(f"{name}={list(vals)!r} must hold booleans (or 0/1)")
     return tuple(out)
+
+
+# --- generated solver (issue 7) ---
+def _codegen_default() -> bool:
+    """Default of ``NMPCConfig.codegen``: True unless ``VERENIKI_NMPC_CODEGEN`` is 0/false/no."""
+    return os.environ.get("VERENIKI_NMPC_CODEGEN", "1").strip().lower() not in ("0", "false",
+                                                                                "no", "off")
+
+
+def _compile_flags(value) -> tuple:
+    if isinstance(value, str):
+        try:
+            value = shlex.split(value)
+        except ValueError as exc:
+            raise ValueError(f"compile_flags={value!r} cannot be split into words ({exc})") from None
+    try:
+        flags = tuple(value)
+    except TypeError:
+        raise ValueError(f"compile_flags={value!r} is not allowed; a sequence of compiler flags "
+                         "(strings) or one string is allowed") from None
+    for f in flags:
+        if not isinstance(f, str) or not f.strip():
+            raise ValueError(f"compile_flags={value!r} contains {f!r}; only non-empty strings "
+                             "are allowed")
+    return flags
+# --- end generated solver ---
 
 
 @dataclass(frozen=True)
@@ -140,6 +168,22 @@ class NMPCConfig:
     ekf_disturbance_max : tuple of 3 float
         Clamp of the disturbance estimate [N, N, N m] (a fault in a sensor must not make the
         OCP infeasible).
+
+    Generated solver (issue 7, see :mod:`ocp.nmpc_codegen`)
+
+    Attributes
+    ----------
+    codegen : bool
+        Solve with the OCP Function generated to C, compiled and loaded by ``casadi.external``
+        (``True``, default) or in memory (``False``). The build is cached by content (codegen's
+        cache, ``$VERENIKI_CACHE_DIR``): the first use of a configuration compiles (about 1-2
+        min per solver at -O2 for the default horizon), later uses load. Without a working C
+        compiler the controller warns once and runs in memory. The default is read from the
+        environment variable ``VERENIKI_NMPC_CODEGEN`` (``0`` makes it ``False``; the test
+        suite sets it so that only the tests of the generated solver compile).
+    compile_flags : tuple of str
+        C compiler flags; empty (default) means codegen's default (``-O2``). A string is split
+        like a shell command line (``"-O3 -march=native"``).
     """
 
     horizon: int = 40
@@ -171,6 +215,10 @@ class NMPCConfig:
     ekf_process_std: tuple = (1e-3, 1e-5, 1e-4, 1e-6)
     ekf_measurement_std: tuple = (0.1, 3.5e-3, 0.02, 5e-4)
     ekf_disturbance_max: tuple = (6e4, 6e4, 2e6)
+    # --- generated solver (issue 7) ---
+    codegen: bool = dataclasses.field(default_factory=_codegen_default)
+    compile_flags: tuple = ()
+    # --- end generated solver ---
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)
@@ -228,6 +276,12 @@ class NMPCConfig:
             raise ValueError(f"ekf_disturbance_max={dmax.tolist()} is not allowed; it must be > 0")
         set_("ekf_disturbance_max", tuple(float(v) for v in dmax))
         check_finite("tol", self.tol)
+        # --- generated solver (issue 7) ---
+        if not isinstance(self.codegen, (bool, np.bool_)):
+            raise ValueError(f"codegen={self.codegen!r} is not allowed; True or False")
+        set_("codegen", bool(self.codegen))
+        set_("compile_flags", _compile_flags(self.compile_flags))
+        # --- end generated solver ---
 
     @property
     def control_dt(self) -> float:

@@ -83,6 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
     # --- end allocation choice ---
     sub.add_parser("list", help="list tasks and controllers")
     _add_disturbances_parser(sub)
+    _add_codegen_parser(sub)
     return parser
 
 
@@ -203,6 +204,65 @@ def cmd_disturbances(args) -> int:
 # ---- end of sea and sensors block -------------------------------------------------------------
 
 
+# ---- generated NMPC solver (issue 7) ----------------------------------------------------------
+# `vereniki codegen [--solver NAME] [--flags "..."] [--force] [--set KEY=VALUE ...]` builds (or
+# reuses from the cache) the NMPC's solvers as C shared libraries and prints, per solver, the
+# cache key, the C size, the compile time and the entry's path. --set configures the NMPC as
+# `run --controller nmpc --set ...` does (same config -> same cache entry). A compiler failure
+# (e.g. a bad --flags) is one line with the compiler's message and exit 2.
+def _add_codegen_parser(sub) -> None:
+    p = sub.add_parser("codegen", help="generate, compile and cache the NMPC's solver (C)")
+    p.add_argument("--solver", default=None, choices=("sqp", "fatrop", "ipopt"),
+                   help="one solver (default: every solver the NMPC uses, main and cold start)")
+    p.add_argument("--flags", default=None, metavar='"FLAGS"',
+                   help='compiler flags as one string, e.g. --flags="-O3 -march=native" '
+                        "(default the config's compile_flags, else -O2)")
+    p.add_argument("--force", action="store_true", help="rebuild even if cached")
+    p.add_argument("--set", type=_setting, action="append", default=[], metavar="KEY=VALUE",
+                   help="override a field of the NMPC's config (repeatable)")
+
+
+def _compiler_message(exc) -> str:
+    """The first line of the compiler's stderr that says what is wrong."""
+    text = str(exc)
+    tail = text.split("stderr:", 1)[1] if "stderr:" in text else text
+    lines = [ln.strip() for ln in tail.splitlines() if ln.strip()]
+    for ln in lines:
+        if "error" in ln.lower():
+            return ln
+    return lines[0] if lines else text.splitlines()[0]
+
+
+def cmd_codegen(args) -> int:
+    import codegen
+    from model import Platform
+    from ocp.nmpc import make_nmpc
+    from ocp.nmpc_codegen import build_solvers
+
+    from .tasks import get_task
+
+    settings = dict(args.set)
+    settings["codegen"] = False              # build here, with these options, not in __init__
+    if args.flags is not None:
+        settings["compile_flags"] = args.flags
+    ctrl = make_nmpc(Platform(), get_task("A").problem(), **settings)
+    try:
+        built = build_solvers(ctrl, None if args.solver is None else [args.solver],
+                              force=args.force)
+    except codegen.CompilationError as exc:
+        raise UsageError(f"C compiler failed: {_compiler_message(exc)}") from None
+    except (codegen.CompilerNotFoundError, codegen.CodegenUnsupportedError) as exc:
+        raise UsageError(str(exc).splitlines()[0]) from None
+    for name, res in built.items():
+        print(f"  {name}: {codegen.describe(res)}")
+        print(f"    key {res.key}")
+        print(f"    C {res.c_size_bytes} bytes, library {res.so_path.stat().st_size} bytes, "
+              f"compile time {res.compile_time_s:.2f} s, {'reused' if res.reused else 'built'}")
+        print(f"    path {res.path}")
+    return 0
+# ---- end of generated NMPC solver block ---------------------------------------------------------
+
+
 def _print_metrics(result) -> None:
     m = result.metrics
     rows = [
@@ -272,7 +332,8 @@ def cmd_list(args) -> int:
     return 0
 
 
-COMMANDS = {"run": cmd_run, "list": cmd_list, "disturbances": cmd_disturbances}
+COMMANDS = {"run": cmd_run, "list": cmd_list, "disturbances": cmd_disturbances,
+            "codegen": cmd_codegen}
 
 
 def main(argv=None) -> int:

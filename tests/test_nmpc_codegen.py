@@ -1,0 +1,203 @@
+"""The NMPC's generated solvers (issue 7): same solutions and closed loop as in memory, the
+`vereniki codegen` command, and the fallbacks.
+
+Compile time is kept small: one short-horizon configuration (10 intervals) compiled at -O0
+(the property "generated equals in memory" does not depend on the optimisation level), every
+solver built once into one cache shared by the module ($VERENIKI_CACHE_DIR when set, as .ci/run
+does, else a temporary directory) and reused by the closed-loop and CLI tests. The cache
+mechanics themselves are tested in tests/test_codegen.py.
+"""
+
+import os
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import codegen
+from model import Platform
+from ocp.nmpc import NMPC, NMPCConfig
+from ocp.nmpc_codegen import build_solvers
+from sim import TASKS, simulate
+
+PLATFORM = Platform()
+FLAGS = ("-O0",)
+SMALL = {"horizon": 10, "compile_flags": FLAGS}
+OUTPUTS_EXACT = ("w", "lam_x", "lam_g", "u_plan", "x_plan", "max_violation", "kkt_inf",
+                 "J_target")
+
+
+def _no_compiler_reason() -> str | None:
+    if codegen.have_compiler():
+        return None
+    return (f"no working C compiler (CC={os.environ.get('CC', '<unset>')!r}, tried "
+            f"{codegen.CompileOptions().compiler!r}): generated solvers cannot be built")
+
+
+@pytest.fixture(scope="module")
+def cache_dir(tmp_path_factory):
+    """One cache for the module: $VERENIKI_CACHE_DIR if set (CI), else a temporary one."""
+    old = os.environ.get("VERENIKI_CACHE_DIR")
+    root = old or str(tmp_path_factory.mktemp("vereniki-cache"))
+    os.environ["VERENIKI_CACHE_DIR"] = root
+    yield Path(root)
+    if old is None:
+        os.environ.pop("VERENIKI_CACHE_DIR", None)
+
+
+@pytest.fixture(scope="module")
+def compiler():
+    reason = _no_compiler_reason()
+    if reason:
+        print(f"SKIP: {reason}")
+        pytest.skip(reason)
+
+
+def controller(**settings) -> NMPC:
+    cfg = NMPCConfig(**{**SMALL, **settings})
+    return NMPC(PLATFORM, TASKS["A"].problem(), cfg)
+
+
+@pytest.fixture(scope="module")
+def warm_inputs():
+    """Inputs of a warm-started step: a converged fatrop solution, the platform moved on."""
+    ctrl = controller(codegen=False)
+    ocp = ctrl.ocp
+    x0 = PLATFORM.initial_state(TASKS["A"].eta_start)
+    d_hat = np.array([3e3, -2e3, 4e4])        # exercises the steady-state target, too
+    first = ocp.solve("fatrop", x0, ctrl.eta_ref, d_hat, ocp.initial_guess(x0), max_iter=300)
+    assert first["stats"]["success"], first["stats"]["return_status"]
+    x1 = np.asarray(first["x_plan"])[:, 1]
+    w0 = ocp.shift_primal(first["w"], x1, 1)
+    lx, lg = ocp.shift_dual(first["lam_x"], first["lam_g"], 1)
+    return x1, ctrl.eta_ref, d_hat, w0, lx, lg
+
+
+# settings of the NMPC -> the solvers it uses (the default: sqp + fatrop cold start; the
+# real-time iteration; IPOPT every step)
+SOLVER_CHOICES = [({}, "sqp"), ({}, "fatrop"), ({"real_time_iterations": 1}, "sqp"),
+                  ({"solver": "ipopt", "cold_start_solver": ""}, "ipopt")]
+
+
+@pytest.mark.parametrize("settings,solver", SOLVER_CHOICES,
+                         ids=["sqp", "fatrop-cold", "sqp-rti", "ipopt"])
+def test_generated_solver_equals_in_memory_on_the_same_inputs(compiler, cache_dir, warm_inputs,
+                                                              settings, solver):
+    ctrl = controller(codegen=False, **settings)
+    fn, _ = ctrl.solver_specs()[solver]
+    res = build_solvers(ctrl, [solver])[solver]
+    assert res.function.name() == fn.name() and res.function.name_in() == fn.name_in()
+    mem = fn(*warm_inputs)
+    gen = res.function(*warm_inputs)
+    names = fn.name_out()
+    out = {n: (np.asarray(a, float), np.asarray(b, float)) for n, a, b in zip(names, mem, gen,
+                                                                            strict=True)}
+    # a meaningful comparison: the solve did something sensible
+    assert out["max_violation"][1].item() < 0.05
+    for n in OUTPUTS_EXACT:
+        a, b = out[n]
+        assert np.all(np.isfinite(b)), n
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-8, err_msg=n)
+    a, b = out["cost"]
+    np.testing.assert_allclose(b, a, rtol=1e-10, atol=1e-8, err_msg="cost")
+
+
+def test_closed_loop_with_generated_solvers_equals_in_memory(compiler, cache_dir):
+    gen = controller(codegen=True)
+    assert gen.codegen_status.startswith("generated"), gen.codegen_status
+    assert set(gen.functions) == set(gen.solver_specs())
+    mem = controller(codegen=False)
+    infos = []
+    step = gen.step
+
+    def recording(t, m):
+        u, info = step(t, m)
+        infos.append(info)
+        return u, info
+
+    gen.step = recording
+    r_gen = simulate("A", gen, t_final=20.0)
+    r_mem = simulate("A", mem, t_final=20.0)
+    assert r_gen.status == r_mem.status
+    assert all(s in ("ok", "solved") for s in r_gen.status)
+    np.testing.assert_allclose(r_gen.u, r_mem.u, rtol=0, atol=1e-6)   # N and rad
+    np.testing.assert_allclose(r_gen.x, r_mem.x, rtol=0, atol=1e-8)
+    # the generated run reports its status from the Function's outputs, not from stats()
+    assert all(i["codegen"].startswith("generated") for i in infos)
+    assert all(i["iterations"] is None for i in infos)
+    assert all(np.isfinite(i["max_violation"]) for i in infos)
+
+
+def _vereniki(*args, env=None):
+    exe = Path(sys.executable).with_name("vereniki")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "sim.cli"]
+    return subprocess.run(cmd + list(args), capture_output=True, text=True, timeout=900,
+                          env={**os.environ, **(env or {})})
+
+
+def test_cli_codegen_prints_key_path_size_time_and_reuses(compiler, cache_dir):
+    args = ["codegen", "--set", "horizon=10", "--flags=-O0"]
+    first = _vereniki(*args)
+    assert first.returncode == 0, first.stderr
+    second = _vereniki(*args)
+    assert second.returncode == 0, second.stderr
+    ctrl = controller(codegen=False)
+    for solver in ctrl.solver_specs():
+        block = [ln for ln in second.stdout.splitlines()]
+        text = "\n".join(block)
+        assert f"{solver}: nmpc_ocp_{solver}: reused key" in text, second.stdout
+    for out in (first.stdout, second.stdout):
+        keys = [ln.split()[1] for ln in out.splitlines() if ln.strip().startswith("key ")]
+        assert len(keys) == 2 and all(len(k) == 64 for k in keys), out
+        paths = [ln.split(None, 1)[1] for ln in out.splitlines()
+                 if ln.strip().startswith("path ")]
+        assert len(paths) == 2 and all(Path(p).is_dir() for p in paths), out
+        assert out.count("compile time") == 2 and out.count(" bytes, library ") == 2, out
+    # the same config and flags as the controller's -> the very entries the controller loads
+    ctrl_keys = {r.key for r in build_solvers(ctrl).values()}
+    assert ctrl_keys == set(keys)
+
+
+def test_cli_codegen_bad_flag_is_one_line_with_the_compilers_message(compiler, cache_dir):
+    r = _vereniki("codegen", "--solver", "sqp", "--set", "horizon=10",
+                  "--flags=-O0 -fvereniki-no-such-flag")
+    assert r.returncode == 2, r.stdout + r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1, r.stderr
+    assert lines[0].startswith("vereniki: error: C compiler failed:")
+    assert "vereniki-no-such-flag" in lines[0] and "Traceback" not in r.stderr
+
+
+def test_controller_raises_the_compiler_error(compiler, cache_dir):
+    with pytest.raises(codegen.CompilationError, match="vereniki-no-such-flag"):
+        controller(codegen=True, compile_flags=("-O0", "-fvereniki-no-such-flag"),
+                   cold_start_solver="", max_iter=300)
+
+
+def test_without_a_compiler_the_controller_warns_once_and_runs_in_memory(monkeypatch):
+    monkeypatch.setenv("CC", "/nonexistent/vereniki-cc")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ctrl = controller(codegen=True)
+    msgs = [str(w.message) for w in caught if issubclass(w.category, RuntimeWarning)]
+    assert len(msgs) == 1 and "no working C compiler" in msgs[0] and "in-memory" in msgs[0]
+    assert ctrl.config.codegen is False and not ctrl.functions
+    assert ctrl.codegen_status.startswith("in-memory: no working C compiler")
+    m = simulate("A", ctrl, t_final=2.0)
+    assert all(s in ("ok", "solved") for s in m.status)
+
+
+def test_codegen_settings_are_validated_and_default_from_the_environment(monkeypatch):
+    for bad in ({"codegen": "yes"}, {"compile_flags": (1, 2)}, {"compile_flags": ("",)}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            NMPCConfig(**bad)
+    assert NMPCConfig(compile_flags="-O3 -march=native").compile_flags == ("-O3",
+                                                                           "-march=native")
+    monkeypatch.setenv("VERENIKI_NMPC_CODEGEN", "1")
+    assert NMPCConfig().codegen is True
+    monkeypatch.setenv("VERENIKI_NMPC_CODEGEN", "0")
+    assert NMPCConfig().codegen is False
+    assert NMPCConfig(codegen=True).codegen is True
