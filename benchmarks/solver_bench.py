@@ -23,8 +23,10 @@ Variants (one entry each, same names under both problems)
                      Hessian, qrqp) after a converged fatrop first step; a step whose result
                      violates the constraints by more than 1e-2 falls back to the converged SQP
                      (counted in ``fallbacks``).
-Extras on the benchmark OCP: ``inmemory_rti`` (the same RTI in memory) and ``generated_fatrop``
-(generated fatrop every step, the robust interior point).
+Extras on the benchmark OCP: ``inmemory_rti`` (the same RTI in memory),
+``generated_rti_sqpmethod`` (the RTI as sqpmethod with ``max_iter=1``: identical iterates, one
+more Jacobian evaluation per step) and ``generated_fatrop`` (generated fatrop every step, the
+robust interior point).
 
 Per variant: ``median_ms``, ``p90_ms``, ``max_ms`` of the solver time per step over steps
 2..N (the cold first step is ``first_step_ms``), ``iterations_median`` (generated solvers have no
@@ -71,7 +73,7 @@ import codegen  # noqa: E402
 from model import Platform  # noqa: E402
 
 REQUIRED = ("ipopt_inmemory", "inmemory", "generated_converged", "generated_rti")
-OCP_VARIANTS = REQUIRED + ("inmemory_rti", "generated_fatrop")
+OCP_VARIANTS = REQUIRED + ("inmemory_rti", "generated_rti_sqpmethod", "generated_fatrop")
 NMPC_VARIANTS = REQUIRED
 PROBLEMS = ("benchmark_ocp", "project_nmpc")
 TARGETS = {"generated_rti": 60.0, "generated_converged": 10.0}
@@ -139,13 +141,15 @@ class Builder:
         return self.built[fn.name()].function
 
     def describe(self, names) -> dict:
-        out = {}
-        for n in names:
-            r = self.built[n]
-            out[n] = {"key": r.key[:16], "c_size_bytes": r.c_size_bytes,
-                      "so_size_bytes": r.so_path.stat().st_size,
-                      "compile_time_s": r.compile_time_s, "reused": r.reused}
-        return out
+        return describe_builds([self.built[n] for n in names])
+
+
+def describe_builds(results) -> dict:
+    """Function name -> key, C size, library size, compile time of each build."""
+    return {r.function.name(): {"key": r.key[:16], "c_size_bytes": r.c_size_bytes,
+                                "so_size_bytes": r.so_path.stat().st_size,
+                                "compile_time_s": r.compile_time_s, "reused": r.reused}
+            for r in results}
 
 
 # --- benchmark OCP -----------------------------------------------------------------------------
@@ -170,6 +174,10 @@ def ocp_controller(ocp: bo.BenchOCP, variant: str, build: Builder | None):
         rti = ocp.rti_function()
         return (C(ocp, build(rti), cold=build(fat), rescue=[build(sqp)], accept="rti"),
                 [rti.name(), sqp.name(), fat.name()], None)
+    if variant == "generated_rti_sqpmethod":
+        srti = ocp.function("sqp", rti=True)
+        return (C(ocp, build(srti), cold=build(fat), rescue=[build(sqp)], accept="rti"),
+                [srti.name(), sqp.name(), fat.name()], None)
     if variant == "generated_fatrop":
         return C(ocp, build(fat)), [fat.name()], ("fatrop", {})
     raise ValueError(f"variant={variant!r} is not known; one of {OCP_VARIANTS}")
@@ -203,7 +211,7 @@ def ocp_entry(ocp, variant, loop, build, names, twin) -> dict:
             w_mem = np.asarray(out[0]).reshape(-1)
             diff = max(diff, float(np.max(np.abs(w_mem - ctrl_w(loop, k)))))
         source = f"in-memory {twin[0]} replayed on the same inputs"
-    elif variant in ("generated_rti", "inmemory_rti"):
+    elif "rti" in variant:
         its = [1 for i in infos[1:] if i["attempts"] == 1]
         source = "1 by construction (real-time iteration)"
     entry.update({
@@ -238,20 +246,24 @@ def nmpc_settings(variant: str) -> dict:
 
 
 def nmpc_controller(variant: str, build: Builder | None):
-    """``(controller, generated Function names)`` of ``variant`` on the project's NMPC."""
-    from ocp.nmpc import make_nmpc
+    """``(controller, codegen.BuildResult list)`` of ``variant`` on the project's NMPC.
 
+    The generated variants go through the NMPC's own default path (``codegen=True``:
+    :mod:`ocp.nmpc_codegen`, the same cache entries as ``vereniki run``/``vereniki codegen``).
+    """
+    from ocp.nmpc import make_nmpc
     from sim import TASKS
 
-    ctrl = make_nmpc(Platform(), TASKS["A"].problem(), **nmpc_settings(variant))
-    names = []
-    if variant.startswith("generated"):
-        if build is None:
-            raise RuntimeError(f"{variant} needs a C compiler")
-        for solver, (fn, _meta) in ctrl.solver_specs().items():
-            ctrl.use_function(solver, build(fn))
-            names.append(fn.name())
-    return ctrl, names
+    gen = variant.startswith("generated")
+    if gen and build is None:
+        raise RuntimeError(f"{variant} needs a C compiler")
+    settings = dict(nmpc_settings(variant), codegen=gen)
+    if gen:
+        settings["compile_flags"] = tuple(build.options.flags)
+    ctrl = make_nmpc(Platform(), TASKS["A"].problem(), **settings)
+    if gen and not ctrl.codegen_status.startswith("generated"):
+        raise RuntimeError(f"{variant}: {ctrl.codegen_status}")
+    return ctrl, list(ctrl.codegen_builds.values())
 
 
 def run_nmpc_loop(ctrl, t_final: float) -> dict:
@@ -276,7 +288,7 @@ def run_nmpc_loop(ctrl, t_final: float) -> dict:
             "x": np.array(states), "u": np.array(commands), "result": res}
 
 
-def nmpc_entry(ctrl, variant, loop, build, names) -> dict:
+def nmpc_entry(ctrl, variant, loop, builds) -> dict:
     infos = loop["infos"]
     ms = loop["times_s"][1:] * 1e3
     p = ctrl.params
@@ -292,7 +304,7 @@ def nmpc_entry(ctrl, variant, loop, build, names) -> dict:
     m = loop["result"].metrics
     entry.update({
         "iterations_median": _median_or_none(its),
-        "iterations_source": "solver stats" if not names else
+        "iterations_source": "solver stats" if not builds else
         "none: generated solvers have no stats()",
         "fallbacks": int(sum(len(i.get("attempts", [])) > 1 for i in infos[1:])),
         "not_ok_steps": int(sum(str(i.get("status", "")).startswith(("solver_failed",
@@ -306,8 +318,8 @@ def nmpc_entry(ctrl, variant, loop, build, names) -> dict:
         "fraction_of_period_p90": float(np.percentile(ms, 90) / (ctrl.dt * 1e3)),
         "E_MJ": float(m["E_J"] / 1e6),
     })
-    if names:
-        entry["compiled"] = build.describe(names)
+    if builds:
+        entry["compiled"] = describe_builds(builds)
     return entry
 
 
@@ -454,13 +466,15 @@ def markdown(doc: dict) -> str:
         lines.append("")
     comp = {}
     for prob in PROBLEMS:
-        for e in (doc.get(prob) or {}).values():
-            comp.update(e.get("compiled", {}))
+        for v, e in (doc.get(prob) or {}).items():
+            for n, c in e.get("compiled", {}).items():
+                comp.setdefault(c["key"], (prob, v, n, c))
     if comp:
-        lines += ["**compiled solvers**", "", "| Function | C kB | .so kB | compile s |",
-                  "|---|---|---|---|"]
-        for n, c in comp.items():
-            lines.append(f"| {n} | {c['c_size_bytes'] / 1e3:.0f} | "
+        lines += ["**compiled solvers** (compile time of the build that made the cache entry)",
+                  "", "| problem | first used by | Function | key | C kB | .so kB | compile s |",
+                  "|---|---|---|---|---|---|---|"]
+        for prob, v, n, c in comp.values():
+            lines.append(f"| {prob} | {v} | {n} | {c['key']} | {c['c_size_bytes'] / 1e3:.0f} | "
                          f"{c['so_size_bytes'] / 1e3:.0f} | {c['compile_time_s']:.1f} |")
         lines.append("")
     if doc.get("profile"):
@@ -551,9 +565,9 @@ def main(argv=None) -> int:
         for v in NMPC_VARIANTS:
             if (wanted and v not in wanted) or (v.startswith("generated") and not have_cc):
                 continue
-            ctrl, names = nmpc_controller(v, build)
+            ctrl, builds = nmpc_controller(v, build)
             loop = run_nmpc_loop(ctrl, float(steps))
-            rows[v] = nmpc_entry(ctrl, v, loop, build, names)
+            rows[v] = nmpc_entry(ctrl, v, loop, builds)
             _print_row(v, rows[v])
         doc["project_nmpc"] = rows
 
