@@ -81,7 +81,9 @@ def _kernel_manager(spec_dir: str):
 
     write_kernel_spec(os.path.join(spec_dir, KERNEL_NAME))
     ksm = KernelSpecManager(kernel_dirs=[spec_dir], ensure_native_kernel=False)
-    return KernelManager(kernel_name=KERNEL_NAME, kernel_spec_manager=ksm)
+    # IPC sockets in the private directory: no TCP ports to race for on a shared machine
+    return KernelManager(kernel_name=KERNEL_NAME, kernel_spec_manager=ksm, transport="ipc",
+                         ip=os.path.join(spec_dir, "kernel-ipc"))
 
 
 def kernel_env(quick: bool, cache_dir: str | None = None) -> dict:

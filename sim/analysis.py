@@ -154,7 +154,7 @@ def notebook_plan(quick: bool | None = None) -> NotebookPlan:
     return NotebookPlan(quick=False, compare_t_final=None, compare_seed=0, timing_t_final=None,
                         sweep_tasks=("A", "B"), sweep_controllers=sweep_controllers,
                         sweep_t_final=None, mass_increases=(0.0, 0.1, 0.3, 0.5, 0.7, 0.9),
-                        mass_seeds=3, seed_sweep_seeds=10, bench_steps=None)
+                        mass_seeds=3, seed_sweep_seeds=6, bench_steps=None)
 
 
 # --------------------------------------------------------------------------------------------

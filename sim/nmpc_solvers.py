@@ -118,7 +118,7 @@ def run_settings(quick: bool = False) -> tuple[dict, list]:
             f"this cache ({codegen.cache_root()}) and compiling them takes minutes, so the NMPC "
             "runs solve in memory (the same solutions, slower)."]
     return {}, [f"The NMPC solves with its generated C solvers ({', '.join(probe.solver_specs())}); "
-                f"{', '.join(missing)} compiled now, once, into the cache."]
+                f"{', '.join(missing)} not in the cache yet: compiled once, by the first run."]
 
 
 def prepare(settings: dict | None = None) -> list:
@@ -348,7 +348,8 @@ def build_solvers(demo: CodegenDemo) -> tuple[dict, list]:
         b = ncg.build_solvers(demo.controller, [s])[s]
         wall = time.perf_counter() - t0
         builds[s] = (b, wall)
-        how = ("loaded from the cache without compiling" if b.reused else
+        how = (f"loaded from the cache without compiling (its build took {b.compile_time_s:.1f} s "
+               "in the compiler)" if b.reused else
                f"generated and compiled ({b.compile_time_s:.1f} s in the compiler)")
         notes.append(f"{s}: {how} in {wall:.2f} s; key {b.key[:16]}, C source "
                      f"{b.c_size_bytes / 1e6:.2f} MB, library {b.so_path.stat().st_size / 1e6:.2f} MB.")

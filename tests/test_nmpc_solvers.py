@@ -62,7 +62,7 @@ def test_quick_mode_runs_the_nmpc_in_memory_when_its_solvers_are_not_compiled(tm
     assert "Quick mode" in notes[0] and "solve in memory" in notes[0]
     # the full mode keeps the default (it compiles, once)
     settings, notes = ns.run_settings(quick=False)
-    assert settings == {} and "compiled now" in notes[0]
+    assert settings == {} and "compiled once, by the first run" in notes[0]
     monkeypatch.setenv("VERENIKI_NMPC_CODEGEN", "0")
     settings, notes = ns.run_settings(quick=True)
     assert settings == {} and "VERENIKI_NMPC_CODEGEN=0" in notes[0]
