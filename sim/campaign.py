@@ -672,7 +672,7 @@ class DmaxSearch:
     target: float
     tolerance: float = 0.25
     max_evals: int = 8
-    bounds: tuple = (1.0 / 64.0, 64.0)
+    bounds: tuple = (1.0 / 256.0, 256.0)
     evals: list = field(default_factory=list)
     done: bool = False
     matched: bool = False
@@ -728,13 +728,27 @@ class DmaxSearch:
             nxt = x if inside else 0.5 * (a[0] + b[0])
         else:
             # extrapolate along the observed (or assumed) log-log slope to a bracketing scale
-            if len(pts) >= 2:
-                (x1, f1), (x2, f2) = sorted(pts)[-2:] if pos else sorted(pts)[:2]
-                slope = (f2 - f1) / (x2 - x1) if x2 != x1 else -1.5
-                slope = min(max(slope, -4.0), -0.3) if slope < 0 else -1.5
+            x0, f0 = (max(pos) if pos else min(neg))
+            if pos:
+                frontier = sorted(pts)[-3:]
+            else:
+                frontier = sorted(pts)[:3][::-1]          # from large to small scales
+            slopes = [(fb - fa) / (xb - xa)
+                      for (xa, fa), (xb, fb) in zip(frontier, frontier[1:], strict=False) if xb != xa]
+            if len(slopes) >= 2 and all(sl > -0.3 for sl in slopes[-2:]) and \
+                    slopes[-1] >= slopes[-2]:
+                # two frontier steps on which d_max hardly moved, the latter not steeper: it
+                # saturates, the target is out of reach of this scale
+                bb = self.best
+                self._finish(False, f"d_max saturates near {bb[1]:.2f} m as the aggressiveness "
+                             f"goes to {'large' if pos else 'small'} values: {self.target:g} m is "
+                             "out of reach of this controller's aggressiveness scale")
+                return
+            if slopes:
+                raw = slopes[-1]
+                slope = min(max(raw, -4.0), -0.3) if raw < 0 else -1.5
             else:
                 slope = -1.5
-            x0, f0 = (max(pos) if pos else min(neg))
             step = -f0 / slope
             step = math.copysign(min(max(abs(step) * 1.15, math.log(1.3)), math.log(8.0)), step)
             nxt = x0 + step

@@ -251,8 +251,13 @@ def test_dmax_search_finds_the_scale_of_a_power_law(slope, scale):
 def test_dmax_search_reports_an_unreachable_target():
     s = DmaxSearch(13.0, max_evals=20)
     while not s.done:
-        s.update(s.next_scale, 5.0 + 0.1 / s.next_scale)      # never above ~11 m
-    assert not s.matched and "cannot reach" in s.message
+        s.update(s.next_scale, 0.5 * s.next_scale ** -0.35)  # 3.5 m at the smallest scale
+    assert not s.matched and "cannot reach" in s.message, s.message
+    s = DmaxSearch(13.0, max_evals=20)
+    while not s.done:                                         # saturates at 11.3 m
+        x = s.next_scale
+        s.update(x, 11.3 - 10.0 * min(x, 1.0) ** 0.7)
+    assert not s.matched and "saturates" in s.message and len(s.evals) <= 6, s.message
 
 
 def test_match_dmax_tunes_task_b_and_records_the_scale(tmp_path):
