@@ -375,14 +375,16 @@ def plant(platform: Platform) -> Plant:
     return Plant(platform, control_dt=H, plant_dt=0.1)
 
 
-def closed_loop(ocp: BenchOCP, step_fn, steps: int, x0=None) -> dict:
-    """Run ``steps`` closed-loop steps of 1 s; ``step_fn(x) -> (u, info)`` is one controller step.
+def closed_loop_steps(ocp: BenchOCP, step_fn, steps: int, result: dict, x0=None):
+    """Generator of the closed loop: one controller step and one plant period per ``next()``.
 
-    Returns per-step solve times (s), the states (steps+1, 12), the commands and the infos.
+    ``step_fn(x) -> (u, info)`` is one controller step. When exhausted, ``result`` holds the
+    per-step solve times (s: ``info["solve_s"]`` when the controller reports it, else the step's
+    wall time), the states (steps+1, 12), the commands (steps, 6) and the infos. Generators let
+    several closed loops run interleaved, step by step (see ``solver_bench.lockstep``).
     """
     pl = plant(ocp.platform)
     x = start_state(ocp.platform) if x0 is None else np.asarray(x0, float)
-    # the solve time is measured by step_fn itself (info["solve_s"]) when it reports it
     W = np.zeros((NW, pl.n_sub))
     xs, us, infos, times = [x], [], [], []
     for _ in range(steps):
@@ -393,7 +395,16 @@ def closed_loop(ocp: BenchOCP, step_fn, steps: int, x0=None) -> dict:
         xs.append(x)
         us.append(u)
         infos.append(info)
-    return {"times_s": np.array(times), "x": np.array(xs), "u": np.array(us), "infos": infos}
+        yield
+    result.update(times_s=np.array(times), x=np.array(xs), u=np.array(us), infos=infos)
+
+
+def closed_loop(ocp: BenchOCP, step_fn, steps: int, x0=None) -> dict:
+    """Run ``steps`` closed-loop steps of 1 s at once (see :func:`closed_loop_steps`)."""
+    result: dict = {}
+    for _ in closed_loop_steps(ocp, step_fn, steps, result, x0):
+        pass
+    return result
 
 
 class InMemory:

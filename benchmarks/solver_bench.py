@@ -9,7 +9,8 @@ Problems
 closed-loop steps of 1 s from x = y = -20 m, psi = -20 deg on the model's plant (RK4 at 0.1 s),
 calm water, warm-started from the shifted solution (primal and multipliers).
 ``project_nmpc``: the project's NMPC (:mod:`ocp.nmpc`) on Task A, calm water, ideal sensor,
-150 s; the time is the whole control step (EKF, target, solve, checks).
+150 s; the time is the whole control step (EKF, target, solve, checks); for the generated
+variants ``solver_call_median_ms`` is the part spent inside the generated solver calls.
 
 Variants (one entry each, same names under both problems)
 ---------------------------------------------------------
@@ -70,7 +71,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_ocp as bo  # noqa: E402
 
 import codegen  # noqa: E402
-from model import Platform  # noqa: E402
+from model import NW, Platform  # noqa: E402
 
 REQUIRED = ("ipopt_inmemory", "inmemory", "generated_converged", "generated_rti")
 OCP_VARIANTS = REQUIRED + ("inmemory_rti", "generated_rti_sqpmethod", "generated_fatrop")
@@ -183,11 +184,30 @@ def ocp_controller(ocp: bo.BenchOCP, variant: str, build: Builder | None):
     raise ValueError(f"variant={variant!r} is not known; one of {OCP_VARIANTS}")
 
 
-def run_ocp_loop(ocp, ctrl, steps) -> dict:
+def ocp_loop(ocp, ctrl, steps, result: dict):
+    """Generator: the closed loop of ``ctrl`` on the benchmark OCP, one step per ``next()``."""
     ctrl.reset()
-    r = bo.closed_loop(ocp, ctrl.step, steps)
-    x, u, infos = r["x"], r["u"], r["infos"]
-    return {"times_s": r["times_s"], "x": x, "u": u, "infos": infos}
+    return bo.closed_loop_steps(ocp, ctrl.step, steps, result)
+
+
+def lockstep(loops: dict) -> None:
+    """Run closed-loop generators interleaved: step k of every loop, then step k+1.
+
+    The machine is shared, so its load drifts over minutes; interleaving gives every variant the
+    same conditions, which makes the ratios of one run meaningful. The order rotates each step.
+    """
+    active = list(loops.items())
+    k = 0
+    while active:
+        order = active[k % len(active):] + active[:k % len(active)]
+        done = []
+        for name, gen in order:
+            try:
+                next(gen)
+            except StopIteration:
+                done.append(name)
+        active = [(n, g) for n, g in active if n not in done]
+        k += 1
 
 
 def ocp_entry(ocp, variant, loop, build, names, twin) -> dict:
@@ -263,29 +283,74 @@ def nmpc_controller(variant: str, build: Builder | None):
     ctrl = make_nmpc(Platform(), TASKS["A"].problem(), **settings)
     if gen and not ctrl.codegen_status.startswith("generated"):
         raise RuntimeError(f"{variant}: {ctrl.codegen_status}")
+    for solver, fn in list(ctrl.functions.items()):
+        ctrl.functions[solver] = _Timed(fn)
     return ctrl, list(ctrl.codegen_builds.values())
 
 
-def run_nmpc_loop(ctrl, t_final: float) -> dict:
-    from sim import simulate
+class _Timed:
+    """A solver Function that accumulates the time of its calls (to split the control step)."""
 
-    infos, states, commands = [], [], []
-    step = ctrl.step
+    def __init__(self, fn):
+        self.fn, self.total_s = fn, 0.0
 
-    def recording_step(t, m):
-        u, info = step(t, m)
+    def __call__(self, *args):
+        t0 = time.perf_counter()
+        try:
+            return self.fn(*args)
+        finally:
+            self.total_s += time.perf_counter() - t0
+
+
+def nmpc_loop(ctrl, t_final: float, result: dict):
+    """Generator: the NMPC on Task A, calm water, ideal sensor, one control step per ``next()``.
+
+    The loop of :func:`sim.simulate` (same plant, sensor and order of calls, plant RK4 at
+    0.05 s), written as a generator so that the variants can run interleaved; the metrics are
+    :func:`sim.metrics.compute_metrics` of the run.
+    """
+    from model import PowerCurve
+    from sim import TASKS
+    from sim.metrics import compute_metrics
+    from sim.plant import Plant
+    from sim.sensors import IdealSensor
+
+    task = TASKS["A"]
+    plat = ctrl.platform
+    plant = Plant(plat, control_dt=ctrl.dt, plant_dt=0.05)
+    sensor = IdealSensor(plat)
+    timed = [f for f in ctrl.functions.values() if isinstance(f, _Timed)]
+    n = int(round(t_final / ctrl.dt))
+    t = ctrl.dt * np.arange(n + 1)
+    X, Xd, U = np.zeros((n + 1, 12)), np.zeros((n + 1, 12)), np.zeros((n + 1, 6))
+    W = np.zeros((NW, plant.n_sub))
+    x = plat.initial_state(task.eta_start)
+    u_prev = np.concatenate([x[6:9], x[9:12]])
+    xdot = plant.xdot(x, u_prev, W[:, 0])
+    sensor.reset(0.0, x, xdot)
+    ctrl.reset(0.0, sensor.measure(0.0, x, xdot))
+    infos, states = [], []
+    for k in range(n + 1):
+        if k > 0:
+            xdot = plant.xdot(x, u_prev, W[:, 0])
+        m = sensor.measure(t[k], x, xdot)
+        before = sum(f.total_s for f in timed)
+        u, info = ctrl.step(t[k], m)
+        info["solver_call_s"] = sum(f.total_s for f in timed) - before if timed else None
+        u = np.asarray(u, float).reshape(6)
         infos.append(info)
         states.append(np.asarray(m.x, float))
-        commands.append(np.asarray(u, float))
-        return u, info
-
-    ctrl.step = recording_step
-    try:
-        res = simulate("A", ctrl, t_final=t_final)
-    finally:
-        ctrl.step = step
-    return {"times_s": np.array([i["solve_time_s"] for i in infos]), "infos": infos,
-            "x": np.array(states), "u": np.array(commands), "result": res}
+        X[k], U[k] = x, u
+        Xd[k] = plant.xdot(x, u, W[:, 0])
+        if k < n:
+            x = plant.advance(x, u, W)
+        u_prev = u
+        yield
+    p = ctrl.params
+    metrics = compute_metrics(t, X, U, Xd, PowerCurve(), task.eta_target, task.target_radius,
+                              task.heading_tolerance, p.J_max, p.phi_rate_max)
+    result.update(times_s=np.array([i["solve_time_s"] for i in infos]), infos=infos,
+                  x=np.array(states), u=U, metrics=metrics)
 
 
 def nmpc_entry(ctrl, variant, loop, builds) -> dict:
@@ -301,7 +366,7 @@ def nmpc_entry(ctrl, variant, loop, builds) -> dict:
         J, dphi = u[:3], u[3:6] - x[9:12]
         viol = max(viol, np.max(p.J_min - J) / 1e3, np.max(J - p.J_max) / 1e3,
                    np.max(np.abs(dphi)) - p.phi_rate_max * p.tau_phi)
-    m = loop["result"].metrics
+    m = loop["metrics"]
     entry.update({
         "iterations_median": _median_or_none(its),
         "iterations_source": "solver stats" if not builds else
@@ -314,6 +379,9 @@ def nmpc_entry(ctrl, variant, loop, builds) -> dict:
         "final_heading_deg": float(m["final_heading_deg"]),
         "max_bound_violation": float(max(viol, 0.0)),
         "max_ocp_violation": float(np.nanmax([i.get("max_violation", np.nan) for i in infos])),
+        "solver_call_median_ms": _median_or_none(
+            [None if i["solver_call_s"] is None else 1e3 * i["solver_call_s"]
+             for i in infos[1:]]),
         "fraction_of_period_median": float(np.median(ms) / (ctrl.dt * 1e3)),
         "fraction_of_period_p90": float(np.percentile(ms, 90) / (ctrl.dt * 1e3)),
         "E_MJ": float(m["E_J"] / 1e6),
@@ -326,7 +394,7 @@ def nmpc_entry(ctrl, variant, loop, builds) -> dict:
 # --- two cores ---------------------------------------------------------------------------------
 def _worker_cmd(args, problem, variant, steps, core) -> list[str]:
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", problem, variant,
-           "--steps", str(steps), "--core", str(core), "--flags", " ".join(args.flags)]
+           "--steps", str(steps), "--core", str(core), f"--flags={' '.join(args.flags)}"]
     if args.cache_dir:
         cmd += ["--cache-dir", str(args.cache_dir)]
     return cmd
@@ -376,16 +444,18 @@ def worker(args) -> int:
             pass
     build = Builder(codegen.CompileOptions(flags=tuple(args.flags)), args.cache_dir,
                     verbose=False) if variant.startswith("generated") else None
+    loop: dict = {}
     if problem == "benchmark_ocp":
         ocp = bo.BenchOCP(Platform())
         ctrl, _, _ = ocp_controller(ocp, variant, build)
-        run = lambda: run_ocp_loop(ocp, ctrl, args.steps)  # noqa: E731
+        gen = ocp_loop(ocp, ctrl, args.steps, loop)
     else:
         ctrl, _ = nmpc_controller(variant, build)
-        run = lambda: run_nmpc_loop(ctrl, float(args.steps))  # noqa: E731
+        gen = nmpc_loop(ctrl, float(args.steps), loop)
     print("READY", flush=True)
     sys.stdin.readline()
-    loop = run()
+    for _ in gen:
+        pass
     t = loop["times_s"][1:]
     print(json.dumps({"solves": int(t.size), "solve_s": float(t.sum()),
                       "median_ms": float(np.median(t) * 1e3)}), flush=True)
@@ -541,52 +611,74 @@ def main(argv=None) -> int:
             raise SystemExit(f"--problems: {prob!r} is not one of {PROBLEMS}")
     wanted = args.variants.split(",") if args.variants else None
 
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    def save() -> None:                   # after every phase: a crash later loses nothing
+        doc["machine"]["loadavg_end"] = _loadavg()
+        doc["targets"] = targets(doc)
+        (out / "solver_bench.json").write_text(json.dumps(doc, indent=2))
+        (out / "solver_bench.md").write_text(markdown(doc) + "\n")
+
     if "benchmark_ocp" in problems:
-        print(f"benchmark OCP, {steps} steps", flush=True)
+        print(f"benchmark OCP, {steps} steps, variants in lockstep", flush=True)
         ocp = bo.BenchOCP(Platform())
+        variants = [v for v in OCP_VARIANTS if not (wanted and v not in wanted)
+                    and not (v.startswith("generated") and not have_cc)]
+        ctrls, loops, gens = {}, {}, {}
+        for v in variants:
+            ctrls[v] = ocp_controller(ocp, v, build)
+            loops[v] = {}
+            gens[v] = ocp_loop(ocp, ctrls[v][0], steps, loops[v])
+        lockstep(gens)
         rows = {}
-        for v in OCP_VARIANTS:
-            if (wanted and v not in wanted) or (v.startswith("generated") and not have_cc):
-                continue
-            ctrl, names, twin = ocp_controller(ocp, v, build)
-            loop = run_ocp_loop(ocp, ctrl, steps)
-            rows[v] = ocp_entry(ocp, v, loop, build, names, twin)
-            if v == "generated_rti" and args.profile:
-                doc["profile"] = profile_rti(ocp, build, loop)
-            for i in loop["infos"]:
-                for key in ("w0", "lam_x0", "lam_g0", "w_out"):
-                    i.pop(key, None)
+        for v in variants:
+            _, names, twin = ctrls[v]
+            rows[v] = ocp_entry(ocp, v, loops[v], build, names, twin)
             _print_row(v, rows[v])
+        if args.profile and "generated_rti" in loops:
+            doc["profile"] = profile_rti(ocp, build, loops["generated_rti"])
         doc["benchmark_ocp"] = rows
+        del loops, gens
+        save()
 
     if "project_nmpc" in problems:
-        print(f"project NMPC (Task A, calm, ideal sensor), {steps} s", flush=True)
+        print(f"project NMPC (Task A, calm, ideal sensor), {steps} s, variants in lockstep",
+              flush=True)
+        variants = [v for v in NMPC_VARIANTS if not (wanted and v not in wanted)
+                    and not (v.startswith("generated") and not have_cc)]
+        ctrls, loops, gens = {}, {}, {}
+        for v in variants:
+            ctrls[v] = nmpc_controller(v, build)
+            loops[v] = {}
+            gens[v] = nmpc_loop(ctrls[v][0], float(steps), loops[v])
+        lockstep(gens)
         rows = {}
-        for v in NMPC_VARIANTS:
-            if (wanted and v not in wanted) or (v.startswith("generated") and not have_cc):
-                continue
-            ctrl, builds = nmpc_controller(v, build)
-            loop = run_nmpc_loop(ctrl, float(steps))
-            rows[v] = nmpc_entry(ctrl, v, loop, builds)
+        for v in variants:
+            ctrl, builds = ctrls[v]
+            rows[v] = nmpc_entry(ctrl, v, loops[v], builds)
             _print_row(v, rows[v])
         doc["project_nmpc"] = rows
+        del loops, gens
+        save()
 
     for prob in problems:
         rows = doc.get(prob, {})
         ip = (rows.get("ipopt_inmemory") or {}).get("median_ms")
         for e in rows.values():
             e["ratio_to_ipopt"] = ip / e["median_ms"] if ip and e["median_ms"] else None
-        if two:
-            for v, e in rows.items():
+    save()
+    if two:
+        for prob in problems:
+            for v, e in doc.get(prob, {}).items():
                 print(f"two cores: {prob} {v} ...", flush=True)
-                e["two_cores"] = two_cores(args, prob, v, steps)
-    doc["machine"]["loadavg_end"] = _loadavg()
-    doc["targets"] = targets(doc)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "solver_bench.json").write_text(json.dumps(doc, indent=2))
+                try:
+                    e["two_cores"] = two_cores(args, prob, v, steps)
+                except (RuntimeError, OSError, ValueError) as exc:
+                    e["two_cores"] = {"error": str(exc).splitlines()[0]}
+                save()
+    save()
     md = markdown(doc)
-    (out / "solver_bench.md").write_text(md + "\n")
     print(md)
     print(f"written {out / 'solver_bench.json'} and {out / 'solver_bench.md'}")
     return 0
