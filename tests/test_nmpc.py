@@ -113,6 +113,18 @@ def test_prediction_matches_the_plant_under_the_plan(task_a_solution):
     assert err[:, 6:9].max() < 50.0           # thrust [N]: lag error of RK4 with h = tau_J / 2
 
 
+def test_optional_thrust_rate_bound_holds_on_every_interval():
+    rate = 1500.0                                           # N/s
+    ocp = NMPCProblem(PLATFORM, NMPCConfig(thrust_rate_max=rate))
+    x0 = task_a_start()
+    out = ocp.solve("fatrop", x0, np.zeros(3), np.zeros(3), ocp.initial_guess(x0), max_iter=500)
+    assert out["stats"]["success"]
+    U, X = out["u_plan"].T, out["x_plan"].T
+    step = np.abs(U[:, 0:3] - X[:-1, 6:9])
+    assert step.max() <= P.tau_J * rate * (1 + 1e-6)
+    assert step.max() >= 0.99 * P.tau_J * rate             # and it binds at the start
+
+
 def test_ocp_function_is_generatable_to_c():
     # what codegen will compile: no plugin that writes '#error' into the C, and one stage
     # Function called per interval (the C stays small)
@@ -239,10 +251,31 @@ def test_task_a_in_the_realistic_sea_with_gps_ends_in_the_target_circle():
     # the default sea (current, waves, gusty wind against the task) and the GPS/compass chain
     task = TASKS["A"]
     r = simulate(task, "nmpc", environment=SeaEnvironment(SeaConfig(), task=task),
-                 sensor=GPSCompassSensor(PLATFORM, seed=0), seed=0, t_final=150.0)
+                 sensor=GPSCompassSensor(PLATFORM, seed=0), seed=0, t_final=90.0)
     assert_commands_in_bounds(r)
     assert r.metrics["in_target_at_end"]
-    assert r.metrics["time_to_target_s"] is not None and r.metrics["time_to_target_s"] < 100.0
+    assert r.metrics["time_to_target_s"] is not None and r.metrics["time_to_target_s"] < 80.0
+
+
+def test_real_time_iteration_mode_keeps_station():
+    env = ConstantCurrent(0.3, TASKS["B"].disturbance_direction)
+    r = simulate("B", "nmpc", environment=env, t_final=40.0,
+                 controller_settings={"real_time_iterations": 1, "accept_violation": 0.05})
+    assert_commands_in_bounds(r)
+    assert r.metrics["controller_failures"] == 0 and r.metrics["d_max_m"] < 1.0
+
+
+def test_stats_free_function_path_gives_the_same_closed_loop():
+    # A generated solver has no stats(): the controller then judges a plan by the Function's own
+    # max_violation and kkt_inf outputs. The in-memory Function stands in for the generated one.
+    task = TASKS["A"]
+    ref = simulate(task, "nmpc", t_final=15.0)
+    ctrl = NMPC(PLATFORM, task.problem())
+    for name, (fn, _) in ctrl.solver_specs().items():
+        ctrl.use_function(name, fn)
+    alt = simulate(task, ctrl, t_final=15.0)
+    np.testing.assert_allclose(alt.x, ref.x, atol=1e-6)
+    assert alt.metrics["controller_failures"] == 0
 
 
 # --- failures ------------------------------------------------------------------------------------
