@@ -29,9 +29,9 @@ VARIANTS = {
     # sqpmethod + qrqp (exact Hessian) warm-started, fatrop for the first step and as rescue
     "sqp": {},
     # fatrop every step (primal warm start; it ignores multipliers)
-    "fatrop": {"solver": "fatrop", "cold_start_solver": "", "max_iter": 100},
+    "fatrop": {"solver": "fatrop", "cold_start_solver": ""},
     # IPOPT every step, what a typical user would run
-    "ipopt": {"solver": "ipopt", "cold_start_solver": "", "max_iter": 100},
+    "ipopt": {"solver": "ipopt", "cold_start_solver": ""},
     # one SQP iteration per step (real-time iteration), fatrop rescue
     "rti": {"real_time_iterations": 1, "accept_violation": 0.05},
     # sqpmethod with the Gauss-Newton Hessian (convex QPs), fatrop rescue

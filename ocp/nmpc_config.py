@@ -118,10 +118,10 @@ class NMPCConfig:
         least-squares terms plus the exact curvature of the power term: convex QPs, but slow
         convergence on this OCP; see :mod:`ocp.nmpc_ocp`). For sqp and ipopt; fatrop always uses
         the exact Hessian (its CasADi interface takes no custom one).
-    max_iter : int
-        Iteration limit of a warm-started solve (>= 0; 0 only to inject a failure). 10 suits
-        sqp (1 iteration median; a solve that needs more goes to the cold-start solver); with
-        fatrop or ipopt as the only solver give 50-100.
+    max_iter : int or None
+        Iteration limit of a warm-started solve (>= 0; 0 only to inject a failure). ``None``
+        (default): 10 for sqp (1 iteration median; a solve that needs more goes to the
+        cold-start solver), 100 for fatrop and ipopt (12 and 9 iterations median warm).
     tol : float
         Convergence tolerance (primal and dual, in the solver's scaled units).
     real_time_iterations : int
@@ -188,7 +188,7 @@ class NMPCConfig:
     jets_available: tuple = (True, True, True)
     solver: str = "sqp"
     hessian: str = "exact"
-    max_iter: int = 10
+    max_iter: int | None = None
     tol: float = 1e-6
     real_time_iterations: int = 0
     cold_start_solver: str = "fatrop"
@@ -236,7 +236,8 @@ class NMPCConfig:
         if self.hessian == "gauss-newton" and self.solver == "fatrop":
             raise ValueError("hessian='gauss-newton' is not available with solver='fatrop' "
                              "(its CasADi interface takes no custom Hessian); use 'exact'")
-        set_("max_iter", check_int("max_iter", self.max_iter, 0, 100000))
+        if self.max_iter is not None:
+            set_("max_iter", check_int("max_iter", self.max_iter, 0, 100000))
         check_positive("tol", self.tol)
         set_("real_time_iterations",
              check_int("real_time_iterations", self.real_time_iterations, 0, 100))
@@ -268,6 +269,13 @@ class NMPCConfig:
     def control_dt(self) -> float:
         """The control period [s]."""
         return self.interval if self.dt is None else self.dt
+
+    @property
+    def warm_max_iter(self) -> int:
+        """The iteration limit of a warm-started solve (see ``max_iter``)."""
+        if self.max_iter is not None:
+            return self.max_iter
+        return 10 if self.solver == "sqp" else 100
 
     @property
     def shift(self) -> int:

@@ -389,7 +389,7 @@ class NMPCProblem:
         """
         cfg = self.config
         solver = solver or cfg.solver
-        max_iter = overrides.get("max_iter", cfg.max_iter)
+        max_iter = overrides.get("max_iter", cfg.warm_max_iter)
         tol = overrides.get("tol", cfg.tol)
         rti = overrides.get("real_time_iterations", cfg.real_time_iterations)
         verbose = overrides.get("verbose", cfg.verbose)
