@@ -378,25 +378,29 @@ def plant(platform: Platform) -> Plant:
 def closed_loop_steps(ocp: BenchOCP, step_fn, steps: int, result: dict, x0=None):
     """Generator of the closed loop: one controller step and one plant period per ``next()``.
 
-    ``step_fn(x) -> (u, info)`` is one controller step. When exhausted, ``result`` holds the
-    per-step solve times (s: ``info["solve_s"]`` when the controller reports it, else the step's
-    wall time), the states (steps+1, 12), the commands (steps, 6) and the infos. Generators let
-    several closed loops run interleaved, step by step (see ``solver_bench.lockstep``).
+    ``step_fn(x) -> (u, info)`` is one controller step. When exhausted, ``result`` holds
+    ``times_s``, the per-step solve times (``info["solve_s"]`` when the controller reports it,
+    else the step's wall time), ``cpu_s``, the same in process CPU time
+    (``info["solve_cpu_s"]``), the states (steps+1, 12), the commands (steps, 6) and the infos.
+    Generators let several closed loops run interleaved, step by step
+    (``solver_bench.lockstep``).
     """
     pl = plant(ocp.platform)
     x = start_state(ocp.platform) if x0 is None else np.asarray(x0, float)
     W = np.zeros((NW, pl.n_sub))
-    xs, us, infos, times = [x], [], [], []
+    xs, us, infos, times, cpu = [x], [], [], [], []
     for _ in range(steps):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         u, info = step_fn(x)
         times.append(info.get("solve_s", time.perf_counter() - t0))
+        cpu.append(info.get("solve_cpu_s", time.process_time() - c0))
         x = pl.advance(x, u, W)
         xs.append(x)
         us.append(u)
         infos.append(info)
         yield
-    result.update(times_s=np.array(times), x=np.array(xs), u=np.array(us), infos=infos)
+    result.update(times_s=np.array(times), cpu_s=np.array(cpu), x=np.array(xs), u=np.array(us),
+                  infos=infos)
 
 
 def closed_loop(ocp: BenchOCP, step_fn, steps: int, x0=None) -> dict:
@@ -411,21 +415,23 @@ class InMemory:
     """An in-memory nlpsol of :class:`BenchOCP` called like :meth:`BenchOCP.function`.
 
     Calls the nlpsol itself (so that ``stats()`` gives the iterations), then
-    :meth:`BenchOCP.post`; ``last_solve_s`` is the time of the nlpsol call alone.
+    :meth:`BenchOCP.post`; ``last_solve_s`` (wall) and ``last_solve_cpu_s`` (process CPU) are
+    the times of the nlpsol call alone.
     """
 
     def __init__(self, ocp: BenchOCP, kind: str, **kw):
         self.ocp, self.S = ocp, ocp.nlpsol(kind, **kw)
         self.post = ocp.post()
-        self.last_solve_s = 0.0
+        self.last_solve_s = self.last_solve_cpu_s = 0.0
         self.last_iterations = None
 
     def __call__(self, x0, w0, lam_x0, lam_g0):
         lbw, ubw = self.ocp.bounds(x0)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         sol = self.S(x0=w0, lbx=lbw, ubx=ubw, lbg=self.ocp.lbg, ubg=self.ocp.ubg,
                      lam_x0=lam_x0, lam_g0=lam_g0)
         self.last_solve_s = time.perf_counter() - t0
+        self.last_solve_cpu_s = time.process_time() - c0
         self.last_iterations = int(self.S.stats()["iter_count"])
         cost, viol, kkt = self.post(x0, sol["x"], sol["lam_x"], sol["lam_g"])
         return sol["x"], sol["lam_x"], sol["lam_g"], cost, viol, kkt
@@ -471,14 +477,15 @@ class BenchController:
             return out["max_violation"] <= self.rti_tol
         return out["max_violation"] <= self.viol_tol and out["kkt_inf"] <= self.kkt_tol
 
-    def _call(self, fn, x, w0, lx, lg) -> tuple[dict, float, int | None]:
-        t0 = time.perf_counter()
+    def _call(self, fn, x, w0, lx, lg) -> tuple[dict, float, float, int | None]:
+        t0, c0 = time.perf_counter(), time.process_time()
         res = fn(x, w0, lx, lg)
-        dt = time.perf_counter() - t0
+        dt, dc = time.perf_counter() - t0, time.process_time() - c0
         out = {k: np.asarray(v, float).reshape(-1) for k, v in zip(FN_OUTPUTS, res, strict=True)}
         for k in ("cost", "max_violation", "kkt_inf"):
             out[k] = float(out[k][0])
-        return out, getattr(fn, "last_solve_s", dt), getattr(fn, "last_iterations", None)
+        return (out, getattr(fn, "last_solve_s", dt), getattr(fn, "last_solve_cpu_s", dc),
+                getattr(fn, "last_iterations", None))
 
     def step(self, x) -> tuple[np.ndarray, dict]:
         ocp = self.ocp
@@ -492,17 +499,19 @@ class BenchController:
             seq = [(self.main, self.accept != "rti")] + [(f, True) for f in self.rescue]
             if self.cold is not None:
                 seq.append((self.cold, True))
-        solve_s, attempts, out, it = 0.0, 0, None, None
+        solve_s, solve_cpu_s, attempts, out, it = 0.0, 0.0, 0, None, None
         for fn, converged in seq:
-            out, dt, it = self._call(fn, x, w0, lx, lg)
+            out, dt, dc, it = self._call(fn, x, w0, lx, lg)
             solve_s += dt
+            solve_cpu_s += dc
             attempts += 1
             if self._ok(out, rti=not converged):
                 break
         ok = self._ok(out, rti=False) or self._ok(out, rti=True)
         self.w, self.lam_x, self.lam_g = out["w"], out["lam_x"], out["lam_g"]
         u = ocp.unpack(out["w"])[1][0]
-        return u, {"solve_s": solve_s, "attempts": attempts, "first": first, "iterations": it,
+        return u, {"solve_s": solve_s, "solve_cpu_s": solve_cpu_s, "attempts": attempts,
+                   "first": first, "iterations": it,
                    "max_violation": out["max_violation"], "kkt_inf": out["kkt_inf"], "ok": ok,
                    "w0": w0, "lam_x0": lx, "lam_g0": lg, "w_out": out["w"].copy()}
 

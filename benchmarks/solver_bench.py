@@ -81,11 +81,12 @@ TARGETS = {"generated_rti": 60.0, "generated_converged": 10.0}
 
 
 # --- helpers -----------------------------------------------------------------------------------
-def _stats(ms: np.ndarray) -> dict:
+def _stats(ms: np.ndarray, prefix: str = "") -> dict:
+    keys = [f"{prefix}median_ms", f"{prefix}p90_ms", f"{prefix}max_ms"]
     if ms.size == 0:
-        return {"median_ms": None, "p90_ms": None, "max_ms": None}
-    return {"median_ms": float(np.median(ms)), "p90_ms": float(np.percentile(ms, 90)),
-            "max_ms": float(ms.max())}
+        return dict.fromkeys(keys)
+    return dict(zip(keys, (float(np.median(ms)), float(np.percentile(ms, 90)),
+                           float(ms.max())), strict=True))
 
 
 def _median_or_none(vals) -> float | None:
@@ -214,6 +215,7 @@ def ocp_entry(ocp, variant, loop, build, names, twin) -> dict:
     infos, x, u = loop["infos"], loop["x"], loop["u"]
     ms = loop["times_s"][1:] * 1e3
     entry = {"variant": variant, "steps": len(infos), **_stats(ms),
+             **_stats(loop["cpu_s"][1:] * 1e3, "cpu_"),
              "first_step_ms": float(loop["times_s"][0] * 1e3)}
     its = [i["iterations"] for i in infos[1:]]
     source = "solver stats"
@@ -335,7 +337,9 @@ def nmpc_loop(ctrl, t_final: float, result: dict):
             xdot = plant.xdot(x, u_prev, W[:, 0])
         m = sensor.measure(t[k], x, xdot)
         before = sum(f.total_s for f in timed)
+        c0 = time.process_time()
         u, info = ctrl.step(t[k], m)
+        info["step_cpu_s"] = time.process_time() - c0
         info["solver_call_s"] = sum(f.total_s for f in timed) - before if timed else None
         u = np.asarray(u, float).reshape(6)
         infos.append(info)
@@ -349,7 +353,8 @@ def nmpc_loop(ctrl, t_final: float, result: dict):
     p = ctrl.params
     metrics = compute_metrics(t, X, U, Xd, PowerCurve(), task.eta_target, task.target_radius,
                               task.heading_tolerance, p.J_max, p.phi_rate_max)
-    result.update(times_s=np.array([i["solve_time_s"] for i in infos]), infos=infos,
+    result.update(times_s=np.array([i["solve_time_s"] for i in infos]),
+                  cpu_s=np.array([i["step_cpu_s"] for i in infos]), infos=infos,
                   x=np.array(states), u=U, metrics=metrics)
 
 
@@ -358,6 +363,7 @@ def nmpc_entry(ctrl, variant, loop, builds) -> dict:
     ms = loop["times_s"][1:] * 1e3
     p = ctrl.params
     entry = {"variant": variant, "steps": len(infos), **_stats(ms),
+             **_stats(loop["cpu_s"][1:] * 1e3, "cpu_"),
              "first_step_ms": float(loop["times_s"][0] * 1e3),
              "settings": nmpc_settings(variant)}
     its = [i.get("iterations") for i in infos[1:]]
@@ -383,6 +389,7 @@ def nmpc_entry(ctrl, variant, loop, builds) -> dict:
             [None if i["solver_call_s"] is None else 1e3 * i["solver_call_s"]
              for i in infos[1:]]),
         "fraction_of_period_median": float(np.median(ms) / (ctrl.dt * 1e3)),
+        "cpu_fraction_of_period_median": float(np.median(loop["cpu_s"][1:]) / ctrl.dt),
         "fraction_of_period_p90": float(np.percentile(ms, 90) / (ctrl.dt * 1e3)),
         "E_MJ": float(m["E_J"] / 1e6),
     })
@@ -430,6 +437,8 @@ def two_cores(args, problem, variant, steps) -> dict:
         "parallel_per_loop_solves_per_s": [thr(r) for r in pair],
         "parallel_median_ms": [r["median_ms"] for r in pair],
         "speedup": sum(thr(r) for r in pair) / thr(single),
+        "single_cpu_median_ms": single["cpu_median_ms"],
+        "parallel_cpu_median_ms": [r["cpu_median_ms"] for r in pair],
         "note": "solves per second of solver time (steps 2..N), each loop in its own process "
                 "pinned to one core; the machine is shared, so the second core may be busy",
     }
@@ -456,9 +465,10 @@ def worker(args) -> int:
     sys.stdin.readline()
     for _ in gen:
         pass
-    t = loop["times_s"][1:]
+    t, c = loop["times_s"][1:], loop["cpu_s"][1:]
     print(json.dumps({"solves": int(t.size), "solve_s": float(t.sum()),
-                      "median_ms": float(np.median(t) * 1e3)}), flush=True)
+                      "cpu_s": float(c.sum()), "median_ms": float(np.median(t) * 1e3),
+                      "cpu_median_ms": float(np.median(c) * 1e3)}), flush=True)
     return 0
 
 
@@ -521,15 +531,17 @@ def markdown(doc: dict) -> str:
         if not rows:
             continue
         lines += [f"**{prob}**", "",
-                  "| variant | median ms | p90 ms | max ms | iterations (median) | "
-                  "× IPOPT | final error m | max bound violation | fallbacks | "
+                  "| variant | median ms | p90 ms | max ms | CPU median ms | iterations (median) "
+                  "| × IPOPT (wall / CPU) | final error m | max bound violation | fallbacks | "
                   "1 core solves/s | 2 cores solves/s |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for name, e in rows.items():
             tc = e.get("two_cores") or {}
             lines.append(
                 f"| {name} | {fmt(e['median_ms'])} | {fmt(e['p90_ms'])} | {fmt(e['max_ms'])} | "
-                f"{fmt(e['iterations_median'], 'g')} | {fmt(e.get('ratio_to_ipopt'), '.1f')} | "
+                f"{fmt(e.get('cpu_median_ms'))} | {fmt(e['iterations_median'], 'g')} | "
+                f"{fmt(e.get('ratio_to_ipopt'), '.1f')} / "
+                f"{fmt(e.get('ratio_to_ipopt_cpu'), '.1f')} | "
                 f"{fmt(e['final_error_m'], '.3g')} | {fmt(e['max_bound_violation'], '.1e')} | "
                 f"{e['fallbacks']} | {fmt(tc.get('single_solves_per_s'), '.0f')} | "
                 f"{fmt(tc.get('parallel_solves_per_s'), '.0f')} |")
@@ -560,19 +572,23 @@ def markdown(doc: dict) -> str:
 
 
 def targets(doc) -> dict:
+    """The issue's targets against this run (wall-time figures; CPU-time in brackets)."""
     out = {}
     ocp = doc.get("benchmark_ocp") or {}
     for v, need in TARGETS.items():
-        r = (ocp.get(v) or {}).get("ratio_to_ipopt")
+        e = ocp.get(v) or {}
+        r, rc = e.get("ratio_to_ipopt"), e.get("ratio_to_ipopt_cpu")
         if r is not None:
-            out[f"benchmark_ocp {v} >= {need:g}x IPOPT"] = \
-                f"{r:.1f}x ({'met' if r >= need else 'missed'})"
+            out[f"benchmark_ocp {v} >= {need:g}x IPOPT"] = (
+                f"{r:.1f}x ({'met' if r >= need else 'missed'}; CPU time {fmt(rc, '.1f')}x)")
     nm = doc.get("project_nmpc") or {}
     for v in ("generated_converged", "generated_rti"):
-        f = (nm.get(v) or {}).get("fraction_of_period_median")
+        e = nm.get(v) or {}
+        f, fc = e.get("fraction_of_period_median"), e.get("cpu_fraction_of_period_median")
         if f is not None:
-            out[f"project_nmpc {v} < 2 % of the period"] = \
-                f"{100 * f:.2f} % ({'met' if f < 0.02 else 'missed'})"
+            out[f"project_nmpc {v} < 2 % of the period (median step)"] = (
+                f"{100 * f:.2f} % ({'met' if f < 0.02 else 'missed'}; CPU time "
+                f"{fmt(None if fc is None else 100 * fc)} %)")
     return out
 
 
@@ -664,9 +680,12 @@ def main(argv=None) -> int:
 
     for prob in problems:
         rows = doc.get(prob, {})
-        ip = (rows.get("ipopt_inmemory") or {}).get("median_ms")
+        ipr = rows.get("ipopt_inmemory") or {}
+        ip, ipc = ipr.get("median_ms"), ipr.get("cpu_median_ms")
         for e in rows.values():
             e["ratio_to_ipopt"] = ip / e["median_ms"] if ip and e["median_ms"] else None
+            e["ratio_to_ipopt_cpu"] = (ipc / e["cpu_median_ms"] if ipc and e["cpu_median_ms"]
+                                       else None)
     save()
     if two:
         for prob in problems:
