@@ -13,6 +13,10 @@ Robustness
 * Solvers: the main solver (default ``sqp``: sqpmethod + qrqp with the exact Hessian, fastest
   when warm, self-contained C) and a cold-start solver (default ``fatrop``: an interior point
   that copes with a poor guess) for the first step and whenever the main solver fails.
+* Generated C by default (``NMPCConfig.codegen``, issue 7): both solvers' OCP Functions are
+  generated, compiled, cached by content and loaded by ``casadi.external``
+  (:mod:`ocp.nmpc_codegen`); without a C compiler one warning and the in-memory solvers;
+  ``info["codegen"]`` says which.
 * A returned plan is accepted when it is finite and (solver statistics where available, else
   the Function's own indicators) converged, or — in the real-time mode — when its constraint
   violation is below ``accept_violation``. Otherwise the step applies the previous accepted plan,
