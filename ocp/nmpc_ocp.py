@@ -98,6 +98,7 @@ import casadi as ca
 import numpy as np
 
 from model import NU, NW, NX, Platform, PowerCurve
+from model.integrators import rk4
 
 from .nmpc_config import NMPCConfig
 
@@ -210,16 +211,7 @@ class NMPCProblem:
         x = ca.SX.sym("x", NX)
         u = ca.SX.sym("u", NU)
         d = ca.SX.sym("d", ND)
-        n = cfg.rk4_steps
-        hs = self.h / n
-        f = lambda xx: ode(xx, u, disturbance_w(xx, d))
-        xk = x
-        for _ in range(n):
-            k1 = f(xk)
-            k2 = f(xk + hs / 2 * k1)
-            k3 = f(xk + hs / 2 * k2)
-            k4 = f(xk + hs * k3)
-            xk = xk + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        xk = rk4(lambda xx: ode(xx, u, disturbance_w(xx, d)), x, self.h, cfg.rk4_steps)
         self.F = ca.Function("nmpc_rk4", [x, u, d], [xk], ["x", "u", "d"], ["x_next"])
 
         z = ca.SX.sym("z", NX)

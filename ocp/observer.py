@@ -28,6 +28,7 @@ import casadi as ca
 import numpy as np
 
 from model import NU, NX, Platform, wrap_to_pi
+from model.integrators import rk4
 
 from .nmpc_config import NMPCConfig
 from .nmpc_ocp import ND, disturbance_w
@@ -74,16 +75,8 @@ class DisturbanceEKF:
         z = ca.SX.sym("z", nz)
         u = ca.SX.sym("u", NU)
         x, d = z[:NX], z[NX:]
-        f = lambda xx: platform.smooth_ode(xx, u, disturbance_w(xx, d))
         n = max(1, int(np.ceil(self.dt / 0.5)))       # RK4 steps of <= 0.5 s
-        h = self.dt / n
-        xk = x
-        for _ in range(n):
-            k1 = f(xk)
-            k2 = f(xk + h / 2 * k1)
-            k3 = f(xk + h / 2 * k2)
-            k4 = f(xk + h * k3)
-            xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        xk = rk4(lambda xx: platform.smooth_ode(xx, u, disturbance_w(xx, d)), x, self.dt, n)
         z_next = ca.vertcat(xk, d)
         A = ca.jacobian(z_next, z)
         P = ca.SX.sym("P", nz, nz)

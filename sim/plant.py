@@ -11,6 +11,7 @@ import casadi as ca
 import numpy as np
 
 from model import NU, NW, NX, Platform
+from model.integrators import rk4
 from model.validation import check_int, check_positive
 
 
@@ -19,12 +20,8 @@ def rk4_step(f: ca.Function, h: float) -> ca.Function:
     x = ca.SX.sym("x", NX)
     u = ca.SX.sym("u", NU)
     w = ca.SX.sym("w", NW)
-    k1 = f(x, u, w)
-    k2 = f(x + h / 2 * k1, u, w)
-    k3 = f(x + h / 2 * k2, u, w)
-    k4 = f(x + h * k3, u, w)
-    return ca.Function("rk4", [x, u, w], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)],
-                       ["x", "u", "w"], ["x_next"])
+    x_next = rk4(lambda xx: f(xx, u, w), x, h)
+    return ca.Function("rk4", [x, u, w], [x_next], ["x", "u", "w"], ["x_next"])
 
 
 class Plant:
