@@ -443,6 +443,9 @@ def solver_bench_path() -> Path:
 #: Variants of the solver benchmark (issue 7), in table order.
 BENCH_VARIANTS = ("ipopt_inmemory", "inmemory", "generated_converged", "generated_rti")
 BENCH_LABELS = {"ipopt_inmemory": "IPOPT in memory", "inmemory": "CasADi solver in memory",
+                "inmemory_rti": "in memory, real-time iteration",
+                "generated_rti_sqpmethod": "generated C, real-time iteration (sqpmethod)",
+                "generated_fatrop": "generated C, fatrop every step",
                 "generated_converged": "generated C, converged",
                 "generated_rti": "generated C, real-time iteration"}
 #: What a quick-mode notebook runs of the benchmark when it has no saved results (no compiling).
@@ -466,7 +469,7 @@ def solver_bench_table(data: dict, section: str = "benchmark_ocp") -> str:
     iterations, ratio to IPOPT, final error, bound violation)."""
     sec = data.get(section) or {}
     header = ["variant", "median [ms]", "p90 [ms]", "max [ms]", "iterations (median)",
-              "× faster than IPOPT", "final error [m]", "max bound violation"]
+              "× faster than IPOPT (wall / CPU)", "final error [m]", "max bound violation"]
     body = []
     for v in list(BENCH_VARIANTS) + [k for k in sec if k not in BENCH_VARIANTS]:
         e = sec.get(v)
@@ -474,15 +477,17 @@ def solver_bench_table(data: dict, section: str = "benchmark_ocp") -> str:
             continue
         body.append([BENCH_LABELS.get(v, v), _fmt(e.get("median_ms"), ".3g"),
                      _fmt(e.get("p90_ms"), ".3g"), _fmt(e.get("max_ms"), ".3g"),
-                     _fmt(e.get("iterations_median"), ".3g"), _fmt(e.get("ratio_to_ipopt"), ".1f"),
+                     _fmt(e.get("iterations_median"), ".3g"),
+                     f"{_fmt(e.get('ratio_to_ipopt'), '.1f')} / {_fmt(e.get('ratio_to_ipopt_cpu'), '.1f')}",
                      _fmt(e.get("final_error_m"), ".3g"), _fmt(e.get("max_bound_violation"), ".1e")])
     return markdown_table(header, body)
 
 
 def solver_bench_conclusions(data: dict, period_s: float = 1.0) -> list[str]:
     """Sentences from the solver benchmark: the speed-ups over IPOPT measured in the same run
-    against the targets of the codegen issue (real-time iteration ≥ 60 ×, converged ≥ 10 ×),
-    and the share of the control period the project's NMPC spends solving (target < 2 %)."""
+    against the targets of the codegen issue (real-time iteration ≥ 60 ×, converged ≥ 10 ×, on
+    the benchmark OCP), the share of the control period the project's NMPC spends solving with
+    each generated variant (target < 2 %), and the two-core throughput."""
     out = []
     m = data.get("machine") or {}
     if m:
@@ -500,20 +505,22 @@ def solver_bench_conclusions(data: dict, period_s: float = 1.0) -> list[str]:
             if not isinstance(e, dict) or e.get("ratio_to_ipopt") is None:
                 continue
             r = float(e["ratio_to_ipopt"])
-            verdict = "meets" if r >= target else "misses"
+            cpu = e.get("ratio_to_ipopt_cpu")
+            cpu = f" ({float(cpu):.1f} × in CPU time)" if cpu is not None else ""
+            verdict = (f" — {'meets' if r >= target else 'misses'} the {target:g} × target"
+                       if section == "benchmark_ocp" else "")
             out.append(f"{name}: {BENCH_LABELS[v]} is {r:.1f} × faster than IPOPT in memory at the "
-                       f"median ({e['median_ms']:.3g} ms per step) — {verdict} the {target:g} × "
-                       "target.")
+                       f"median{cpu}, {e['median_ms']:.3g} ms per step{verdict}.")
     proj = data.get("project_nmpc") or {}
-    best = [(e["median_ms"], v) for v, e in proj.items()
-            if v.startswith("generated") and isinstance(e, dict) and e.get("median_ms")]
-    if best:
-        ms, v = min(best)
-        pct = 100.0 * ms / (1e3 * period_s)
-        verdict = "meets" if pct < 2.0 else "misses"
+    for v, e in proj.items():
+        if not (v.startswith("generated") and isinstance(e, dict) and e.get("median_ms")):
+            continue
+        frac = e.get("fraction_of_period_median")
+        pct = 100.0 * (float(frac) if frac is not None else e["median_ms"] / (1e3 * period_s))
         out.append(f"The project's NMPC with the {BENCH_LABELS.get(v, v)} spends {pct:.2f} % of its "
-                   f"{period_s:g} s control period solving at the median — {verdict} the 2 % "
-                   "target.")
+                   f"{period_s:g} s control period solving at the median step — "
+                   f"{'meets' if pct < 2.0 else 'misses'} the 2 % target (its slowest step: "
+                   f"{e.get('max_ms', math.nan):.4g} ms).")
     for section, name in BENCH_SECTIONS.items():
         for v, e in (data.get(section) or {}).items():
             two = e.get("two_cores") if isinstance(e, dict) else None

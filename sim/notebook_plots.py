@@ -246,10 +246,12 @@ def plot_solver_bench(data: dict, period_s: float = 1.0) -> Figure:
     from .nmpc_solvers import BENCH_LABELS, BENCH_SECTIONS, BENCH_VARIANTS
 
     sections = [s for s in BENCH_SECTIONS if isinstance(data.get(s), dict)]
-    fig = Figure(figsize=(11, 1.2 + 1.6 * max(len(sections), 1)))
+    n_rows = sum(len(data[s]) for s in sections)
+    fig = Figure(figsize=(11, 1.5 + 0.4 * n_rows + 0.6 * len(sections)))
     axes = np.atleast_1d(fig.subplots(max(len(sections), 1), 1, sharex=True))
     for ax, sec in zip(axes, sections, strict=False):
-        entries = [(v, data[sec][v]) for v in BENCH_VARIANTS
+        order = list(BENCH_VARIANTS) + [v for v in data[sec] if v not in BENCH_VARIANTS]
+        entries = [(v, data[sec][v]) for v in order
                    if isinstance(data[sec].get(v), dict) and data[sec][v].get("median_ms")]
         y = np.arange(len(entries))
         med = np.array([e["median_ms"] for _, e in entries]) / 1e3

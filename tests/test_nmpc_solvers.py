@@ -154,7 +154,7 @@ def test_solver_bench_sentences_hold_or_miss_the_targets_from_the_numbers():
     text = " ".join(ns.solver_bench_conclusions(bench(65.0, 12.0, 10.0)))
     assert "generated C, real-time iteration is 65.0 × faster than IPOPT" in text
     assert "meets the 60 × target" in text and "meets the 10 × target" in text
-    assert "spends 1.00 % of its 1 s control period solving at the median — meets the 2 %" in text
+    assert "spends 1.00 % of its 1 s control period solving at the median step — meets the 2 %" in text
     assert "Test CPU (2 cores), CasADi 3.8.2, compiler flags -O2" in text
     assert "solve 180 times per second against 100 for one loop alone (1.80 ×)" in text
     text = " ".join(ns.solver_bench_conclusions(bench(30.0, 5.0, 40.0)))
