@@ -267,3 +267,28 @@ def plot_solver_bench(data: dict, period_s: float = 1.0) -> Figure:
     axes[-1].set_xlabel("solve time per closed-loop step [s]")
     fig.tight_layout()
     return fig
+
+
+def plot_solve_calls(rows: list) -> Figure:
+    """Time of one solve, in memory against generated C, per solver and start.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Each with ``label`` (e.g. ``"sqp, warm"``), ``reference_ms`` (in memory) and
+        ``other_ms`` (generated), as :func:`sim.nmpc_solvers.compare_functions` gives them.
+    """
+    fig = Figure(figsize=(9, 1.2 + 0.55 * max(len(rows), 1)))
+    ax = fig.subplots()
+    y = np.arange(len(rows))
+    ax.barh(y + 0.2, [r["reference_ms"] for r in rows], height=0.4, color="tab:gray",
+            label="in-memory CasADi")
+    ax.barh(y - 0.2, [r["other_ms"] for r in rows], height=0.4, color="tab:red",
+            label="generated C (casadi.external)")
+    ax.set_yticks(y, [r["label"] for r in rows], fontsize=8)
+    ax.set_xscale("log")
+    ax.set(xlabel="time of one solve [ms]", title="the NMPC's OCP: one solve on the same inputs")
+    ax.grid(True, alpha=0.4, which="both", axis="x")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig

@@ -283,5 +283,8 @@ def test_figures_render_without_pyplot():
         assert isinstance(fig, Figure)
         assert len(fig.axes) == n
         assert nbp.png_bytes(fig, dpi=30).startswith(b"\x89PNG")
+    fig = nbp.plot_solve_calls([{"label": "sqp, cold", "reference_ms": 10.0, "other_ms": 2.0},
+                                {"label": "sqp, warm", "reference_ms": 5.0, "other_ms": 1.0}])
+    assert len(fig.axes) == 1 and len(fig.axes[0].patches) == 4
     img = nbp.show(figs[0], dpi=30)
     assert img.format == "png" and img.data.startswith(b"\x89PNG")
