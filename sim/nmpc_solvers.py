@@ -376,7 +376,8 @@ def functions_table(specs: dict) -> str:
     return markdown_table(header, body)
 
 
-def nmpc_ocp_inputs(controller, task: str = "A", warm_from=None) -> list:
+def nmpc_ocp_inputs(controller, task: str = "A", warm: bool = False, specs: dict | None = None
+                    ) -> list:
     """Inputs of the NMPC's OCP Function at the task's start (platform at rest, jets idle, no
     disturbance estimate).
 
@@ -384,18 +385,26 @@ def nmpc_ocp_inputs(controller, task: str = "A", warm_from=None) -> list:
     ----------
     controller : ocp.nmpc.NMPC
     task : str
-    warm_from : casadi.Function, optional
-        Warm-start from this Function's solution of the cold problem, shifted by one interval
-        as in closed loop (default: the initial guess and zero multipliers, a cold start).
+    warm : bool
+        ``False``: the initial guess and zero multipliers (a cold start). ``True``: as in closed
+        loop one step later — the solution of the cold problem by the controller's cold-start
+        solver (fatrop by default), shifted by one interval, the state moved along its plan.
+    specs : dict, optional
+        ``solver -> (Function, metadata)`` to take the cold-start solver from (default
+        ``controller.solver_specs()``).
     """
     t = get_task(task)
     ocp = controller.ocp
     x0 = np.asarray(controller.platform.initial_state(t.eta_start), float).reshape(-1)
     args = [x0, np.asarray(t.eta_target, float), np.zeros(3), ocp.initial_guess(x0),
             np.zeros(ocp.nw), np.zeros(ocp.ng)]
-    if warm_from is None:
+    if not warm:
         return args
-    res = warm_from(*args)
+    specs = specs if specs is not None else controller.solver_specs()
+    cfg = controller.config
+    cold = cfg.cold_start_solver or cfg.solver
+    fn = specs[cold][0] if cold in specs else controller.ocp.solver_function(cold)[0]
+    res = fn(*args)
     w, lam_x, lam_g = (np.asarray(r, float).reshape(-1) for r in res[:3])
     x1 = np.asarray(res[4], float)[:, 1]           # the plan's state one interval later
     lx, lg = ocp.shift_dual(lam_x, lam_g, 1)
@@ -529,8 +538,8 @@ def solver_bench_conclusions(data: dict, period_s: float = 1.0) -> list[str]:
             one, par = two.get("single_solves_per_s"), two.get("parallel_solves_per_s")
             if one and par:
                 out.append(f"{name}, {BENCH_LABELS.get(v, v)} on 2 cores: two closed loops at "
-                           f"once (one per core) solve {par:.3g} times per second against "
-                           f"{one:.3g} for one loop alone ({par / one:.2f} ×).")
+                           f"once (one per core) solve {par:.3g} times per second in total, "
+                           f"against {one:.3g} for one loop alone ({par / one:.2f} ×).")
     return out
 
 

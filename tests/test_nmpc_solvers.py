@@ -116,9 +116,10 @@ def test_quick_walkthrough_builds_the_small_nmpc_and_reuses_it(compiler, tmp_pat
     # and the generated solver answers as the in-memory one on the same inputs
     solver = next(iter(demo.specs))
     fn = demo.specs[solver][0]
-    for warm in (None, fn):
+    for warm in (False, True):
         cmp = ns.compare_functions(fn, again[solver][0].function,
-                                   ns.nmpc_ocp_inputs(demo.controller, "A", warm))
+                                   ns.nmpc_ocp_inputs(demo.controller, "A", warm, demo.specs),
+                                   repeats=1)
         assert cmp["max_abs_diff_all"] <= 1e-8
     # the full walk-through is the project's configuration
     table = ns.functions_table(demo.specs)
@@ -156,7 +157,7 @@ def test_solver_bench_sentences_hold_or_miss_the_targets_from_the_numbers():
     assert "meets the 60 × target" in text and "meets the 10 × target" in text
     assert "spends 1.00 % of its 1 s control period solving at the median step — meets the 2 %" in text
     assert "Test CPU (2 cores), CasADi 3.8.2, compiler flags -O2" in text
-    assert "solve 180 times per second against 100 for one loop alone (1.80 ×)" in text
+    assert "solve 180 times per second in total, against 100 for one loop alone (1.80 ×)" in text
     text = " ".join(ns.solver_bench_conclusions(bench(30.0, 5.0, 40.0)))
     assert "misses the 60 × target" in text and "misses the 10 × target" in text
     assert "spends 4.00 %" in text and "misses the 2 % target" in text
