@@ -20,14 +20,16 @@ Variants (one entry each, same names under both problems)
                      exact Hessian, converged (tol 1e-8), warm-started; fatrop for the first step
                      and as fallback.
 ``generated_converged``  the same solvers generated to C, compiled, loaded by casadi.external.
-``generated_rti``    a generated real-time iteration: one full SQP step per control step (exact
-                     Hessian, qrqp) after a converged fatrop first step; a step whose result
-                     violates the constraints by more than 1e-2 falls back to the converged SQP
-                     (counted in ``fallbacks``).
+``generated_rti``    a generated real-time iteration: sqpmethod with ``max_iter=1`` and no line
+                     search, i.e. one full SQP step per control step (exact Hessian, qrqp), after
+                     a converged fatrop first step; a step whose result violates the constraints
+                     by more than 1e-2 falls back to the converged SQP (counted in
+                     ``fallbacks``).
 Extras on the benchmark OCP: ``inmemory_rti`` (the same RTI in memory),
-``generated_rti_sqpmethod`` (the RTI as sqpmethod with ``max_iter=1``: identical iterates, one
-more Jacobian evaluation per step) and ``generated_fatrop`` (generated fatrop every step, the
-robust interior point).
+``generated_rti_onejac`` (the same step written as one Function, :meth:`BenchOCP.rti_function`:
+identical iterates without sqpmethod's second Jacobian evaluation at the new point — it buys
+nothing measurable) and ``generated_fatrop`` (generated fatrop every step, the robust interior
+point).
 
 Per variant: ``median_ms``, ``p90_ms``, ``max_ms`` of the solver time per step over steps
 2..N (the cold first step is ``first_step_ms``), ``iterations_median`` (generated solvers have no
@@ -74,7 +76,7 @@ import codegen  # noqa: E402
 from model import NW, Platform  # noqa: E402
 
 REQUIRED = ("ipopt_inmemory", "inmemory", "generated_converged", "generated_rti")
-OCP_VARIANTS = REQUIRED + ("inmemory_rti", "generated_rti_sqpmethod", "generated_fatrop")
+OCP_VARIANTS = REQUIRED + ("inmemory_rti", "generated_rti_onejac", "generated_fatrop")
 NMPC_VARIANTS = REQUIRED
 PROBLEMS = ("benchmark_ocp", "project_nmpc")
 TARGETS = {"generated_rti": 60.0, "generated_converged": 10.0}
@@ -173,13 +175,13 @@ def ocp_controller(ocp: bo.BenchOCP, variant: str, build: Builder | None):
         return (C(ocp, build(sqp), cold=build(fat)), [sqp.name(), fat.name()],
                 ("sqp", {}))
     if variant == "generated_rti":
-        rti = ocp.rti_function()
-        return (C(ocp, build(rti), cold=build(fat), rescue=[build(sqp)], accept="rti"),
-                [rti.name(), sqp.name(), fat.name()], None)
-    if variant == "generated_rti_sqpmethod":
         srti = ocp.function("sqp", rti=True)
         return (C(ocp, build(srti), cold=build(fat), rescue=[build(sqp)], accept="rti"),
                 [srti.name(), sqp.name(), fat.name()], None)
+    if variant == "generated_rti_onejac":
+        rti = ocp.rti_function()
+        return (C(ocp, build(rti), cold=build(fat), rescue=[build(sqp)], accept="rti"),
+                [rti.name(), sqp.name(), fat.name()], None)
     if variant == "generated_fatrop":
         return C(ocp, build(fat)), [fat.name()], ("fatrop", {})
     raise ValueError(f"variant={variant!r} is not known; one of {OCP_VARIANTS}")
@@ -259,7 +261,8 @@ def ctrl_w(loop, k) -> np.ndarray:
 # --- project NMPC ------------------------------------------------------------------------------
 def nmpc_settings(variant: str) -> dict:
     if variant == "ipopt_inmemory":
-        return {"solver": "ipopt", "cold_start_solver": ""}
+        # IPOPT every step, allowed to converge (the NMPC's max_iter=10 is tuned for the SQP)
+        return {"solver": "ipopt", "cold_start_solver": "", "max_iter": 200}
     if variant in ("inmemory", "generated_converged"):
         return {}
     if variant == "generated_rti":
@@ -500,7 +503,7 @@ def profile_rti(ocp: bo.BenchOCP, build: Builder, loop: dict) -> dict:
     args = [qp_in.get(n, i["lam_x0"] if n == "lam_x0" else lg0 if n == "lam_a0" else
                       np.zeros(qp.sparsity_in(j).shape)) for j, n in enumerate(names)]
     out["qp_qrqp_ms"] = timeit(qp, args)
-    full = build(ocp.rti_function())
+    full = build(ocp.function("sqp", rti=True))
     out["rti_total_ms"] = timeit(full, [x0, w0, i["lam_x0"], lg0])
     S = ocp.nlpsol("sqp", rti=True)
     lbw, ubw = ocp.bounds(x0)
@@ -510,9 +513,10 @@ def profile_rti(ocp: bo.BenchOCP, build: Builder, loop: dict) -> dict:
         k.replace("t_wall_", ""): v * 1e3 for k, v in st.items()
         if k.startswith("t_wall_") and v > 0}
     out["step"] = k
-    out["note"] = ("generated pieces timed separately (200 calls each) on one recorded step; "
-                   "sqpmethod evaluates nlp_jac_fg twice per iteration (again at the new point "
-                   "to test convergence), the generated RTI Function once")
+    out["note"] = ("generated pieces timed separately (200 calls each, wall time) on one "
+                   "recorded step; rti_total_ms is the whole generated_rti Function (sqpmethod "
+                   "max_iter=1: nlp_jac_fg twice, at the start and at the new point, nlp_hess_l "
+                   "and one QP, plus the status outputs)")
     return out
 
 
