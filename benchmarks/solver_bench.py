@@ -483,12 +483,12 @@ def profile_rti(ocp: bo.BenchOCP, build: Builder, loop: dict) -> dict:
     i = loop["infos"][k]
     x0, w0, lg0 = loop["x"][k], i["w0"], i["lam_g0"]
 
-    def timeit(fn, args, n=200):
+    def timeit(fn, args, n=200):            # process CPU time: robust to the shared machine
         fn(*args)
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         for _ in range(n):
             fn(*args)
-        return (time.perf_counter() - t0) / n * 1e3
+        return (time.process_time() - t0) / n * 1e3
 
     p = np.zeros(0)
     out = {}
@@ -513,7 +513,7 @@ def profile_rti(ocp: bo.BenchOCP, build: Builder, loop: dict) -> dict:
         k.replace("t_wall_", ""): v * 1e3 for k, v in st.items()
         if k.startswith("t_wall_") and v > 0}
     out["step"] = k
-    out["note"] = ("generated pieces timed separately (200 calls each, wall time) on one "
+    out["note"] = ("generated pieces timed separately (200 calls each, process CPU time) on one "
                    "recorded step; rti_total_ms is the whole generated_rti Function (sqpmethod "
                    "max_iter=1: nlp_jac_fg twice, at the start and at the new point, nlp_hess_l "
                    "and one QP, plus the status outputs)")
@@ -565,7 +565,7 @@ def markdown(doc: dict) -> str:
         lines.append("")
     if doc.get("profile"):
         pr = doc["profile"]
-        lines += ["**profile of one generated RTI step (benchmark OCP)**: "
+        lines += ["**profile of one generated RTI step (benchmark OCP, CPU time)**: "
                   f"nlp_jac_fg {pr['nlp_jac_fg_ms']:.2f} ms, nlp_hess_l "
                   f"{pr['nlp_hess_l_ms']:.2f} ms, QP (qrqp) {pr['qp_qrqp_ms']:.2f} ms, "
                   f"whole RTI Function {pr['rti_total_ms']:.2f} ms.", ""]
