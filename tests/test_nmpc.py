@@ -21,8 +21,9 @@ from ocp.nmpc_ocp import X_SCALE, NMPCProblem
 from ocp.observer import DisturbanceEKF
 from ocp.registry import make_controller
 from sim import TASKS, simulate
-from sim.environment import ConstantCurrent
+from sim.environment import ConstantCurrent, SeaConfig, SeaEnvironment
 from sim.plant import Plant
+from sim.sensors import GPSCompassSensor
 
 PLATFORM = Platform()
 P = PLATFORM.params
@@ -112,6 +113,18 @@ def test_prediction_matches_the_plant_under_the_plan(task_a_solution):
     assert err[:, 6:9].max() < 50.0           # thrust [N]: lag error of RK4 with h = tau_J / 2
 
 
+def test_optional_thrust_rate_bound_holds_on_every_interval():
+    rate = 1500.0                                           # N/s
+    ocp = NMPCProblem(PLATFORM, NMPCConfig(thrust_rate_max=rate))
+    x0 = task_a_start()
+    out = ocp.solve("fatrop", x0, np.zeros(3), np.zeros(3), ocp.initial_guess(x0), max_iter=500)
+    assert out["stats"]["success"]
+    U, X = out["u_plan"].T, out["x_plan"].T
+    step = np.abs(U[:, 0:3] - X[:-1, 6:9])
+    assert step.max() <= P.tau_J * rate * (1 + 1e-6)
+    assert step.max() >= 0.99 * P.tau_J * rate             # and it binds at the start
+
+
 def test_ocp_function_is_generatable_to_c():
     # what codegen will compile: no plugin that writes '#error' into the C, and one stage
     # Function called per interval (the C stays small)
@@ -194,7 +207,7 @@ def test_ekf_estimates_a_constant_inertial_wrench():
 # --- closed loop on the real plant ---------------------------------------------------------------
 @pytest.fixture(scope="module")
 def task_a_calm():
-    return simulate("A", "nmpc", t_final=200.0)
+    return simulate("A", "nmpc", t_final=150.0)
 
 
 def test_task_a_calm_true_state_ends_on_target(task_a_calm):
@@ -210,7 +223,7 @@ def test_task_a_calm_true_state_ends_on_target(task_a_calm):
 
 def test_constant_current_against_task_a_no_steady_offset():
     env = ConstantCurrent(0.5, TASKS["A"].disturbance_direction)
-    r = simulate("A", "nmpc", environment=env, t_final=300.0)
+    r = simulate("A", "nmpc", environment=env, t_final=200.0)
     assert_commands_in_bounds(r)
     assert math.hypot(*r.metrics["final_position_m"]) < 0.5
     assert abs(r.metrics["final_heading_deg"]) < 1.0
@@ -219,7 +232,7 @@ def test_constant_current_against_task_a_no_steady_offset():
 def test_without_the_observer_the_current_leaves_an_offset():
     # the contrast to the test above: it is the disturbance estimate that removes the offset
     env = ConstantCurrent(0.5, TASKS["B"].disturbance_direction)
-    r = simulate("B", "nmpc", environment=env, t_final=150.0,
+    r = simulate("B", "nmpc", environment=env, t_final=100.0,
                  controller_settings={"observer": "none"})
     assert_commands_in_bounds(r)
     assert math.hypot(*r.metrics["final_position_m"]) > 0.5
@@ -227,11 +240,42 @@ def test_without_the_observer_the_current_leaves_an_offset():
 
 def test_task_b_with_jet_c_out_of_service_holds_station():
     env = ConstantCurrent(0.3, TASKS["B"].disturbance_direction)
-    r = simulate("B", "nmpc", environment=env, t_final=200.0,
+    r = simulate("B", "nmpc", environment=env, t_final=120.0,
                  controller_settings={"jets_available": (True, True, False)})
     assert_commands_in_bounds(r, jets_available=(True, True, False))
     np.testing.assert_allclose(r.u[:, 2], P.J_min)
     assert r.metrics["in_target_at_end"] and r.metrics["d_max_m"] < 5.0
+
+
+def test_task_a_in_the_realistic_sea_with_gps_ends_in_the_target_circle():
+    # the default sea (current, waves, gusty wind against the task) and the GPS/compass chain
+    task = TASKS["A"]
+    r = simulate(task, "nmpc", environment=SeaEnvironment(SeaConfig(), task=task),
+                 sensor=GPSCompassSensor(PLATFORM, seed=0), seed=0, t_final=90.0)
+    assert_commands_in_bounds(r)
+    assert r.metrics["in_target_at_end"]
+    assert r.metrics["time_to_target_s"] is not None and r.metrics["time_to_target_s"] < 80.0
+
+
+def test_real_time_iteration_mode_keeps_station():
+    env = ConstantCurrent(0.3, TASKS["B"].disturbance_direction)
+    r = simulate("B", "nmpc", environment=env, t_final=40.0,
+                 controller_settings={"real_time_iterations": 1, "accept_violation": 0.05})
+    assert_commands_in_bounds(r)
+    assert r.metrics["controller_failures"] == 0 and r.metrics["d_max_m"] < 1.0
+
+
+def test_stats_free_function_path_gives_the_same_closed_loop():
+    # A generated solver has no stats(): the controller then judges a plan by the Function's own
+    # max_violation and kkt_inf outputs. The in-memory Function stands in for the generated one.
+    task = TASKS["A"]
+    ref = simulate(task, "nmpc", t_final=15.0)
+    ctrl = NMPC(PLATFORM, task.problem())
+    for name, (fn, _) in ctrl.solver_specs().items():
+        ctrl.use_function(name, fn)
+    alt = simulate(task, ctrl, t_final=15.0)
+    np.testing.assert_allclose(alt.x, ref.x, atol=1e-6)
+    assert alt.metrics["controller_failures"] == 0
 
 
 # --- failures ------------------------------------------------------------------------------------
@@ -302,7 +346,8 @@ def test_nan_measurement_at_the_start_gives_the_idle_command():
     {"q_eta": (1.0, 1.0)}, {"q_nu": (1.0, -1.0, 1.0)}, {"r_thrust": (1, 2, 3, 4)},
     {"terminal_eta": (1.0, float("nan"), 1.0)}, {"w_power": -0.1}, {"solver": "snopt"},
     {"jets_available": (True, False)}, {"jets_available": (False, False, False)},
-    {"dt": 0.0}, {"max_iter": -1}, {"no_such_field": 1},
+    {"dt": 0.0}, {"dt": 1.5}, {"max_iter": -1}, {"hessian": "bfgs"}, {"no_such_field": 1},
+    {"real_time_iterations": 1, "solver": "fatrop"}, {"aggressiveness": -1.0},
 ])
 def test_invalid_settings_raise_value_error(settings):
     with pytest.raises(ValueError):
@@ -317,3 +362,18 @@ def test_cli_rejects_a_bad_horizon_with_exit_code_2():
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2
     assert "horizon" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_cli_runs_the_nmpc_through_the_registry(tmp_path):
+    import json
+
+    exe = Path(sys.executable).with_name("vereniki")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "sim.cli"]
+    r = subprocess.run(cmd + ["run", "--task", "B", "--controller", "nmpc", "--calm", "--sensor",
+                              "ideal", "--t-final", "5", "--no-plots", "--out", str(tmp_path)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    summary = json.loads((tmp_path / "taskB_nmpc.json").read_text())
+    assert summary["controller"] == "nmpc"
+    assert summary["config"]["controller_config"]["horizon"] == 40
+    assert summary["metrics"]["controller_failures"] == 0
