@@ -28,6 +28,7 @@ Fallbacks and errors
 from __future__ import annotations
 
 import dataclasses
+import sys
 import warnings
 
 import codegen
@@ -42,7 +43,7 @@ def compile_options(config) -> codegen.CompileOptions:
 
 
 def build_solvers(controller, solvers=None, *, force: bool = False, cache_dir=None,
-                  options: codegen.CompileOptions | None = None) -> dict:
+                  options: codegen.CompileOptions | None = None, notify=None) -> dict:
     """Build (or reuse) the generated solvers of an NMPC controller.
 
     Parameters
@@ -57,6 +58,8 @@ def build_solvers(controller, solvers=None, *, force: bool = False, cache_dir=No
         Cache root (default codegen's: ``$VERENIKI_CACHE_DIR`` or the user's cache).
     options : codegen.CompileOptions, optional
         Default :func:`compile_options` of the controller's config.
+    notify : callable, optional
+        Called with a one-line message before a solver is compiled (not when it is reused).
 
     Returns
     -------
@@ -73,9 +76,25 @@ def build_solvers(controller, solvers=None, *, force: bool = False, cache_dir=No
     out = {}
     for name in names:
         fn, _meta = specs[name] if name in specs else controller.ocp.solver_function(name)
+        if notify is not None and (force or not _cached(fn, options, cache_dir)):
+            notify(f"NMPC: compiling the {name!r} solver to C (first use of this "
+                   f"configuration, about 1-2 min at -O2; cached for later runs) ...")
         # the plugin options are part of the serialised Function, hence of the key
         out[name] = codegen.build(fn, options=options, force=force, cache_dir=cache_dir)
     return out
+
+
+def _cached(fn, options, cache_dir) -> bool:
+    """Whether the cache already holds a valid entry for ``fn`` (no compile needed)."""
+    from codegen import cache as _cache
+
+    key = codegen.cache_key(fn, options=options)
+    entry = _cache.entry_dir(_cache.entries_dir(cache_dir), key)
+    return _cache.read_valid_manifest(entry, key) is not None
+
+
+def _to_stderr(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
 
 
 def attach_generated(controller) -> str:
@@ -92,7 +111,7 @@ def attach_generated(controller) -> str:
                  "shared library)"
     else:
         try:
-            built = build_solvers(controller, options=options)
+            built = build_solvers(controller, options=options, notify=_to_stderr)
         except codegen.CompilerNotFoundError as exc:
             reason = str(exc).splitlines()[0]
     if reason is not None:
