@@ -902,6 +902,16 @@ class CampaignConfig:
         return dataclasses.replace(self, environment=env, environment_config=env_cfg,
                                    sensor=sensor)
 
+    def check_models(self) -> None:
+        """Build the environment (per task) and the sensor once: their settings raise
+        ``ValueError`` here rather than in every run."""
+        from model import Platform, VerenikiParams
+
+        cfg = self if self.environment is not None and self.sensor is not None else self.resolved()
+        for t in cfg.tasks:
+            build_environment(cfg.environment, dict(cfg.environment_config), get_task(t))
+        build_sensor(cfg.sensor, dict(cfg.sensor_config), Platform(VerenikiParams()), cfg.seed0)
+
     def to_dict(self) -> dict:
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         d["environment_config"] = _thaw_pairs(self.environment_config)
@@ -1022,6 +1032,7 @@ def run_campaign(config: CampaignConfig, out_dir: str | Path, *, jobs: int | Non
     """
     t_start = time.perf_counter()
     cfg = config.resolved()
+    cfg.check_models()                    # bad environment/sensor settings fail before any run
     out = Path(out_dir)
     store = RunStore(out)
     rows, unavailable = _controller_rows(cfg)

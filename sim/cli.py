@@ -413,8 +413,12 @@ def _add_campaign_options(p: argparse.ArgumentParser, *, task_default: str, stud
     p.add_argument("--environment", default=None, metavar="KIND",
                    help="disturbance kind: calm, current or the realistic sea (default: the "
                         "realistic sea where available)")
+    p.add_argument("--calm", action="store_true",
+                   help="calm water instead of the realistic sea (with --current: that current "
+                        "only)")
     p.add_argument("--current", type=_float, default=None, metavar="SPEED",
-                   help="shorthand: a constant current of SPEED m/s against the task")
+                   help="mean current speed of the sea [m/s]; with --calm a constant current "
+                        "(as for `run`)")
     p.add_argument("--env-set", type=_setting, action="append", default=[], metavar="KEY=VALUE",
                    help="environment setting (repeatable)")
     p.add_argument("--sensor", default=None, metavar="KIND",
@@ -471,10 +475,21 @@ def _campaign_config(args, command: str):
     if command == "reproduce" and match is None and not args.no_match and "B" in tasks:
         match = PAPER_DMAX_B
     env, env_cfg = args.environment, dict(args.env_set)
-    if args.current is not None:
-        if env not in (None, "current"):
-            raise UsageError("--current and --environment contradict each other")
-        env, env_cfg = "current", {**env_cfg, "speed": args.current}
+    if args.calm:                        # as for `run`: calm water, or a constant current alone
+        if env not in (None, "calm", "current"):
+            raise UsageError(f"--calm and --environment {env} contradict each other")
+        env = "calm" if args.current is None else "current"
+        if args.current is not None:
+            env_cfg["speed"] = args.current
+    elif args.current is not None:       # the sea's mean current (a constant one without a sea)
+        from .campaign import available_environments
+
+        if env in (None, "sea") and "sea" in available_environments():
+            env, env_cfg["current_speed"] = "sea", args.current
+        elif env in (None, "current"):
+            env, env_cfg["speed"] = "current", args.current
+        else:
+            raise UsageError(f"--current and --environment {env} contradict each other")
     settings: dict = {}
     for ctrl, field, value in args.ctrl_set:
         settings.setdefault(ctrl, {})[field] = value

@@ -176,7 +176,7 @@ def test_raising_and_failing_controllers_are_recorded_and_the_rest_completes(tmp
 # -- resume and Ctrl-C ---------------------------------------------------------------------------
 
 CLI_ARGS = ["robustness", "--task", "all", "--controllers", "mbpid", "--mass-increases", "0,0.3",
-            "--seeds", "2", "--t-final", "30", "--current", "0.3", "--sensor", "ideal",
+            "--seeds", "2", "--t-final", "30", "--calm", "--current", "0.3", "--sensor", "ideal",
             "--no-figures"]
 
 
@@ -412,6 +412,8 @@ def test_a_missing_controller_leaves_its_claims_undecided():
     (["compare", "--seeds", "0"], "--seeds"),
     (["compare", "--retry-failed"], "--resume"),
     (["compare", "--environment", "lava"], "environment='lava'"),
+    (["compare", "--environment", "calm", "--current", "0.3"], "contradict"),
+    (["compare", "--calm", "--current", "0.9"], "current=0.9"),
 ])
 def test_bad_options_exit_2_with_one_line(args, fragment, capsys, tmp_path):
     rc = cli_main(args + ["--out", str(tmp_path), "--quiet"])
