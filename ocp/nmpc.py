@@ -225,7 +225,7 @@ class NMPC:
         fn = self.functions.get(solver)
         try:
             if fn is not None:
-                res = fn(x0, self.eta_ref, d_hat, w0, lx, lg)
+                res = fn(x0, self.eta_ref, d_hat, w0, lx, lg, ocp.pose_weights)
                 out = {k: np.asarray(v, float) for k, v in zip(FUNCTION_OUTPUTS, res, strict=True)}
                 for k in ("cost", "max_violation", "kkt_inf"):
                     out[k] = float(out[k].reshape(-1)[0])

@@ -107,9 +107,10 @@ U_SCALE = np.array([1e3, 1e3, 1e3, 1.0, 1.0, 1.0])
 ND = 3          # disturbance wrench [X, Y, N] in {I}
 NREF = 3        # reference pose [x_r, y_r, psi_r]
 NJ = 3          # steady-state thrust target of the jets [N]
+NPW = 6         # pose weights: q_eta (3), then terminal_eta (3)
 
 # Names of the OCP Function's inputs and outputs (the contract with ocp.nmpc and codegen).
-FUNCTION_INPUTS = ("x0", "eta_ref", "d_hat", "w0", "lam_x0", "lam_g0")
+FUNCTION_INPUTS = ("x0", "eta_ref", "d_hat", "w0", "lam_x0", "lam_g0", "pose_weights")
 FUNCTION_OUTPUTS = ("w", "lam_x", "lam_g", "u_plan", "x_plan", "cost", "max_violation",
                     "kkt_inf", "J_target")
 
@@ -165,7 +166,10 @@ class NMPCProblem:
         self.n_path = 3 + (3 if self.with_thrust_rate else 0)
         self.nw = N * (NX + NU) + NX
         self.ng = N * (NX + self.n_path)
-        self.np = NX + NREF + ND + NJ
+        self.np = NX + NREF + ND + NJ + NPW
+        # Runtime inputs, not constants of the generated C: one compiled solver serves every
+        # aggressiveness (which scales only these weights, NMPCConfig.scaled).
+        self.pose_weights = np.concatenate([cfg.q_eta, cfg.terminal_eta]).astype(float)
         self._sx = ca.DM(X_SCALE)
         self._su = ca.DM(U_SCALE)
         self._build_stage_functions()
@@ -225,10 +229,12 @@ class NMPCProblem:
         pose = ca.vertcat(xz[0] - ref[0], xz[1] - ref[1], 2 * ca.sin((xz[2] - ref[2]) / 2))
         nu = xz[3:6]
         sq = lambda wts: ca.DM(np.sqrt(np.asarray(wts, float)))
-        r_stage = ca.vertcat(sq(cfg.q_eta) * pose, sq(cfg.q_nu) * nu,
+        q_eta = ca.SX.sym("q_eta", 3)
+        q_term = ca.SX.sym("terminal_eta", 3)
+        r_stage = ca.vertcat(ca.sqrt(q_eta) * pose, sq(cfg.q_nu) * nu,
                              sq(cfg.r_thrust) * (uv[0:3] - xz[6:9]) / 1e3,
                              sq(cfg.r_angle) * (uv[3:6] - xz[9:12]))
-        r_term = ca.vertcat(sq(cfg.terminal_eta) * pose, sq(cfg.terminal_nu) * nu)
+        r_term = ca.vertcat(ca.sqrt(q_term) * pose, sq(cfg.terminal_nu) * nu)
         # Power above its tangent at the steady-state target J_s (a Bregman divergence of the
         # convex power curve): the same curvature as P, but no first-order saving for running
         # a jet below what holding station needs, so the optimum sits on the reference.
@@ -239,19 +245,21 @@ class NMPCProblem:
                   for i in range(3)]
         power_kw = sum(excess) / 1e3
         l_stage = self.h * (ca.sumsqr(r_stage) + cfg.w_power * power_kw)
-        self.stage_cost = ca.Function("nmpc_stage_cost", [z, v, ref, Js], [l_stage],
-                                      ["z", "v", "eta_ref", "J_s"], ["l"])
-        self.terminal_cost = ca.Function("nmpc_terminal_cost", [z, ref], [ca.sumsqr(r_term)],
-                                         ["z", "eta_ref"], ["l"])
+        self.stage_cost = ca.Function("nmpc_stage_cost", [z, v, ref, Js, q_eta], [l_stage],
+                                      ["z", "v", "eta_ref", "J_s", "q_eta"], ["l"])
+        self.terminal_cost = ca.Function("nmpc_terminal_cost", [z, ref, q_term],
+                                         [ca.sumsqr(r_term)], ["z", "eta_ref", "terminal_eta"],
+                                         ["l"])
         # Gauss-Newton blocks: 2 h J_r^T J_r + h w_power P''(J_des) (clipped at 0: convex part).
         zv = ca.vertcat(z, v)
         Jr = ca.jacobian(r_stage, zv)
         d2P = ca.vertcat(*[ca.fmax(ca.hessian(P(uv[i]), v[i])[0], 0) for i in range(3)]) / 1e3
         H_power = ca.diag(ca.vertcat(ca.DM.zeros(NX), d2P, ca.DM.zeros(3)))
         H_stage = 2 * self.h * ca.mtimes(Jr.T, Jr) + self.h * cfg.w_power * H_power
-        self.gn_stage = ca.Function("nmpc_gn_stage", [z, v, ref], [H_stage])
+        self.gn_stage = ca.Function("nmpc_gn_stage", [z, v, ref, q_eta], [H_stage])
         Jt = ca.jacobian(r_term, z)
-        self.gn_terminal = ca.Function("nmpc_gn_terminal", [z, ref], [2 * ca.mtimes(Jt.T, Jt)])
+        self.gn_terminal = ca.Function("nmpc_gn_terminal", [z, ref, q_term],
+                                       [2 * ca.mtimes(Jt.T, Jt)])
 
     def _build_target(self) -> None:
         """Steady-state target: the power-optimal jet thrusts that hold the platform at the
@@ -328,7 +336,9 @@ class NMPCProblem:
         par = ca.MX.sym("p", self.np)
         ref = par[NX:NX + NREF]
         d = par[NX + NREF:NX + NREF + ND]
-        Js = par[NX + NREF + ND:]
+        Js = par[NX + NREF + ND:NX + NREF + ND + NJ]
+        q_eta = par[self.np - NPW:self.np - 3]
+        q_term = par[self.np - 3:]
         Z = [w[self.state_index(k)] for k in range(N + 1)]
         V = [w[self.command_index(k)] for k in range(N)]
         g, f = [], 0
@@ -337,8 +347,8 @@ class NMPCProblem:
             g.append(V[k][3:6] - Z[k][9:12])
             if self.with_thrust_rate:
                 g.append(V[k][0:3] - Z[k][6:9])
-            f += self.stage_cost(Z[k], V[k], ref, Js)
-        f += self.terminal_cost(Z[N], ref)
+            f += self.stage_cost(Z[k], V[k], ref, Js, q_eta)
+        f += self.terminal_cost(Z[N], ref, q_term)
         g = ca.vertcat(*g)
         self.nlp = {"x": w, "p": par, "f": f, "g": g}
         self.equality = [True] * NX + [False] * self.n_path
@@ -346,8 +356,8 @@ class NMPCProblem:
         self.g_fn = ca.Function("nmpc_g", [w, par], [g], ["w", "p"], ["g"])
         self.f_fn = ca.Function("nmpc_f", [w, par], [f], ["w", "p"], ["f"])
         # Gauss-Newton Hessian, block diagonal stage by stage.
-        blocks = [self.gn_stage(Z[k], V[k], ref) for k in range(N)]
-        blocks.append(self.gn_terminal(Z[N], ref))
+        blocks = [self.gn_stage(Z[k], V[k], ref, q_eta) for k in range(N)]
+        blocks.append(self.gn_terminal(Z[N], ref, q_term))
         self._gn_hessian = ca.diagcat(*blocks)
         self._w, self._p = w, par
         lg = ca.MX.sym("lam_g", self.ng)
@@ -431,15 +441,17 @@ class NMPCProblem:
         return self._solvers[key]
 
     def _build_post(self) -> ca.Function:
-        """``(x0, eta_ref, d_hat, w, lam_x, lam_g) -> (u_plan, x_plan, max_violation, kkt_inf)``."""
+        """``(x0, eta_ref, d_hat, J_s, pose_weights, w, lam_x, lam_g) -> (u_plan, x_plan,
+        max_violation, kkt_inf)``."""
         x0 = ca.MX.sym("x0", NX)
         eta_ref = ca.MX.sym("eta_ref", NREF)
         d_hat = ca.MX.sym("d_hat", ND)
         J_s = ca.MX.sym("J_s", NJ)
+        pw = ca.MX.sym("pose_weights", NPW)
         w = ca.MX.sym("w", self.nw)
         lam_x = ca.MX.sym("lam_x", self.nw)
         lam_g = ca.MX.sym("lam_g", self.ng)
-        par = ca.vertcat(x0, eta_ref, d_hat, J_s)
+        par = ca.vertcat(x0, eta_ref, d_hat, J_s, pw)
         lbw, ubw = self._bounds_mx(x0)
         g = self.g_fn(w, par)
         viol = ca.mmax(ca.vertcat(ca.DM.zeros(1, 1), lbw - w, w - ubw,
@@ -449,9 +461,10 @@ class NMPCProblem:
         Vs = ca.horzcat(*[w[self.command_index(k)] for k in range(self.N)])
         u_plan = ca.repmat(self._su, 1, self.N) * Vs
         x_plan = ca.repmat(self._sx, 1, self.N + 1) * Zs
-        return ca.Function("nmpc_post", [x0, eta_ref, d_hat, J_s, w, lam_x, lam_g],
+        return ca.Function("nmpc_post", [x0, eta_ref, d_hat, J_s, pw, w, lam_x, lam_g],
                            [u_plan, x_plan, viol, kkt],
-                           ["x0", "eta_ref", "d_hat", "J_s", "w", "lam_x", "lam_g"],
+                           ["x0", "eta_ref", "d_hat", "J_s", "pose_weights", "w", "lam_x",
+                            "lam_g"],
                            ["u_plan", "x_plan", "max_violation", "kkt_inf"])
 
     def _bounds_mx(self, x0):
@@ -467,10 +480,13 @@ class NMPCProblem:
     def function(self, solver: str | None = None, **overrides) -> ca.Function:
         """The OCP as one CasADi Function — exactly what the codegen issue generates to C.
 
-        Inputs ``(x0 (12), eta_ref (3), d_hat (3), w0 (nw), lam_x0 (nw), lam_g0 (ng))``: the
-        measured or estimated state [SI], the reference pose [m, m, rad], the disturbance
-        wrench estimate in {I} [N, N, N m], and the warm start (primal, and the bound and
-        constraint multipliers; fatrop ignores the latter) in scaled units.
+        Inputs ``(x0 (12), eta_ref (3), d_hat (3), w0 (nw), lam_x0 (nw), lam_g0 (ng),
+        pose_weights (6))``: the measured or estimated state [SI], the reference pose [m, m,
+        rad], the disturbance wrench estimate in {I} [N, N, N m], the warm start (primal, and
+        the bound and constraint multipliers; fatrop ignores the latter) in scaled units, and
+        the pose weights ``q_eta`` then ``terminal_eta`` (:attr:`pose_weights` holds the
+        config's). The pose weights are inputs so that the generated C does not depend on
+        them: every ``aggressiveness`` (which scales only them) reuses one compiled solver.
 
         Outputs ``(w, lam_x, lam_g, u_plan (6 x N), x_plan (12 x N+1), cost, max_violation,
         kkt_inf)``: the solution and its multipliers (scaled, for the next warm start), the plan
@@ -492,14 +508,15 @@ class NMPCProblem:
         w0 = ca.MX.sym("w0", self.nw)
         lam_x0 = ca.MX.sym("lam_x0", self.nw)
         lam_g0 = ca.MX.sym("lam_g0", self.ng)
+        pw = ca.MX.sym("pose_weights", NPW)
         J_s = self.target(eta_ref, d_hat)
-        par = ca.vertcat(x0, eta_ref, d_hat, J_s)
+        par = ca.vertcat(x0, eta_ref, d_hat, J_s, pw)
         lbw, ubw = self._bounds_mx(x0)
         sol = S(x0=w0, p=par, lbx=lbw, ubx=ubw, lbg=ca.DM(self.lbg), ubg=ca.DM(self.ubg),
                 lam_x0=lam_x0, lam_g0=lam_g0)
-        u_plan, x_plan, viol, kkt = self.post(x0, eta_ref, d_hat, J_s, sol["x"], sol["lam_x"],
-                                              sol["lam_g"])
-        fn = ca.Function(f"nmpc_ocp_{solver}", [x0, eta_ref, d_hat, w0, lam_x0, lam_g0],
+        u_plan, x_plan, viol, kkt = self.post(x0, eta_ref, d_hat, J_s, pw, sol["x"],
+                                              sol["lam_x"], sol["lam_g"])
+        fn = ca.Function(f"nmpc_ocp_{solver}", [x0, eta_ref, d_hat, w0, lam_x0, lam_g0, pw],
                          [sol["x"], sol["lam_x"], sol["lam_g"], u_plan, x_plan, sol["f"], viol,
                           kkt, J_s],
                          list(FUNCTION_INPUTS), list(FUNCTION_OUTPUTS))
@@ -507,18 +524,21 @@ class NMPCProblem:
         return fn
 
     def solve(self, solver: str | None, x0, eta_ref, d_hat, w0, lam_x0=None, lam_g0=None,
-              **overrides) -> dict:
-        """Solve in memory: the outputs of :meth:`function` (NumPy) plus the solver's ``stats``."""
+              pose_weights=None, **overrides) -> dict:
+        """Solve in memory: the outputs of :meth:`function` (NumPy) plus the solver's ``stats``
+        (``pose_weights`` default :attr:`pose_weights`)."""
         S = self.nlpsol(solver, **overrides)
         x0 = np.asarray(x0, float).reshape(NX)
         lam_x0 = np.zeros(self.nw) if lam_x0 is None else lam_x0
         lam_g0 = np.zeros(self.ng) if lam_g0 is None else lam_g0
         J_s = np.asarray(self.target(eta_ref, d_hat), float).reshape(NJ)
-        par = np.concatenate([x0, np.asarray(eta_ref, float), np.asarray(d_hat, float), J_s])
+        pw = self.pose_weights if pose_weights is None else np.asarray(pose_weights, float)
+        par = np.concatenate([x0, np.asarray(eta_ref, float), np.asarray(d_hat, float), J_s,
+                              pw.reshape(NPW)])
         lbw, ubw = self.bounds(x0)
         sol = S(x0=w0, p=par, lbx=lbw, ubx=ubw, lbg=self.lbg, ubg=self.ubg, lam_x0=lam_x0,
                 lam_g0=lam_g0)
-        post = self.post(x0, eta_ref, d_hat, J_s, sol["x"], sol["lam_x"], sol["lam_g"])
+        post = self.post(x0, eta_ref, d_hat, J_s, pw, sol["x"], sol["lam_x"], sol["lam_g"])
         out = {"w": sol["x"], "lam_x": sol["lam_x"], "lam_g": sol["lam_g"], "u_plan": post[0],
                "x_plan": post[1], "cost": sol["f"], "max_violation": post[2], "kkt_inf": post[3],
                "J_target": J_s}

@@ -131,7 +131,8 @@ def test_ocp_function_is_generatable_to_c():
     ocp = NMPCProblem(PLATFORM, NMPCConfig(horizon=5))
     for solver in ("sqp", "fatrop"):
         fn, meta = ocp.solver_function(solver)
-        assert fn.name_in() == ["x0", "eta_ref", "d_hat", "w0", "lam_x0", "lam_g0"]
+        assert fn.name_in() == ["x0", "eta_ref", "d_hat", "w0", "lam_x0", "lam_g0",
+                                "pose_weights"]
         cg = ca.CodeGenerator(f"nmpc_probe_{solver}", {"with_header": False})
         cg.add(fn)
         src = cg.dump()
@@ -145,9 +146,30 @@ def test_function_equals_in_memory_solve():
     w0 = ocp.initial_guess(x0)
     a = ocp.solve("fatrop", x0, np.zeros(3), np.zeros(3), w0, max_iter=300)
     fn = ocp.function("fatrop", max_iter=300)
-    b = fn(x0, np.zeros(3), np.zeros(3), w0, np.zeros(ocp.nw), np.zeros(ocp.ng))
+    b = fn(x0, np.zeros(3), np.zeros(3), w0, np.zeros(ocp.nw), np.zeros(ocp.ng),
+           ocp.pose_weights)
     np.testing.assert_allclose(np.asarray(b[0]).ravel(), a["w"].ravel(), atol=1e-10)
     assert float(b[6]) == pytest.approx(float(a["max_violation"]), abs=1e-12)
+
+
+def test_pose_weights_are_inputs_so_every_aggressiveness_shares_one_generated_solver():
+    import codegen
+
+    base = NMPCConfig(horizon=10)
+    ocp1, ocp2 = NMPCProblem(PLATFORM, base), NMPCProblem(PLATFORM, base.scaled(2.0))
+    np.testing.assert_allclose(ocp2.pose_weights,
+                               4.0 * np.concatenate([base.q_eta, base.terminal_eta]))
+    for solver in ("sqp", "fatrop"):          # same Function, hence the same compiled library
+        assert codegen.cache_key(ocp1.function(solver)) == codegen.cache_key(ocp2.function(solver))
+    # the weights given at run time act as the config's would
+    x0 = task_a_start()
+    w0 = ocp1.initial_guess(x0)
+    a = ocp2.solve("fatrop", x0, np.zeros(3), np.zeros(3), w0, max_iter=300)
+    b = ocp1.solve("fatrop", x0, np.zeros(3), np.zeros(3), w0, max_iter=300,
+                   pose_weights=ocp2.pose_weights)
+    c = ocp1.solve("fatrop", x0, np.zeros(3), np.zeros(3), w0, max_iter=300)
+    np.testing.assert_allclose(b["w"], a["w"], atol=1e-9)
+    assert np.abs(c["u_plan"] - a["u_plan"]).max() > 1.0    # and they do change the plan [N]
 
 
 def test_jet_out_of_service_is_held_at_idle_in_the_plan():

@@ -73,7 +73,7 @@ def warm_inputs():
     x1 = np.asarray(first["x_plan"])[:, 1]
     w0 = ocp.shift_primal(first["w"], x1, 1)
     lx, lg = ocp.shift_dual(first["lam_x"], first["lam_g"], 1)
-    return x1, ctrl.eta_ref, d_hat, w0, lx, lg
+    return x1, ctrl.eta_ref, d_hat, w0, lx, lg, ocp.pose_weights
 
 
 # settings of the NMPC -> the solvers it uses (the default: sqp + fatrop cold start; the
