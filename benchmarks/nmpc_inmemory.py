@@ -27,15 +27,16 @@ from sim import TASKS, simulate
 
 VARIANTS = {
     # sqpmethod + qrqp (exact Hessian) warm-started, fatrop for the first step and as rescue
-    "sqp": {},
-    # fatrop every step (primal warm start; it ignores multipliers)
-    "fatrop": {"solver": "fatrop", "cold_start_solver": ""},
+    "sqp": {"solver": "sqp", "cold_start_solver": "fatrop"},
+    # fatrop every step (primal warm start; it ignores multipliers): the NMPC's default
+    "fatrop": {},
     # IPOPT every step, what a typical user would run
     "ipopt": {"solver": "ipopt", "cold_start_solver": ""},
     # one SQP iteration per step (real-time iteration), fatrop rescue
-    "rti": {"real_time_iterations": 1, "accept_violation": 0.05},
+    "rti": {"solver": "sqp", "cold_start_solver": "fatrop", "real_time_iterations": 1,
+            "accept_violation": 0.05},
     # sqpmethod with the Gauss-Newton Hessian (convex QPs), fatrop rescue
-    "sqp_gn": {"hessian": "gauss-newton"},
+    "sqp_gn": {"solver": "sqp", "cold_start_solver": "fatrop", "hessian": "gauss-newton"},
 }
 
 

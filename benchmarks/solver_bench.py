@@ -263,10 +263,13 @@ def nmpc_settings(variant: str) -> dict:
     if variant == "ipopt_inmemory":
         # IPOPT every step, allowed to converge (the NMPC's max_iter=10 is tuned for the SQP)
         return {"solver": "ipopt", "cold_start_solver": "", "max_iter": 200}
+    # as on the benchmark OCP: sqpmethod + qrqp warm, fatrop for the first step and the rescue
+    # (the NMPC's default is fatrop alone; benchmarks/nmpc_inmemory.py compares the two)
     if variant in ("inmemory", "generated_converged"):
-        return {}
+        return {"solver": "sqp", "cold_start_solver": "fatrop"}
     if variant == "generated_rti":
-        return {"real_time_iterations": 1, "accept_violation": 0.05}
+        return {"solver": "sqp", "cold_start_solver": "fatrop", "real_time_iterations": 1,
+                "accept_violation": 0.05}
     raise ValueError(f"variant={variant!r} is not known; one of {NMPC_VARIANTS}")
 
 

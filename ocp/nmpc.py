@@ -10,9 +10,11 @@ Robustness
 ----------
 * Warm start: the previous primal solution and the multipliers, shifted by the intervals elapsed
   since it was computed.
-* Solvers: the main solver (default ``sqp``: sqpmethod + qrqp with the exact Hessian, fastest
-  when warm, self-contained C) and a cold-start solver (default ``fatrop``: an interior point
-  that copes with a poor guess) for the first step and whenever the main solver fails.
+* Solvers: the main solver (default ``fatrop``: a structure-exploiting interior point that
+  copes with a poor guess, every step; the first step with ``cold_start_max_iter``) and
+  optionally a cold-start solver for the first step and whenever the main solver fails (e.g.
+  ``solver="sqp", cold_start_solver="fatrop"``: sqpmethod + qrqp warm, fastest at the median
+  step but with a long tail of slow QPs in a sea; the numbers are in :class:`NMPCConfig`).
 * Generated C by default (``NMPCConfig.codegen``, issue 7): both solvers' OCP Functions are
   generated, compiled, cached by content and loaded by ``casadi.external``
   (:mod:`ocp.nmpc_codegen`); without a C compiler one warning and the in-memory solvers;
@@ -115,8 +117,13 @@ class NMPC:
 
     def solver_overrides(self, solver: str, cold: bool = False) -> dict:
         """Settings by which a solve differs from the config: a cold solve (the first step, or
-        the rescue after the main solver failed) runs up to ``cold_start_max_iter``."""
-        return {"max_iter": self.config.cold_start_max_iter} if cold else {}
+        the rescue after the main solver failed) runs up to ``cold_start_max_iter``. With one
+        solver for every solve (no separate cold-start solver, no real-time iterations) every
+        solve has the larger limit, as its generated Function (:meth:`solver_specs`) has."""
+        cfg = self.config
+        if (cfg.cold_start_solver or cfg.solver) == cfg.solver and not cfg.real_time_iterations:
+            return {"max_iter": max(cfg.warm_max_iter, cfg.cold_start_max_iter)}
+        return {"max_iter": cfg.cold_start_max_iter} if cold else {}
 
     def solver_specs(self) -> dict:
         """Solver name -> ``(function, solver_options)`` for every solver this controller uses.

@@ -138,9 +138,14 @@ class NMPCConfig:
     Attributes
     ----------
     solver : str
-        ``"sqp"`` (default: CasADi sqpmethod + qrqp, exact Hessian; self-contained C, fastest
-        warm), ``"fatrop"`` (structure-exploiting interior point; generates C linked to the
-        wheel's libfatrop; cold-starts) or ``"ipopt"`` (in-memory reference).
+        ``"fatrop"`` (default: structure-exploiting interior point; generates C linked to the
+        wheel's libfatrop; cold-starts), ``"sqp"`` (CasADi sqpmethod + qrqp, exact Hessian;
+        self-contained C; fastest at the median warm step, but its dense active-set QPs have a
+        long tail) or ``"ipopt"`` (in-memory reference). Measured in closed loop, 600 s in
+        the realistic sea with the GPS sensor, generated C: fatrop alone 14.5 s of CPU per
+        Task A run, per step median 18.7 ms, p99 58 ms, max 82 ms (Task B); sqp warm with the
+        fatrop rescue 39 s, median 16.8 ms, p99 787 ms, max 1.27 s, and 8 % of the steps
+        rescued; E, G and PI within 1.2 % of each other (both solve the OCP to ``tol``).
     hessian : str
         ``"exact"`` (default; Lagrangian Hessian by AD) or ``"gauss-newton"`` (J_r^T J_r of the
         least-squares terms plus the exact curvature of the power term: convex QPs, but slow
@@ -149,7 +154,9 @@ class NMPCConfig:
     max_iter : int or None
         Iteration limit of a warm-started solve (>= 0; 0 only to inject a failure). ``None``
         (default): 10 for sqp (1 iteration median; a solve that needs more goes to the
-        cold-start solver), 100 for fatrop and ipopt (12 and 9 iterations median warm).
+        cold-start solver), 100 for fatrop and ipopt (12 and 9 iterations median warm). With
+        one solver for every solve (``cold_start_solver`` empty or equal to ``solver``, no
+        real-time iterations) every solve may take ``max(max_iter, cold_start_max_iter)``.
     tol : float
         Convergence tolerance (primal and dual, in the solver's scaled units).
     real_time_iterations : int
@@ -157,8 +164,9 @@ class NMPCConfig:
         iterations per control step (full steps, no line search), only with ``solver="sqp"``;
         a plan is applied when its constraint violation is below ``accept_violation``.
     cold_start_solver : str
-        Solver for the first step and the rescue after the main solver failed: ``"fatrop"``
-        (default), ``"ipopt"``, ``"sqp"`` or ``""`` (the main solver alone).
+        Solver for the first step and the rescue after the main solver failed: ``""``
+        (default: the main solver alone for every solve),
+        ``"fatrop"`` (e.g. with ``solver="sqp"``), ``"ipopt"`` or ``"sqp"``.
     cold_start_max_iter : int
         Iteration limit of those cold solves (first step: 80 fatrop iterations at Task A).
     accept_violation : float
@@ -230,12 +238,12 @@ class NMPCConfig:
     terminal_nu: tuple = (2000.0, 2000.0, 8.0e5)
     thrust_rate_max: float = math.inf
     jets_available: tuple = (True, True, True)
-    solver: str = "sqp"
+    solver: str = "fatrop"
     hessian: str = "exact"
     max_iter: int | None = None
     tol: float = 1e-6
     real_time_iterations: int = 0
-    cold_start_solver: str = "fatrop"
+    cold_start_solver: str = ""
     cold_start_max_iter: int = 300
     accept_violation: float = 1e-3
     max_kkt: float = 1e-3

@@ -83,8 +83,11 @@ this OCP (``benchmarks/nmpc_inmemory.py``):
   slowed the SQP down or failed inside CasADi 3.8.2.
 
 So the structure-suited pair is: sqpmethod + qrqp with the exact Hessian for the warm steps (self-
-contained C, fastest) and fatrop (interior point with inertia correction; it cold-starts, also
-generated to C) for the first step and as the rescue.
+contained C, fastest at the median step) and fatrop (interior point with inertia correction; it
+cold-starts, also generated to C) for the first step and as the rescue. In closed loop in the
+realistic sea, though, 8 % of the sqp steps need the rescue and qrqp's dense active-set QPs have a
+long tail (p99 0.8 s), so the NMPC's default is fatrop alone (p99 58 ms, 2.7x less CPU per run;
+numbers in :class:`ocp.nmpc_config.NMPCConfig`); the pair stays a setting.
 
 Scaling
 -------

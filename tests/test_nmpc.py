@@ -1,8 +1,7 @@
 """The constrained NMPC: its OCP, its EKF and its closed loop on the real plant.
 
-Closed loops use the ideal sensor unless said otherwise and the default solvers (sqpmethod with
-a fatrop cold start), which are also the fastest in memory; durations are as short as the
-property allows.
+Closed loops use the ideal sensor unless said otherwise and the default solver (fatrop every
+step); durations are as short as the property allows.
 """
 
 import math
@@ -282,7 +281,8 @@ def test_task_a_in_the_realistic_sea_with_gps_ends_in_the_target_circle():
 def test_real_time_iteration_mode_keeps_station():
     env = ConstantCurrent(0.3, TASKS["B"].disturbance_direction)
     r = simulate("B", "nmpc", environment=env, t_final=40.0,
-                 controller_settings={"real_time_iterations": 1, "accept_violation": 0.05})
+                 controller_settings={"solver": "sqp", "cold_start_solver": "fatrop",
+                                      "real_time_iterations": 1, "accept_violation": 0.05})
     assert_commands_in_bounds(r)
     assert r.metrics["controller_failures"] == 0 and r.metrics["d_max_m"] < 1.0
 

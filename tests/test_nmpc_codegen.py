@@ -76,14 +76,15 @@ def warm_inputs():
     return x1, ctrl.eta_ref, d_hat, w0, lx, lg, ocp.pose_weights
 
 
-# settings of the NMPC -> the solvers it uses (the default: sqp + fatrop cold start; the
+# settings of the NMPC -> the solvers it uses (sqp warm + fatrop cold start; the default fatrop; the
 # real-time iteration; IPOPT every step)
-SOLVER_CHOICES = [({}, "sqp"), ({}, "fatrop"), ({"real_time_iterations": 1}, "sqp"),
+SQP = {"solver": "sqp", "cold_start_solver": "fatrop"}
+SOLVER_CHOICES = [(SQP, "sqp"), ({}, "fatrop"), ({**SQP, "real_time_iterations": 1}, "sqp"),
                   ({"solver": "ipopt", "cold_start_solver": ""}, "ipopt")]
 
 
 @pytest.mark.parametrize("settings,solver", SOLVER_CHOICES,
-                         ids=["sqp", "fatrop-cold", "sqp-rti", "ipopt"])
+                         ids=["sqp", "fatrop", "sqp-rti", "ipopt"])
 def test_generated_solver_equals_in_memory_on_the_same_inputs(compiler, cache_dir, warm_inputs,
                                                               settings, solver):
     ctrl = controller(codegen=False, **settings)
@@ -149,13 +150,14 @@ def test_cli_codegen_prints_key_path_size_time_and_reuses(compiler, cache_dir):
         block = [ln for ln in second.stdout.splitlines()]
         text = "\n".join(block)
         assert f"{solver}: nmpc_ocp_{solver}: reused key" in text, second.stdout
+    n = len(ctrl.solver_specs())             # every solver the controller uses
     for out in (first.stdout, second.stdout):
         keys = [ln.split()[1] for ln in out.splitlines() if ln.strip().startswith("key ")]
-        assert len(keys) == 2 and all(len(k) == 64 for k in keys), out
+        assert len(keys) == n and all(len(k) == 64 for k in keys), out
         paths = [ln.split(None, 1)[1] for ln in out.splitlines()
                  if ln.strip().startswith("path ")]
-        assert len(paths) == 2 and all(Path(p).is_dir() for p in paths), out
-        assert out.count("compile time") == 2 and out.count(" bytes, library ") == 2, out
+        assert len(paths) == n and all(Path(p).is_dir() for p in paths), out
+        assert out.count("compile time") == n and out.count(" bytes, library ") == n, out
     # the same config and flags as the controller's -> the very entries the controller loads
     ctrl_keys = {r.key for r in build_solvers(ctrl).values()}
     assert ctrl_keys == set(keys)
