@@ -78,7 +78,7 @@ def build_solvers(controller, solvers=None, *, force: bool = False, cache_dir=No
         fn, _meta = specs[name] if name in specs else controller.ocp.solver_function(name)
         if notify is not None and (force or not _cached(fn, options, cache_dir)):
             notify(f"NMPC: compiling the {name!r} solver to C (first use of this "
-                   f"configuration, about 1-2 min at -O2; cached for later runs) ...")
+                   f"configuration, about a minute at -O2; cached for later runs) ...")
         # the plugin options are part of the serialised Function, hence of the key
         out[name] = codegen.build(fn, options=options, force=force, cache_dir=cache_dir)
     return out

@@ -379,7 +379,7 @@ def functions_table(specs: dict) -> str:
 def nmpc_ocp_inputs(controller, task: str = "A", warm: bool = False, specs: dict | None = None
                     ) -> list:
     """Inputs of the NMPC's OCP Function at the task's start (platform at rest, jets idle, no
-    disturbance estimate).
+    disturbance estimate, the controller's pose weights).
 
     Parameters
     ----------
@@ -397,7 +397,7 @@ def nmpc_ocp_inputs(controller, task: str = "A", warm: bool = False, specs: dict
     ocp = controller.ocp
     x0 = np.asarray(controller.platform.initial_state(t.eta_start), float).reshape(-1)
     args = [x0, np.asarray(t.eta_target, float), np.zeros(3), ocp.initial_guess(x0),
-            np.zeros(ocp.nw), np.zeros(ocp.ng)]
+            np.zeros(ocp.nw), np.zeros(ocp.ng), ocp.pose_weights]
     if not warm:
         return args
     specs = specs if specs is not None else controller.solver_specs()
@@ -408,7 +408,7 @@ def nmpc_ocp_inputs(controller, task: str = "A", warm: bool = False, specs: dict
     w, lam_x, lam_g = (np.asarray(r, float).reshape(-1) for r in res[:3])
     x1 = np.asarray(res[4], float)[:, 1]           # the plan's state one interval later
     lx, lg = ocp.shift_dual(lam_x, lam_g, 1)
-    return [x1, args[1], args[2], ocp.shift_primal(w, x1, 1), lx, lg]
+    return [x1, args[1], args[2], ocp.shift_primal(w, x1, 1), lx, lg, args[6]]
 
 
 def compare_functions(reference, other, args, repeats: int = 3) -> dict:
@@ -592,8 +592,13 @@ def solver_bench(quick: bool = False, steps: int | None = None, path=None,
     data = load_solver_bench(p)
     if data is not None:
         when = datetime.datetime.fromtimestamp(p.stat().st_mtime).strftime("%Y-%m-%d %H:%M")
-        return BenchResults(data, [f"Saved results of benchmarks/solver_bench.py ({p}, written "
-                                   f"{when}); `python benchmarks/solver_bench.py` remakes them."])
+        try:
+            shown = p.resolve().relative_to(repo_root())
+        except ValueError:
+            shown = p
+        return BenchResults(data, [f"Saved results of benchmarks/solver_bench.py ({shown}, "
+                                   f"written {when}); `python benchmarks/solver_bench.py` "
+                                   "remakes them."])
     script = repo_root() / "benchmarks" / "solver_bench.py"
     if not script.is_file():
         return BenchResults(None, ["benchmarks/solver_bench.py is not on this installation (the "
