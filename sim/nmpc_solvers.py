@@ -591,7 +591,9 @@ def solver_bench(quick: bool = False, steps: int | None = None, path=None,
     p = Path(path) if path is not None else solver_bench_path()
     data = load_solver_bench(p)
     if data is not None:
-        when = datetime.datetime.fromtimestamp(p.stat().st_mtime).strftime("%Y-%m-%d %H:%M")
+        when = (data.get("machine") or {}).get("date")      # when it was measured
+        when = (str(when)[:16].replace("T", " ") + " UTC" if when else
+                datetime.datetime.fromtimestamp(p.stat().st_mtime).strftime("%Y-%m-%d %H:%M"))
         try:
             shown = p.resolve().relative_to(repo_root())
         except ValueError:
