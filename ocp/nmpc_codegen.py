@@ -2,11 +2,11 @@
 
 The controller :class:`ocp.nmpc.NMPC` solves with the generated solvers by default
 (``NMPCConfig.codegen``). For every solver the controller uses (``NMPC.solver_specs()``: the main
-solver and, if set, a separate cold-start/rescue solver), the OCP Function — the nlpsol wrapped with its own
-status outputs, :meth:`ocp.nmpc_ocp.NMPCProblem.function` — is given to :func:`codegen.build`,
-which generates C, compiles it with the system compiler into a shared library, caches it by
-content and loads it with ``casadi.external``; the loaded Function has the same signature and
-replaces the in-memory solver through :meth:`ocp.nmpc.NMPC.use_function`.
+solver and, if set, a separate cold-start/rescue solver), the OCP Function — the nlpsol wrapped
+with its own status outputs, :meth:`ocp.nmpc_ocp.NMPCProblem.function` — is given to
+:func:`codegen.build`, which generates C, compiles it with the system compiler into a shared
+library, caches it by content and loads it with ``casadi.external``; the loaded Function has the
+same signature and replaces the in-memory solver through :meth:`ocp.nmpc.NMPC.use_function`.
 
 Status without ``stats()``
 --------------------------
