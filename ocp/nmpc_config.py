@@ -127,9 +127,14 @@ class NMPCConfig:
     * ``w_power = 0.3``: on Task A (calm, true state, 600 s) the paper's PI = (E/T)(G/T) was
       7.2e4 W m at 0.01, 6.3e4 at 0.1, 6.1e4 at 0.2-0.4 and 6.1e4 at 1.0 (the approach slows
       and G grows as fast as E falls); 0.3 sits in this flat optimum (MB-PID: 7.1e4).
-    * ``r_angle = 0.01``: at 1.0 turning a jet by 0.5 rad cost as much as 0.1 m of position
-      error for the whole horizon, so the jets idled at J_min with their 10 N pointing the same
-      way and the platform drifted off by 0.14 m in 100 s before the NMPC reacted.
+    * ``r_angle = 3``: in the realistic sea (GPS sensor, 600 s) a small angle weight lets the
+      NMPC slew its jets continually after the waves (at 0.01: angles swinging by +-100 deg, on
+      the rate bound in 10 % of the steps), which costs energy and accuracy. Seed 0, Task A /
+      Task B PI [W m]: 2.85e5 / 3.33e4 at 0.01, 2.73e5 / 2.44e4 at 0.1, 2.54e5 / 1.58e4 at 1,
+      2.49e5 / 1.59e4 at 3, 2.48e5 / 1.73e4 at 10; seed 1 at 0.01 against 3: A 2.07e5 against
+      1.84e5, B 2.07e4 against 1.04e4, E and G lower in all four. The price is in calm water with
+      the true state, where idle jets (10 N) are not worth turning: Task B G 3.7 m s at 0.01,
+      29.8 at 3 (the platform sits 5-7 cm off), Task A PI 6.08e4 against 6.16e4.
     * ``r_thrust = 0.05`` per kN^2: ten times more changed that PI by 0.4 %.
     * ``terminal_* = 20 x`` the stage weights (see :mod:`ocp.nmpc_ocp`).
 
@@ -233,7 +238,7 @@ class NMPCConfig:
     q_nu: tuple = (100.0, 100.0, 4.0e4)
     w_power: float = 0.3
     r_thrust: tuple = (0.05, 0.05, 0.05)
-    r_angle: tuple = (0.01, 0.01, 0.01)
+    r_angle: tuple = (3.0, 3.0, 3.0)
     terminal_eta: tuple = (20.0, 20.0, 8000.0)
     terminal_nu: tuple = (2000.0, 2000.0, 8.0e5)
     thrust_rate_max: float = math.inf
