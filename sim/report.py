@@ -286,8 +286,9 @@ def _parasitic_rel(metrics, task, ctrl):
     return (on - off) / off, None
 
 
-def _parasitic_lowers(metrics, cid, text, source, task, among):
-    c = _claim(cid, text, source)
+def _parasitic_changes(metrics, c, task, among) -> tuple[dict | None, str]:
+    """Relative change of E with the reduction on per controller of ``among``, and their
+    listing; ``None`` (and ``c["evidence"]`` saying what is missing) when one is missing."""
     rels, missing = {}, []
     for ctrl in among:
         r, why = _parasitic_rel(metrics, task, ctrl)
@@ -299,6 +300,14 @@ def _parasitic_lowers(metrics, cid, text, source, task, among):
     if missing:
         c["evidence"] = "cannot be judged: " + "; ".join(missing) + (f" (have: {listing})"
                                                                     if listing else "")
+        return None, listing
+    return rels, listing
+
+
+def _parasitic_lowers(metrics, cid, text, source, task, among):
+    c = _claim(cid, text, source)
+    rels, listing = _parasitic_changes(metrics, c, task, among)
+    if rels is None:
         return c
     c["holds"] = all(r < 0 for r in rels.values())
     c["evidence"] = f"Task {task}, change of E with the reduction on: {listing}"
@@ -307,17 +316,8 @@ def _parasitic_lowers(metrics, cid, text, source, task, among):
 
 def _parasitic_most(metrics, cid, text, source, task, target, among):
     c = _claim(cid, text, source)
-    rels, missing = {}, []
-    for ctrl in among:
-        r, why = _parasitic_rel(metrics, task, ctrl)
-        if r is None:
-            missing.append(why)
-        else:
-            rels[ctrl] = r
-    listing = ", ".join(f"{label(k)} {100 * r:+.2f} %" for k, r in rels.items())
-    if missing:
-        c["evidence"] = "cannot be judged: " + "; ".join(missing) + (f" (have: {listing})"
-                                                                    if listing else "")
+    rels, listing = _parasitic_changes(metrics, c, task, among)
+    if rels is None:
         return c
     most = min(rels, key=rels.get)           # most negative change = largest saving
     c["holds"] = bool(most == target and rels[target] < 0)
