@@ -309,6 +309,25 @@ class BenchOCP:
                            [sol["x"], sol["lam_x"], sol["lam_g"], cost, viol, kkt],
                            list(FN_INPUTS), list(FN_OUTPUTS))
 
+    def _rti_qp(self) -> tuple:
+        """The QP of one real-time iteration at ``w0``, built from the sqpmethod's own
+        derivative Functions: ``(jac_fg, hess_l, x0, w0, lam_g0, jac_fg outputs, Hessian,
+        constraint Jacobian, lbw, ubw, g(w0), qrqp conic)`` (shared by :meth:`rti_function`
+        and :meth:`qp_parts`)."""
+        S = self.nlpsol("sqp", rti=True)
+        jac_fg, hess_l = S.get_function("nlp_jac_fg"), S.get_function("nlp_hess_l")
+        x0 = ca.MX.sym("x0", NX)
+        w0 = ca.MX.sym("w0", self.nw)
+        lg0 = ca.MX.sym("lam_g0", self.ng)
+        p = ca.MX(0, 1)
+        jo = jac_fg(x=w0, p=p)
+        Hm = hess_l(x=w0, p=p, lam_f=1.0, lam_g=lg0)["hess_gamma_x_x"]
+        A = jo["jac_g_x"]
+        lbw, ubw = self._bounds_mx(x0)
+        qp = ca.conic("bench_rti_qp", "qrqp", {"h": Hm.sparsity(), "a": A.sparsity()},
+                      dict(QRQP_OPTIONS))
+        return jac_fg, hess_l, x0, w0, lg0, jo, Hm, A, lbw, ubw, jo["g"], qp
+
     def rti_function(self) -> ca.Function:
         """One real-time SQP iteration as one Function (same signature as :meth:`function`).
 
@@ -320,20 +339,8 @@ class BenchOCP:
         values only, no Jacobian); ``kkt_inf`` is NaN (not computed: a real-time iteration is
         not converged by design).
         """
-        S = self.nlpsol("sqp", rti=True)
-        jac_fg, hess_l = S.get_function("nlp_jac_fg"), S.get_function("nlp_hess_l")
-        x0 = ca.MX.sym("x0", NX)
-        w0 = ca.MX.sym("w0", self.nw)
+        x0, w0, lg0, jo, Hm, A, lbw, ubw, g0, qp = self._rti_qp()[2:]
         lx0 = ca.MX.sym("lam_x0", self.nw)
-        lg0 = ca.MX.sym("lam_g0", self.ng)
-        p = ca.MX(0, 1)
-        jo = jac_fg(x=w0, p=p)
-        Hm = hess_l(x=w0, p=p, lam_f=1.0, lam_g=lg0)["hess_gamma_x_x"]
-        A = jo["jac_g_x"]
-        qp = ca.conic("bench_rti_qp", "qrqp", {"h": Hm.sparsity(), "a": A.sparsity()},
-                      dict(QRQP_OPTIONS))
-        lbw, ubw = self._bounds_mx(x0)
-        g0 = jo["g"]
         q = qp(h=Hm, g=jo["grad_f_x"], a=A, lba=ca.DM(self.lbg) - g0, uba=ca.DM(self.ubg) - g0,
                lbx=lbw - w0, ubx=ubw - w0, x0=ca.DM.zeros(self.nw), lam_x0=lx0, lam_a0=lg0)
         w = w0 + q["x"]
@@ -350,19 +357,7 @@ class BenchOCP:
         (Lagrangian Hessian), ``qp`` (the qrqp QP with the SQP's sparsity) and ``qp_data``
         (``(x0, w0, lam_g0) -> the QP's inputs``, to time ``qp`` on real data).
         """
-        S = self.nlpsol("sqp", rti=True)
-        jac_fg, hess_l = S.get_function("nlp_jac_fg"), S.get_function("nlp_hess_l")
-        x0 = ca.MX.sym("x0", NX)
-        w0 = ca.MX.sym("w0", self.nw)
-        lg0 = ca.MX.sym("lam_g0", self.ng)
-        p = ca.MX(0, 1)
-        jo = jac_fg(x=w0, p=p)
-        Hm = hess_l(x=w0, p=p, lam_f=1.0, lam_g=lg0)["hess_gamma_x_x"]
-        A = jo["jac_g_x"]
-        lbw, ubw = self._bounds_mx(x0)
-        g0 = jo["g"]
-        qp = ca.conic("bench_rti_qp", "qrqp", {"h": Hm.sparsity(), "a": A.sparsity()},
-                      dict(QRQP_OPTIONS))
+        jac_fg, hess_l, x0, w0, lg0, jo, Hm, A, lbw, ubw, g0, qp = self._rti_qp()
         data = ca.Function("bench_qp_data", [x0, w0, lg0],
                            [Hm, jo["grad_f_x"], A, ca.DM(self.lbg) - g0, ca.DM(self.ubg) - g0,
                             lbw - w0, ubw - w0],
