@@ -133,9 +133,9 @@ class NMPC:
         """
         cfg = self.config
         cold = cfg.cold_start_solver or cfg.solver
-        if cold == cfg.solver:       # one solver for every solve: the larger iteration limit
-            it = max(cfg.warm_max_iter, cfg.cold_start_max_iter)
-            return {cfg.solver: self.ocp.solver_function(cfg.solver, max_iter=it)}
+        if cold == cfg.solver:       # one solver for every solve, with its one iteration limit
+            return {cfg.solver: self.ocp.solver_function(cfg.solver,
+                                                         **self.solver_overrides(cfg.solver))}
         return {cfg.solver: self.ocp.solver_function(cfg.solver),
                 cold: self.ocp.solver_function(cold, **self.solver_overrides(cold, True))}
 
