@@ -10,6 +10,21 @@ A controller is an object with
 
 The simulator knows nothing else about controllers; it picks them by name from
 :mod:`ocp.registry`.
+
+Status vocabulary
+-----------------
+``info["status"]`` is one of :data:`STATUSES` for every controller; the detail (which solver,
+which OSQP status, which measurement entry) goes to ``info["reason"]``:
+
+* ``ok`` — the control law (and its solver, if any) produced the command;
+* ``fallback`` — the solver or QP failed, or its answer was not accepted; the command is the
+  safe one (the shifted last plan where there is one);
+* ``solver_failed`` — the solver failed and there was nothing to fall back on but the idle
+  command;
+* ``nonfinite_measurement`` — a measurement entry was NaN or infinite: it never reached the law;
+* ``implausible_measurement`` — a finite measurement outside the plausibility envelope.
+
+Everything but ``ok`` counts as a failed step in a run's metrics.
 """
 
 from __future__ import annotations
@@ -21,6 +36,26 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from model.validation import check_finite, check_positive, check_vector
+
+
+class Status:
+    """The status vocabulary shared by every controller (see the module docstring)."""
+
+    OK = "ok"
+    FALLBACK = "fallback"
+    SOLVER_FAILED = "solver_failed"
+    NONFINITE_MEASUREMENT = "nonfinite_measurement"
+    IMPLAUSIBLE_MEASUREMENT = "implausible_measurement"
+
+
+#: Every status a controller may report.
+STATUSES = (Status.OK, Status.FALLBACK, Status.SOLVER_FAILED, Status.NONFINITE_MEASUREMENT,
+            Status.IMPLAUSIBLE_MEASUREMENT)
+
+
+def is_failure(status: str) -> bool:
+    """``True`` for every status but ``ok``: what a run counts as a failed step."""
+    return status != Status.OK
 
 
 def _ro(a) -> np.ndarray:

@@ -1,52 +1,164 @@
-"""Controllers by name.
+"""Controllers by name, with everything the rest of the project needs to know of each.
 
 A factory has the signature ``factory(platform, problem, **settings) -> Controller`` where
 ``platform`` is the controller's (nominal) :class:`model.Platform`, ``problem`` an
 :class:`ocp.interface.ControlProblem` and ``settings`` overrides of the controller's ``*Config``
 fields. Built-in controllers are imported lazily so that asking for one does not build the others.
+
+Each controller has one :class:`ControllerInfo`: its label in tables and legends, its colour in
+every figure, whether it allocates a desired wrench to the jets (so that the parasitic-thrust
+reduction of eq. (11) applies), a rough relative cost of a run (the study scheduler runs the
+longest first) and what its ``aggressiveness`` setting scales. Reports, notebooks and the CLI
+read these from here and nowhere else.
 """
 
 from __future__ import annotations
 
 import importlib
 from collections.abc import Callable
+from dataclasses import dataclass
 
-# name -> ("module:factory", one-line description)
-_BUILTIN: dict[str, tuple[str, str]] = {
-    "mbpid": ("ocp.mbpid:make_mbpid", "model-based PID of eq. (77) with pseudo-inverse allocation"),
-    "lmpc": ("ocp.laguerre_mpc:make_lmpc", "Laguerre MPC of Sec. IV-B (eqs. 75-100) with pinv allocation"),
-    "lmpc+qp": ("ocp.laguerre_mpc_constrained:make_lmpc_qp", "Laguerre MPC with the OSQP thrust allocation"),
-    "lmpc-constrained": ("ocp.laguerre_mpc_constrained:make_lmpc_constrained",
-                         "Laguerre MPC with eta from an OSQP QP: jets' capacity and wrench-rate constraints"),
-    "bs": ("ocp.backstepping:make_backstepping", "backstepping of Sec. IV-A, AD derivatives, allocation"),
-    "nmpc": ("ocp.nmpc:make_nmpc", "constrained NMPC: jet bounds in the OCP, power-optimal, EKF offset-free"),
-}
-_REGISTERED: dict[str, tuple[Callable, str]] = {}
+#: Colour of a controller that has none registered.
+DEFAULT_COLOR = "tab:gray"
+#: Relative cost of a run of a controller that has no cost hint.
+DEFAULT_COST_HINT = 2.0
 
 
-def register_controller(name: str, factory: Callable, description: str = "") -> None:
-    """Add (or replace) a controller factory under ``name``."""
-    if not name or not isinstance(name, str):
-        raise ValueError(f"name={name!r} is not a valid controller name; use a non-empty string")
-    _REGISTERED[name] = (factory, description)
+@dataclass(frozen=True)
+class ControllerInfo:
+    """What the project knows of one controller.
+
+    Attributes
+    ----------
+    name : str
+        Registry name (``--controller NAME``).
+    factory : str or callable
+        ``"module:function"`` (imported on first use) or the factory itself.
+    description : str
+        One line for ``vereniki list``.
+    label : str
+        Name in tables, legends and generated sentences.
+    color : str
+        Matplotlib colour, the same in every figure.
+    allocates : bool
+        ``True`` when the controller computes a desired wrench and allocates it to the jets:
+        the parasitic-thrust reduction (eq. 11) and the ``parasitic`` setting apply.
+    cost_hint : float
+        Rough CPU cost of a run relative to MB-PID (1) [-]; longest runs are scheduled first.
+    aggressiveness : str or None
+        What the ``aggressiveness`` setting scales (the controller's ``*Config.scaled``), or
+        ``None`` when it has no such setting.
+    """
+
+    name: str
+    factory: str | Callable
+    description: str = ""
+    label: str = ""
+    color: str = DEFAULT_COLOR
+    allocates: bool = True
+    cost_hint: float = DEFAULT_COST_HINT
+    aggressiveness: str | None = None
+
+    def __post_init__(self) -> None:
+        if not self.name or not isinstance(self.name, str):
+            raise ValueError(f"name={self.name!r} is not a valid controller name; use a "
+                             "non-empty string")
+        if not (callable(self.factory) or (isinstance(self.factory, str) and ":" in self.factory)):
+            raise ValueError(f"factory={self.factory!r} is not a callable or 'module:function'")
+        if not self.label:
+            object.__setattr__(self, "label", self.name)
+        if not (isinstance(self.cost_hint, (int, float)) and self.cost_hint > 0):
+            raise ValueError(f"cost_hint={self.cost_hint!r} is not allowed; use a number > 0")
+
+    def load_factory(self) -> Callable:
+        """The factory, imported if it is given as ``"module:function"``."""
+        if callable(self.factory):
+            return self.factory
+        mod, attr = self.factory.split(":")
+        return getattr(importlib.import_module(mod), attr)
+
+
+# The labels are those of the report's tables and conclusions (metrics.json keeps them).
+_BUILTIN: dict[str, ControllerInfo] = {c.name: c for c in (
+    ControllerInfo("mbpid", "ocp.mbpid:make_mbpid",
+                   "model-based PID of eq. (77) with pseudo-inverse allocation",
+                   label="MB-PID", color="tab:green", cost_hint=1.0,
+                   aggressiveness="the PID gains' bandwidth (MBPIDConfig.scaled)"),
+    ControllerInfo("lmpc", "ocp.laguerre_mpc:make_lmpc",
+                   "Laguerre MPC of Sec. IV-B (eqs. 75-100) with pinv allocation",
+                   label="MPC (Laguerre)", color="tab:blue", cost_hint=2.0,
+                   aggressiveness="the design-model loop's time scale (LaguerreMPCConfig.scaled)"),
+    ControllerInfo("lmpc+qp", "ocp.laguerre_mpc_constrained:make_lmpc_qp",
+                   "Laguerre MPC with the OSQP thrust allocation",
+                   label="lmpc+qp", color="tab:cyan", cost_hint=2.0,
+                   aggressiveness="as for lmpc (LaguerreMPCConfig.scaled)"),
+    ControllerInfo("lmpc-constrained", "ocp.laguerre_mpc_constrained:make_lmpc_constrained",
+                   "Laguerre MPC with eta from an OSQP QP: jets' capacity and wrench-rate "
+                   "constraints",
+                   label="lmpc-constrained", color="tab:olive", cost_hint=2.0,
+                   aggressiveness="as for lmpc (LaguerreMPCConfig.scaled)"),
+    ControllerInfo("bs", "ocp.backstepping:make_backstepping",
+                   "backstepping of Sec. IV-A, AD derivatives, allocation",
+                   label="BS", color="tab:purple", cost_hint=2.0,
+                   aggressiveness="the closed-loop error dynamics (74) (BacksteppingConfig.scaled)"),
+    ControllerInfo("nmpc", "ocp.nmpc:make_nmpc",
+                   "constrained NMPC: jet bounds in the OCP, power-optimal, EKF offset-free",
+                   label="NMPC", color="tab:red", allocates=False, cost_hint=20.0,
+                   aggressiveness="the pose weights (NMPCConfig.scaled)"),
+)}
+_REGISTERED: dict[str, ControllerInfo] = {}
+
+
+def register_controller(name: str, factory: Callable, description: str = "", **info) -> None:
+    """Add (or replace) a controller factory under ``name``.
+
+    ``info`` may give any other :class:`ControllerInfo` field (``label``, ``color``,
+    ``allocates``, ``cost_hint``, ``aggressiveness``).
+    """
+    _REGISTERED[name] = ControllerInfo(name, factory, description, **info)
+
+
+def unregister_controller(name: str) -> None:
+    """Remove a controller added with :func:`register_controller` (built-ins stay)."""
+    _REGISTERED.pop(name, None)
 
 
 def available_controllers() -> dict[str, str]:
     """Names of every known controller and their descriptions."""
-    out = {k: d for k, (_, d) in _BUILTIN.items()}
-    out.update({k: d for k, (_, d) in _REGISTERED.items()})
+    out = {k: c.description for k, c in _BUILTIN.items()}
+    out.update({k: c.description for k, c in _REGISTERED.items()})
     return out
+
+
+def controller_info(name: str) -> ControllerInfo:
+    """The :class:`ControllerInfo` of ``name``; ``ValueError`` naming the known ones otherwise."""
+    if name in _REGISTERED:
+        return _REGISTERED[name]
+    if name in _BUILTIN:
+        return _BUILTIN[name]
+    raise ValueError(f"controller={name!r} is not known; choose one of "
+                     f"{', '.join(sorted(available_controllers()))}")
+
+
+def label(name: str) -> str:
+    """Readable name of a controller; the name itself when it is not registered."""
+    try:
+        return controller_info(name).label
+    except ValueError:
+        return name
+
+
+def color(name: str) -> str:
+    """Colour of a controller in every figure (:data:`DEFAULT_COLOR` when not registered)."""
+    try:
+        return controller_info(name).color
+    except ValueError:
+        return DEFAULT_COLOR
 
 
 def get_factory(name: str) -> Callable:
     """The factory registered under ``name``; ``ValueError`` naming the known ones otherwise."""
-    if name in _REGISTERED:
-        return _REGISTERED[name][0]
-    if name in _BUILTIN:
-        mod, attr = _BUILTIN[name][0].split(":")
-        return getattr(importlib.import_module(mod), attr)
-    raise ValueError(f"controller={name!r} is not known; choose one of "
-                     f"{', '.join(sorted(available_controllers()))}")
+    return controller_info(name).load_factory()
 
 
 def make_controller(name: str, platform, problem, **settings):

@@ -2,7 +2,7 @@
 for against what they could give, tables, and conclusion sentences generated from the numbers.
 
 The notebooks only import this module (and :mod:`sim.notebook_plots`) and plot; everything they
-compute is here, tested in ``tests/test_analysis.py``.
+compute is here, tested in ``tests/study/test_analysis.py``.
 
 * :func:`quick_mode` reads ``VERENIKI_QUICK`` (the one place it is read) and
   :func:`notebook_plan` turns it into durations and sweeps (:class:`NotebookPlan`).

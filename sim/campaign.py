@@ -26,13 +26,11 @@ recorded as unavailable, with the reason, instead of failing the campaign.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import hashlib
 import heapq
 import json
 import math
 import os
-import subprocess
 import sys
 import time
 import traceback
@@ -49,7 +47,9 @@ from model.validation import (
     check_positive,
 )
 
-from .simulate import _atomic_write, _jsonable
+from .io import atomic_write as _atomic_write
+from .io import git_commit
+from .io import jsonable as _jsonable
 from .tasks import TASKS, get_task
 
 #: The paper's three controllers and the constrained NMPC: the rows every report has.
@@ -298,24 +298,6 @@ def build_sensor(kind: str, config: dict, platform, seed: int):
 # --------------------------------------------------------------------------------------------
 # One run
 # --------------------------------------------------------------------------------------------
-
-@functools.lru_cache(maxsize=1)
-def git_commit() -> str | None:
-    """The commit of the source tree this package runs from (``+dirty`` if modified), or
-    ``None`` outside a git checkout. Recorded with every run: ``--resume`` warns when it reuses
-    runs made by other sources."""
-    here = Path(__file__).resolve().parent.parent
-    try:
-        rev = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True,
-                             text=True, timeout=5)
-        if rev.returncode != 0:
-            return None
-        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain",
-                                "--untracked-files=no"], capture_output=True, text=True, timeout=5)
-        return rev.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
-    except (OSError, subprocess.SubprocessError):
-        return None
-
 
 def execute(spec: RunSpec) -> tuple[dict, dict | None]:
     """Simulate ``spec``; return ``(record, series)``.

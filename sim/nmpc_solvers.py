@@ -31,7 +31,7 @@ from .tasks import get_task
 GENERATED, IN_MEMORY = "generated C", "in-memory CasADi"
 
 #: NMPC settings of the quick mode's generated solver when the project's is not compiled: the
-#: configuration tests/test_nmpc_codegen.py compiles (10 intervals, -O0: seconds to compile).
+#: configuration tests/ocp/test_nmpc_codegen.py compiles (10 intervals, -O0: seconds to compile).
 QUICK_CODEGEN = {"horizon": 10, "compile_flags": ("-O0",)}
 
 

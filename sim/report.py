@@ -14,7 +14,6 @@ import datetime as _dt
 import json
 import math
 import os
-import platform as _pyplatform
 import re
 import sys
 from pathlib import Path
@@ -26,11 +25,12 @@ from .campaign import (
     NO_ALLOCATION,
     PAPER_CONTROLLERS,
     CampaignResult,
-    git_commit,
     mass_key,
     unavailable_entry,
 )
-from .simulate import _atomic_write, _jsonable, software_versions
+from .io import all_versions
+from .io import atomic_write as _atomic_write
+from .io import jsonable as _jsonable
 
 SCHEMA_PATH = Path(__file__).parent / "data" / "metrics.schema.json"
 SCHEMA_VERSION = 1
@@ -391,25 +391,6 @@ def evaluate_conclusions(metrics: dict) -> list[dict]:
 # --------------------------------------------------------------------------------------------
 # metrics.json
 # --------------------------------------------------------------------------------------------
-
-def all_versions() -> dict:
-    v = software_versions()
-    for mod in ("osqp", "matplotlib", "dask", "distributed"):
-        try:
-            v[mod] = __import__(mod).__version__
-        except Exception:  # optional
-            continue
-    try:
-        from importlib.metadata import version
-
-        v["vereniki-dp"] = version("vereniki-dp")
-    except Exception:
-        v["vereniki-dp"] = None
-    v["git_commit"] = git_commit()
-    v["platform"] = _pyplatform.platform()
-    v["cpu_count"] = os.cpu_count()
-    return v
-
 
 def _first_record(result: CampaignResult, cell: dict) -> dict | None:
     keys = cell.get("run_keys") or []

@@ -2,20 +2,19 @@
 
 The loop, per control period ``dt``: measure the plant (sensor), ask the controller for a command,
 sample the disturbance on the plant's sub-step grid, advance the plant by one Function call.
+:func:`closed_loop` is that loop as a generator, one :class:`Step` per control period;
+:func:`simulate` drains it and computes the metrics, and benchmarks and notebooks that need to
+time, interleave or inspect single steps iterate it themselves instead of copying the loop.
 """
 
 from __future__ import annotations
 
 import json
-import math
-import os
-import platform as _pyplatform
-import tempfile
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 
 from model import COMMAND_NAMES, STATE_NAMES, Platform, PowerCurve, VerenikiParams
@@ -23,6 +22,7 @@ from model.validation import check_positive
 from ocp.registry import make_controller
 
 from .environment import CalmWater
+from .io import atomic_write, jsonable, software_versions
 from .metrics import compute_metrics
 from .plant import Plant
 from .sensors import IdealSensor
@@ -73,46 +73,66 @@ class SimulationResult:
                       solve_time_s=self.solve_time_s, status=np.array(self.status),
                       state_names=np.array(STATE_NAMES), command_names=np.array(COMMAND_NAMES))
         arrays.update({k: np.asarray(v) for k, v in self.extra.items()})
-        _atomic_write(paths["npz"], lambda f: np.savez_compressed(f, **arrays), binary=True)
-        _atomic_write(paths["json"], lambda f: json.dump(_jsonable(self.summary), f, indent=2))
+        atomic_write(paths["npz"], lambda f: np.savez_compressed(f, **arrays), binary=True)
+        atomic_write(paths["json"], lambda f: json.dump(jsonable(self.summary), f, indent=2))
         return paths
 
 
-def _atomic_write(path: Path, writer, binary: bool = False) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb" if binary else "w") as f:
-            writer(f)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+@dataclass
+class Step:
+    """One control period of :func:`closed_loop`.
+
+    Attributes
+    ----------
+    k : int — index of the period (0 ... n)
+    t : float — its start time [s]
+    x : (12,) array — plant state at ``t``
+    measurement : ocp.interface.Measurement — what the controller was given
+    u : (6,) array — the command it returned, applied over the period
+    info : dict — the controller's info dict of this step
+    xdot : (12,) array — true state derivative at ``t`` under ``u``
+    """
+
+    k: int
+    t: float
+    x: np.ndarray
+    measurement: object
+    u: np.ndarray
+    info: dict
+    xdot: np.ndarray
 
 
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, (np.floating, float)):
-        v = float(obj)
-        return v if math.isfinite(v) else None
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, (np.bool_,)):
-        return bool(obj)
-    return obj
+def closed_loop(task: Task, ctrl, plant: Plant, environment, sensor, seed: int | None = 0
+                ) -> Iterator[Step]:
+    """The closed loop of one run as a generator: one :class:`Step` per control period.
 
-
-def software_versions() -> dict:
-    """Versions that a result depends on."""
-    import scipy
-
-    return {"python": _pyplatform.python_version(), "casadi": ca.__version__,
-            "numpy": np.__version__, "scipy": scipy.__version__}
+    ``n + 1`` steps for ``n = round(task.t_final / ctrl.dt)``: the plant advances after every
+    step but the last. The environment and sensor are reset with ``seed``, the controller with
+    the first measurement, before the first step. :func:`simulate` is this loop drained.
+    """
+    n = int(round(task.t_final / ctrl.dt))
+    environment.reset(seed)
+    if hasattr(sensor, "reseed"):                       # a noisy sensor draws from the run's seed
+        sensor.reseed(seed)
+    x = plant.platform.initial_state(task.eta_start)
+    u_prev = np.concatenate([x[6:9], x[9:12]])          # jets hold what they do at t = 0
+    W = environment.sample(plant.substep_times(0.0), x)
+    xdot = plant.xdot(x, u_prev, W[:, 0])
+    sensor.reset(0.0, x, xdot)
+    ctrl.reset(0.0, sensor.measure(0.0, x, xdot))
+    for k in range(n + 1):
+        tk = ctrl.dt * k
+        if k > 0:
+            W = environment.sample(plant.substep_times(tk), x)
+            # the body acceleration does not depend on the command, only on x and w
+            xdot = plant.xdot(x, u_prev, W[:, 0])
+        m = sensor.measure(tk, x, xdot)
+        u, info = ctrl.step(tk, m)
+        u = np.asarray(u, float).reshape(6)
+        yield Step(k, tk, x, m, u, info, plant.xdot(x, u, W[:, 0]))
+        if k < n:
+            x = plant.advance(x, u, W)
+        u_prev = u
 
 
 def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict | None = None,
@@ -174,33 +194,14 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
     TAU = np.full((n + 1, 3), np.nan)
     ST = np.zeros(n + 1)
     status = []
-    environment.reset(seed)
-    if hasattr(sensor, "reseed"):                       # a noisy sensor draws from the run's seed
-        sensor.reseed(seed)
-    x = plant_platform.initial_state(task.eta_start)
-    u_prev = np.concatenate([x[6:9], x[9:12]])          # jets hold what they do at t = 0
-    W = environment.sample(plant.substep_times(0.0), x)
-    xdot = plant.xdot(x, u_prev, W[:, 0])
-    sensor.reset(0.0, x, xdot)
-    ctrl.reset(0.0, sensor.measure(0.0, x, xdot))
     wall0 = time.perf_counter()
-    for k in range(n + 1):
-        tk = t[k]
-        if k > 0:
-            W = environment.sample(plant.substep_times(tk), x)
-            # the body acceleration does not depend on the command, only on x and w
-            xdot = plant.xdot(x, u_prev, W[:, 0])
-        u, info = ctrl.step(tk, sensor.measure(tk, x, xdot))
-        u = np.asarray(u, float).reshape(6)
-        X[k], U[k] = x, u
-        Xd[k] = plant.xdot(x, u, W[:, 0])
+    for s in closed_loop(task, ctrl, plant, environment, sensor, seed):
+        k, info = s.k, s.info
+        X[k], U[k], Xd[k] = s.x, s.u, s.xdot
         if "tau_des" in info:
             TAU[k] = info["tau_des"]
         ST[k] = info.get("solve_time_s", np.nan)
         status.append(str(info.get("status", "ok")))
-        if k < n:
-            x = plant.advance(x, u, W)
-        u_prev = u
         if progress is not None and (k % 500 == 0 or k == n):
             progress(k, n)
     wall = time.perf_counter() - wall0
@@ -228,7 +229,7 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
         "control_dt_s": ctrl.dt, "plant_dt_s": plant.plant_dt, "seed": seed,
         "power_curve": power_curve.path, "software": software_versions(),
     }
-    return SimulationResult(t, X, U, Xd, TAU, ST, status, metrics, _jsonable(config))
+    return SimulationResult(t, X, U, Xd, TAU, ST, status, metrics, jsonable(config))
 
 
 def _config_dict(ctrl) -> dict:
@@ -237,4 +238,4 @@ def _config_dict(ctrl) -> dict:
         return {}
     import dataclasses
 
-    return _jsonable(dataclasses.asdict(cfg))
+    return jsonable(dataclasses.asdict(cfg))

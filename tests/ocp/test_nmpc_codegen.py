@@ -5,7 +5,7 @@ Compile time is kept small: one short-horizon configuration (10 intervals) compi
 (the property "generated equals in memory" does not depend on the optimisation level), every
 solver built once into one cache shared by the module ($VERENIKI_CACHE_DIR when set, as .ci/run
 does, else a temporary directory) and reused by the closed-loop and CLI tests. The cache
-mechanics themselves are tested in tests/test_codegen.py.
+mechanics themselves are tested in tests/codegen/test_codegen.py.
 """
 
 import os

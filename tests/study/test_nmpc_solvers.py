@@ -2,7 +2,7 @@
 walk-through (build, cache, same answers) and the solver benchmark's tables and sentences.
 
 Compiling is kept to the small configuration QUICK_CODEGEN (10 intervals at -O0, seconds; the
-same one tests/test_nmpc_codegen.py compiles, so a shared cache is reused) and skipped, with the
+same one tests/ocp/test_nmpc_codegen.py compiles, so a shared cache is reused) and skipped, with the
 reason printed, only where no C compiler exists.
 """
 

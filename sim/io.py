@@ -1,0 +1,135 @@
+"""Files and provenance, each written once: atomic writes, JSON conversion, software versions,
+machine information and the source commit.
+
+Everything the project writes to disk (a run's ``.npz``/``.json``, a study's records, reports,
+benchmark tables) goes through :func:`atomic_write`, so a reader never sees a half-written file.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import functools
+import math
+import os
+import platform as _pyplatform
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+
+def atomic_write(path: str | Path, writer, binary: bool = False) -> None:
+    """Write ``path`` through ``writer(file)`` into a temporary file beside it, then rename.
+
+    On any failure (including ``KeyboardInterrupt``) the temporary file is removed and ``path``
+    is left as it was.
+    """
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb" if binary else "w") as f:
+            writer(f)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def jsonable(obj):
+    """``obj`` with NumPy scalars and arrays turned into JSON types; non-finite floats -> ``None``."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (np.bool_,)):
+        return bool(obj)
+    return obj
+
+
+def software_versions() -> dict:
+    """Versions that a simulated result depends on."""
+    import scipy
+
+    return {"python": _pyplatform.python_version(), "casadi": ca.__version__,
+            "numpy": np.__version__, "scipy": scipy.__version__}
+
+
+@functools.lru_cache(maxsize=1)
+def git_commit() -> str | None:
+    """The commit of the source tree this package runs from (``+dirty`` if modified), or
+    ``None`` outside a git checkout. Recorded with every run: ``--resume`` warns when it reuses
+    runs made by other sources."""
+    here = Path(__file__).resolve().parent.parent
+    try:
+        rev = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True,
+                             text=True, timeout=5)
+        if rev.returncode != 0:
+            return None
+        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain",
+                                "--untracked-files=no"], capture_output=True, text=True, timeout=5)
+        return rev.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def all_versions() -> dict:
+    """:func:`software_versions` plus the optional packages, this package, the commit and the
+    platform: what a report or a benchmark table records."""
+    v = software_versions()
+    for mod in ("osqp", "matplotlib", "dask", "distributed"):
+        try:
+            v[mod] = __import__(mod).__version__
+        except Exception:  # optional
+            continue
+    try:
+        from importlib.metadata import version
+
+        v["vereniki-dp"] = version("vereniki-dp")
+    except Exception:
+        v["vereniki-dp"] = None
+    v["git_commit"] = git_commit()
+    v["platform"] = _pyplatform.platform()
+    v["cpu_count"] = os.cpu_count()
+    return v
+
+
+def cpu_model() -> str:
+    """The processor's model name (``/proc/cpuinfo``), else what :mod:`platform` knows."""
+    cpu = _pyplatform.processor() or _pyplatform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next(ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return cpu
+
+
+def loadavg() -> list | None:
+    """The 1, 5 and 15 minute load averages, or ``None`` where ``/proc/loadavg`` is missing."""
+    try:
+        return [float(v) for v in Path("/proc/loadavg").read_text().split()[:3]]
+    except OSError:
+        return None
+
+
+def machine_info() -> dict:
+    """What a benchmark table says of the machine it was measured on (no compiler: the caller
+    adds the codegen toolchain it used)."""
+    return {
+        "cpu": cpu_model(), "cores": os.cpu_count(),
+        "cores_available": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+        else None,
+        "casadi": ca.__version__, "numpy": np.__version__, "python": _pyplatform.python_version(),
+        "loadavg_start": loadavg(),
+        "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+    }
