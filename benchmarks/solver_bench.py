@@ -384,9 +384,7 @@ def nmpc_entry(ctrl, variant, loop, builds) -> dict:
         "iterations_source": "solver stats" if not builds else
         "none: generated solvers have no stats()",
         "fallbacks": int(sum(len(i.get("attempts", [])) > 1 for i in infos[1:])),
-        "not_ok_steps": int(sum(str(i.get("status", "")).startswith(("solver_failed",
-                                                                      "measurement"))
-                                for i in infos)),
+        "not_ok_steps": int(sum(i.get("status") != "ok" for i in infos)),
         "final_error_m": float(m["final_error_m"]),
         "final_heading_deg": float(m["final_heading_deg"]),
         "max_bound_violation": float(max(viol, 0.0)),

@@ -28,7 +28,7 @@ Robustness
   of service at J_min), angle within 0.84 tau_phi of the measured jet angle. An out-of-bound
   value (only possible from a fallback plan or a solver tolerance) is clipped, and
   ``info["clipped"]`` says so. A non-finite measurement gives the shifted plan (or the idle
-  command: J_min, present angles) and ``status="measurement_not_finite"``.
+  command: J_min, present angles) and ``status="nonfinite_measurement"``.
 
 Control period: 1 s, the OCP's interval. The command is held over the period by the simulator,
 exactly as the OCP's zero-order hold assumes, so the first interval of the plan is what the plant
@@ -46,7 +46,7 @@ import numpy as np
 
 from model import NX, Platform, PowerCurve
 
-from .interface import ControlProblem, Measurement, config_from_settings
+from .interface import ControlProblem, Measurement, Status, config_from_settings
 from .nmpc_config import NMPCConfig
 from .nmpc_ocp import FUNCTION_OUTPUTS, NMPCProblem
 from .observer import DisturbanceEKF, unwrap_like
@@ -161,7 +161,8 @@ class NMPC:
                 "solver": None, "fallback": False, "converged": False, "attempts": []}
         self._age += cfg.shift
         if not m.finite:
-            info["status"] = "measurement_not_finite"
+            info["status"] = Status.NONFINITE_MEASUREMENT
+            info["reason"] = "a measured entry is NaN or infinite"
             u = self._fallback_command()
             info["fallback"] = True
             self._failures += 1
@@ -176,13 +177,15 @@ class NMPC:
                 d_hat = np.zeros(3)
                 x0 = y
             info["d_hat"] = d_hat
-            out, status = self._solve(x0, d_hat, info)
-            info["status"] = status
+            out, reason = self._solve(x0, d_hat, info)
+            info["reason"] = reason
             if out is not None:
+                info["status"] = Status.OK
                 self._accept(out)
                 u = out["u_plan"][:, 0].copy()
                 self._failures = 0
             else:
+                info["status"] = Status.FALLBACK if self._has_plan() else Status.SOLVER_FAILED
                 u = self._fallback_command()
                 info["fallback"] = True
                 self._failures += 1
@@ -209,7 +212,7 @@ class NMPC:
             sequence = [(cfg.solver, False)]
             if cold != cfg.solver:
                 sequence.append((cold, True))
-        status = "solver_failed"
+        reason = "no solver ran"
         for solver, is_cold in sequence:
             overrides = self.solver_overrides(solver, is_cold)
             out = self._call(solver, x0, d_hat, w0, lx, lg, overrides)
@@ -221,9 +224,9 @@ class NMPC:
                         return_status=out.get("return_status"))
             if ok:
                 info["converged"] = why == "solved"
-                return out, ("solved" if why == "solved" else "ok")
-            status = f"solver_failed:{solver}:{why}"
-        return None, status
+                return out, why
+            reason = f"{solver}:{why}"
+        return None, reason
 
     def _call(self, solver, x0, d_hat, w0, lx, lg, overrides) -> dict:
         ocp = self.ocp
@@ -287,9 +290,13 @@ class NMPC:
         phi = self._x_last[9:12] if self._x_last is not None else np.zeros(3)
         return np.concatenate([self.ocp.u_lower[0:3], phi])
 
+    def _has_plan(self) -> bool:
+        """``True`` while the last accepted plan still covers the present interval."""
+        return self._plan is not None and self._age < self.ocp.N
+
     def _fallback_command(self) -> np.ndarray:
         """The previous accepted plan shifted to now, or the idle command past its end."""
-        if self._plan is not None and self._age < self.ocp.N:
+        if self._has_plan():
             return self._plan[self._age].copy()
         return self._safe_command()
 

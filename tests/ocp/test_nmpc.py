@@ -319,7 +319,8 @@ def test_iteration_limit_zero_gives_a_safe_command_and_reports_failure():
     ctrl.reset(0.0, _measurement(x))
     u, info = ctrl.step(0.0, _measurement(x))
     assert_safe(u, x)
-    assert info["status"].startswith("solver_failed") and info["fallback"]
+    assert info["status"] == "solver_failed" and info["fallback"]      # no plan to fall back on
+    assert info["reason"].startswith("fatrop:")
     np.testing.assert_allclose(u, np.concatenate([np.full(3, P.J_min), x[9:12]]))
 
 
@@ -348,9 +349,9 @@ def test_nan_measurement_and_solver_failure_then_recovery(monkeypatch):
             # the shifted previous plan, not the idle command: the platform keeps pushing
             assert u[0:3].max() > 1e3
         x = plant.advance(x, u, W)
-    assert statuses[3] == "measurement_not_finite"
-    assert statuses[5].startswith("solver_failed")
-    assert all(s in ("solved", "ok") for i, s in enumerate(statuses) if i not in (3, 5))
+    assert statuses[3] == "nonfinite_measurement"
+    assert statuses[5] == "fallback"                      # the shifted plan, said so
+    assert all(s == "ok" for i, s in enumerate(statuses) if i not in (3, 5))
 
 
 def test_nan_measurement_at_the_start_gives_the_idle_command():
@@ -358,7 +359,7 @@ def test_nan_measurement_at_the_start_gives_the_idle_command():
     x = PLATFORM.initial_state(TASKS["B"].eta_start)
     ctrl.reset(0.0, _measurement(x))
     u, info = ctrl.step(0.0, _measurement(np.full(12, np.nan)))
-    assert info["status"] == "measurement_not_finite"
+    assert info["status"] == "nonfinite_measurement"
     assert_safe(u, x)
 
 

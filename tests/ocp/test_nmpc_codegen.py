@@ -123,7 +123,7 @@ def test_closed_loop_with_generated_solvers_equals_in_memory(compiler, cache_dir
     r_gen = simulate("A", gen, t_final=20.0)
     r_mem = simulate("A", mem, t_final=20.0)
     assert r_gen.status == r_mem.status
-    assert all(s in ("ok", "solved") for s in r_gen.status)
+    assert all(s == "ok" for s in r_gen.status)
     np.testing.assert_allclose(r_gen.u, r_mem.u, rtol=0, atol=1e-6)   # N and rad
     np.testing.assert_allclose(r_gen.x, r_mem.x, rtol=0, atol=1e-8)
     # the generated run reports its status from the Function's outputs, not from stats()
@@ -189,7 +189,7 @@ def test_without_a_compiler_the_controller_warns_once_and_runs_in_memory(monkeyp
     assert ctrl.config.codegen is False and not ctrl.functions
     assert ctrl.codegen_status.startswith("in-memory: no working C compiler")
     m = simulate("A", ctrl, t_final=2.0)
-    assert all(s in ("ok", "solved") for s in m.status)
+    assert all(s == "ok" for s in m.status)
 
 
 def test_codegen_settings_are_validated_and_default_from_the_environment(monkeypatch):
