@@ -22,7 +22,7 @@ from pathlib import Path
 
 from sim.campaign import run_campaign
 from sim.cli import _campaign_config, build_parser
-from sim.report import build_report
+from sim.study.report import build_report
 
 
 def _run(argv: list[str], out: Path, jobs: int) -> dict:

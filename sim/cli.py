@@ -297,8 +297,8 @@ def cmd_run(args) -> int:
     from model import PowerCurve
     from ocp.registry import get_factory
 
-    from .plots import plot_jets, plot_path
     from .simulate import simulate
+    from .study.figures import plot_jets, plot_path
     from .tasks import get_task
 
     task = get_task(args.task)
@@ -512,7 +512,7 @@ def cmd_campaign(args) -> int:
     import warnings
 
     from .campaign import make_backend, run_campaign
-    from .report import build_report, print_summary
+    from .study.report import build_report, print_summary
 
     command = args.command
     cfg = _campaign_config(args, command)       # every option checked before any work

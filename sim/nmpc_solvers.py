@@ -24,7 +24,9 @@ import numpy as np
 from model import Platform, VerenikiParams
 from model.validation import check_int
 
-from .analysis import _fmt, markdown_table, run_one, step_time_stats
+from .study.compare import available, run_one, step_time_stats
+from .study.tables import fmt as _fmt
+from .study.tables import markdown_table
 from .tasks import get_task
 
 #: Labels of the NMPC's solver variants in the step-time comparison.
@@ -180,8 +182,6 @@ def solver_variants(quick: bool = False) -> tuple[dict, list]:
     seconds, or loaded from the cache the generated solver's tests filled).
     """
     import codegen
-
-    from .analysis import available
 
     ok, why = available("nmpc")
     if not ok:

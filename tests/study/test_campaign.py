@@ -29,7 +29,7 @@ from sim.campaign import (
     run_campaign,
 )
 from sim.cli import main as cli_main
-from sim.report import (
+from sim.study.report import (
     build_report,
     evaluate_conclusions,
     finalize_metrics,

@@ -14,9 +14,10 @@ import numpy as np
 import pytest
 
 import codegen
-from sim import analysis as an
 from sim import nmpc_solvers as ns
-from sim import notebook_plots as nbp
+from sim.study import plots as nbp
+from sim.study.compare import step_time_stats
+from sim.study.sentences import step_time_conclusions
 
 
 def tiny_function(name="tiny", k=2.0):
@@ -176,9 +177,9 @@ def test_solver_bench_reads_saved_results(tmp_path):
 
 
 def test_step_time_sentences_compare_with_the_in_memory_solver():
-    fast = an.step_time_stats([0.01] * 10, period_s=1.0)
-    slow = an.step_time_stats([0.04] * 10, period_s=1.0)
-    text = " ".join(an.step_time_conclusions({ns.GENERATED: fast, ns.IN_MEMORY: slow},
+    fast = step_time_stats([0.01] * 10, period_s=1.0)
+    slow = step_time_stats([0.04] * 10, period_s=1.0)
+    text = " ".join(step_time_conclusions({ns.GENERATED: fast, ns.IN_MEMORY: slow},
                                              reference=ns.IN_MEMORY))
     assert f"{ns.GENERATED} is 4.0 × faster than {ns.IN_MEMORY}" in text
     assert math.isclose(fast["median_pct_of_period"], 1.0)

@@ -1,4 +1,5 @@
-"""Figures of the notebooks (``notebooks/``), from the results of :mod:`sim.analysis`.
+"""Figures of the notebooks (``notebooks/``), from the comparisons (:mod:`sim.study.compare`),
+jet demands (:mod:`sim.study.jets`) and sweeps (:mod:`sim.study.sweep`) of the studies.
 
 Figures are built on :class:`matplotlib.figure.Figure` directly, not through ``pyplot``: they
 do not depend on the backend (the tests run with ``MPLBACKEND=Agg``), are never shown twice, and
@@ -12,30 +13,18 @@ import math
 
 import numpy as np
 from matplotlib.figure import Figure
+from scipy.integrate import cumulative_trapezoid
 
 from model import JETS
+from ocp.registry import color, label
 
-from .analysis import Comparison, Sweep, jet_demand, label, sweep_stats
-from .tasks import get_task
+from ..nmpc_solvers import BENCH_LABELS, BENCH_SECTIONS, BENCH_VARIANTS
+from ..tasks import get_task
+from .compare import Comparison
+from .jets import BOUND_RTOL, jet_demand
+from .sweep import Sweep, sweep_stats
 
-#: One colour per controller, the same in every figure.
-COLORS = {"lmpc": "tab:blue", "nmpc": "tab:red", "mbpid": "tab:green", "bs": "tab:purple",
-          "lmpc+qp": "tab:cyan", "lmpc-constrained": "tab:olive"}
 BOUND_STYLE = {"color": "k", "ls": "--", "lw": 1.0}
-
-
-def color(name: str) -> str:
-    """The colour of a controller (or variant) in every figure."""
-    return COLORS.get(name, "tab:gray")
-
-
-def show(fig: Figure, dpi: int = 90):
-    """Render ``fig`` to a PNG :class:`IPython.display.Image` (what a notebook cell returns)."""
-    from IPython.display import Image
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
-    return Image(data=buf.getvalue(), format="png")
 
 
 def png_bytes(fig: Figure, dpi: int = 90) -> bytes:
@@ -43,6 +32,13 @@ def png_bytes(fig: Figure, dpi: int = 90) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
     return buf.getvalue()
+
+
+def show(fig: Figure, dpi: int = 90):
+    """Render ``fig`` to a PNG :class:`IPython.display.Image` (what a notebook cell returns)."""
+    from IPython.display import Image  # optional: only where a notebook kernel runs
+
+    return Image(data=png_bytes(fig, dpi), format="png")
 
 
 def plot_paths(comp: Comparison) -> Figure:
@@ -90,7 +86,7 @@ def plot_jet_demand(result, name: str | None = None) -> Figure:
                drawstyle="steps-post")
         a.plot(t, d.thrust_actual[:, i] / 1e3, color="k", lw=1.0, label="achieved")
         a.axhline(d.J_max / 1e3, **BOUND_STYLE, label=f"{d.J_max / 1e3:g} kN bound")
-        _shade(a, t, d.thrust_command[:, i] > d.J_max * (1 + 1e-6))
+        _shade(a, t, d.thrust_command[:, i] > d.J_max * (1 + BOUND_RTOL))
         a.set(title=f"jet {jet}", ylabel="thrust [kN]")
         a.set_ylim(bottom=0)
         b.plot(t, np.degrees(d.angle_command[:, i]), color=col, lw=0.9, alpha=0.8,
@@ -101,7 +97,7 @@ def plot_jet_demand(result, name: str | None = None) -> Figure:
         c.plot(t, d.rate_actual[:, i], color="k", lw=1.0, label="achieved")
         for s in (-1, 1):
             c.axhline(s * d.phi_rate_max, **BOUND_STYLE)
-        _shade(c, t, np.abs(d.rate_demand[:, i]) > d.phi_rate_max * (1 + 1e-6))
+        _shade(c, t, np.abs(d.rate_demand[:, i]) > d.phi_rate_max * (1 + BOUND_RTOL))
         lim = max(1.5 * d.phi_rate_max, min(float(np.abs(d.rate_demand[:, i]).max()) * 1.05,
                                             math.pi / d.tau_phi))
         c.set(ylabel="angle rate [rad/s]", xlabel="t [s]", ylim=(-lim, lim))
@@ -139,8 +135,7 @@ def plot_parasitic(comp: Comparison) -> Figure:
             axes[i].plot(d.t, d.parasitic[:, i] / 1e3, color=color(name), lw=0.8,
                          label=label(name))
             axes[i].set(title=f"jet {jet}", xlabel="t [s]", ylabel="parasitic thrust [kN]")
-        s = d.parasitic.sum(axis=1)
-        cum = np.concatenate([[0.0], np.cumsum(0.5 * (s[1:] + s[:-1]) * np.diff(d.t))])
+        cum = cumulative_trapezoid(d.parasitic.sum(axis=1), d.t, initial=0.0)
         axes[3].plot(d.t, cum / 1e3, color=color(name), lw=1.2, label=label(name))
     axes[3].set(title="running integral, all jets", xlabel="t [s]", ylabel="impulse [kN s]")
     for a in axes:
@@ -243,8 +238,6 @@ def plot_seed_sweep(sweep: Sweep, task: str, mass_increase: float = 0.0,
 def plot_solver_bench(data: dict, period_s: float = 1.0) -> Figure:
     """Per-step solve time of every variant of the solver benchmark (median bar, p90 and max
     markers, log axis) for the benchmark OCP and the project's NMPC, with the control period."""
-    from .nmpc_solvers import BENCH_LABELS, BENCH_SECTIONS, BENCH_VARIANTS
-
     sections = [s for s in BENCH_SECTIONS if isinstance(data.get(s), dict)]
     n_rows = sum(len(data[s]) for s in sections)
     fig = Figure(figsize=(11, 1.5 + 0.4 * n_rows + 0.6 * len(sections)))
@@ -276,7 +269,7 @@ def plot_solve_calls(rows: list) -> Figure:
     ----------
     rows : list of dict
         Each with ``label`` (e.g. ``"sqp, warm"``), ``reference_ms`` (in memory) and
-        ``other_ms`` (generated), as :func:`sim.nmpc_solvers.compare_functions` gives them.
+        ``other_ms`` (generated), as :func:`sim.study.nmpc_solvers.compare_functions` gives them.
     """
     fig = Figure(figsize=(9, 1.2 + 0.55 * max(len(rows), 1)))
     ax = fig.subplots()
@@ -292,3 +285,7 @@ def plot_solve_calls(rows: list) -> Figure:
     ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
+
+
+__all__ = ["png_bytes", "plot_jet_demand", "plot_mass_sweep", "plot_parasitic", "plot_paths",
+           "plot_seed_sweep", "plot_solve_calls", "plot_solver_bench", "plot_step_times", "show"]
