@@ -57,19 +57,30 @@ def _claim(cid, text, source, kind="paper"):
     return {"id": cid, "claim": text, "source": source, "kind": kind, "holds": None, "evidence": ""}
 
 
-def _extreme(metrics, cid, text, source, task, key, target, among, lowest=True, kind="paper"):
-    c = _claim(cid, text, source, kind)
+def _gather(c: dict, among, value, show) -> tuple[dict | None, str]:
+    """``value(ctrl) -> (v, why)`` per controller of ``among`` and their listing (``show(v)``
+    after each label); ``None`` (and ``c["evidence"]`` saying what is missing) when one is
+    missing."""
     vals, missing = {}, []
     for ctrl in among:
-        v, why = _value(metrics, "performance", task, ctrl, key)
+        v, why = value(ctrl)
         if v is None:
             missing.append(why)
         else:
             vals[ctrl] = v
-    listing = ", ".join(f"{label(k)} {_fmt_metric(key, v)}" for k, v in vals.items())
+    listing = ", ".join(f"{label(k)} {show(v)}" for k, v in vals.items())
     if missing:
         c["evidence"] = "cannot be judged: " + "; ".join(missing) + (f" (have: {listing})"
                                                                     if listing else "")
+        return None, listing
+    return vals, listing
+
+
+def _extreme(metrics, cid, text, source, task, key, target, among, lowest=True, kind="paper"):
+    c = _claim(cid, text, source, kind)
+    vals, listing = _gather(c, among, lambda ctrl: _value(metrics, "performance", task, ctrl, key),
+                            lambda v: _fmt_metric(key, v))
+    if vals is None:
         return c
     others = [v for k, v in vals.items() if k != target]
     c["holds"] = bool(vals[target] < min(others)) if lowest else bool(vals[target] > max(others))
@@ -136,19 +147,8 @@ def _parasitic_rel(metrics, task, ctrl):
 def _parasitic_changes(metrics, c, task, among) -> tuple[dict | None, str]:
     """Relative change of E with the reduction on per controller of ``among``, and their
     listing; ``None`` (and ``c["evidence"]`` saying what is missing) when one is missing."""
-    rels, missing = {}, []
-    for ctrl in among:
-        r, why = _parasitic_rel(metrics, task, ctrl)
-        if r is None:
-            missing.append(why)
-        else:
-            rels[ctrl] = r
-    listing = ", ".join(f"{label(k)} {100 * r:+.2f} %" for k, r in rels.items())
-    if missing:
-        c["evidence"] = "cannot be judged: " + "; ".join(missing) + (f" (have: {listing})"
-                                                                    if listing else "")
-        return None, listing
-    return rels, listing
+    return _gather(c, among, lambda ctrl: _parasitic_rel(metrics, task, ctrl),
+                   lambda r: f"{100 * r:+.2f} %")
 
 
 def _parasitic_lowers(metrics, cid, text, source, task, among):

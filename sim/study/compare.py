@@ -61,7 +61,6 @@ class Comparison:
     wall_time_s: dict = field(default_factory=dict)
 
 
-
 def run_controllers(task: str, controllers=("lmpc", "nmpc"), *, seed: int = 0,
                     t_final: float | None = None, environment: str = "sea",
                     environment_settings: dict | None = None, sensor: str = "gps",
@@ -171,7 +170,6 @@ def metrics_table(comp: Comparison) -> str:
     return markdown_table(header, body)
 
 
-
 def step_time_stats(step_times_s, period_s: float) -> dict:
     """Median, p90, max of controller step times and their share of the control period.
 
@@ -202,7 +200,6 @@ def step_time_stats(step_times_s, period_s: float) -> dict:
             "first_ms": first, "median_pct_of_period": 100.0 * med / period_s,
             "max_pct_of_period": 100.0 * mx / period_s,
             "over_period": int(np.sum(st > period_s)), "period_s": period_s}
-
 
 
 __all__ = ["Comparison", "available", "metrics_rows", "metrics_table", "run_controllers",

@@ -81,7 +81,6 @@ def jet_demand(result) -> JetDemand:
         phi_rate_max=float(p["phi_rate_max"]), tau_phi=float(p["tau_phi"]))
 
 
-
 def _integral(y: np.ndarray, t: np.ndarray) -> float:
     return float(trapezoid(np.asarray(y, float), t)) if t.size > 1 else 0.0
 
@@ -135,7 +134,6 @@ def jet_summary(result) -> dict:
         "parasitic_impulse_Ns_per_jet": [_integral(d.parasitic[:, i], t) for i in range(3)],
         "J_max": d.J_max, "phi_rate_max": d.phi_rate_max,
     }
-
 
 
 __all__ = ["BOUND_RTOL", "JetDemand", "jet_demand", "jet_summary"]

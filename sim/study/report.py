@@ -159,8 +159,6 @@ def finalize_metrics(result: CampaignResult, command: str, argv: list | None = N
     return metrics
 
 
-
-
 # --------------------------------------------------------------------------------------------
 # Tables
 # --------------------------------------------------------------------------------------------
@@ -356,7 +354,6 @@ def print_summary(metrics: dict, stream=None) -> None:
     mark = {True: "holds", False: "does not hold", None: "n/a"}
     for c in metrics["conclusions"]:
         stream.write(f"  [{mark[c['holds']]:>13}] {c['claim']}\n")
-
 
 
 __all__ = ["build_report", "conclusions_table", "evaluate_conclusions", "finalize_metrics",

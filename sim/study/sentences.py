@@ -43,7 +43,6 @@ def _compare_phrase(kind: str, a_name: str, a: float, b_name: str, b: float) -> 
     return _PHRASES[kind].format(lo=lo, hi=hi, vlo=vlo, vhi=vhi, pct=pct)
 
 
-
 def describe_environment(comp: Comparison) -> str:
     """One sentence on the sea of ``comp`` from its ``describe()``."""
     env = comp.environment or {}
@@ -119,7 +118,6 @@ def comparison_conclusions(comp: Comparison, a: str = "lmpc", b: str = "nmpc",
     return out
 
 
-
 def step_time_conclusions(stats: dict, reference: str | None = None) -> list[str]:
     """Sentences on step times: each variant's median/p90/max and share of the control period,
     and the speed-up of every variant over ``reference`` at the median.
@@ -155,7 +153,6 @@ def step_time_conclusions(stats: dict, reference: str | None = None) -> list[str
             factor = ratio if ratio >= 1 else 1.0 / ratio
             out.append(f"At the median, {name} is {factor:.1f} × {word} than {reference}.")
     return out
-
 
 
 def sweep_conclusions(sweep: Sweep, focus=("lmpc", "nmpc")) -> list[str]:

@@ -67,7 +67,6 @@ def _row(task, controller, mass_increase, seed, status, metrics) -> dict:
     return row
 
 
-
 def mass_seed_sweep(tasks=("A",), controllers=("lmpc", "nmpc"), mass_increases=(0.0, 0.9),
                     seeds: int = 2, t_final: float | None = None, *, out_dir=None,
                     jobs: int | None = None, environment: str | None = None,
@@ -166,7 +165,6 @@ def sweep_table(sweep: Sweep, task: str, key: str = "PI", scale: float = 1.0,
             cells.append(f"{st['mean'][i] * scale:{digits}} ± {st['std'][i] * scale:{digits}}")
         body.append([label(c)] + cells)
     return markdown_table(header, body)
-
 
 
 __all__ = ["SWEEP_KEYS", "Sweep", "mass_seed_sweep", "sweep_stats", "sweep_table"]
