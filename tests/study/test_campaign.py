@@ -17,18 +17,10 @@ import pytest
 
 from ocp.mbpid import make_mbpid
 from ocp.registry import register_controller
-from sim.campaign import (
-    TIMING_KEYS,
-    CampaignConfig,
-    DmaxSearch,
-    InlineBackend,
-    RunSpec,
-    available_environments,
-    available_sensors,
-    deterministic_view,
-    run_campaign,
-)
+from sim import simulate
+from sim.cli import build_parser, campaign_config
 from sim.cli import main as cli_main
+from sim.environment import ENVIRONMENTS, ConstantCurrent
 from sim.report import (
     build_report,
     evaluate_conclusions,
@@ -36,6 +28,16 @@ from sim.report import (
     load_schema,
     schema_errors,
 )
+from sim.sensors import SENSORS
+from sim.study import (
+    TIMING_KEYS,
+    CampaignConfig,
+    DmaxSearch,
+    RunSpec,
+    deterministic_view,
+    run_campaign,
+)
+from sim.tasks import TASKS
 
 # -- controllers for the tests (registered in this process; the fork pool and Dask threads see them)
 
@@ -84,12 +86,12 @@ def _no_aggressiveness(platform, problem, **settings):
 register_controller("test-noagg", _no_aggressiveness, "no aggressiveness setting (tests)")
 
 # seed-dependent disturbances and sensor noise where the realistic sea exists, else a current
-SEA = "sea" in available_environments()
+SEA = "sea" in ENVIRONMENTS
 REDUCED = dict(studies=("performance", "robustness"), tasks=("A",),
                controllers=("mbpid", "test-soft-mbpid"), seeds=2, t_final=20.0,
                mass_increases=(0.0, 0.3), environment="sea" if SEA else "current",
                environment_config={} if SEA else {"speed": 0.3},
-               sensor="gps" if "gps" in available_sensors() else "ideal")
+               sensor="gps" if "gps" in SENSORS else "ideal")
 
 
 def _quiet_campaign(cfg, out, **kw):
@@ -198,10 +200,8 @@ def _start_and_stop(out, sig, n_on_disk, jobs):
 
 
 def _reference_cli(tmp_path):
-    from sim.cli import _campaign_config, build_parser
-
     args = build_parser().parse_args(CLI_ARGS + ["--jobs", "1"])
-    ref = _quiet_campaign(_campaign_config(args, "robustness"), tmp_path / "ref", jobs=1)
+    ref = _quiet_campaign(campaign_config(args, "robustness"), tmp_path / "ref", jobs=1)
     return ref, finalize_metrics(ref, "robustness")
 
 
@@ -261,10 +261,6 @@ def test_dmax_search_reports_an_unreachable_target():
 
 
 def test_match_dmax_tunes_task_b_and_records_the_scale(tmp_path):
-    from sim import simulate
-    from sim.environment import ConstantCurrent
-    from sim.tasks import TASKS
-
     d1 = simulate("B", "mbpid", t_final=30.0,
                   environment=ConstantCurrent(0.4, TASKS["B"].disturbance_direction)
                   ).metrics["d_max_m"]
@@ -448,7 +444,7 @@ def test_dask_local_cluster_gives_the_same_metrics(reference, tmp_path):
         assert a == b
 
 
-def test_inline_backend_is_used_for_one_job(reference):
+def test_one_job_runs_in_this_process(reference):
     ref, _ = reference
-    assert ref.backend == InlineBackend.name
+    assert ref.backend == "inline"
     assert np.isfinite(ref.metrics["performance"]["A"]["mbpid"]["E_J"])

@@ -1,0 +1,305 @@
+"""The options of every ``vereniki`` command, and their translation into library arguments,
+each option once: :func:`environment_choice` (``--calm``, ``--current``, the sea's options,
+``--environment``, ``--env-set``), :func:`run_settings` (``run``'s controller options) and
+:func:`campaign_config` (the study commands).
+
+Every error a user can cause ends with exit code 2 and one line saying what is wrong and what is
+allowed: option types raise :class:`argparse.ArgumentTypeError`, contradictions
+:class:`UsageError`, values the library rejects ``ValueError``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from ocp.registry import available_controllers
+
+from ..study import FULL as FULL_PRESET
+from ..study import PAPER_CONTROLLERS, PAPER_DMAX_B, QUICK, STUDIES, CampaignConfig
+from ..tasks import TASKS
+
+
+class UsageError(Exception):
+    """A user error: printed as one line, exit code 2."""
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (no usage dump)."""
+
+    def error(self, message):
+        raise UsageError(message)
+
+
+# -- option types ----------------------------------------------------------------------------
+
+def _float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return v
+
+
+def _setting(text: str):
+    """``KEY=VALUE`` with VALUE a number, a comma list of numbers, true/false or a string."""
+    if "=" not in text:
+        raise argparse.ArgumentTypeError(f"--set {text!r}: expected KEY=VALUE")
+    key, raw = text.split("=", 1)
+    low = raw.lower()
+    if low in ("true", "false"):
+        return key, low == "true"
+    try:
+        parts = [float(v) for v in raw.split(",")]
+        return key, parts[0] if len(parts) == 1 else tuple(parts)
+    except ValueError:
+        return key, raw
+
+
+def _ctrl_setting(text: str):
+    """``CONTROLLER.KEY=VALUE``."""
+    key, value = _setting(text)
+    if "." not in key:
+        raise argparse.ArgumentTypeError(f"--set {text!r}: expected CONTROLLER.KEY=VALUE")
+    ctrl, field = key.split(".", 1)
+    return ctrl, field, value
+
+
+def _int_at_least(low: int):
+    """An argparse type: an integer >= ``low``."""
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if v < low:
+            raise argparse.ArgumentTypeError(f"{v} is not allowed; it must be an integer "
+                                             f">= {low}")
+        return v
+    return parse
+
+
+_positive_int = _int_at_least(1)
+_nonneg_int = _int_at_least(0)
+
+
+def _name_list(text: str) -> tuple:
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    if not names:
+        raise argparse.ArgumentTypeError(f"{text!r} names no controller")
+    return names
+
+
+def _float_list(text: str) -> tuple:
+    try:
+        vals = tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma list of numbers") from None
+    if not vals or not all(math.isfinite(v) for v in vals):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma list of finite numbers")
+    return vals
+
+
+# -- option builders ---------------------------------------------------------------------------
+
+def _task_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--task", default="A", help=f"task: {', '.join(TASKS)} (default A)")
+
+
+def sea_options(p: argparse.ArgumentParser, with_sensor: bool = True) -> None:
+    """The realistic sea of :class:`sim.environment.SeaEnvironment` (every disturbance pushes
+    against the task), calm water or a constant current, the seed and the sensor."""
+    p.add_argument("--seed", type=int, default=0, metavar="N",
+                   help="seed of the sea's and the sensor's random processes (default 0)")
+    p.add_argument("--calm", action="store_true",
+                   help="calm water instead of the realistic sea (with --current: that current only)")
+    p.add_argument("--current", type=_float, default=None, metavar="SPEED",
+                   help="mean current speed of the sea [m/s], 0 to 0.514 (default 0.4); with "
+                        "--calm a constant current")
+    p.add_argument("--hs", type=_float, default=None, metavar="M",
+                   help="significant wave height [m], 0 to 2.5 (default 0.5, Douglas 2)")
+    p.add_argument("--tp", type=_float, default=None, metavar="S",
+                   help="peak wave period [s] (default 3.4)")
+    p.add_argument("--wind", type=_float, default=None, metavar="SPEED",
+                   help="mean wind speed [m/s], 0 to 7.9 (default 6)")
+    p.add_argument("--frozen", action="store_true",
+                   help="hold current and wind at their means (no gusts)")
+    if with_sensor:
+        p.add_argument("--sensor", default="gps",
+                       help="gps (noisy GPS/compass, Butterworth, differencing; default) or ideal")
+
+
+def run_options(p: argparse.ArgumentParser) -> None:
+    """``vereniki run``."""
+    _task_option(p)
+    p.add_argument("--mass-factor", type=_float, default=1.0,
+                   help="plant mass and inertia times F; the controllers keep the nominal model")
+    sea_options(p)
+    p.add_argument("--t-final", type=_float, default=None, metavar="SECONDS",
+                   help="simulated duration (default the task's 600 s)")
+    p.add_argument("--power-curve", default=None, metavar="CSV",
+                   help="thrust->power curve for the energy E (default the shipped one)")
+    p.add_argument("--out", default=None, metavar="DIR", help="output directory")
+    p.add_argument("--controller", default="mbpid",
+                   help=f"controller: {', '.join(sorted(available_controllers()))}")
+    p.add_argument("--no-parasitic", action="store_true",
+                   help="switch the parasitic-thrust reduction of eq. (11) off")
+    p.add_argument("--set", type=_setting, action="append", default=[], metavar="KEY=VALUE",
+                   help="override a field of the controller's config (repeatable)")
+    p.add_argument("--no-plots", action="store_true", help="skip the figures")
+    p.add_argument("--allocation", default=None, choices=("pinv", "qp"),
+                   help="thrust allocation of an allocation-based controller: pinv "
+                        "(pseudo-inverse, eqs. 9-11) or qp (OSQP); default the controller's")
+
+
+def disturbances_options(p: argparse.ArgumentParser) -> None:
+    """``vereniki disturbances``."""
+    _task_option(p)
+    sea_options(p, with_sensor=False)
+    p.add_argument("--duration", type=_float, default=600.0, metavar="SECONDS",
+                   help="length of the sample (default 600 s)")
+    p.add_argument("--out", default=None, metavar="DIR", help="output directory (default results)")
+
+
+def codegen_options(p: argparse.ArgumentParser) -> None:
+    """``vereniki codegen``: --set configures the NMPC as ``run --controller nmpc --set ...``
+    does (same config -> same cache entry)."""
+    p.add_argument("--solver", default=None, choices=("sqp", "fatrop", "ipopt"),
+                   help="one solver (default: every solver the NMPC uses, main and cold start)")
+    p.add_argument("--flags", default=None, metavar='"FLAGS"',
+                   help='compiler flags as one string, e.g. --flags="-O3 -march=native" '
+                        "(default the config's compile_flags, else -O2)")
+    p.add_argument("--force", action="store_true", help="rebuild even if cached")
+    p.add_argument("--set", type=_setting, action="append", default=[], metavar="KEY=VALUE",
+                   help="override a field of the NMPC's config (repeatable)")
+
+
+def campaign_options(p: argparse.ArgumentParser, studies: str) -> None:
+    """The study commands (``compare``, ``parasitic``, ``robustness``, ``reproduce``)."""
+    p.add_argument("--task", default="all", help="task: A, B or all (default all)")
+    p.add_argument("--controllers", type=_name_list, default=PAPER_CONTROLLERS, metavar="LIST",
+                   help="comma list of controllers, the table rows "
+                        f"(default {','.join(PAPER_CONTROLLERS)}; unregistered ones are "
+                        "reported as unavailable)")
+    p.add_argument("--extra-controllers", type=_name_list, default=(), metavar="LIST",
+                   help="further rows, e.g. lmpc+qp,lmpc-constrained")
+    p.add_argument("--seeds", type=_positive_int, default=None, metavar="N",
+                   help="disturbance seeds per scenario: mean ± std and share ending in target")
+    p.add_argument("--seed", type=_nonneg_int, default=0, help="first seed (default 0)")
+    p.add_argument("--t-final", type=_float, default=None, metavar="SECONDS",
+                   help="duration of every run (default the tasks' 600 s)")
+    p.add_argument("--match-dmax", type=_float, default=None, metavar="METRES",
+                   help="Task B protocol: tune each controller's aggressiveness to this d_max")
+    if studies in ("robustness", "all"):
+        p.add_argument("--mass-increases", type=_float_list, default=None, metavar="LIST",
+                       help="plant mass increases as fractions (default 0,0.1,0.3,0.5,0.7,0.9)")
+    p.add_argument("--environment", default=None, metavar="KIND",
+                   help="disturbance kind: calm, current or the realistic sea (default: the "
+                        "realistic sea where available)")
+    p.add_argument("--calm", action="store_true",
+                   help="calm water instead of the realistic sea (with --current: that current "
+                        "only)")
+    p.add_argument("--current", type=_float, default=None, metavar="SPEED",
+                   help="mean current speed of the sea [m/s]; with --calm a constant current "
+                        "(as for `run`)")
+    p.add_argument("--env-set", type=_setting, action="append", default=[], metavar="KEY=VALUE",
+                   help="environment setting (repeatable)")
+    p.add_argument("--sensor", default=None, metavar="KIND",
+                   help="measurement model: ideal or the GPS/compass one (default: the "
+                        "realistic one where available)")
+    p.add_argument("--set", dest="ctrl_set", type=_ctrl_setting, action="append", default=[],
+                   metavar="CONTROLLER.KEY=VALUE",
+                   help="override a controller config field on all its runs (repeatable)")
+    p.add_argument("--jobs", type=_positive_int, default=None, metavar="N",
+                   help="worker processes (default every core)")
+    p.add_argument("--dask", default=None, metavar="ADDRESS",
+                   help="run on a Dask distributed scheduler (tcp://HOST:PORT) instead")
+    p.add_argument("--resume", action="store_true",
+                   help="reuse the finished runs found in the output directory")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="with --resume, run the failed runs again")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="output directory (default results/<command>)")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+    if studies == "all":
+        p.add_argument("--quick", action="store_true",
+                       help="shorter runs (T = 300 s), one seed, mass +0/50/90 %% (a smoke run)")
+        p.add_argument("--no-match", action="store_true",
+                       help="keep the shipped tunings in Task B (no same-d_max matching)")
+
+
+# -- translation into library arguments ------------------------------------------------------------
+
+def environment_choice(args, default: str | None) -> tuple[str | None, dict]:
+    """The environment options as :func:`sim.environment.make_environment`'s kind and settings.
+
+    ``--calm`` is calm water, or with ``--current S`` a constant current S alone; otherwise
+    ``--current`` is the realistic sea's mean current (or the speed of ``--environment
+    current``), and ``--hs``, ``--tp``, ``--wind``, ``--frozen`` set the sea. ``default`` is the
+    kind when no option names one (``None``: the campaign's default).
+    """
+    a = vars(args)
+    kind, settings = a.get("environment"), dict(a.get("env_set") or ())
+    sea_options_given = (("--hs", "hs", a.get("hs")), ("--tp", "tp", a.get("tp")),
+                         ("--wind", "wind_speed", a.get("wind")),
+                         ("--frozen", "frozen", a.get("frozen") or None))
+    current = a.get("current")
+    if a.get("calm"):
+        given = [opt for opt, _, v in sea_options_given if v is not None]
+        if given:
+            raise UsageError(f"{given[0]} does not go with --calm (calm water has no waves or wind)")
+        if kind not in (None, "calm", "current"):
+            raise UsageError(f"--calm and --environment {kind} contradict each other")
+        if current is None:
+            return "calm", settings
+        settings["speed"] = current
+        return "current", settings
+    if current is not None:
+        if kind in (None, "sea"):
+            kind, settings["current_speed"] = "sea", current
+        elif kind == "current":
+            settings["speed"] = current
+        else:
+            raise UsageError(f"--current and --environment {kind} contradict each other")
+    settings.update({key: v for _, key, v in sea_options_given if v is not None})
+    return (kind if kind is not None else default), settings
+
+
+def run_settings(args) -> dict:
+    """``run``'s controller options (``--set``, ``--no-parasitic``, ``--allocation``) as
+    controller settings."""
+    settings = dict(args.set)
+    if args.no_parasitic:
+        settings["parasitic"] = False
+    if args.allocation is not None:
+        settings["allocation"] = args.allocation
+    return settings
+
+
+def campaign_config(args, command: str) -> CampaignConfig:
+    """The :class:`sim.study.CampaignConfig` of a study command's options (every option is
+    checked here, before any run)."""
+    tasks = tuple(TASKS) if args.task == "all" else (args.task,)
+    for t in tasks:
+        if t not in TASKS:
+            raise ValueError(f"task={args.task!r} is not known; choose one of "
+                             f"{', '.join(TASKS)}, all")
+    studies = STUDIES if command == "reproduce" else (
+        "performance" if command == "compare" else command,)
+    match = args.match_dmax
+    if command == "reproduce" and match is None and not args.no_match and "B" in tasks:
+        match = PAPER_DMAX_B
+    env, env_cfg = environment_choice(args, default=None)
+    settings: dict = {}
+    for ctrl, field, value in args.ctrl_set:
+        settings.setdefault(ctrl, {})[field] = value
+    preset = QUICK if getattr(args, "quick", False) else FULL_PRESET
+    size = preset.settings(seeds=args.seeds, t_final=args.t_final,
+                           mass_increases=getattr(args, "mass_increases", None))
+    return CampaignConfig(studies=studies, tasks=tasks, controllers=args.controllers,
+                          extra_controllers=args.extra_controllers, seed0=args.seed,
+                          match_dmax=match, environment=env, environment_config=env_cfg,
+                          sensor=args.sensor, settings=settings, **size)

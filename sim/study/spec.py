@@ -1,0 +1,273 @@
+"""One closed-loop run of a study: its specification, its content hash and its execution.
+
+A :class:`RunSpec` is everything that decides one simulation (task, controller, settings,
+parasitic switch, plant mass factor, seed, duration, environment, sensor). Its content hash
+:attr:`RunSpec.key` names the run's files, so a campaign can be resumed and two studies that
+need the same run (Task A performance = mass increase 0 = parasitic "on") share it.
+:func:`execute` runs one spec and returns a JSON-ready *record*; it never raises for a failing
+controller, so a campaign goes on.
+
+The layers and their import arrows are described in ``docs/architecture.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import time
+import traceback
+from dataclasses import dataclass
+
+import numpy as np
+
+from model import Platform, VerenikiParams
+from model.validation import check_choice, check_int, check_positive
+from ocp.registry import DEFAULT_COST_HINT, controller_info
+
+from ..environment import make_environment
+from ..io import git_commit, jsonable
+from ..sensors import make_sensor
+from ..simulate import simulate
+from ..tasks import TASKS, get_task
+
+#: Format of a run record; part of every run's hash.
+RUN_FORMAT = "vereniki-run/1"
+#: Step statuses that are not a controller failure.
+OK_STATUSES = ("ok", "solved")
+#: Metrics that measure compute time: the only ones that differ between repeated runs.
+TIMING_KEYS = frozenset({"solve_time_median_ms", "solve_time_max_ms", "wall_time_s",
+                         "sim_seconds_per_wall_second"})
+
+
+def allocates(controller: str) -> bool:
+    """``True`` when ``controller`` allocates a desired wrench to the jets, so that the
+    parasitic-thrust reduction of eq. (11) applies (from :mod:`ocp.registry`; a name that is
+    not registered counts as allocating)."""
+    try:
+        return controller_info(controller).allocates
+    except ValueError:
+        return True
+
+
+def cost_hint(controller: str) -> float:
+    """Rough relative cost of a run of ``controller`` (from :mod:`ocp.registry`;
+    :data:`ocp.registry.DEFAULT_COST_HINT` when it is not registered)."""
+    try:
+        return controller_info(controller).cost_hint
+    except ValueError:
+        return DEFAULT_COST_HINT
+
+
+def freeze(value):
+    """Canonical, hashable form of a JSON-like value (lists -> tuples, dicts -> sorted pairs)."""
+    if isinstance(value, dict):
+        return tuple(sorted((str(k), freeze(v)) for k, v in value.items()))
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return tuple(freeze(v) for v in value)
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (np.floating, float)):
+        return float(value)
+    return value
+
+
+def thaw_pairs(pairs) -> dict:
+    """Inverse of :func:`pairs`: a dict of JSON-ready values (tuples -> lists)."""
+    return {k: _thaw(v) for k, v in pairs}
+
+
+def _thaw(value):
+    if isinstance(value, tuple):
+        return [_thaw(v) for v in value]
+    return value
+
+
+def pairs(value) -> tuple:
+    """Settings given as dict or pairs -> sorted tuple of (key, frozen value)."""
+    if value is None:
+        return ()
+    items = value.items() if isinstance(value, dict) else value
+    return tuple(sorted((str(k), freeze(v)) for k, v in items))
+
+
+def _safe(name: str) -> str:
+    return "".join(c if (c.isalnum() or c in "+-._") else "_" for c in name)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything that decides one closed-loop run.
+
+    Attributes
+    ----------
+    task : str
+        Task name (``"A"``, ``"B"``).
+    controller : str
+        Registry name of the controller.
+    settings : tuple of (str, value) pairs
+        Overrides of the controller's config fields (incl. ``aggressiveness``); a dict is
+        accepted and stored as sorted pairs.
+    parasitic : bool or None
+        Parasitic-thrust reduction of eq. (11) on/off; ``None`` leaves the controller's default
+        (and passes nothing, so controllers without an allocation accept the spec).
+    mass_factor : float
+        Plant mass and inertia factor [-] (> 0); the controller keeps the nominal model.
+    seed : int
+        Seed of the environment's and sensor's random processes (given once, to the closed
+        loop, which reseeds both).
+    t_final : float or None
+        Duration [s]; ``None`` is the task's T (600 s).
+    environment : str
+        Environment kind (one of :data:`sim.environment.ENVIRONMENTS`).
+    environment_config : tuple of pairs
+        Keyword settings of the environment.
+    sensor : str
+        Sensor kind (one of :data:`sim.sensors.SENSORS`).
+    sensor_config : tuple of pairs
+        Keyword settings of the sensor.
+    plant_dt : float
+        RK4 step of the plant [s].
+    """
+
+    task: str
+    controller: str
+    settings: tuple = ()
+    parasitic: bool | None = None
+    mass_factor: float = 1.0
+    seed: int = 0
+    t_final: float | None = None
+    environment: str = "calm"
+    environment_config: tuple = ()
+    sensor: str = "ideal"
+    sensor_config: tuple = ()
+    plant_dt: float = 0.05
+
+    def __post_init__(self) -> None:
+        check_choice("task", self.task, TASKS)
+        if not self.controller or not isinstance(self.controller, str):
+            raise ValueError(f"controller={self.controller!r} is not a controller name")
+        object.__setattr__(self, "settings", pairs(self.settings))
+        object.__setattr__(self, "environment_config", pairs(self.environment_config))
+        object.__setattr__(self, "sensor_config", pairs(self.sensor_config))
+        if self.parasitic is not None:
+            object.__setattr__(self, "parasitic", bool(self.parasitic))
+        # rounded so that 1 + 0.3 and 1.3 name the same run
+        object.__setattr__(self, "mass_factor",
+                           round(check_positive("mass_factor", self.mass_factor), 12))
+        object.__setattr__(self, "seed", check_int("seed", self.seed, low=0))
+        if self.t_final is not None:
+            object.__setattr__(self, "t_final", float(check_positive("t_final", self.t_final, " s")))
+        object.__setattr__(self, "plant_dt", float(check_positive("plant_dt", self.plant_dt, " s")))
+
+    # -- identity ------------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        """JSON-ready form (the hash is computed from it)."""
+        return {"task": self.task, "controller": self.controller,
+                "settings": thaw_pairs(self.settings), "parasitic": self.parasitic,
+                "mass_factor": self.mass_factor, "seed": self.seed, "t_final": self.t_final,
+                "environment": self.environment,
+                "environment_config": thaw_pairs(self.environment_config),
+                "sensor": self.sensor, "sensor_config": thaw_pairs(self.sensor_config),
+                "plant_dt": self.plant_dt}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> RunSpec:
+        """The spec of :meth:`to_dict`'s output."""
+        return cls(**d)
+
+    @property
+    def key(self) -> str:
+        """Stable content hash (16 hex digits) of the spec and the run-record format."""
+        text = json.dumps({"format": RUN_FORMAT, **self.to_dict()}, sort_keys=True,
+                          separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    @property
+    def stem(self) -> str:
+        """Readable file stem: task, controller, mass factor, seed and the hash."""
+        return (f"{self.task}_{_safe(self.controller)}_m{self.mass_factor:g}_s{self.seed}_"
+                f"{self.key}")
+
+    @property
+    def aggressiveness(self) -> float | None:
+        """The ``aggressiveness`` setting, or ``None``."""
+        return dict(self.settings).get("aggressiveness")
+
+    def controller_settings(self) -> dict:
+        """The settings passed to the controller factory."""
+        s = thaw_pairs(self.settings)
+        s = {k: tuple(v) if isinstance(v, list) else v for k, v in s.items()}
+        if self.parasitic is not None:
+            s["parasitic"] = self.parasitic
+        return s
+
+    def replace(self, **changes) -> RunSpec:
+        """Copy with ``changes``."""
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def wants_series(self) -> bool:
+        """Time series are kept for nominal-mass, default-parasitic runs (the figures' runs)."""
+        return self.mass_factor == 1.0 and self.parasitic is None
+
+
+def make_models(environment: str, environment_config, sensor: str, sensor_config, task):
+    """The environment (pushing against ``task``) and the sensor of a run, from their kinds and
+    settings (:func:`sim.environment.make_environment`, :func:`sim.sensors.make_sensor`). The
+    seed is not given here: the closed loop reseeds both with the run's seed."""
+    return (make_environment(environment, task=task, **dict(environment_config)),
+            make_sensor(sensor, Platform(VerenikiParams()), **dict(sensor_config)))
+
+
+def execute(spec: RunSpec) -> tuple[dict, dict | None]:
+    """Simulate ``spec``; return ``(record, series)``.
+
+    ``record`` is JSON-ready: ``status`` is ``"ok"``, ``"solver_failures"`` (the run completed but
+    the controller reported failed steps; metrics are kept) or ``"failed"`` (it raised; no
+    metrics). ``series`` holds float32 time series for the figures (``t``, ``x``, ``u`` and the
+    jets' angle rates ``phi_rate``) where :attr:`RunSpec.wants_series`, else ``None``. Only
+    ``KeyboardInterrupt``/``SystemExit`` propagate.
+    """
+    record = {"format": RUN_FORMAT, "key": spec.key, "spec": spec.to_dict(), "status": "failed",
+              "error": None, "traceback": None, "metrics": None, "config": None,
+              "failed_steps": None, "source": git_commit(),
+              "host": os.uname().nodename if hasattr(os, "uname") else ""}
+    t0, c0 = time.perf_counter(), time.thread_time()   # thread CPU: right for Dask threads too
+    try:
+        task = get_task(spec.task)
+        environment, sensor = make_models(spec.environment, spec.environment_config,
+                                          spec.sensor, spec.sensor_config, task)
+        result = simulate(task, spec.controller, controller_settings=spec.controller_settings(),
+                          mass_factor=spec.mass_factor, environment=environment, sensor=sensor,
+                          plant_dt=spec.plant_dt, t_final=spec.t_final, seed=spec.seed)
+    except Exception as exc:  # recorded, the campaign goes on
+        record["error"] = f"{type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc) else ''}"
+        record["traceback"] = "".join(traceback.format_exception(exc)[-6:])
+        record["run_wall_time_s"] = time.perf_counter() - t0
+        record["run_cpu_time_s"] = time.thread_time() - c0
+        return record, None
+    bad = [(float(t), s) for t, s in zip(result.t, result.status, strict=True)
+           if s not in OK_STATUSES]
+    record.update(status="ok" if not bad else "solver_failures", metrics=jsonable(result.metrics),
+                  config=result.config, failed_steps=len(bad),
+                  run_wall_time_s=time.perf_counter() - t0, run_cpu_time_s=time.thread_time() - c0)
+    if bad:
+        record["error"] = (f"controller reported {len(bad)} failed step(s) of {len(result.t)}; "
+                           f"first at t={bad[0][0]:g} s: {bad[0][1]}")
+    series = None
+    if spec.wants_series:
+        # what the figures need, in float32: ~0.4 MB per 600 s run (compressed)
+        series = {"t": result.t.astype(np.float32), "x": result.x.astype(np.float32),
+                  "u": result.u.astype(np.float32),
+                  "phi_rate": result.xdot[:, 9:12].astype(np.float32)}
+    return record, series
+
+
+def failed_record(spec: RunSpec, error: str) -> dict:
+    """The record of a run whose worker died (no metrics)."""
+    return {"format": RUN_FORMAT, "key": spec.key, "spec": spec.to_dict(), "status": "failed",
+            "metrics": None, "config": None, "error": error, "traceback": None}
