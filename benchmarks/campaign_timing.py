@@ -20,14 +20,14 @@ import time
 import warnings
 from pathlib import Path
 
-from sim.campaign import run_campaign
-from sim.cli import _campaign_config, build_parser
+from sim.cli import build_parser, campaign_config
 from sim.report import build_report
+from sim.study import run_campaign
 
 
 def _run(argv: list[str], out: Path, jobs: int) -> dict:
     args = build_parser().parse_args(argv + ["--jobs", str(jobs), "--out", str(out)])
-    cfg = _campaign_config(args, "reproduce")
+    cfg = campaign_config(args, "reproduce")
     if out.exists():
         shutil.rmtree(out)
     t0 = time.perf_counter()

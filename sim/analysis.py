@@ -724,7 +724,7 @@ def mass_seed_sweep(tasks=("A",), controllers=("lmpc", "nmpc"), mass_increases=(
     incs = tuple(float(m) for m in mass_increases)
     wall = time.perf_counter()
     try:
-        from . import campaign
+        from . import study as campaign
     except ImportError:
         campaign = None
     if campaign is not None:

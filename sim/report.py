@@ -21,16 +21,16 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from .campaign import (
-    NO_ALLOCATION,
-    PAPER_CONTROLLERS,
-    CampaignResult,
-    mass_key,
-    unavailable_entry,
-)
 from .io import all_versions
 from .io import atomic_write as _atomic_write
 from .io import jsonable as _jsonable
+from .study import (
+    PAPER_CONTROLLERS,
+    CampaignResult,
+    allocates,
+    mass_key,
+    unavailable_entry,
+)
 
 SCHEMA_PATH = Path(__file__).parent / "data" / "metrics.schema.json"
 SCHEMA_VERSION = 1
@@ -424,7 +424,7 @@ def finalize_metrics(result: CampaignResult, command: str, argv: list | None = N
         entry = {"available": c in known, "description": known.get(c),
                  "in_campaign": c in cfg.row_names,
                  "reason": result.unavailable.get(c) or not_run.get(c),
-                 "allocation_based": c not in NO_ALLOCATION, "config": {}}
+                 "allocation_based": allocates(c), "config": {}}
         for task in cfg.tasks:
             cell = m.get("performance", {}).get(task, {}).get(c, {})
             rec = _first_record(result, cell) if cell.get("available") else None
