@@ -1,8 +1,10 @@
 """The command line, run as a user would: in a subprocess."""
 
 import json
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -44,9 +46,6 @@ def test_run_writes_results_and_prints_metrics(tmp_path):
 
 
 def test_console_script_is_installed():
-    import shutil
-    from pathlib import Path
-
     # the script sits beside the interpreter of the environment it was installed into
     exe = shutil.which("vereniki", path=str(Path(sys.executable).parent)) or shutil.which("vereniki")
     assert exe is not None, "the console script 'vereniki' is not on PATH"

@@ -33,8 +33,10 @@ from sim.study import (
     TIMING_KEYS,
     CampaignConfig,
     DmaxSearch,
+    InProcessExecutor,
     RunSpec,
     deterministic_view,
+    make_workers,
     run_campaign,
 )
 from sim.tasks import TASKS
@@ -84,6 +86,18 @@ def _no_aggressiveness(platform, problem, **settings):
 
 
 register_controller("test-noagg", _no_aggressiveness, "no aggressiveness setting (tests)")
+
+_PARENT = os.getpid()
+
+
+def _dies_in_a_worker(platform, problem, **settings):
+    """A controller whose worker process dies (as on a crash inside a native solver)."""
+    if os.getpid() != _PARENT:
+        os._exit(3)
+    raise RuntimeError("test-dies is only for worker processes")
+
+
+register_controller("test-dies", _dies_in_a_worker, "kills its worker process (tests)")
 
 # seed-dependent disturbances and sensor noise where the realistic sea exists, else a current
 SEA = "sea" in ENVIRONMENTS
@@ -234,6 +248,40 @@ def test_ctrl_c_keeps_the_finished_runs(tmp_path):
     recs = [json.loads(p.read_text()) for p in (out / "runs").glob("*.json")]
     assert recs and all(r["status"] == "ok" and r["metrics"]["E_J"] > 0 for r in recs)
     assert not list((out / "runs").glob(".*.tmp"))
+
+
+# -- executors -----------------------------------------------------------------------------------
+
+def _fail(text):
+    raise ValueError(text)
+
+
+def test_in_process_executor_runs_at_submit_and_keeps_exceptions_in_the_future():
+    ex = InProcessExecutor()
+    f = ex.submit(os.getpid)
+    assert f.done() and f.result() == os.getpid()
+    g = ex.submit(_fail, "bad value")
+    assert g.done() and isinstance(g.exception(), ValueError)
+    w = make_workers(jobs=1)
+    assert w.name == "inline" and w.capacity == 1
+    assert w.outcome(w.submit(os.getpid)) == (os.getpid(), None)
+
+
+def test_a_broken_pool_is_replaced_and_the_dead_run_recorded(tmp_path):
+    w = make_workers(jobs=2)
+    assert w.name == "processes" and w.capacity == 2
+    first = w.executor
+    value, died = w.outcome(w.submit(os._exit, 3))
+    assert value is None and died == "BrokenProcessPool" and w.executor is not first
+    value, died = w.outcome(w.submit(os.getpid))          # the fresh pool works
+    assert died is None and value != os.getpid()
+    w.close()
+    cfg = CampaignConfig(studies=("performance",), tasks=("A",), controllers=("test-dies",),
+                         t_final=5.0, environment="calm", sensor="ideal")
+    res = _quiet_campaign(cfg, tmp_path, jobs=2)          # tried twice, then recorded
+    (rec,) = res.records.values()
+    assert rec["status"] == "failed" and rec["error"] == "worker process died (BrokenProcessPool)"
+    assert res.metrics["performance"]["A"]["test-dies"]["n_failed"] == 1
 
 
 # -- same-d_max tuning -------------------------------------------------------------------------------
