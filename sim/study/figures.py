@@ -20,7 +20,7 @@ from matplotlib.figure import Figure
 from model import JETS
 from ocp.registry import label
 
-from ..campaign import CampaignResult
+from .plan import CampaignResult
 
 
 def _label(result) -> str:

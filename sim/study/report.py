@@ -18,7 +18,8 @@ import jsonschema
 
 from ocp.registry import available_controllers, controller_info, label
 
-from ..campaign import PAPER_CONTROLLERS, CampaignResult, unavailable_entry
+from .aggregate import unavailable_entry
+from .plan import PAPER_CONTROLLERS, CampaignResult
 from ..io import all_versions, atomic_write, jsonable
 from ..tasks import get_task
 from .claims import evaluate_conclusions

@@ -17,18 +17,10 @@ import pytest
 
 from ocp.mbpid import make_mbpid
 from ocp.registry import register_controller
-from sim.campaign import (
-    TIMING_KEYS,
-    CampaignConfig,
-    DmaxSearch,
-    InlineBackend,
-    RunSpec,
-    available_environments,
-    available_sensors,
-    deterministic_view,
-    run_campaign,
-)
+from sim import simulate
+from sim.cli import build_parser, campaign_config
 from sim.cli import main as cli_main
+from sim.environment import ENVIRONMENTS, ConstantCurrent
 from sim.study.report import (
     build_report,
     evaluate_conclusions,
@@ -36,6 +28,18 @@ from sim.study.report import (
     load_schema,
     schema_errors,
 )
+from sim.sensors import SENSORS
+from sim.study import (
+    TIMING_KEYS,
+    CampaignConfig,
+    DmaxSearch,
+    InProcessExecutor,
+    RunSpec,
+    deterministic_view,
+    make_workers,
+    run_campaign,
+)
+from sim.tasks import TASKS
 
 # -- controllers for the tests (registered in this process; the fork pool and Dask threads see them)
 
@@ -83,13 +87,25 @@ def _no_aggressiveness(platform, problem, **settings):
 
 register_controller("test-noagg", _no_aggressiveness, "no aggressiveness setting (tests)")
 
+_PARENT = os.getpid()
+
+
+def _dies_in_a_worker(platform, problem, **settings):
+    """A controller whose worker process dies (as on a crash inside a native solver)."""
+    if os.getpid() != _PARENT:
+        os._exit(3)
+    raise RuntimeError("test-dies is only for worker processes")
+
+
+register_controller("test-dies", _dies_in_a_worker, "kills its worker process (tests)")
+
 # seed-dependent disturbances and sensor noise where the realistic sea exists, else a current
-SEA = "sea" in available_environments()
+SEA = "sea" in ENVIRONMENTS
 REDUCED = dict(studies=("performance", "robustness"), tasks=("A",),
                controllers=("mbpid", "test-soft-mbpid"), seeds=2, t_final=20.0,
                mass_increases=(0.0, 0.3), environment="sea" if SEA else "current",
                environment_config={} if SEA else {"speed": 0.3},
-               sensor="gps" if "gps" in available_sensors() else "ideal")
+               sensor="gps" if "gps" in SENSORS else "ideal")
 
 
 def _quiet_campaign(cfg, out, **kw):
@@ -198,10 +214,8 @@ def _start_and_stop(out, sig, n_on_disk, jobs):
 
 
 def _reference_cli(tmp_path):
-    from sim.cli import _campaign_config, build_parser
-
     args = build_parser().parse_args(CLI_ARGS + ["--jobs", "1"])
-    ref = _quiet_campaign(_campaign_config(args, "robustness"), tmp_path / "ref", jobs=1)
+    ref = _quiet_campaign(campaign_config(args, "robustness"), tmp_path / "ref", jobs=1)
     return ref, finalize_metrics(ref, "robustness")
 
 
@@ -236,6 +250,40 @@ def test_ctrl_c_keeps_the_finished_runs(tmp_path):
     assert not list((out / "runs").glob(".*.tmp"))
 
 
+# -- executors -----------------------------------------------------------------------------------
+
+def _fail(text):
+    raise ValueError(text)
+
+
+def test_in_process_executor_runs_at_submit_and_keeps_exceptions_in_the_future():
+    ex = InProcessExecutor()
+    f = ex.submit(os.getpid)
+    assert f.done() and f.result() == os.getpid()
+    g = ex.submit(_fail, "bad value")
+    assert g.done() and isinstance(g.exception(), ValueError)
+    w = make_workers(jobs=1)
+    assert w.name == "inline" and w.capacity == 1
+    assert w.outcome(w.submit(os.getpid)) == (os.getpid(), None)
+
+
+def test_a_broken_pool_is_replaced_and_the_dead_run_recorded(tmp_path):
+    w = make_workers(jobs=2)
+    assert w.name == "processes" and w.capacity == 2
+    first = w.executor
+    value, died = w.outcome(w.submit(os._exit, 3))
+    assert value is None and died == "BrokenProcessPool" and w.executor is not first
+    value, died = w.outcome(w.submit(os.getpid))          # the fresh pool works
+    assert died is None and value != os.getpid()
+    w.close()
+    cfg = CampaignConfig(studies=("performance",), tasks=("A",), controllers=("test-dies",),
+                         t_final=5.0, environment="calm", sensor="ideal")
+    res = _quiet_campaign(cfg, tmp_path, jobs=2)          # tried twice, then recorded
+    (rec,) = res.records.values()
+    assert rec["status"] == "failed" and rec["error"] == "worker process died (BrokenProcessPool)"
+    assert res.metrics["performance"]["A"]["test-dies"]["n_failed"] == 1
+
+
 # -- same-d_max tuning -------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("slope,scale", [(1.7, 1.3), (3.0, 0.5), (1.0, 40.0), (0.6, 4.0)])
@@ -261,10 +309,6 @@ def test_dmax_search_reports_an_unreachable_target():
 
 
 def test_match_dmax_tunes_task_b_and_records_the_scale(tmp_path):
-    from sim import simulate
-    from sim.environment import ConstantCurrent
-    from sim.tasks import TASKS
-
     d1 = simulate("B", "mbpid", t_final=30.0,
                   environment=ConstantCurrent(0.4, TASKS["B"].disturbance_direction)
                   ).metrics["d_max_m"]
@@ -448,7 +492,7 @@ def test_dask_local_cluster_gives_the_same_metrics(reference, tmp_path):
         assert a == b
 
 
-def test_inline_backend_is_used_for_one_job(reference):
+def test_one_job_runs_in_this_process(reference):
     ref, _ = reference
-    assert ref.backend == InlineBackend.name
+    assert ref.backend == "inline"
     assert np.isfinite(ref.metrics["performance"]["A"]["mbpid"]["E_J"])
