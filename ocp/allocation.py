@@ -24,7 +24,7 @@ import numpy as np
 from model import Platform, PowerCurve, wrap_to_pi
 from model.validation import check_choice, check_nonnegative, check_positive, check_range
 
-from .interface import check_dt, config_from_settings
+from .interface import Status, check_dt, config_from_settings
 from .qp import FixedPatternQP, OsqpSettings
 
 ALLOCATIONS = ("pinv", "qp")
@@ -345,13 +345,13 @@ class QPAllocator:
             J_cmd = np.clip(J0 + z[0:3] * p.J_max, p.J_min, p.J_max)
             phi_cmd = phi0 + np.clip(z[3:6], -1.0, 1.0) * self.dphi_max
             self._y = qinfo["y"][0:3]
-            info.update(fallback=False, status="solved", angle_curvature=Pv[3:6],
+            info.update(fallback=False, status=Status.OK, angle_curvature=Pv[3:6],
                         slack=z[6:9] * self.tau_scale)
         else:
             u_pinv, finfo = self.fallback.allocate(tau_des, measurement)
             J_cmd = u_pinv[:3]
             phi_cmd = phi0 + wrap_to_pi(u_pinv[3:] - phi0)      # continuous, as the plant turns
-            info.update(fallback=True, status=f"fallback: {qinfo['status']}",
+            info.update(fallback=True, status=Status.FALLBACK, reason=qinfo["status"],
                         slack=np.full(3, np.nan), parasitic_factor=finfo["parasitic_factor"])
         self._J_cmd = np.clip(J_cmd, p.J_min, p.J_max)
         self._phi_cmd = phi_cmd

@@ -67,7 +67,7 @@ from model import Platform
 from model.validation import check_choice, check_positive, check_vector
 
 from .allocation import ALLOCATIONS, make_allocator
-from .interface import ControlProblem, Measurement, check_dt, config_from_settings
+from .interface import ControlProblem, Measurement, Status, check_dt, config_from_settings
 from .reference import DEFAULT_DURATION, make_reference
 
 #: Reference jet columns the law uses: pose and derivatives 1..4 (p_des_dot needs the fourth).
@@ -521,12 +521,15 @@ class Backstepping:
         u_F = np.asarray(u_F).reshape(3)
         w = np.asarray(w).reshape(12)
         if not (np.all(np.isfinite(u_F)) and m.finite):
+            status, reason = ((Status.NONFINITE_MEASUREMENT, "non-finite measurement")
+                              if not m.finite else
+                              (Status.SOLVER_FAILED, "non-finite wrench from the control law"))
             return np.concatenate([np.full(3, self.platform.params.J_min), np.mod(m.phi, 2 * np.pi)]), {
-                "status": "nonfinite", "solve_time_s": time.perf_counter() - t_start,
-                "tau_des": np.full(3, np.nan)}
+                "status": status, "reason": reason,
+                "solve_time_s": time.perf_counter() - t_start, "tau_des": np.full(3, np.nan)}
         self._u_model = self.saturated_wrench(u_F) if self.config.model_input == "saturated" else u_F
         command, info = self.allocator.allocate(u_F, m)
-        info.update(status=info.get("status", "ok"),      # the QP allocation's fallback shows
+        info.update(status=info.get("status", Status.OK),      # the QP allocation's fallback shows
                     solve_time_s=time.perf_counter() - t_start, tau_des=u_F,
                     w=w, V_f=0.5 * float(w @ (self._weights * w)), tau_model=self.tau_c.copy(),
                     eta_ref=ref[:, 0].copy())
@@ -553,8 +556,5 @@ def make_backstepping(platform: Platform, problem: ControlProblem, **settings) -
     ``aggressiveness`` (float > 0) scales the closed-loop error dynamics (74)
     (:meth:`BacksteppingConfig.scaled`).
     """
-    scale = settings.pop("aggressiveness", None)
     cfg = config_from_settings(BacksteppingConfig, settings, base=default_config(problem.name))
-    if scale is not None:
-        cfg = cfg.scaled(scale)
     return Backstepping(platform, problem, cfg)

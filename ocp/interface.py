@@ -29,6 +29,7 @@ Everything but ``ok`` counts as a failed step in a run's metrics.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
@@ -168,16 +169,61 @@ def check_dt(dt) -> float:
     return v
 
 
+def parse_setting_value(raw: str):
+    """The value of a ``KEY=VALUE`` setting (the CLI's ``--set``) from its text.
+
+    Parameters
+    ----------
+    raw : str
+        The text after ``=``.
+
+    Returns
+    -------
+    bool, float, tuple of float or str
+        ``true``/``false`` (any case) as a bool; a number as a float; a comma list of numbers as
+        a tuple of floats; anything else the text itself.
+    """
+    low = raw.lower()
+    if low in ("true", "false"):
+        return low == "true"
+    try:
+        parts = [float(v) for v in raw.split(",")]
+    except ValueError:
+        return raw
+    return parts[0] if len(parts) == 1 else tuple(parts)
+
+
 def config_from_settings(cls, settings: dict, base=None):
     """Build the ``*Config`` dataclass ``cls`` from ``settings`` (on top of ``base``).
 
-    Unknown names raise ``ValueError`` listing the allowed ones, instead of a ``TypeError``.
-    """
-    import dataclasses
+    The one settings -> config conversion of every controller. ``settings`` may hold
+    ``aggressiveness`` (float > 0): the config is then built without it and scaled with its
+    ``scaled(aggressiveness)`` method.
 
+    Parameters
+    ----------
+    cls : type
+        A frozen ``*Config`` dataclass.
+    settings : dict
+        Field overrides (not modified), plus the optional ``aggressiveness``.
+    base : cls, optional
+        The config the overrides apply to (default ``cls()`` with the overrides).
+
+    Raises
+    ------
+    ValueError
+        For a name that is not a field of ``cls`` (listing the allowed ones), or
+        ``aggressiveness`` given to a config that has no ``scaled`` method.
+    """
+    settings = dict(settings)
+    scale = settings.pop("aggressiveness", None)
+    if scale is not None and not callable(getattr(cls, "scaled", None)):
+        raise ValueError(f"aggressiveness={scale!r} is not allowed: {cls.__name__} has no "
+                         "aggressiveness setting")
     names = [f.name for f in dataclasses.fields(cls) if f.init]
     unknown = sorted(set(settings) - set(names))
     if unknown:
         raise ValueError(f"setting {unknown[0]!r} is not known to {cls.__name__}; "
                          f"allowed: {', '.join(names)}")
-    return dataclasses.replace(base, **settings) if base is not None else cls(**settings)
+    cfg = dataclasses.replace(base, **settings) if base is not None else cls(**settings)
+    return cfg.scaled(scale) if scale is not None else cfg

@@ -69,10 +69,11 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from model import Platform
-from model.validation import check_choice, check_int, check_positive, check_range
+from model.validation import check_int, check_positive, check_range
 
-from .interface import ControlProblem, Measurement, config_from_settings
-from .laguerre_mpc import TUNINGS, LaguerreMPC, LaguerreMPCConfig, make_lmpc
+from .interface import ControlProblem, Measurement, Status, config_from_settings
+from .laguerre_mpc import LaguerreMPC, LaguerreMPCConfig, make_lmpc
+from .laguerre_mpc_config import pop_tuning
 from .model_based import model_based_wrench_function
 from .qp import FixedPatternQP, OsqpSettings
 
@@ -396,7 +397,8 @@ class ConstrainedLaguerreMPC(LaguerreMPC):
         t0 = time.perf_counter()
         if not m.finite:
             u = self._u_last if self._u_last is not None else np.concatenate([m.J, m.phi])
-            return np.asarray(u, float), {"status": "non-finite measurement",
+            return np.asarray(u, float), {"status": Status.NONFINITE_MEASUREMENT,
+                                          "reason": "non-finite measurement",
                                           "solve_time_s": time.perf_counter() - t0}
         first = self._t_last is None
         h = self.dt if first else max(t - self._t_last, 0.0)
@@ -408,9 +410,15 @@ class ConstrainedLaguerreMPC(LaguerreMPC):
         tau = self.wrench(m.eta, x_aug[0:3], self.f_fb)   # eq. (77)
         u, info = self.allocator.allocate(tau, m)
         self._u_last = u
-        status = f"fallback: {qinfo['qp_status']}" if qinfo["fallback"] else "solved"
-        if info.get("status", "ok").startswith("fallback"):
-            status = info["status"] if status == "solved" else f"{status}; allocation {info['status']}"
+        # the coefficient QP's fallback, the allocation's, or both: the detail in info["reason"]
+        reasons = []
+        if qinfo["fallback"]:
+            reasons.append(str(qinfo["qp_status"]))
+        if info.get("status", Status.OK) == Status.FALLBACK:
+            reasons.append(f"allocation {info['reason']}")
+        status = Status.FALLBACK if reasons else Status.OK
+        if reasons:
+            info["reason"] = "; ".join(reasons)
         info.update(qinfo)
         info.update(f_fb=self.f_fb.copy(), f_fb_dot=f_fb_dot, x_aug=x_aug,
                     f_fb_dot_unconstrained=-self.K @ x_aug,
@@ -419,23 +427,12 @@ class ConstrainedLaguerreMPC(LaguerreMPC):
         return u, info
 
 
-def _pop_common(settings: dict, problem: ControlProblem):
-    scale = settings.pop("aggressiveness", None)
-    tuning = settings.pop("tuning", None)
-    if tuning is not None:
-        check_choice("tuning", tuning, TUNINGS)
-    return scale, TUNINGS.get(tuning or problem.name, TUNINGS["A"])
-
-
 def make_lmpc_constrained(platform: Platform, problem: ControlProblem,
                           **settings) -> ConstrainedLaguerreMPC:
     """Registry factory ``lmpc-constrained``: the LMPC's shipped tuning for the task, the
     constraints' defaults, ``settings`` on top (``aggressiveness``, ``tuning`` as for ``lmpc``)."""
-    scale, base = _pop_common(settings, problem)
-    cfg = config_from_settings(ConstrainedLaguerreMPCConfig, settings,
-                               base=ConstrainedLaguerreMPCConfig.from_lmpc(base))
-    if scale is not None:
-        cfg = cfg.scaled(scale)
+    base = ConstrainedLaguerreMPCConfig.from_lmpc(pop_tuning(settings, problem.name))
+    cfg = config_from_settings(ConstrainedLaguerreMPCConfig, settings, base=base)
     return ConstrainedLaguerreMPC(platform, problem, cfg)
 
 

@@ -17,7 +17,7 @@ from model import Platform, wrap_to_pi
 from model.validation import check_choice, check_vector
 
 from .allocation import ALLOCATIONS, make_allocator
-from .interface import ControlProblem, Measurement, check_dt, config_from_settings
+from .interface import ControlProblem, Measurement, Status, check_dt, config_from_settings
 from .model_based import ModelBasedWrench
 
 
@@ -136,14 +136,10 @@ class MBPID:
         u, info = self.allocator.allocate(tau, m)
         # an allocator may report its own status (the QP's fallback); "ok" otherwise
         info.update(f_fb=f_fb, solve_time_s=time.perf_counter() - t0,
-                    status=info.get("status", "ok"))
+                    status=info.get("status", Status.OK))
         return u, info
 
 
 def make_mbpid(platform: Platform, problem: ControlProblem, **settings) -> MBPID:
     """Registry factory: the shipped tuning with ``settings`` overriding its fields."""
-    scale = settings.pop("aggressiveness", None)
-    cfg = config_from_settings(MBPIDConfig, settings)
-    if scale is not None:
-        cfg = cfg.scaled(scale)
-    return MBPID(platform, problem, cfg)
+    return MBPID(platform, problem, config_from_settings(MBPIDConfig, settings))

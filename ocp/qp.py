@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+import osqp
 import scipy.sparse as sp
 
 from model.validation import check_int, check_positive
@@ -88,8 +89,6 @@ class FixedPatternQP:
 
     def __init__(self, P_sparsity: ca.Sparsity, A_sparsity: ca.Sparsity, settings: OsqpSettings,
                  P, A, q, l, u):
-        import osqp
-
         self._osqp = osqp
         self.settings = settings
         self.n = P_sparsity.size1()

@@ -88,7 +88,7 @@ def test_random_feasible_jets_are_inside_shrunk_polytope(plat):
                                          ((3.0, -4.0, -0.1), (0.0, 0.2, 0.0))])
 def test_first_move_equals_unconstrained_law_when_nothing_binds(ctrl_a, eta, eta_dot):
     u, info = first_step(ctrl_a, meas(eta, eta_dot))
-    assert info["status"] == "solved" and not info["fallback"]
+    assert info["status"] == "ok" and not info["fallback"]
     assert not info["constraints_active"]
     law = -ctrl_a.K @ info["x_aug"]
     np.testing.assert_allclose(info["f_fb_dot"], law, rtol=1e-6, atol=1e-6 * np.abs(law).max())
@@ -97,7 +97,7 @@ def test_first_move_equals_unconstrained_law_when_nothing_binds(ctrl_a, eta, eta
 def test_active_capacity_constraint_holds_on_the_predicted_wrench(ctrl_a):
     m = meas((-200.0, -200.0, -1.0))                         # far away: the LMPC asks too much
     u, info = first_step(ctrl_a, m)
-    assert info["status"] == "solved" and info["constraints_active"]
+    assert info["status"] == "ok" and info["constraints_active"]
     use = info["capacity_use"]
     assert 1 - QP_TOL <= use.max() <= 1 + QP_TOL                    # binding, and respected
     # the unconstrained coefficients would break it at the same instants
@@ -113,7 +113,7 @@ def test_active_rate_constraint_holds_on_the_predicted_rate(plat):
     # a deliberately slow wrench (capacity per 400 s, 150 N/s in surge) makes the rate bind
     ctrl = make_lmpc_constrained(plat, TASKS["A"].problem(), rate_time_s=400.0)
     u, info = first_step(ctrl, meas((-20.0, -20.0, math.radians(-20))))
-    assert info["status"] == "solved" and info["constraints_active"]
+    assert info["status"] == "ok" and info["constraints_active"]
     assert 1 - QP_TOL <= info["rate_use"].max() <= 1 + QP_TOL
     law = -ctrl.K @ info["x_aug"]
     assert np.linalg.norm(info["f_fb_dot"]) < 0.9 * np.linalg.norm(law)
@@ -124,7 +124,7 @@ def test_injected_osqp_failure_uses_the_unconstrained_law_and_says_so(plat):
         max_iter=1, eps_abs=1e-12, eps_rel=1e-12, polish=False))
     u, info = first_step(ctrl, meas((-20.0, -20.0, math.radians(-20))))
     assert info["fallback"] is True and info["qp_status"] != "solved"
-    assert info["status"].startswith("fallback")
+    assert info["status"] == "fallback" and info["reason"] == info["qp_status"]
     np.testing.assert_allclose(info["f_fb_dot"], -ctrl.K @ info["x_aug"], rtol=1e-9)
     assert np.all(np.isfinite(u))
 
@@ -143,7 +143,7 @@ def test_closed_loop_keeps_commanded_wrench_in_capacity_where_lmpc_does_not():
     use_unc = np.abs(unc.tau_des @ N.T / h).max(axis=1)
     assert use_unc.max() > 1.2                      # the unconstrained one asks beyond capacity
     assert use_con.max() <= 1.02                    # the constrained one does not (linearised)
-    assert set(con.status) == {"solved"}
+    assert set(con.status) == {"ok"}
     assert con.metrics["max_commanded_thrust_N"] < unc.metrics["max_commanded_thrust_N"]
 
 

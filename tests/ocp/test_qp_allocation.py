@@ -67,7 +67,7 @@ def test_wrench_inside_capacity_is_met(plat, scale):
         m = meas(np.full(3, plat.params.J_min), rng.uniform(0, 2 * math.pi, 3))
         # from idle jets at random angles; 40 s leave every jet time to slew 180 deg twice over
         u, info = settle(alloc, tau, m, 400)
-        assert info["status"] == "solved" and not info["fallback"]
+        assert info["status"] == "ok" and not info["fallback"]
         err = np.abs(wrench(plat, u[:3], u[3:]) - tau) / scale
         assert err.max() < REL_TOL, (tau, err)
         np.testing.assert_allclose(info["tau_alloc"], wrench(plat, u[:3], u[3:]), atol=1e-6)
@@ -126,7 +126,7 @@ def test_request_beyond_capacity_uses_the_slack_and_stays_in_bounds(plat):
     alloc = QPAllocator(plat, DT)
     tau = np.array([1.0e5, 0.0, 0.0])           # 100 kN surge: the jets give at most 60 kN
     u, info = settle(alloc, tau, meas(np.full(3, p.J_min), np.zeros(3)), 200)
-    assert info["status"] == "solved"
+    assert info["status"] == "ok"
     np.testing.assert_allclose(u[:3], p.J_max, rtol=1e-6)       # every jet flat out ...
     assert np.all(u[:3] <= p.J_max)
     np.testing.assert_allclose(np.mod(u[3:], 2 * math.pi), math.pi / 2, atol=1e-3)  # ... along +x
@@ -166,7 +166,7 @@ def test_osqp_failure_falls_back_to_pinv_and_says_so(plat):
     m = meas([500.0, 800.0, 300.0], phi_meas)
     u, info = alloc.allocate(tau, m)
     assert info["fallback"] is True
-    assert info["status"].startswith("fallback") and info["osqp_status"] != "solved"
+    assert info["status"] == "fallback" and info["reason"] == info["osqp_status"] != "solved"
     up, _ = pinv.allocate(tau, m)
     np.testing.assert_allclose(u[:3], up[:3])
     np.testing.assert_allclose(wrap_to_pi(u[3:] - up[3:]), 0.0, atol=1e-12)
@@ -222,7 +222,7 @@ def test_mbpid_with_qp_allocation_reaches_the_target_within_bounds():
 
     r = simulate("A", "mbpid", controller_settings={"allocation": "qp"}, t_final=150.0)
     p = r.config["params"]
-    assert set(r.status) == {"solved"}
+    assert set(r.status) == {"ok"}
     assert r.metrics["in_target_at_end"]
     assert r.u[:, :3].max() <= p["J_max"] and r.u[:, :3].min() >= p["J_min"]
     step = np.abs(np.diff(r.u[:, 3:], axis=0))
@@ -238,7 +238,7 @@ def test_injected_failure_in_closed_loop_is_reported_per_step(plat):
     ctrl.allocator = QPAllocator(plat, ctrl.dt, config=QPAllocationConfig(
         osqp=OsqpSettings(max_iter=1, eps_abs=1e-12, eps_rel=1e-12, polish=False)))
     r = simulate("B", ctrl, t_final=5.0)
-    assert all(s.startswith("fallback") for s in r.status)
+    assert all(s == "fallback" for s in r.status)
     assert r.metrics["controller_failures"] == len(r.status)
     assert np.all(np.isfinite(r.u))
 
@@ -270,5 +270,5 @@ def test_every_allocation_based_controller_takes_the_qp(plat, name):
     ctrl = make_controller(name, plat, TASKS["A"].problem(), allocation="qp")
     assert isinstance(ctrl.allocator, QPAllocator) and ctrl.allocator.dt == ctrl.dt
     r = simulate("A", ctrl, t_final=10.0)
-    assert set(r.status) == {"solved"}                # the allocator's status reaches the run
+    assert set(r.status) == {"ok"}                # the allocator's status reaches the run
     assert r.u[:, :3].max() <= plat.params.J_max
