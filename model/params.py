@@ -1,7 +1,7 @@
 """Physical parameters of the platform Vereniki (Tsopelakos & Papadopoulos, TCST 2016, Sec. II).
 
 Every value the paper gives is a field; quantities the paper implies are derived properties
-(see ``shared/DESIGN.md``): the freeboard ``h`` from the paper's added mass ``m_a`` through
+(see ``docs/architecture.md``): the freeboard ``h`` from the paper's added mass ``m_a`` through
 eq. (6), the diagonal of ``M`` (eq. 6), the jet positions and the Morison drag factor of eq. (2).
 """
 
@@ -101,7 +101,7 @@ class VerenikiParams:
                              "cylinder is partly submerged")
         object.__setattr__(self, "_h", h)
 
-    # --- derived quantities (DESIGN.md) -------------------------------------------------------
+    # --- derived quantities (docs/architecture.md) -------------------------------------------------------
     @property
     def h(self) -> float:
         """Freeboard: height of the upper cylinder above water [m], implied by eq. (6)."""
@@ -151,7 +151,7 @@ class VerenikiParams:
     def jet_positions(self) -> np.ndarray:
         """Body positions (x_i, y_i) of the jets A, B, C [m], shape (3, 2).
 
-        A = (d_AG, 0), B = (-d_DG, d_BD), C = (-d_DG, -d_BD) (DESIGN.md).
+        A = (d_AG, 0), B = (-d_DG, d_BD), C = (-d_DG, -d_BD) (docs/architecture.md).
         """
         return np.array([[self.d_AG, 0.0], [-self.d_DG, self.d_BD], [-self.d_DG, -self.d_BD]])
 

@@ -1,6 +1,6 @@
 """The platform Vereniki as CasADi expressions: the single source of truth for its physics.
 
-State, command and disturbance layouts (DESIGN.md):
+State, command and disturbance layouts (docs/architecture.md):
 
 * ``x = [x, y, psi, u, v, r, J_A, J_B, J_C, phi_A, phi_B, phi_C]`` (12): inertial position [m]
   and heading [rad], body velocities [m/s, rad/s], jet thrusts [N] and angles [rad].

@@ -36,449 +36,22 @@ Directions are the directions the water flows, the waves travel and the wind blo
 {I}, in radians.
 """
 
+
 from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from model import NW, VerenikiParams
-from model.validation import check_choice, check_finite, check_int, check_range
+from model.validation import check_choice, check_finite, check_range
 from model.wind import WindageParams, WindLoad
+from ocp.interface import config_from_settings
 
-CURRENT_MAX = 0.514  # m/s, 1 kn (Sec. II-A)
-WIND_MAX = 7.9       # m/s, 15 kn (Sec. II-A)
-GRAVITY = 9.81       # m/s^2
-
-# Independent random streams of one seed: SeedSequence(seed, spawn_key=(key,)), which is what
-# SeedSequence(seed).spawn(n)[key] gives.
-STREAM_CURRENT, STREAM_WAVES, STREAM_WIND, STREAM_SENSOR = 0, 1, 2, 3
-
-
-def seed_entropy(seed) -> int:
-    """The entropy of ``seed``: the seed itself, or fresh entropy (recorded) for ``None``."""
-    if seed is None:
-        return int(np.random.SeedSequence().entropy)
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed={seed!r} is not allowed; it must be an integer >= 0 or None")
-    return int(seed)
-
-
-def random_stream(entropy: int, key: int) -> np.random.Generator:
-    """Generator of the independent stream ``key`` of the seed ``entropy``."""
-    return np.random.default_rng(np.random.SeedSequence(entropy, spawn_key=(key,)))
-
-
-# --- spectra ---------------------------------------------------------------------------------
-def jonswap_spectrum(omega, hs: float, tp: float, gamma: float = 3.3) -> np.ndarray:
-    """JONSWAP wave spectrum ``S(omega)`` [m^2 s/rad] (DNV-RP-C205 eq. 3.5.5; Fossen eq. 8.63).
-
-    ``S = A_g S_PM(omega) gamma^exp(-(omega - omega_p)^2 / (2 sigma^2 omega_p^2))`` with the
-    modified Pierson-Moskowitz ``S_PM = 5/16 H_s^2 omega_p^4 omega^-5 exp(-5/4 (omega_p/omega)^4)``,
-    ``sigma`` 0.07 below and 0.09 above ``omega_p = 2 pi / T_p``, ``A_g = 1 - 0.287 ln gamma``.
-    ``gamma = 1`` is the modified Pierson-Moskowitz (ITTC two-parameter) spectrum.
-    """
-    w = np.asarray(omega, dtype=float)
-    wp = 2.0 * math.pi / tp
-    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-        pm = 5.0 / 16.0 * hs**2 * wp**4 * w**-5.0 * np.exp(-1.25 * (wp / w) ** 4)
-        sigma = np.where(w <= wp, 0.07, 0.09)
-        peak = gamma ** np.exp(-((w - wp) ** 2) / (2.0 * sigma**2 * wp**2))
-        s = (1.0 - 0.287 * math.log(gamma)) * pm * peak
-    return np.where(w > 0, s, 0.0)
-
-
-def norsok_wind_spectrum(f, mean_speed: float, z: float = 10.0) -> np.ndarray:
-    """NORSOK N-003 (Froya) gust spectrum ``S(f)`` [m^2/s^2 per Hz] (Fossen eq. 8.19).
-
-    ``S = 320 (U/10)^2 (z/10)^0.45 / (1 + x^n)^(5/(3n))``, ``x = 172 f (z/10)^(2/3) (U/10)^-0.75``,
-    ``n = 0.468``, ``U`` the one-hour mean speed at 10 m [m/s], ``f`` in Hz.
-    """
-    f = np.asarray(f, dtype=float)
-    u = mean_speed / 10.0
-    zr = z / 10.0
-    n = 0.468
-    x = 172.0 * f * zr ** (2.0 / 3.0) * u**-0.75 if u > 0 else np.zeros_like(f)
-    return 320.0 * u**2 * zr**0.45 / (1.0 + x**n) ** (5.0 / (3.0 * n))
-
-
-def harris_wind_spectrum(f, mean_speed: float, z: float = 10.0) -> np.ndarray:
-    """Harris gust spectrum ``S(f) = 4 kappa L U / (2 + (L f / U)^2)^(5/6)`` [m^2/s^2 per Hz].
-
-    ``kappa = 0.0026`` (surface drag coefficient), ``L = 1800 m``, ``U`` the mean speed at 10 m
-    (Fossen eq. 8.17; ``z`` is accepted for a common signature and not used).
-    """
-    f = np.asarray(f, dtype=float)
-    if mean_speed <= 0:
-        return np.zeros_like(f)
-    L, kappa = 1800.0, 0.0026
-    return 4.0 * kappa * L * mean_speed / (2.0 + (L * f / mean_speed) ** 2) ** (5.0 / 6.0)
-
-
-WIND_SPECTRA = {"norsok": norsok_wind_spectrum, "harris": harris_wind_spectrum}
-WAVE_SPECTRA = ("jonswap", "pm")
-
-
-def _bin_integrals(spectrum, edges: np.ndarray, n_quad: int = 16) -> np.ndarray:
-    """Integral of ``spectrum`` over each bin [edges[i], edges[i+1]] (Gauss-Legendre)."""
-    xq, wq = np.polynomial.legendre.leggauss(n_quad)
-    lo, hi = edges[:-1, None], edges[1:, None]
-    pts = 0.5 * (hi - lo) * xq[None, :] + 0.5 * (hi + lo)
-    return 0.5 * (hi - lo)[:, 0] * (spectrum(pts) @ wq)
-
-
-# --- configuration ---------------------------------------------------------------------------
-def _optional_angle(name: str, value):
-    return None if value is None else check_finite(name, value)
-
-
-@dataclass(frozen=True)
-class SeaConfig:
-    """Settings of :class:`SeaEnvironment` (defaults: the paper's conditions, pushing hard).
-
-    Attributes
-    ----------
-    current_speed : float
-        Mean current speed [m/s], in [0, 0.514].
-    current_std : float
-        Stationary standard deviation of the Gauss-Markov current speed [m/s], in [0, 0.514].
-    current_time_constant : float
-        Correlation time ``1/mu`` of the current process [s], in (0, 1e5].
-    current_direction_std : float
-        Stationary standard deviation of a slowly wandering current direction [rad], in
-        [0, pi]; 0 (default) keeps the direction constant. Same time constant as the speed.
-    current_dt : float
-        Grid step of the current process [s], in (0, 60]; linear interpolation in between.
-    hs : float
-        Significant wave height ``H_s = 4 sqrt(m0)`` [m], in [0, 2.5]; 0 switches the waves off.
-        Douglas sea states 0-2 (the paper's) mean ``H_s`` <= 0.5 m.
-    tp : float
-        Peak period ``T_p`` [s], in (0, 25]; the sea must not break: the steepness
-        ``2 pi H_s / (g T_p^2)`` must be <= 1/15 (DNV-RP-C205).
-    spectrum : str
-        ``"jonswap"`` or ``"pm"`` (modified Pierson-Moskowitz, i.e. ``gamma = 1``).
-    gamma : float
-        JONSWAP peak-enhancement factor [-], in [1, 7].
-    n_waves : int
-        Number of wave harmonics, in [1, 5000].
-    wave_band : tuple of 2 float
-        Synthesised band of ``omega / omega_p``, ``0 < low < 1 < high <= 10``. The band's share
-        of the spectrum's ``m0`` is reported by ``describe()`` (99.3 % for the defaults).
-    wind_speed : float
-        Mean (one-hour) wind speed at 10 m [m/s], in [0, 7.9].
-    wind_spectrum : str
-        ``"norsok"`` or ``"harris"``.
-    n_wind : int
-        Number of gust harmonics, in [1, 5000].
-    wind_band_hz : tuple of 2 float
-        Synthesised gust band [Hz], ``0 < low < high <= 5``. Slower variations than the lowest
-        frequency (default 1/2000 Hz) are part of the mean over a 600 s task.
-    direction : float or None
-        Common direction every process pushes towards, in {I} [rad]; ``None`` (default) takes
-        the task's :attr:`sim.tasks.Task.disturbance_direction`.
-    current_direction, wave_direction, wind_direction : float or None
-        Per-process overrides of ``direction`` [rad].
-    frozen : bool
-        ``True``: current and wind are held at their mean speeds and directions (no
-        Gauss-Markov process, no gusts); the waves are as configured (``hs = 0`` for none).
-
-    Notes
-    -----
-    Defaults. *Current*: 0.4 m/s mean, 0.05 m/s standard deviation, 300 s correlation time:
-    a strong current near the paper's 0.514 m/s bound that visibly wanders over a task; about
-    5.7 kN of drag. *Wind*: 6 m/s mean with NORSOK gusts (standard deviation 0.51 m/s, 0.46 m/s
-    of it in the synthesised band), held <= 7.9 m/s; about 3 kN. *Waves*: ``H_s = 0.5 m`` (the
-    top of Douglas 2) and ``T_p = 3.4 s`` with the JONSWAP ``gamma = 3.3``: the JONSWAP fetch
-    laws (``g H_s/U^2 = 0.0016 (g F/U^2)^0.5``, ``omega_p = 22 (g^2/(U F))^(1/3)``) give
-    ``H_s = 0.50 m`` and ``T_p = 3.40 s`` for the default 6 m/s wind over a 27 km fetch, so wind
-    and sea are consistent.
-    """
-
-    current_speed: float = 0.4
-    current_std: float = 0.05
-    current_time_constant: float = 300.0
-    current_direction_std: float = 0.0
-    current_dt: float = 1.0
-    hs: float = 0.5
-    tp: float = 3.4
-    spectrum: str = "jonswap"
-    gamma: float = 3.3
-    n_waves: int = 200
-    wave_band: tuple = (0.5, 3.5)
-    wind_speed: float = 6.0
-    wind_spectrum: str = "norsok"
-    n_wind: int = 150
-    wind_band_hz: tuple = (5e-4, 0.5)
-    direction: float | None = None
-    current_direction: float | None = None
-    wave_direction: float | None = None
-    wind_direction: float | None = None
-    frozen: bool = False
-
-    def __post_init__(self) -> None:
-        check_range("current_speed", self.current_speed, 0.0, CURRENT_MAX, " m/s")
-        check_range("current_std", self.current_std, 0.0, CURRENT_MAX, " m/s")
-        check_range("current_time_constant", self.current_time_constant, 0.0, 1e5, " s",
-                    low_open=True)
-        check_range("current_direction_std", self.current_direction_std, 0.0, math.pi, " rad")
-        check_range("current_dt", self.current_dt, 0.0, 60.0, " s", low_open=True)
-        check_range("hs", self.hs, 0.0, 2.5, " m")
-        check_range("tp", self.tp, 0.0, 25.0, " s", low_open=True)
-        steep = 2.0 * math.pi * self.hs / (GRAVITY * self.tp**2)
-        if steep > 1.0 / 15.0:
-            raise ValueError(f"tp={self.tp:g} s is too short for hs={self.hs:g} m: the sea would "
-                             f"break (steepness 2 pi hs/(g tp^2) = {steep:.3f} must be <= 1/15); "
-                             f"use tp >= {math.sqrt(15 * 2 * math.pi * self.hs / GRAVITY):.2f} s")
-        check_choice("spectrum", self.spectrum, WAVE_SPECTRA)
-        check_range("gamma", self.gamma, 1.0, 7.0)
-        object.__setattr__(self, "n_waves", check_int("n_waves", self.n_waves, 1, 5000))
-        band = _pair("wave_band", self.wave_band)
-        if not (0.0 < band[0] < 1.0 < band[1] <= 10.0):
-            raise ValueError(f"wave_band={band} is not allowed; it must satisfy "
-                             "0 < low < 1 < high <= 10 (multiples of the peak frequency)")
-        object.__setattr__(self, "wave_band", band)
-        check_range("wind_speed", self.wind_speed, 0.0, WIND_MAX, " m/s")
-        check_choice("wind_spectrum", self.wind_spectrum, WIND_SPECTRA)
-        object.__setattr__(self, "n_wind", check_int("n_wind", self.n_wind, 1, 5000))
-        wb = _pair("wind_band_hz", self.wind_band_hz)
-        if not (0.0 < wb[0] < wb[1] <= 5.0):
-            raise ValueError(f"wind_band_hz={wb} is not allowed; it must satisfy "
-                             "0 < low < high <= 5 Hz")
-        object.__setattr__(self, "wind_band_hz", wb)
-        for name in ("direction", "current_direction", "wave_direction", "wind_direction"):
-            object.__setattr__(self, name, _optional_angle(name, getattr(self, name)))
-        if not isinstance(self.frozen, (bool, np.bool_)):
-            raise ValueError(f"frozen={self.frozen!r} is not allowed; it must be true or false")
-
-
-def _pair(name: str, value) -> tuple:
-    try:
-        a = tuple(float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}={value!r} is not a pair of numbers") from None
-    if len(a) != 2 or not all(math.isfinite(v) for v in a):
-        raise ValueError(f"{name}={value!r} must be two finite numbers (low, high)")
-    return a
-
-
-# --- the three processes ---------------------------------------------------------------------
-class GaussMarkovCurrent:
-    """Current speed and direction, first-order Gauss-Markov, sampled on a grid.
-
-    Exact discretisation of ``V_c_dot = -mu (V_c - V_mean) + w`` on the grid ``dt``:
-    ``V[k+1] - V_mean = a (V[k] - V_mean) + s sqrt(1 - a^2) n[k]``, ``a = exp(-mu dt)``, ``s`` the
-    stationary standard deviation, the state held in [0, 0.514] m/s after each step (Fossen's
-    saturating integrator). Drawn from its own stream in fixed chunks as time advances, so that
-    the series does not depend on how it is queried.
-    """
-
-    CHUNK = 1024
-
-    def __init__(self, mean: float, std: float, time_constant: float, direction: float,
-                 direction_std: float, dt: float, frozen: bool):
-        self.mean, self.std, self.tc = mean, std, time_constant
-        self.direction, self.direction_std = direction, direction_std
-        self.dt, self.frozen = dt, frozen
-        self._a = math.exp(-dt / time_constant)
-        self._rng = None
-        self._V = self._B = None
-
-    def reset(self, rng: np.random.Generator) -> None:
-        self._rng = rng
-        n0 = rng.standard_normal(2)
-        v0 = min(max(self.mean + self.std * n0[0], 0.0), CURRENT_MAX)
-        self._V = [np.array([v0])]
-        self._B = [np.array([self.direction + self.direction_std * n0[1]])]
-        self._n = 1
-
-    def _extend(self, n_needed: int) -> None:
-        a, q = self._a, math.sqrt(1.0 - self._a**2)
-        while self._n < n_needed:
-            noise = self._rng.standard_normal((2, self.CHUNK))
-            V = np.empty(self.CHUNK)
-            v = self._V[-1][-1]
-            for k in range(self.CHUNK):     # the clamp makes this a (cheap, 1 Hz) loop
-                v = self.mean + a * (v - self.mean) + self.std * q * noise[0, k]
-                v = min(max(v, 0.0), CURRENT_MAX)
-                V[k] = v
-            b0 = self._B[-1][-1] - self.direction
-            B = np.empty(self.CHUNK)
-            for k in range(self.CHUNK):
-                b0 = a * b0 + self.direction_std * q * noise[1, k]
-                B[k] = b0
-            self._V.append(V)
-            self._B.append(self.direction + B)
-            self._n += self.CHUNK
-        if len(self._V) > 1:
-            self._V = [np.concatenate(self._V)]
-            self._B = [np.concatenate(self._B)]
-
-    def at(self, t) -> tuple[np.ndarray, np.ndarray]:
-        """Speed [m/s] and direction [rad] at times ``t`` [s] (arrays like ``t``)."""
-        t = np.asarray(t, dtype=float)
-        if self.frozen:
-            return np.full(t.shape, self.mean), np.full(t.shape, self.direction)
-        if self._rng is None:
-            raise RuntimeError("call reset(seed) before sampling the environment")
-        tmax = float(np.max(t)) if t.size else 0.0
-        self._extend(int(math.ceil(max(tmax, 0.0) / self.dt)) + 2)
-        V, B = self._V[0], self._B[0]
-        grid = self.dt * np.arange(V.size)
-        return np.interp(t, grid, V), np.interp(t, grid, B)
-
-
-class IrregularWaves:
-    """Long-crested irregular sea: harmonics with random phases and in-bin random frequencies.
-
-    Elevation ``zeta(p, t) = sum_i a_i cos(omega_i t - k_i e.p + eps_i)`` with ``k_i =
-    omega_i^2 / g`` (deep water), ``e`` the direction of travel, ``a_i = sqrt(2 int_bin S)`` so
-    that ``sum a_i^2 / 2`` is the band's ``m0`` (``S`` is normalised numerically to ``H_s^2/16``
-    over the whole spectrum). Airy kinematics: horizontal velocity ``a omega e^{kz} cos(.)`` and
-    acceleration ``-a omega^2 e^{kz} sin(.)`` along ``e``, averaged over the draft
-    ``H_lc + (H_uc - h)`` with the weights of the Morison terms of eq. (2): the projected width
-    ``R(z)`` for the velocity (drag) and the section ``R(z)^2`` for the acceleration (inertia).
-
-    Doppler shift by the current and second-order (drift) forces are not modelled; at
-    ``T_p = 3.4 s`` (wavelength 18 m) the cylinders' diameters (4.4 m, 6.8 m) are a quarter to a
-    third of a wavelength, where diffraction would reduce the inertia force: we keep Morison's
-    equation as the paper does (conservative).
-    """
-
-    def __init__(self, cfg: SeaConfig, direction: float, params: VerenikiParams):
-        self.cfg = cfg
-        self.direction = direction
-        self.e = np.array([math.cos(direction), math.sin(direction)])
-        self.enabled = cfg.hs > 0
-        gamma = 1.0 if cfg.spectrum == "pm" else cfg.gamma
-        self.omega_p = 2.0 * math.pi / cfg.tp
-        raw = lambda w: jonswap_spectrum(w, cfg.hs, cfg.tp, gamma)  # noqa: E731
-        # normalise the shape numerically: m0 = H_s^2/16 over (0.1, 12) omega_p
-        edges = self.omega_p * np.linspace(0.1, 12.0, 2001)
-        m0_raw = float(np.sum(_bin_integrals(raw, edges))) if self.enabled else 1.0
-        self._scale = (cfg.hs**2 / 16.0) / m0_raw if self.enabled else 0.0
-        self.spectrum = lambda w: self._scale * raw(w)  # noqa: E731
-        lo, hi = cfg.wave_band
-        self.edges = self.omega_p * np.linspace(lo, hi, cfg.n_waves + 1)
-        self.band_m0 = float(np.sum(_bin_integrals(self.spectrum, self.edges)))
-        self.m0 = cfg.hs**2 / 16.0
-        # draft sections of eq. (2): upper cylinder (R_uc, H_uc - h), lower (R_lc, H_lc)
-        self._sections = ((params.R_uc, 0.0, params.H_uc - params.h),
-                          (params.R_lc, params.H_uc - params.h, params.H_uc - params.h + params.H_lc))
-        self.omega = self.k = self.amp = self.eps = None
-
-    def depth_factors(self, k) -> tuple[np.ndarray, np.ndarray]:
-        """Draft averages of ``e^{kz}`` weighted by ``R(z)`` (drag) and ``R(z)^2`` (inertia)."""
-        k = np.asarray(k, dtype=float)
-        num_v = np.zeros_like(k)
-        num_a = np.zeros_like(k)
-        den_v = den_a = 0.0
-        for R, top, bottom in self._sections:   # depths below the surface [m]
-            integral = (np.exp(-k * top) - np.exp(-k * bottom)) / k
-            num_v += R * integral
-            num_a += R**2 * integral
-            den_v += R * (bottom - top)
-            den_a += R**2 * (bottom - top)
-        return num_v / den_v, num_a / den_a
-
-    def reset(self, rng: np.random.Generator) -> None:
-        n = self.cfg.n_waves
-        u = rng.random(n)
-        self.eps = 2.0 * math.pi * rng.random(n)
-        self.omega = self.edges[:-1] + u * np.diff(self.edges)
-        self.k = self.omega**2 / GRAVITY
-        self.amp = np.sqrt(2.0 * _bin_integrals(self.spectrum, self.edges))
-        fv, fa = self.depth_factors(self.k)
-        self._av = self.amp * self.omega * fv
-        self._aa = self.amp * self.omega**2 * fa
-
-    def _phase(self, t, xy) -> np.ndarray:
-        """Phases (n_points, n_waves, n_t) at positions ``xy`` (n_points, 2) and times ``t``."""
-        if self.omega is None:
-            raise RuntimeError("call reset(seed) before sampling the environment")
-        proj = np.asarray(xy, float).reshape(-1, 2) @ self.e                    # (P,)
-        return (self.omega[None, :, None] * np.asarray(t, float)[None, None, :]
-                - (self.k[None, :] * proj[:, None])[:, :, None] + self.eps[None, :, None])
-
-    def elevation(self, t, xy=(0.0, 0.0)) -> np.ndarray:
-        """Surface elevation [m] at times ``t`` (n_t,) for positions ``xy`` (P, 2): (P, n_t)."""
-        t = np.atleast_1d(np.asarray(t, float))
-        if not self.enabled:
-            return np.zeros((np.asarray(xy).reshape(-1, 2).shape[0], t.size))
-        out = []
-        for s in _chunks(t.size):
-            out.append(np.cos(self._phase(t[s], xy).transpose(0, 2, 1)) @ self.amp)
-        return np.concatenate(out, axis=1)
-
-    def kinematics(self, t, xy) -> tuple[np.ndarray, np.ndarray]:
-        """Draft-averaged velocity [m/s] and acceleration [m/s^2] along the direction of travel.
-
-        Returns two arrays (P, n_t) for positions ``xy`` (P, 2) in {I} and times ``t`` (n_t,).
-        """
-        t = np.atleast_1d(np.asarray(t, float))
-        P = np.asarray(xy).reshape(-1, 2).shape[0]
-        if not self.enabled:
-            z = np.zeros((P, t.size))
-            return z, z.copy()
-        vs, accs = [], []
-        for s in _chunks(t.size):
-            th = self._phase(t[s], xy).transpose(0, 2, 1)               # (P, n_t, N)
-            vs.append(np.cos(th) @ self._av)
-            accs.append(-(np.sin(th) @ self._aa))
-        return np.concatenate(vs, axis=1), np.concatenate(accs, axis=1)
-
-
-def _chunks(n: int, size: int = 1024):
-    for i in range(0, n, size):
-        yield slice(i, min(i + size, n))
-
-
-class GustyWind:
-    """Mean wind plus gusts: harmonics of a gust spectrum, random phases, in-bin frequencies.
-
-    ``V(t) = clip(U + sum_i a_i cos(2 pi f_i t + eps_i), 0, 7.9)`` with ``a_i = sqrt(2 int_bin
-    S)`` over logarithmic bins of ``wind_band_hz``; the direction is constant (towards).
-    """
-
-    def __init__(self, cfg: SeaConfig, direction: float):
-        self.cfg = cfg
-        self.mean = cfg.wind_speed
-        self.direction = direction
-        self.frozen = cfg.frozen or cfg.wind_speed == 0.0
-        spec = WIND_SPECTRA[cfg.wind_spectrum]
-        self.spectrum = lambda f: spec(f, cfg.wind_speed)  # noqa: E731
-        lo, hi = cfg.wind_band_hz
-        self.edges = np.geomspace(lo, hi, cfg.n_wind + 1)
-        self.band_variance = float(np.sum(_bin_integrals(self.spectrum, self.edges)))
-        # the spectrum's total gust variance, for the record (integrated on a wide log grid)
-        wide = np.geomspace(1e-7, 50.0, 4001)
-        self.total_variance = float(np.sum(_bin_integrals(self.spectrum, wide)))
-        self.freq = self.amp = self.eps = None
-
-    def reset(self, rng: np.random.Generator) -> None:
-        n = self.cfg.n_wind
-        u = rng.random(n)
-        self.eps = 2.0 * math.pi * rng.random(n)
-        self.freq = self.edges[:-1] + u * np.diff(self.edges)
-        self.amp = np.sqrt(2.0 * _bin_integrals(self.spectrum, self.edges))
-
-    def gust(self, t) -> np.ndarray:
-        """The gust (speed minus mean, unclipped) [m/s] at times ``t``."""
-        t = np.atleast_1d(np.asarray(t, float))
-        if self.frozen:
-            return np.zeros(t.size)
-        if self.freq is None:
-            raise RuntimeError("call reset(seed) before sampling the environment")
-        out = np.empty(t.size)
-        for s in _chunks(t.size, 4096):
-            out[s] = self.amp @ np.cos(2.0 * math.pi * self.freq[:, None] * t[None, s]
-                                       + self.eps[:, None])
-        return out
-
-    def speed(self, t) -> np.ndarray:
-        """Wind speed [m/s] at times ``t``, held in [0, 7.9]."""
-        return np.clip(self.mean + self.gust(t), 0.0, WIND_MAX)
+from .sea import CURRENT_MAX, WIND_MAX, GaussMarkovCurrent, GustyWind, IrregularWaves, SeaConfig
+from .streams import STREAM_CURRENT, STREAM_WAVES, STREAM_WIND, random_stream, seed_entropy
+from .tasks import get_task
 
 
 # --- environments ----------------------------------------------------------------------------
@@ -560,8 +133,6 @@ class SeaEnvironment:
         if cfg.direction is not None:
             base = cfg.direction
         elif task is not None:
-            from .tasks import get_task
-
             task = get_task(task) if isinstance(task, str) else task
             base = task.disturbance_direction
         else:
@@ -637,20 +208,52 @@ class SeaEnvironment:
         }
 
 
+#: Every environment kind :func:`make_environment` builds.
 ENVIRONMENTS = ("calm", "current", "sea")
+#: The kind a study uses unless told otherwise: the realistic sea.
+DEFAULT_ENVIRONMENT = "sea"
+
+
+def available_environments() -> tuple[str, ...]:
+    """The kinds :func:`make_environment` builds (:data:`ENVIRONMENTS`)."""
+    return ENVIRONMENTS
+
+
+def default_environment() -> str:
+    """The default kind, the realistic sea (its default settings: :class:`SeaConfig`)."""
+    return DEFAULT_ENVIRONMENT
 
 
 def make_environment(kind: str, task=None, **settings):
-    """An environment by name: ``"calm"``, ``"current"`` (settings ``speed``, ``direction``) or
-    ``"sea"`` (settings: fields of :class:`SeaConfig`; ``task`` gives the default direction)."""
+    """The one factory of environments.
+
+    Parameters
+    ----------
+    kind : str
+        ``"calm"`` (no settings), ``"current"`` (settings ``speed`` [m/s], ``direction`` [rad])
+        or ``"sea"`` (settings: fields of :class:`SeaConfig`).
+    task : sim.tasks.Task or str, optional
+        Supplies the default direction (``Task.disturbance_direction``) of ``current`` (0 rad
+        without a task) and ``sea``.
+    **settings
+        The kind's settings.
+
+    Notes
+    -----
+    There is no seed here: the run's seed is given once, to :func:`sim.simulate.simulate` (or
+    :func:`sim.simulate.closed_loop`), which calls ``reset(seed)`` before the first step.
+
+    Raises
+    ------
+    ValueError
+        For an unknown kind or setting.
+    """
     check_choice("environment", kind, ENVIRONMENTS)
     if kind == "calm":
         if settings:
             raise ValueError(f"setting {sorted(settings)[0]!r} is not known to the calm sea")
         return CalmWater()
     if kind == "current":
-        from .tasks import get_task
-
         unknown = sorted(set(settings) - {"speed", "direction"})
         if unknown:
             raise ValueError(f"setting {unknown[0]!r} is not known to ConstantCurrent; "
@@ -660,6 +263,9 @@ def make_environment(kind: str, task=None, **settings):
             t = get_task(task) if isinstance(task, str) else task
             direction = t.disturbance_direction if t is not None else 0.0
         return ConstantCurrent(settings.get("speed", SeaConfig.current_speed), direction)
-    from ocp.interface import config_from_settings
-
     return SeaEnvironment(config_from_settings(SeaConfig, settings), task=task)
+
+
+__all__ = ["CURRENT_MAX", "DEFAULT_ENVIRONMENT", "ENVIRONMENTS", "WIND_MAX", "CalmWater",
+           "ConstantCurrent", "SeaConfig", "SeaEnvironment", "available_environments",
+           "default_environment", "make_environment"]

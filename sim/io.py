@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import functools
+import importlib.metadata
 import math
 import os
 import platform as _pyplatform
@@ -18,6 +19,7 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+import scipy
 
 
 def atomic_write(path: str | Path, writer, binary: bool = False) -> None:
@@ -58,8 +60,6 @@ def jsonable(obj):
 
 def software_versions() -> dict:
     """Versions that a simulated result depends on."""
-    import scipy
-
     return {"python": _pyplatform.python_version(), "casadi": ca.__version__,
             "numpy": np.__version__, "scipy": scipy.__version__}
 
@@ -92,9 +92,7 @@ def all_versions() -> dict:
         except Exception:  # optional
             continue
     try:
-        from importlib.metadata import version
-
-        v["vereniki-dp"] = version("vereniki-dp")
+        v["vereniki-dp"] = importlib.metadata.version("vereniki-dp")
     except Exception:
         v["vereniki-dp"] = None
     v["git_commit"] = git_commit()

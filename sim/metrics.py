@@ -7,7 +7,7 @@
 
 plus the time to enter and stay in the target, the maximum distance from the target, the peak
 thrust and the share of time the jets sit on their thrust and angle-rate bounds. Integrals use
-the trapezoidal rule on the recorded grid.
+the trapezoidal rule on the recorded grid (:func:`scipy.integrate.trapezoid`).
 """
 
 from __future__ import annotations
@@ -15,15 +15,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.integrate import trapezoid
 
 from model import PowerCurve, wrap_to_pi
 
 METRIC_KEYS = ("E_J", "G", "PI", "d_max_m", "time_to_target_s", "in_target_at_end",
                "final_position_m", "final_heading_deg", "max_thrust_N", "max_angle_rate_rad_s")
-
-
-def _trapz(y: np.ndarray, t: np.ndarray) -> float:
-    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)))
 
 
 def inside_target(X: np.ndarray, eta_target, radius: float, heading_tol: float) -> np.ndarray:
@@ -70,11 +67,11 @@ def compute_metrics(t, X, U, Xdot, power_curve: PowerCurve, eta_target, radius: 
     T = float(t[-1] - t[0])
     tgt = np.asarray(eta_target, float)
     P = power_curve.power(X[:, 6:9]).sum(axis=1)
-    E = _trapz(P, t)
+    E = float(trapezoid(P, t))
     psi_e = wrap_to_pi(X[:, 2] - tgt[2])
     d = np.hypot(X[:, 0] - tgt[0], X[:, 1] - tgt[1])
     e = np.sqrt(d**2 + psi_e**2)
-    G = _trapz(e, t)
+    G = float(trapezoid(e, t))
     inside = inside_target(X, tgt, radius, heading_tol)
     rate = np.abs(Xdot[:, 9:12])
     on_rate = rate >= phi_rate_max * (1.0 - 1e-6)

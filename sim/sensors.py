@@ -25,9 +25,9 @@ import scipy.signal
 
 from model import wrap_to_pi
 from model.validation import check_choice, check_int, check_range
-from ocp.interface import Measurement
+from ocp.interface import Measurement, config_from_settings
 
-from .environment import STREAM_SENSOR, random_stream, seed_entropy
+from .streams import STREAM_SENSOR, random_stream, seed_entropy
 
 
 class IdealSensor:
@@ -313,20 +313,52 @@ class GPSCompassSensor:
         return d
 
 
+#: Every sensor kind :func:`make_sensor` builds.
 SENSORS = ("ideal", "gps")
+#: The kind a study uses unless told otherwise: GPS and compass.
+DEFAULT_SENSOR = "gps"
 
 
-def make_sensor(kind: str, platform, seed: int | None = 0, **settings):
-    """A sensor by name: ``"ideal"`` or ``"gps"`` (settings: fields of :class:`GPSCompassConfig`)."""
+def available_sensors() -> tuple[str, ...]:
+    """The kinds :func:`make_sensor` builds (:data:`SENSORS`)."""
+    return SENSORS
+
+
+def default_sensor() -> str:
+    """The default kind, the GPS/compass sensor (its default settings: :class:`GPSCompassConfig`)."""
+    return DEFAULT_SENSOR
+
+
+def make_sensor(kind: str, platform, **settings):
+    """The one factory of sensors.
+
+    Parameters
+    ----------
+    kind : str
+        ``"ideal"`` (no settings) or ``"gps"`` (settings: fields of :class:`GPSCompassConfig`).
+    platform : model.Platform
+        The controller's (nominal) platform (the measured accelerations use its model).
+    **settings
+        The kind's settings.
+
+    Notes
+    -----
+    There is no seed here: the run's seed is given once, to :func:`sim.simulate.simulate` (or
+    :func:`sim.simulate.closed_loop`), which reseeds a noisy sensor before the first step.
+
+    Raises
+    ------
+    ValueError
+        For an unknown kind or setting.
+    """
     check_choice("sensor", kind, SENSORS)
     if kind == "ideal":
         if settings:
             raise ValueError(f"setting {sorted(settings)[0]!r} is not known to the ideal sensor")
         return IdealSensor(platform)
-    from ocp.interface import config_from_settings
-
-    return GPSCompassSensor(platform, config_from_settings(GPSCompassConfig, settings), seed=seed)
+    return GPSCompassSensor(platform, config_from_settings(GPSCompassConfig, settings))
 
 
-__all__ = ["SENSORS", "ButterworthFilter", "FiniteDifference", "GPSCompassConfig",
-           "GPSCompassSensor", "IdealSensor", "make_sensor"]
+__all__ = ["DEFAULT_SENSOR", "SENSORS", "ButterworthFilter", "FiniteDifference",
+           "GPSCompassConfig", "GPSCompassSensor", "IdealSensor", "available_sensors",
+           "default_sensor", "make_sensor"]

@@ -9,6 +9,7 @@ time, interleave or inspect single steps iterate it themselves instead of copyin
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from collections.abc import Iterator
@@ -19,6 +20,7 @@ import numpy as np
 
 from model import COMMAND_NAMES, STATE_NAMES, Platform, PowerCurve, VerenikiParams
 from model.validation import check_positive
+from ocp.interface import Status, is_failure
 from ocp.registry import make_controller
 
 from .environment import CalmWater
@@ -201,7 +203,7 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
         if "tau_des" in info:
             TAU[k] = info["tau_des"]
         ST[k] = info.get("solve_time_s", np.nan)
-        status.append(str(info.get("status", "ok")))
+        status.append(str(info.get("status", Status.OK)))
         if progress is not None and (k % 500 == 0 or k == n):
             progress(k, n)
     wall = time.perf_counter() - wall0
@@ -213,7 +215,7 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
         "solve_time_max_ms": float(np.max(finite_st) * 1e3) if finite_st.size else None,
         "wall_time_s": wall,
         "sim_seconds_per_wall_second": task.t_final / wall if wall > 0 else None,
-        "controller_failures": int(sum(s not in ("ok", "solved") for s in status)),
+        "controller_failures": int(sum(is_failure(s) for s in status)),
     })
     config = {
         "task": {"name": task.name, "eta_start": list(task.eta_start),
@@ -236,6 +238,4 @@ def _config_dict(ctrl) -> dict:
     cfg = getattr(ctrl, "config", None)
     if cfg is None or not hasattr(cfg, "__dataclass_fields__"):
         return {}
-    import dataclasses
-
     return jsonable(dataclasses.asdict(cfg))

@@ -9,65 +9,96 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
-from model.validation import check_choice, check_positive, check_vector
+from model.validation import check_choice, check_finite
 from ocp.interface import ControlProblem
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False, eq=False)
 class Task:
-    """One DP task.
+    """One DP task: the controller's :class:`ocp.interface.ControlProblem` plus what only the
+    simulator needs.
 
-    Attributes
+    Parameters
     ----------
     name : str
         ``"A"`` or ``"B"`` (or a user's name).
-    eta_start : tuple
+    eta_start : sequence of 3 float
         Start pose (x [m], y [m], psi [rad]).
-    eta_target : tuple
-        Target pose (x [m], y [m], psi [rad]).
-    t_final : float
-        Duration T [s].
-    target_radius : float
-        Radius of the target circle [m].
-    heading_tolerance : float
-        Heading tolerance [rad].
+    eta_target : sequence of 3 float
+        Target pose (x [m], y [m], psi [rad]); default the origin at heading 0.
     disturbance_direction : float
         Default direction [rad, in {I}] *towards which* wind, waves and current push: for Task A
         from the target towards the start (against the motion), for Task B along -x (a fixed,
         documented choice).
+    **problem
+        ``t_final`` [s], ``target_radius`` [m], ``heading_tolerance`` [rad]: the other fields of
+        the :class:`~ocp.interface.ControlProblem` (its defaults and validation).
+
+    Attributes
+    ----------
+    control : ocp.interface.ControlProblem
+        The controller's view of the task; ``name``, ``eta_start``, ``eta_target``,
+        ``t_final``, ``target_radius`` and ``heading_tolerance`` read from it (the poses as
+        tuples of float).
+    disturbance_direction : float
+        As above [rad].
     """
 
-    name: str
-    eta_start: tuple
-    eta_target: tuple = (0.0, 0.0, 0.0)
-    t_final: float = 600.0
-    target_radius: float = 5.0
-    heading_tolerance: float = math.radians(10.0)
-    disturbance_direction: float = math.pi
+    control: ControlProblem
+    disturbance_direction: float
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "eta_start", tuple(check_vector("eta_start", self.eta_start, 3)))
-        object.__setattr__(self, "eta_target",
-                           tuple(check_vector("eta_target", self.eta_target, 3)))
-        check_positive("t_final", self.t_final, " s")
-        check_positive("target_radius", self.target_radius, " m")
-        check_positive("heading_tolerance", self.heading_tolerance, " rad")
+    def __init__(self, name: str, eta_start, eta_target=(0.0, 0.0, 0.0), *,
+                 disturbance_direction: float = math.pi, **problem):
+        object.__setattr__(self, "control", ControlProblem(name, eta_start, eta_target, **problem))
+        object.__setattr__(self, "disturbance_direction",
+                           check_finite("disturbance_direction", disturbance_direction))
+
+    @classmethod
+    def from_problem(cls, problem: ControlProblem, disturbance_direction: float = math.pi) -> Task:
+        """The task of ``problem`` with the disturbances pushing towards ``disturbance_direction``."""
+        return cls(problem.name, problem.eta_start, problem.eta_target,
+                   disturbance_direction=disturbance_direction, t_final=problem.t_final,
+                   target_radius=problem.target_radius, heading_tolerance=problem.heading_tolerance)
+
+    name = property(lambda self: self.control.name, doc="Task name.")
+    eta_start = property(lambda self: tuple(float(v) for v in self.control.eta_start),
+                         doc="Start pose (x [m], y [m], psi [rad]).")
+    eta_target = property(lambda self: tuple(float(v) for v in self.control.eta_target),
+                          doc="Target pose (x [m], y [m], psi [rad]).")
+    t_final = property(lambda self: self.control.t_final, doc="Duration T [s].")
+    target_radius = property(lambda self: self.control.target_radius,
+                             doc="Radius of the target circle [m].")
+    heading_tolerance = property(lambda self: self.control.heading_tolerance,
+                                 doc="Heading tolerance [rad].")
+
+    def _key(self) -> tuple:
+        return (self.name, self.eta_start, self.eta_target, self.t_final, self.target_radius,
+                self.heading_tolerance, self.disturbance_direction)
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Task) and self._key() == other._key()
+
+    def __hash__(self) -> int:
+        return hash(self._key())
+
+    def __repr__(self) -> str:
+        return (f"Task(name={self.name!r}, eta_start={self.eta_start}, eta_target="
+                f"{self.eta_target}, t_final={self.t_final}, target_radius={self.target_radius}, "
+                f"heading_tolerance={self.heading_tolerance}, "
+                f"disturbance_direction={self.disturbance_direction})")
 
     def problem(self) -> ControlProblem:
-        """The controller's view of the task."""
-        return ControlProblem(self.name, np.array(self.eta_start), np.array(self.eta_target),
-                              self.t_final, self.target_radius, self.heading_tolerance)
+        """The controller's view of the task (:attr:`control`)."""
+        return self.control
 
     def with_duration(self, t_final: float) -> Task:
         """Copy with another duration."""
-        import dataclasses
-
-        return dataclasses.replace(self, t_final=t_final)
+        return Task.from_problem(dataclasses.replace(self.control, t_final=t_final),
+                                 self.disturbance_direction)
 
 
 def _towards(start, target) -> float:

@@ -1,5 +1,5 @@
 """Dynamics consistency: the CasADi model against an independent NumPy implementation of the
-paper's eqs. (1)-(8), AD Jacobians against finite differences, the derived values of DESIGN.md."""
+paper's eqs. (1)-(8), AD Jacobians against finite differences, the derived values of docs/architecture.md."""
 
 import math
 

@@ -20,12 +20,12 @@ from sim.environment import (
     ConstantCurrent,
     SeaConfig,
     SeaEnvironment,
-    harris_wind_spectrum,
-    jonswap_spectrum,
+    available_environments,
+    default_environment,
     make_environment,
-    norsok_wind_spectrum,
 )
 from sim.metrics import inside_target
+from sim.sea import harris_wind_spectrum, jonswap_spectrum, norsok_wind_spectrum
 from sim.sensors import GPSCompassSensor, IdealSensor
 from sim.tasks import TASKS
 
@@ -315,3 +315,15 @@ def test_ideal_sensor_still_default_of_simulate():
     assert r.config["environment"]["kind"] == "calm" and r.config["sensor"]["kind"] == "ideal"
     assert isinstance(IdealSensor(Platform()).measure(0.0, np.zeros(12), np.zeros(12)).eta,
                       np.ndarray)
+
+
+def test_environment_factory_knows_its_kinds_and_takes_no_seed():
+    assert set(available_environments()) == {"calm", "current", "sea"}
+    assert default_environment() == "sea"
+    assert isinstance(make_environment("sea", TASKS["A"]), SeaEnvironment)
+    cur = make_environment("current", TASKS["A"], speed=0.3)
+    assert cur.speed == 0.3 and cur.direction == TASKS["A"].disturbance_direction
+    with pytest.raises(ValueError, match="seed"):
+        make_environment("sea", TASKS["A"], seed=1)      # the seed goes to simulate() only
+    with pytest.raises(ValueError, match="environment"):
+        make_environment("storm")

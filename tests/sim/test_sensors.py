@@ -17,6 +17,8 @@ from sim.sensors import (
     GPSCompassConfig,
     GPSCompassSensor,
     IdealSensor,
+    available_sensors,
+    default_sensor,
     make_sensor,
 )
 
@@ -192,8 +194,11 @@ def test_bad_sensor_settings_raise_value_error_naming_the_field(kw, name):
 
 def test_make_sensor_by_name():
     assert isinstance(make_sensor("ideal", PLAT), IdealSensor)
-    s = make_sensor("gps", PLAT, seed=3, cutoff_hz=0.2)
+    s = make_sensor("gps", PLAT, cutoff_hz=0.2)
     assert isinstance(s, GPSCompassSensor) and s.config.cutoff_hz == 0.2
+    assert available_sensors() == ("ideal", "gps") and default_sensor() == "gps"
+    with pytest.raises(ValueError, match="seed"):
+        make_sensor("gps", PLAT, seed=3)        # the seed is given once, to simulate()
     with pytest.raises(ValueError, match="sensor"):
         make_sensor("lidar", PLAT)
     with pytest.raises(ValueError, match="cutof"):
