@@ -1,4 +1,9 @@
-"""Closed-loop properties of the foundation: bounds hold, MB-PID reaches the target."""
+"""Closed-loop properties of the foundation: MB-PID reaches the target, runs are finite and saved.
+
+What each controller commands against the jets' bounds is checked in
+``tests/sim/test_commands.py`` (the plant clips thrust and angle rate itself, so its state
+cannot show a controller's violation).
+"""
 
 import math
 
@@ -19,18 +24,17 @@ def task_a_current():
     return simulate("A", "mbpid", environment=ConstantCurrent(0.5, TASKS["A"].disturbance_direction))
 
 
-def assert_bounds_hold(res):
-    p = res.config["params"]
-    J = res.x[:, 6:9]
-    assert J.min() >= p["J_min"] - 1e-9 and J.max() <= p["J_max"] + 1e-9
-    assert np.abs(res.xdot[:, 9:12]).max() <= p["phi_rate_max"] + 1e-12
-    assert np.all(np.isfinite(res.x))
+def assert_finite_run(res):
+    """States and commands finite, every thrust command at least J_min, every step ``ok``."""
+    assert np.all(np.isfinite(res.x)) and np.all(np.isfinite(res.u))
+    assert res.u[:, 0:3].min() >= res.config["params"]["J_min"]
+    assert set(res.status) == {"ok"} and res.metrics["controller_failures"] == 0
 
 
 def test_task_a_calm_full_600s_ends_in_target(task_a_calm):
     r = task_a_calm
     assert r.t[-1] == pytest.approx(600.0)
-    assert_bounds_hold(r)
+    assert_finite_run(r)
     m = r.metrics
     assert m["in_target_at_end"] and m["time_to_target_s"] is not None
     assert math.hypot(*m["final_position_m"]) < 5.0 and abs(m["final_heading_deg"]) < 10.0
@@ -39,7 +43,7 @@ def test_task_a_calm_full_600s_ends_in_target(task_a_calm):
 
 def test_task_a_with_head_current_ends_in_target(task_a_current, task_a_calm):
     r = task_a_current
-    assert_bounds_hold(r)
+    assert_finite_run(r)
     assert r.metrics["in_target_at_end"]
     # the integrator removes the current's steady push
     assert math.hypot(*r.metrics["final_position_m"]) < 1.0
@@ -55,7 +59,7 @@ def test_the_current_pushes_the_platform_towards_the_start(task_a_current, task_
 def test_task_b_holds_station_and_turns_to_zero():
     r = simulate("B", "mbpid", t_final=200.0,
                  environment=ConstantCurrent(0.3, TASKS["B"].disturbance_direction))
-    assert_bounds_hold(r)
+    assert_finite_run(r)
     assert r.metrics["in_target_at_end"] and r.metrics["d_max_m"] < 5.0
 
 
