@@ -18,6 +18,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
 
 from model import Platform, VerenikiParams
 
@@ -111,14 +112,14 @@ def format_sizes(sizes: dict, params: VerenikiParams | None = None) -> str:
 
 
 def plot_disturbances(series: dict, path: str | Path | None = None):
-    """Figure like the paper's Fig. 3: wind and wave forces, current drag and speeds vs time."""
-    import matplotlib
+    """Figure like the paper's Fig. 3: wind and wave forces, current drag and speeds vs time.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    A :class:`matplotlib.figure.Figure` built without ``pyplot`` (no backend, no global state),
+    written to ``path`` when given.
+    """
     t = series["t"]
-    fig, axes = plt.subplots(4, 1, figsize=(11, 10), sharex=True)
+    fig = Figure(figsize=(11, 10))
+    axes = fig.subplots(4, 1, sharex=True)
     ax = axes[0]
     ax.plot(t, series["wind_speed"], label="wind speed [m/s]")
     ax.set_ylabel("wind [m/s]")
@@ -146,5 +147,4 @@ def plot_disturbances(series: dict, path: str | Path | None = None):
     fig.tight_layout()
     if path is not None:
         fig.savefig(path, dpi=110)
-        plt.close(fig)
     return fig
