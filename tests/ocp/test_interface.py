@@ -26,6 +26,9 @@ from sim.tasks import TASKS
 
 PLATFORM = Platform()
 PROBLEM = TASKS["B"].problem()
+#: The package's own controllers (registered as "module:function"; other test modules register
+#: callables of their own, whose metadata is theirs to keep).
+PACKAGE = sorted(n for n in available_controllers() if isinstance(controller_info(n).factory, str))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,7 +67,7 @@ def test_unknown_setting_names_the_allowed_ones():
         config_from_settings(_Plain, {"gian": 2.0})
 
 
-@pytest.mark.parametrize("name", sorted(available_controllers()))
+@pytest.mark.parametrize("name", PACKAGE)
 def test_every_controller_with_an_aggressiveness_setting_scales_its_config(name):
     info = controller_info(name)
     assert info.aggressiveness is not None
@@ -83,7 +86,7 @@ def _plain_factory(platform, problem, **settings):
 def test_every_registered_controller_accepts_or_rejects_aggressiveness_as_registered():
     register_controller("plain-test", _plain_factory, "a controller without aggressiveness")
     try:
-        for name in available_controllers():
+        for name in [*PACKAGE, "plain-test"]:
             if controller_info(name).aggressiveness is None:
                 with pytest.raises(ValueError, match="no aggressiveness setting"):
                     make_controller(name, PLATFORM, PROBLEM, aggressiveness=1.2)

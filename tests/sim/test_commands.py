@@ -75,7 +75,9 @@ def run(ctrl, seed: int = 1):
 
 
 def cases():
-    for name in available_controllers():
+    # the package's own controllers (other test modules register callables of their own)
+    for name in sorted(n for n in available_controllers()
+                       if isinstance(controller_info(n).factory, str)):
         yield pytest.param(name, {}, id=name)
         if controller_info(name).aggressiveness is not None:
             yield pytest.param(name, {"aggressiveness": HARD}, id=f"{name}-aggressive")
