@@ -156,6 +156,25 @@ def color(name: str) -> str:
         return DEFAULT_COLOR
 
 
+def allocates(name: str) -> bool:
+    """``True`` when ``name`` allocates a desired wrench to the jets, so that the
+    parasitic-thrust reduction of eq. (11) applies; a name that is not registered counts as
+    allocating."""
+    try:
+        return controller_info(name).allocates
+    except ValueError:
+        return True
+
+
+def cost_hint(name: str) -> float:
+    """Rough relative cost of a run of ``name``; :data:`DEFAULT_COST_HINT` when it is not
+    registered."""
+    try:
+        return controller_info(name).cost_hint
+    except ValueError:
+        return DEFAULT_COST_HINT
+
+
 def get_factory(name: str) -> Callable:
     """The factory registered under ``name``; ``ValueError`` naming the known ones otherwise."""
     return controller_info(name).load_factory()

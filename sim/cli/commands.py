@@ -17,11 +17,11 @@ from ocp.registry import available_controllers, get_factory
 
 from ..disturbances import force_sizes, format_sizes, plot_disturbances, rest_forces
 from ..environment import SeaConfig, make_environment
-from ..study.figures import plot_jets, plot_path
-from ..study.report import build_report, print_summary
 from ..sensors import make_sensor
 from ..simulate import simulate
 from ..study import make_workers, run_campaign
+from ..study.figures import plot_jets, plot_path
+from ..study.report import build_report, print_summary
 from ..tasks import TASKS, get_task
 from .options import UsageError, campaign_config, environment_choice, run_settings
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import math
 
+from ocp.interface import parse_setting_value
 from ocp.registry import available_controllers
 
 from ..study import FULL as FULL_PRESET
@@ -48,14 +49,7 @@ def _setting(text: str):
     if "=" not in text:
         raise argparse.ArgumentTypeError(f"--set {text!r}: expected KEY=VALUE")
     key, raw = text.split("=", 1)
-    low = raw.lower()
-    if low in ("true", "false"):
-        return key, low == "true"
-    try:
-        parts = [float(v) for v in raw.split(",")]
-        return key, parts[0] if len(parts) == 1 else tuple(parts)
-    except ValueError:
-        return key, raw
+    return key, parse_setting_value(raw)
 
 
 def _ctrl_setting(text: str):

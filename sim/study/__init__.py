@@ -34,12 +34,12 @@ from .plan import (
 )
 from .presets import FULL, QUICK, Preset
 from .schedule import RunQueue
-from .spec import OK_STATUSES, RUN_FORMAT, TIMING_KEYS, RunSpec, allocates, cost_hint, execute
+from .spec import RUN_FORMAT, TIMING_KEYS, RunSpec, execute
 from .store import RunStore
 
-__all__ = ["DEFAULT_ENVIRONMENT", "DEFAULT_SENSOR", "FULL", "MASS_INCREASES", "OK_STATUSES",
+__all__ = ["DEFAULT_ENVIRONMENT", "DEFAULT_SENSOR", "FULL", "MASS_INCREASES",
            "PAPER_CONTROLLERS", "PAPER_DMAX_B", "QUICK", "RUN_FORMAT", "STUDIES", "TIMING_KEYS",
            "CampaignConfig", "CampaignResult", "DmaxSearch", "InProcessExecutor", "Preset",
            "RunQueue", "RunSpec", "RunStore", "Scenario", "Workers", "aggregate",
-           "aggregate_records", "allocates", "cost_hint", "deterministic_view", "execute",
+           "aggregate_records", "deterministic_view", "execute",
            "make_workers", "mass_key", "run_campaign", "unavailable_entry"]

@@ -6,7 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .spec import TIMING_KEYS, allocates
+from ocp.registry import allocates
+
+from .spec import TIMING_KEYS
 
 
 def mass_key(increase: float) -> str:

@@ -126,7 +126,7 @@ def run_one(task, controller, *, seed: int = 0, t_final: float | None = None,
     """
     t = get_task(task)
     env = make_environment(environment, t, **(environment_settings or {}))
-    sen = make_sensor(sensor, Platform(VerenikiParams()), seed, **(sensor_settings or {}))
+    sen = make_sensor(sensor, Platform(VerenikiParams()), **(sensor_settings or {}))
     return simulate(t, controller, controller_settings=controller_settings, environment=env,
                     sensor=sen, t_final=t_final, seed=seed, mass_factor=mass_factor)
 

@@ -20,17 +20,17 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from model.validation import check_choice, check_int, check_nonnegative, check_positive
-from ocp.registry import available_controllers
+from ocp.registry import allocates, available_controllers, cost_hint
 
-from ..environment import ENVIRONMENTS
+from ..environment import DEFAULT_ENVIRONMENT, ENVIRONMENTS
 from ..io import git_commit, jsonable
-from ..sensors import SENSORS
+from ..sensors import DEFAULT_SENSOR, SENSORS
 from ..tasks import TASKS, get_task
 from .aggregate import aggregate, mass_key
 from .dmax import DmaxSearch
 from .executors import Workers, make_workers
 from .schedule import RunQueue
-from .spec import RunSpec, allocates, cost_hint, make_models, pairs, thaw_pairs
+from .spec import RunSpec, make_models, pairs, thaw_pairs
 from .store import RunStore
 
 #: The paper's three controllers and the constrained NMPC: the rows every report has.
@@ -41,10 +41,7 @@ MASS_INCREASES = (0.0, 0.1, 0.3, 0.5, 0.7, 0.9)
 PAPER_DMAX_B = 13.0
 STUDIES = ("performance", "parasitic", "robustness")
 #: The campaign's default sea: the realistic one with its default settings.
-DEFAULT_ENVIRONMENT = "sea"
 DEFAULT_ENVIRONMENT_CONFIG: dict = {}
-#: The campaign's default sensor: GPS/compass (noise, Butterworth filter, differenced rates).
-DEFAULT_SENSOR = "gps"
 
 
 @dataclass(frozen=True)

@@ -16,14 +16,14 @@ from pathlib import Path
 
 import jsonschema
 
-from ocp.registry import available_controllers, controller_info, label
+from ocp.registry import allocates, available_controllers, label
 
-from .aggregate import unavailable_entry
-from .plan import PAPER_CONTROLLERS, CampaignResult
 from ..io import all_versions, atomic_write, jsonable
 from ..tasks import get_task
+from .aggregate import unavailable_entry
 from .claims import evaluate_conclusions
 from .figures import make_figures
+from .plan import PAPER_CONTROLLERS, CampaignResult
 from .tables import markdown_table, mean_std, num
 
 SCHEMA_PATH = Path(__file__).resolve().parents[1] / "data" / "metrics.schema.json"
@@ -71,15 +71,6 @@ def validate(instance, schema: dict | None = None) -> None:
 # metrics.json
 # --------------------------------------------------------------------------------------------
 
-def _allocates(name: str) -> bool:
-    """Whether ``name`` allocates a wrench to the jets (a controller not registered is taken to,
-    as the campaign does)."""
-    try:
-        return controller_info(name).allocates
-    except ValueError:
-        return True
-
-
 def _first_record(result: CampaignResult, cell: dict) -> dict | None:
     keys = cell.get("run_keys") or []
     for k in keys:
@@ -110,7 +101,7 @@ def finalize_metrics(result: CampaignResult, command: str, argv: list | None = N
         entry = {"available": c in known, "description": known.get(c),
                  "in_campaign": c in cfg.row_names,
                  "reason": result.unavailable.get(c) or not_run.get(c),
-                 "allocation_based": _allocates(c), "config": {}}
+                 "allocation_based": allocates(c), "config": {}}
         for task in cfg.tasks:
             cell = m.get("performance", {}).get(task, {}).get(c, {})
             rec = _first_record(result, cell) if cell.get("available") else None

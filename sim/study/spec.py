@@ -24,7 +24,7 @@ import numpy as np
 
 from model import Platform, VerenikiParams
 from model.validation import check_choice, check_int, check_positive
-from ocp.registry import DEFAULT_COST_HINT, controller_info
+from ocp.interface import is_failure
 
 from ..environment import make_environment
 from ..io import git_commit, jsonable
@@ -34,30 +34,9 @@ from ..tasks import TASKS, get_task
 
 #: Format of a run record; part of every run's hash.
 RUN_FORMAT = "vereniki-run/1"
-#: Step statuses that are not a controller failure.
-OK_STATUSES = ("ok", "solved")
 #: Metrics that measure compute time: the only ones that differ between repeated runs.
 TIMING_KEYS = frozenset({"solve_time_median_ms", "solve_time_max_ms", "wall_time_s",
                          "sim_seconds_per_wall_second"})
-
-
-def allocates(controller: str) -> bool:
-    """``True`` when ``controller`` allocates a desired wrench to the jets, so that the
-    parasitic-thrust reduction of eq. (11) applies (from :mod:`ocp.registry`; a name that is
-    not registered counts as allocating)."""
-    try:
-        return controller_info(controller).allocates
-    except ValueError:
-        return True
-
-
-def cost_hint(controller: str) -> float:
-    """Rough relative cost of a run of ``controller`` (from :mod:`ocp.registry`;
-    :data:`ocp.registry.DEFAULT_COST_HINT` when it is not registered)."""
-    try:
-        return controller_info(controller).cost_hint
-    except ValueError:
-        return DEFAULT_COST_HINT
 
 
 def freeze(value):
@@ -251,7 +230,7 @@ def execute(spec: RunSpec) -> tuple[dict, dict | None]:
         record["run_cpu_time_s"] = time.thread_time() - c0
         return record, None
     bad = [(float(t), s) for t, s in zip(result.t, result.status, strict=True)
-           if s not in OK_STATUSES]
+           if is_failure(s)]
     record.update(status="ok" if not bad else "solver_failures", metrics=jsonable(result.metrics),
                   config=result.config, failed_steps=len(bad),
                   run_wall_time_s=time.perf_counter() - t0, run_cpu_time_s=time.thread_time() - c0)

@@ -265,7 +265,7 @@ def test_controllers_run_on_the_same_sea_and_unknown_ones_are_recorded():
         assert r.config["environment"] == comp.environment        # the same seeded sea
     # what run_controllers gives is what simulate gives on the same seeded sea and sensor
     ref = simulate("B", "mbpid", environment=make_environment("sea", "B"), t_final=8.0, seed=2,
-                   sensor=make_sensor("gps", Platform(), 2))
+                   sensor=make_sensor("gps", Platform()))
     np.testing.assert_array_equal(ref.x, comp.results["mbpid"].x)
 
 

@@ -21,13 +21,6 @@ from sim import simulate
 from sim.cli import build_parser, campaign_config
 from sim.cli import main as cli_main
 from sim.environment import ENVIRONMENTS, ConstantCurrent
-from sim.study.report import (
-    build_report,
-    evaluate_conclusions,
-    finalize_metrics,
-    load_schema,
-    schema_errors,
-)
 from sim.sensors import SENSORS
 from sim.study import (
     TIMING_KEYS,
@@ -38,6 +31,13 @@ from sim.study import (
     deterministic_view,
     make_workers,
     run_campaign,
+)
+from sim.study.report import (
+    build_report,
+    evaluate_conclusions,
+    finalize_metrics,
+    load_schema,
+    schema_errors,
 )
 from sim.tasks import TASKS
 
