@@ -39,6 +39,7 @@ import casadi as ca
 import numpy as np
 
 from model import NU, NW, NX, Platform
+from ocp import multiple_shooting as ms
 from sim.plant import Plant
 
 N_DEFAULT = 40
@@ -53,9 +54,7 @@ START_ETA = (-20.0, -20.0, math.radians(-20.0))
 START_J = 1000.0
 FN_INPUTS = ("x0", "w0", "lam_x0", "lam_g0")
 FN_OUTPUTS = ("w", "lam_x", "lam_g", "cost", "max_violation", "kkt_inf")
-# min_lam: avoids a very long first QP after an interior-point warm start (issue 7's probe).
-QRQP_OPTIONS = {"print_iter": False, "print_header": False, "print_info": False,
-                "error_on_fail": False, "min_lam": 1e-6}
+QRQP_OPTIONS = ms.QRQP_OPTIONS
 
 
 def start_state(platform: Platform) -> np.ndarray:
@@ -78,35 +77,25 @@ class BenchOCP:
         self.platform = platform
         p = platform.params
         self.N = N
-        self.nw = N * (NX + NU) + NX
-        self.ng = N * (NX + 3)
+        self.layout = ms.StageLayout(N, X_SCALE, U_SCALE, 3)
+        self.nw, self.ng = self.layout.nw, self.layout.ng
         self.dphi_max = p.phi_rate_max * p.tau_phi
         self.J_min, self.J_max = p.J_min, p.J_max
         self._build()
 
-    # --- layout ------------------------------------------------------------------------------
+    # --- layout (ocp.multiple_shooting.StageLayout) ---------------------------------------
     def zi(self, k: int) -> slice:
-        o = k * (NX + NU)
-        return slice(o, o + NX)
+        return self.layout.state_index(k)
 
     def vi(self, k: int) -> slice:
-        o = k * (NX + NU) + NX
-        return slice(o, o + NU)
+        return self.layout.command_index(k)
 
     def unpack(self, w) -> tuple[np.ndarray, np.ndarray]:
         """``w`` -> states (N+1, 12), commands (N, 6), SI."""
-        w = np.asarray(w, float).reshape(-1)
-        X = np.array([w[self.zi(k)] for k in range(self.N + 1)]) * X_SCALE
-        U = np.array([w[self.vi(k)] for k in range(self.N)]) * U_SCALE
-        return X, U
+        return self.layout.unpack(w)
 
     def pack(self, X, U) -> np.ndarray:
-        w = np.zeros(self.nw)
-        for k in range(self.N + 1):
-            w[self.zi(k)] = np.asarray(X[k], float) / X_SCALE
-        for k in range(self.N):
-            w[self.vi(k)] = np.asarray(U[k], float) / U_SCALE
-        return w
+        return self.layout.pack(X, U)
 
     # --- problem -----------------------------------------------------------------------------
     def _build(self) -> None:
@@ -129,23 +118,18 @@ class BenchOCP:
         self.LN = ca.Function("bench_lN", [z], [TERMINAL_FACTOR * state_terms], ["z"], ["l"])
 
         w = ca.MX.sym("w", self.nw)
-        Z = [w[self.zi(k)] for k in range(N + 1)]
-        V = [w[self.vi(k)] for k in range(N)]
+        Z, V = self.layout.split(w)
         g, J = [], 0
         for k in range(N):
             g += [Z[k + 1] - self.F(Z[k], V[k]), V[k][3:6] - Z[k][9:12]]
             J += self.L(Z[k], V[k])
         J += self.LN(Z[N])
         self.nlp = {"x": w, "f": J, "g": ca.vertcat(*g)}
-        self.equality = ([True] * NX + [False] * 3) * N
+        self.equality = self.layout.equality
         self.lbg = np.tile(np.r_[np.zeros(NX), -self.dphi_max * np.ones(3)], N)
         self.ubg = np.tile(np.r_[np.zeros(NX), self.dphi_max * np.ones(3)], N)
-        lbw, ubw = np.full(self.nw, -np.inf), np.full(self.nw, np.inf)
-        for k in range(N):
-            s = self.vi(k).start
-            lbw[s:s + 3] = self.J_min / 1e3
-            ubw[s:s + 3] = self.J_max / 1e3
-        self.lbw, self.ubw = lbw, ubw
+        self.lbw, self.ubw = self.layout.command_bounds(
+            np.r_[[self.J_min] * 3, [-np.inf] * 3], np.r_[[self.J_max] * 3, [np.inf] * 3])
         self._H = None
         self._solvers: dict = {}
         self._post = None
@@ -169,9 +153,7 @@ class BenchOCP:
                            ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
 
     def bounds(self, x0) -> tuple[np.ndarray, np.ndarray]:
-        lbw, ubw = self.lbw.copy(), self.ubw.copy()
-        lbw[:NX] = ubw[:NX] = np.asarray(x0, float).reshape(NX) / X_SCALE
-        return lbw, ubw
+        return self.layout.fix_initial(self.lbw, self.ubw, x0)
 
     def violation(self, w, x0) -> float:
         """Largest violation of any bound or constraint of ``w`` (scaled units: kN, rad, m)."""
@@ -191,27 +173,10 @@ class BenchOCP:
 
     def shift(self, w, x0) -> np.ndarray:
         """Shift by one interval; the tail repeats the last command through the model."""
-        w = np.asarray(w, float).reshape(-1)
-        s = NX + NU
-        out = np.empty_like(w)
-        out[: (self.N - 1) * s] = w[s: self.N * s]
-        zl = w[self.N * s:]
-        vl = w[(self.N - 1) * s + NX: self.N * s]
-        out[(self.N - 1) * s: (self.N - 1) * s + NX] = zl
-        out[(self.N - 1) * s + NX: self.N * s] = vl
-        out[self.N * s:] = np.asarray(self.F(zl, vl)).reshape(-1)
-        out[:NX] = np.asarray(x0, float).reshape(NX) / X_SCALE
-        return out
+        return self.layout.shift_primal(w, x0, 1, self.F, scaled=True)
 
     def shift_dual(self, lam_x, lam_g) -> tuple[np.ndarray, np.ndarray]:
-        s = NX + NU
-        lx = np.asarray(lam_x, float).reshape(-1).copy()
-        body = lx[: self.N * s].reshape(self.N, s)
-        lx[: self.N * s] = np.vstack([body[1:], body[-1:]]).reshape(-1)
-        lx[:NX] = 0.0
-        gb = np.asarray(lam_g, float).reshape(self.N, NX + 3)
-        lg = np.vstack([gb[1:], gb[-1:]]).reshape(-1)
-        return lx, lg
+        return self.layout.shift_dual(lam_x, lam_g, 1)
 
     # --- solvers -----------------------------------------------------------------------------
     def nlpsol(self, kind: str, **kw) -> ca.Function:
@@ -228,41 +193,28 @@ class BenchOCP:
         return self._solvers[key]
 
     def _nlpsol(self, kind: str, **kw) -> ca.Function:
-        common = {"print_time": False}
         if kind == "ipopt":
-            opts = dict(common, ipopt={"print_level": 0, "sb": "yes"})
-            return ca.nlpsol("bench_ipopt", "ipopt", self.nlp, opts)
+            return ca.nlpsol("bench_ipopt", "ipopt", self.nlp, ms.ipopt_options(None))
         if kind == "fatrop":
-            opts = dict(common, structure_detection="auto", equality=self.equality,
-                        fatrop={"print_level": 0, "max_iter": kw.get("max_iter", 200),
-                                "tol": kw.get("tol", 1e-8), "mu_init": kw.get("mu_init", 1e-1)},
-                        error_on_fail=False)
+            opts = ms.fatrop_options(self.equality, kw.get("max_iter", 200), kw.get("tol", 1e-8),
+                                     kw.get("mu_init", 1e-1))
             return ca.nlpsol(kw.get("name", "bench_fatrop"), "fatrop", self.nlp, opts)
         if kind == "sqp":
             rti = kw.get("rti", False)
-            opts = dict(common, qpsol="qrqp", qpsol_options=dict(QRQP_OPTIONS),
-                        print_header=False, print_iteration=False, print_status=False,
-                        max_iter=1 if rti else kw.get("max_iter", 50),
-                        tol_pr=kw.get("tol", 1e-8), tol_du=kw.get("tol", 1e-8),
-                        error_on_fail=False)
+            opts = ms.sqpmethod_options(1 if rti else kw.get("max_iter", 50), kw.get("tol", 1e-8),
+                                        rti=rti)
             if kw.get("gauss_newton", False):
                 opts["hess_lag"] = self.gauss_newton_hess_lag()
-            if rti:
-                opts["max_iter_ls"] = 0
             return ca.nlpsol(kw.get("name", "bench_sqp_rti" if rti else "bench_sqp"),
                              "sqpmethod", self.nlp, opts)
         raise ValueError(f"kind={kind!r} is not known; ipopt, fatrop or sqp")
 
-
     # --- Functions that are generated to C -------------------------------------------------
     def _bounds_mx(self, x0):
-        z0 = x0 / ca.DM(X_SCALE)
-        return (ca.vertcat(z0, ca.DM(self.lbw[NX:])), ca.vertcat(z0, ca.DM(self.ubw[NX:])))
+        return self.layout.fix_initial_mx(self.lbw, self.ubw, x0)
 
     def _violation_mx(self, w, lbw, ubw):
-        g = self.g_fn(w)
-        return ca.mmax(ca.vertcat(ca.DM.zeros(1, 1), lbw - w, w - ubw, ca.DM(self.lbg) - g,
-                                  g - ca.DM(self.ubg)))
+        return ms.max_violation_mx(w, lbw, ubw, self.g_fn(w), self.lbg, self.ubg)
 
     def post(self) -> ca.Function:
         """``(x0, w, lam_x, lam_g) -> (cost, max_violation, kkt_inf)`` of a returned point.
@@ -278,10 +230,8 @@ class BenchOCP:
             lg = ca.MX.sym("lam_g", self.ng)
             lbw, ubw = self._bounds_mx(x0)
             f = ca.Function("bench_f", [self._w], [self.nlp["f"]])(w)
-            lam = ca.MX.sym("lam", self.ng)
-            gl = ca.Function("bench_grad_lag", [self._w, lam],
-                             [ca.gradient(self.nlp["f"], self._w)
-                              + ca.jtimes(self.nlp["g"], self._w, lam, True)])
+            gl = ms.lagrangian_gradient("bench_grad_lag", self._w, None, self.nlp["f"],
+                                        self.nlp["g"], names=False)
             kkt = ca.norm_inf(gl(w, lg) + lx)
             self._post = ca.Function("bench_post", [x0, w, lx, lg],
                                      [f, self._violation_mx(w, lbw, ubw), kkt],
@@ -460,10 +410,10 @@ class BenchController:
         self.ocp, self.main, self.cold, self.rescue = ocp, main, cold, tuple(rescue)
         self.accept = accept
         self.viol_tol, self.kkt_tol, self.rti_tol = viol_tol, kkt_tol, rti_tol
-        self.reset()
+        self.warm = ms.WarmStart()
 
     def reset(self) -> None:
-        self.w = self.lam_x = self.lam_g = None
+        self.warm.reset()
 
     def _ok(self, out, rti: bool) -> bool:
         if not all(np.all(np.isfinite(out[k])) for k in ("w", "lam_x", "lam_g")):
@@ -476,36 +426,36 @@ class BenchController:
         t0, c0 = time.perf_counter(), time.process_time()
         res = fn(x, w0, lx, lg)
         dt, dc = time.perf_counter() - t0, time.process_time() - c0
-        out = {k: np.asarray(v, float).reshape(-1) for k, v in zip(FN_OUTPUTS, res, strict=True)}
-        for k in ("cost", "max_violation", "kkt_inf"):
-            out[k] = float(out[k][0])
+        out = ms.outputs_dict(res, FN_OUTPUTS, flatten=True)
         return (out, getattr(fn, "last_solve_s", dt), getattr(fn, "last_solve_cpu_s", dc),
                 getattr(fn, "last_iterations", None))
 
     def step(self, x) -> tuple[np.ndarray, dict]:
-        ocp = self.ocp
-        first = self.w is None
+        ocp, warm = self.ocp, self.warm
+        first = warm.empty
         if first:
             w0, lx, lg = ocp.initial_guess(x), np.zeros(ocp.nw), np.zeros(ocp.ng)
             seq = [(self.cold or self.main, self.cold is not None or self.accept != "rti")]
         else:
-            w0 = ocp.shift(self.w, x)
-            lx, lg = ocp.shift_dual(self.lam_x, self.lam_g)
+            w0 = ocp.shift(warm.w, x)
+            lx, lg = ocp.shift_dual(warm.lam_x, warm.lam_g)
             seq = [(self.main, self.accept != "rti")] + [(f, True) for f in self.rescue]
             if self.cold is not None:
                 seq.append((self.cold, True))
-        solve_s, solve_cpu_s, attempts, out, it = 0.0, 0.0, 0, None, None
-        for fn, converged in seq:
-            out, dt, dc, it = self._call(fn, x, w0, lx, lg)
-            solve_s += dt
-            solve_cpu_s += dc
-            attempts += 1
-            if self._ok(out, rti=not converged):
-                break
+
+        def attempt(candidate):
+            fn, converged = candidate
+            res = self._call(fn, x, w0, lx, lg)
+            return res, self._ok(res[0], rti=not converged), None
+
+        tried = ms.solve_in_order(seq, attempt)
+        out, _, _, it = tried[-1][1]
+        solve_s = sum(t[1][1] for t in tried)
+        solve_cpu_s = sum(t[1][2] for t in tried)
         ok = self._ok(out, rti=False) or self._ok(out, rti=True)
-        self.w, self.lam_x, self.lam_g = out["w"], out["lam_x"], out["lam_g"]
+        warm.store(out["w"], out["lam_x"], out["lam_g"])
         u = ocp.unpack(out["w"])[1][0]
-        return u, {"solve_s": solve_s, "solve_cpu_s": solve_cpu_s, "attempts": attempts,
+        return u, {"solve_s": solve_s, "solve_cpu_s": solve_cpu_s, "attempts": len(tried),
                    "first": first, "iterations": it,
                    "max_violation": out["max_violation"], "kkt_inf": out["kkt_inf"], "ok": ok,
                    "w0": w0, "lam_x0": lx, "lam_g0": lg, "w_out": out["w"].copy()}

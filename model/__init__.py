@@ -4,6 +4,7 @@ The single source of truth for the physics (Tsopelakos & Papadopoulos, TCST 2016
 Imports nothing else from this project.
 """
 
+from .disturbance import ND, disturbance_w
 from .jets import PowerCurve, jet_lag, wrap_to_pi
 from .params import VerenikiParams
 from .platform import (
@@ -19,6 +20,6 @@ from .platform import (
 )
 
 __all__ = [
-    "COMMAND_NAMES", "DISTURBANCE_NAMES", "JETS", "NU", "NW", "NX", "STATE_NAMES",
-    "Platform", "PowerCurve", "VerenikiParams", "jet_lag", "rotation", "wrap_to_pi",
+    "COMMAND_NAMES", "DISTURBANCE_NAMES", "JETS", "ND", "NU", "NW", "NX", "STATE_NAMES",
+    "Platform", "PowerCurve", "VerenikiParams", "disturbance_w", "jet_lag", "rotation", "wrap_to_pi",
 ]

@@ -50,7 +50,7 @@ residuals
 
 The energy term is what makes the NMPC allocate thrust among the three jets at least power
 instead of by minimum norm. ``J_s`` comes from the target problem of offset-free MPC, solved
-inside the same Function (:meth:`NMPCProblem._build_target`): the power-optimal jet forces that
+inside the same Function (:func:`ocp.nmpc_target.build_target`): the power-optimal jet forces that
 hold the platform at the reference heading against the disturbance estimate.
 
 Terminal cost: the stage pose and velocity weights times 20 (``NMPCConfig.terminal_*``): 20 s of
@@ -100,15 +100,15 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from model import NU, NW, NX, Platform, PowerCurve
+from model import ND, NU, NX, Platform, PowerCurve, disturbance_w
 from model.integrators import rk4
 
+from . import multiple_shooting as ms
 from .nmpc_config import NMPCConfig
+from .nmpc_target import NREF, build_target
 
 X_SCALE = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.01, 1e3, 1e3, 1e3, 1.0, 1.0, 1.0])
 U_SCALE = np.array([1e3, 1e3, 1e3, 1.0, 1.0, 1.0])
-ND = 3          # disturbance wrench [X, Y, N] in {I}
-NREF = 3        # reference pose [x_r, y_r, psi_r]
 NJ = 3          # steady-state thrust target of the jets [N]
 NPW = 6         # pose weights: q_eta (3), then terminal_eta (3)
 
@@ -116,18 +116,6 @@ NPW = 6         # pose weights: q_eta (3), then terminal_eta (3)
 FUNCTION_INPUTS = ("x0", "eta_ref", "d_hat", "w0", "lam_x0", "lam_g0", "pose_weights")
 FUNCTION_OUTPUTS = ("w", "lam_x", "lam_g", "u_plan", "x_plan", "cost", "max_violation",
                     "kkt_inf", "J_target")
-
-
-def disturbance_w(x, d):
-    """The model's disturbance input (15) for a wrench ``d = [X, Y, N]`` given in {I}.
-
-    The wrench enters through the wind slot ``w[12:15]``, which is in {B}: the force is turned
-    into the body frame with the heading of ``x``.
-    """
-    c, s = ca.cos(x[2]), ca.sin(x[2])
-    fx_b = c * d[0] + s * d[1]
-    fy_b = -s * d[0] + c * d[1]
-    return ca.vertcat(ca.SX.zeros(NW - 3), fx_b, fy_b, d[2])
 
 
 class NMPCProblem:
@@ -167,8 +155,8 @@ class NMPCProblem:
         self.nx, self.nu = NX, NU
         self.with_thrust_rate = bool(np.isfinite(cfg.thrust_rate_max))
         self.n_path = 3 + (3 if self.with_thrust_rate else 0)
-        self.nw = N * (NX + NU) + NX
-        self.ng = N * (NX + self.n_path)
+        self.layout = ms.StageLayout(N, X_SCALE, U_SCALE, self.n_path)
+        self.nw, self.ng = self.layout.nw, self.layout.ng
         self.np = NX + NREF + ND + NJ + NPW
         # Runtime inputs, not constants of the generated C: one compiled solver serves every
         # aggressiveness (which scales only these weights, NMPCConfig.scaled).
@@ -182,34 +170,22 @@ class NMPCProblem:
         self._solvers: dict = {}
         self._functions: dict = {}
 
-    # --- layout ---------------------------------------------------------------------------------
+    # --- layout (ocp.multiple_shooting.StageLayout) --------------------------------------------
     def state_index(self, k: int) -> slice:
         """Slice of ``z_k`` in ``w``."""
-        o = k * (NX + NU)
-        return slice(o, o + NX)
+        return self.layout.state_index(k)
 
     def command_index(self, k: int) -> slice:
         """Slice of ``v_k`` in ``w``."""
-        o = k * (NX + NU) + NX
-        return slice(o, o + NU)
+        return self.layout.command_index(k)
 
     def unpack(self, w) -> tuple[np.ndarray, np.ndarray]:
         """``w`` -> (states (N+1, 12), commands (N, 6)) in physical units."""
-        w = np.asarray(w, float).reshape(-1)
-        X = np.array([w[self.state_index(k)] for k in range(self.N + 1)]) * X_SCALE
-        U = np.array([w[self.command_index(k)] for k in range(self.N)]) * U_SCALE
-        return X, U
+        return self.layout.unpack(w)
 
     def pack(self, X, U) -> np.ndarray:
         """Inverse of :meth:`unpack`."""
-        w = np.zeros(self.nw)
-        X = np.asarray(X, float)
-        U = np.asarray(U, float)
-        for k in range(self.N + 1):
-            w[self.state_index(k)] = X[k] / X_SCALE
-        for k in range(self.N):
-            w[self.command_index(k)] = U[k] / U_SCALE
-        return w
+        return self.layout.pack(X, U)
 
     # --- stage functions -------------------------------------------------------------------------
     def _build_stage_functions(self) -> None:
@@ -265,51 +241,10 @@ class NMPCProblem:
                                        [2 * ca.mtimes(Jt.T, Jt)])
 
     def _build_target(self) -> None:
-        """Steady-state target: the power-optimal jet thrusts that hold the platform at the
-        reference heading against the disturbance estimate (offset-free MPC's target problem).
-
-        In the jets' Cartesian forces ``c_i = (J_i sin phi_i, J_i cos phi_i)`` the problem
-        ``min sum_i P(J_i) + rho |B c - tau_s|^2`` with ``J_i = sqrt(|c_i|^2 + J_min^2)`` is smooth
-        and convex (P convex and increasing), so a few Newton steps of sqpmethod from the
-        minimum-norm allocation ``c = B^+ tau_s`` solve it; the penalty (rho: 1e4 per kN^2)
-        keeps it solvable when the estimate exceeds the jets' capacity. A jet out of service
-        has ``c_i = 0``. Result clipped to the thrust bounds.
-        """
-        p, cfg = self.params, self.config
-        c = ca.SX.sym("c", 6)
-        tau = ca.SX.sym("tau", 3)
-        B = ca.DM(self.platform.B)
-        J = ca.vertcat(*[ca.sqrt(ca.sumsqr(c[2 * i:2 * i + 2]) + p.J_min**2) for i in range(3)])
-        cost = sum(self.P(J[i]) for i in range(3)) / 1e3 + 1e4 * ca.sumsqr((B @ c - tau) / 1e3)
-        # scaled variables (kN): every entry O(1)
-        cs = ca.SX.sym("cs", 6)
-        nlp = {"x": cs, "p": tau, "f": ca.substitute(cost, c, 1e3 * cs)}
-        opts = {"print_time": False, "error_on_fail": False, "qpsol": "qrqp",
-                "qpsol_options": {"print_iter": False, "print_header": False,
-                                  "print_info": False, "error_on_fail": False},
-                "print_header": False, "print_iteration": False, "print_status": False,
-                "max_iter": 30, "tol_pr": 1e-10, "tol_du": 1e-10}
-        self._target_solver = ca.nlpsol("nmpc_target", "sqpmethod", nlp, opts)
-        avail = np.repeat(np.asarray(cfg.jets_available, float), 2)
-        eta_ref = ca.MX.sym("eta_ref", NREF)
-        d_hat = ca.MX.sym("d_hat", ND)
-        cp, sp = ca.cos(eta_ref[2]), ca.sin(eta_ref[2])
-        # what the jets must give at rest at the reference heading: -d in {B}
-        tau_s = -ca.vertcat(cp * d_hat[0] + sp * d_hat[1], -sp * d_hat[0] + cp * d_hat[1],
-                            d_hat[2])
-        B_av = self.platform.B * avail[None, :]
-        c0 = ca.DM(np.linalg.pinv(B_av)) @ tau_s / 1e3
-        lim = ca.DM(np.where(avail > 0, np.inf, 0.0))
-        sol = self._target_solver(x0=c0, p=tau_s, lbx=-lim, ubx=lim)
-        cs_opt = sol["x"] * 1e3
-        Jt = ca.vertcat(*[ca.sqrt(ca.sumsqr(cs_opt[2 * i:2 * i + 2]) + p.J_min**2)
-                          for i in range(3)])
-        J_hi = ca.DM(np.where(cfg.jets_available, p.J_max, p.J_min))
-        Jt = ca.fmin(ca.fmax(Jt, p.J_min), J_hi)
-        self.target = ca.Function("nmpc_target_thrust", [eta_ref, d_hat], [Jt],
-                                  ["eta_ref", "d_hat"], ["J_target"])
-        self.target_forces = ca.Function("nmpc_target_forces", [eta_ref, d_hat], [cs_opt, tau_s],
-                                         ["eta_ref", "d_hat"], ["c", "tau"])
+        """The steady-state target (:func:`ocp.nmpc_target.build_target`) with this OCP's power
+        curve and jets."""
+        self._target_solver, self.target, self.target_forces = build_target(
+            self.platform, self.config.jets_available, self.P)
 
     def _build_bounds(self) -> None:
         cfg, p = self.config, self.params
@@ -317,12 +252,7 @@ class NMPCProblem:
         J_hi = np.where(cfg.jets_available, p.J_max, p.J_min)
         self.u_lower = np.concatenate([J_lo, np.full(3, -np.inf)])
         self.u_upper = np.concatenate([J_hi, np.full(3, np.inf)])
-        lbw = np.full(self.nw, -np.inf)
-        ubw = np.full(self.nw, np.inf)
-        for k in range(self.N):
-            lbw[self.command_index(k)] = self.u_lower / U_SCALE
-            ubw[self.command_index(k)] = self.u_upper / U_SCALE
-        self.lbw, self.ubw = lbw, ubw
+        self.lbw, self.ubw = self.layout.command_bounds(self.u_lower, self.u_upper)
         self.dphi_max = p.phi_rate_max * p.tau_phi
         path_hi = [self.dphi_max] * 3
         if self.with_thrust_rate:
@@ -342,8 +272,7 @@ class NMPCProblem:
         Js = par[NX + NREF + ND:NX + NREF + ND + NJ]
         q_eta = par[self.np - NPW:self.np - 3]
         q_term = par[self.np - 3:]
-        Z = [w[self.state_index(k)] for k in range(N + 1)]
-        V = [w[self.command_index(k)] for k in range(N)]
+        Z, V = self.layout.split(w)
         g, f = [], 0
         for k in range(N):
             g.append(Z[k + 1] - self.stage(Z[k], V[k], d))
@@ -354,8 +283,7 @@ class NMPCProblem:
         f += self.terminal_cost(Z[N], ref, q_term)
         g = ca.vertcat(*g)
         self.nlp = {"x": w, "p": par, "f": f, "g": g}
-        self.equality = [True] * NX + [False] * self.n_path
-        self.equality = self.equality * N
+        self.equality = self.layout.equality
         self.g_fn = ca.Function("nmpc_g", [w, par], [g], ["w", "p"], ["g"])
         self.f_fn = ca.Function("nmpc_f", [w, par], [f], ["w", "p"], ["f"])
         # Gauss-Newton Hessian, block diagonal stage by stage.
@@ -363,10 +291,7 @@ class NMPCProblem:
         blocks.append(self.gn_terminal(Z[N], ref, q_term))
         self._gn_hessian = ca.diagcat(*blocks)
         self._w, self._p = w, par
-        lg = ca.MX.sym("lam_g", self.ng)
-        grad_lag = ca.gradient(f, w) + ca.jtimes(g, w, lg, True)
-        self.grad_lag_fn = ca.Function("nmpc_grad_lag", [w, par, lg], [grad_lag],
-                                       ["w", "p", "lam_g"], ["grad_lag"])
+        self.grad_lag_fn = ms.lagrangian_gradient("nmpc_grad_lag", w, par, f, g)
         self.post = self._build_post()
 
     # --- solvers ---------------------------------------------------------------------------------
@@ -398,37 +323,16 @@ class NMPCProblem:
         tol = overrides.get("tol", cfg.tol)
         rti = overrides.get("real_time_iterations", cfg.real_time_iterations)
         verbose = overrides.get("verbose", cfg.verbose)
-        common = {"print_time": False, "error_on_fail": False}
         if solver == "sqp":
-            opts = dict(common)
-            opts.update({
-                "qpsol": "qrqp",
-                "qpsol_options": {"print_iter": False, "print_header": False,
-                                  "print_info": False, "error_on_fail": False,
-                                  # avoids a very long first QP after an interior-point start
-                                  "min_lam": 1e-6, "max_iter": 100},
-                "print_header": verbose, "print_iteration": verbose, "print_status": verbose,
-                "max_iter": int(rti) if rti else int(max_iter),
-                "tol_pr": tol, "tol_du": tol,
-                "min_step_size": 1e-14,
-            })
-            if rti:
-                opts["max_iter_ls"] = 0          # full steps: a real-time iteration
-            return "sqpmethod", opts
+            return "sqpmethod", ms.sqpmethod_options(
+                int(rti) if rti else int(max_iter), tol, rti=bool(rti), verbose=verbose,
+                qp_max_iter=100, min_step_size=1e-14)
         if solver == "fatrop":
-            opts = dict(common)
-            opts.update({
-                "structure_detection": "auto", "equality": self.equality, "debug": False,
-                "fatrop": {"print_level": 5 if verbose else 0, "max_iter": int(max_iter),
-                           "tol": tol, "mu_init": 1.0},
-            })
-            return "fatrop", opts
+            return "fatrop", ms.fatrop_options(self.equality, max_iter, tol, 1.0,
+                                               verbose=verbose, debug=False)
         if solver == "ipopt":
-            opts = dict(common)
-            opts.update({"ipopt": {"print_level": 5 if verbose else 0, "max_iter": int(max_iter),
-                                   "tol": tol, "sb": "yes", "acceptable_tol": 1e-6,
-                                   "acceptable_iter": 5}})
-            return "ipopt", opts
+            return "ipopt", ms.ipopt_options(verbose=verbose, max_iter=int(max_iter), tol=tol,
+                                             acceptable_tol=1e-6, acceptable_iter=5)
         raise ValueError(f"solver={solver!r} is not known; choose one of sqp, fatrop, ipopt")
 
     def nlpsol(self, solver: str | None = None, **overrides) -> ca.Function:
@@ -456,12 +360,10 @@ class NMPCProblem:
         lam_g = ca.MX.sym("lam_g", self.ng)
         par = ca.vertcat(x0, eta_ref, d_hat, J_s, pw)
         lbw, ubw = self._bounds_mx(x0)
-        g = self.g_fn(w, par)
-        viol = ca.mmax(ca.vertcat(ca.DM.zeros(1, 1), lbw - w, w - ubw,
-                                  ca.DM(self.lbg) - g, g - ca.DM(self.ubg)))
+        viol = ms.max_violation_mx(w, lbw, ubw, self.g_fn(w, par), self.lbg, self.ubg)
         kkt = ca.norm_inf(self.grad_lag_fn(w, par, lam_g) + lam_x)
-        Zs = ca.horzcat(*[w[self.state_index(k)] for k in range(self.N + 1)])
-        Vs = ca.horzcat(*[w[self.command_index(k)] for k in range(self.N)])
+        Z, V = self.layout.split(w)
+        Zs, Vs = ca.horzcat(*Z), ca.horzcat(*V)
         u_plan = ca.repmat(self._su, 1, self.N) * Vs
         x_plan = ca.repmat(self._sx, 1, self.N + 1) * Zs
         return ca.Function("nmpc_post", [x0, eta_ref, d_hat, J_s, pw, w, lam_x, lam_g],
@@ -471,14 +373,11 @@ class NMPCProblem:
                            ["u_plan", "x_plan", "max_violation", "kkt_inf"])
 
     def _bounds_mx(self, x0):
-        z0 = x0 / self._sx
-        return (ca.vertcat(z0, ca.DM(self.lbw[NX:])), ca.vertcat(z0, ca.DM(self.ubw[NX:])))
+        return self.layout.fix_initial_mx(self.lbw, self.ubw, x0)
 
     def bounds(self, x0) -> tuple[np.ndarray, np.ndarray]:
         """Variable bounds (scaled) with ``z_0`` fixed to the state ``x0``."""
-        lbw, ubw = self.lbw.copy(), self.ubw.copy()
-        lbw[:NX] = ubw[:NX] = np.asarray(x0, float).reshape(NX) / X_SCALE
-        return lbw, ubw
+        return self.layout.fix_initial(self.lbw, self.ubw, x0)
 
     def function(self, solver: str | None = None, **overrides) -> ca.Function:
         """The OCP as one CasADi Function — exactly what the codegen issue generates to C.
@@ -588,30 +487,8 @@ class NMPCProblem:
     def shift_primal(self, w, x0, m: int = 1) -> np.ndarray:
         """Shift a solution by ``m`` intervals for the warm start; the tail repeats the last
         command and propagates the model; ``z_0`` is set to the new state ``x0``."""
-        X, U = self.unpack(w)
-        if m > 0:
-            m = min(m, self.N)
-            U = np.vstack([U[m:], np.repeat(U[-1:], m, axis=0)])
-            X = np.vstack([X[m:], np.zeros((m, NX))])
-            for k in range(self.N + 1 - m, self.N + 1):
-                X[k] = np.asarray(self.F(X[k - 1], U[k - 1], np.zeros(ND))).reshape(NX)
-        X = X.copy()
-        X[0] = np.asarray(x0, float).reshape(NX)
-        return self.pack(X, U)
+        return self.layout.shift_primal(w, x0, m, lambda x, u: self.F(x, u, np.zeros(ND)))
 
     def shift_dual(self, lam_x, lam_g, m: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """Shift multipliers by ``m`` stages (the tail repeats the last stage's)."""
-        lam_x = np.asarray(lam_x, float).reshape(-1)
-        lam_g = np.asarray(lam_g, float).reshape(-1)
-        if m <= 0:
-            return lam_x.copy(), lam_g.copy()
-        m = min(m, self.N)
-        s = NX + NU
-        body = lam_x[: self.N * s].reshape(self.N, s)
-        body = np.vstack([body[m:], np.repeat(body[-1:], m, axis=0)])
-        lx = np.concatenate([body.reshape(-1), lam_x[self.N * s:]])
-        lx[:NX] = 0.0
-        sg = NX + self.n_path
-        gb = lam_g.reshape(self.N, sg)
-        lg = np.vstack([gb[m:], np.repeat(gb[-1:], m, axis=0)]).reshape(-1)
-        return lx, lg
+        return self.layout.shift_dual(lam_x, lam_g, m)

@@ -4,7 +4,7 @@ The augmented state is ``z = [x (12), d (3)]`` with ``d = [X, Y, N]`` a wrench i
 frame {I} [N, N, N m] modelled as a random walk. The prediction is the model's
 :attr:`model.Platform.smooth_ode` (the same physics as the OCP) integrated by RK4 over one
 control period, with ``d`` entering through the wind slot ``w[12:15]`` turned into {B}
-(:func:`ocp.nmpc_ocp.disturbance_w`); its Jacobian comes from CasADi's AD of that same
+(:func:`model.disturbance_w`); its Jacobian comes from CasADi's AD of that same
 expression. The measurement is the whole state ``[eta, nu, J, phi]`` (pose from GPS/compass,
 velocities estimated by the sensor, thrusts and angles reported by the jets), so the update is
 the linear Kalman update.
@@ -27,11 +27,10 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from model import NU, NX, Platform, wrap_to_pi
+from model import ND, NU, NX, Platform, disturbance_w, wrap_to_pi
 from model.integrators import rk4
 
 from .nmpc_config import NMPCConfig
-from .nmpc_ocp import ND, disturbance_w
 
 ANGLE_INDEX = (2, 9, 10, 11)   # psi and the jet angles: innovations are wrapped, states unwrapped
 

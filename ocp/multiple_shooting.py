@@ -1,0 +1,285 @@
+"""The multiple-shooting machinery shared by the NMPC's OCP and the benchmark OCP.
+
+Both problems (:class:`ocp.nmpc_ocp.NMPCProblem` and ``benchmarks/bench_ocp.py``) are multiple
+shooting over ``N`` intervals with the variables stage by stage, in scaled units
+``z = x / x_scale``, ``v = u / u_scale`` (fatrop's structure detection needs this order)::
+
+    w = [z_0, v_0, z_1, v_1, ..., z_{N-1}, v_{N-1}, z_N]
+
+and per interval a shooting gap (``nx`` equalities) followed by ``n_path`` path constraints.
+``z_0`` is fixed to the measured state through equal bounds. What differs between the two is
+only the dynamics and the cost; this module holds the rest, written once:
+
+* :class:`StageLayout`: the layout (index, pack/unpack), the variable bounds with ``z_0``
+  fixed (NumPy and MX), the ``equality`` flags of fatrop and the warm-start shift of a solution
+  and of its multipliers;
+* :func:`max_violation_mx` and :func:`lagrangian_gradient`: the two status indicators a
+  generated solver without ``stats()`` is judged by (largest bound/constraint violation,
+  stationarity of the Lagrangian);
+* :func:`sqpmethod_options`, :func:`fatrop_options`, :func:`ipopt_options`: the nlpsol
+  options of the three plugins (the shared qrqp settings :data:`QRQP_OPTIONS`);
+* :class:`WarmStart` and :func:`solve_in_order`: the warm start kept between control steps and
+  the try-solvers-in-order sequence (first acceptable result wins) of a controller step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["QRQP_OPTIONS", "StageLayout", "WarmStart", "fatrop_options", "ipopt_options",
+           "lagrangian_gradient", "max_violation_mx", "outputs_dict", "shift_stages",
+           "solve_in_order", "sqpmethod_options"]
+
+#: qrqp settings of every sqpmethod here. ``min_lam`` avoids a very long first QP after an
+#: interior-point warm start (issue 7's probe).
+QRQP_OPTIONS = {"print_iter": False, "print_header": False, "print_info": False,
+                "error_on_fail": False, "min_lam": 1e-6}
+
+
+def shift_stages(X: np.ndarray, U: np.ndarray, m: int, step: Callable) -> tuple[np.ndarray,
+                                                                             np.ndarray]:
+    """Shift a trajectory ``X`` (N+1, nx), ``U`` (N, nu) by ``m`` intervals.
+
+    The tail repeats the last command and propagates ``step(x, u) -> x_next`` (in the units of
+    ``X`` and ``U``). ``m <= 0`` returns the arrays unchanged; ``m`` is capped at N.
+    """
+    N = U.shape[0]
+    if m <= 0:
+        return X, U
+    m = min(m, N)
+    U = np.vstack([U[m:], np.repeat(U[-1:], m, axis=0)])
+    X = np.vstack([X[m:], np.zeros((m, X.shape[1]))])
+    for k in range(N + 1 - m, N + 1):
+        X[k] = np.asarray(step(X[k - 1], U[k - 1])).reshape(X.shape[1])
+    return X, U
+
+
+class StageLayout:
+    """The stage-wise variable layout of a multiple-shooting OCP.
+
+    Parameters
+    ----------
+    N : int
+        Number of intervals.
+    x_scale, u_scale : array_like
+        Scale of each state and command entry (``z = x / x_scale``, ``v = u / u_scale``).
+    n_path : int
+        Path constraints per interval after its ``nx`` gap constraints.
+
+    Attributes
+    ----------
+    nx, nu, nw, ng : int
+        State, command, variable and constraint counts.
+    equality : list of bool
+        fatrop's ``equality`` option: the gaps are equalities, the path constraints are not.
+    """
+
+    def __init__(self, N: int, x_scale, u_scale, n_path: int):
+        self.N = int(N)
+        self.x_scale = np.asarray(x_scale, float)
+        self.u_scale = np.asarray(u_scale, float)
+        self.nx, self.nu = self.x_scale.size, self.u_scale.size
+        self.n_path = int(n_path)
+        self.nw = self.N * (self.nx + self.nu) + self.nx
+        self.ng = self.N * (self.nx + self.n_path)
+        self.equality = ([True] * self.nx + [False] * self.n_path) * self.N
+
+    # --- index, pack, unpack ------------------------------------------------------------------
+    def state_index(self, k: int) -> slice:
+        """Slice of ``z_k`` in ``w``."""
+        o = k * (self.nx + self.nu)
+        return slice(o, o + self.nx)
+
+    def command_index(self, k: int) -> slice:
+        """Slice of ``v_k`` in ``w``."""
+        o = k * (self.nx + self.nu) + self.nx
+        return slice(o, o + self.nu)
+
+    def split(self, w) -> tuple[list, list]:
+        """``w`` (NumPy or MX) -> the lists ``[z_0..z_N]``, ``[v_0..v_{N-1}]`` (scaled)."""
+        return ([w[self.state_index(k)] for k in range(self.N + 1)],
+                [w[self.command_index(k)] for k in range(self.N)])
+
+    def unpack(self, w) -> tuple[np.ndarray, np.ndarray]:
+        """``w`` -> (states (N+1, nx), commands (N, nu)) in physical units."""
+        Z, V = self.split(np.asarray(w, float).reshape(-1))
+        return np.array(Z) * self.x_scale, np.array(V) * self.u_scale
+
+    def pack(self, X, U, scaled: bool = False) -> np.ndarray:
+        """Inverse of :meth:`unpack` (``scaled=True``: ``X``, ``U`` are already ``z``, ``v``)."""
+        w = np.zeros(self.nw)
+        X = np.asarray(X, float)
+        U = np.asarray(U, float)
+        for k in range(self.N + 1):
+            w[self.state_index(k)] = X[k] if scaled else X[k] / self.x_scale
+        for k in range(self.N):
+            w[self.command_index(k)] = U[k] if scaled else U[k] / self.u_scale
+        return w
+
+    # --- bounds -------------------------------------------------------------------------------
+    def command_bounds(self, u_lower, u_upper) -> tuple[np.ndarray, np.ndarray]:
+        """Scaled variable bounds: ``u_lower <= u_k <= u_upper``, states free."""
+        lbw = np.full(self.nw, -np.inf)
+        ubw = np.full(self.nw, np.inf)
+        for k in range(self.N):
+            lbw[self.command_index(k)] = np.asarray(u_lower, float) / self.u_scale
+            ubw[self.command_index(k)] = np.asarray(u_upper, float) / self.u_scale
+        return lbw, ubw
+
+    def fix_initial(self, lbw, ubw, x0) -> tuple[np.ndarray, np.ndarray]:
+        """Copies of the bounds with ``z_0`` fixed to the state ``x0`` (physical units)."""
+        lbw, ubw = lbw.copy(), ubw.copy()
+        lbw[:self.nx] = ubw[:self.nx] = np.asarray(x0, float).reshape(self.nx) / self.x_scale
+        return lbw, ubw
+
+    def fix_initial_mx(self, lbw, ubw, x0) -> tuple:
+        """The same inside a Function: ``x0`` symbolic (MX)."""
+        z0 = x0 / ca.DM(self.x_scale)
+        return (ca.vertcat(z0, ca.DM(lbw[self.nx:])), ca.vertcat(z0, ca.DM(ubw[self.nx:])))
+
+    # --- warm start ---------------------------------------------------------------------------
+    def shift_primal(self, w, x0, m: int, step: Callable, scaled: bool = False) -> np.ndarray:
+        """A solution ``w`` shifted by ``m`` intervals, ``z_0`` set to the new state ``x0``.
+
+        The tail repeats the last command through ``step(x, u) -> x_next``: in physical units,
+        or (``scaled=True``) in scaled units on ``z``, ``v`` directly.
+        """
+        if scaled:
+            Z, V = self.split(np.asarray(w, float).reshape(-1))
+            X, U = np.array(Z), np.array(V)
+        else:
+            X, U = self.unpack(w)
+        X, U = shift_stages(X, U, m, step)
+        X = X.copy()
+        x0 = np.asarray(x0, float).reshape(self.nx)
+        X[0] = x0 / self.x_scale if scaled else x0
+        return self.pack(X, U, scaled=scaled)
+
+    def shift_dual(self, lam_x, lam_g, m: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """Multipliers shifted by ``m`` stages (the tail repeats the last stage's); those of the
+        fixed ``z_0`` are zeroed."""
+        lam_x = np.asarray(lam_x, float).reshape(-1)
+        lam_g = np.asarray(lam_g, float).reshape(-1)
+        if m <= 0:
+            return lam_x.copy(), lam_g.copy()
+        m = min(m, self.N)
+        s = self.nx + self.nu
+        body = lam_x[: self.N * s].reshape(self.N, s)
+        body = np.vstack([body[m:], np.repeat(body[-1:], m, axis=0)])
+        lx = np.concatenate([body.reshape(-1), lam_x[self.N * s:]])
+        lx[:self.nx] = 0.0
+        gb = lam_g.reshape(self.N, self.nx + self.n_path)
+        lg = np.vstack([gb[m:], np.repeat(gb[-1:], m, axis=0)]).reshape(-1)
+        return lx, lg
+
+
+# --- status indicators ------------------------------------------------------------------------
+def max_violation_mx(w, lbw, ubw, g, lbg, ubg):
+    """Largest violation of any bound or constraint (0 when feasible), symbolic."""
+    return ca.mmax(ca.vertcat(ca.DM.zeros(1, 1), lbw - w, w - ubw, ca.DM(lbg) - g,
+                              g - ca.DM(ubg)))
+
+
+def lagrangian_gradient(name: str, w, p, f, g, names: bool = True) -> ca.Function:
+    """``(w[, p], lam_g) -> grad_w f + (dg/dw)^T lam_g`` of an NLP (``p=None``: no parameters).
+
+    With ``names`` the inputs are called ``w``, ``p``, ``lam_g`` and the output ``grad_lag``.
+    """
+    lg = ca.MX.sym("lam_g" if names else "lam", g.size1())
+    grad = ca.gradient(f, w) + ca.jtimes(g, w, lg, True)
+    ins = [w, lg] if p is None else [w, p, lg]
+    if not names:
+        return ca.Function(name, ins, [grad])
+    in_names = ["w", "lam_g"] if p is None else ["w", "p", "lam_g"]
+    return ca.Function(name, ins, [grad], in_names, ["grad_lag"])
+
+
+# --- solver options ---------------------------------------------------------------------------
+def sqpmethod_options(max_iter: int, tol: float, *, rti: bool = False, verbose: bool = False,
+                      qp_max_iter: int | None = None, min_step_size: float | None = None) -> dict:
+    """sqpmethod + qrqp (:data:`QRQP_OPTIONS`); ``rti``: full steps, no line search."""
+    qp = dict(QRQP_OPTIONS)
+    if qp_max_iter is not None:
+        qp["max_iter"] = int(qp_max_iter)
+    opts = {"print_time": False, "error_on_fail": False, "qpsol": "qrqp", "qpsol_options": qp,
+            "print_header": verbose, "print_iteration": verbose, "print_status": verbose,
+            "max_iter": int(max_iter), "tol_pr": tol, "tol_du": tol}
+    if min_step_size is not None:
+        opts["min_step_size"] = min_step_size
+    if rti:
+        opts["max_iter_ls"] = 0          # full steps: a real-time iteration
+    return opts
+
+
+def fatrop_options(equality, max_iter: int, tol: float, mu_init: float, *,
+                   verbose: bool = False, debug: bool | None = None) -> dict:
+    """fatrop with its structure detected from the stage-wise layout (``equality``)."""
+    opts = {"print_time": False, "error_on_fail": False, "structure_detection": "auto",
+            "equality": equality,
+            "fatrop": {"print_level": 5 if verbose else 0, "max_iter": int(max_iter),
+                       "tol": tol, "mu_init": mu_init}}
+    if debug is not None:
+        opts["debug"] = debug
+    return opts
+
+
+def ipopt_options(error_on_fail: bool | None = False, verbose: bool = False, **ipopt) -> dict:
+    """IPOPT, quiet (``sb``); ``ipopt`` are its own options (``max_iter``, ``tol`` ...)."""
+    opts = {"print_time": False,
+            "ipopt": {"print_level": 5 if verbose else 0, "sb": "yes", **ipopt}}
+    if error_on_fail is not None:
+        opts["error_on_fail"] = error_on_fail
+    return opts
+
+
+# --- warm start and the step's solve sequence -------------------------------------------------
+def outputs_dict(res, names, scalars=("cost", "max_violation", "kkt_inf"),
+                 flatten: bool = False) -> dict:
+    """A Function's outputs ``res`` as NumPy arrays by name, the ``scalars`` as floats."""
+    out = {k: np.asarray(v, float) for k, v in zip(names, res, strict=True)}
+    if flatten:
+        out = {k: v.reshape(-1) for k, v in out.items()}
+    for k in scalars:
+        if k in out:
+            out[k] = float(out[k].reshape(-1)[0])
+    return out
+
+
+class WarmStart:
+    """The last accepted solution and its multipliers, for the next step's initial guess."""
+
+    def __init__(self):
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the solution (the next step cold-starts)."""
+        self.w = self.lam_x = self.lam_g = None
+
+    @property
+    def empty(self) -> bool:
+        """``True`` before the first stored solution."""
+        return self.w is None
+
+    def store(self, w, lam_x, lam_g) -> None:
+        """Keep a solution (flattened copies of the arrays' views)."""
+        self.w = np.asarray(w, float).reshape(-1)
+        self.lam_x = np.asarray(lam_x, float).reshape(-1)
+        self.lam_g = np.asarray(lam_g, float).reshape(-1)
+
+
+def solve_in_order(candidates: Iterable, attempt: Callable) -> list:
+    """Try ``candidates`` in order until one is accepted.
+
+    ``attempt(candidate) -> (out, ok, why)``. Returns the list of ``(candidate, out, ok, why)``
+    of the attempts made; the last one is the accepted result when its ``ok`` is true.
+    """
+    tried = []
+    for c in candidates:
+        out, ok, why = attempt(c)
+        tried.append((c, out, ok, why))
+        if ok:
+            break
+    return tried
