@@ -13,9 +13,12 @@ Usage
 
 Public API
 ----------
-``CompileOptions``, ``build``, ``BuildResult``, ``cache_key``, ``describe``, ``have_compiler``,
-``cache_root``, ``clear_cache``, ``casadi_lib_dir`` and the errors ``CodegenUnsupportedError``,
-``CompilationError``, ``CompilerNotFoundError`` (all ``RuntimeError``).
+``CompileOptions``, ``build``, ``BuildResult``, ``cache_key``, ``is_cached``, ``lookup`` (the
+cached build, loaded, or ``None``: nothing compiled), ``describe``, ``have_compiler``,
+``compiler_info`` (path and ``--version`` of the compiler), ``cache_root``, ``clear_cache``,
+``casadi_lib_dir`` and the errors ``CodegenUnsupportedError``, ``CompilationError``,
+``CompilerNotFoundError`` (all ``RuntimeError``). Nothing outside this package uses its private
+modules' functions.
 
 Cache
 -----
@@ -70,17 +73,18 @@ Findings (CasADi 3.8.2, gcc 12.2, 2-core x86-64, checked while writing this pack
 
 from __future__ import annotations
 
-from .builder import BuildResult, build, cache_key, describe
+from .builder import BuildResult, build, cache_key, describe, is_cached, lookup
 from .cache import cache_root, clear_cache
 from .errors import CodegenUnsupportedError, CompilationError, CompilerNotFoundError
 from .options import DEFAULT_FLAGS, DEFAULT_LINK_FLAGS, CompileOptions
-from .toolchain import casadi_lib_dir, have_compiler
+from .toolchain import CompilerInfo, casadi_lib_dir, compiler_info, have_compiler
 
 __all__ = [
     "BuildResult",
     "CodegenUnsupportedError",
     "CompilationError",
     "CompileOptions",
+    "CompilerInfo",
     "CompilerNotFoundError",
     "DEFAULT_FLAGS",
     "DEFAULT_LINK_FLAGS",
@@ -89,6 +93,9 @@ __all__ = [
     "cache_root",
     "casadi_lib_dir",
     "clear_cache",
+    "compiler_info",
     "describe",
     "have_compiler",
+    "is_cached",
+    "lookup",
 ]

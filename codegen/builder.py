@@ -417,6 +417,59 @@ def build(
             shutil.rmtree(tmp, ignore_errors=True)
 
 
+def _cached_entry(fn, options, solver_options, cache_dir) -> tuple[Path, dict | None]:
+    key = cache_key(fn, options=options, solver_options=solver_options)
+    entry = _cache.entry_dir(_cache.entries_dir(cache_dir), key)
+    return entry, _cache.read_valid_manifest(entry, key)
+
+
+def is_cached(
+    fn: ca.Function,
+    *,
+    options: CompileOptions | None = None,
+    solver_options: dict | None = None,
+    cache_dir: str | os.PathLike | None = None,
+) -> bool:
+    """Whether the cache holds a valid entry for ``fn`` (:func:`build` would not compile).
+
+    Parameters are those of :func:`build`. Nothing is generated, compiled or loaded (a
+    Function that cannot be serialised is generated to C in a temporary directory for its key).
+
+    Raises
+    ------
+    CompilerNotFoundError
+        If the compiler is not available (its version is part of the key).
+    """
+    return _cached_entry(fn, options, solver_options, cache_dir)[1] is not None
+
+
+def lookup(
+    fn: ca.Function,
+    *,
+    options: CompileOptions | None = None,
+    solver_options: dict | None = None,
+    cache_dir: str | os.PathLike | None = None,
+) -> BuildResult | None:
+    """The cached build of ``fn``, loaded, or ``None`` when there is none (nothing is compiled).
+
+    Parameters are those of :func:`build`. An entry whose library does not load counts as
+    missing (:func:`build` would replace it).
+
+    Raises
+    ------
+    CompilerNotFoundError
+        If the compiler is not available (its version is part of the key).
+    """
+    entry, manifest = _cached_entry(fn, options, solver_options, cache_dir)
+    if manifest is None:
+        return None
+    try:
+        loaded = _load(fn, entry, manifest)
+    except RuntimeError:
+        return None
+    return _result(fn, entry, manifest, loaded, reused=True)
+
+
 def describe(result: BuildResult) -> str:
     """One-line summary of a build for a CLI.
 

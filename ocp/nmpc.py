@@ -15,10 +15,11 @@ Robustness
   optionally a cold-start solver for the first step and whenever the main solver fails (e.g.
   ``solver="sqp", cold_start_solver="fatrop"``: sqpmethod + qrqp warm, fastest at the median
   step but with a long tail of slow QPs in a sea; the numbers are in :class:`NMPCConfig`).
-* Generated C by default (``NMPCConfig.codegen``, issue 7): both solvers' OCP Functions are
-  generated, compiled, cached by content and loaded by ``casadi.external``
-  (:mod:`ocp.nmpc_codegen`); without a C compiler one warning and the in-memory solvers;
-  ``info["codegen"]`` says which.
+* Generated C by default (``NMPCConfig.codegen``, issue 7): the registry's factory
+  :func:`make_nmpc` builds the OCP, has its solvers' Functions generated, compiled, cached by
+  content and loaded by ``casadi.external`` (:mod:`ocp.nmpc_codegen`) and hands them to
+  :class:`NMPC`, which only calls them (it never builds anything itself); without a C compiler
+  one warning and the in-memory solvers; ``info["codegen"]`` says which.
 * A returned plan is accepted when it is finite and (solver statistics where available, else
   the Function's own indicators) converged, or — in the real-time mode — when its constraint
   violation is below ``accept_violation``. Otherwise the step applies the previous accepted plan,
@@ -40,18 +41,21 @@ first-order wave motion (0.15-1 Hz) is filtered out by the sensor anyway.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
 
 from model import NX, Platform, PowerCurve
 
+from . import multiple_shooting as ms
+from . import nmpc_codegen
 from .interface import ControlProblem, Measurement, Status, config_from_settings
 from .nmpc_config import NMPCConfig
 from .nmpc_ocp import FUNCTION_OUTPUTS, NMPCProblem
 from .observer import DisturbanceEKF, unwrap_like
 
-__all__ = ["NMPC", "NMPCConfig", "NMPCProblem", "make_nmpc"]
+__all__ = ["NMPC", "NMPCConfig", "NMPCProblem", "build_nmpc", "make_nmpc"]
 
 
 class NMPC:
@@ -66,6 +70,17 @@ class NMPC:
     config : NMPCConfig, optional
     power_curve : model.PowerCurve, optional
         For the energy term (default the shipped curve).
+    ocp : NMPCProblem, optional
+        The OCP, when the caller built it already (the factory, for the Functions it generated);
+        default one built from ``platform``, ``config`` and ``power_curve``.
+    functions : dict, optional
+        Solver name -> a loaded generated solver (:meth:`use_function`). Without any, the NMPC
+        solves in memory and its ``config.codegen`` is ``False``: this class never generates
+        code; :func:`make_nmpc` does.
+    codegen_status : str, optional
+        One line on which solvers it has and why (``info["codegen"]`` of every step).
+    codegen_builds : dict, optional
+        Solver name -> :class:`codegen.BuildResult` of ``functions``.
 
     Attributes
     ----------
@@ -81,32 +96,39 @@ class NMPC:
     name = "nmpc"
 
     def __init__(self, platform: Platform, problem: ControlProblem,
-                 config: NMPCConfig | None = None, power_curve: PowerCurve | None = None):
+                 config: NMPCConfig | None = None, power_curve: PowerCurve | None = None, *,
+                 ocp: NMPCProblem | None = None, functions: dict | None = None,
+                 codegen_status: str | None = None, codegen_builds: dict | None = None):
+        cfg = config if config is not None else (ocp.config if ocp is not None else NMPCConfig())
+        if ocp is not None and dataclasses.replace(ocp.config, codegen=cfg.codegen) != cfg:
+            raise ValueError("ocp.config differs from config (other than codegen); build the "
+                             "NMPCProblem from the same NMPCConfig")
+        if cfg.codegen and not functions:     # what ran, not what was asked for
+            cfg = dataclasses.replace(cfg, codegen=False)
+            codegen_status = codegen_status or ("in-memory: no generated solvers were given "
+                                                "(ocp.nmpc.make_nmpc builds them)")
         self.platform = platform
         self.params = platform.params
         self.problem = problem
-        self.config = cfg = config if config is not None else NMPCConfig()
+        self.config = cfg
         self.dt = cfg.control_dt
-        self.ocp = NMPCProblem(platform, cfg, power_curve)
+        self.ocp = ocp if ocp is not None else NMPCProblem(platform, cfg, power_curve)
         self.eta_ref = np.asarray(problem.eta_target, float)
         self.observer = DisturbanceEKF(platform, self.dt, cfg) if cfg.observer == "ekf" else None
         self.functions: dict = {}
-        # --- generated solver (issue 7): the default, see ocp.nmpc_codegen ---
-        self.codegen_builds: dict = {}
-        self.codegen_status = "in-memory: codegen=False"
-        if cfg.codegen:
-            from .nmpc_codegen import attach_generated
-
-            self.codegen_status = attach_generated(self)
-        # --- end generated solver ---
+        for name, fn in (functions or {}).items():
+            self.use_function(name, fn)
+        self.codegen_builds: dict = dict(codegen_builds or {})
+        self.codegen_status = codegen_status or "in-memory: codegen=False"
+        self._warm = ms.WarmStart()
         self.reset(0.0, None)
 
     # --- setup ----------------------------------------------------------------------------------
     def use_function(self, solver: str, function) -> None:
         """Solve with ``function`` (same signature as ``ocp.function(solver)``) for ``solver``.
 
-        The codegen integration passes the generated, compiled and loaded solver here; it has
-        no statistics, so acceptance then rests on its ``max_violation`` and ``kkt_inf``.
+        The factory passes the generated, compiled and loaded solvers here; they have no
+        statistics, so acceptance then rests on their ``max_violation`` and ``kkt_inf``.
         """
         if solver not in ("sqp", "fatrop", "ipopt"):
             raise ValueError(f"solver={solver!r} is not known; choose one of sqp, fatrop, ipopt")
@@ -116,33 +138,16 @@ class NMPC:
         self.functions[solver] = function
 
     def solver_overrides(self, solver: str, cold: bool = False) -> dict:
-        """Settings by which a solve differs from the config: a cold solve (the first step, or
-        the rescue after the main solver failed) runs up to ``cold_start_max_iter``. With one
-        solver for every solve (no separate cold-start solver, no real-time iterations) every
-        solve has the larger limit, as its generated Function (:meth:`solver_specs`) has."""
-        cfg = self.config
-        if (cfg.cold_start_solver or cfg.solver) == cfg.solver and not cfg.real_time_iterations:
-            return {"max_iter": max(cfg.warm_max_iter, cfg.cold_start_max_iter)}
-        return {"max_iter": cfg.cold_start_max_iter} if cold else {}
+        """:meth:`NMPCConfig.solver_overrides` of this controller's config."""
+        return self.config.solver_overrides(solver, cold)
 
     def solver_specs(self) -> dict:
-        """Solver name -> ``(function, solver_options)`` for every solver this controller uses.
-
-        What the codegen integration builds: ``codegen.build(fn, solver_options=opts)`` for each,
-        then :meth:`use_function` with the loaded result.
-        """
-        cfg = self.config
-        cold = cfg.cold_start_solver or cfg.solver
-        if cold == cfg.solver:       # one solver for every solve, with its one iteration limit
-            return {cfg.solver: self.ocp.solver_function(cfg.solver,
-                                                         **self.solver_overrides(cfg.solver))}
-        return {cfg.solver: self.ocp.solver_function(cfg.solver),
-                cold: self.ocp.solver_function(cold, **self.solver_overrides(cold, True))}
+        """Solver name -> ``(function, solver_options)`` for every solver this controller uses
+        (:meth:`NMPCProblem.solver_specs`): what :func:`make_nmpc` generates to C."""
+        return self.ocp.solver_specs()
 
     def reset(self, t0: float, measurement: Measurement | None) -> None:
-        self._w = None            # last accepted primal solution (scaled)
-        self._lam_x = None
-        self._lam_g = None
+        self._warm.reset()        # last accepted solution and multipliers (scaled)
         self._plan = None         # its command plan (N, 6)
         self._age = 0             # intervals since the accepted plan's first command
         self._x_last = None       # last finite (unwrapped) measured state
@@ -199,21 +204,21 @@ class NMPC:
 
     # --- internals ------------------------------------------------------------------------------
     def _solve(self, x0, d_hat, info) -> tuple[dict | None, str]:
-        cfg = self.config
-        ocp = self.ocp
-        cold = cfg.cold_start_solver or cfg.solver
-        if self._w is None:
+        cfg, ocp, warm = self.config, self.ocp, self._warm
+        cold = cfg.cold_solver
+        if warm.empty:
             w0 = ocp.initial_guess(x0)
             lx = lg = None
             sequence = [(cold, True)]
         else:
-            w0 = ocp.shift_primal(self._w, x0, self._age)
-            lx, lg = ocp.shift_dual(self._lam_x, self._lam_g, self._age)
+            w0 = ocp.shift_primal(warm.w, x0, self._age)
+            lx, lg = ocp.shift_dual(warm.lam_x, warm.lam_g, self._age)
             sequence = [(cfg.solver, False)]
             if cold != cfg.solver:
                 sequence.append((cold, True))
-        reason = "no solver ran"
-        for solver, is_cold in sequence:
+
+        def attempt(candidate):
+            solver, is_cold = candidate
             overrides = self.solver_overrides(solver, is_cold)
             out = self._call(solver, x0, d_hat, w0, lx, lg, overrides)
             ok, why = self._judge(out, solver, overrides)
@@ -222,10 +227,13 @@ class NMPC:
             info.update(solver=solver, iterations=out.get("iterations"), cost=out["cost"],
                         max_violation=out["max_violation"], kkt_inf=out["kkt_inf"],
                         return_status=out.get("return_status"))
-            if ok:
-                info["converged"] = why == "solved"
-                return out, why
-            reason = f"{solver}:{why}"
+            return out, ok, why
+
+        tried = ms.solve_in_order(sequence, attempt)
+        if tried and tried[-1][2]:
+            info["converged"] = tried[-1][3] == "solved"
+            return tried[-1][1], tried[-1][3]
+        reason = f"{tried[-1][0][0]}:{tried[-1][3]}" if tried else "no solver ran"
         return None, reason
 
     def _call(self, solver, x0, d_hat, w0, lx, lg, overrides) -> dict:
@@ -236,9 +244,7 @@ class NMPC:
         try:
             if fn is not None:
                 res = fn(x0, self.eta_ref, d_hat, w0, lx, lg, ocp.pose_weights)
-                out = {k: np.asarray(v, float) for k, v in zip(FUNCTION_OUTPUTS, res, strict=True)}
-                for k in ("cost", "max_violation", "kkt_inf"):
-                    out[k] = float(out[k].reshape(-1)[0])
+                out = ms.outputs_dict(res, FUNCTION_OUTPUTS)
                 out["stats"] = None
             else:
                 out = ocp.solve(solver, x0, self.eta_ref, d_hat, w0, lx, lg, **overrides)
@@ -279,9 +285,7 @@ class NMPC:
         return False, "violation" if viol > cfg.accept_violation else "not_stationary"
 
     def _accept(self, out) -> None:
-        self._w = out["w"].reshape(-1)
-        self._lam_x = out["lam_x"].reshape(-1)
-        self._lam_g = out["lam_g"].reshape(-1)
+        self._warm.store(out["w"], out["lam_x"], out["lam_g"])
         self._plan = out["u_plan"].T.copy()
         self._age = 0
 
@@ -323,6 +327,11 @@ def make_nmpc(platform: Platform, problem: ControlProblem, **settings) -> NMPC:
     accepted and ignored (the NMPC has no allocation step: its power term replaces the
     parasitic-thrust reduction of eq. (11)); ``power_curve`` (a path or a
     :class:`model.PowerCurve`) sets the curve of the energy term.
+
+    This is where the generated solvers come from: with ``config.codegen`` (default on, off
+    with ``VERENIKI_NMPC_CODEGEN=0``) it builds the OCP, builds or loads its solvers' C through
+    :func:`ocp.nmpc_codegen.generate` (one stderr line before a compile; without a C compiler
+    one warning and ``codegen=False``) and hands the loaded Functions to :class:`NMPC`.
     """
     settings = dict(settings)
     scale = settings.pop("aggressiveness", None)
@@ -333,4 +342,14 @@ def make_nmpc(platform: Platform, problem: ControlProblem, **settings) -> NMPC:
     cfg = config_from_settings(NMPCConfig, settings)
     if scale is not None:
         cfg = cfg.scaled(scale)
-    return NMPC(platform, problem, cfg, power_curve=pc)
+    return build_nmpc(platform, problem, cfg, pc)
+
+
+def build_nmpc(platform: Platform, problem: ControlProblem, config: NMPCConfig,
+               power_curve: PowerCurve | None = None) -> NMPC:
+    """The NMPC of ``config``, with its generated solvers when ``config.codegen`` (see
+    :func:`make_nmpc`)."""
+    ocp = NMPCProblem(platform, config, power_curve)
+    gen = nmpc_codegen.generate(ocp)
+    return NMPC(platform, problem, gen.config, ocp=ocp, functions=gen.functions,
+                codegen_status=gen.status, codegen_builds=gen.builds)

@@ -1,12 +1,15 @@
-"""The NMPC's solvers generated to C: build (or load from the cache) and attach them.
+"""The NMPC's solvers generated to C: the factory side (build or load, then hand them over).
 
-The controller :class:`ocp.nmpc.NMPC` solves with the generated solvers by default
-(``NMPCConfig.codegen``). For every solver the controller uses (``NMPC.solver_specs()``: the main
-solver and, if set, a separate cold-start/rescue solver), the OCP Function — the nlpsol wrapped
-with its own status outputs, :meth:`ocp.nmpc_ocp.NMPCProblem.function` — is given to
-:func:`codegen.build`, which generates C, compiles it with the system compiler into a shared
-library, caches it by content and loads it with ``casadi.external``; the loaded Function has the
-same signature and replaces the in-memory solver through :meth:`ocp.nmpc.NMPC.use_function`.
+Code generation is one-way. :func:`ocp.nmpc.make_nmpc` builds the OCP
+(:class:`ocp.nmpc_ocp.NMPCProblem`) and calls :func:`generate`, which — when
+``NMPCConfig.codegen`` is on — gives every solver the NMPC uses (``NMPCProblem.solver_specs()``:
+the main solver and, if set, a separate cold-start/rescue solver; each the nlpsol wrapped with its
+own status outputs, :meth:`ocp.nmpc_ocp.NMPCProblem.function`) to :func:`codegen.build`, which
+generates C, compiles it with the system compiler into a shared library, caches it by content and
+loads it with ``casadi.external``. The loaded Functions have the same signature; the factory
+passes them to :class:`ocp.nmpc.NMPC`, which only calls them. This module is the only place in
+``ocp/`` that imports :mod:`codegen`; the studies and notebooks ask it (not codegen) what is
+cached, what compiles and to build.
 
 Status without ``stats()``
 --------------------------
@@ -19,7 +22,7 @@ returns its last iterate, which those two outputs then reject or accept.
 Fallbacks and errors
 --------------------
 * No working C compiler (none on ``PATH``, or it cannot build a shared library): one
-  ``warnings.warn`` saying so, the in-memory solvers, ``NMPC.config.codegen`` set to ``False``
+  ``warnings.warn`` saying so, the in-memory solvers, the NMPC's config with ``codegen=False``
   and the reason in ``NMPC.codegen_status`` and in every step's ``info["codegen"]``.
 * A compiler that fails (e.g. a bad flag in ``compile_flags``): :class:`codegen.CompilationError`
   with the compiler's stderr — a configuration error is not hidden behind a slow fallback.
@@ -30,10 +33,34 @@ from __future__ import annotations
 import dataclasses
 import sys
 import warnings
+from dataclasses import dataclass
 
 import codegen
 
-__all__ = ["attach_generated", "build_solvers", "compile_options"]
+__all__ = ["Generated", "build_functions", "build_solvers", "cache_root", "compile_options",
+           "compiler_available", "describe", "generate", "missing_solvers"]
+
+
+@dataclass(frozen=True)
+class Generated:
+    """What :func:`generate` hands to the NMPC.
+
+    Attributes
+    ----------
+    config : NMPCConfig
+        The config the NMPC runs with (``codegen=False`` when it falls back to memory).
+    functions : dict
+        Solver name -> loaded generated Function (empty: in memory).
+    builds : dict
+        Solver name -> :class:`codegen.BuildResult`.
+    status : str
+        ``"generated: <solver> <key[:16]>, ..."`` or ``"in-memory: <why>"``.
+    """
+
+    config: object
+    functions: dict
+    builds: dict
+    status: str
 
 
 def compile_options(config) -> codegen.CompileOptions:
@@ -42,22 +69,49 @@ def compile_options(config) -> codegen.CompileOptions:
     return codegen.CompileOptions(flags=flags)
 
 
-def build_solvers(controller, solvers=None, *, force: bool = False, cache_dir=None,
-                  options: codegen.CompileOptions | None = None, notify=None) -> dict:
-    """Build (or reuse) the generated solvers of an NMPC controller.
+def compiler_available(config) -> bool:
+    """Whether the C compiler of ``config`` can build a shared library."""
+    return codegen.have_compiler(compile_options(config))
+
+
+def cache_root():
+    """The codegen cache root (:func:`codegen.cache_root`)."""
+    return codegen.cache_root()
+
+
+def describe(build: codegen.BuildResult) -> str:
+    """One line on a build (:func:`codegen.describe`)."""
+    return codegen.describe(build)
+
+
+def missing_solvers(ocp, options: codegen.CompileOptions | None = None, cache_dir=None) -> list:
+    """The solvers of ``ocp`` (an :class:`NMPCProblem`) whose generated library is not in the
+    cache (nothing is compiled); every solver when there is no compiler."""
+    options = options if options is not None else compile_options(ocp.config)
+    specs = ocp.solver_specs()
+    try:
+        return [s for s, (fn, _) in specs.items()
+                if not codegen.is_cached(fn, options=options, cache_dir=cache_dir)]
+    except codegen.CompilerNotFoundError:
+        return list(specs)
+
+
+def build_functions(ocp, solvers=None, *, force: bool = False, cache_dir=None,
+                    options: codegen.CompileOptions | None = None, notify=None) -> dict:
+    """Build (or reuse) the generated solvers of an NMPC's OCP.
 
     Parameters
     ----------
-    controller : ocp.nmpc.NMPC
+    ocp : ocp.nmpc_ocp.NMPCProblem
     solvers : sequence of str, optional
-        Solver names; default every solver the controller uses (``solver_specs()``). A name it
+        Solver names; default every solver the NMPC uses (``ocp.solver_specs()``). A name it
         does not use is built with the config's settings for it (e.g. ``"ipopt"``).
     force : bool
         Rebuild even if the cache holds a valid entry.
     cache_dir : path-like, optional
         Cache root (default codegen's: ``$VERENIKI_CACHE_DIR`` or the user's cache).
     options : codegen.CompileOptions, optional
-        Default :func:`compile_options` of the controller's config.
+        Default :func:`compile_options` of the OCP's config.
     notify : callable, optional
         Called with a one-line message before a solver is compiled (not when it is reused).
 
@@ -70,13 +124,14 @@ def build_solvers(controller, solvers=None, *, force: bool = False, cache_dir=No
     ------
     codegen.CompilerNotFoundError, codegen.CompilationError, codegen.CodegenUnsupportedError
     """
-    options = options if options is not None else compile_options(controller.config)
-    specs = controller.solver_specs()
+    options = options if options is not None else compile_options(ocp.config)
+    specs = ocp.solver_specs()
     names = list(specs) if solvers is None else list(solvers)
     out = {}
     for name in names:
-        fn, _meta = specs[name] if name in specs else controller.ocp.solver_function(name)
-        if notify is not None and (force or not _cached(fn, options, cache_dir)):
+        fn, _meta = specs[name] if name in specs else ocp.solver_function(name)
+        if notify is not None and (force or not codegen.is_cached(fn, options=options,
+                                                                  cache_dir=cache_dir)):
             notify(f"NMPC: compiling the {name!r} solver to C (first use of this "
                    f"configuration, about a minute at -O2; cached for later runs) ...")
         # the plugin options are part of the serialised Function, hence of the key
@@ -84,43 +139,39 @@ def build_solvers(controller, solvers=None, *, force: bool = False, cache_dir=No
     return out
 
 
-def _cached(fn, options, cache_dir) -> bool:
-    """Whether the cache already holds a valid entry for ``fn`` (no compile needed)."""
-    from codegen import cache as _cache
-
-    key = codegen.cache_key(fn, options=options)
-    entry = _cache.entry_dir(_cache.entries_dir(cache_dir), key)
-    return _cache.read_valid_manifest(entry, key) is not None
+def build_solvers(controller, solvers=None, **kwargs) -> dict:
+    """:func:`build_functions` of an NMPC's OCP (``controller.ocp``); the same keywords."""
+    return build_functions(controller.ocp, solvers, **kwargs)
 
 
 def _to_stderr(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
-def attach_generated(controller) -> str:
-    """Give ``controller`` its generated solvers; return a one-line status.
+def generate(ocp, notify=_to_stderr) -> Generated:
+    """The generated solvers of ``ocp`` when its config asks for them (``codegen``).
 
-    Called by :class:`ocp.nmpc.NMPC` when ``config.codegen`` is true. Without a working C
-    compiler it warns once, switches the controller's config to ``codegen=False`` and returns
-    the reason; a failing compiler raises :class:`codegen.CompilationError`.
+    Without a working C compiler it warns once and returns the config with ``codegen=False``
+    and the reason; a failing compiler raises :class:`codegen.CompilationError`.
     """
-    options = compile_options(controller.config)
+    config = ocp.config
+    if not config.codegen:
+        return Generated(config, {}, {}, "in-memory: codegen=False")
+    options = compile_options(config)
     reason = None
     if not codegen.have_compiler(options):
         reason = f"no working C compiler ({options.compiler!r} not found or cannot build a " \
                  "shared library)"
     else:
         try:
-            built = build_solvers(controller, options=options, notify=_to_stderr)
+            built = build_functions(ocp, options=options, notify=notify)
         except codegen.CompilerNotFoundError as exc:
             reason = str(exc).splitlines()[0]
     if reason is not None:
         warnings.warn(f"NMPC: {reason}; solving with the in-memory CasADi solvers instead of "
                       "generated C (same results, slower). Install gcc or clang, or set CC, "
-                      "or set codegen=False to silence this.", RuntimeWarning, stacklevel=3)
-        controller.config = dataclasses.replace(controller.config, codegen=False)
-        return f"in-memory: {reason}"
-    for name, res in built.items():
-        controller.use_function(name, res.function)
-    controller.codegen_builds = built
-    return "generated: " + ", ".join(f"{n} {r.key[:16]}" for n, r in built.items())
+                      "or set codegen=False to silence this.", RuntimeWarning, stacklevel=4)
+        return Generated(dataclasses.replace(config, codegen=False), {}, {},
+                         f"in-memory: {reason}")
+    return Generated(config, {n: r.function for n, r in built.items()}, built,
+                     "generated: " + ", ".join(f"{n} {r.key[:16]}" for n, r in built.items()))

@@ -349,6 +349,28 @@ class NMPCConfig:
         """Intervals by which the previous solution is shifted for the warm start."""
         return int(round(self.control_dt / self.interval))
 
+    @property
+    def cold_solver(self) -> str:
+        """The solver of the first step and the rescue (``cold_start_solver`` or ``solver``)."""
+        return self.cold_start_solver or self.solver
+
+    def solver_overrides(self, solver: str, cold: bool = False) -> dict:
+        """Settings by which a solve differs from the config: a cold solve (the first step, or
+        the rescue after the main solver failed) runs up to ``cold_start_max_iter``. With one
+        solver for every solve (no separate cold-start solver, no real-time iterations) every
+        solve has the larger limit, as its generated Function (:meth:`solver_plan`) has."""
+        if self.cold_solver == self.solver and not self.real_time_iterations:
+            return {"max_iter": max(self.warm_max_iter, self.cold_start_max_iter)}
+        return {"max_iter": self.cold_start_max_iter} if cold else {}
+
+    def solver_plan(self) -> dict:
+        """Solver name -> overrides of the OCP Function of every solver the NMPC uses (what the
+        factory generates to C): the main solver, and a separate cold-start solver if set."""
+        cold = self.cold_solver
+        if cold == self.solver:      # one solver for every solve, with its one iteration limit
+            return {self.solver: self.solver_overrides(self.solver)}
+        return {self.solver: {}, cold: self.solver_overrides(cold, True)}
+
     def scaled(self, scale: float) -> NMPCConfig:
         """Copy with the pose weights (stage and terminal) times ``scale**2``.
 

@@ -465,6 +465,11 @@ class NMPCProblem:
                 "horizon": self.N, "interval_s": self.h}
         return self.function(solver, **overrides), meta
 
+    def solver_specs(self) -> dict:
+        """Solver name -> :meth:`solver_function` of every solver the NMPC of this config uses
+        (:meth:`NMPCConfig.solver_plan`): what its factory generates to C."""
+        return {s: self.solver_function(s, **ov) for s, ov in self.config.solver_plan().items()}
+
     # --- helpers ---------------------------------------------------------------------------------
     def rollout(self, x0, U, d=(0.0, 0.0, 0.0)) -> np.ndarray:
         """Forward simulation of the prediction model under commands ``U`` (N, 6): (N+1, 12)."""

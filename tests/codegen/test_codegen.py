@@ -279,6 +279,21 @@ def test_second_build_reuses_without_compiling(cc, compiler_calls, tmp_cache):
     assert first.key[:16] in line and str(second.path) in line and "reused" in line
 
 
+def test_lookup_and_is_cached_never_compile(cc, compiler_calls, tmp_path, tmp_cache):
+    fn = rosenbrock_grad()
+    assert codegen.is_cached(fn) is False and codegen.lookup(fn) is None
+    assert not compiler_calls and not entry_dirs(tmp_cache)
+    first = codegen.build(fn)
+    assert codegen.is_cached(rosenbrock_grad())
+    found = codegen.lookup(rosenbrock_grad())
+    assert found is not None and found.reused and found.key == first.key
+    assert float(found.function([0.3, 0.4])[1]) == pytest.approx(float(fn([0.3, 0.4])[1]))
+    assert len(compiler_calls) == 1
+    assert not codegen.is_cached(fn, options=codegen.CompileOptions(flags=("-O1",)))
+    assert codegen.lookup(fn, cache_dir=tmp_path / "empty") is None
+    assert len(compiler_calls) == 1
+
+
 def test_force_rebuilds(cc, compiler_calls):
     fn = rosenbrock_grad()
     codegen.build(fn)

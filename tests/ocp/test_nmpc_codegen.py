@@ -19,8 +19,8 @@ import pytest
 
 import codegen
 from model import Platform
-from ocp.nmpc import NMPC, NMPCConfig
-from ocp.nmpc_codegen import build_solvers
+from ocp.nmpc import NMPC, NMPCConfig, build_nmpc
+from ocp.nmpc_codegen import build_functions, build_solvers, missing_solvers
 from sim import TASKS, simulate
 
 PLATFORM = Platform()
@@ -57,8 +57,9 @@ def compiler():
 
 
 def controller(**settings) -> NMPC:
+    """The NMPC as the registry's factory builds it (the factory generates, not the NMPC)."""
     cfg = NMPCConfig(**{**SMALL, **settings})
-    return NMPC(PLATFORM, TASKS["A"].problem(), cfg)
+    return build_nmpc(PLATFORM, TASKS["A"].problem(), cfg)
 
 
 @pytest.fixture(scope="module")
@@ -203,3 +204,30 @@ def test_codegen_settings_are_validated_and_default_from_the_environment(monkeyp
     monkeypatch.setenv("VERENIKI_NMPC_CODEGEN", "0")
     assert NMPCConfig().codegen is False
     assert NMPCConfig(codegen=True).codegen is True
+
+
+def test_the_nmpc_never_generates_code_itself(compiler, cache_dir, monkeypatch):
+    """One-way: NMPC(...) with codegen=True but no Functions solves in memory and says so; the
+    factory's Functions are what it calls, and the cache lookup is codegen's public API."""
+    def no_build(*args, **kwargs):
+        raise AssertionError("NMPC called codegen.build")
+
+    monkeypatch.setattr(codegen, "build", no_build)
+    ctrl = NMPC(PLATFORM, TASKS["A"].problem(), NMPCConfig(**SMALL, codegen=True))
+    assert ctrl.config.codegen is False and not ctrl.functions
+    assert ctrl.codegen_status.startswith("in-memory: no generated solvers")
+    monkeypatch.undo()
+    built = build_functions(ctrl.ocp)
+    assert missing_solvers(ctrl.ocp) == []
+    for name, res in built.items():
+        fn = ctrl.ocp.solver_specs()[name][0]
+        assert codegen.is_cached(fn, options=res_options())
+        found = codegen.lookup(fn, options=res_options())
+        assert found is not None and found.key == res.key and found.reused
+    gen = NMPC(PLATFORM, TASKS["A"].problem(), NMPCConfig(**SMALL, codegen=True),
+               ocp=ctrl.ocp, functions={n: r.function for n, r in built.items()})
+    assert gen.config.codegen is True and set(gen.functions) == set(built)
+
+
+def res_options() -> codegen.CompileOptions:
+    return codegen.CompileOptions(flags=FLAGS)

@@ -1,5 +1,6 @@
-"""sim.nmpc_solvers: which solver the notebooks' NMPC runs use, step times per solver, the codegen
-walk-through (build, cache, same answers) and the solver benchmark's tables and sentences.
+"""sim.study.nmpc_solvers and sim.study.nmpc_bench: which solver the notebooks' NMPC runs use,
+step times per solver, the codegen walk-through (build, cache, same answers) and the solver
+benchmark's saved tables and sentences.
 
 Compiling is kept to the small configuration QUICK_CODEGEN (10 intervals at -O0, seconds; the
 same one tests/ocp/test_nmpc_codegen.py compiles, so a shared cache is reused) and skipped, with the
@@ -15,8 +16,9 @@ import pytest
 
 import codegen
 from sim import analysis as an
-from sim import nmpc_solvers as ns
 from sim import notebook_plots as nbp
+from sim.study import nmpc_bench as nb
+from sim.study import nmpc_solvers as ns
 
 
 def tiny_function(name="tiny", k=2.0):
@@ -49,8 +51,6 @@ def test_variant_of_reads_the_final_config():
 
 def test_quick_mode_runs_the_nmpc_in_memory_when_its_solvers_are_not_compiled(tmp_path,
                                                                               monkeypatch):
-    if ns.integration() is None:
-        pytest.fail("ocp.nmpc_codegen (the generated-solver integration) is missing")
     monkeypatch.setenv("VERENIKI_CACHE_DIR", str(tmp_path))          # an empty cache
     monkeypatch.setenv("VERENIKI_NMPC_CODEGEN", "1")                 # the project's default
     if not codegen.have_compiler():
@@ -109,7 +109,7 @@ def test_quick_walkthrough_builds_the_small_nmpc_and_reuses_it(compiler, tmp_pat
     assert all("loaded from the cache without compiling" in n for n in notes)
     info = ns.manifest_summary(next(iter(again.values()))[0])
     assert any(name.endswith(".so") for name in info["files"]) and "key" in info["manifest"]
-    # the controller's own integration finds the same entries
+    # the registry's factory finds the same entries and hands them to the NMPC
     ctrl, status = ns.generated_controller(demo)
     assert status.startswith("codegen_status: generated")
     assert all(ctrl.codegen_builds[s].reused for s in demo.specs)
@@ -152,16 +152,16 @@ def bench(ratio_rti, ratio_conv, nmpc_ms):
 
 
 def test_solver_bench_sentences_hold_or_miss_the_targets_from_the_numbers():
-    text = " ".join(ns.solver_bench_conclusions(bench(65.0, 12.0, 10.0)))
+    text = " ".join(nb.solver_bench_conclusions(bench(65.0, 12.0, 10.0)))
     assert "generated C, real-time iteration is 65.0 × faster than IPOPT" in text
     assert "meets the 60 × target" in text and "meets the 10 × target" in text
     assert "spends 1.00 % of its 1 s control period solving at the median step — meets the 2 %" in text
     assert "Test CPU (2 cores), CasADi 3.8.2, compiler flags -O2" in text
     assert "solve 180 times per second in total, against 100 for one loop alone (1.80 ×)" in text
-    text = " ".join(ns.solver_bench_conclusions(bench(30.0, 5.0, 40.0)))
+    text = " ".join(nb.solver_bench_conclusions(bench(30.0, 5.0, 40.0)))
     assert "misses the 60 × target" in text and "misses the 10 × target" in text
     assert "spends 4.00 %" in text and "misses the 2 % target" in text
-    table = ns.solver_bench_table(bench(65.0, 12.0, 10.0), "benchmark_ocp")
+    table = nb.solver_bench_table(bench(65.0, 12.0, 10.0), "benchmark_ocp")
     assert len(table.splitlines()) == 6 and "| IPOPT in memory | 100 |" in table
     fig = nbp.plot_solver_bench(bench(65.0, 12.0, 10.0))
     assert len(fig.axes) == 2 and nbp.png_bytes(fig, dpi=30).startswith(b"\x89PNG")
@@ -170,9 +170,23 @@ def test_solver_bench_sentences_hold_or_miss_the_targets_from_the_numbers():
 def test_solver_bench_reads_saved_results(tmp_path):
     p = tmp_path / "solver_bench.json"
     p.write_text(json.dumps(bench(65.0, 12.0, 10.0)))
-    res = ns.solver_bench(path=p)
+    res = nb.solver_bench(path=p)
     assert res.data == bench(65.0, 12.0, 10.0)
     assert "Saved results" in res.notes[0]
+
+
+def test_solver_bench_without_results_says_how_to_produce_them_and_runs_nothing(tmp_path,
+                                                                                monkeypatch):
+    def no_run(*args, **kwargs):
+        raise AssertionError("the study module ran a process")
+
+    monkeypatch.setattr("subprocess.run", no_run)
+    monkeypatch.setattr("subprocess.Popen", no_run)
+    res = nb.solver_bench(path=tmp_path / "missing.json")
+    assert res.data is None and len(res.notes) == 1
+    assert "does not exist" in res.notes[0] and "python benchmarks/solver_bench.py" in res.notes[0]
+    assert nb.solver_bench_path().parts[-3:] == ("benchmarks", "results", "solver_bench.json")
+    assert ns.solver_bench is nb.solver_bench         # the notebooks' old entry point
 
 
 def test_step_time_sentences_compare_with_the_in_memory_solver():
