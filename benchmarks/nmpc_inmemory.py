@@ -14,16 +14,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform as _platform
 import time
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 
 from model import Platform
 from ocp.nmpc import make_nmpc
 from sim import TASKS, simulate
+from sim.io import machine_info
 
 VARIANTS = {
     # sqpmethod + qrqp (exact Hessian) warm-started, fatrop for the first step and as rescue
@@ -90,14 +89,7 @@ def main(argv=None) -> int:
               f"cold-solver steps {r['cold_solver_steps']}  fails {r['failures']}  "
               f"E {r['E_MJ']:.2f} MJ  G {r['G']:.1f}  PI {r['PI']:.4g}  "
               f"err {r['final_error_m']:.3g} m", flush=True)
-    machine = {"cpu": _platform.processor() or _platform.machine(), "python":
-               _platform.python_version(), "casadi": ca.__version__}
-    try:
-        with open("/proc/cpuinfo") as f:
-            machine["cpu"] = next(ln.split(":", 1)[1].strip() for ln in f
-                                  if ln.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
+    machine = machine_info()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     doc = {"machine": machine, "task": args.task, "t_final_s": args.t_final,

@@ -68,7 +68,7 @@ def run(task: str, current: float, label: str, aggressiveness: float | None,
         "rate_on_bound_pct": 100 * float(np.mean(m["angle_rate_on_bound_fraction"])),
         "step_median_ms": float(np.median(st)), "step_p99_ms": float(np.percentile(st, 99)),
         "step_max_ms": float(np.max(st)),
-        "fallbacks": int(sum(s.startswith("fallback") for s in res.status)),
+        "fallbacks": int(sum(s == "fallback" for s in res.status)),
         "failures": m["controller_failures"], "wall_s": wall,
     }
 

@@ -12,18 +12,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import statistics
 import time
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 
 from model import Platform
 from ocp.registry import make_controller
 from sim import simulate
+from sim.io import machine_info
 from sim.plant import Plant
 from sim.sensors import IdealSensor
 from sim.tasks import get_task
@@ -68,8 +66,7 @@ def main() -> None:
         sensor.measure(0.1 * k, x, xd)
     rows.append(("sensor.measure only (ideal)", time.perf_counter() - t0, n))
 
-    machine = {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
-               "python": platform.python_version(), "casadi": ca.__version__}
+    machine = machine_info()
     table = ["| what | wall [s] | steps | us/step | sim s / wall s |", "|---|---|---|---|---|"]
     out = []
     for what, wall, steps in rows:

@@ -55,10 +55,8 @@ The cache is codegen's (``$VERENIKI_CACHE_DIR`` or ``--cache-dir``). Results:
 from __future__ import annotations
 
 import argparse
-import datetime as _dt
 import json
 import os
-import platform as _platform
 import shlex
 import subprocess
 import sys
@@ -73,7 +71,16 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_ocp as bo  # noqa: E402
 
 import codegen  # noqa: E402
-from model import NW, Platform  # noqa: E402
+from model import Platform, PowerCurve  # noqa: E402
+from ocp.nmpc import make_nmpc  # noqa: E402
+from sim import TASKS  # noqa: E402
+from sim.environment import CalmWater  # noqa: E402
+from sim.io import loadavg  # noqa: E402
+from sim.io import machine_info as _machine  # noqa: E402
+from sim.metrics import compute_metrics  # noqa: E402
+from sim.plant import Plant  # noqa: E402
+from sim.sensors import IdealSensor  # noqa: E402
+from sim.simulate import closed_loop  # noqa: E402
 
 REQUIRED = ("ipopt_inmemory", "inmemory", "generated_converged", "generated_rti")
 OCP_VARIANTS = REQUIRED + ("inmemory_rti", "generated_rti_onejac", "generated_fatrop")
@@ -97,34 +104,17 @@ def _median_or_none(vals) -> float | None:
 
 
 def machine_info(options: codegen.CompileOptions) -> dict:
-    cpu = _platform.processor() or _platform.machine()
+    """:func:`sim.io.machine_info` plus the compiler and flags the generated variants use."""
     try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next(ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    try:
-        cc = codegen.toolchain.compiler_info(options)
+        cc = codegen.compiler_info(options)
         compiler = f"{cc.path}: {cc.version.splitlines()[0]}"
     except RuntimeError as exc:
         compiler = f"unavailable ({exc})"
-    return {
-        "cpu": cpu, "cores": os.cpu_count(),
-        "cores_available": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
-        else None,
-        "casadi": ca.__version__, "numpy": np.__version__, "python": _platform.python_version(),
-        "compiler": compiler, "flags": list(options.flags),
-        "link_flags": list(options.extra_link_flags),
-        "loadavg_start": _loadavg(),
-        "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-    }
-
-
-def _loadavg() -> list | None:
-    try:
-        return [float(v) for v in Path("/proc/loadavg").read_text().split()[:3]]
-    except OSError:
-        return None
+    info = _machine()
+    date = info.pop("date")
+    info.update(compiler=compiler, flags=list(options.flags),
+                link_flags=list(options.extra_link_flags), date=date)
+    return info
 
 
 class Builder:
@@ -276,12 +266,10 @@ def nmpc_settings(variant: str) -> dict:
 def nmpc_controller(variant: str, build: Builder | None):
     """``(controller, codegen.BuildResult list)`` of ``variant`` on the project's NMPC.
 
-    The generated variants go through the NMPC's own default path (``codegen=True``:
-    :mod:`ocp.nmpc_codegen`, the same cache entries as ``vereniki run``/``vereniki codegen``).
+    The generated variants go through the registry's factory (``codegen=True``: it builds or
+    loads them through :mod:`ocp.nmpc_codegen`, the same cache entries as ``vereniki run`` /
+    ``vereniki codegen``) and hand them to the NMPC.
     """
-    from ocp.nmpc import make_nmpc
-    from sim import TASKS
-
     gen = variant.startswith("generated")
     if gen and build is None:
         raise RuntimeError(f"{variant} needs a C compiler")
@@ -310,51 +298,45 @@ class _Timed:
             self.total_s += time.perf_counter() - t0
 
 
+class _TimedStep:
+    """The controller with its step timed in process CPU time, and the part of the step spent
+    inside its (timed) generated solver calls."""
+
+    def __init__(self, ctrl):
+        self.ctrl, self.dt = ctrl, ctrl.dt
+        self.timed = [f for f in ctrl.functions.values() if isinstance(f, _Timed)]
+
+    def reset(self, t0, measurement) -> None:
+        self.ctrl.reset(t0, measurement)
+
+    def step(self, t, m):
+        before = sum(f.total_s for f in self.timed)
+        c0 = time.process_time()
+        u, info = self.ctrl.step(t, m)
+        info["step_cpu_s"] = time.process_time() - c0
+        info["solver_call_s"] = (sum(f.total_s for f in self.timed) - before if self.timed
+                                 else None)
+        return u, info
+
+
 def nmpc_loop(ctrl, t_final: float, result: dict):
     """Generator: the NMPC on Task A, calm water, ideal sensor, one control step per ``next()``.
 
-    The loop of :func:`sim.simulate` (same plant, sensor and order of calls, plant RK4 at
-    0.05 s), written as a generator so that the variants can run interleaved; the metrics are
-    :func:`sim.metrics.compute_metrics` of the run.
+    :func:`sim.simulate.closed_loop` (the loop of :func:`sim.simulate`, plant RK4 at 0.05 s)
+    with the controller's step timed, drained one step at a time so that the variants can run
+    interleaved; the metrics are :func:`sim.metrics.compute_metrics` of the run.
     """
-    from model import PowerCurve
-    from sim import TASKS
-    from sim.metrics import compute_metrics
-    from sim.plant import Plant
-    from sim.sensors import IdealSensor
-
-    task = TASKS["A"]
+    task = TASKS["A"].with_duration(t_final)
     plat = ctrl.platform
     plant = Plant(plat, control_dt=ctrl.dt, plant_dt=0.05)
-    sensor = IdealSensor(plat)
-    timed = [f for f in ctrl.functions.values() if isinstance(f, _Timed)]
     n = int(round(t_final / ctrl.dt))
     t = ctrl.dt * np.arange(n + 1)
     X, Xd, U = np.zeros((n + 1, 12)), np.zeros((n + 1, 12)), np.zeros((n + 1, 6))
-    W = np.zeros((NW, plant.n_sub))
-    x = plat.initial_state(task.eta_start)
-    u_prev = np.concatenate([x[6:9], x[9:12]])
-    xdot = plant.xdot(x, u_prev, W[:, 0])
-    sensor.reset(0.0, x, xdot)
-    ctrl.reset(0.0, sensor.measure(0.0, x, xdot))
     infos, states = [], []
-    for k in range(n + 1):
-        if k > 0:
-            xdot = plant.xdot(x, u_prev, W[:, 0])
-        m = sensor.measure(t[k], x, xdot)
-        before = sum(f.total_s for f in timed)
-        c0 = time.process_time()
-        u, info = ctrl.step(t[k], m)
-        info["step_cpu_s"] = time.process_time() - c0
-        info["solver_call_s"] = sum(f.total_s for f in timed) - before if timed else None
-        u = np.asarray(u, float).reshape(6)
-        infos.append(info)
-        states.append(np.asarray(m.x, float))
-        X[k], U[k] = x, u
-        Xd[k] = plant.xdot(x, u, W[:, 0])
-        if k < n:
-            x = plant.advance(x, u, W)
-        u_prev = u
+    for st in closed_loop(task, _TimedStep(ctrl), plant, CalmWater(), IdealSensor(plat), seed=0):
+        infos.append(st.info)
+        states.append(np.asarray(st.measurement.x, float))
+        X[st.k], U[st.k], Xd[st.k] = st.x, st.u, st.xdot
         yield
     p = ctrl.params
     metrics = compute_metrics(t, X, U, Xd, PowerCurve(), task.eta_target, task.target_radius,
@@ -636,7 +618,7 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
 
     def save() -> None:                   # after every phase: a crash later loses nothing
-        doc["machine"]["loadavg_end"] = _loadavg()
+        doc["machine"]["loadavg_end"] = loadavg()
         doc["targets"] = targets(doc)
         (out / "solver_bench.json").write_text(json.dumps(doc, indent=2))
         (out / "solver_bench.md").write_text(markdown(doc) + "\n")
