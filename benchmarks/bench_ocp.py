@@ -7,7 +7,9 @@ evolves. :class:`ocp.nmpc_ocp.NMPCProblem` cannot express this cost as a configu
 quadratic thrust term ``(J_des/1e4)^2`` (its thrust terms are the power curve and the change
 ``J_des - J``), its heading term is ``4 sin^2(e/2)`` instead of ``psi^2``, and its Function always
 contains the target sub-solver. So the problem is written here, compactly, from the model's
-:attr:`model.Platform.smooth_ode` (no physics of its own).
+:attr:`model.Platform.smooth_ode` (no physics of its own): only its dynamics and cost. The
+multiple-shooting machinery (stage-wise layout, bounds, status indicators, solver options,
+warm-start shift, the solve sequence) is the NMPC's own, :mod:`ocp.multiple_shooting`.
 
 Problem (issue 7, "The benchmark OCP")
 --------------------------------------
@@ -63,7 +65,7 @@ def start_state(platform: Platform) -> np.ndarray:
                                              phi=(0.0, 0.0, 0.0)), float).reshape(NX)
 
 
-class BenchOCP:
+class BenchOCP(ms.StageLayout):
     """The benchmark OCP (module docstring) and its CasADi solvers.
 
     Parameters
@@ -76,26 +78,10 @@ class BenchOCP:
     def __init__(self, platform: Platform, N: int = N_DEFAULT):
         self.platform = platform
         p = platform.params
-        self.N = N
-        self.layout = ms.StageLayout(N, X_SCALE, U_SCALE, 3)
-        self.nw, self.ng = self.layout.nw, self.layout.ng
+        ms.StageLayout.__init__(self, N, X_SCALE, U_SCALE, 3)
         self.dphi_max = p.phi_rate_max * p.tau_phi
         self.J_min, self.J_max = p.J_min, p.J_max
         self._build()
-
-    # --- layout (ocp.multiple_shooting.StageLayout) ---------------------------------------
-    def zi(self, k: int) -> slice:
-        return self.layout.state_index(k)
-
-    def vi(self, k: int) -> slice:
-        return self.layout.command_index(k)
-
-    def unpack(self, w) -> tuple[np.ndarray, np.ndarray]:
-        """``w`` -> states (N+1, 12), commands (N, 6), SI."""
-        return self.layout.unpack(w)
-
-    def pack(self, X, U) -> np.ndarray:
-        return self.layout.pack(X, U)
 
     # --- problem -----------------------------------------------------------------------------
     def _build(self) -> None:
@@ -118,17 +104,16 @@ class BenchOCP:
         self.LN = ca.Function("bench_lN", [z], [TERMINAL_FACTOR * state_terms], ["z"], ["l"])
 
         w = ca.MX.sym("w", self.nw)
-        Z, V = self.layout.split(w)
+        Z, V = self.split(w)
         g, J = [], 0
         for k in range(N):
             g += [Z[k + 1] - self.F(Z[k], V[k]), V[k][3:6] - Z[k][9:12]]
             J += self.L(Z[k], V[k])
         J += self.LN(Z[N])
         self.nlp = {"x": w, "f": J, "g": ca.vertcat(*g)}
-        self.equality = self.layout.equality
         self.lbg = np.tile(np.r_[np.zeros(NX), -self.dphi_max * np.ones(3)], N)
         self.ubg = np.tile(np.r_[np.zeros(NX), self.dphi_max * np.ones(3)], N)
-        self.lbw, self.ubw = self.layout.command_bounds(
+        self.lbw, self.ubw = self.command_bounds(
             np.r_[[self.J_min] * 3, [-np.inf] * 3], np.r_[[self.J_max] * 3, [np.inf] * 3])
         self._H = None
         self._solvers: dict = {}
@@ -153,7 +138,7 @@ class BenchOCP:
                            ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
 
     def bounds(self, x0) -> tuple[np.ndarray, np.ndarray]:
-        return self.layout.fix_initial(self.lbw, self.ubw, x0)
+        return self.fix_initial(self.lbw, self.ubw, x0)
 
     def violation(self, w, x0) -> float:
         """Largest violation of any bound or constraint of ``w`` (scaled units: kN, rad, m)."""
@@ -173,10 +158,7 @@ class BenchOCP:
 
     def shift(self, w, x0) -> np.ndarray:
         """Shift by one interval; the tail repeats the last command through the model."""
-        return self.layout.shift_primal(w, x0, 1, self.F, scaled=True)
-
-    def shift_dual(self, lam_x, lam_g) -> tuple[np.ndarray, np.ndarray]:
-        return self.layout.shift_dual(lam_x, lam_g, 1)
+        return self.shift_solution(w, x0, 1, self.F, scaled=True)
 
     # --- solvers -----------------------------------------------------------------------------
     def nlpsol(self, kind: str, **kw) -> ca.Function:
@@ -211,7 +193,7 @@ class BenchOCP:
 
     # --- Functions that are generated to C -------------------------------------------------
     def _bounds_mx(self, x0):
-        return self.layout.fix_initial_mx(self.lbw, self.ubw, x0)
+        return self.fix_initial_mx(self.lbw, self.ubw, x0)
 
     def _violation_mx(self, w, lbw, ubw):
         return ms.max_violation_mx(w, lbw, ubw, self.g_fn(w), self.lbg, self.ubg)

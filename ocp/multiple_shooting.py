@@ -58,7 +58,7 @@ def shift_stages(X: np.ndarray, U: np.ndarray, m: int, step: Callable) -> tuple[
 
 
 class StageLayout:
-    """The stage-wise variable layout of a multiple-shooting OCP.
+    """The stage-wise variable layout of a multiple-shooting OCP (the base of both OCPs).
 
     Parameters
     ----------
@@ -141,7 +141,8 @@ class StageLayout:
         return (ca.vertcat(z0, ca.DM(lbw[self.nx:])), ca.vertcat(z0, ca.DM(ubw[self.nx:])))
 
     # --- warm start ---------------------------------------------------------------------------
-    def shift_primal(self, w, x0, m: int, step: Callable, scaled: bool = False) -> np.ndarray:
+    def shift_solution(self, w, x0, m: int, step: Callable, scaled: bool = False
+                       ) -> np.ndarray:
         """A solution ``w`` shifted by ``m`` intervals, ``z_0`` set to the new state ``x0``.
 
         The tail repeats the last command through ``step(x, u) -> x_next``: in physical units,

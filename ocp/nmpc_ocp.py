@@ -118,7 +118,7 @@ FUNCTION_OUTPUTS = ("w", "lam_x", "lam_g", "u_plan", "x_plan", "cost", "max_viol
                     "kkt_inf", "J_target")
 
 
-class NMPCProblem:
+class NMPCProblem(ms.StageLayout):
     """The OCP of the NMPC (see the module docstring) and its solvers.
 
     Parameters
@@ -152,11 +152,9 @@ class NMPCProblem:
         self.power_curve = power_curve if power_curve is not None else PowerCurve()
         self.N = N = cfg.horizon
         self.h = cfg.interval
-        self.nx, self.nu = NX, NU
         self.with_thrust_rate = bool(np.isfinite(cfg.thrust_rate_max))
         self.n_path = 3 + (3 if self.with_thrust_rate else 0)
-        self.layout = ms.StageLayout(N, X_SCALE, U_SCALE, self.n_path)
-        self.nw, self.ng = self.layout.nw, self.layout.ng
+        ms.StageLayout.__init__(self, N, X_SCALE, U_SCALE, self.n_path)
         self.np = NX + NREF + ND + NJ + NPW
         # Runtime inputs, not constants of the generated C: one compiled solver serves every
         # aggressiveness (which scales only these weights, NMPCConfig.scaled).
@@ -169,23 +167,6 @@ class NMPCProblem:
         self._build_nlp()
         self._solvers: dict = {}
         self._functions: dict = {}
-
-    # --- layout (ocp.multiple_shooting.StageLayout) --------------------------------------------
-    def state_index(self, k: int) -> slice:
-        """Slice of ``z_k`` in ``w``."""
-        return self.layout.state_index(k)
-
-    def command_index(self, k: int) -> slice:
-        """Slice of ``v_k`` in ``w``."""
-        return self.layout.command_index(k)
-
-    def unpack(self, w) -> tuple[np.ndarray, np.ndarray]:
-        """``w`` -> (states (N+1, 12), commands (N, 6)) in physical units."""
-        return self.layout.unpack(w)
-
-    def pack(self, X, U) -> np.ndarray:
-        """Inverse of :meth:`unpack`."""
-        return self.layout.pack(X, U)
 
     # --- stage functions -------------------------------------------------------------------------
     def _build_stage_functions(self) -> None:
@@ -252,7 +233,7 @@ class NMPCProblem:
         J_hi = np.where(cfg.jets_available, p.J_max, p.J_min)
         self.u_lower = np.concatenate([J_lo, np.full(3, -np.inf)])
         self.u_upper = np.concatenate([J_hi, np.full(3, np.inf)])
-        self.lbw, self.ubw = self.layout.command_bounds(self.u_lower, self.u_upper)
+        self.lbw, self.ubw = self.command_bounds(self.u_lower, self.u_upper)
         self.dphi_max = p.phi_rate_max * p.tau_phi
         path_hi = [self.dphi_max] * 3
         if self.with_thrust_rate:
@@ -272,7 +253,7 @@ class NMPCProblem:
         Js = par[NX + NREF + ND:NX + NREF + ND + NJ]
         q_eta = par[self.np - NPW:self.np - 3]
         q_term = par[self.np - 3:]
-        Z, V = self.layout.split(w)
+        Z, V = self.split(w)
         g, f = [], 0
         for k in range(N):
             g.append(Z[k + 1] - self.stage(Z[k], V[k], d))
@@ -283,7 +264,6 @@ class NMPCProblem:
         f += self.terminal_cost(Z[N], ref, q_term)
         g = ca.vertcat(*g)
         self.nlp = {"x": w, "p": par, "f": f, "g": g}
-        self.equality = self.layout.equality
         self.g_fn = ca.Function("nmpc_g", [w, par], [g], ["w", "p"], ["g"])
         self.f_fn = ca.Function("nmpc_f", [w, par], [f], ["w", "p"], ["f"])
         # Gauss-Newton Hessian, block diagonal stage by stage.
@@ -362,7 +342,7 @@ class NMPCProblem:
         lbw, ubw = self._bounds_mx(x0)
         viol = ms.max_violation_mx(w, lbw, ubw, self.g_fn(w, par), self.lbg, self.ubg)
         kkt = ca.norm_inf(self.grad_lag_fn(w, par, lam_g) + lam_x)
-        Z, V = self.layout.split(w)
+        Z, V = self.split(w)
         Zs, Vs = ca.horzcat(*Z), ca.horzcat(*V)
         u_plan = ca.repmat(self._su, 1, self.N) * Vs
         x_plan = ca.repmat(self._sx, 1, self.N + 1) * Zs
@@ -373,11 +353,11 @@ class NMPCProblem:
                            ["u_plan", "x_plan", "max_violation", "kkt_inf"])
 
     def _bounds_mx(self, x0):
-        return self.layout.fix_initial_mx(self.lbw, self.ubw, x0)
+        return self.fix_initial_mx(self.lbw, self.ubw, x0)
 
     def bounds(self, x0) -> tuple[np.ndarray, np.ndarray]:
         """Variable bounds (scaled) with ``z_0`` fixed to the state ``x0``."""
-        return self.layout.fix_initial(self.lbw, self.ubw, x0)
+        return self.fix_initial(self.lbw, self.ubw, x0)
 
     def function(self, solver: str | None = None, **overrides) -> ca.Function:
         """The OCP as one CasADi Function — exactly what the codegen issue generates to C.
@@ -492,8 +472,4 @@ class NMPCProblem:
     def shift_primal(self, w, x0, m: int = 1) -> np.ndarray:
         """Shift a solution by ``m`` intervals for the warm start; the tail repeats the last
         command and propagates the model; ``z_0`` is set to the new state ``x0``."""
-        return self.layout.shift_primal(w, x0, m, lambda x, u: self.F(x, u, np.zeros(ND)))
-
-    def shift_dual(self, lam_x, lam_g, m: int = 1) -> tuple[np.ndarray, np.ndarray]:
-        """Shift multipliers by ``m`` stages (the tail repeats the last stage's)."""
-        return self.layout.shift_dual(lam_x, lam_g, m)
+        return self.shift_solution(w, x0, m, lambda x, u: self.F(x, u, np.zeros(ND)))

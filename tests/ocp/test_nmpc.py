@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from model import Platform
+from ocp import multiple_shooting as ms
 from ocp.interface import Measurement
 from ocp.nmpc import NMPC, NMPCConfig, make_nmpc
 from ocp.nmpc_ocp import X_SCALE, NMPCProblem
@@ -400,3 +401,41 @@ def test_cli_runs_the_nmpc_through_the_registry(tmp_path):
     assert summary["controller"] == "nmpc"
     assert summary["config"]["controller_config"]["horizon"] == 40
     assert summary["metrics"]["controller_failures"] == 0
+
+
+# --- the shared multiple-shooting machinery (ocp.multiple_shooting) ------------------------------
+
+def test_stage_layout_packs_shifts_and_bounds_stage_by_stage():
+    lay = ms.StageLayout(3, [1.0, 10.0], [100.0], n_path=1)
+    assert (lay.nw, lay.ng) == (3 * 3 + 2, 3 * 3)
+    assert lay.equality == [True, True, False] * 3
+    X = np.arange(8.0).reshape(4, 2) + 1.0
+    U = np.array([[100.0], [200.0], [300.0]])
+    w = lay.pack(X, U)
+    assert w[lay.state_index(1)].tolist() == [3.0, 0.4] and w[lay.command_index(2)] == 3.0
+    X2, U2 = lay.unpack(w)
+    np.testing.assert_allclose(X2, X) and np.testing.assert_allclose(U2, U)
+    step = lambda x, u: x + u[0]                                    # noqa: E731
+    Xs, Us = lay.unpack(lay.shift_primal(w, [9.0, 9.0], 2, step))
+    np.testing.assert_allclose(Us[:, 0], [300.0, 300.0, 300.0])
+    np.testing.assert_allclose(Xs, [[9.0, 9.0], [7.0, 8.0], [307.0, 308.0], [607.0, 608.0]])
+    lx, lg = lay.shift_dual(np.arange(lay.nw, dtype=float), np.arange(lay.ng, dtype=float), 1)
+    assert lx[:2].tolist() == [0.0, 0.0] and lx[2] == 5.0 and lx[-2:].tolist() == [9.0, 10.0]
+    assert lg.tolist() == [3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 6.0, 7.0, 8.0]
+    lbw, ubw = lay.fix_initial(*lay.command_bounds([0.0], [500.0]), [2.0, 20.0])
+    assert lbw[:2].tolist() == ubw[:2].tolist() == [2.0, 2.0]
+    assert lbw[lay.command_index(0)] == 0.0 and ubw[lay.command_index(1)] == 5.0
+    assert np.isinf(lbw[lay.state_index(1)]).all()
+
+
+def test_solve_in_order_stops_at_the_first_accepted_result():
+    seen = []
+
+    def attempt(c):
+        seen.append(c)
+        return c * 10, c >= 2, f"tried {c}"
+
+    tried = ms.solve_in_order([1, 2, 3], attempt)
+    assert seen == [1, 2] and [t[0] for t in tried] == [1, 2] and tried[-1][1:] == (20, True,
+                                                                                    "tried 2")
+    assert ms.solve_in_order([0, 1], attempt)[-1][2] is False
