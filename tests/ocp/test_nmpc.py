@@ -416,7 +416,7 @@ def test_stage_layout_packs_shifts_and_bounds_stage_by_stage():
     X2, U2 = lay.unpack(w)
     np.testing.assert_allclose(X2, X) and np.testing.assert_allclose(U2, U)
     step = lambda x, u: x + u[0]                                    # noqa: E731
-    Xs, Us = lay.unpack(lay.shift_primal(w, [9.0, 9.0], 2, step))
+    Xs, Us = lay.unpack(lay.shift_solution(w, [9.0, 9.0], 2, step))
     np.testing.assert_allclose(Us[:, 0], [300.0, 300.0, 300.0])
     np.testing.assert_allclose(Xs, [[9.0, 9.0], [7.0, 8.0], [307.0, 308.0], [607.0, 608.0]])
     lx, lg = lay.shift_dual(np.arange(lay.nw, dtype=float), np.arange(lay.ng, dtype=float), 1)
