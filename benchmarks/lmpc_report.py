@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from model import Platform
 from ocp.laguerre_mpc import TUNINGS, LaguerreMPCDesign, critical_alpha, stability_table
 from sim import TASKS, simulate
 from sim.environment import CalmWater, ConstantCurrent, SeaConfig, SeaEnvironment
@@ -51,8 +52,6 @@ def run_rows(seeds=(0,)) -> list[dict]:
 
 
 def _run(task, env_name, sensor_name, seed) -> dict:
-    from model import Platform
-
     d = TASKS[task].disturbance_direction
     env = {"calm": CalmWater(), "current 0.5": ConstantCurrent(0.5, d), "sea": SeaEnvironment(
         SeaConfig(), task=task), "sea, current 0.5": SeaEnvironment(SeaConfig(current_speed=0.5),
