@@ -69,6 +69,15 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_ocp as bo  # noqa: E402
+from solver_bench_report import (  # noqa: E402
+    PROBLEMS,
+    _print_row,
+    describe_builds,
+    markdown,
+    nmpc_entry,
+    ocp_entry,
+    targets,
+)
 
 import codegen  # noqa: E402
 from model import Platform, PowerCurve  # noqa: E402
@@ -85,24 +94,7 @@ from sim.simulate import closed_loop  # noqa: E402
 REQUIRED = ("ipopt_inmemory", "inmemory", "generated_converged", "generated_rti")
 OCP_VARIANTS = REQUIRED + ("inmemory_rti", "generated_rti_onejac", "generated_fatrop")
 NMPC_VARIANTS = REQUIRED
-PROBLEMS = ("benchmark_ocp", "project_nmpc")
-TARGETS = {"generated_rti": 60.0, "generated_converged": 10.0}
-
-
 # --- helpers -----------------------------------------------------------------------------------
-def _stats(ms: np.ndarray, prefix: str = "") -> dict:
-    keys = [f"{prefix}median_ms", f"{prefix}p90_ms", f"{prefix}max_ms"]
-    if ms.size == 0:
-        return dict.fromkeys(keys)
-    return dict(zip(keys, (float(np.median(ms)), float(np.percentile(ms, 90)),
-                           float(ms.max())), strict=True))
-
-
-def _median_or_none(vals) -> float | None:
-    vals = [v for v in vals if v is not None]
-    return float(np.median(vals)) if vals else None
-
-
 def machine_info(options: codegen.CompileOptions) -> dict:
     """:func:`sim.io.machine_info` plus the compiler and flags the generated variants use."""
     try:
@@ -136,14 +128,6 @@ class Builder:
 
     def describe(self, names) -> dict:
         return describe_builds([self.built[n] for n in names])
-
-
-def describe_builds(results) -> dict:
-    """Function name -> key, C size, library size, compile time of each build."""
-    return {r.function.name(): {"key": r.key[:16], "c_size_bytes": r.c_size_bytes,
-                                "so_size_bytes": r.so_path.stat().st_size,
-                                "compile_time_s": r.compile_time_s, "reused": r.reused}
-            for r in results}
 
 
 # --- benchmark OCP -----------------------------------------------------------------------------
@@ -201,51 +185,6 @@ def lockstep(loops: dict) -> None:
                 done.append(name)
         active = [(n, g) for n, g in active if n not in done]
         k += 1
-
-
-def ocp_entry(ocp, variant, loop, build, names, twin) -> dict:
-    infos, x, u = loop["infos"], loop["x"], loop["u"]
-    ms = loop["times_s"][1:] * 1e3
-    entry = {"variant": variant, "steps": len(infos), **_stats(ms),
-             **_stats(loop["cpu_s"][1:] * 1e3, "cpu_"),
-             "first_step_ms": float(loop["times_s"][0] * 1e3)}
-    its = [i["iterations"] for i in infos[1:]]
-    source = "solver stats"
-    diff = None
-    if twin is not None:
-        # generated solvers have no stats(): replay the in-memory twin on the recorded inputs
-        # of the steps the main solver answered alone (same inputs -> same iterates)
-        T = bo.InMemory(ocp, twin[0], **twin[1])
-        its, diff = [], 0.0
-        for k, i in enumerate(infos[1:], start=1):
-            if i["attempts"] != 1:
-                continue
-            out = T(x[k], i["w0"], i["lam_x0"], i["lam_g0"])
-            its.append(T.last_iterations)
-            w_mem = np.asarray(out[0]).reshape(-1)
-            diff = max(diff, float(np.max(np.abs(w_mem - ctrl_w(loop, k)))))
-        source = f"in-memory {twin[0]} replayed on the same inputs"
-    elif "rti" in variant:
-        its = [1 for i in infos[1:] if i["attempts"] == 1]
-        source = "1 by construction (real-time iteration)"
-    entry.update({
-        "iterations_median": _median_or_none(its), "iterations_source": source,
-        "twin_max_abs_diff": diff,
-        "fallbacks": int(sum(i["attempts"] > 1 for i in infos[1:])),
-        "not_ok_steps": int(sum(not i["ok"] for i in infos)),
-        "final_error_m": float(np.hypot(x[-1, 0], x[-1, 1])),
-        "final_heading_deg": float(np.degrees(x[-1, 2])),
-        "max_bound_violation": float(max(bo.command_violation(ocp, x[k], u[k])
-                                         for k in range(len(u)))),
-        "max_ocp_violation": float(max(i["max_violation"] for i in infos)),
-    })
-    if names:
-        entry["compiled"] = build.describe(names)
-    return entry
-
-
-def ctrl_w(loop, k) -> np.ndarray:
-    return loop["infos"][k]["w_out"]
 
 
 # --- project NMPC ------------------------------------------------------------------------------
@@ -344,44 +283,6 @@ def nmpc_loop(ctrl, t_final: float, result: dict):
     result.update(times_s=np.array([i["solve_time_s"] for i in infos]),
                   cpu_s=np.array([i["step_cpu_s"] for i in infos]), infos=infos,
                   x=np.array(states), u=U, metrics=metrics)
-
-
-def nmpc_entry(ctrl, variant, loop, builds) -> dict:
-    infos = loop["infos"]
-    ms = loop["times_s"][1:] * 1e3
-    p = ctrl.params
-    entry = {"variant": variant, "steps": len(infos), **_stats(ms),
-             **_stats(loop["cpu_s"][1:] * 1e3, "cpu_"),
-             "first_step_ms": float(loop["times_s"][0] * 1e3),
-             "settings": nmpc_settings(variant)}
-    its = [i.get("iterations") for i in infos[1:]]
-    viol = 0.0
-    for x, u in zip(loop["x"], loop["u"], strict=True):
-        J, dphi = u[:3], u[3:6] - x[9:12]
-        viol = max(viol, np.max(p.J_min - J) / 1e3, np.max(J - p.J_max) / 1e3,
-                   np.max(np.abs(dphi)) - p.phi_rate_max * p.tau_phi)
-    m = loop["metrics"]
-    entry.update({
-        "iterations_median": _median_or_none(its),
-        "iterations_source": "solver stats" if not builds else
-        "none: generated solvers have no stats()",
-        "fallbacks": int(sum(len(i.get("attempts", [])) > 1 for i in infos[1:])),
-        "not_ok_steps": int(sum(i.get("status") != "ok" for i in infos)),
-        "final_error_m": float(m["final_error_m"]),
-        "final_heading_deg": float(m["final_heading_deg"]),
-        "max_bound_violation": float(max(viol, 0.0)),
-        "max_ocp_violation": float(np.nanmax([i.get("max_violation", np.nan) for i in infos])),
-        "solver_call_median_ms": _median_or_none(
-            [None if i["solver_call_s"] is None else 1e3 * i["solver_call_s"]
-             for i in infos[1:]]),
-        "fraction_of_period_median": float(np.median(ms) / (ctrl.dt * 1e3)),
-        "cpu_fraction_of_period_median": float(np.median(loop["cpu_s"][1:]) / ctrl.dt),
-        "fraction_of_period_p90": float(np.percentile(ms, 90) / (ctrl.dt * 1e3)),
-        "E_MJ": float(m["E_J"] / 1e6),
-    })
-    if builds:
-        entry["compiled"] = describe_builds(builds)
-    return entry
 
 
 # --- two cores ---------------------------------------------------------------------------------
@@ -504,81 +405,6 @@ def profile_rti(ocp: bo.BenchOCP, build: Builder, loop: dict) -> dict:
 
 
 # --- main --------------------------------------------------------------------------------------
-def fmt(v, spec=".2f"):
-    return "–" if v is None else format(v, spec)
-
-
-def markdown(doc: dict) -> str:
-    m = doc["machine"]
-    lines = [f"Machine: {m['cpu']}, {m['cores']} cores, CasADi {m['casadi']}, "
-             f"{m['compiler']}, flags `{' '.join(m['flags'])}`, load average at start "
-             f"{m['loadavg_start']}, {m['date']}.", ""]
-    for prob in PROBLEMS:
-        rows = doc.get(prob)
-        if not rows:
-            continue
-        lines += [f"**{prob}**", "",
-                  "| variant | median ms | p90 ms | max ms | CPU median ms | iterations (median) "
-                  "| × IPOPT (wall / CPU) | final error m | max bound violation | fallbacks | "
-                  "1 core solves/s | 2 cores solves/s |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-        for name, e in rows.items():
-            tc = e.get("two_cores") or {}
-            lines.append(
-                f"| {name} | {fmt(e['median_ms'])} | {fmt(e['p90_ms'])} | {fmt(e['max_ms'])} | "
-                f"{fmt(e.get('cpu_median_ms'))} | {fmt(e['iterations_median'], 'g')} | "
-                f"{fmt(e.get('ratio_to_ipopt'), '.1f')} / "
-                f"{fmt(e.get('ratio_to_ipopt_cpu'), '.1f')} | "
-                f"{fmt(e['final_error_m'], '.3g')} | {fmt(e['max_bound_violation'], '.1e')} | "
-                f"{e['fallbacks']} | {fmt(tc.get('single_solves_per_s'), '.0f')} | "
-                f"{fmt(tc.get('parallel_solves_per_s'), '.0f')} |")
-        lines.append("")
-    comp = {}
-    for prob in PROBLEMS:
-        for v, e in (doc.get(prob) or {}).items():
-            for n, c in e.get("compiled", {}).items():
-                comp.setdefault(c["key"], (prob, v, n, c))
-    if comp:
-        lines += ["**compiled solvers** (compile time of the build that made the cache entry)",
-                  "", "| problem | first used by | Function | key | C kB | .so kB | compile s |",
-                  "|---|---|---|---|---|---|---|"]
-        for prob, v, n, c in comp.values():
-            lines.append(f"| {prob} | {v} | {n} | {c['key']} | {c['c_size_bytes'] / 1e3:.0f} | "
-                         f"{c['so_size_bytes'] / 1e3:.0f} | {c['compile_time_s']:.1f} |")
-        lines.append("")
-    if doc.get("profile"):
-        pr = doc["profile"]
-        lines += ["**profile of one generated RTI step (benchmark OCP, CPU time)**: "
-                  f"nlp_jac_fg {pr['nlp_jac_fg_ms']:.2f} ms, nlp_hess_l "
-                  f"{pr['nlp_hess_l_ms']:.2f} ms, QP (qrqp) {pr['qp_qrqp_ms']:.2f} ms, "
-                  f"whole RTI Function {pr['rti_total_ms']:.2f} ms.", ""]
-    if doc.get("targets"):
-        lines += ["**targets**: " + "; ".join(f"{k}: {v}" for k, v in doc["targets"].items()),
-                  ""]
-    return "\n".join(lines)
-
-
-def targets(doc) -> dict:
-    """The issue's targets against this run (wall-time figures; CPU-time in brackets)."""
-    out = {}
-    ocp = doc.get("benchmark_ocp") or {}
-    for v, need in TARGETS.items():
-        e = ocp.get(v) or {}
-        r, rc = e.get("ratio_to_ipopt"), e.get("ratio_to_ipopt_cpu")
-        if r is not None:
-            out[f"benchmark_ocp {v} >= {need:g}x IPOPT"] = (
-                f"{r:.1f}x ({'met' if r >= need else 'missed'}; CPU time {fmt(rc, '.1f')}x)")
-    nm = doc.get("project_nmpc") or {}
-    for v in ("generated_converged", "generated_rti"):
-        e = nm.get(v) or {}
-        f, fc = e.get("fraction_of_period_median"), e.get("cpu_fraction_of_period_median")
-        if f is not None:
-            out[f"project_nmpc {v} < 2 % of the period (median step)"] = (
-                f"{100 * f:.2f} % ({'met' if f < 0.02 else 'missed'}; CPU time "
-                f"{fmt(None if fc is None else 100 * fc)} %)")
-    return out
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true",
@@ -659,7 +485,7 @@ def main(argv=None) -> int:
         rows = {}
         for v in variants:
             ctrl, builds = ctrls[v]
-            rows[v] = nmpc_entry(ctrl, v, loops[v], builds)
+            rows[v] = nmpc_entry(ctrl, v, loops[v], builds, nmpc_settings(v))
             _print_row(v, rows[v])
         doc["project_nmpc"] = rows
         del loops, gens
@@ -688,13 +514,6 @@ def main(argv=None) -> int:
     print(md)
     print(f"written {out / 'solver_bench.json'} and {out / 'solver_bench.md'}")
     return 0
-
-
-def _print_row(v, e) -> None:
-    print(f"  {v:<20} median {fmt(e['median_ms']):>8} ms  p90 {fmt(e['p90_ms']):>8}  "
-          f"max {fmt(e['max_ms']):>8}  first {e['first_step_ms']:8.1f}  it "
-          f"{fmt(e['iterations_median'], 'g')}  fallbacks {e['fallbacks']}  "
-          f"err {e['final_error_m']:.3g} m  viol {e['max_bound_violation']:.1e}", flush=True)
 
 
 if __name__ == "__main__":
