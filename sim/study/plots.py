@@ -18,10 +18,10 @@ from scipy.integrate import cumulative_trapezoid
 from model import JETS
 from ocp.registry import color, label
 
-from ..nmpc_solvers import BENCH_LABELS, BENCH_SECTIONS, BENCH_VARIANTS
 from ..tasks import get_task
 from .compare import Comparison
 from .jets import BOUND_RTOL, jet_demand
+from .nmpc_bench import BENCH_LABELS, BENCH_SECTIONS, BENCH_VARIANTS
 from .sweep import Sweep, sweep_stats
 
 BOUND_STYLE = {"color": "k", "ls": "--", "lw": 1.0}
