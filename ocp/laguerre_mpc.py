@@ -126,16 +126,24 @@ class LaguerreMPC:
         h = self.dt if first else max(t - self._t_last, 0.0)
         self._t_last = t
         x_aug = self.augmented_state(m, 0.0 if first else h)
-        f_fb_dot = -self.K @ x_aug                      # eqs. (81), (100)
+        f_fb_dot, extra = self.feedback(x_aug, m)
         self.f_fb = self.f_fb + h * f_fb_dot            # Wang's velocity form: integrate
         tau = self.wrench(m.eta, x_aug[0:3], self.f_fb)   # eq. (77)
         u, info = self.allocator.allocate(tau, m)
         self._u_last = u
         info.update(f_fb=self.f_fb.copy(), f_fb_dot=f_fb_dot, x_aug=x_aug,
                     thrust_command_over_limit=bool(np.any(info["saturated"])),
-                    solve_time_s=time.perf_counter() - t0,
                     status=info.get("status", Status.OK))    # the QP allocation's fallback shows
+        self.annotate(info, extra, x_aug)
+        info["solve_time_s"] = time.perf_counter() - t0
         return u, info
+
+    def feedback(self, x_aug: np.ndarray, m: Measurement) -> tuple[np.ndarray, dict | None]:
+        """``f_fb_dot`` of eqs. (81), (100) and what :meth:`annotate` adds to ``info``."""
+        return -self.K @ x_aug, None
+
+    def annotate(self, info: dict, extra: dict | None, x_aug: np.ndarray) -> None:
+        """Add what :meth:`feedback` computed besides ``f_fb_dot`` to a step's ``info``."""
 
 
 def make_lmpc(platform: Platform, problem: ControlProblem, **settings) -> LaguerreMPC:

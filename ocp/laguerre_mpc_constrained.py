@@ -60,7 +60,6 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
-import time
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -393,38 +392,23 @@ class ConstrainedLaguerreMPC(LaguerreMPC):
                     slack_used=bool(np.any(z[self.n_coef:] > tol)))
         return eta, info
 
-    def step(self, t: float, m: Measurement) -> tuple[np.ndarray, dict]:
-        t0 = time.perf_counter()
-        if not m.finite:
-            u = self._u_last if self._u_last is not None else np.concatenate([m.J, m.phi])
-            return np.asarray(u, float), {"status": Status.NONFINITE_MEASUREMENT,
-                                          "reason": "non-finite measurement",
-                                          "solve_time_s": time.perf_counter() - t0}
-        first = self._t_last is None
-        h = self.dt if first else max(t - self._t_last, 0.0)
-        self._t_last = t
-        x_aug = self.augmented_state(m, 0.0 if first else h)
+    def feedback(self, x_aug: np.ndarray, m: Measurement) -> tuple[np.ndarray, dict]:
+        """The first move of the constrained coefficients, eq. (98) at tau = 0."""
         eta, qinfo = self.constrained_coefficients(x_aug, m)
-        f_fb_dot = self.design.basis.C_L @ eta            # first move, eq. (98) at tau = 0
-        self.f_fb = self.f_fb + h * f_fb_dot
-        tau = self.wrench(m.eta, x_aug[0:3], self.f_fb)   # eq. (77)
-        u, info = self.allocator.allocate(tau, m)
-        self._u_last = u
+        return self.design.basis.C_L @ eta, qinfo
+
+    def annotate(self, info: dict, qinfo: dict, x_aug: np.ndarray) -> None:
         # the coefficient QP's fallback, the allocation's, or both: the detail in info["reason"]
         reasons = []
         if qinfo["fallback"]:
             reasons.append(str(qinfo["qp_status"]))
         if info.get("status", Status.OK) == Status.FALLBACK:
             reasons.append(f"allocation {info['reason']}")
-        status = Status.FALLBACK if reasons else Status.OK
         if reasons:
             info["reason"] = "; ".join(reasons)
+        status = Status.FALLBACK if reasons else Status.OK
         info.update(qinfo)
-        info.update(f_fb=self.f_fb.copy(), f_fb_dot=f_fb_dot, x_aug=x_aug,
-                    f_fb_dot_unconstrained=-self.K @ x_aug,
-                    thrust_command_over_limit=bool(np.any(info["saturated"])),
-                    solve_time_s=time.perf_counter() - t0, status=status)
-        return u, info
+        info.update(f_fb_dot_unconstrained=-self.K @ x_aug, status=status)
 
 
 def make_lmpc_constrained(platform: Platform, problem: ControlProblem,

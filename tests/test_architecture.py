@@ -1,0 +1,135 @@
+"""The layering of docs/architecture.md, checked on the source: import arrows, no imports inside
+functions, module sizes, and no docstring that points outside the repository.
+
+model <- ocp <- sim (closed loop) <- sim.study <- sim.cli; codegen is imported only by the NMPC
+factory and the CLI. Read from the files' syntax trees, so a violation fails here before any
+reader meets it.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("model", "ocp", "codegen", "sim")
+#: Which layers a layer may import (itself included).
+ALLOWED = {
+    "model": {"model"},
+    "codegen": {"codegen"},
+    "ocp": {"model", "ocp"},
+    "sim": {"model", "ocp", "sim"},
+    "sim.study": {"model", "ocp", "sim", "sim.study"},
+    "sim.cli": {"model", "ocp", "sim", "sim.study", "sim.cli", "codegen"},
+}
+#: The modules that may import codegen besides the CLI: the NMPC's factory.
+CODEGEN_USERS = {"ocp.nmpc_codegen"}
+#: Optional dependencies that may be imported inside a function (where they are used; IPython
+#: only exists where a notebook displays a figure).
+OPTIONAL = {"distributed", "dask", "IPython"}
+MAX_LINES = 500
+#: Modules allowed above MAX_LINES, with the reason they are one concern (docs/architecture.md).
+LONG_EXCEPTIONS: dict[str, str] = {}
+
+
+def modules():
+    for pkg in PACKAGES:
+        for path in sorted((ROOT / pkg).rglob("*.py")):
+            rel = path.relative_to(ROOT).with_suffix("")
+            parts = rel.parts[:-1] if rel.name == "__init__" else rel.parts
+            yield ".".join(parts), path
+
+
+def layer(module: str) -> str:
+    for prefix in ("sim.study", "sim.cli"):
+        if module == prefix or module.startswith(prefix + "."):
+            return prefix
+    return module.split(".")[0]
+
+
+def project_imports(module: str, tree: ast.AST):
+    """(line, imported module) for every import of a project package in ``tree``."""
+    pkg = module.split(".")
+    is_pkg = False
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = pkg[: len(pkg) - node.level + (1 if is_pkg else 0)]
+                names = [".".join(base + ([node.module] if node.module else []))]
+            else:
+                names = [node.module or ""]
+        else:
+            continue
+        for n in names:
+            if n.split(".")[0] in PACKAGES:
+                yield node.lineno, n
+
+
+def _is_package(path: Path) -> bool:
+    return path.name == "__init__.py"
+
+
+def _imports(module: str, path: Path):
+    tree = ast.parse(path.read_text())
+    name = module + ".__init__" if _is_package(path) else module
+    return list(project_imports(name, tree))
+
+
+@pytest.mark.parametrize("module,path", list(modules()), ids=lambda v: str(v))
+def test_imports_follow_the_layers(module, path):
+    mine = layer(module)
+    bad = []
+    for line, target in _imports(module, path):
+        theirs = layer(target)
+        if theirs == "codegen" and mine != "codegen" and mine != "sim.cli" \
+                and module not in CODEGEN_USERS:
+            bad.append(f"line {line}: {target} (codegen is for the NMPC factory and the CLI)")
+        elif theirs not in ALLOWED[mine] and theirs != "codegen":
+            bad.append(f"line {line}: {target} ({mine} may import {sorted(ALLOWED[mine])})")
+    assert not bad, f"{path.relative_to(ROOT)}: " + "; ".join(bad)
+
+
+def _function_imports(tree: ast.AST):
+    for fn in ast.walk(tree):
+        if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            for node in ast.walk(fn):
+                if isinstance(node, ast.Import):
+                    yield node.lineno, [a.name for a in node.names]
+                elif isinstance(node, ast.ImportFrom) and not node.level:
+                    yield node.lineno, [node.module or ""]
+                elif isinstance(node, ast.ImportFrom):
+                    yield node.lineno, ["." + (node.module or "")]
+
+
+@pytest.mark.parametrize("module,path", list(modules()), ids=lambda v: str(v))
+def test_no_import_inside_a_function_but_optional_dependencies(module, path):
+    tree = ast.parse(path.read_text())
+    bad = [f"line {ln}: {', '.join(n)}" for ln, n in _function_imports(tree)
+           if not all(x.split(".")[0] in OPTIONAL for x in n)]
+    assert not bad, f"{path.relative_to(ROOT)} imports inside functions: " + "; ".join(bad)
+
+
+@pytest.mark.parametrize("module,path", list(modules()), ids=lambda v: str(v))
+def test_modules_stay_short(module, path):
+    n = len(path.read_text().splitlines())
+    assert n <= MAX_LINES or module in LONG_EXCEPTIONS, \
+        f"{path.relative_to(ROOT)} has {n} lines (> {MAX_LINES}); split it by concern"
+
+
+def test_no_docstring_points_outside_the_repository():
+    bad = [str(p.relative_to(ROOT)) for _, p in modules() if "DESIGN.md" in p.read_text()]
+    assert not bad, f"these point to a DESIGN.md that is not in the repository: {bad}"
+    assert (ROOT / "docs" / "architecture.md").is_file()
+
+
+def test_the_checks_catch_a_violation():
+    tree = ast.parse("import sim.study.plan\nfrom ..study import report\n"
+                     "def f():\n    import numpy\n    import distributed\n")
+    got = [t for _, t in project_imports("sim.simulate", tree)]
+    assert "sim.study.plan" in got and layer(got[0]) == "sim.study"
+    assert "sim.study" not in ALLOWED["sim"]
+    assert [n for _, n in _function_imports(tree)] == [["numpy"], ["distributed"]]
