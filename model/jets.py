@@ -89,7 +89,15 @@ class PowerCurve:
             if not p.is_file():
                 raise ValueError(f"power_curve={str(path)!r} does not exist; give a CSV file "
                                  "with columns thrust_N,power_W")
-            text = p.read_text()
+            try:
+                text = p.read_text(encoding="utf-8")
+            except UnicodeDecodeError as exc:
+                raise ValueError(f"power_curve={str(path)!r} is not a text CSV file (byte "
+                                 f"{exc.object[exc.start]:#04x} at offset {exc.start} is not "
+                                 "UTF-8); give a CSV file with columns thrust_N,power_W") from None
+            except OSError as exc:
+                raise ValueError(f"power_curve={str(path)!r} cannot be read "
+                                 f"({exc.strerror or exc}); give a readable CSV file") from None
             self.path = str(p)
         self.thrust_N, self.power_W = self._parse(text, self.path)
         self._smooth = None

@@ -96,9 +96,14 @@ class VerenikiParams:
         vol_uc = -m_a / (self.rho * math.pi * self.C_a) - self.R_lc**2 * self.H_lc
         h = self.H_uc - vol_uc / self.R_uc**2
         if not 0.0 <= h < self.H_uc:
-            raise ValueError(f"m_a_paper={m_a:g} kg implies a freeboard h={h:g} m outside "
-                             f"[0, H_uc={self.H_uc:g}) m; choose m_a_paper so that the upper "
-                             "cylinder is partly submerged")
+            # name what the user changed (C_a=1e9 is the culprit, not the default m_a_paper)
+            given = [n for n in _FREEBOARD_INPUTS
+                     if getattr(self, n) != _DEFAULTS[n]] or ["m_a_paper"]
+            values = ", ".join(f"{n}={getattr(self, n):g}" for n in given)
+            raise ValueError(f"{values} is not allowed: with eq. (6) it implies a freeboard "
+                             f"h={h:g} m outside [0, H_uc={self.H_uc:g}) m; choose "
+                             f"{', '.join(_FREEBOARD_INPUTS)} so that the upper cylinder is "
+                             "partly submerged")
         object.__setattr__(self, "_h", h)
 
     # --- derived quantities (docs/architecture.md) -------------------------------------------------------
@@ -167,8 +172,27 @@ class VerenikiParams:
         submerged geometry in this planar model. Used by the mass-robustness study (Tables VII-IX).
         """
         f = check_positive("mass_factor", factor)
+        if not (math.isfinite(self.m * f) and math.isfinite(self.I_zz * f)):
+            raise ValueError(f"mass_factor={f:g} is not allowed: the plant's mass and inertia "
+                             "would not be finite numbers")
         return dataclasses.replace(self, m=self.m * f, I_zz=self.I_zz * f)
 
     def replace(self, **changes) -> VerenikiParams:
-        """Validated copy with some fields changed."""
+        """Validated copy with some fields changed.
+
+        Raises
+        ------
+        ValueError
+            For a name that is not a parameter (listing the parameters), or a value out of range.
+        """
+        names = [f.name for f in dataclasses.fields(self) if f.init]
+        unknown = sorted(set(changes) - set(names))
+        if unknown:
+            raise ValueError(f"{unknown[0]!r} is not a parameter of VerenikiParams; allowed: "
+                             f"{', '.join(names)}")
         return dataclasses.replace(self, **changes)
+
+
+#: The fields eq. (6) derives the freeboard h from (named when h comes out impossible).
+_FREEBOARD_INPUTS = ("m_a_paper", "rho", "C_a", "R_uc", "H_uc", "R_lc", "H_lc")
+_DEFAULTS = {f.name: f.default for f in dataclasses.fields(VerenikiParams) if f.init}

@@ -6,6 +6,7 @@ allowed range, so that a CLI can print it as its one-line error.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterable
 
@@ -93,3 +94,70 @@ def check_choice(name: str, value, choices: Iterable[str]) -> str:
     if value not in choices:
         raise ValueError(f"{name}={value!r} is not known; choose one of {', '.join(map(str, choices))}")
     return value
+
+
+#: The one table of boolean words (any case): what a ``--set``/``--env-set`` value or a
+#: settings dict may give a boolean field. Anything else is rejected, so that a typo such as
+#: ``parasitic=maybe`` cannot silently count as true.
+BOOL_WORDS: dict[str, bool] = {"true": True, "1": True, "yes": True, "on": True,
+                               "false": False, "0": False, "no": False, "off": False}
+
+
+def parse_bool(name: str, value) -> bool:
+    """``value`` as a bool: a bool, the numbers 0/1, or a word of :data:`BOOL_WORDS`.
+
+    Raises
+    ------
+    ValueError
+        For anything else, naming ``name``, the value and the allowed words.
+    """
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, float, np.integer, np.floating)) and value in (0, 1):
+        return bool(value)
+    if isinstance(value, str) and value.strip().lower() in BOOL_WORDS:
+        return BOOL_WORDS[value.strip().lower()]
+    raise ValueError(f"{name}={value!r} is not a boolean; use one of "
+                     f"{'/'.join(BOOL_WORDS)} (any case)")
+
+
+def _field_kind(cls, name: str) -> str | None:
+    """``"bool"``, ``"number"`` or ``None`` (anything else) for the field ``name`` of ``cls``."""
+    for f in dataclasses.fields(cls):
+        if f.name == name:
+            # annotations are strings under ``from __future__ import annotations``
+            t = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", "")
+            t = t.replace(" ", "")
+            if t == "bool":
+                return "bool"
+            if t in ("float", "int"):
+                return "number"
+            return None
+    return None
+
+
+def coerce_setting(cls, name: str, value):
+    """``value`` checked (and converted) for the field ``name`` of the dataclass ``cls``.
+
+    A boolean field takes what :func:`parse_bool` takes and gets a bool; a plain ``float`` or
+    ``int`` field refuses text and booleans; any other field gets ``value`` unchanged (its
+    config's own checks apply).
+
+    Raises
+    ------
+    ValueError
+        Naming the setting, the value and what is allowed.
+    """
+    kind = _field_kind(cls, name)
+    if kind == "bool":
+        return parse_bool(name, value)
+    if kind == "number" and (isinstance(value, (str, bool)) or value is None):
+        raise ValueError(f"{name}={value!r} is not a number; {cls.__name__}.{name} takes a "
+                         "finite real number")
+    return value
+
+
+def check_settings(cls, settings: dict) -> dict:
+    """Every ``settings`` value through :func:`coerce_setting` (keys that are not fields of
+    ``cls`` are left for :func:`ocp.interface.config_from_settings` to reject)."""
+    return {k: coerce_setting(cls, k, v) for k, v in settings.items()}

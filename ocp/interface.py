@@ -36,7 +36,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from model.validation import check_finite, check_positive, check_vector
+from model.validation import BOOL_WORDS, check_finite, check_positive, check_vector
 
 
 class Status:
@@ -180,16 +180,29 @@ def parse_setting_value(raw: str):
     Returns
     -------
     bool, float, tuple of float or str
-        ``true``/``false`` (any case) as a bool; a number as a float; a comma list of numbers as
-        a tuple of floats; anything else the text itself.
+        ``true/false/yes/no/on/off`` (any case, :data:`model.validation.BOOL_WORDS`) as a bool;
+        a number as a float (``1``/``0`` too: a boolean field takes them through
+        :func:`model.validation.coerce_setting`); a comma list of numbers as a tuple of floats;
+        anything else the text itself.
+
+    Raises
+    ------
+    TypeError
+        If ``raw`` is not a string.
+    ValueError
+        For a non-finite number (``nan``, ``inf``): no setting takes one.
     """
-    low = raw.lower()
-    if low in ("true", "false"):
-        return low == "true"
+    if not isinstance(raw, str):
+        raise TypeError(f"setting value {raw!r} is not text; give the text after '='")
+    low = raw.strip().lower()
+    if low in BOOL_WORDS and low not in ("0", "1"):
+        return BOOL_WORDS[low]
     try:
         parts = [float(v) for v in raw.split(",")]
     except ValueError:
         return raw
+    if not all(math.isfinite(v) for v in parts):
+        raise ValueError(f"setting value {raw!r} is not finite; give a finite number")
     return parts[0] if len(parts) == 1 else tuple(parts)
 
 

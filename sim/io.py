@@ -40,6 +40,36 @@ def atomic_write(path: str | Path, writer, binary: bool = False) -> None:
         raise
 
 
+def check_writable_dir(path: str | Path, name: str = "out") -> Path:
+    """``path`` as a directory that can be written, created if missing; checked before a run
+    so that its result cannot be lost to a bad ``--out``.
+
+    Raises
+    ------
+    ValueError
+        When ``path`` is a file, or cannot be created or written (naming ``name`` and why).
+    """
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ValueError(f"{name}={str(path)!r} is a file, not a directory; give a directory "
+                         "(created if missing)")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=p, prefix=".vereniki-probe.")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise ValueError(f"{name}={str(path)!r} is not a writable directory "
+                         f"({exc.strerror or type(exc).__name__}); give one you can write") from None
+    return p
+
+
+def fallback_dir() -> Path:
+    """A fresh directory under the system's temporary directory (``$TMPDIR``, else ``/tmp``),
+    where a result goes when its own directory fails to take it after the run."""
+    return Path(tempfile.mkdtemp(prefix="vereniki-results-"))
+
+
 def jsonable(obj):
     """``obj`` with NumPy scalars and arrays turned into JSON types; non-finite floats -> ``None``."""
     if isinstance(obj, dict):

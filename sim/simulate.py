@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from model import COMMAND_NAMES, STATE_NAMES, Platform, PowerCurve, VerenikiParams
-from model.validation import check_positive
+from model.validation import check_int, check_positive, check_range
 from ocp.interface import Status, is_failure
 from ocp.registry import make_controller
 
@@ -166,16 +166,28 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
         Duration [s]; default the task's T.
     seed : int, optional
         Seed of the environment's and sensor's random processes.
-    power_curve : model.PowerCurve, optional
-        Curve for the energy metric (default the shipped one).
+    power_curve : model.PowerCurve, str or Path, optional
+        Curve for the energy metric, or its CSV file (read before the run; default the shipped
+        curve).
     progress : callable, optional
         Called as ``progress(k, n)`` every few hundred steps.
+
+    Raises
+    ------
+    TypeError
+        For an argument of the wrong kind (a task that is not a Task or name, a controller
+        that is neither a name nor a Controller, an environment or sensor without its methods).
+    ValueError
+        For a value out of range (``mass_factor`` in [0.1, 10], ``t_final`` in (0, 86400] s,
+        ``seed`` >= 0), an unknown name, or an unreadable power curve -- all before any step.
     """
-    task = get_task(task) if isinstance(task, str) else task
+    # every argument is checked here, before any work: a bad one fails now, not after the run
+    task, power_curve = _checked_arguments(task, controller, controller_settings, params,
+                                           mass_factor, environment, sensor, plant_dt,
+                                           seed, power_curve, progress)
     if t_final is not None:
-        task = task.with_duration(check_positive("t_final", t_final, " s"))
+        task = task.with_duration(t_final)
     params = params if params is not None else VerenikiParams()
-    check_positive("mass_factor", mass_factor)
     nominal = Platform(params)
     plant_platform = nominal if mass_factor == 1.0 else Platform(params.with_mass_factor(mass_factor))
     problem = task.problem()
@@ -185,7 +197,6 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
         ctrl = controller
     environment = environment if environment is not None else CalmWater()
     sensor = sensor if sensor is not None else IdealSensor(nominal)
-    power_curve = power_curve if power_curve is not None else PowerCurve()
     plant = Plant(plant_platform, control_dt=ctrl.dt, plant_dt=plant_dt)
 
     n = int(round(task.t_final / ctrl.dt))
@@ -232,6 +243,53 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
         "power_curve": power_curve.path, "software": software_versions(),
     }
     return SimulationResult(t, X, U, Xd, TAU, ST, status, metrics, jsonable(config))
+
+
+#: Allowed plant mass factors [-]: the robustness study's +0..900 % and lighter plants down to
+#: a tenth (lighter still and the RK4 plant step is no longer stable at its 0.05 s).
+MASS_FACTOR_RANGE = (0.1, 10.0)
+
+
+def _has_methods(obj, *names) -> bool:
+    return all(callable(getattr(obj, n, None)) for n in names)
+
+
+def _checked_arguments(task, controller, controller_settings, params, mass_factor,
+                       environment, sensor, plant_dt, seed, power_curve, progress):
+    """:func:`simulate`'s arguments checked (``TypeError``/``ValueError`` naming the argument);
+    the task and the power curve (read now when given as a path)."""
+    if isinstance(task, str):
+        task = get_task(task)
+    elif not isinstance(task, Task):
+        raise TypeError(f"task={task!r} is not a Task or a task name; choose one of A, B")
+    if not isinstance(controller, str) and not (_has_methods(controller, "step", "reset")
+                                                and hasattr(controller, "dt")):
+        raise TypeError(f"controller={controller!r} is not a controller name or a Controller "
+                        "(an object with step, reset and dt)")
+    if controller_settings is not None and not isinstance(controller_settings, dict):
+        raise TypeError(f"controller_settings={controller_settings!r} is not a dict of "
+                        "config fields")
+    if params is not None and not isinstance(params, VerenikiParams):
+        raise TypeError(f"params={params!r} is not a model.VerenikiParams")
+    check_range("mass_factor", mass_factor, *MASS_FACTOR_RANGE)
+    if environment is not None and not _has_methods(environment, "reset", "sample"):
+        raise TypeError(f"environment={environment!r} is not an environment (an object with "
+                        "reset and sample); build one with sim.environment.make_environment")
+    if sensor is not None and not _has_methods(sensor, "reset", "measure"):
+        raise TypeError(f"sensor={sensor!r} is not a sensor (an object with reset and measure); "
+                        "build one with sim.sensors.make_sensor")
+    check_positive("plant_dt", plant_dt, " s")
+    if seed is not None:
+        check_int("seed", seed, low=0)
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress={progress!r} is not callable")
+    if power_curve is None:
+        power_curve = PowerCurve()
+    elif isinstance(power_curve, (str, Path)):
+        power_curve = PowerCurve(power_curve)
+    elif not _has_methods(power_curve, "power"):
+        raise TypeError(f"power_curve={power_curve!r} is not a model.PowerCurve or a CSV path")
+    return task, power_curve
 
 
 def _config_dict(ctrl) -> dict:

@@ -15,6 +15,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 
+import codegen
+
 from .commands import cmd_campaign, cmd_codegen, cmd_disturbances, cmd_list, cmd_run
 from .options import (
     Parser,
@@ -77,6 +79,30 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Code-generation failures a user causes (bad flags, no compiler): one line, exit 2.
+CODEGEN_ERRORS = (codegen.CompilationError, codegen.CompilerNotFoundError,
+                  codegen.CodegenUnsupportedError)
+
+
+def _compiler_message(exc) -> str:
+    """The first line of the compiler's stderr that says what is wrong."""
+    text = str(exc)
+    tail = text.split("stderr:", 1)[1] if "stderr:" in text else text
+    lines = [ln.strip() for ln in tail.splitlines() if ln.strip()]
+    for ln in lines:
+        if "error" in ln.lower():
+            return ln
+    return lines[0] if lines else text.splitlines()[0]
+
+
+def error_line(exc: BaseException) -> str:
+    """The one line ``vereniki: error: ...`` says for an expected failure."""
+    if isinstance(exc, codegen.CompilationError):
+        return f"C compiler failed: {_compiler_message(exc)}"
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
 def main(argv=None) -> int:
     """Run ``vereniki ARGV``; the exit code (2 for a user error, 130 on Ctrl-C)."""
     parser = build_parser()
@@ -85,9 +111,8 @@ def main(argv=None) -> int:
         if args.command is None:
             raise UsageError(f"a command is required; choose one of {', '.join(COMMANDS)}")
         return COMMANDS[args.command].handler(args)
-    except (UsageError, ValueError) as exc:
-        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        print(f"vereniki: error: {msg}", file=sys.stderr)
+    except (UsageError, ValueError, *CODEGEN_ERRORS) as exc:
+        print(f"vereniki: error: {error_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print("vereniki: interrupted", file=sys.stderr)
@@ -98,5 +123,5 @@ def main(argv=None) -> int:
         return 1
 
 
-__all__ = ["COMMANDS", "EXIT_USAGE", "Command", "UsageError", "build_parser", "campaign_config",
-           "main"]
+__all__ = ["CODEGEN_ERRORS", "COMMANDS", "EXIT_USAGE", "Command", "UsageError", "build_parser",
+           "campaign_config", "error_line", "main"]

@@ -17,12 +17,14 @@ from ocp.registry import available_controllers, get_factory
 
 from ..disturbances import force_sizes, format_sizes, plot_disturbances, rest_forces
 from ..environment import SeaConfig, make_environment
+from ..io import check_writable_dir, fallback_dir
 from ..sensors import make_sensor
 from ..simulate import simulate
 from ..study import make_workers, run_campaign
 from ..study.figures import plot_jets, plot_path
 from ..study.report import build_report, print_summary
-from ..tasks import TASKS, get_task
+from ..study.spec import build_controller
+from ..tasks import T_FINAL_MAX, TASKS, get_task
 from .options import UsageError, campaign_config, environment_choice, run_settings
 
 #: Report titles of the study commands.
@@ -74,29 +76,48 @@ def _print_metrics(result) -> None:
         print(f"  {k:<{w}}  {v}")
 
 
+def _save_run(result, out: Path, stem: str, plots: bool) -> int:
+    """Write the run's files to ``out``; if that fails now (after the run), to a fresh
+    :func:`sim.io.fallback_dir` instead, saying where: the result is never lost."""
+    def write(where: Path) -> None:
+        result.save(where, stem)
+        if plots:
+            plot_path(result, where / f"{stem}_path.png")
+            plot_jets(result, where / f"{stem}_jets.png")
+
+    code = 0
+    try:
+        write(out)
+    except OSError as exc:
+        fallback = fallback_dir()
+        print(f"vereniki: warning: writing to {out} failed ({exc.strerror or exc}); "
+              f"the results go to {fallback} instead", file=sys.stderr)
+        write(fallback)
+        out, code = fallback, 1
+    print(f"  results written to {out}/{stem}.{{npz,json}}"
+          + (" and _path.png, _jets.png" if plots else ""))
+    return code
+
+
 def cmd_run(args) -> int:
-    """Simulate one task with one controller; metrics, ``.npz``/``.json`` and figures."""
+    """Simulate one task with one controller; metrics, ``.npz``/``.json`` and figures.
+
+    Every option, the output directory and the controller (settings, compile) are checked
+    before the run."""
     task = get_task(args.task)
     get_factory(args.controller)          # unknown controller -> ValueError before any work
     settings = run_settings(args)
     kind, env_settings = environment_choice(args, default="sea")
     env = make_environment(kind, task=task, **env_settings)
     sensor = make_sensor(args.sensor, Platform())      # simulate() seeds it with --seed
+    curve = PowerCurve(args.power_curve) if args.power_curve else None
+    out = check_writable_dir(args.out or "results", "--out")
+    ctrl = build_controller(args.controller, task, settings)    # settings, compile: now
     print(f"  conditions: {_conditions(args, env, sensor)}")
-    result = simulate(task, args.controller, controller_settings=settings,
-                      mass_factor=args.mass_factor, environment=env, sensor=sensor,
-                      t_final=args.t_final, seed=args.seed,
-                      power_curve=PowerCurve(args.power_curve) if args.power_curve else None)
+    result = simulate(task, ctrl, mass_factor=args.mass_factor, environment=env, sensor=sensor,
+                      t_final=args.t_final, seed=args.seed, power_curve=curve)
     _print_metrics(result)
-    out = Path(args.out or "results")
-    stem = f"task{task.name}_{args.controller}"
-    paths = result.save(out, stem)
-    if not args.no_plots:
-        plot_path(result, out / f"{stem}_path.png")
-        plot_jets(result, out / f"{stem}_jets.png")
-    print(f"  results written to {out}/{stem}.{{npz,json}}"
-          + ("" if args.no_plots else " and _path.png, _jets.png"))
-    return 0 if paths else 1
+    return _save_run(result, out, f"task{task.name}_{args.controller}", not args.no_plots)
 
 
 def cmd_list(args) -> int:
@@ -112,15 +133,14 @@ def cmd_disturbances(args) -> int:
     task = get_task(args.task)
     if args.calm:
         raise UsageError("--calm leaves no disturbances to plot; drop it")
-    check_range("duration", args.duration, 0.0, 86400.0, " s", low_open=True)
+    check_range("--duration", args.duration, 0.0, T_FINAL_MAX, " s", low_open=True)
     _, sea = environment_choice(args, default="sea")
+    out = check_writable_dir(args.out or "results", "--out")
     series = rest_forces(task, SeaConfig(**sea), seed=args.seed, duration=args.duration)
     sizes = force_sizes(series)
     print(f"  sea forces on the platform at rest, task {task.name}, seed {args.seed}, "
           f"{args.duration:g} s (in {{B}} at the start pose):")
     print("\n".join("  " + line for line in format_sizes(sizes).splitlines()))
-    out = Path(args.out or "results")
-    out.mkdir(parents=True, exist_ok=True)
     stem = f"disturbances_task{task.name}_seed{args.seed}"
     plot_disturbances(series, out / f"{stem}.png")
     summary = {"task": task.name, "seed": args.seed, "duration_s": args.duration,
@@ -130,33 +150,16 @@ def cmd_disturbances(args) -> int:
     return 0
 
 
-def _compiler_message(exc) -> str:
-    """The first line of the compiler's stderr that says what is wrong."""
-    text = str(exc)
-    tail = text.split("stderr:", 1)[1] if "stderr:" in text else text
-    lines = [ln.strip() for ln in tail.splitlines() if ln.strip()]
-    for ln in lines:
-        if "error" in ln.lower():
-            return ln
-    return lines[0] if lines else text.splitlines()[0]
-
-
 def cmd_codegen(args) -> int:
     """Build (or reuse from the cache) the NMPC's solvers as C shared libraries; per solver the
     cache key, the C size, the compile time and the entry's path. A compiler failure is one line
-    with the compiler's message and exit 2."""
+    with the compiler's message and exit 2 (:func:`sim.cli.main`)."""
     settings = dict(args.set)
     settings["codegen"] = False              # build here, with these options, not in __init__
     if args.flags is not None:
         settings["compile_flags"] = args.flags
     ctrl = make_nmpc(Platform(), get_task("A").problem(), **settings)
-    try:
-        built = build_solvers(ctrl, None if args.solver is None else [args.solver],
-                              force=args.force)
-    except codegen.CompilationError as exc:
-        raise UsageError(f"C compiler failed: {_compiler_message(exc)}") from None
-    except (codegen.CompilerNotFoundError, codegen.CodegenUnsupportedError) as exc:
-        raise UsageError(str(exc).splitlines()[0]) from None
+    built = build_solvers(ctrl, None if args.solver is None else [args.solver], force=args.force)
     for name, res in built.items():
         print(f"  {name}: {codegen.describe(res)}")
         print(f"    key {res.key}")
@@ -177,7 +180,8 @@ def cmd_campaign(args) -> int:
     if args.retry_failed and not args.resume:
         raise UsageError("--retry-failed needs --resume")
     name = command + ("-quick" if getattr(args, "quick", False) else "")
-    out = Path(args.out or Path("results") / name)
+    out = check_writable_dir(args.out or Path("results") / name, "--out")
+    cfg.resolved().check_controllers()         # bad settings, compile errors: before any run
     workers = make_workers(args.jobs, args.dask)   # an unreachable scheduler fails here
     with warnings.catch_warnings():
         warnings.showwarning = _show_warning

@@ -16,9 +16,10 @@ import math
 from ocp.interface import parse_setting_value
 from ocp.registry import available_controllers
 
+from ..simulate import MASS_FACTOR_RANGE
 from ..study import FULL as FULL_PRESET
 from ..study import PAPER_CONTROLLERS, PAPER_DMAX_B, QUICK, STUDIES, CampaignConfig
-from ..tasks import TASKS
+from ..tasks import T_FINAL_MAX, TASKS
 
 
 class UsageError(Exception):
@@ -44,20 +45,38 @@ def _float(text: str) -> float:
     return v
 
 
+def _float_in(low: float, high: float, unit: str = "", low_open: bool = False):
+    """An argparse type: a finite number in [low, high] (``(low, high]`` if ``low_open``)."""
+    def parse(text: str) -> float:
+        v = _float(text)
+        if (v <= low if low_open else v < low) or v > high:
+            raise argparse.ArgumentTypeError(
+                f"{text} is outside the allowed range {'(' if low_open else '['}{low:g}, "
+                f"{high:g}]{unit}")
+        return v
+    return parse
+
+
+_t_final = _float_in(0.0, T_FINAL_MAX, " s", low_open=True)
+
+
 def _setting(text: str):
-    """``KEY=VALUE`` with VALUE a number, a comma list of numbers, true/false or a string."""
-    if "=" not in text:
+    """``KEY=VALUE`` with VALUE a number, a comma list of numbers, a boolean word or a string."""
+    key, sep, raw = text.partition("=")
+    if not sep or not key.strip():
         raise argparse.ArgumentTypeError(f"--set {text!r}: expected KEY=VALUE")
-    key, raw = text.split("=", 1)
-    return key, parse_setting_value(raw)
+    try:
+        return key.strip(), parse_setting_value(raw)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"--set {key.strip()}: {exc}") from None
 
 
 def _ctrl_setting(text: str):
     """``CONTROLLER.KEY=VALUE``."""
     key, value = _setting(text)
-    if "." not in key:
+    ctrl, dot, field = key.partition(".")
+    if not dot or not ctrl or not field:
         raise argparse.ArgumentTypeError(f"--set {text!r}: expected CONTROLLER.KEY=VALUE")
-    ctrl, field = key.split(".", 1)
     return ctrl, field, value
 
 
@@ -105,7 +124,7 @@ def _task_option(p: argparse.ArgumentParser) -> None:
 def sea_options(p: argparse.ArgumentParser, with_sensor: bool = True) -> None:
     """The realistic sea of :class:`sim.environment.SeaEnvironment` (every disturbance pushes
     against the task), calm water or a constant current, the seed and the sensor."""
-    p.add_argument("--seed", type=int, default=0, metavar="N",
+    p.add_argument("--seed", type=_nonneg_int, default=0, metavar="N",
                    help="seed of the sea's and the sensor's random processes (default 0)")
     p.add_argument("--calm", action="store_true",
                    help="calm water instead of the realistic sea (with --current: that current only)")
@@ -128,11 +147,12 @@ def sea_options(p: argparse.ArgumentParser, with_sensor: bool = True) -> None:
 def run_options(p: argparse.ArgumentParser) -> None:
     """``vereniki run``."""
     _task_option(p)
-    p.add_argument("--mass-factor", type=_float, default=1.0,
-                   help="plant mass and inertia times F; the controllers keep the nominal model")
+    p.add_argument("--mass-factor", type=_float_in(*MASS_FACTOR_RANGE), default=1.0,
+                   help=f"plant mass and inertia times F, {MASS_FACTOR_RANGE[0]:g} to "
+                        f"{MASS_FACTOR_RANGE[1]:g}; the controllers keep the nominal model")
     sea_options(p)
-    p.add_argument("--t-final", type=_float, default=None, metavar="SECONDS",
-                   help="simulated duration (default the task's 600 s)")
+    p.add_argument("--t-final", type=_t_final, default=None, metavar="SECONDS",
+                   help="simulated duration, at most a day (default the task's 600 s)")
     p.add_argument("--power-curve", default=None, metavar="CSV",
                    help="thrust->power curve for the energy E (default the shipped one)")
     p.add_argument("--out", default=None, metavar="DIR", help="output directory")
@@ -182,8 +202,8 @@ def campaign_options(p: argparse.ArgumentParser, studies: str) -> None:
     p.add_argument("--seeds", type=_positive_int, default=None, metavar="N",
                    help="disturbance seeds per scenario: mean ± std and share ending in target")
     p.add_argument("--seed", type=_nonneg_int, default=0, help="first seed (default 0)")
-    p.add_argument("--t-final", type=_float, default=None, metavar="SECONDS",
-                   help="duration of every run (default the tasks' 600 s)")
+    p.add_argument("--t-final", type=_t_final, default=None, metavar="SECONDS",
+                   help="duration of every run, at most a day (default the tasks' 600 s)")
     p.add_argument("--match-dmax", type=_float, default=None, metavar="METRES",
                    help="Task B protocol: tune each controller's aggressiveness to this d_max")
     if studies in ("robustness", "all"):

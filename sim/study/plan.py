@@ -19,18 +19,19 @@ import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
-from model.validation import check_choice, check_int, check_nonnegative, check_positive
-from ocp.registry import allocates, available_controllers, cost_hint
+from model.validation import check_choice, check_finite, check_int, check_positive, check_range
+from ocp.registry import allocates, available_controllers, controller_info, cost_hint
 
 from ..environment import DEFAULT_ENVIRONMENT, ENVIRONMENTS
 from ..io import git_commit, jsonable
 from ..sensors import DEFAULT_SENSOR, SENSORS
-from ..tasks import TASKS, get_task
+from ..simulate import MASS_FACTOR_RANGE
+from ..tasks import T_FINAL_MAX, TASKS, get_task
 from .aggregate import aggregate, mass_key
 from .dmax import DmaxSearch
 from .executors import Workers, make_workers
 from .schedule import RunQueue
-from .spec import RunSpec, make_models, pairs, thaw_pairs
+from .spec import RunSpec, build_controller, make_models, pairs, thaw_pairs
 from .store import RunStore
 
 #: The paper's three controllers and the constrained NMPC: the rows every report has.
@@ -123,8 +124,8 @@ class CampaignConfig:
         check_int("seeds", self.seeds)
         check_int("seed0", self.seed0, low=0)
         if self.t_final is not None:
-            check_positive("t_final", self.t_final, " s")
-        incs = tuple(float(check_nonnegative("mass increase", m)) for m in self.mass_increases)
+            check_range("t_final", self.t_final, 0.0, T_FINAL_MAX, " s", low_open=True)
+        incs = tuple(check_mass_increase(m) for m in self.mass_increases)
         if "robustness" in studies and not incs:
             raise ValueError("mass_increases=() is not allowed for the robustness study")
         object.__setattr__(self, "mass_increases", tuple(dict.fromkeys(incs)))
@@ -145,6 +146,10 @@ class CampaignConfig:
         object.__setattr__(self, "settings", tuple(sorted(
             (str(c), pairs(s)) for c, s in (self.settings.items() if isinstance(self.settings, dict)
                                              else self.settings))))
+        strays = sorted({c for c, _ in self.settings} - set(self.row_names))
+        if strays:
+            raise ValueError(f"settings for controller {strays[0]!r} are not allowed: it is not a "
+                             f"controller of this campaign ({', '.join(self.row_names)})")
 
     @property
     def row_names(self) -> tuple:
@@ -172,6 +177,19 @@ class CampaignConfig:
         for t in cfg.tasks:
             make_models(cfg.environment, cfg.environment_config, cfg.sensor, cfg.sensor_config,
                         get_task(t))
+
+    def check_controllers(self) -> None:
+        """Build every registered row's controller once per task with its settings
+        (:func:`sim.study.spec.build_controller`): an unknown key, an ill-typed value or a
+        failing compile stops the campaign here, before the first run."""
+        known = available_controllers()
+        settings = dict(self.settings)
+        for name in self.row_names:
+            for t in self.tasks if name in known else ():
+                key = (name, controller_info(name).factory, t, settings.get(name, ()))
+                if key not in _CHECKED:       # the CLI checks before it starts the workers
+                    build_controller(name, get_task(t), thaw_pairs(key[3]))
+                    _CHECKED.add(key)
 
     def to_dict(self) -> dict:
         """JSON-ready form (``metrics.json``'s ``campaign.config``)."""
@@ -234,6 +252,34 @@ class CampaignResult:
     n_reused: int
     backend: str
     store: RunStore
+
+
+#: (controller, task, settings) already built by :meth:`CampaignConfig.check_controllers` in
+#: this process (a build is deterministic: once is enough).
+_CHECKED: set = set()
+
+#: Largest plant mass increase [-]: a plant of 10 times the nominal mass (the upper end of
+#: :data:`sim.simulate.MASS_FACTOR_RANGE`).
+MASS_INCREASE_MAX = MASS_FACTOR_RANGE[1] - 1.0
+
+
+def check_mass_increase(value) -> float:
+    """A mass increase in [0, :data:`MASS_INCREASE_MAX`] with at most three decimals (steps of
+    0.1 %): ``metrics.json`` keys the robustness cells by ``f"{increase:g}"``, which its schema
+    requires to be a plain decimal, and two increases must never share a key.
+
+    Raises
+    ------
+    ValueError
+        Naming the value and what is allowed.
+    """
+    v = check_finite("mass_increases entry", value)
+    if (not 0.0 <= v <= MASS_INCREASE_MAX or abs(v * 1000 - round(v * 1000)) > 1e-9
+            or float(mass_key(v)) != v):
+        raise ValueError(f"mass_increases entry {v:g} is not allowed; give a fraction in "
+                         f"[0, {MASS_INCREASE_MAX:g}] with at most three decimals (steps of "
+                         "0.1 %), e.g. 0.3 for +30 %")
+    return v
 
 
 def controller_rows(cfg: CampaignConfig) -> tuple[list[str], dict[str, str]]:
@@ -367,6 +413,7 @@ def run_campaign(config: CampaignConfig, out_dir: str | Path, *, jobs: int | Non
     t_start = time.perf_counter()
     cfg = config.resolved()
     cfg.check_models()                    # bad environment/sensor settings fail before any run
+    cfg.check_controllers()               # so do bad controller settings and compile errors
     out = Path(out_dir)
     store = RunStore(out)
     rows, unavailable = controller_rows(cfg)

@@ -23,8 +23,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from model import Platform, VerenikiParams
-from model.validation import check_choice, check_int, check_positive
+from model.validation import check_choice, check_int, check_positive, check_settings
 from ocp.interface import is_failure
+from ocp.registry import make_controller
 
 from ..environment import make_environment
 from ..io import git_commit, jsonable
@@ -200,6 +201,28 @@ def make_models(environment: str, environment_config, sensor: str, sensor_config
     seed is not given here: the closed loop reseeds both with the run's seed."""
     return (make_environment(environment, task=task, **dict(environment_config)),
             make_sensor(sensor, Platform(VerenikiParams()), **dict(sensor_config)))
+
+
+def build_controller(name: str, task, settings: dict):
+    """The controller ``name`` built once for ``task`` on the nominal platform, its ``settings``
+    checked against its config's field types (:func:`model.validation.check_settings`).
+
+    Cheap next to a run; done before the first run so that an unknown key, a value such as
+    ``parasitic=maybe`` or a failing C compile stops a campaign (or ``vereniki run``) at once
+    instead of being recorded in every run.
+
+    Raises
+    ------
+    ValueError
+        For an unknown controller or setting, or a value its field does not take.
+    codegen.CompilationError, codegen.CompilerNotFoundError
+        When the NMPC's solvers do not compile (propagated for the caller to report).
+    """
+    ctrl = make_controller(name, Platform(), task.problem(), **settings)
+    cfg = getattr(ctrl, "config", None)
+    if dataclasses.is_dataclass(cfg):
+        check_settings(type(cfg), settings)
+    return ctrl
 
 
 def execute(spec: RunSpec) -> tuple[dict, dict | None]:
