@@ -181,7 +181,7 @@ def cmd_campaign(args) -> int:
         raise UsageError("--retry-failed needs --resume")
     name = command + ("-quick" if getattr(args, "quick", False) else "")
     out = check_writable_dir(args.out or Path("results") / name, "--out")
-    cfg.resolved().check_controllers()         # bad settings, compile errors: before any run
+    cfg.resolved().check()                     # bad settings, compile errors: before any run
     workers = make_workers(args.jobs, args.dask)   # an unreachable scheduler fails here
     with warnings.catch_warnings():
         warnings.showwarning = _show_warning

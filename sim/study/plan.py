@@ -178,6 +178,12 @@ class CampaignConfig:
             make_models(cfg.environment, cfg.environment_config, cfg.sensor, cfg.sensor_config,
                         get_task(t))
 
+    def check(self) -> None:
+        """Everything a campaign's first run could fail on, checked once, before it:
+        :meth:`check_models`, then :meth:`check_controllers`."""
+        self.check_models()
+        self.check_controllers()
+
     def check_controllers(self) -> None:
         """Build every registered row's controller once per task with its settings
         (:func:`sim.study.spec.build_controller`): an unknown key, an ill-typed value or a
@@ -412,8 +418,7 @@ def run_campaign(config: CampaignConfig, out_dir: str | Path, *, jobs: int | Non
     """
     t_start = time.perf_counter()
     cfg = config.resolved()
-    cfg.check_models()                    # bad environment/sensor settings fail before any run
-    cfg.check_controllers()               # so do bad controller settings and compile errors
+    cfg.check()                           # bad settings, compile errors: before any run
     out = Path(out_dir)
     store = RunStore(out)
     rows, unavailable = controller_rows(cfg)

@@ -18,7 +18,7 @@ def vereniki(*args, cwd=None):
     (["run", "--task", "C"], "task='C'"),
     (["run", "--controller", "nope"], "controller='nope'"),
     (["run", "--mass-factor", "abc"], "--mass-factor"),
-    (["run", "--mass-factor", "-1"], "mass_factor"),
+    (["run", "--mass-factor", "-1"], "--mass-factor"),
     (["run", "--current", "2"], "current"),
     (["run", "--t-final", "nan"], "--t-final"),
     (["run", "--set", "kp=-1,1,1"], "kp"),

@@ -1,0 +1,339 @@
+"""The bad-input matrix (issue 15): every case a user can get wrong, generated from tables, over
+the ``vereniki`` command line (in-process through :func:`sim.cli.main`) and the library API.
+
+A CLI case passes when ``main`` returns 2, prints exactly one stderr line ``vereniki: error:``,
+no traceback, and that line names the parameter; it never reaches a simulation or a campaign
+(both are replaced by a sentinel that counts a *silent acceptance*). An API case passes when
+the call raises ``ValueError`` or ``TypeError`` whose message names the parameter. Every case
+runs under a hang guard.
+
+Run as a script for the summary figure::
+
+    python tests/cli/bad_input_matrix.py
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+import signal
+import sys
+import tempfile
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from unittest import mock
+
+from model import Platform, PowerCurve, VerenikiParams
+from model.validation import coerce_setting, parse_bool
+from ocp.interface import parse_setting_value
+from ocp.mbpid import MBPIDConfig
+from sim.cli import commands, main
+from sim.environment import make_environment
+from sim.sensors import make_sensor
+from sim.simulate import simulate
+from sim.study import CampaignConfig
+from sim.tasks import get_task
+
+#: Seconds a case may take before it counts as a hang (generous: a case is milliseconds).
+HANG_S = 30
+
+#: Scratch files the cases point at (made by :func:`scratch`).
+SCRATCH = Path(tempfile.gettempdir()) / "vereniki-bad-input-matrix"
+
+
+@dataclass(frozen=True)
+class Case:
+    """One bad input: ``argv`` for the CLI, or ``call`` for the API; ``names``: any of these
+    in the message names the parameter."""
+
+    label: str
+    names: tuple
+    argv: tuple = ()
+    call: object = None
+    kind: str = field(default="cli")
+
+
+# -- tables --------------------------------------------------------------------------------------
+
+#: Not numbers at all, or not finite: every numeric option rejects these.
+NOT_NUMBERS = ("abc", "", "nan", "inf", "-inf", "1e400", "1,2")
+
+#: Per numeric option of ``run``: values out of range, and the names a message may use.
+RUN_NUMERIC = {
+    "--t-final": (("0", "-5", "1e10", "1e300", "86401"), ("--t-final", "t_final")),
+    "--mass-factor": (("0", "-1", "1e300", "0.01", "11"), ("--mass-factor", "mass_factor")),
+    "--current": (("-1", "2", "1e300"), ("--current", "current_speed")),
+    "--hs": (("-1", "3", "1e300"), ("--hs", "hs")),
+    "--tp": (("-1", "0"), ("--tp", "tp")),
+    "--wind": (("-1", "8", "1e300"), ("--wind", "wind_speed")),
+    "--seed": (("-1", "1.5"), ("--seed",)),
+}
+
+#: Per numeric option of the study commands.
+CAMPAIGN_NUMERIC = {
+    "--t-final": (("0", "1e10", "1e300"), ("--t-final", "t_final")),
+    "--seeds": (("0", "-1", "1.5"), ("--seeds",)),
+    "--seed": (("-1",), ("--seed",)),
+    "--jobs": (("0", "-2"), ("--jobs",)),
+    "--match-dmax": (("0", "-1"), ("--match-dmax", "match_dmax")),
+}
+
+#: ``--mass-increases`` of robustness/reproduce: the schema's keys need a plain decimal.
+MASS_INCREASES = ("0,0.00001", "0,1e20", "-0.1", "0,10", "0.12345", "abc", "nan")
+
+#: ``run --set``: (setting, the name the message must give).
+RUN_SETTINGS = (("parasitic=maybe", "parasitic"), ("parasitic=2", "parasitic"),
+                ("parasitic=-1", "parasitic"), ("parasitic=0.5", "parasitic"),
+                ("bogus=1", "bogus"), ("kp=abc", "kp"), ("kp=nan", "kp"), ("kp=-1,1,1", "kp"),
+                ("noequals", "noequals"), ("=1", "=1"))
+
+#: Controllers cheap to build (the settings are checked by building one before the run).
+CHEAP_CONTROLLERS = ("mbpid", "lmpc", "bs")
+
+#: Campaign ``--set``: (setting, name).
+CAMPAIGN_SETTINGS = (("mbpid.bogus=1", "bogus"), ("zzz.kp=1", "zzz"),
+                     ("mbpid.parasitic=maybe", "parasitic"), ("mbpid.parasitic=2", "parasitic"),
+                     ("mbpid=1", "mbpid=1"), (".kp=1", ".kp=1"), ("mbpid.kp=abc", "kp"),
+                     ("lmpc.kp=1", "lmpc"))
+
+#: Unknown names of the name-taking options.
+NAMES = (("run", "--task", "C", "task"), ("run", "--controller", "nope", "controller"),
+         ("run", "--sensor", "sonar", "sensor"), ("run", "--allocation", "magic", "--allocation"),
+         ("compare", "--task", "C", "task"), ("compare", "--controllers", ",", "--controllers"),
+         ("compare", "--environment", "storm", "environment"),
+         ("compare", "--sensor", "sonar", "sensor"), ("disturbances", "--task", "C", "task"),
+         ("codegen", "--solver", "magic", "--solver"))
+
+#: Contradictions and missing pieces: (argv, name).
+CONTRADICTIONS = ((("run", "--calm", "--hs", "1"), "--hs"),
+                  (("run", "--calm", "--wind", "1"), "--wind"),
+                  (("compare", "--calm", "--environment", "sea"), "--calm"),
+                  (("compare", "--retry-failed"), "--retry-failed"),
+                  (("disturbances", "--calm"), "--calm"),
+                  (("disturbances", "--duration", "0"), "--duration"),
+                  (("disturbances", "--duration", "1e9"), "--duration"),
+                  (("compare", "--task", "A", "--match-dmax", "1"), "match_dmax"),
+                  (("frobnicate",), "frobnicate"), ((), "command"),
+                  (("run", "--bogus-option"), "--bogus-option"),
+                  (("compare", "--env-set", "bogus=1"), "bogus"),
+                  (("compare", "--env-set", "hs=abc"), "hs"))
+
+#: Power-curve files: (name, content, the message's fragment).
+POWER_CURVES = (("binary.csv", b"\xff\xfe\x00\x01", "power_curve"),
+                ("noheader.csv", b"1,2\n3,4\n5,6\n7,8\n", "power_curve"),
+                ("short.csv", b"thrust_N,power_W\n0,0\n1,1\n", "power_curve"),
+                ("text.csv", b"thrust_N,power_W\na,b\nc,d\ne,f\ng,h\n", "power_curve"),
+                ("decreasing.csv", b"thrust_N,power_W\n3,0\n2,1\n1,2\n0,3\n", "power_curve"))
+
+#: Output directories that cannot take a result: (path under SCRATCH or absolute, commands).
+OUTPUTS = (("a_file.txt", ("run", "compare", "robustness", "disturbances")),
+           ("/proc/x", ("run", "compare", "disturbances")),
+           ("a_file.txt/sub", ("run", "compare")))
+
+
+def scratch() -> Path:
+    """The scratch files the cases point at (a file for ``--out``, the power curves)."""
+    SCRATCH.mkdir(parents=True, exist_ok=True)
+    (SCRATCH / "a_file.txt").write_text("not a directory\n")
+    for name, content, _ in POWER_CURVES:
+        (SCRATCH / name).write_bytes(content)
+    return SCRATCH
+
+
+def _out(path: str) -> str:
+    return path if path.startswith("/") else str(SCRATCH / path)
+
+
+def cli_cases() -> list[Case]:
+    """Every CLI case of the tables."""
+    out = []
+    for opt, (bad, names) in RUN_NUMERIC.items():
+        for v in NOT_NUMBERS + bad:
+            out.append(Case(f"run {opt} {v!r}", names, ("run", "--task", "B", f"{opt}={v}")))
+    for opt, (bad, names) in CAMPAIGN_NUMERIC.items():
+        for v in NOT_NUMBERS[:4] + bad:
+            out.append(Case(f"compare {opt} {v!r}", names,
+                            ("compare", "--task", "B", "--controllers", "mbpid", f"{opt}={v}")))
+    for cmd in ("robustness", "reproduce"):
+        for v in MASS_INCREASES:
+            out.append(Case(f"{cmd} --mass-increases {v}", ("mass_increases", "--mass-increases"),
+                            (cmd, "--task", "B", "--controllers", "mbpid",
+                             f"--mass-increases={v}")))
+    for ctrl in CHEAP_CONTROLLERS:
+        for s, name in RUN_SETTINGS:
+            out.append(Case(f"run --controller {ctrl} --set {s}", (name,),
+                            ("run", "--task", "B", "--controller", ctrl, "--set", s)))
+    for cmd in ("compare", "parasitic", "robustness"):
+        for s, name in CAMPAIGN_SETTINGS:
+            out.append(Case(f"{cmd} --set {s}", (name,),
+                            (cmd, "--task", "B", "--controllers", "mbpid", "--set", s)))
+    for cmd, opt, v, name in NAMES:
+        out.append(Case(f"{cmd} {opt} {v}", (name,), (cmd, opt, v)))
+    for argv, name in CONTRADICTIONS:
+        out.append(Case(" ".join(argv) or "(nothing)", (name,), argv))
+    for fname, _, frag in POWER_CURVES + (("missing.csv", b"", "power_curve"),):
+        out.append(Case(f"run --power-curve {fname}", (frag,),
+                        ("run", "--task", "B", "--power-curve", str(SCRATCH / fname))))
+    out.append(Case("run --power-curve <dir>", ("power_curve",),
+                    ("run", "--task", "B", "--power-curve", str(SCRATCH))))
+    for path, cmds in OUTPUTS:
+        for cmd in cmds:
+            extra = ("--controller", "mbpid") if cmd == "run" else (
+                () if cmd == "disturbances" else ("--controllers", "mbpid"))
+            out.append(Case(f"{cmd} --out {path}", ("--out",),
+                            (cmd, "--task", "B", *extra, "--out", _out(path))))
+    return out
+
+
+def _params_case(name: str, value) -> Case:
+    return Case(f"VerenikiParams({name}={value!r})", (name,),
+                call=lambda: VerenikiParams(**{name: value}), kind="api")
+
+
+def api_cases() -> list[Case]:
+    """Every API case of the tables."""
+    out = []
+    fields = [f for f in VerenikiParams.__dataclass_fields__.values() if f.init]
+    for f in fields:
+        for v in ("x", math.nan, math.inf, None):
+            out.append(_params_case(f.name, v))
+    for name, v in (("C_a", 1e9), ("rho", 1e-9), ("m", -1.0), ("J_min", 0.0), ("J_min", 3e4),
+                    ("a_parasitic", -1.0), ("m_a_paper", 1.0), ("H_uc", 0.1)):
+        out.append(_params_case(name, v))
+    api = [("VerenikiParams().replace(bogus=1)", ("bogus",),
+            lambda: VerenikiParams().replace(bogus=1)),
+           ("with_mass_factor(1e300)", ("mass_factor",),
+            lambda: VerenikiParams().with_mass_factor(1e300)),
+           ("with_mass_factor(-1)", ("mass_factor",),
+            lambda: VerenikiParams().with_mass_factor(-1))]
+    sim_args = [("task", 3), ("task", None), ("task", "C"), ("controller", None),
+                ("controller", 3), ("controller", "nope"), ("environment", "sea"),
+                ("sensor", "gps"), ("mass_factor", 1e300), ("mass_factor", 0.0),
+                ("mass_factor", "x"), ("t_final", 1e10), ("t_final", -1.0), ("t_final", "x"),
+                ("plant_dt", 0.0), ("seed", -1), ("seed", 1.5), ("power_curve", "x.csv"),
+                ("power_curve", 3), ("params", {}), ("controller_settings", "kp=1"),
+                ("progress", 3)]
+    for name, v in sim_args:
+        kw = {"task": "B", "controller": "mbpid", name: v}
+        api.append((f"simulate({name}={v!r})", (name,), lambda kw=kw: simulate(**kw)))
+    camp = [("t_final", 1e10), ("mass_increases", (0.0, 1e-5)), ("mass_increases", (1e20,)),
+            ("seeds", 0), ("tasks", ("C",)), ("settings", {"zzz": {"kp": 1.0}}),
+            ("environment", "storm"), ("sensor", "sonar"), ("match_dmax", -1.0)]
+    for name, v in camp:
+        kw = {"studies": ("robustness",), "tasks": ("B",), "controllers": ("mbpid",), name: v}
+        label_names = {"mass_increases": ("mass_increases",), "tasks": ("task",),
+                       "settings": ("zzz",)}.get(name, (name,))
+        api.append((f"CampaignConfig({name}={v!r})", label_names,
+                    lambda kw=kw: CampaignConfig(**kw)))
+    api += [("parse_bool('maybe')", ("parasitic",), lambda: parse_bool("parasitic", "maybe")),
+            ("parse_bool(2)", ("parasitic",), lambda: parse_bool("parasitic", 2)),
+            ("coerce_setting(dt='abc')", ("dt",), lambda: coerce_setting(MBPIDConfig, "dt", "abc")),
+            ("parse_setting_value('nan')", ("nan",), lambda: parse_setting_value("nan")),
+            ("parse_setting_value(3)", ("3",), lambda: parse_setting_value(3)),
+            ("make_environment('storm')", ("storm",), lambda: make_environment("storm")),
+            ("make_sensor('sonar')", ("sonar",), lambda: make_sensor("sonar", Platform())),
+            ("PowerCurve('missing.csv')", ("power_curve",), lambda: PowerCurve("missing.csv")),
+            ("Task.with_duration(1e300)", ("t_final",),
+             lambda: get_task("B").with_duration(1e300))]
+    out += [Case(label, names, call=call, kind="api") for label, names, call in api]
+    return out
+
+
+def all_cases() -> list[Case]:
+    scratch()
+    return cli_cases() + api_cases()
+
+
+# -- running a case ------------------------------------------------------------------------------
+
+class WouldRun(Exception):
+    """Raised by the sentinels that replace the simulation and the campaign."""
+
+
+class Hang(BaseException):  # not caught as an ordinary error by the code under test
+    pass
+
+
+def _sentinel(*args, **kwargs):
+    raise WouldRun
+
+
+def _alarm(signum, frame):
+    raise Hang
+
+
+def run_case(case: Case) -> tuple[str, str]:
+    """``(outcome, detail)``: outcome ``"ok"`` or what went wrong (``"traceback"``,
+    ``"hang"``, ``"accepted"``, ``"exit code"``, ``"lines"``, ``"unnamed"``, ``"wrong type"``)."""
+    old = signal.signal(signal.SIGALRM, _alarm)
+    signal.alarm(HANG_S)
+    try:
+        return _run(case)
+    except Hang:
+        return "hang", case.label
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+
+
+def _run(case: Case) -> tuple[str, str]:
+    if case.kind == "api":
+        try:
+            case.call()
+        except (ValueError, TypeError) as exc:
+            msg = str(exc)
+            if not any(n in msg for n in case.names):
+                return "unnamed", f"{case.label}: {msg}"
+            return "ok", msg
+        except Exception as exc:  # noqa: BLE001 - the wrong type is what we count
+            return "wrong type", f"{case.label}: {type(exc).__name__}: {exc}"
+        return "accepted", case.label
+    err, outp = io.StringIO(), io.StringIO()
+    with contextlib.ExitStack() as stack:
+        for name in ("simulate", "run_campaign", "make_workers"):
+            stack.enter_context(mock.patch.object(commands, name, _sentinel))
+        stack.enter_context(contextlib.redirect_stderr(err))
+        stack.enter_context(contextlib.redirect_stdout(outp))
+        try:
+            code = main(list(case.argv))
+        except WouldRun:
+            return "accepted", case.label
+        except Exception as exc:  # noqa: BLE001 - an escaped exception is a traceback
+            return "traceback", f"{case.label}: {type(exc).__name__}: {exc}"
+    text = err.getvalue()
+    lines = [ln for ln in text.splitlines() if ln.strip()]
+    if "Traceback" in text:
+        return "traceback", f"{case.label}: {text}"
+    if code != 2:
+        return "exit code", f"{case.label}: exit {code}: {text}"
+    if len(lines) != 1 or not lines[0].startswith("vereniki: error: "):
+        return "lines", f"{case.label}: {text!r}"
+    if not any(n in lines[0] for n in case.names):
+        return "unnamed", f"{case.label}: {lines[0]}"
+    return "ok", lines[0]
+
+
+def summary(results: Counter, n: int, lost: int = 0) -> str:
+    """The issue's figure: ``N cases, 0 tracebacks, 0 hangs, ... 0 lost results``."""
+    return (f"{n} cases, {results['traceback']} tracebacks, {results['hang']} hangs, "
+            f"{results['wrong type']} wrong exception types, {results['exit code']} wrong exit "
+            f"codes, {results['lines']} not one line, {results['unnamed']} messages not naming "
+            f"the parameter, {results['accepted']} silent acceptances, {lost} lost results")
+
+
+def main_script(argv=None) -> int:
+    cases = all_cases()
+    counts: Counter = Counter()
+    for case in cases:
+        outcome, detail = run_case(case)
+        counts[outcome] += 1
+        if outcome != "ok":
+            print(f"  {outcome}: {detail}")
+    print(summary(counts, len(cases)))
+    return 0 if counts["ok"] == len(cases) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main_script())
