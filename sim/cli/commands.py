@@ -76,24 +76,30 @@ def _print_metrics(result) -> None:
         print(f"  {k:<{w}}  {v}")
 
 
+def _write_or_fallback(write, out: Path) -> tuple[Path, int]:
+    """``write(out)``; if that fails now (after the work), ``write`` into a fresh
+    :func:`sim.io.fallback_dir` instead, saying where on stderr: a result is never lost.
+    Returns where it went and the exit code (1 after a fallback)."""
+    try:
+        write(out)
+        return out, 0
+    except OSError as exc:
+        fallback = fallback_dir()
+        print(f"vereniki: warning: writing to {out} failed ({exc.strerror or exc}); "
+              f"the results go to {fallback} instead", file=sys.stderr)
+        write(fallback)
+        return fallback, 1
+
+
 def _save_run(result, out: Path, stem: str, plots: bool) -> int:
-    """Write the run's files to ``out``; if that fails now (after the run), to a fresh
-    :func:`sim.io.fallback_dir` instead, saying where: the result is never lost."""
+    """Write the run's files (:func:`_write_or_fallback`)."""
     def write(where: Path) -> None:
         result.save(where, stem)
         if plots:
             plot_path(result, where / f"{stem}_path.png")
             plot_jets(result, where / f"{stem}_jets.png")
 
-    code = 0
-    try:
-        write(out)
-    except OSError as exc:
-        fallback = fallback_dir()
-        print(f"vereniki: warning: writing to {out} failed ({exc.strerror or exc}); "
-              f"the results go to {fallback} instead", file=sys.stderr)
-        write(fallback)
-        out, code = fallback, 1
+    out, code = _write_or_fallback(write, out)
     print(f"  results written to {out}/{stem}.{{npz,json}}"
           + (" and _path.png, _jets.png" if plots else ""))
     return code
@@ -188,11 +194,19 @@ def cmd_campaign(args) -> int:
         warnings.simplefilter("always", UserWarning)
         result = run_campaign(cfg, out, resume=args.resume, retry_failed=args.retry_failed,
                               progress=not args.quiet, workers=workers)
-    metrics = build_report(result, command, argv=sys.argv[1:] if sys.argv else None,
-                           jobs=args.jobs, figures=not args.no_figures, title=TITLES[command])
+    report: dict = {}
+
+    def write(where: Path) -> None:         # the runs are on disk already (the store)
+        result.out_dir = where
+        report["metrics"] = build_report(result, command, argv=sys.argv[1:] if sys.argv else None,
+                                         jobs=args.jobs, figures=not args.no_figures,
+                                         title=TITLES[command])
+
+    out, code = _write_or_fallback(write, out)
+    metrics = report["metrics"]
     print_summary(metrics)
     camp = metrics["campaign"]
     print(f"  {camp['n_runs']} runs ({camp['n_executed']} executed, {camp['n_reused']} reused, "
           f"{camp['n_failed']} failed) in {result.wall_time_s:.1f} s; "
           f"report: {out / 'report.md'}, metrics: {out / 'metrics.json'}")
-    return 0
+    return code

@@ -63,3 +63,30 @@ def test_run_writes_to_a_fallback_directory_when_out_fails_after_the_run(tmp_pat
     warning = err.getvalue().strip().splitlines()
     assert len(warning) == 1 and str(fallbacks[0]) in warning[0] and "No space" in warning[0]
     assert str(fallbacks[0]) in stdout.getvalue()
+
+
+def test_a_campaign_report_goes_to_a_fallback_directory(tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "system_tmp"))
+    (tmp_path / "system_tmp").mkdir()
+    report = importlib.import_module("sim.study.report")
+    real = report.atomic_write
+
+    def flaky(path, writer, binary=False):
+        if path.parent == out:
+            raise OSError(errno.EROFS, "Read-only file system")
+        return real(path, writer, binary)
+
+    monkeypatch.setattr(report, "atomic_write", flaky)
+    err, stdout = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(stdout):
+        code = main(["compare", "--task", "B", "--controllers", "mbpid", "--t-final", "1",
+                     "--jobs", "1", "--calm", "--sensor", "ideal", "--no-figures", "--quiet",
+                     "--out", str(out)])
+    assert code == 1
+    (fallback,) = (tmp_path / "system_tmp").glob("vereniki-results-*")
+    metrics = json.loads((fallback / "metrics.json").read_text())
+    assert metrics["campaign"]["n_runs"] == 1 and (fallback / "report.md").exists()
+    assert len(list((out / "runs").glob("*.json"))) == 1     # the run itself was kept
+    assert not (out / "metrics.json").exists()
+    assert str(fallback) in err.getvalue() and "Read-only" in err.getvalue()
