@@ -15,16 +15,16 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 
-import codegen
-
 from .commands import cmd_campaign, cmd_codegen, cmd_disturbances, cmd_list, cmd_run
 from .options import (
+    CODEGEN_ERRORS,
     Parser,
     UsageError,
     campaign_config,
     campaign_options,
     codegen_options,
     disturbances_options,
+    error_line,
     run_options,
 )
 
@@ -77,30 +77,6 @@ def build_parser() -> argparse.ArgumentParser:
         if command.options is not None:
             command.options(p)
     return parser
-
-
-#: Code-generation failures a user causes (bad flags, no compiler): one line, exit 2.
-CODEGEN_ERRORS = (codegen.CompilationError, codegen.CompilerNotFoundError,
-                  codegen.CodegenUnsupportedError)
-
-
-def _compiler_message(exc) -> str:
-    """The first line of the compiler's stderr that says what is wrong."""
-    text = str(exc)
-    tail = text.split("stderr:", 1)[1] if "stderr:" in text else text
-    lines = [ln.strip() for ln in tail.splitlines() if ln.strip()]
-    for ln in lines:
-        if "error" in ln.lower():
-            return ln
-    return lines[0] if lines else text.splitlines()[0]
-
-
-def error_line(exc: BaseException) -> str:
-    """The one line ``vereniki: error: ...`` says for an expected failure."""
-    if isinstance(exc, codegen.CompilationError):
-        return f"C compiler failed: {_compiler_message(exc)}"
-    text = str(exc).strip()
-    return text.splitlines()[0] if text else type(exc).__name__
 
 
 def main(argv=None) -> int:

@@ -25,7 +25,7 @@ from ..study.figures import plot_jets, plot_path
 from ..study.report import build_report, print_summary
 from ..study.spec import build_controller
 from ..tasks import T_FINAL_MAX, TASKS, get_task
-from .options import UsageError, campaign_config, environment_choice, run_settings
+from .options import CODEGEN_ERRORS, UsageError, campaign_config, environment_choice, run_settings
 
 #: Report titles of the study commands.
 TITLES = {"reproduce": "the paper's evaluation (Sec. V)",
@@ -187,7 +187,7 @@ def cmd_campaign(args) -> int:
         raise UsageError("--retry-failed needs --resume")
     name = command + ("-quick" if getattr(args, "quick", False) else "")
     out = check_writable_dir(args.out or Path("results") / name, "--out")
-    cfg.resolved().check()                     # bad settings, compile errors: before any run
+    cfg.resolved().check(fatal=CODEGEN_ERRORS)  # bad settings, compile errors: before any run
     workers = make_workers(args.jobs, args.dask)   # an unreachable scheduler fails here
     with warnings.catch_warnings():
         warnings.showwarning = _show_warning

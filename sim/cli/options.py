@@ -5,7 +5,8 @@ each option once: :func:`environment_choice` (``--calm``, ``--current``, the sea
 
 Every error a user can cause ends with exit code 2 and one line saying what is wrong and what is
 allowed: option types raise :class:`argparse.ArgumentTypeError`, contradictions
-:class:`UsageError`, values the library rejects ``ValueError``.
+:class:`UsageError`, values the library rejects ``ValueError``, and a failing C compile one of
+:data:`CODEGEN_ERRORS`; :func:`error_line` is the line printed.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from __future__ import annotations
 import argparse
 import math
 
+import codegen
 from ocp.interface import parse_setting_value
 from ocp.registry import available_controllers
 
@@ -24,6 +26,30 @@ from ..tasks import T_FINAL_MAX, TASKS
 
 class UsageError(Exception):
     """A user error: printed as one line, exit code 2."""
+
+
+#: Code-generation failures a user causes (bad flags, no compiler): one line, exit 2.
+CODEGEN_ERRORS = (codegen.CompilationError, codegen.CompilerNotFoundError,
+                  codegen.CodegenUnsupportedError)
+
+
+def _compiler_message(exc) -> str:
+    """The first line of the compiler's stderr that says what is wrong."""
+    text = str(exc)
+    tail = text.split("stderr:", 1)[1] if "stderr:" in text else text
+    lines = [ln.strip() for ln in tail.splitlines() if ln.strip()]
+    for ln in lines:
+        if "error" in ln.lower():
+            return ln
+    return lines[0] if lines else text.splitlines()[0]
+
+
+def error_line(exc: BaseException) -> str:
+    """The one line ``vereniki: error: ...`` says for an expected failure."""
+    if isinstance(exc, codegen.CompilationError):
+        return f"C compiler failed: {_compiler_message(exc)}"
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
 
 
 class Parser(argparse.ArgumentParser):

@@ -178,24 +178,33 @@ class CampaignConfig:
             make_models(cfg.environment, cfg.environment_config, cfg.sensor, cfg.sensor_config,
                         get_task(t))
 
-    def check(self) -> None:
+    def check(self, fatal: tuple = ()) -> None:
         """Everything a campaign's first run could fail on, checked once, before it:
-        :meth:`check_models`, then :meth:`check_controllers`."""
+        :meth:`check_models`, then :meth:`check_controllers` (``fatal`` as there)."""
         self.check_models()
-        self.check_controllers()
+        self.check_controllers(fatal)
 
-    def check_controllers(self) -> None:
+    def check_controllers(self, fatal: tuple = ()) -> None:
         """Build every registered row's controller once per task with its settings
-        (:func:`sim.study.spec.build_controller`): an unknown key, an ill-typed value or a
-        failing compile stops the campaign here, before the first run."""
+        (:func:`sim.study.spec.build_controller`): an unknown key or an ill-typed value
+        (``ValueError``/``TypeError``), or an exception of a type in ``fatal`` (the CLI passes
+        the compile errors), stops the campaign here, before the first run. Any other failure
+        is left to the runs, which record it (a campaign never stops for a failing
+        controller)."""
         known = available_controllers()
         settings = dict(self.settings)
         for name in self.row_names:
             for t in self.tasks if name in known else ():
                 key = (name, controller_info(name).factory, t, settings.get(name, ()))
-                if key not in _CHECKED:       # the CLI checks before it starts the workers
+                if key in _CHECKED:           # the CLI checks before it starts the workers
+                    continue
+                try:
                     build_controller(name, get_task(t), thaw_pairs(key[3]))
-                    _CHECKED.add(key)
+                except (ValueError, TypeError, *fatal):
+                    raise
+                except Exception:  # noqa: BLE001 - recorded by each run instead
+                    continue
+                _CHECKED.add(key)
 
     def to_dict(self) -> dict:
         """JSON-ready form (``metrics.json``'s ``campaign.config``)."""
