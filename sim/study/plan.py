@@ -288,10 +288,10 @@ def check_mass_increase(value) -> float:
     ValueError
         Naming the value and what is allowed.
     """
-    v = check_finite("mass_increases entry", value)
+    v = check_finite("mass increase", value)
     if (not 0.0 <= v <= MASS_INCREASE_MAX or abs(v * 1000 - round(v * 1000)) > 1e-9
             or float(mass_key(v)) != v):
-        raise ValueError(f"mass_increases entry {v:g} is not allowed; give a fraction in "
+        raise ValueError(f"mass increase={v:g} is not allowed; mass_increases takes fractions in "
                          f"[0, {MASS_INCREASE_MAX:g}] with at most three decimals (steps of "
                          "0.1 %), e.g. 0.3 for +30 %")
     return v
