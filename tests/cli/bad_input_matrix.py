@@ -315,12 +315,36 @@ def _run(case: Case) -> tuple[str, str]:
     return "ok", lines[0]
 
 
-def summary(results: Counter, n: int, lost: int = 0) -> str:
+def summary(results: Counter, n: int, lost: int) -> str:
     """The issue's figure: ``N cases, 0 tracebacks, 0 hangs, ... 0 lost results``."""
     return (f"{n} cases, {results['traceback']} tracebacks, {results['hang']} hangs, "
             f"{results['wrong type']} wrong exception types, {results['exit code']} wrong exit "
             f"codes, {results['lines']} not one line, {results['unnamed']} messages not naming "
             f"the parameter, {results['accepted']} silent acceptances, {lost} lost results")
+
+
+def lost_results() -> int:
+    """A short real ``vereniki run`` whose output directory fails at the summary file, after
+    the run: 1 if its result is not found complete in the fallback directory it names, else 0."""
+    out = SCRATCH / "failing_out"
+    simulate_module = sys.modules["sim.simulate"]
+    real = simulate_module.atomic_write
+
+    def flaky(path, writer, binary=False):
+        if path.parent == out and path.suffix == ".json":
+            raise OSError(28, "No space left on device")
+        return real(path, writer, binary)
+
+    err = io.StringIO()
+    with mock.patch.object(simulate_module, "atomic_write", flaky), \
+            contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        main(["run", "--task", "B", "--controller", "mbpid", "--t-final", "1", "--calm",
+              "--no-plots", "--out", str(out)])
+    named = [w.split(" instead")[0].rsplit(" ", 1)[-1] for w in err.getvalue().splitlines()
+             if "the results go to" in w]
+    ok = len(named) == 1 and all((Path(named[0]) / f"taskB_mbpid.{ext}").is_file()
+                                 for ext in ("json", "npz"))
+    return 0 if ok else 1
 
 
 def main_script(argv=None) -> int:
@@ -331,8 +355,9 @@ def main_script(argv=None) -> int:
         counts[outcome] += 1
         if outcome != "ok":
             print(f"  {outcome}: {detail}")
-    print(summary(counts, len(cases)))
-    return 0 if counts["ok"] == len(cases) else 1
+    lost = lost_results()
+    print(summary(counts, len(cases) + 1, lost))
+    return 0 if counts["ok"] == len(cases) and not lost else 1
 
 
 if __name__ == "__main__":

@@ -61,5 +61,5 @@ def test_the_script_prints_the_summary_figure(monkeypatch, capsys):
     monkeypatch.setattr(matrix, "all_cases", lambda: few)
     assert matrix.main_script() == 0
     last = capsys.readouterr().out.strip().splitlines()[-1]
-    assert last.startswith(f"{len(few)} cases, 0 tracebacks, 0 hangs")
+    assert last.startswith(f"{len(few) + 1} cases, 0 tracebacks, 0 hangs")
     assert last.endswith("0 silent acceptances, 0 lost results")
