@@ -221,7 +221,9 @@ def build_controller(name: str, task, settings: dict):
     ctrl = make_controller(name, Platform(), task.problem(), **settings)
     cfg = getattr(ctrl, "config", None)
     if dataclasses.is_dataclass(cfg):
-        check_settings(type(cfg), settings)
+        coerced = check_settings(type(cfg), settings)
+        if any(type(coerced[k]) is not type(v) for k, v in settings.items()):   # 1 -> True
+            ctrl = make_controller(name, Platform(), task.problem(), **coerced)
     return ctrl
 
 
