@@ -3,7 +3,9 @@ a callback that wants its record), reused from disk when resuming, executed on
 :class:`sim.study.executors.Workers` (longest first) and saved as they finish.
 
 On ``KeyboardInterrupt`` the runs already finished are saved, the workers are ended and the
-exception propagates.
+exception propagates. A run that cannot be saved (:class:`sim.study.store.StoreError`) is kept in
+memory, so the campaign goes on and its report has it; a warning says how many runs are not on
+disk (``--resume`` would run those again).
 """
 
 from __future__ import annotations
@@ -11,13 +13,14 @@ from __future__ import annotations
 import concurrent.futures as cf
 import heapq
 import sys
+import warnings
 from collections.abc import Callable
 
 from tqdm import tqdm
 
 from .executors import Workers, harvest
 from .spec import RunSpec, execute, failed_record
-from .store import RunStore
+from .store import RunStore, StoreError
 
 
 class RunQueue:
@@ -40,6 +43,8 @@ class RunQueue:
         Run key -> record of every finished (or reused) run.
     executed, reused, failed : int
         Runs executed now, found on disk, and failed among both.
+    unsaved : list of str
+        Keys of the runs finished now that could not be written to the store.
     """
 
     def __init__(self, store: RunStore, resume: bool = False, retry_failed: bool = False):
@@ -47,6 +52,7 @@ class RunQueue:
         self.specs: dict[str, RunSpec] = {}
         self.records: dict[str, dict] = {}
         self.executed = self.reused = self.failed = 0
+        self.unsaved: list[str] = []
         self._waiting: dict[str, list] = {}      # key -> callbacks(record)
         self._ready: list = []                   # heap of (priority, seq, key)
         self._queued: set = set()
@@ -96,8 +102,13 @@ class RunQueue:
             cb(rec)
 
     def accept(self, k: str, rec: dict, series: dict | None) -> None:
-        """Save the finished run ``k``."""
-        self.store.save(self.specs[k], rec, series)
+        """Save the finished run ``k`` (kept in memory when the store cannot write it)."""
+        try:
+            self.store.save(self.specs[k], rec, series)
+        except StoreError as exc:
+            if not self.unsaved:     # the first failure says why; the end of run() counts them
+                warnings.warn(f"{exc}; the campaign goes on with the run in memory", stacklevel=2)
+            self.unsaved.append(k)
         self.records[k] = rec
         self._queued.discard(k)
         self.executed += 1
@@ -151,6 +162,10 @@ class RunQueue:
             raise
         bar.close()
         workers.close()
+        if self.unsaved:
+            warnings.warn(f"{len(self.unsaved)} finished run(s) could not be written to "
+                          f"{self.store.dir}: they are in this campaign's report but a --resume "
+                          f"would run them again", stacklevel=2)
 
     def _show(self, bar, expected_total) -> None:
         bar.total = expected_total()
