@@ -23,7 +23,7 @@ from ..study import make_workers, run_campaign
 from ..study.figures import plot_jets, plot_path
 from ..study.report import build_report, print_summary
 from ..tasks import TASKS, get_task
-from .options import UsageError, campaign_config, environment_choice, run_settings
+from .options import UsageError, campaign_config, dask_timeouts, environment_choice, run_settings
 
 #: Report titles of the study commands.
 TITLES = {"reproduce": "the paper's evaluation (Sec. V)",
@@ -178,7 +178,8 @@ def cmd_campaign(args) -> int:
         raise UsageError("--retry-failed needs --resume")
     name = command + ("-quick" if getattr(args, "quick", False) else "")
     out = Path(args.out or Path("results") / name)
-    workers = make_workers(args.jobs, args.dask)   # an unreachable scheduler fails here
+    # an unreachable scheduler, or one without workers, fails here (within --dask-timeout, ...)
+    workers = make_workers(args.jobs, args.dask, dask_timeouts(args))
     with warnings.catch_warnings():
         warnings.showwarning = _show_warning
         warnings.simplefilter("always", UserWarning)

@@ -18,6 +18,7 @@ from ocp.registry import available_controllers
 
 from ..study import FULL as FULL_PRESET
 from ..study import PAPER_CONTROLLERS, PAPER_DMAX_B, QUICK, STUDIES, CampaignConfig
+from ..study.executors import DASK_TIMEOUT_MAX, DaskTimeouts
 from ..tasks import TASKS
 
 
@@ -94,6 +95,15 @@ def _float_list(text: str) -> tuple:
     if not vals or not all(math.isfinite(v) for v in vals):
         raise argparse.ArgumentTypeError(f"{text!r} is not a comma list of finite numbers")
     return vals
+
+
+def _dask_seconds(text: str) -> float:
+    """A Dask timeout: seconds in (0, DASK_TIMEOUT_MAX]."""
+    v = _float(text)
+    if not 0.0 < v <= DASK_TIMEOUT_MAX:
+        raise argparse.ArgumentTypeError(f"{v:g} s is not allowed; it must be in "
+                                         f"(0, {DASK_TIMEOUT_MAX:g}] s")
+    return v
 
 
 # -- option builders ---------------------------------------------------------------------------
@@ -210,6 +220,12 @@ def campaign_options(p: argparse.ArgumentParser, studies: str) -> None:
                    help="worker processes (default every core)")
     p.add_argument("--dask", default=None, metavar="ADDRESS",
                    help="run on a Dask distributed scheduler (tcp://HOST:PORT) instead")
+    p.add_argument("--dask-timeout", type=_dask_seconds, default=DaskTimeouts.connect,
+                   metavar="SECONDS", help="give up reaching the Dask scheduler after this "
+                                           "(default %(default)g s)")
+    p.add_argument("--dask-worker-timeout", type=_dask_seconds, default=DaskTimeouts.workers,
+                   metavar="SECONDS", help="give up when the Dask scheduler has no worker for "
+                                           "this long (default %(default)g s)")
     p.add_argument("--resume", action="store_true",
                    help="reuse the finished runs found in the output directory")
     p.add_argument("--retry-failed", action="store_true",
@@ -271,6 +287,11 @@ def run_settings(args) -> dict:
     if args.allocation is not None:
         settings["allocation"] = args.allocation
     return settings
+
+
+def dask_timeouts(args) -> DaskTimeouts:
+    """``--dask-timeout`` and ``--dask-worker-timeout``."""
+    return DaskTimeouts(connect=args.dask_timeout, workers=args.dask_worker_timeout)
 
 
 def campaign_config(args, command: str) -> CampaignConfig:

@@ -17,15 +17,21 @@ a fresh pool after a worker died, and how to end the workers on Ctrl-C.
 
 from __future__ import annotations
 
+import asyncio
+import atexit
 import concurrent.futures as cf
+import contextlib
+import logging
 import multiprocessing as mp
 import os
 import signal
+import socket
+import time
 from collections.abc import Callable
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 
-from model.validation import check_int
+from model.validation import check_int, check_range
 
 
 class InProcessExecutor(cf.Executor):
@@ -68,6 +74,11 @@ class Workers:
         Makes a fresh executor when the current one broke (a process pool whose worker died).
     client : distributed.Client or None
         The Dask client this campaign opened (closed at the end).
+    stall : callable or None
+        Called while the queue waits; raises ``ValueError`` when the runs can never finish
+        (every Dask worker left and none came back in time).
+    close_timeout : float
+        Seconds :meth:`close` waits for the Dask client to close [s].
     """
 
     name: str
@@ -75,6 +86,8 @@ class Workers:
     executor: cf.Executor
     renew: Callable[[], cf.Executor] | None = None
     client: object = None
+    stall: Callable[[], None] | None = None
+    close_timeout: float = 10.0
     _owner: dict = field(default_factory=dict, repr=False)
 
     def submit(self, fn, *args) -> cf.Future:
@@ -111,7 +124,14 @@ class Workers:
         else:
             self.executor.shutdown(wait=True)
         if self.client is not None:
-            self.client.close()
+            _close_client(self.client, self.close_timeout)
+
+    def __enter__(self) -> Workers:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        # after RunQueue.run closed them this is a no-op; on an early error it ends them
+        self.close(abort=exc_type is not None)
 
 
 def harvest(futures) -> list[tuple[cf.Future, object]]:
@@ -120,10 +140,155 @@ def harvest(futures) -> list[tuple[cf.Future, object]]:
             if f.done() and not f.cancelled() and f.exception() is None]
 
 
-def dask_workers(address) -> Workers:
+#: Longest accepted Dask timeout [s] (a day: anything longer is a typo, not a wait).
+DASK_TIMEOUT_MAX = 86400.0
+
+
+@dataclass(frozen=True)
+class DaskTimeouts:
+    """How long a campaign waits for a Dask scheduler before it gives up with a clear error.
+
+    Attributes
+    ----------
+    connect : float
+        Reaching the scheduler: the TCP connection, Dask's handshake and its identity reply [s]
+        (> 0). A scheduler on a LAN answers in milliseconds; 10 s leaves room for a loaded
+        machine and fails fast on a closed port, a wrong host or a listener that is not Dask.
+    workers : float
+        Waiting for the first worker, at the start and whenever every worker has left during the
+        campaign [s] (> 0). 30 s covers workers started together with the scheduler (they
+        register within seconds) without leaving a campaign hanging at 0 runs.
+    """
+
+    connect: float = 10.0
+    workers: float = 30.0
+
+    def __post_init__(self):
+        for name in ("connect", "workers"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise TypeError(f"dask timeout {name}={value!r} must be a number of seconds")
+            check_range(f"dask timeout {name}", value, 0.0, DASK_TIMEOUT_MAX, " s",
+                        low_open=True)
+
+
+def _dask_address(address) -> tuple[str, str, int]:
+    """``address`` checked for the shape ``SCHEME://HOST:PORT`` (``tcp://`` by default):
+    ``(address, host, port)``."""
+    from distributed.comm.addressing import get_address_host_port, parse_address  # optional dep
+    if not isinstance(address, str):
+        raise TypeError(f"dask={address!r}: a scheduler address (tcp://HOST:PORT) or a "
+                        f"distributed.Client is required")
+    try:
+        scheme, _ = parse_address(address)
+        host, port = get_address_host_port(address)
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"dask={address!r} is not a scheduler address: {exc} "
+                         f"(expected tcp://HOST:PORT)") from None
+    if not 0 < port < 65536:
+        raise ValueError(f"dask={address!r}: port {port} is outside [1, 65535]")
+    return (address if "://" in address else f"{scheme}://{address}"), host, port
+
+
+def _listening(address: str, host: str, port: int, timeout: float) -> None:
+    """``ValueError`` unless something accepts a TCP connection at ``host:port`` (a refused or
+    unroutable address fails at once, not after Dask's retries)."""
+    try:
+        socket.create_connection((host, port), timeout=timeout).close()
+    except ConnectionRefusedError:
+        raise ValueError(f"dask={address!r}: nothing listens there (connection "
+                         f"refused)") from None
+    except TimeoutError:
+        raise ValueError(f"dask={address!r}: no answer within {timeout:g} s (see "
+                         f"--dask-timeout)") from None
+    except OSError as exc:        # unknown host, network unreachable, ...
+        raise ValueError(f"dask={address!r}: cannot connect ({type(exc).__name__}: "
+                         f"{exc.strerror or exc})") from None
+
+
+async def _identity(address: str, timeout: float) -> dict:
+    """The identity reply of the Dask server at ``address`` (connection and handshake included)."""
+    from distributed.comm import connect  # optional dependency
+    comm = await connect(address, timeout=timeout)
+    try:
+        await comm.write({"op": "identity", "reply": True})
+        return await comm.read()
+    finally:
+        comm.abort()
+
+
+def _probe(address: str, timeout: float) -> dict:
+    """The identity of the server at ``address`` within ``timeout`` seconds; ``ValueError``
+    naming what went wrong otherwise (nothing listening, a listener that is not Dask, ...)."""
+    def ask():
+        return asyncio.run(asyncio.wait_for(_identity(address, timeout), timeout))
+
+    # a thread of its own: the caller may already run an event loop (a notebook)
+    with cf.ThreadPoolExecutor(1) as pool, _quiet_distributed():
+        try:
+            reply = pool.submit(ask).result()
+        except (TimeoutError, asyncio.TimeoutError):
+            raise ValueError(f"dask={address!r}: something listens there but no Dask scheduler "
+                             f"answered within {timeout:g} s (is it the scheduler's address? "
+                             f"see --dask-timeout)") from None
+        except Exception as exc:   # refused, reset, not Dask's protocol (garbage frame sizes)
+            why = str(exc).splitlines()[0] if str(exc) else ""
+            raise ValueError(f"dask={address!r}: cannot reach a Dask scheduler "
+                             f"({type(exc).__name__}{': ' + why if why else ''})") from None
+    if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
+        kind = reply.get("type") if isinstance(reply, dict) else type(reply).__name__
+        raise ValueError(f"dask={address!r} is not a Dask scheduler (it answered as {kind})")
+    return reply
+
+
+@contextlib.contextmanager
+def _quiet_distributed():
+    """``distributed``'s loggers silenced: its failures are reported by us, in one line."""
+    log = logging.getLogger("distributed")
+    level = log.level
+    log.setLevel(logging.CRITICAL + 1)
+    try:
+        yield
+    finally:
+        log.setLevel(level)
+
+
+def _close_client(client, timeout: float) -> None:
+    """Close ``client`` within ``timeout`` seconds, quietly (the scheduler may be gone)."""
+    with _quiet_distributed(), contextlib.suppress(Exception):
+        client.close(timeout=timeout)
+
+
+def _wait_for_a_worker(client, address, timeout: float) -> None:
+    try:
+        client.wait_for_workers(1, timeout=timeout)
+    except (TimeoutError, asyncio.TimeoutError):
+        raise ValueError(f"dask={address!r}: the scheduler has no worker after {timeout:g} s "
+                         f"(start one with `dask worker {address}`; see "
+                         f"--dask-worker-timeout)") from None
+
+
+def dask_workers(address, timeouts: DaskTimeouts | None = None) -> Workers:
     """The executor of the Dask scheduler at ``address`` (``tcp://HOST:PORT``) or of a
-    ``distributed.Client``; ``ValueError`` when ``distributed`` is missing or the scheduler
-    cannot be reached."""
+    ``distributed.Client``, once it has at least one worker.
+
+    Parameters
+    ----------
+    address : str or distributed.Client
+    timeouts : DaskTimeouts, optional
+        Connecting (and the scheduler's reply) and waiting for a worker; default
+        :class:`DaskTimeouts` ``()`` (10 s, 30 s).
+
+    Raises
+    ------
+    ValueError
+        ``distributed`` is missing, ``address`` is malformed, nothing answers there within
+        ``timeouts.connect``, what answers is not a Dask scheduler, or no worker joined within
+        ``timeouts.workers``. The client opened here is closed before.
+    """
+    timeouts = DaskTimeouts() if timeouts is None else timeouts
+    if not isinstance(timeouts, DaskTimeouts):
+        raise TypeError(f"timeouts={timeouts!r} must be a DaskTimeouts")
     try:
         from distributed import Client  # optional dependency
     except ImportError:
@@ -133,21 +298,57 @@ def dask_workers(address) -> Workers:
     if isinstance(address, Client):
         client = address
     else:
+        address, host, port = _dask_address(address)
+        if address.startswith(("tcp://", "tls://")):
+            _listening(address, host, port, timeouts.connect)
+        _probe(address, timeouts.connect)   # before any Client: a failed one would leak threads
         try:
-            client = own = Client(address, set_as_default=False, timeout=15)
-        except (OSError, TimeoutError) as exc:
-            raise ValueError(f"dask={address!r}: cannot reach the scheduler "
-                             f"({type(exc).__name__}: {str(exc).splitlines()[0]})") from None
-    info = client.scheduler_info()
+            with _quiet_distributed():
+                client = own = Client(address, set_as_default=False, timeout=timeouts.connect)
+        except Exception as exc:
+            raise ValueError(f"dask={address!r}: cannot connect a client ({type(exc).__name__}: "
+                             f"{str(exc).splitlines()[0] if str(exc) else ''})") from None
+        # closed at exit even when the caller fails before Workers.close (no teardown noise)
+        atexit.register(_close_client, own, timeouts.connect)
+    try:
+        _wait_for_a_worker(client, address, timeouts.workers)
+        info = client.scheduler_info()
+    except BaseException:
+        if own is not None:
+            _close_client(own, timeouts.connect)
+        raise
     capacity = max(1, sum(w.get("nthreads", 1) for w in info["workers"].values()))
-    return Workers("dask", capacity, client.get_executor(pure=False), client=own)
+    return Workers("dask", capacity, client.get_executor(pure=False), client=own,
+                   stall=_worker_watch(client, address, timeouts.workers),
+                   close_timeout=timeouts.connect)
 
 
-def make_workers(jobs: int | None = None, dask=None) -> Workers:
+def _worker_watch(client, address, timeout: float) -> Callable[[], None]:
+    """A check for the queue: ``ValueError`` once the scheduler had no worker for ``timeout`` s
+    (every worker left mid-campaign: the pending runs would wait forever)."""
+    since = [None]
+
+    def check() -> None:
+        try:
+            n = len(client.scheduler_info()["workers"])
+        except Exception:     # the scheduler itself is gone: its futures will fail on their own
+            return
+        if n:
+            since[0] = None
+            return
+        since[0] = since[0] or time.monotonic()
+        if time.monotonic() - since[0] > timeout:
+            raise ValueError(f"dask={address!r}: every worker left and none joined within "
+                             f"{timeout:g} s")
+    return check
+
+
+def make_workers(jobs: int | None = None, dask=None,
+                 dask_timeouts: DaskTimeouts | None = None) -> Workers:
     """In this process for one job, a process pool for more (default: every core), or the
-    Dask scheduler ``dask``."""
+    Dask scheduler ``dask`` (see :func:`dask_workers` and its ``timeouts``)."""
     if dask is not None:
-        return dask_workers(dask)
+        return dask_workers(dask, dask_timeouts)
     jobs = (os.cpu_count() or 1) if jobs is None else check_int("jobs", jobs)
     if jobs == 1:
         return Workers("inline", 1, InProcessExecutor())

@@ -135,7 +135,7 @@ class RunQueue:
                     inflight[workers.submit(execute, self.specs[k])] = k
                 if not inflight:
                     break
-                for future in _first_done(inflight):
+                for future in _first_done(inflight, workers.stall):
                     k = inflight.pop(future)
                     value, died = workers.outcome(future)
                     if died is not None:
@@ -174,7 +174,12 @@ class RunQueue:
         bar.refresh()
 
 
-def _first_done(futures) -> set:
-    """The futures of ``futures`` that are done, waiting for the first one."""
-    done, _ = cf.wait(list(futures), return_when=cf.FIRST_COMPLETED)
-    return done
+def _first_done(futures, stall: Callable[[], None] | None = None) -> set:
+    """The futures of ``futures`` that are done, waiting for the first one (and calling
+    ``stall()`` every second meanwhile: it raises when they can never finish)."""
+    while True:
+        done, _ = cf.wait(list(futures), timeout=None if stall is None else 1.0,
+                          return_when=cf.FIRST_COMPLETED)
+        if done:
+            return done
+        stall()
