@@ -172,15 +172,17 @@ class DaskTimeouts:
                         low_open=True)
 
 
-def _dask_address(address) -> tuple[str, str, int]:
+def _dask_address(address) -> tuple[str, str, int | None]:
     """``address`` checked for the shape ``SCHEME://HOST:PORT`` (``tcp://`` by default):
-    ``(address, host, port)``."""
+    ``(address, host, port)``; an in-process scheduler's ``inproc://...`` has no port."""
     from distributed.comm.addressing import get_address_host_port, parse_address  # optional dep
     if not isinstance(address, str):
         raise TypeError(f"dask={address!r}: a scheduler address (tcp://HOST:PORT) or a "
                         f"distributed.Client is required")
     try:
-        scheme, _ = parse_address(address)
+        scheme, loc = parse_address(address)
+        if scheme == "inproc":    # LocalCluster(processes=False): in this process
+            return address, loc, None
         host, port = get_address_host_port(address)
     except (ValueError, TypeError) as exc:
         raise ValueError(f"dask={address!r} is not a scheduler address: {exc} "
@@ -301,7 +303,8 @@ def dask_workers(address, timeouts: DaskTimeouts | None = None) -> Workers:
         address, host, port = _dask_address(address)
         if address.startswith(("tcp://", "tls://")):
             _listening(address, host, port, timeouts.connect)
-        _probe(address, timeouts.connect)   # before any Client: a failed one would leak threads
+        if port is not None:     # before any Client: a failed one would leak threads
+            _probe(address, timeouts.connect)
         try:
             with _quiet_distributed():
                 client = own = Client(address, set_as_default=False, timeout=timeouts.connect)
