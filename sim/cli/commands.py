@@ -25,7 +25,14 @@ from ..study.figures import plot_jets, plot_path
 from ..study.report import build_report, print_summary
 from ..study.spec import build_controller
 from ..tasks import T_FINAL_MAX, TASKS, get_task
-from .options import CODEGEN_ERRORS, UsageError, campaign_config, environment_choice, run_settings
+from .options import (
+    CODEGEN_ERRORS,
+    UsageError,
+    campaign_config,
+    dask_timeouts,
+    environment_choice,
+    run_settings,
+)
 
 #: Report titles of the study commands.
 TITLES = {"reproduce": "the paper's evaluation (Sec. V)",
@@ -188,7 +195,8 @@ def cmd_campaign(args) -> int:
     name = command + ("-quick" if getattr(args, "quick", False) else "")
     out = check_writable_dir(args.out or Path("results") / name, "--out")
     cfg.resolved().check(fatal=CODEGEN_ERRORS)  # bad settings, compile errors: before any run
-    workers = make_workers(args.jobs, args.dask)   # an unreachable scheduler fails here
+    # an unreachable scheduler, or one without workers, fails here (within --dask-timeout, ...)
+    workers = make_workers(args.jobs, args.dask, dask_timeouts(args))
     with warnings.catch_warnings():
         warnings.showwarning = _show_warning
         warnings.simplefilter("always", UserWarning)

@@ -19,7 +19,7 @@ The layers and their import arrows are described in ``docs/architecture.md``.
 
 from .aggregate import aggregate, aggregate_records, deterministic_view, mass_key, unavailable_entry
 from .dmax import DmaxSearch
-from .executors import InProcessExecutor, Workers, make_workers
+from .executors import DaskTimeouts, InProcessExecutor, Workers, make_workers
 from .plan import (
     DEFAULT_ENVIRONMENT,
     DEFAULT_SENSOR,
@@ -39,7 +39,7 @@ from .store import RunStore
 
 __all__ = ["DEFAULT_ENVIRONMENT", "DEFAULT_SENSOR", "FULL", "MASS_INCREASES",
            "PAPER_CONTROLLERS", "PAPER_DMAX_B", "QUICK", "RUN_FORMAT", "STUDIES", "TIMING_KEYS",
-           "CampaignConfig", "CampaignResult", "DmaxSearch", "InProcessExecutor", "Preset",
+           "CampaignConfig", "CampaignResult", "DaskTimeouts", "DmaxSearch", "InProcessExecutor", "Preset",
            "RunQueue", "RunSpec", "RunStore", "Scenario", "Workers", "aggregate",
            "aggregate_records", "deterministic_view", "execute",
            "make_workers", "mass_key", "run_campaign", "unavailable_entry"]

@@ -29,7 +29,7 @@ from ..simulate import MASS_FACTOR_RANGE
 from ..tasks import T_FINAL_MAX, TASKS, get_task
 from .aggregate import aggregate, mass_key
 from .dmax import DmaxSearch
-from .executors import Workers, make_workers
+from .executors import DaskTimeouts, Workers, make_workers
 from .schedule import RunQueue
 from .spec import RunSpec, build_controller, make_models, pairs, thaw_pairs
 from .store import RunStore
@@ -400,7 +400,8 @@ class _Plan:
 
 def run_campaign(config: CampaignConfig, out_dir: str | Path, *, jobs: int | None = None,
                  dask=None, resume: bool = False, retry_failed: bool = False,
-                 progress: bool = True, workers: Workers | None = None) -> CampaignResult:
+                 progress: bool = True, workers: Workers | None = None,
+                 dask_timeouts: DaskTimeouts | None = None) -> CampaignResult:
     """Plan and run ``config``; every finished run is on disk under ``out_dir/runs``.
 
     Parameters
@@ -419,6 +420,8 @@ def run_campaign(config: CampaignConfig, out_dir: str | Path, *, jobs: int | Non
         Progress bar on stderr (only where stderr is a terminal).
     workers : Workers, optional
         Ready workers (:func:`sim.study.executors.make_workers`); overrides ``jobs``/``dask``.
+    dask_timeouts : DaskTimeouts, optional
+        Time to reach the scheduler and to wait for a worker (default 10 s and 30 s).
 
     Notes
     -----
@@ -439,7 +442,7 @@ def run_campaign(config: CampaignConfig, out_dir: str | Path, *, jobs: int | Non
         for controller in rows:
             plan.add(task, controller)
     queue.deliver()
-    workers = workers if workers is not None else make_workers(jobs, dask)
+    workers = workers if workers is not None else make_workers(jobs, dask, dask_timeouts)
     queue.run(workers, plan.expected_total, progress)
     here = git_commit()
     foreign = sum(1 for k in queue.specs
