@@ -172,6 +172,7 @@ class NMPC:
             info["fallback"] = True
             self._failures += 1
         else:
+            info["budget_exceeded"] = False
             y = m.x if self._x_last is None else unwrap_like(m.x, self._x_last)
             self._x_last = y
             if self.observer is not None:
@@ -202,6 +203,25 @@ class NMPC:
         info["solve_time_s"] = time.perf_counter() - t_start
         return u, info
 
+    def safe_command(self, measurement: Measurement | None = None) -> np.ndarray:
+        """The command of a step whose measurement must not reach the law (a command guard).
+
+        The last accepted plan shifted to now (the plan advances by one control period, as in
+        a step), else the jets idling at J_min at their present angles (from ``measurement``
+        where its jet angles are finite, else the last finite measurement); inside the bounds
+        of :meth:`step`. The EKF predicts with it, so a later step starts from the right time.
+        """
+        self._age += self.config.shift
+        self._failures += 1
+        if measurement is not None and np.all(np.isfinite(measurement.phi)):
+            x = np.asarray(measurement.x, float)
+            self._x_last = (np.where(np.isfinite(x), x, 0.0) if self._x_last is None else
+                            np.where(np.isfinite(x), x, self._x_last))
+        u, _ = self._enforce_bounds(self._fallback_command())
+        if self.observer is not None:
+            self.observer.predict(u)
+        return u
+
     # --- internals ------------------------------------------------------------------------------
     def _solve(self, x0, d_hat, info) -> tuple[dict | None, str]:
         cfg, ocp, warm = self.config, self.ocp, self._warm
@@ -217,11 +237,27 @@ class NMPC:
             if cold != cfg.solver:
                 sequence.append((cold, True))
 
+        if not ocp.guess_is_finite(x0, self.eta_ref, d_hat, w0):
+            return None, f"{sequence[0][0]}:nonfinite_guess (cost or constraints overflow at " \
+                         "the initial guess; the solver was not started)"
+        budget, cpu0 = cfg.time_budget, time.thread_time()
+
         def attempt(candidate):
             solver, is_cold = candidate
             overrides = self.solver_overrides(solver, is_cold)
+            spent = time.thread_time() - cpu0
+            if info["attempts"] and spent > budget:        # no rescue once the budget is gone
+                info["attempts"].append({"solver": solver, "status": "skipped",
+                                         "iterations": None})
+                return None, False, "time_budget_exceeded"
             out = self._call(solver, x0, d_hat, w0, lx, lg, overrides)
             ok, why = self._judge(out, solver, overrides)
+            spent = time.thread_time() - cpu0
+            info["solve_cpu_s"] = spent
+            if spent > budget:
+                info["budget_exceeded"] = True
+                if ok and self._has_plan():     # late: the shifted plan is what runs now
+                    ok, why = False, "time_budget_exceeded"
             info["attempts"].append({"solver": solver, "status": why,
                                      "iterations": out.get("iterations")})
             info.update(solver=solver, iterations=out.get("iterations"), cost=out["cost"],
@@ -234,6 +270,9 @@ class NMPC:
             info["converged"] = tried[-1][3] == "solved"
             return tried[-1][1], tried[-1][3]
         reason = f"{tried[-1][0][0]}:{tried[-1][3]}" if tried else "no solver ran"
+        if info["budget_exceeded"]:
+            reason += (f" (the solvers took {info['solve_cpu_s']:.3g} s of CPU, past the "
+                       f"time budget of {budget:g} s)")
         return None, reason
 
     def _call(self, solver, x0, d_hat, w0, lx, lg, overrides) -> dict:
@@ -247,7 +286,10 @@ class NMPC:
                 out = ms.outputs_dict(res, FUNCTION_OUTPUTS)
                 out["stats"] = None
             else:
-                out = ocp.solve(solver, x0, self.eta_ref, d_hat, w0, lx, lg, **overrides)
+                # ipopt alone has a time option; one value, so that its nlpsol is built once
+                limit = {"cpu_time": self.config.time_budget} if solver == "ipopt" else {}
+                out = ocp.solve(solver, x0, self.eta_ref, d_hat, w0, lx, lg, **overrides,
+                                **limit)
         except RuntimeError as exc:         # a solver that raises counts as a failure
             out = {"w": np.full(ocp.nw, np.nan), "u_plan": np.full((6, ocp.N), np.nan),
                    "cost": np.nan, "max_violation": np.nan, "kkt_inf": np.nan, "stats": None,

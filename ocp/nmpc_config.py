@@ -181,6 +181,17 @@ class NMPCConfig:
         Largest inf-norm of the Lagrangian gradient of such a plan (scaled units).
     verbose : bool
         Solver printout.
+    time_budget_s : float or None
+        CPU time [s] one control step may spend in its solvers (``None``, default: the control
+        period). Past it the step's plan is not applied: the step falls back to the shifted
+        previous plan (``status="fallback"``, ``info["reason"]`` says the budget was exceeded)
+        and no rescue solve starts. A late plan is still applied when there is no plan to fall
+        back on (the first step: the alternative is idle jets); ``info["budget_exceeded"]``
+        says so. Measured with the calling thread's CPU clock, so that other processes on the
+        machine do not change a run's result. Bounded inside the solve by ipopt's
+        ``max_cpu_time`` (in memory) and, for fatrop and sqpmethod, which have no time option
+        in CasADi 3.8.2, by the iteration limits; a plan whose cost or constraints are not
+        finite at the initial guess (an absurd measurement) never reaches the solver.
 
     Observer (see :class:`ocp.observer.DisturbanceEKF`)
 
@@ -253,6 +264,7 @@ class NMPCConfig:
     accept_violation: float = 1e-3
     max_kkt: float = 1e-3
     verbose: bool = False
+    time_budget_s: float | None = None
     observer: str = "ekf"
     use_estimated_state: bool = False
     ekf_disturbance_rate: tuple = (30.0, 30.0, 1.0e3)
@@ -311,6 +323,8 @@ class NMPCConfig:
         check_positive("accept_violation", self.accept_violation)
         check_positive("max_kkt", self.max_kkt)
         set_("verbose", bool(self.verbose))
+        if self.time_budget_s is not None:
+            set_("time_budget_s", check_positive("time_budget_s", self.time_budget_s, " s"))
         check_choice("observer", self.observer, ("ekf", "none"))
         set_("use_estimated_state", bool(self.use_estimated_state))
         set_("ekf_disturbance_rate", _weights("ekf_disturbance_rate", self.ekf_disturbance_rate, 3))
@@ -336,6 +350,11 @@ class NMPCConfig:
     def control_dt(self) -> float:
         """The control period [s]."""
         return self.interval if self.dt is None else self.dt
+
+    @property
+    def time_budget(self) -> float:
+        """The CPU time [s] a step may spend in its solvers (``time_budget_s`` or the period)."""
+        return self.control_dt if self.time_budget_s is None else self.time_budget_s
 
     @property
     def warm_max_iter(self) -> int:

@@ -295,7 +295,8 @@ class NMPCProblem(ms.StageLayout):
         """The nlpsol plugin and options for ``solver`` (``"sqp"``, ``"fatrop"``, ``"ipopt"``).
 
         ``overrides`` replace config fields for this solver only (``max_iter``, ``tol``,
-        ``real_time_iterations``, ``hessian``, ``verbose``).
+        ``real_time_iterations``, ``hessian``, ``verbose``); ``cpu_time`` [s] sets ipopt's
+        ``max_cpu_time`` (fatrop and sqpmethod have no time option in CasADi 3.8.2).
         """
         cfg = self.config
         solver = solver or cfg.solver
@@ -303,6 +304,7 @@ class NMPCProblem(ms.StageLayout):
         tol = overrides.get("tol", cfg.tol)
         rti = overrides.get("real_time_iterations", cfg.real_time_iterations)
         verbose = overrides.get("verbose", cfg.verbose)
+        cpu_time = overrides.get("cpu_time")      # in-memory ipopt only: its own time limit
         if solver == "sqp":
             return "sqpmethod", ms.sqpmethod_options(
                 int(rti) if rti else int(max_iter), tol, rti=bool(rti), verbose=verbose,
@@ -312,7 +314,9 @@ class NMPCProblem(ms.StageLayout):
                                                verbose=verbose, debug=False)
         if solver == "ipopt":
             return "ipopt", ms.ipopt_options(verbose=verbose, max_iter=int(max_iter), tol=tol,
-                                             acceptable_tol=1e-6, acceptable_iter=5)
+                                             acceptable_tol=1e-6, acceptable_iter=5,
+                                             **({} if cpu_time is None else
+                                                {"max_cpu_time": float(cpu_time)}))
         raise ValueError(f"solver={solver!r} is not known; choose one of sqp, fatrop, ipopt")
 
     def nlpsol(self, solver: str | None = None, **overrides) -> ca.Function:
@@ -413,10 +417,7 @@ class NMPCProblem(ms.StageLayout):
         x0 = np.asarray(x0, float).reshape(NX)
         lam_x0 = np.zeros(self.nw) if lam_x0 is None else lam_x0
         lam_g0 = np.zeros(self.ng) if lam_g0 is None else lam_g0
-        J_s = np.asarray(self.target(eta_ref, d_hat), float).reshape(NJ)
-        pw = self.pose_weights if pose_weights is None else np.asarray(pose_weights, float)
-        par = np.concatenate([x0, np.asarray(eta_ref, float), np.asarray(d_hat, float), J_s,
-                              pw.reshape(NPW)])
+        par, J_s, pw = self.parameters(x0, eta_ref, d_hat, pose_weights)
         lbw, ubw = self.bounds(x0)
         sol = S(x0=w0, p=par, lbx=lbw, ubx=ubw, lbg=self.lbg, ubg=self.ubg, lam_x0=lam_x0,
                 lam_g0=lam_g0)
@@ -429,6 +430,21 @@ class NMPCProblem(ms.StageLayout):
             out[k] = float(out[k].reshape(-1)[0])
         out["stats"] = S.stats()
         return out
+
+    def parameters(self, x0, eta_ref, d_hat, pose_weights=None) -> tuple:
+        """The NLP's parameter vector, the steady-state target ``J_s`` and the pose weights."""
+        J_s = np.asarray(self.target(eta_ref, d_hat), float).reshape(NJ)
+        pw = self.pose_weights if pose_weights is None else np.asarray(pose_weights, float)
+        par = np.concatenate([np.asarray(x0, float).reshape(NX), np.asarray(eta_ref, float),
+                              np.asarray(d_hat, float), J_s, pw.reshape(NPW)])
+        return par, J_s, pw
+
+    def guess_is_finite(self, x0, eta_ref, d_hat, w0, pose_weights=None) -> bool:
+        """Whether the cost and the constraints are finite at the guess ``w0``: a solver started
+        where they overflow (a measurement of 1e300 m) iterates on Inf for minutes."""
+        par = self.parameters(x0, eta_ref, d_hat, pose_weights)[0]
+        return bool(np.all(np.isfinite(np.asarray(self.f_fn(w0, par))))
+                    and np.all(np.isfinite(np.asarray(self.g_fn(w0, par)))))
 
     def solver_function(self, solver: str | None = None, **overrides) -> tuple[ca.Function, dict]:
         """What the codegen integration builds: ``(function, solver_options)``.
