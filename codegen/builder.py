@@ -351,8 +351,11 @@ def build(
     A valid entry (manifest present, ``.so`` sha256 matching it, library loads) is reused without
     generating C or running the compiler. A corrupt one is discarded and rebuilt. Builds happen in
     a private temporary directory next to the entries and are moved into place with one atomic
-    ``os.rename``; when two processes build the same key, one rename wins and the other discards
-    its copy and loads the winner's.
+    ``os.rename``. A builder holds the key's advisory lock while it compiles
+    (:func:`codegen.cache.key_lock`), so a second process asking for the same key at once waits
+    and loads the first one's entry (``reused=True``) instead of compiling it again; should the
+    lock not be available, one rename wins and the other discards its copy and loads the
+    winner's.
     """
     options = options if options is not None else CompileOptions()
     _check_inputs(fn, options)
@@ -390,14 +393,21 @@ def build(
                 elif entry.exists():
                     _cache.discard(entry)
 
-            if tmp is None:
-                _cache.sweep_stale(entries)
-                tmp = _cache.new_tmp_dir(entries, key)
-            _compile_into(fn, tmp, key, parts, options, info, c_pre)
-            if force:
-                _cache.discard(entry)
-            manifest, _installed = _cache.install(tmp, entry, key)
-            tmp = None  # moved into place, or deleted by install()
+            reused = False
+            with _cache.key_lock(entries, key):
+                # A concurrent builder may have installed the key while this one waited.
+                manifest = None if force else _cache.read_valid_manifest(entry, key)
+                if manifest is None:
+                    if tmp is None:
+                        _cache.sweep_stale(entries)
+                        tmp = _cache.new_tmp_dir(entries, key)
+                    _compile_into(fn, tmp, key, parts, options, info, c_pre)
+                    if force:
+                        _cache.discard(entry)
+                    manifest, _installed = _cache.install(tmp, entry, key)
+                    tmp = None  # moved into place, or deleted by install()
+                else:
+                    reused = True
             try:
                 loaded = _load(fn, entry, manifest)
             except RuntimeError as exc:
@@ -410,7 +420,7 @@ def build(
                     ) from exc
                 force, c_pre = False, None
                 continue
-            return _result(fn, entry, manifest, loaded, reused=False)
+            return _result(fn, entry, manifest, loaded, reused=reused)
         raise AssertionError("unreachable")  # pragma: no cover
     finally:
         if tmp is not None:

@@ -7,15 +7,23 @@ Layout::
                              /manifest.json
     <root>/codegen/.tmp-*    builds in progress (same file system, so rename is atomic)
     <root>/codegen/.trash-*  corrupt entries being removed
+    <root>/codegen/.lock-*   one advisory lock per key (empty files, kept)
 
 An entry is *valid* when its manifest parses, records the full key, and the sha256 of the
 ``.so`` equals the one in the manifest. The hash is checked before ``dlopen``: loading a
 truncated ELF file kills the process with SIGBUS (seen on CasADi 3.8.2 / glibc 2.36), it does not
 raise.
+
+Concurrency: correctness rests on the atomic rename of a complete build (:func:`install`); two
+processes that miss the same key at once would both compile, so a builder holds the key's
+advisory lock (:func:`key_lock`, ``flock``) while it compiles and the other waits, then finds
+the entry and loads it. The lock is released by the kernel if its holder dies; a waiter gives up
+waiting after ``timeout_s`` and compiles anyway (the rename still keeps the cache consistent).
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -24,7 +32,12 @@ import time
 import uuid
 from pathlib import Path
 
-__all__ = ["cache_root", "clear_cache", "entries_dir"]
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not POSIX: no lock, the rename protocol alone
+    fcntl = None
+
+__all__ = ["cache_root", "clear_cache", "entries_dir", "key_lock"]
 
 MANIFEST = "manifest.json"
 _KEY_DIR_LEN = 16
@@ -153,6 +166,35 @@ def discard(path: Path) -> None:
     except FileNotFoundError:
         return
     shutil.rmtree(trash, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def key_lock(root_entries: Path, key: str, timeout_s: float = 1800.0, poll_s: float = 0.1):
+    """Hold the advisory lock of ``key`` (``<root>/codegen/.lock-<key[:16]>``) while compiling.
+
+    Yields ``True`` when the lock is held, ``False`` when ``timeout_s`` [s] passed first (or
+    the platform has no ``flock``): the caller then compiles without it. 30 min by default,
+    longer than any compile of this project (1-2 min per NMPC solver at -O2).
+    """
+    if fcntl is None:
+        yield False
+        return
+    root_entries.mkdir(parents=True, exist_ok=True)
+    with open(root_entries / f".lock-{key[:_KEY_DIR_LEN]}", "a+b") as f:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    yield False
+                    return
+                time.sleep(poll_s)
+        try:
+            yield True
+        finally:
+            fcntl.flock(f.fileno(), fcntl.LOCK_UN)
 
 
 def install(tmp: Path, entry: Path, key: str) -> tuple[dict, bool]:

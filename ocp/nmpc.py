@@ -55,7 +55,12 @@ from .nmpc_config import NMPCConfig
 from .nmpc_ocp import FUNCTION_OUTPUTS, NMPCProblem
 from .observer import DisturbanceEKF, unwrap_like
 
-__all__ = ["NMPC", "NMPCConfig", "NMPCProblem", "build_nmpc", "make_nmpc"]
+__all__ = ["NMPC", "NMPCConfig", "NMPCProblem", "STATE_RANGE", "build_nmpc", "make_nmpc"]
+
+#: Largest |x0 / X_SCALE| the solver is started from: 10 km, 1 km/s, 1e7 N, 1e4 rad (unwrapped
+#: angles: 1600 turns), far outside any operation, yet where double precision still resolves
+#: a plan's O(1) steps against the state.
+STATE_RANGE = 1e4
 
 
 class NMPC:
@@ -237,9 +242,9 @@ class NMPC:
             if cold != cfg.solver:
                 sequence.append((cold, True))
 
-        if not ocp.guess_is_finite(x0, self.eta_ref, d_hat, w0):
-            return None, f"{sequence[0][0]}:nonfinite_guess (cost or constraints overflow at " \
-                         "the initial guess; the solver was not started)"
+        refused = self._check_guess(x0, d_hat, w0)
+        if refused is not None:
+            return None, f"{sequence[0][0]}:{refused}"
         budget, cpu0 = cfg.time_budget, time.thread_time()
 
         def attempt(candidate):
@@ -274,6 +279,26 @@ class NMPC:
             reason += (f" (the solvers took {info['solve_cpu_s']:.3g} s of CPU, past the "
                        f"time budget of {budget:g} s)")
         return None, reason
+
+    def _check_guess(self, x0, d_hat, w0) -> str | None:
+        """Why the solver must not start from the guess ``w0`` at the state ``x0``, or ``None``.
+
+        A state beyond :data:`STATE_RANGE` (scaled units), or a cost or constraint that is not
+        finite at the guess: fatrop started there iterates for minutes (measured, in memory:
+        eta[0] = 1e12 m did not return in 60 s, 1e300 m in 100 s) and has no time limit.
+        """
+        ocp = self.ocp
+        z0 = np.asarray(x0, float).reshape(NX) / ocp.x_scale
+        if np.max(np.abs(z0)) > STATE_RANGE:
+            i = int(np.argmax(np.abs(z0)))
+            return (f"state_out_of_range (x0[{i}]={x0[i]:.3g} is beyond the OCP's range "
+                    f"{STATE_RANGE:g} x {ocp.x_scale[i]:g}; the solver was not started)")
+        par = ocp.parameters(x0, self.eta_ref, d_hat)[0]
+        if not (np.all(np.isfinite(np.asarray(ocp.f_fn(w0, par))))
+                and np.all(np.isfinite(np.asarray(ocp.g_fn(w0, par))))):
+            return ("nonfinite_guess (cost or constraints overflow at the initial guess; the "
+                    "solver was not started)")
+        return None
 
     def _call(self, solver, x0, d_hat, w0, lx, lg, overrides) -> dict:
         ocp = self.ocp

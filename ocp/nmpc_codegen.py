@@ -25,7 +25,8 @@ Fallbacks and errors
   ``warnings.warn`` saying so, the in-memory solvers, the NMPC's config with ``codegen=False``
   and the reason in ``NMPC.codegen_status`` and in every step's ``info["codegen"]``.
 * A compiler that fails (e.g. a bad flag in ``compile_flags``): :class:`codegen.CompilationError`
-  with the compiler's stderr — a configuration error is not hidden behind a slow fallback.
+  (a ``RuntimeError``) whose first line names the solver and the flags, followed by the
+  compiler's command and stderr — a configuration error is not hidden behind a slow fallback.
 """
 
 from __future__ import annotations
@@ -135,7 +136,14 @@ def build_functions(ocp, solvers=None, *, force: bool = False, cache_dir=None,
             notify(f"NMPC: compiling the {name!r} solver to C (first use of this "
                    f"configuration, about a minute at -O2; cached for later runs) ...")
         # the plugin options are part of the serialised Function, hence of the key
-        out[name] = codegen.build(fn, options=options, force=force, cache_dir=cache_dir)
+        try:
+            out[name] = codegen.build(fn, options=options, force=force, cache_dir=cache_dir)
+        except codegen.CompilationError as exc:
+            # first line: what failed and with which flags (a CLI prints that line alone)
+            raise codegen.CompilationError(
+                f"NMPC: compiling the {name!r} solver to C failed with compile_flags="
+                f"{' '.join(options.flags)!r} (compiler {options.compiler!r}); check the "
+                f"flags or set codegen=False\n{exc}") from None
     return out
 
 

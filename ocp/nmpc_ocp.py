@@ -439,13 +439,6 @@ class NMPCProblem(ms.StageLayout):
                               np.asarray(d_hat, float), J_s, pw.reshape(NPW)])
         return par, J_s, pw
 
-    def guess_is_finite(self, x0, eta_ref, d_hat, w0, pose_weights=None) -> bool:
-        """Whether the cost and the constraints are finite at the guess ``w0``: a solver started
-        where they overflow (a measurement of 1e300 m) iterates on Inf for minutes."""
-        par = self.parameters(x0, eta_ref, d_hat, pose_weights)[0]
-        return bool(np.all(np.isfinite(np.asarray(self.f_fn(w0, par))))
-                    and np.all(np.isfinite(np.asarray(self.g_fn(w0, par)))))
-
     def solver_function(self, solver: str | None = None, **overrides) -> tuple[ca.Function, dict]:
         """What the codegen integration builds: ``(function, solver_options)``.
 

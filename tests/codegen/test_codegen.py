@@ -175,7 +175,9 @@ def entry_dirs(root: Path) -> list[Path]:
 
 def leftovers(root: Path) -> list[Path]:
     d = root / "codegen"
-    return sorted(p for p in d.iterdir() if p.name.startswith(".")) if d.is_dir() else []
+    # the key locks (.lock-*, empty files) stay by design; build or trash directories must not
+    return sorted(p for p in d.iterdir() if p.name.startswith(".")
+                  and not p.name.startswith(".lock-")) if d.is_dir() else []
 
 
 # ---------------------------------------------------------------------------------------------
@@ -411,9 +413,14 @@ _CHILD = textwrap.dedent(
     import codegen
     from codegen import toolchain
 
-    sync, me = pathlib.Path(sys.argv[1]), sys.argv[2]
+    sync, me, mode = pathlib.Path(sys.argv[1]), sys.argv[2], sys.argv[3]
     calls = []
     real = toolchain.run_compiler
+    if mode == "race":
+        # Without the key lock (a platform with no flock, or a waiter that timed out): the
+        # atomic rename alone must keep the cache consistent.
+        import contextlib
+        codegen.cache.key_lock = lambda *a, **k: contextlib.nullcontext(False)
 
     def wait_for(prefix):
         deadline = time.time() + 60
@@ -425,9 +432,12 @@ _CHILD = textwrap.dedent(
     def compile_then_wait(cmd, *, cwd):
         t = real(cmd, cwd=cwd)
         calls.append(1)
-        # Neither process installs before both have compiled: the rename race is certain.
-        (sync / f"compiled-{me}").touch()
-        wait_for("compiled")
+        if mode == "race":
+            # Neither process installs before both have compiled: the rename race is certain.
+            (sync / f"compiled-{me}").touch()
+            wait_for("compiled")
+        else:
+            time.sleep(1.0)     # a slow compile: the other process asks for the key meanwhile
         return t
 
     toolchain.run_compiler = compile_then_wait
@@ -443,13 +453,14 @@ _CHILD = textwrap.dedent(
 )
 
 
-def test_concurrent_builds_of_one_key(cc, tmp_path, tmp_cache):
+def _two_builders(mode: str, tmp_path, tmp_cache) -> list[dict]:
+    """Two processes building the same key at once (``mode``: "lock" or "race")."""
     sync = tmp_path / "sync"
     sync.mkdir()
     env = dict(os.environ, VERENIKI_CACHE_DIR=str(tmp_cache))
     procs = [
         subprocess.Popen(
-            [sys.executable, "-c", _CHILD, str(sync), str(i)],
+            [sys.executable, "-c", _CHILD, str(sync), str(i), mode],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
         )
         for i in range(2)
@@ -459,7 +470,42 @@ def test_concurrent_builds_of_one_key(cc, tmp_path, tmp_cache):
         stdout, stderr = p.communicate(timeout=120)
         assert p.returncode == 0, stderr
         outs.append(json.loads(stdout.strip().splitlines()[-1]))
+    return outs
+
+
+def test_concurrent_builds_of_one_key_compile_once(cc, tmp_path, tmp_cache):
+    """The key lock: the second process waits for the first's entry instead of compiling."""
+    outs = _two_builders("lock", tmp_path, tmp_cache)
+    assert sorted(o["calls"] for o in outs) == [0, 1]
+    assert sorted(o["reused"] for o in outs) == [False, True]
+    _assert_one_valid_entry(outs, tmp_cache)
+
+
+def test_concurrent_builds_of_one_key_without_the_lock(cc, tmp_path, tmp_cache):
+    """Both compile, one rename wins, both load the winner's complete entry."""
+    outs = _two_builders("race", tmp_path, tmp_cache)
     assert [o["calls"] for o in outs] == [1, 1]  # both really compiled
+    _assert_one_valid_entry(outs, tmp_cache)
+
+
+def test_a_build_in_progress_is_never_seen_as_an_entry(cc, tmp_cache):
+    """While a key is being compiled (lock held, files half-written in .tmp-*) a reader finds
+    no entry; it never loads the partial files."""
+    fn = rosenbrock_grad()
+    key = codegen.cache_key(fn)
+    entries = tmp_cache / "codegen"
+    with codegen.cache.key_lock(entries, key) as held:
+        assert held
+        tmp = codegen.cache.new_tmp_dir(entries, key)
+        (tmp / f"{fn.name()}.so").write_bytes(b"\x7fELF half")
+        (tmp / "manifest.json").write_text("{")
+        assert codegen.lookup(fn) is None and not codegen.is_cached(fn)
+    res = codegen.build(fn)
+    np.testing.assert_allclose(res.function([1.0, 1.0])[0].full().ravel(), [0.0, 0.0],
+                               atol=1e-12)
+
+
+def _assert_one_valid_entry(outs, tmp_cache):
     assert outs[0]["key"] == outs[1]["key"] and outs[0]["path"] == outs[1]["path"]
     expected = (np.sin([0.5, 2.0]) * 0.5).tolist()
     for o in outs:
