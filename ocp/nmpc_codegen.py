@@ -139,11 +139,14 @@ def build_functions(ocp, solvers=None, *, force: bool = False, cache_dir=None,
         try:
             out[name] = codegen.build(fn, options=options, force=force, cache_dir=cache_dir)
         except codegen.CompilationError as exc:
-            # first line: what failed and with which flags (a CLI prints that line alone)
+            # first line: what failed, with which flags, and the compiler's first error (a
+            # CLI prints that line alone); the full command and stderr follow
+            said = next((ln.strip() for ln in str(exc).splitlines()[1:]
+                         if "error" in ln.lower()), "")
             raise codegen.CompilationError(
                 f"NMPC: compiling the {name!r} solver to C failed with compile_flags="
-                f"{' '.join(options.flags)!r} (compiler {options.compiler!r}); check the "
-                f"flags or set codegen=False\n{exc}") from None
+                f"{' '.join(options.flags)!r} (compiler {options.compiler!r})"
+                f"{': ' + said if said else ''}\n{exc}") from None
     return out
 
 

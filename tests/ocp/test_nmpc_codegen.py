@@ -175,9 +175,16 @@ def test_cli_codegen_bad_flag_is_one_line_with_the_compilers_message(compiler, c
 
 
 def test_controller_raises_the_compiler_error(compiler, cache_dir):
-    with pytest.raises(codegen.CompilationError, match="vereniki-no-such-flag"):
+    with pytest.raises(codegen.CompilationError, match="vereniki-no-such-flag") as err:
         controller(codegen=True, compile_flags=("-O0", "-fvereniki-no-such-flag"),
                    cold_start_solver="", max_iter=300)
+    assert isinstance(err.value, RuntimeError)
+    first, *rest = str(err.value).splitlines()
+    # what failed and with which flags, on the line a CLI prints; the compiler's stderr after
+    assert first.startswith("NMPC: compiling the 'fatrop' solver to C failed")
+    assert "compile_flags='-O0 -fvereniki-no-such-flag'" in first
+    assert first.count("vereniki-no-such-flag") == 2          # the flags, the compiler's error
+    assert any("stderr" in ln for ln in rest)
 
 
 def test_without_a_compiler_the_controller_warns_once_and_runs_in_memory(monkeypatch):
