@@ -212,16 +212,19 @@ class NMPC:
         """The command of a step whose measurement must not reach the law (a command guard).
 
         The last accepted plan shifted to now (the plan advances by one control period, as in
-        a step), else the jets idling at J_min at their present angles (from ``measurement``
-        where its jet angles are finite, else the last finite measurement); inside the bounds
-        of :meth:`step`. The EKF predicts with it, so a later step starts from the right time.
+        a step), else the jets idling at J_min at their present angles; inside the bounds of
+        :meth:`step` (angles within one period's turn of the present ones). The present angles
+        are the measured ones where they are finite and within :data:`STATE_RANGE` rad (only
+        the angles are taken from a measurement that must not reach the law), else the last
+        measured. The EKF predicts with the command, so a later step starts at the right time.
         """
         self._age += self.config.shift
         self._failures += 1
-        if measurement is not None and np.all(np.isfinite(measurement.phi)):
-            x = np.asarray(measurement.x, float)
-            self._x_last = (np.where(np.isfinite(x), x, 0.0) if self._x_last is None else
-                            np.where(np.isfinite(x), x, self._x_last))
+        phi = np.asarray(measurement.phi, float) if measurement is not None else None
+        if phi is not None and np.all(np.isfinite(phi)) and np.all(np.abs(phi) <= STATE_RANGE):
+            last = self._x_last if self._x_last is not None else np.zeros(NX)
+            self._x_last = last.copy()
+            self._x_last[9:12] = unwrap_like(np.r_[last[:9], phi], last)[9:12]
         u, _ = self._enforce_bounds(self._fallback_command())
         if self.observer is not None:
             self.observer.predict(u)

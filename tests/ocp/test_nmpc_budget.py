@@ -178,7 +178,7 @@ def test_safe_command_is_the_shifted_plan_then_idle_jets():
         np.testing.assert_allclose(u, np.clip(plan[k], np.r_[[P.J_min] * 3, x[9:12] - DPHI],
                                               np.r_[[P.J_max] * 3, x[9:12] + DPHI]))
         _assert_safe(u, x)
-    junk = _measurement(np.full(12, np.nan))         # a measurement that is all NaN
-    _assert_safe(ctrl.safe_command(junk), x)
+    for junk in (np.full(12, np.nan), np.full(12, 1e300)):   # never taken as the jets' state
+        _assert_safe(ctrl.safe_command(_measurement(junk)), x)
     u, info = ctrl.step(4.0, _measurement(x, 4.0))   # the law resumes from the shifted plan
     assert info["status"] == "ok"
