@@ -25,6 +25,13 @@ Robustness
   violation is below ``accept_violation``. Otherwise the step applies the previous accepted plan,
   shifted (``info["status"]`` names the failure), and the next step tries again from it: the
   controller recovers as soon as a solver does.
+* A time budget per step (``NMPCConfig.time_budget_s``, default the control period), in CPU
+  time of the calling thread: a plan that comes later is not applied where there is a plan to
+  fall back on (``status="fallback"``, the reason says so) and no rescue solve starts; inside
+  the solve, ipopt stops itself (``max_cpu_time``), fatrop and sqpmethod at their iteration
+  limits. A state beyond :data:`STATE_RANGE` or a guess whose cost overflows never reaches
+  the solver (fatrop iterated for minutes on eta[0] = 1e12 m). :meth:`safe_command` is what a
+  command guard applies instead of a step.
 * The command sent is always finite and inside the bounds: thrust in [J_min, J_max] (a jet out
   of service at J_min), angle within 0.84 tau_phi of the measured jet angle. An out-of-bound
   value (only possible from a fallback plan or a solver tolerance) is clipped, and
@@ -314,8 +321,10 @@ class NMPC:
                 out = ms.outputs_dict(res, FUNCTION_OUTPUTS)
                 out["stats"] = None
             else:
-                # ipopt alone has a time option; one value, so that its nlpsol is built once
-                limit = {"cpu_time": self.config.time_budget} if solver == "ipopt" else {}
+                # ipopt alone has a time option (one value: its nlpsol is built once); not
+                # without a plan to fall back on, where a late plan is still applied
+                limit = ({"cpu_time": self.config.time_budget}
+                         if solver == "ipopt" and self._has_plan() else {})
                 out = ocp.solve(solver, x0, self.eta_ref, d_hat, w0, lx, lg, **overrides,
                                 **limit)
         except RuntimeError as exc:         # a solver that raises counts as a failure

@@ -189,9 +189,10 @@ class NMPCConfig:
         back on (the first step: the alternative is idle jets); ``info["budget_exceeded"]``
         says so. Measured with the calling thread's CPU clock, so that other processes on the
         machine do not change a run's result. Bounded inside the solve by ipopt's
-        ``max_cpu_time`` (in memory) and, for fatrop and sqpmethod, which have no time option
-        in CasADi 3.8.2, by the iteration limits (a generated solver's limits are compiled in;
-        the budget is checked after its call and leaves its Function and cache key alone). A
+        ``max_cpu_time`` (in memory, when there is a plan to fall back on) and, for fatrop
+        and sqpmethod, which have no time option in CasADi 3.8.2, by the iteration limits (a
+        generated solver's limits are compiled in; the budget is checked after its call and
+        leaves its Function and cache key alone). A
         state beyond the OCP's range (:data:`ocp.nmpc.STATE_RANGE`) or a guess whose cost
         overflows never reaches the solver: fatrop iterates on such input for minutes.
 

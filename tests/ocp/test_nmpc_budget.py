@@ -111,11 +111,13 @@ def test_within_the_budget_nothing_changes():
 
 def test_ipopt_stops_itself_at_the_budget():
     """ipopt alone has a time option (max_cpu_time): the solve stops inside the call."""
-    ctrl = _controller(solver="ipopt", time_budget_s=1e-6)
+    ctrl = _controller(solver="ipopt")
     x = _start()
     ctrl.reset(0.0, _measurement(x))
-    u, info = ctrl.step(0.0, _measurement(x))
-    assert info["status"] == "solver_failed" and info["budget_exceeded"]
+    ctrl.step(0.0, _measurement(x))                  # no plan yet: ipopt runs uncapped
+    ctrl.config = dataclasses.replace(ctrl.config, time_budget_s=1e-6)
+    u, info = ctrl.step(1.0, _measurement(x, 1.0))
+    assert info["status"] == "fallback" and info["budget_exceeded"]
     assert "Maximum_CpuTime_Exceeded" in info["reason"] and "time budget" in info["reason"]
     _assert_safe(u, x)
 
