@@ -25,6 +25,13 @@ Robustness
   violation is below ``accept_violation``. Otherwise the step applies the previous accepted plan,
   shifted (``info["status"]`` names the failure), and the next step tries again from it: the
   controller recovers as soon as a solver does.
+* A time budget per step (``NMPCConfig.time_budget_s``, default the control period), in CPU
+  time of the calling thread: a plan that comes later is not applied where there is a plan to
+  fall back on (``status="fallback"``, the reason says so) and no rescue solve starts; inside
+  the solve, ipopt stops itself (``max_cpu_time``), fatrop and sqpmethod at their iteration
+  limits. A state beyond :data:`STATE_RANGE` or a guess whose cost overflows never reaches
+  the solver (fatrop iterated for minutes on eta[0] = 1e12 m). :meth:`safe_command` is what a
+  command guard applies instead of a step.
 * The command sent is always finite and inside the bounds: thrust in [J_min, J_max] (a jet out
   of service at J_min), angle within 0.84 tau_phi of the measured jet angle. An out-of-bound
   value (only possible from a fallback plan or a solver tolerance) is clipped, and
@@ -55,7 +62,12 @@ from .nmpc_config import NMPCConfig
 from .nmpc_ocp import FUNCTION_OUTPUTS, NMPCProblem
 from .observer import DisturbanceEKF, unwrap_like
 
-__all__ = ["NMPC", "NMPCConfig", "NMPCProblem", "build_nmpc", "make_nmpc"]
+__all__ = ["NMPC", "NMPCConfig", "NMPCProblem", "STATE_RANGE", "build_nmpc", "make_nmpc"]
+
+#: Largest |x0 / X_SCALE| the solver is started from: 10 km, 1 km/s, 1e7 N, 1e4 rad (unwrapped
+#: angles: 1600 turns), far outside any operation, yet where double precision still resolves
+#: a plan's O(1) steps against the state.
+STATE_RANGE = 1e4
 
 
 class NMPC:
@@ -172,6 +184,7 @@ class NMPC:
             info["fallback"] = True
             self._failures += 1
         else:
+            info["budget_exceeded"] = False
             y = m.x if self._x_last is None else unwrap_like(m.x, self._x_last)
             self._x_last = y
             if self.observer is not None:
@@ -202,6 +215,28 @@ class NMPC:
         info["solve_time_s"] = time.perf_counter() - t_start
         return u, info
 
+    def safe_command(self, measurement: Measurement | None = None) -> np.ndarray:
+        """The command of a step whose measurement must not reach the law (a command guard).
+
+        The last accepted plan shifted to now (the plan advances by one control period, as in
+        a step), else the jets idling at J_min at their present angles; inside the bounds of
+        :meth:`step` (angles within one period's turn of the present ones). The present angles
+        are the measured ones where they are finite and within :data:`STATE_RANGE` rad (only
+        the angles are taken from a measurement that must not reach the law), else the last
+        measured. The EKF predicts with the command, so a later step starts at the right time.
+        """
+        self._age += self.config.shift
+        self._failures += 1
+        phi = np.asarray(measurement.phi, float) if measurement is not None else None
+        if phi is not None and np.all(np.isfinite(phi)) and np.all(np.abs(phi) <= STATE_RANGE):
+            last = self._x_last if self._x_last is not None else np.zeros(NX)
+            self._x_last = last.copy()
+            self._x_last[9:12] = unwrap_like(np.r_[last[:9], phi], last)[9:12]
+        u, _ = self._enforce_bounds(self._fallback_command())
+        if self.observer is not None:
+            self.observer.predict(u)
+        return u
+
     # --- internals ------------------------------------------------------------------------------
     def _solve(self, x0, d_hat, info) -> tuple[dict | None, str]:
         cfg, ocp, warm = self.config, self.ocp, self._warm
@@ -217,11 +252,27 @@ class NMPC:
             if cold != cfg.solver:
                 sequence.append((cold, True))
 
+        refused = self._check_guess(x0, d_hat, w0)
+        if refused is not None:
+            return None, f"{sequence[0][0]}:{refused}"
+        budget, cpu0 = cfg.time_budget, time.thread_time()
+
         def attempt(candidate):
             solver, is_cold = candidate
             overrides = self.solver_overrides(solver, is_cold)
+            spent = time.thread_time() - cpu0
+            if info["attempts"] and spent > budget:        # no rescue once the budget is gone
+                info["attempts"].append({"solver": solver, "status": "skipped",
+                                         "iterations": None})
+                return None, False, "time_budget_exceeded"
             out = self._call(solver, x0, d_hat, w0, lx, lg, overrides)
             ok, why = self._judge(out, solver, overrides)
+            spent = time.thread_time() - cpu0
+            info["solve_cpu_s"] = spent
+            if spent > budget:
+                info["budget_exceeded"] = True
+                if ok and self._has_plan():     # late: the shifted plan is what runs now
+                    ok, why = False, "time_budget_exceeded"
             info["attempts"].append({"solver": solver, "status": why,
                                      "iterations": out.get("iterations")})
             info.update(solver=solver, iterations=out.get("iterations"), cost=out["cost"],
@@ -234,7 +285,30 @@ class NMPC:
             info["converged"] = tried[-1][3] == "solved"
             return tried[-1][1], tried[-1][3]
         reason = f"{tried[-1][0][0]}:{tried[-1][3]}" if tried else "no solver ran"
+        if info["budget_exceeded"]:
+            reason += (f" (the solvers took {info['solve_cpu_s']:.3g} s of CPU, past the "
+                       f"time budget of {budget:g} s)")
         return None, reason
+
+    def _check_guess(self, x0, d_hat, w0) -> str | None:
+        """Why the solver must not start from the guess ``w0`` at the state ``x0``, or ``None``.
+
+        A state beyond :data:`STATE_RANGE` (scaled units), or a cost or constraint that is not
+        finite at the guess: fatrop started there iterates for minutes (measured, in memory:
+        eta[0] = 1e12 m did not return in 60 s, 1e300 m in 100 s) and has no time limit.
+        """
+        ocp = self.ocp
+        z0 = np.asarray(x0, float).reshape(NX) / ocp.x_scale
+        if np.max(np.abs(z0)) > STATE_RANGE:
+            i = int(np.argmax(np.abs(z0)))
+            return (f"state_out_of_range (x0[{i}]={x0[i]:.3g} is beyond the OCP's range "
+                    f"{STATE_RANGE:g} x {ocp.x_scale[i]:g}; the solver was not started)")
+        par = ocp.parameters(x0, self.eta_ref, d_hat)[0]
+        if not (np.all(np.isfinite(np.asarray(ocp.f_fn(w0, par))))
+                and np.all(np.isfinite(np.asarray(ocp.g_fn(w0, par))))):
+            return ("nonfinite_guess (cost or constraints overflow at the initial guess; the "
+                    "solver was not started)")
+        return None
 
     def _call(self, solver, x0, d_hat, w0, lx, lg, overrides) -> dict:
         ocp = self.ocp
@@ -247,7 +321,12 @@ class NMPC:
                 out = ms.outputs_dict(res, FUNCTION_OUTPUTS)
                 out["stats"] = None
             else:
-                out = ocp.solve(solver, x0, self.eta_ref, d_hat, w0, lx, lg, **overrides)
+                # ipopt alone has a time option (one value: its nlpsol is built once); not
+                # without a plan to fall back on, where a late plan is still applied
+                limit = ({"cpu_time": self.config.time_budget}
+                         if solver == "ipopt" and self._has_plan() else {})
+                out = ocp.solve(solver, x0, self.eta_ref, d_hat, w0, lx, lg, **overrides,
+                                **limit)
         except RuntimeError as exc:         # a solver that raises counts as a failure
             out = {"w": np.full(ocp.nw, np.nan), "u_plan": np.full((6, ocp.N), np.nan),
                    "cost": np.nan, "max_violation": np.nan, "kkt_inf": np.nan, "stats": None,
