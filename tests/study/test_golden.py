@@ -34,3 +34,9 @@ def test_the_comparison_finds_a_changed_value():
     cell[key] = cell[key] * (1 + 1e-15) + 1e-300
     assert golden.differences(ref, changed)
     assert golden.differences(ref, ref) == []
+    renamed = golden.deterministic(ref)
+    renamed["performance"]["A"]["mbpid"]["E_J_renamed"] = renamed["performance"]["A"]["mbpid"].pop("E_J")
+    assert any("E_J: only in golden" in d for d in golden.differences(ref, renamed))
+    added = golden.deterministic(ref)
+    added["performance"]["A"]["mbpid"]["a_new_key"] = 1.0          # keys may be added
+    assert golden.differences(ref, added) == []

@@ -64,12 +64,16 @@ def load(name: str) -> dict:
 
 
 def differences(a, b, path: str = "", out: list | None = None) -> list[str]:
-    """Paths at which ``a`` and ``b`` differ (values compared exactly)."""
+    """Paths at which ``b`` (new) differs from ``a`` (golden), values compared exactly.
+
+    A key only in ``b`` is not a difference: ``metrics.json`` may gain keys (e.g. a new
+    controller setting recorded in ``controllers.<name>.config``), never lose or rename one.
+    """
     out = [] if out is None else out
     if isinstance(a, dict) and isinstance(b, dict):
-        for k in sorted(set(a) | set(b)):
-            if k not in a or k not in b:
-                out.append(f"{path}.{k}: only in {'golden' if k in a else 'new'}")
+        for k in sorted(a):
+            if k not in b:
+                out.append(f"{path}.{k}: only in golden")
             else:
                 differences(a[k], b[k], f"{path}.{k}", out)
     elif isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
