@@ -25,7 +25,7 @@ from model import Platform, PowerCurve, wrap_to_pi
 from model.validation import check_choice, check_nonnegative, check_positive, check_range
 
 from .interface import Status, check_dt, config_from_settings
-from .qp import FixedPatternQP, OsqpSettings
+from .qp import FixedPatternQP, OsqpSettings, qp_reason
 
 ALLOCATIONS = ("pinv", "qp")
 
@@ -351,7 +351,7 @@ class QPAllocator:
             u_pinv, finfo = self.fallback.allocate(tau_des, measurement)
             J_cmd = u_pinv[:3]
             phi_cmd = phi0 + wrap_to_pi(u_pinv[3:] - phi0)      # continuous, as the plant turns
-            info.update(fallback=True, status=Status.FALLBACK, reason=qinfo["status"],
+            info.update(fallback=True, status=Status.FALLBACK, reason=qp_reason(qinfo),
                         slack=np.full(3, np.nan), parasitic_factor=finfo["parasitic_factor"])
         self._J_cmd = np.clip(J_cmd, p.J_min, p.J_max)
         self._phi_cmd = phi_cmd

@@ -74,7 +74,7 @@ from .interface import ControlProblem, Measurement, Status, config_from_settings
 from .laguerre_mpc import LaguerreMPC, LaguerreMPCConfig, make_lmpc
 from .laguerre_mpc_config import pop_tuning
 from .model_based import model_based_wrench_function
-from .qp import FixedPatternQP, OsqpSettings
+from .qp import FixedPatternQP, OsqpSettings, qp_reason
 
 
 # --- the jets' capacity as a polytope ---------------------------------------------------------
@@ -374,7 +374,7 @@ class ConstrainedLaguerreMPC(LaguerreMPC):
         info = {"qp_status": qi["status"], "qp_iter": qi["iter"],
                 "qp_solve_time_s": qi["solve_time_s"], "qp_polished": qi["polished"]}
         if not qi["solved"]:
-            info["fallback"] = True
+            info.update(fallback=True, qp_reason=qp_reason(qi))
             return self.design.coefficients(x_aug), info
         xi = data["s"] * z[:self.n_coef]
         tau_pred = data["c_w"] + data["T_w"] @ xi
@@ -401,7 +401,7 @@ class ConstrainedLaguerreMPC(LaguerreMPC):
         # the coefficient QP's fallback, the allocation's, or both: the detail in info["reason"]
         reasons = []
         if qinfo["fallback"]:
-            reasons.append(str(qinfo["qp_status"]))
+            reasons.append(qinfo["qp_reason"])
         if info.get("status", Status.OK) == Status.FALLBACK:
             reasons.append(f"allocation {info['reason']}")
         if reasons:

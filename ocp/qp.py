@@ -21,6 +21,10 @@ import scipy.sparse as sp
 
 from model.validation import check_int, check_positive
 
+#: Largest magnitude of a finite QP value [-] passed to OSQP; beyond it (OSQP reads 1e30 as
+#: infinity, and its scaling overflows well before) the data are rejected before OSQP sees them.
+DATA_LIMIT = 1e20
+
 
 @dataclass(frozen=True)
 class OsqpSettings:
@@ -98,6 +102,7 @@ class FixedPatternQP:
         if not _is_upper(self.P0):
             raise ValueError("the Hessian pattern must be upper triangular for OSQP")
         self.solver = osqp.OSQP()
+        self.data_error: str | None = None     # why the last update's data cannot be solved
         major = int(str(getattr(osqp, "__version__", "0")).split(".")[0] or 0)
         self._v1 = major >= 1
         kw = dict(verbose=False, max_iter=int(settings.max_iter), eps_abs=settings.eps_abs,
@@ -114,7 +119,13 @@ class FixedPatternQP:
                           l=np.asarray(l, float), u=np.asarray(u, float), **kw)
 
     def update(self, P=None, A=None, q=None, l=None, u=None) -> None:
-        """New values (same patterns). ``None`` keeps the present value."""
+        """New values (same patterns). ``None`` keeps the present value.
+
+        Data OSQP cannot solve (a NaN, a finite value beyond :data:`DATA_LIMIT`, ``l > u``, or
+        an update OSQP itself rejects) are not solved: the next :meth:`solve` reports status
+        ``data_invalid`` with the reason (OSQP would otherwise print its error, keep the old
+        data and return ``solved`` for them).
+        """
         kw = {}
         if P is not None:
             kw["Px"] = np.asarray(P, float).reshape(-1)
@@ -123,8 +134,15 @@ class FixedPatternQP:
         for name, v in (("q", q), ("l", l), ("u", u)):
             if v is not None:
                 kw[name] = np.asarray(v, float).reshape(-1)
-        if kw:
-            self.solver.update(**kw)
+        self.data_error = _data_error(kw)
+        if kw and self.data_error is None:
+            try:
+                flag = self.solver.update(**kw)
+            except ValueError as exc:       # OSQP's own validation (1.x raises, 0.6 returns)
+                self.data_error = f"OSQP rejected the update: {exc}"
+            else:
+                if isinstance(flag, int) and flag != 0:
+                    self.data_error = f"OSQP rejected the update (error {flag})"
 
     def reset_warm_start(self) -> None:
         """Forget the previous solution (warm start from zero)."""
@@ -134,8 +152,14 @@ class FixedPatternQP:
         """Solve; ``(z, info)`` with ``info`` keys ``status`` (OSQP's string), ``solved``,
         ``iter``, ``y`` (the duals, OSQP's sign: ``P z + q + A^T y = 0``),
         ``polished`` (polishing succeeded), ``solve_time_s`` (OSQP's own, setup-free time) and
-        ``wall_time_s``."""
+        ``wall_time_s``. After an update with invalid data: status ``data_invalid``, the
+        reason in ``info["data_error"]``, ``z`` NaN, and OSQP is not called."""
         t0 = time.perf_counter()
+        if self.data_error is not None:
+            return np.full(self.n, np.nan), {
+                "status": "data_invalid", "solved": False, "iter": 0,
+                "y": np.full(self.m, np.nan), "polished": False, "solve_time_s": 0.0,
+                "wall_time_s": time.perf_counter() - t0, "data_error": self.data_error}
         res = self.solver.solve(raise_error=False) if self._v1 else self.solver.solve()
         wall = time.perf_counter() - t0
         status = str(res.info.status)
@@ -145,6 +169,29 @@ class FixedPatternQP:
         return z, {"status": status, "solved": solved, "iter": int(res.info.iter), "y": y,
                    "polished": int(getattr(res.info, "status_polish", 0)) == 1,
                    "solve_time_s": float(res.info.solve_time), "wall_time_s": wall}
+
+
+def qp_reason(info: dict) -> str:
+    """The reason of a failed :meth:`FixedPatternQP.solve`: OSQP's status, and for
+    ``data_invalid`` what was wrong with the data."""
+    err = info.get("data_error")
+    return f"{info['status']}: {err}" if err else str(info["status"])
+
+
+def _data_error(kw: dict) -> str | None:
+    """Why OSQP cannot be given ``kw`` (its update arguments), or ``None``."""
+    for name, v in kw.items():
+        bounds = name in ("l", "u")
+        bad = np.isnan(v) if bounds else ~np.isfinite(v)
+        bad |= np.isfinite(v) & (np.abs(v) > DATA_LIMIT)
+        if np.any(bad):
+            i = int(np.flatnonzero(bad)[0])
+            return (f"{name}[{i}]={v[i]!r} is not allowed: QP data must be "
+                    f"{'non-NaN' if bounds else 'finite'} with |value| <= {DATA_LIMIT:g}")
+    if "l" in kw and "u" in kw and kw["l"].shape == kw["u"].shape and np.any(kw["l"] > kw["u"]):
+        i = int(np.flatnonzero(kw["l"] > kw["u"])[0])
+        return f"l[{i}]={kw['l'][i]!r} > u[{i}]={kw['u'][i]!r}"
+    return None
 
 
 def _is_upper(M: sp.csc_matrix) -> bool:

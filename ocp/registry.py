@@ -18,6 +18,8 @@ import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from .guard import guard
+
 #: Colour of a controller that has none registered.
 DEFAULT_COLOR = "tab:gray"
 #: Relative cost of a run of a controller that has no cost hint.
@@ -181,5 +183,11 @@ def get_factory(name: str) -> Callable:
 
 
 def make_controller(name: str, platform, problem, **settings):
-    """Build the controller ``name`` for ``problem`` on ``platform`` with ``settings``."""
-    return get_factory(name)(platform, problem, **settings)
+    """Build the controller ``name`` for ``problem`` on ``platform`` with ``settings``.
+
+    The controller comes behind the command guard (:class:`ocp.guard.GuardedController`, which
+    keeps its attributes): no registered controller can return an unbounded command or act on
+    a non-finite or implausible measurement.
+    """
+    ctrl = get_factory(name)(platform, problem, **settings)
+    return guard(ctrl, platform.params, problem.eta_target)

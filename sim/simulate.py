@@ -20,6 +20,7 @@ import numpy as np
 
 from model import COMMAND_NAMES, STATE_NAMES, Platform, PowerCurve, VerenikiParams
 from model.validation import check_positive
+from ocp.guard import guard
 from ocp.interface import Status, is_failure
 from ocp.registry import make_controller
 
@@ -90,9 +91,13 @@ class Step:
     t : float — its start time [s]
     x : (12,) array — plant state at ``t``
     measurement : ocp.interface.Measurement — what the controller was given
-    u : (6,) array — the command it returned, applied over the period
+    u : (6,) array — the command the controller asked for (its own, before the command guard
+      bounds it: what the "commanded thrust" metrics judge); the guard's safe command where
+      the controller's answer was not used
     info : dict — the controller's info dict of this step
-    xdot : (12,) array — true state derivative at ``t`` under ``u``
+    xdot : (12,) array — true state derivative at ``t`` under ``applied``
+    applied : (6,) array — what left the guard and drove the plant over the period (thrust in
+      [J_min, J_max]; the plant clips to the same interval, so its motion is that of ``u``)
     """
 
     k: int
@@ -102,6 +107,7 @@ class Step:
     u: np.ndarray
     info: dict
     xdot: np.ndarray
+    applied: np.ndarray | None = None
 
 
 def closed_loop(task: Task, ctrl, plant: Plant, environment, sensor, seed: int | None = 0
@@ -111,7 +117,11 @@ def closed_loop(task: Task, ctrl, plant: Plant, environment, sensor, seed: int |
     ``n + 1`` steps for ``n = round(task.t_final / ctrl.dt)``: the plant advances after every
     step but the last. The environment and sensor are reset with ``seed``, the controller with
     the first measurement, before the first step. :func:`simulate` is this loop drained.
+
+    A controller that is not yet behind the command guard (:mod:`ocp.guard`: a user's own
+    object) is wrapped here, so that no command of any controller reaches the plant unbounded.
     """
+    ctrl = guard(ctrl, plant.platform.params, task.eta_target)
     n = int(round(task.t_final / ctrl.dt))
     environment.reset(seed)
     if hasattr(sensor, "reseed"):                       # a noisy sensor draws from the run's seed
@@ -131,7 +141,8 @@ def closed_loop(task: Task, ctrl, plant: Plant, environment, sensor, seed: int |
         m = sensor.measure(tk, x, xdot)
         u, info = ctrl.step(tk, m)
         u = np.asarray(u, float).reshape(6)
-        yield Step(k, tk, x, m, u, info, plant.xdot(x, u, W[:, 0]))
+        asked = np.asarray(info.get("command_requested", u), float)
+        yield Step(k, tk, x, m, asked, info, plant.xdot(x, u, W[:, 0]), u)
         if k < n:
             x = plant.advance(x, u, W)
         u_prev = u
