@@ -186,11 +186,11 @@ def _data_error(kw: dict) -> str | None:
         bad |= np.isfinite(v) & (np.abs(v) > DATA_LIMIT)
         if np.any(bad):
             i = int(np.flatnonzero(bad)[0])
-            return (f"{name}[{i}]={v[i]!r} is not allowed: QP data must be "
+            return (f"{name}[{i}]={float(v[i])!r} is not allowed: QP data must be "
                     f"{'non-NaN' if bounds else 'finite'} with |value| <= {DATA_LIMIT:g}")
     if "l" in kw and "u" in kw and kw["l"].shape == kw["u"].shape and np.any(kw["l"] > kw["u"]):
         i = int(np.flatnonzero(kw["l"] > kw["u"])[0])
-        return f"l[{i}]={kw['l'][i]!r} > u[{i}]={kw['u'][i]!r}"
+        return f"l[{i}]={float(kw['l'][i])!r} > u[{i}]={float(kw['u'][i])!r}"
     return None
 
 
