@@ -12,6 +12,7 @@ iteration cap so that the file stays well under a minute.
 from __future__ import annotations
 
 import functools
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -105,28 +106,19 @@ garbage_commands = st.one_of(
     st.just(None), st.just("abc"), st.builds(RuntimeError, st.text(max_size=5)))
 
 
-class _Scripted:
-    name = "scripted"
-    dt = 0.1
-
-    def __init__(self):
-        self.answer = None
-
-    def reset(self, t0, measurement):
-        pass
-
-    def step(self, t, measurement):
-        if isinstance(self.answer, Exception):
-            raise self.answer
-        return self.answer, {"status": Status.OK}
+def scripted(answer) -> SimpleNamespace:
+    """A user's controller object that answers ``answer`` (raises it, if an exception)."""
+    def step(t, measurement):
+        if isinstance(answer, Exception):
+            raise answer
+        return answer, {"status": Status.OK}
+    return SimpleNamespace(name="scripted", dt=0.1, reset=lambda t0, m: None, step=step)
 
 
 @settings(max_examples=100, deadline=None, derandomize=True, database=None)
 @given(garbage_commands)
 def test_garbage_from_a_controller_never_leaves_the_guard(answer):
-    inner = _Scripted()
-    inner.answer = answer
-    ctrl = guard(inner, P, TARGET)
+    ctrl = guard(scripted(answer), P, TARGET)
     m = Measurement(0.0, TARGET, np.zeros(3), np.zeros(3), np.zeros(3), np.full(3, 100.0),
                     np.zeros(3))
     u, info = ctrl.step(0.0, m)

@@ -156,7 +156,7 @@ def test_registry_variants(plat):
     qp = make_controller("lmpc+qp", plat, TASKS["B"].problem())
     assert isinstance(qp.allocator, QPAllocator) and qp.name == "lmpc+qp"
     con = make_controller("lmpc-constrained", plat, TASKS["B"].problem(), allocation="qp")
-    assert isinstance(con, ConstrainedLaguerreMPC) and isinstance(con.allocator, QPAllocator)
+    assert isinstance(con.inner, ConstrainedLaguerreMPC) and isinstance(con.allocator, QPAllocator)
     # same tuning as the unconstrained controller of the task
     lm = make_controller("lmpc", plat, TASKS["B"].problem())
     np.testing.assert_allclose(con.K, lm.K)

@@ -125,15 +125,27 @@ class _Overdriven:
         return u, info
 
 
-@pytest.mark.parametrize("mode", ["over", "nan", "status"])
 @pytest.mark.parametrize("bounded", [True, False])
-def test_a_controller_that_breaks_its_promise_is_caught(mode, bounded):
+def test_a_controller_that_breaks_its_promise_is_caught(bounded):
     inner = make_controller("mbpid", PLATFORM, TASK.problem(),
                             allocation="qp" if bounded else "pinv")
     assert promises_bounds("mbpid", inner) is bounded
-    steps = run(_Overdriven(inner, mode))
+    steps = run(_Overdriven(inner, "over"))
     assert command_violations(steps, bounded)
     assert command_violations(run(inner), bounded) == []      # the same run, unbroken
+
+
+@pytest.mark.parametrize("mode", ["nan", "status"])
+def test_a_non_finite_command_or_unknown_status_is_stopped_by_the_guard(mode):
+    """The closed loop guards every controller (:mod:`ocp.guard`): a NaN angle or a status
+    outside the vocabulary never reaches the plant nor the record; the step says so."""
+    steps = run(_Overdriven(make_controller("mbpid", PLATFORM, TASK.problem()), mode))
+    broken = [s for s in steps if mode == "status" or s.t >= 5.0]
+    assert broken and all(s.info["status"] == "solver_failed" and s.info["reason"]
+                          for s in broken)
+    for s in steps:
+        assert np.all(np.isfinite(s.u)) and np.all(np.isfinite(s.applied))
+        assert P.J_min <= s.applied[:3].min() and s.applied[:3].max() <= P.J_max
 
 
 def test_the_plant_clips_what_a_controller_overcommands():
