@@ -36,7 +36,13 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from model.validation import BOOL_WORDS, check_finite, check_positive, check_vector
+from model.validation import (
+    BOOL_WORDS,
+    check_finite,
+    check_positive,
+    check_settings,
+    check_vector,
+)
 
 
 class Status:
@@ -238,5 +244,6 @@ def config_from_settings(cls, settings: dict, base=None):
     if unknown:
         raise ValueError(f"setting {unknown[0]!r} is not known to {cls.__name__}; "
                          f"allowed: {', '.join(names)}")
+    settings = check_settings(cls, settings)     # strict booleans, no text in number fields
     cfg = dataclasses.replace(base, **settings) if base is not None else cls(**settings)
     return cfg.scaled(scale) if scale is not None else cfg

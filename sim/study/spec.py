@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from model import Platform, VerenikiParams
-from model.validation import check_choice, check_int, check_positive, check_settings
+from model.validation import check_choice, check_int, check_positive
 from ocp.interface import is_failure
 from ocp.registry import make_controller
 
@@ -218,13 +218,7 @@ def build_controller(name: str, task, settings: dict):
     codegen.CompilationError, codegen.CompilerNotFoundError
         When the NMPC's solvers do not compile (propagated for the caller to report).
     """
-    ctrl = make_controller(name, Platform(), task.problem(), **settings)
-    cfg = getattr(ctrl, "config", None)
-    if dataclasses.is_dataclass(cfg):
-        coerced = check_settings(type(cfg), settings)
-        if any(type(coerced[k]) is not type(v) for k, v in settings.items()):   # 1 -> True
-            ctrl = make_controller(name, Platform(), task.problem(), **coerced)
-    return ctrl
+    return make_controller(name, Platform(), task.problem(), **settings)
 
 
 def execute(spec: RunSpec) -> tuple[dict, dict | None]:
