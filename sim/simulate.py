@@ -47,6 +47,8 @@ class SimulationResult:
     status : list of str — controller status per step
     metrics : dict — see :func:`sim.metrics.compute_metrics`
     config : dict — full configuration of the run
+    extra : dict — further time series saved with the run
+    reasons : list of str — the controller's ``info["reason"]`` per step ("" where none)
     """
 
     t: np.ndarray
@@ -59,6 +61,7 @@ class SimulationResult:
     metrics: dict
     config: dict
     extra: dict = field(default_factory=dict)
+    reasons: list = field(default_factory=list)
 
     @property
     def summary(self) -> dict:
@@ -217,7 +220,7 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
     U = np.zeros((n + 1, 6))
     TAU = np.full((n + 1, 3), np.nan)
     ST = np.zeros(n + 1)
-    status = []
+    status, reasons = [], []
     wall0 = time.perf_counter()
     for s in closed_loop(task, ctrl, plant, environment, sensor, seed):
         k, info = s.k, s.info
@@ -226,6 +229,7 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
             TAU[k] = info["tau_des"]
         ST[k] = info.get("solve_time_s", np.nan)
         status.append(str(info.get("status", Status.OK)))
+        reasons.append(str(info.get("reason", "")))
         if progress is not None and (k % 500 == 0 or k == n):
             progress(k, n)
     wall = time.perf_counter() - wall0
@@ -253,7 +257,8 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
         "control_dt_s": ctrl.dt, "plant_dt_s": plant.plant_dt, "seed": seed,
         "power_curve": power_curve.path, "software": software_versions(),
     }
-    return SimulationResult(t, X, U, Xd, TAU, ST, status, metrics, jsonable(config))
+    return SimulationResult(t, X, U, Xd, TAU, ST, status, metrics, jsonable(config),
+                            reasons=reasons)
 
 
 #: Allowed plant mass factors [-]: the robustness study's +0..900 % and lighter plants down to

@@ -248,8 +248,9 @@ def execute(spec: RunSpec) -> tuple[dict, dict | None]:
         record["run_wall_time_s"] = time.perf_counter() - t0
         record["run_cpu_time_s"] = time.thread_time() - c0
         return record, None
-    bad = [(float(t), s) for t, s in zip(result.t, result.status, strict=True)
-           if is_failure(s)]
+    reasons = result.reasons or [""] * len(result.status)
+    bad = [(float(t), s + (f" ({r})" if r else "")) for t, s, r
+           in zip(result.t, result.status, reasons, strict=True) if is_failure(s)]
     record.update(status="ok" if not bad else "solver_failures", metrics=jsonable(result.metrics),
                   config=result.config, failed_steps=len(bad),
                   run_wall_time_s=time.perf_counter() - t0, run_cpu_time_s=time.thread_time() - c0)

@@ -174,8 +174,10 @@ def test_raising_and_failing_controllers_are_recorded_and_the_rest_completes(tmp
     perf = res.metrics["performance"]["A"]
     assert perf["mbpid"]["status"] == "ok" and perf["mbpid"]["n_ok"] == 2
     boom = perf["test-boom"]
-    assert boom["status"] == "failed" and boom["n_failed"] == 2 and boom["E_J"] is None
-    assert "solver exploded on purpose" in boom["errors"][0]
+    # the command guard catches the exception: every step after 5 s is a failed step with the
+    # safe command, the run completes and says why
+    assert boom["n_solver_failures"] == 2 and boom["E_J"] is not None
+    assert "solver exploded on purpose" in boom["errors"][0] and "t=5.1 s" in boom["errors"][0]
     flaky = perf["test-flaky"]
     assert flaky["n_solver_failures"] == 2 and flaky["E_J"] is not None
     assert "max_iter_reached" in flaky["errors"][0]
@@ -183,7 +185,7 @@ def test_raising_and_failing_controllers_are_recorded_and_the_rest_completes(tmp
                                         "reason": res.unavailable["not-a-controller"]}
     # every run is on disk with its status, and the report lists the failures
     on_disk = {json.loads(p.read_text())["status"] for p in (tmp_path / "runs").glob("*.json")}
-    assert on_disk == {"ok", "failed", "solver_failures"}
+    assert on_disk == {"ok", "solver_failures"}
     metrics = build_report(res, "compare", figures=False)
     assert {f["controller"] for f in metrics["failures"]} == {"test-boom", "test-flaky"}
     assert "solver exploded on purpose" in (tmp_path / "report.md").read_text()
