@@ -77,6 +77,9 @@ class NumericFunction:
             except ValueError:
                 a[...] = np.reshape(v, a.shape)     # a column given as (n, 1) or (1, n)
         self._eval()
+        if self._buffer.ret():          # a solver inside that failed (CasADi's call raises)
+            raise RuntimeError(f"{self.function.name()}: the evaluation failed (return code "
+                               f"{self._buffer.ret()})")
         out = tuple(a.copy() for a in self._out)
         return out[0] if len(out) == 1 else out
 
