@@ -54,9 +54,10 @@ import time
 import numpy as np
 
 from model import NX, Platform, PowerCurve
+from model.numeric import NumericFunction
 
 from . import multiple_shooting as ms
-from . import nmpc_codegen
+from . import nmpc_codegen, nmpc_rti
 from .interface import ControlProblem, Measurement, Status, config_from_settings
 from .nmpc_config import NMPCConfig
 from .nmpc_ocp import FUNCTION_OUTPUTS, NMPCProblem
@@ -128,6 +129,7 @@ class NMPC:
         self.eta_ref = np.asarray(problem.eta_target, float)
         self.observer = DisturbanceEKF(platform, self.dt, cfg) if cfg.observer == "ekf" else None
         self.functions: dict = {}
+        self._numeric: dict = {}
         for name, fn in (functions or {}).items():
             self.use_function(name, fn)
         self.codegen_builds: dict = dict(codegen_builds or {})
@@ -148,6 +150,7 @@ class NMPC:
             raise ValueError(f"function outputs {function.name_out()} differ from the OCP's "
                              f"{list(FUNCTION_OUTPUTS)}")
         self.functions[solver] = function
+        self._numeric[solver] = NumericFunction(function)   # no DM conversions per step
 
     def solver_overrides(self, solver: str, cold: bool = False) -> dict:
         """:meth:`NMPCConfig.solver_overrides` of this controller's config."""
@@ -252,7 +255,10 @@ class NMPC:
             if cold != cfg.solver:
                 sequence.append((cold, True))
 
-        refused = self._check_guess(x0, d_hat, w0)
+        # the real-time step needs no finite guess (its outputs are checked); a converged solver
+        # does (fatrop iterates for minutes), so its check waits for it
+        first_rti = nmpc_rti.is_rti(cfg, sequence[0][0], self.solver_overrides(*sequence[0]))
+        refused = self._check_guess(x0, d_hat, w0, finite=not first_rti)
         if refused is not None:
             return None, f"{sequence[0][0]}:{refused}"
         budget, cpu0 = cfg.time_budget, time.thread_time()
@@ -265,8 +271,32 @@ class NMPC:
                 info["attempts"].append({"solver": solver, "status": "skipped",
                                          "iterations": None})
                 return None, False, "time_budget_exceeded"
+            rti = nmpc_rti.is_rti(cfg, solver, overrides)
+            if first_rti and not rti:
+                refused = self._check_guess(x0, d_hat, w0)
+                if refused is not None:
+                    info["attempts"].append({"solver": solver, "status": refused,
+                                             "iterations": None})
+                    return None, False, refused
             out = self._call(solver, x0, d_hat, w0, lx, lg, overrides)
             ok, why = self._judge(out, solver, overrides)
+            if rti:
+                n = 1
+                if why == "exception":
+                    # hpipm failed on the indefinite Hessian: the same step without the
+                    # multipliers, whose Hessian is the cost's alone (convex)
+                    out = self._call(solver, x0, d_hat, w0, None, None, overrides)
+                    ok, why = self._judge(out, solver, overrides)
+                    n = 2
+                out["iterations"] = n
+                # further SQP steps from the last while its plan violates the constraints
+                while (why == "violation" and out["iterations"] < cfg.real_time_iterations
+                       and time.thread_time() - cpu0 <= budget):
+                    n = out["iterations"] + 1
+                    out = self._call(solver, x0, d_hat, out["w"], out["lam_x"], out["lam_g"],
+                                     overrides)
+                    ok, why = self._judge(out, solver, overrides)
+                    out["iterations"] = n
             spent = time.thread_time() - cpu0
             info["solve_cpu_s"] = spent
             if spent > budget:
@@ -290,12 +320,13 @@ class NMPC:
                        f"time budget of {budget:g} s)")
         return None, reason
 
-    def _check_guess(self, x0, d_hat, w0) -> str | None:
+    def _check_guess(self, x0, d_hat, w0, finite: bool = True) -> str | None:
         """Why the solver must not start from the guess ``w0`` at the state ``x0``, or ``None``.
 
-        A state beyond :data:`STATE_RANGE` (scaled units), or a cost or constraint that is not
-        finite at the guess: fatrop started there iterates for minutes (measured, in memory:
-        eta[0] = 1e12 m did not return in 60 s, 1e300 m in 100 s) and has no time limit.
+        A state beyond :data:`STATE_RANGE` (scaled units), or (``finite``) a cost or constraint
+        that is not finite at the guess: fatrop started there iterates for minutes (measured,
+        in memory: eta[0] = 1e12 m did not return in 60 s, 1e300 m in 100 s) and has no time
+        limit.
         """
         ocp = self.ocp
         z0 = np.asarray(x0, float).reshape(NX) / ocp.x_scale
@@ -303,6 +334,8 @@ class NMPC:
             i = int(np.argmax(np.abs(z0)))
             return (f"state_out_of_range (x0[{i}]={x0[i]:.3g} is beyond the OCP's range "
                     f"{STATE_RANGE:g} x {ocp.x_scale[i]:g}; the solver was not started)")
+        if not finite:
+            return None
         par = ocp.parameters(x0, self.eta_ref, d_hat)[0]
         if not (np.all(np.isfinite(np.asarray(ocp.f_fn(w0, par))))
                 and np.all(np.isfinite(np.asarray(ocp.g_fn(w0, par))))):
@@ -314,7 +347,7 @@ class NMPC:
         ocp = self.ocp
         lx = np.zeros(ocp.nw) if lx is None else lx
         lg = np.zeros(ocp.ng) if lg is None else lg
-        fn = self.functions.get(solver)
+        fn = self._numeric.get(solver)
         try:
             if fn is not None:
                 res = fn(x0, self.eta_ref, d_hat, w0, lx, lg, ocp.pose_weights)

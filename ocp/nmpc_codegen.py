@@ -172,6 +172,21 @@ def build_solvers(controller, solvers=None, **kwargs) -> dict:
     return build_functions(controller.ocp, solvers, **kwargs)
 
 
+#: The solvers this process has built or loaded, by what determines them (:func:`_memo_key`):
+#: a campaign's worker runs many NMPC runs, and finding a solver in the cache costs 0.4 s (the
+#: nlpsol built, the Function serialised for its content hash), a 600 s real-time run 2-3 s.
+_LOADED: dict = {}
+
+
+def _memo_key(ocp, options) -> tuple:
+    """What an OCP's generated solvers are a function of, in this process: its config, the
+    platform's parameters, the power curve's table, the compile options and the cache root
+    (the source code does not change within a process)."""
+    pc = ocp.power_curve
+    return (ocp.config, ocp.params, pc.thrust_N.tobytes(), pc.power_W.tobytes(), options,
+            str(codegen.cache_root()))
+
+
 def _to_stderr(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
@@ -191,8 +206,12 @@ def generate(ocp, notify=_to_stderr) -> Generated:
         reason = f"no working C compiler ({options.compiler!r} not found or cannot build a " \
                  "shared library)"
     else:
+        key = _memo_key(ocp, options)
+        built = _LOADED.get(key)
         try:
-            built = build_functions(ocp, options=options, notify=notify)
+            if built is None:
+                built = build_functions(ocp, options=options, notify=notify)
+                _LOADED[key] = built
         except codegen.CompilerNotFoundError as exc:
             reason = str(exc).splitlines()[0]
     if reason is not None:

@@ -30,6 +30,10 @@ HESSIANS = ("exact", "gauss-newton")
 MODES = ("converged", "rti")
 QP_SOLVERS = ("qrqp", "hpipm")
 HPIPM_MODES = ("speed_abs", "speed", "balance", "robust")
+#: SQP steps per control step of ``mode="rti"`` by default, and at most: the second and later
+#: only while the plan violates the constraints by more than ``rti_accept_violation``.
+RTI_ITERATIONS = 3
+RTI_MAX_ITERATIONS = 10
 
 
 def _weights(name: str, value, size: int) -> tuple:
@@ -170,7 +174,9 @@ class NMPCConfig:
     real_time_iterations : int
         0 (default): iterate to ``tol``. k > 0: a real-time scheme with exactly k SQP
         iterations per control step (full steps, no line search), only with ``solver="sqp"``;
-        a plan is applied when its constraint violation is below ``accept_violation``.
+        a plan is applied when its constraint violation is below ``accept_violation``. In
+        ``mode="rti"``: at most k (1-10; 0 means 3) steps, the second and later only while
+        the plan violates the constraints by more than ``rti_accept_violation``.
     cold_start_solver : str
         Solver for the first step and the rescue after the main solver failed: ``""``
         (default: the main solver alone for every solve),
@@ -251,14 +257,13 @@ class NMPCConfig:
     Attributes
     ----------
     mode : str
-        ``"converged"`` (default): the solvers above, each solve to ``tol``. ``"rti"``: a
-        real-time iteration per step — one full SQP step (exact Hessian) whose QP is solved by
-        hpipm on the OCP's structure, the converged ``cold_start_solver`` (default fatrop) for
-        the first step and as the rescue whenever the step's QP fails or its plan violates the
-        constraints by more than ``accept_violation`` (the try-in-order sequence of
-        :func:`ocp.multiple_shooting.solve_in_order`). It sets ``solver="sqp"``,
-        ``qp_solver="hpipm"``, ``real_time_iterations=1`` and ``cold_start_solver``
-        (``"fatrop"`` unless given).
+        ``"converged"`` (default): the solvers above, each solve to ``tol``. ``"rti"``: the
+        real-time iteration — a full SQP step (exact Hessian) whose QP hpipm solves on the
+        OCP's structure, repeated (up to ``real_time_iterations``) while its plan violates the
+        constraints by more than ``rti_accept_violation``; the converged ``cold_start_solver``
+        (default fatrop) for the first step and as the rescue when a QP fails or the plan still
+        violates them. It sets ``solver="sqp"``, ``qp_solver="hpipm"``,
+        ``real_time_iterations`` (3 unless given) and ``cold_start_solver`` (fatrop).
     qp_solver : str
         The QP solver of ``solver="sqp"``: ``"qrqp"`` (default in the converged mode; CasADi's
         sparse-QR active set on the whole KKT system, self-contained C) or ``"hpipm"`` (the
@@ -271,16 +276,12 @@ class NMPCConfig:
         classical Riccati recursion (``hpipm_square_root_alg=0``); measured in
         :mod:`ocp.nmpc_rti`.
     rti_accept_violation : float
-        Largest constraint violation [scaled units] of a real-time step's plan in
-        ``mode="rti"`` (default 0.01); larger goes to the rescue. A full SQP step satisfies the
-        bounds and the linear angle-rate constraint exactly, so the applied command is inside
-        them whatever this value; what is left is the nonlinearity of the shooting gaps along
-        the plan. Measured in the sea (GPS sensor, generated C): on Task A (seed 0, 200 s)
-        1e-3 (``accept_violation``) sent 110 of 200 steps to the fatrop rescue, 0.01 30, 0.05
-        15, 0.2 6, with E, G and PI within 0.15 % of the converged NMPC's for all of them; but on
-        Task B (seed 1, 600 s), where the platform holds station and G is small, 0.2 gave G
-        +7.2 % and PI +9.1 % against the converged NMPC, 0.01 -0.3 % and -0.8 % (7.6 s of CPU),
-        1e-3 +0.5 % and +0.3 % (13.7 s).
+        Largest constraint violation [scaled units] of a real-time plan in ``mode="rti"``
+        (default 0.01); above it a further SQP step, then the rescue. The bounds and the linear
+        angle-rate constraint hold exactly after any full step, so what it limits is the
+        shooting gaps' nonlinearity. Measured (sea, GPS, seed 0, 600 s; E, G, PI against the
+        converged NMPC): with 3 iterations 0.01 gave Task A -0.2/-0.2/-0.4 %, Task B (0.19)
+        -0.0/+0.2/+0.2 %; 1e9 (never a further step) Task A +1.3/+0.8/+2.2 %.
     hpipm_square_root_alg : int
         hpipm's ``square_root_alg`` (0 classical Riccati, the default, 1 square-root). CasADi
         does not expose it: it is set in the generated C (:mod:`codegen.fixups`); in memory
@@ -412,12 +413,11 @@ class NMPCConfig:
             if self.cold_start_solver == "sqp":
                 raise ValueError("mode='rti' with cold_start_solver='sqp' is not allowed; its "
                                  "rescue is a converged solver: 'fatrop' (default) or 'ipopt'")
-            if self.real_time_iterations not in (0, 1):
-                raise ValueError(f"real_time_iterations={self.real_time_iterations!r} is not "
-                                 "allowed with mode='rti' (one iteration per step); 0 or 1")
+            n = check_int("real_time_iterations", self.real_time_iterations, 0,
+                          RTI_MAX_ITERATIONS)
             set_("solver", "sqp")
             set_("qp_solver", "hpipm")
-            set_("real_time_iterations", 1)
+            set_("real_time_iterations", n or RTI_ITERATIONS)
             set_("cold_start_solver", self.cold_start_solver or "fatrop")
 
     @property

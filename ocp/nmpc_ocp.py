@@ -40,18 +40,16 @@ residuals
 * the jets' shaft power from the smooth view of the power curve that the metric E uses
   (:meth:`model.PowerCurve.smooth`, a cubic B-spline of the CSV: it evaluates inside SX,
   differentiates twice and generates C, so no closed-form fit is needed), taken above its
-  tangent at the steady-state target ``J_s``:
-  ``D_P(J; J_s) = P(J) - P(J_s) - P'(J_s)(J - J_s)``. In calm water ``J_s = J_min`` and this
-  is the jets' power (less a constant and a 0.4 W/N slope); against a steady push it keeps the
-  curvature of P but removes the first-order saving of letting a jet run below what holding
-  station needs. With the plain power term the plan "holds now, saves later" (it lets the
-  platform drift towards the end of every horizon) and the closed loop settles up-stream of the
-  target: 0.7 m against a 0.5 m/s current in Task B, whatever the terminal weights.
+  tangent at the steady-state target ``J_s``: ``D_P(J; J_s) = P(J) - P(J_s) - P'(J_s)(J - J_s)``.
+  In calm water ``J_s = J_min`` and this is the jets' power (less a constant and a 0.4 W/N
+  slope); against a steady push it keeps the curvature of P but removes the first-order saving
+  of letting a jet run below what holding station needs. With the plain power term the plan
+  "holds now, saves later" (drifts towards the end of every horizon) and the closed loop
+  settles 0.7 m up-stream against a 0.5 m/s current in Task B, whatever the terminal weights.
 
-The energy term is what makes the NMPC allocate thrust among the three jets at least power
-instead of by minimum norm. ``J_s`` comes from the target problem of offset-free MPC, solved
-inside the same Function (:func:`ocp.nmpc_target.build_target`): the power-optimal jet forces that
-hold the platform at the reference heading against the disturbance estimate.
+The energy term makes the NMPC allocate thrust at least power, not minimum norm. ``J_s`` comes from
+offset-free MPC's target problem in the same Function (:func:`ocp.nmpc_target.build_target`): the
+power-optimal jet forces that hold the reference heading against the disturbance estimate.
 
 Terminal cost: the stage pose and velocity weights times 20 (``NMPCConfig.terminal_*``): 20 s of
 stage cost at the final state, i.e. half the horizon's weight again on where the platform is and
@@ -277,6 +275,7 @@ class NMPCProblem(ms.StageLayout):
         self._w, self._p = w, par
         self.grad_lag_fn = ms.lagrangian_gradient("nmpc_grad_lag", w, par, f, g)
         self.post = self._build_post()
+        self.post_rti = self._build_post(kkt=False)
 
     # --- solvers ---------------------------------------------------------------------------------
     def _hess_lag(self, solver: str) -> ca.Function:
@@ -337,9 +336,10 @@ class NMPCProblem(ms.StageLayout):
             self._solvers[key] = ca.nlpsol(f"nmpc_{solver}", plugin, self.nlp, opts)
         return self._solvers[key]
 
-    def _build_post(self) -> ca.Function:
+    def _build_post(self, kkt: bool = True) -> ca.Function:
         """``(x0, eta_ref, d_hat, J_s, pose_weights, w, lam_x, lam_g) -> (u_plan, x_plan,
-        max_violation, kkt_inf)``."""
+        max_violation, kkt_inf)``; ``kkt=False``: NaN for ``kkt_inf`` (a real-time step is
+        judged by its violation alone; the gradient is an adjoint sweep of the dynamics)."""
         x0 = ca.MX.sym("x0", NX)
         eta_ref = ca.MX.sym("eta_ref", NREF)
         d_hat = ca.MX.sym("d_hat", ND)
@@ -351,7 +351,7 @@ class NMPCProblem(ms.StageLayout):
         par = ca.vertcat(x0, eta_ref, d_hat, J_s, pw)
         lbw, ubw = self._bounds_mx(x0)
         viol = ms.max_violation_mx(w, lbw, ubw, self.g_fn(w, par), self.lbg, self.ubg)
-        kkt = ca.norm_inf(self.grad_lag_fn(w, par, lam_g) + lam_x)
+        kkt = ca.norm_inf(self.grad_lag_fn(w, par, lam_g) + lam_x) if kkt else ca.DM(np.nan)
         Z, V = self.split(w)
         Zs, Vs = ca.horzcat(*Z), ca.horzcat(*V)
         u_plan = ca.repmat(self._su, 1, self.N) * Vs
@@ -405,13 +405,15 @@ class NMPCProblem(ms.StageLayout):
         J_s = self.target(eta_ref, d_hat)
         par = ca.vertcat(x0, eta_ref, d_hat, J_s, pw)
         lbw, ubw = self._bounds_mx(x0)
-        if nmpc_rti.is_rti(self.config, solver, overrides):
+        rti = nmpc_rti.is_rti(self.config, solver, overrides)
+        if rti:
             sol = nmpc_rti.rti_solution(self, S, w0, par, lbw, ubw, lam_x0, lam_g0)
         else:
             sol = S(x0=w0, p=par, lbx=lbw, ubx=ubw, lbg=ca.DM(self.lbg), ubg=ca.DM(self.ubg),
                     lam_x0=lam_x0, lam_g0=lam_g0)
-        u_plan, x_plan, viol, kkt = self.post(x0, eta_ref, d_hat, J_s, pw, sol["x"],
-                                              sol["lam_x"], sol["lam_g"])
+        post = self.post_rti if rti else self.post
+        u_plan, x_plan, viol, kkt = post(x0, eta_ref, d_hat, J_s, pw, sol["x"], sol["lam_x"],
+                                         sol["lam_g"])
         fn = ca.Function(f"nmpc_ocp_{solver}", [x0, eta_ref, d_hat, w0, lam_x0, lam_g0, pw],
                          [sol["x"], sol["lam_x"], sol["lam_g"], u_plan, x_plan, sol["f"], viol,
                           kkt, J_s],

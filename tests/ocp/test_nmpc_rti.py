@@ -11,9 +11,11 @@ import numpy as np
 import pytest
 
 import codegen
+import ocp.nmpc_codegen as nc
 from model import Platform
 from ocp.nmpc import NMPCConfig, build_nmpc
 from ocp.nmpc_codegen import build_solvers, solver_compile_options
+from ocp.nmpc_config import RTI_ITERATIONS
 from ocp.nmpc_rti import qp_plugin
 from sim import TASKS, simulate
 
@@ -44,7 +46,7 @@ def controller(**settings):
 def test_mode_rti_sets_the_real_time_iteration_on_hpipm_with_the_converged_rescue():
     cfg = NMPCConfig(mode="rti", codegen=False)
     assert (cfg.solver, cfg.qp_solver, cfg.real_time_iterations, cfg.cold_start_solver) == \
-        ("sqp", "hpipm", 1, "fatrop")
+        ("sqp", "hpipm", RTI_ITERATIONS, "fatrop")
     assert cfg.solver_plan() == {"sqp": {}, "fatrop": {"max_iter": cfg.cold_start_max_iter}}
     assert NMPCConfig(mode="rti", cold_start_solver="ipopt").cold_start_solver == "ipopt"
     # in memory, where CasADi cannot set square_root_alg=0, the QP is qrqp's
@@ -59,7 +61,7 @@ def test_mode_rti_sets_the_real_time_iteration_on_hpipm_with_the_converged_rescu
     ({"hpipm_mode": "fastest"}, "hpipm_mode"), ({"hpipm_square_root_alg": 2},
                                                 "hpipm_square_root_alg"),
     ({"mode": "rti", "cold_start_solver": "sqp"}, "cold_start_solver"),
-    ({"mode": "rti", "real_time_iterations": 2}, "real_time_iterations"),
+    ({"mode": "rti", "real_time_iterations": 11}, "real_time_iterations"),
     ({"rti_accept_violation": 0.0}, "rti_accept_violation")])
 def test_bad_settings_name_the_field(kwargs, field):
     with pytest.raises(ValueError, match=field):
@@ -121,19 +123,19 @@ def test_generated_structured_qp_equals_in_memory_on_recorded_steps(generated):
 def test_a_failed_qp_is_rescued_by_the_converged_solver_and_the_command_stays_in_bounds():
     ctrl = controller(mode="rti", codegen=False)
     real = ctrl.ocp.solve
-    failed = []
+    steps, failed = {}, []
 
-    def failing(solver, *args, **kw):
-        if solver == "sqp" and not kw and len(failed) % 2 == 0:
-            failed.append(True)
+    def failing(solver, x0, *args, **kw):
+        # every real-time QP of every other step fails (the retry without multipliers too)
+        k = steps.setdefault(np.asarray(x0).tobytes(), len(steps))
+        if solver == "sqp" and not kw and k % 2 == 1:
+            failed.append(k)
             raise RuntimeError("Error in Function::call for 'nmpc_ocp_sqp': Evaluation failed")
-        if solver == "sqp" and not kw:
-            failed.append(False)
-        return real(solver, *args, **kw)
+        return real(solver, x0, *args, **kw)
 
     ctrl.ocp.solve = failing
     res = simulate("A", ctrl, t_final=20.0, seed=0)
-    assert sum(failed) >= 5
+    assert len(set(failed)) >= 5 and len(failed) == 2 * len(set(failed))   # tried twice each
     p = PLATFORM.params
     J = res.u[:-1, 0:3]
     assert np.all(J >= p.J_min - 1e-9) and np.all(J <= p.J_max + 1e-9)
@@ -142,6 +144,27 @@ def test_a_failed_qp_is_rescued_by_the_converged_solver_and_the_command_stays_in
     # every step was solved: the failed real-time iterations by the rescue
     assert all(r in ("solved", "real_time") for r in res.reasons), set(res.reasons)
     assert "solved" in res.reasons[1:]
+
+
+def test_a_failed_qp_is_tried_again_without_the_multipliers():
+    ctrl = controller(mode="rti", codegen=False)
+    real = ctrl.ocp.solve
+    calls = []
+
+    def failing(solver, x0, eta_ref, d_hat, w0, lam_x0=None, lam_g0=None, **kw):
+        rti = solver == "sqp" and not kw
+        if rti:
+            calls.append(lam_g0 is None or not np.any(lam_g0))
+            if not calls[-1]:         # the warm step (with multipliers) fails
+                raise RuntimeError("Evaluation failed")
+        return real(solver, x0, eta_ref, d_hat, w0, lam_x0, lam_g0, **kw)
+
+    ctrl.ocp.solve = failing
+    res = simulate("A", ctrl, t_final=10.0, seed=0)
+    # each failed step was tried once more with zero multipliers, and that plan applied
+    assert calls.count(False) >= 5 and all(calls[i + 1] for i, c in enumerate(calls[:-1])
+                                           if not c)
+    assert set(res.reasons[1:]) == {"real_time"}
 
 
 def test_when_the_rescue_fails_too_the_step_falls_back_to_the_shifted_plan():
@@ -160,3 +183,60 @@ def test_when_the_rescue_fails_too_the_step_falls_back_to_the_shifted_plan():
     p = PLATFORM.params
     assert np.all(res.u[:, 0:3] >= p.J_min - 1e-9) and np.all(res.u[:, 0:3] <= p.J_max + 1e-9)
     assert any("exception" in r for r in res.reasons)
+
+
+# --- further iterations while the plan violates the constraints ---------------------------------
+@pytest.mark.parametrize("iterations", [1, 3])
+def test_a_violating_plan_gets_further_sqp_steps_from_the_last_then_the_rescue(iterations):
+    ctrl = controller(mode="rti", codegen=False, real_time_iterations=iterations,
+                      rti_accept_violation=1e-300)       # nothing is ever feasible enough
+    real = ctrl.ocp.solve
+    calls = []
+
+    def spy(solver, x0, eta_ref, d_hat, w0, lam_x0=None, lam_g0=None, **kw):
+        out = real(solver, x0, eta_ref, d_hat, w0, lam_x0, lam_g0, **kw)
+        calls.append((solver if not kw else "rescue", np.array(w0), out["w"].copy()))
+        return out
+
+    ctrl.ocp.solve = spy
+    res = simulate("A", ctrl, t_final=6.0, seed=0)
+    kinds = [c[0] for c in calls]
+    # the first step is the rescue's; then per step `iterations` SQP steps and the rescue
+    assert kinds == ["rescue"] + (["sqp"] * iterations + ["rescue"]) * (len(res.t) - 1)
+    for (k1, _, w_out), (k2, w_in, _) in zip(calls, calls[1:], strict=False):
+        if k1 == k2 == "sqp":                 # each further step starts from the last one
+            np.testing.assert_array_equal(w_in, w_out)
+    assert all(r == "solved" for r in res.reasons)
+
+
+def test_a_plan_within_the_violation_needs_one_sqp_step():
+    ctrl = controller(mode="rti", codegen=False, rti_accept_violation=1e9)
+    real = ctrl.ocp.solve
+    kinds = []
+
+    def spy(solver, *args, **kw):
+        kinds.append(solver if not kw else "rescue")
+        return real(solver, *args, **kw)
+
+    ctrl.ocp.solve = spy
+    res = simulate("A", ctrl, t_final=6.0, seed=0)
+    assert kinds == ["rescue"] + ["sqp"] * (len(res.t) - 1)
+    assert set(res.reasons[1:]) == {"real_time"}
+
+
+# --- the loaded solvers are reused within a process ---------------------------------------------
+def test_a_second_nmpc_of_the_same_config_reuses_the_loaded_solvers(generated, monkeypatch,
+                                                                     tmp_path):
+    first = controller(mode="rti", codegen=True)
+    assert first.config.codegen, first.codegen_status
+    built = []
+    real = nc.build_functions
+    monkeypatch.setattr(nc, "build_functions", lambda *a, **k: built.append(1) or real(*a, **k))
+    again = controller(mode="rti", codegen=True)
+    assert built == [] and again.functions["sqp"] is first.functions["sqp"]
+    assert again.codegen_status == first.codegen_status
+    controller(mode="rti", codegen=True, rti_accept_violation=0.5)   # another config: built
+    assert built == [1]
+    monkeypatch.setenv("VERENIKI_CACHE_DIR", str(tmp_path))   # another cache: built there
+    controller(mode="rti", codegen=True)
+    assert built == [1, 1]
