@@ -67,6 +67,10 @@ PROFILED = (
 )
 
 
+#: The NMPC as the studies run it (``ocp.registry.study_settings``), beside the converged one.
+DEFAULT_VARIANT = "nmpc-rti=nmpc:mode=rti"
+
+
 def parse_variant(text: str) -> tuple[str, str, dict]:
     """``LABEL=CONTROLLER[:KEY=VALUE,...]`` -> (label, controller, settings)."""
     label, _, rest = text.partition("=")
@@ -217,8 +221,9 @@ def profile_table(results: dict, baseline: dict | None) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--controllers", default="mbpid,lmpc,nmpc")
-    ap.add_argument("--variant", action="append", default=[],
-                    help="LABEL=CONTROLLER[:KEY=VALUE,...], e.g. nmpc-rti=nmpc:mode=rti")
+    ap.add_argument("--variant", action="append", default=None,
+                    help="LABEL=CONTROLLER[:KEY=VALUE,...] (repeatable; default "
+                         f"{DEFAULT_VARIANT} with nmpc: the mode the studies run)")
     ap.add_argument("--environments", default=",".join(ENVIRONMENTS))
     ap.add_argument("--t-final", type=float, default=600.0)
     ap.add_argument("--baseline", default="dfa1750")
@@ -234,6 +239,8 @@ def main() -> None:
                                  args.repeats)))
         return
     variants = [(c, c, {}) for c in filter(None, args.controllers.split(","))]
+    if args.variant is None:
+        args.variant = [DEFAULT_VARIANT] if any(c == "nmpc" for _, c, _ in variants) else []
     variants += [parse_variant(v) for v in args.variant]
     jobs = [{"label": label, "controller": c, "settings": s, "environment": e}
             for label, c, s in variants for e in args.environments.split(",")]

@@ -1,8 +1,9 @@
 """Does the NMPC's real-time mode (``mode="rti"``) close the loop as the converged NMPC does?
 
-Issue 17, item 2: in the realistic sea (the campaigns' environment and sensor), Tasks A and B,
-3 seeds, 600 s, E, G and PI of ``mode="rti"`` must lie within 2 % of the converged NMPC's
-(``mode="converged"``, the default fatrop). Every run goes through the campaign's own path
+Issue 17, item 2: in the realistic sea (the campaigns' environment and sensor), Tasks A and B
+(B at the campaign's d_max-matched tuning, ``--b-aggressiveness``), 3 seeds, 600 s, E, G and
+PI of ``mode="rti"`` must lie within 2 % of the converged NMPC's (``mode="converged"``, the
+default fatrop). Every run goes through the campaign's own path
 (:class:`sim.study.spec.RunSpec` and :func:`sim.study.spec.execute`), and so through the
 generated solvers (``codegen=True``, the default; compiled once into the codegen cache).
 
@@ -38,16 +39,27 @@ METRICS = ("E_J", "G", "PI")
 TOLERANCE = 0.02
 
 
-def spec(task: str, mode: str, seed: int, t_final: float | None) -> RunSpec:
-    """The campaign's run of the NMPC in ``mode`` (the campaigns' sea and sensor)."""
-    return RunSpec(task=task, controller="nmpc", settings=pairs({"mode": mode}), seed=seed,
+#: Task B's NMPC tuning in ``vereniki reproduce``: the aggressiveness its d_max = 13 m search
+#: finds (``metrics.json`` ``tuning.B.nmpc``; 0.190 with either mode).
+B_AGGRESSIVENESS = 0.19
+
+
+def spec(task: str, mode: str, seed: int, t_final: float | None,
+         b_aggressiveness: float = B_AGGRESSIVENESS) -> RunSpec:
+    """The campaign's run of the NMPC in ``mode`` (the campaigns' sea and sensor; Task B at
+    the campaign's tuning)."""
+    settings = {"mode": mode}
+    if task == "B" and b_aggressiveness != 1.0:
+        settings["aggressiveness"] = b_aggressiveness
+    return RunSpec(task=task, controller="nmpc", settings=pairs(settings), seed=seed,
                    t_final=t_final, environment=DEFAULT_ENVIRONMENT,
                    environment_config=pairs(DEFAULT_ENVIRONMENT_CONFIG), sensor=DEFAULT_SENSOR)
 
 
-def run(task: str, mode: str, seed: int, t_final: float | None) -> dict:
+def run(task: str, mode: str, seed: int, t_final: float | None,
+        b_aggressiveness: float = B_AGGRESSIVENESS) -> dict:
     """One run: its metrics, CPU time [s] and failed steps."""
-    record, _ = execute(spec(task, mode, seed, t_final))
+    record, _ = execute(spec(task, mode, seed, t_final, b_aggressiveness))
     if record["status"] == "failed":
         return {"status": "failed", "error": record["error"]}
     m = record["metrics"]
@@ -73,7 +85,8 @@ def compare(rows: dict) -> dict:
 
 def markdown(doc: dict) -> str:
     lines = [f"NMPC real-time mode against converged, {doc['t_final_s']:g} s, realistic sea "
-             f"({doc['environment']}, sensor {doc['sensor']}); CPU time of each run (thread "
+             f"({doc['environment']}, sensor {doc['sensor']}; Task B at aggressiveness "
+             f"{doc.get('b_aggressiveness', 1.0):g}); CPU time of each run (thread "
              f"CPU), machine load average {doc['machine']['loadavg_start']} at the start.", "",
              "| task | seed | mode | E [MJ] | G | PI | CPU s | failed steps |",
              "|---|---|---|---|---|---|---|---|"]
@@ -116,7 +129,12 @@ def main(argv=None) -> int:
     ap.add_argument("--keep", action="store_true",
                     help="keep the saved runs of the modes not run now (same length of run), "
                          "e.g. the converged ones after a change of the real-time mode alone")
+    ap.add_argument("--b-aggressiveness", type=float, default=B_AGGRESSIVENESS,
+                    help="Task B's NMPC aggressiveness (default %(default)s, the campaign's "
+                         "d_max-matched tuning; 1 for the shipped one)")
     args = ap.parse_args(argv)
+    if not args.b_aggressiveness > 0:
+        raise SystemExit("nmpc_rti_match: error: --b-aggressiveness must be > 0")
     modes = [m for m in args.modes.split(",") if m]
     if not modes or set(modes) - set(MODES):
         raise SystemExit(f"nmpc_rti_match: error: --modes={args.modes!r}; choose from {MODES}")
@@ -127,19 +145,21 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     doc = {"machine": machine_info(), "t_final_s": args.t_final or 600.0,
            "environment": DEFAULT_ENVIRONMENT, "sensor": DEFAULT_SENSOR,
-           "tolerance": TOLERANCE, "runs": {}}
+           "tolerance": TOLERANCE, "b_aggressiveness": args.b_aggressiveness, "runs": {}}
     doc["machine"]["loadavg_start"] = loadavg()
     saved = out / "nmpc_rti_match.json"
     if args.keep and saved.is_file():
         old = json.loads(saved.read_text())
-        if old.get("t_final_s") == doc["t_final_s"]:
+        if (old.get("t_final_s"), old.get("b_aggressiveness")) == (doc["t_final_s"],
+                                                                  args.b_aggressiveness):
             doc["runs"] = {k: {m: r[m] for m in r if m not in modes}
                            for k, r in old.get("runs", {}).items()}
             doc["kept"] = {"modes": [m for m in MODES if m not in modes],
                            "from": old["machine"].get("date")}
     jobs = [(t, s, m) for t in tasks for s in range(args.seeds) for m in modes]
     for task, seed, mode in tqdm(jobs, desc="nmpc runs", file=sys.stderr):
-        doc["runs"].setdefault(f"{task}/{seed}", {})[mode] = run(task, mode, seed, args.t_final)
+        doc["runs"].setdefault(f"{task}/{seed}", {})[mode] = run(task, mode, seed, args.t_final,
+                                                                 args.b_aggressiveness)
         doc["comparison"] = compare(doc["runs"])
         cpu = {m: [r[m]["cpu_s"] for r in doc["runs"].values() if "cpu_s" in r.get(m, {})]
                for m in MODES}

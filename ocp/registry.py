@@ -58,6 +58,11 @@ class ControllerInfo:
         about 1.5 J_max, so a request beyond is a bug, not a law. ``math.inf`` saturates every
         finite request to the bounds instead: only for a variant that reproduces a simulation
         that did so (``bs-paper``); non-finite requests are refused either way.
+    study_settings : tuple of (str, value)
+        Settings every study run of the controller (``sim.study``: campaigns, ``reproduce``,
+        the capability analysis) gets unless the study's own settings say otherwise. The
+        NMPC's is its real-time mode (``mode="rti"``): within 2 % of the converged NMPC's E, G
+        and PI in the sea, at a third of its CPU (``benchmarks/nmpc_rti_match.py``).
     """
 
     name: str
@@ -69,6 +74,7 @@ class ControllerInfo:
     cost_hint: float = DEFAULT_COST_HINT
     aggressiveness: str | None = None
     request_limit_factor: float = REQUEST_LIMIT_FACTOR
+    study_settings: tuple = ()
 
     def __post_init__(self) -> None:
         if not self.name or not isinstance(self.name, str):
@@ -82,6 +88,12 @@ class ControllerInfo:
             raise ValueError(f"cost_hint={self.cost_hint!r} is not allowed; use a number > 0")
         object.__setattr__(self, "request_limit_factor",
                            check_request_limit_factor(self.request_limit_factor))
+        try:
+            object.__setattr__(self, "study_settings",
+                               tuple((str(k), v) for k, v in dict(self.study_settings).items()))
+        except (TypeError, ValueError):
+            raise ValueError(f"study_settings={self.study_settings!r} is not allowed; give "
+                             "(name, value) pairs") from None
 
     def load_factory(self) -> Callable:
         """The factory, imported if it is given as ``"module:function"``."""
@@ -116,9 +128,10 @@ _BUILTIN: dict[str, ControllerInfo] = {c.name: c for c in (
                    aggressiveness="the closed-loop error dynamics (74) (BacksteppingConfig.scaled)"),
     ControllerInfo("nmpc", "ocp.nmpc:make_nmpc",
                    "constrained NMPC: jet bounds in the OCP, power-optimal, EKF offset-free",
-                   label="NMPC", color="tab:red", allocates=False, cost_hint=20.0,
+                   label="NMPC", color="tab:red", allocates=False, cost_hint=3.0,
                    aggressiveness="its bandwidth: pose weights s^4, velocity weights s^2, the "
-                                  "disturbance estimate's rate s^2 below 1 (NMPCConfig.scaled)"),
+                                  "disturbance estimate's rate s^2 below 1 (NMPCConfig.scaled)",
+                   study_settings=(("mode", "rti"),)),
 )}
 _REGISTERED: dict[str, ControllerInfo] = {}
 
@@ -215,6 +228,16 @@ def allocates(name: str) -> bool:
         return controller_info(name).allocates
     except ValueError:
         return True
+
+
+def study_settings(name: str, given: dict | None = None) -> dict:
+    """The settings of a study run of ``name``: its :attr:`ControllerInfo.study_settings`
+    under ``given`` (which win); just ``given`` for a name not registered."""
+    try:
+        base = dict(controller_info(name).study_settings)
+    except ValueError:
+        base = {}
+    return {**base, **(given or {})}
 
 
 def cost_hint(name: str) -> float:

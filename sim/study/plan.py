@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from model.validation import check_choice, check_finite, check_int, check_positive, check_range
-from ocp.registry import allocates, available_controllers, controller_info, cost_hint
+from ocp.registry import allocates, available_controllers, controller_info, cost_hint, study_settings
 
 from ..environment import DEFAULT_ENVIRONMENT, ENVIRONMENTS
 from ..io import git_commit, jsonable
@@ -87,7 +87,9 @@ class CampaignConfig:
     sensor_config : tuple of pairs
         Sensor settings.
     settings : tuple of (controller, pairs)
-        Per-controller overrides of config fields, on every run of that controller.
+        Per-controller overrides of config fields, on every run of that controller, over the
+        registry's study settings (:func:`ocp.registry.study_settings`: the NMPC runs in its
+        real-time mode unless ``mode`` is given).
     plant_dt : float
         Plant RK4 step [s].
     parasitic_study : ParasiticStudyConfig
@@ -160,6 +162,11 @@ class CampaignConfig:
         if strays:
             raise ValueError(f"settings for controller {strays[0]!r} are not allowed: it is not a "
                              f"controller of this campaign ({', '.join(self.row_names)})")
+        # the registry's study settings (the NMPC's real-time mode) under the user's
+        given = {c: thaw_pairs(s) for c, s in self.settings}
+        merged = {c: study_settings(c, given.get(c)) for c in self.row_names}
+        object.__setattr__(self, "settings", tuple(sorted(
+            (c, pairs(s)) for c, s in merged.items() if s)))
 
     @property
     def row_names(self) -> tuple:

@@ -84,5 +84,12 @@ def test_quick_preset_and_explicit_options():
 def test_campaign_settings_per_controller():
     cfg = campaign_config(_args("compare", "--set", "mbpid.aggressiveness=0.5",
                                 "--set", "bs.kp=1,2"), "compare")
-    assert dict(cfg.settings) == {"bs": (("kp", (1.0, 2.0)),), "mbpid": (("aggressiveness", 0.5),)}
+    # the NMPC row runs in its real-time mode (the registry's study settings)
+    assert dict(cfg.settings) == {"bs": (("kp", (1.0, 2.0)),), "mbpid": (("aggressiveness", 0.5),),
+                                  "nmpc": (("mode", "rti"),)}
     assert cfg.studies == ("performance",) and cfg.tasks == ("A", "B")
+
+
+def test_the_users_nmpc_mode_wins_over_the_study_setting():
+    cfg = campaign_config(_args("compare", "--set", "nmpc.mode=converged"), "compare")
+    assert dict(cfg.settings)["nmpc"] == (("mode", "converged"),)

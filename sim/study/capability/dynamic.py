@@ -30,7 +30,7 @@ import numpy as np
 
 from model import JETS
 from model.validation import check_int, check_range
-from ocp.registry import cost_hint
+from ocp.registry import cost_hint, study_settings
 from ocp.registry import label as controller_label
 
 from ...faults import FailureUnsupported, failure_settings
@@ -96,7 +96,7 @@ def capability_spec(config: CapabilityConfig, controller: str, case: str, direct
     jet = failed_jet(case)
     relation = relation if relation is not None else config.relation()
     state = relation.at(wind_speed_m_s)
-    return RunSpec(task=TASK, controller=controller, settings=settings or {},
+    return RunSpec(task=TASK, controller=controller, settings=study_settings(controller, settings),
                    seed=config.seed0, t_final=config.duration_s, environment="sea",
                    environment_config=sea_settings(state, direction_deg, config.wave_spectrum),
                    sensor=DEFAULT_SENSOR, failed_jet=None if jet is None else JETS[jet])
