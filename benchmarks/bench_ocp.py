@@ -41,6 +41,7 @@ import casadi as ca
 import numpy as np
 
 from model import NU, NW, NX, Platform
+from model.numeric import NumericFunction
 from ocp import multiple_shooting as ms
 from sim.plant import Plant
 
@@ -398,6 +399,7 @@ class BenchController:
         self.accept = accept
         self.viol_tol, self.kkt_tol, self.rti_tol = viol_tol, kkt_tol, rti_tol
         self.warm = ms.WarmStart()
+        self._numeric: dict = {}
 
     def reset(self) -> None:
         self.warm.reset()
@@ -410,9 +412,13 @@ class BenchController:
         return out["max_violation"] <= self.viol_tol and out["kkt_inf"] <= self.kkt_tol
 
     def _call(self, fn, x, w0, lx, lg) -> tuple[dict, float, float, int | None]:
+        # a CasADi Function (the generated C) through its buffers, as the NMPC calls its own:
+        # no DM conversions of the ~1000-long vectors per call
+        call = self._numeric.setdefault(id(fn), NumericFunction(fn)) \
+            if isinstance(fn, ca.Function) else fn
         t0, c0 = time.perf_counter(), time.process_time()
         try:
-            res = fn(x, w0, lx, lg)
+            res = call(x, w0, lx, lg)
         except RuntimeError:        # a generated hpipm that did not solve its QP raises
             res = [np.full(n, np.nan) for n in (self.ocp.nw, self.ocp.nw, self.ocp.ng, 1, 1, 1)]
         dt, dc = time.perf_counter() - t0, time.process_time() - c0

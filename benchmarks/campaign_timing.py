@@ -12,6 +12,7 @@ machines where the full run is too long to measure. Not a test: nothing is asser
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import shutil
@@ -22,12 +23,19 @@ from pathlib import Path
 
 from sim.cli import build_parser, campaign_config
 from sim.study import run_campaign
+from sim.study.plan import STUDIES
 from sim.study.report import build_report
 
+#: The studies of the paper's evaluation (Sec. V): what ``reproduce`` ran before issue 18 added
+#: the parasitic-thrust study.
+PAPER_STUDIES = ("performance", "parasitic", "robustness")
 
-def _run(argv: list[str], out: Path, jobs: int) -> dict:
+
+def _run(argv: list[str], out: Path, jobs: int, studies: tuple | None = None) -> dict:
     args = build_parser().parse_args(argv + ["--jobs", str(jobs), "--out", str(out)])
     cfg = campaign_config(args, "reproduce")
+    if studies:                 # e.g. the paper's evaluation without the studies added later
+        cfg = dataclasses.replace(cfg, studies=studies)
     if out.exists():
         shutil.rmtree(out)
     t0 = time.perf_counter()
@@ -49,7 +57,8 @@ def _run(argv: list[str], out: Path, jobs: int) -> dict:
                           for c, v in sorted(per.items())},
             "cpu_s": sum(sum(v) for v in cpu.values()),
             "load_after": os.getloadavg()[0],
-            "t_final": cfg.t_final, "seeds": cfg.seeds, "masses": list(cfg.mass_increases)}
+            "t_final": cfg.t_final, "seeds": cfg.seeds, "masses": list(cfg.mass_increases),
+            "studies": list(cfg.studies)}
 
 
 def main() -> None:
@@ -59,12 +68,21 @@ def main() -> None:
     ap.add_argument("--out", default="benchmarks/results/campaign", help="scratch directory")
     ap.add_argument("--estimate-full", action="store_true",
                     help="scale the quick per-run timings to the full campaign")
+    ap.add_argument("--studies", default="",
+                    help="comma list of the campaign's studies (default all of reproduce's), "
+                         f"from {', '.join(STUDIES)}; e.g. {','.join(PAPER_STUDIES)} for the "
+                         "paper's evaluation alone")
     ap.add_argument("extra", nargs="*", help="further reproduce options (after --)")
     a = ap.parse_args()
+    studies = tuple(filter(None, a.studies.split(",")))
+    if set(studies) - set(STUDIES):
+        raise SystemExit(f"campaign_timing: error: --studies={a.studies!r}; choose from "
+                         f"{', '.join(STUDIES)}")
     argv = ["reproduce"] + (["--quick"] if a.quick else []) + a.extra
-    rows = [_run(argv, Path(a.out) / f"jobs{j}", int(j)) for j in a.jobs.split(",")]
+    rows = [_run(argv, Path(a.out) / f"jobs{j}", int(j), studies) for j in a.jobs.split(",")]
     base = rows[0]["total_s"]
-    print(f"\nvereniki {' '.join(argv)} on {os.cpu_count()} cores "
+    print(f"\nvereniki {' '.join(argv)} (studies {', '.join(rows[0]['studies'])}) on "
+          f"{os.cpu_count()} cores "
           f"(load average at the end: {os.getloadavg()[0]:.1f})")
     print(f"{'jobs':>4} {'runs':>5} {'campaign [s]':>13} {'report [s]':>11} {'total [s]':>10} "
           f"{'speed-up':>9} {'CPU of runs [s]':>16} {'load after':>11}")
