@@ -130,20 +130,28 @@ class StageLayout:
         return ([w[self.state_index(k)] for k in range(self.N + 1)],
                 [w[self.command_index(k)] for k in range(self.N)])
 
+    def stages(self, w) -> tuple[np.ndarray, np.ndarray]:
+        """``w`` (NumPy) -> (``z`` (N+1, nx), ``v`` (N, nu)), scaled: copies, by reshaping."""
+        w = np.asarray(w, float).reshape(-1)
+        body = w[:self.N * (self.nx + self.nu)].reshape(self.N, self.nx + self.nu)
+        Z = np.vstack([body[:, :self.nx], w[None, self.N * (self.nx + self.nu):]])
+        return Z, body[:, self.nx:].copy()
+
     def unpack(self, w) -> tuple[np.ndarray, np.ndarray]:
         """``w`` -> (states (N+1, nx), commands (N, nu)) in physical units."""
-        Z, V = self.split(np.asarray(w, float).reshape(-1))
-        return np.array(Z) * self.x_scale, np.array(V) * self.u_scale
+        Z, V = self.stages(w)
+        return Z * self.x_scale, V * self.u_scale
 
     def pack(self, X, U, scaled: bool = False) -> np.ndarray:
         """Inverse of :meth:`unpack` (``scaled=True``: ``X``, ``U`` are already ``z``, ``v``)."""
-        w = np.zeros(self.nw)
-        X = np.asarray(X, float)
-        U = np.asarray(U, float)
-        for k in range(self.N + 1):
-            w[self.state_index(k)] = X[k] if scaled else X[k] / self.x_scale
-        for k in range(self.N):
-            w[self.command_index(k)] = U[k] if scaled else U[k] / self.u_scale
+        X = np.asarray(X, float).reshape(self.N + 1, self.nx)
+        U = np.asarray(U, float).reshape(self.N, self.nu)
+        if not scaled:
+            X, U = X / self.x_scale, U / self.u_scale
+        w = np.empty(self.nw)
+        w[:self.N * (self.nx + self.nu)].reshape(self.N, self.nx + self.nu)[...] = \
+            np.hstack([X[:self.N], U])
+        w[self.N * (self.nx + self.nu):] = X[self.N]
         return w
 
     # --- bounds -------------------------------------------------------------------------------
@@ -176,8 +184,7 @@ class StageLayout:
         or (``scaled=True``) in scaled units on ``z``, ``v`` directly.
         """
         if scaled:
-            Z, V = self.split(np.asarray(w, float).reshape(-1))
-            X, U = np.array(Z), np.array(V)
+            X, U = self.stages(w)
         else:
             X, U = self.unpack(w)
         X, U = shift_stages(X, U, m, step)

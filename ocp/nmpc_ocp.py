@@ -47,20 +47,17 @@ residuals
   "holds now, saves later" (drifts towards the end of every horizon) and the closed loop
   settles 0.7 m up-stream against a 0.5 m/s current in Task B, whatever the terminal weights.
 
-The energy term makes the NMPC allocate thrust at least power, not minimum norm. ``J_s`` comes from
-offset-free MPC's target problem in the same Function (:func:`ocp.nmpc_target.build_target`): the
-power-optimal jet forces that hold the reference heading against the disturbance estimate.
+The energy term allocates thrust at least power. ``J_s`` (:func:`ocp.nmpc_target.build_target`,
+in the same Function): the power-optimal jet forces holding the reference against the estimate.
 
 Terminal cost: the stage pose and velocity weights times 20 (``NMPCConfig.terminal_*``): 20 s of
-stage cost at the final state, i.e. half the horizon's weight again on where the platform is and
-how fast it moves when the horizon ends. The horizon (40 x 1 s) is longer than a minimum-time
-approach of Task A (28 m with 60 kN on 659 t: 2 sqrt(28/0.09) = 35 s, plus the jets' 4 s to turn
-round), so the plan always contains the stop and the terminal cost only has to keep the plan's
-end near rest. The closed loop is insensitive to it: on Task A (calm, 600 s) terminal weights of
-1, 20 and 100 times the stage weights gave PI = 6.08e4, 6.08e4 and 6.11e4 W m. A cost-to-go from
-an LQR of the linearisation at the target was not used: with the jets idling there the angles'
-authority is 10 N against 20 kN (the degeneracy below), which makes that Riccati problem badly
-conditioned, and it would describe small thrust changes only.
+stage cost at the final state (half the horizon's weight again on the final pose and speed). The
+horizon (40 x 1 s) is longer than a minimum-time approach of Task A (28 m with 60 kN on 659 t: 2
+sqrt(28/0.09) = 35 s, plus the jets' 4 s to turn round), so the plan always contains the stop and
+the terminal cost only has to keep the plan's end near rest. The closed loop is insensitive to it:
+on Task A (calm, 600 s) terminal weights of 1, 20 and 100 times the stage weights gave PI = 6.08e4,
+6.08e4 and 6.11e4 W m. No LQR cost-to-go: with idle jets the angles' authority (10 N against 20 kN)
+makes that Riccati problem ill-posed.
 
 Hessian
 -------
@@ -100,6 +97,7 @@ import numpy as np
 
 from model import ND, NU, NX, Platform, PowerCurve, disturbance_w
 from model.integrators import rk4
+from model.numeric import NumericFunction
 
 from . import multiple_shooting as ms
 from . import nmpc_rti
@@ -177,6 +175,7 @@ class NMPCProblem(ms.StageLayout):
         d = ca.SX.sym("d", ND)
         xk = rk4(lambda xx: ode(xx, u, disturbance_w(xx, d)), x, self.h, cfg.rk4_steps)
         self.F = ca.Function("nmpc_rk4", [x, u, d], [xk], ["x", "u", "d"], ["x_next"])
+        self._F_num = NumericFunction(self.F)
 
         z = ca.SX.sym("z", NX)
         v = ca.SX.sym("v", NU)
@@ -228,6 +227,7 @@ class NMPCProblem(ms.StageLayout):
         curve and jets."""
         self._target_solver, self.target, self.target_forces = build_target(
             self.platform, self.config.jets_available, self.P)
+        self._target_num = NumericFunction(self.target)     # per step, without DM conversions
 
     def _build_bounds(self) -> None:
         cfg, p = self.config, self.params
@@ -449,7 +449,7 @@ class NMPCProblem(ms.StageLayout):
 
     def parameters(self, x0, eta_ref, d_hat, pose_weights=None) -> tuple:
         """The NLP's parameter vector, the steady-state target ``J_s`` and the pose weights."""
-        J_s = np.asarray(self.target(eta_ref, d_hat), float).reshape(NJ)
+        J_s = np.asarray(self._target_num(eta_ref, d_hat), float).reshape(NJ)
         pw = self.pose_weights if pose_weights is None else np.asarray(pose_weights, float)
         par = np.concatenate([np.asarray(x0, float).reshape(NX), np.asarray(eta_ref, float),
                               np.asarray(d_hat, float), J_s, pw.reshape(NPW)])
@@ -497,4 +497,4 @@ class NMPCProblem(ms.StageLayout):
     def shift_primal(self, w, x0, m: int = 1) -> np.ndarray:
         """Shift a solution by ``m`` intervals for the warm start; the tail repeats the last
         command and propagates the model; ``z_0`` is set to the new state ``x0``."""
-        return self.shift_solution(w, x0, m, lambda x, u: self.F(x, u, np.zeros(ND)))
+        return self.shift_solution(w, x0, m, lambda x, u: self._F_num(x, u, np.zeros(ND)))

@@ -29,6 +29,7 @@ import numpy as np
 
 from model import ND, NU, NX, Platform, disturbance_w, wrap_to_pi
 from model.integrators import rk4
+from model.numeric import NumericFunction
 
 from .nmpc_config import NMPCConfig
 
@@ -83,6 +84,7 @@ class DisturbanceEKF:
         P_next = A @ P @ A.T + Q
         self.predict_fn = ca.Function("ekf_predict", [z, P, u], [z_next, P_next],
                                       ["z", "P", "u"], ["z_next", "P_next"])
+        self._predict = NumericFunction(self.predict_fn)
         self.R = np.diag(self._measurement_std() ** 2)
         self.H = np.hstack([np.eye(NX), np.zeros((NX, ND))])
         self.d_max = np.asarray(config.ekf_disturbance_max, float)
@@ -135,9 +137,7 @@ class DisturbanceEKF:
 
     def predict(self, u) -> None:
         """Time update over one period under the applied command ``u`` (6)."""
-        z, P = self.predict_fn(self.z, self.P, np.asarray(u, float).reshape(NU))
-        z = np.asarray(z).reshape(-1)
-        P = np.asarray(P)
+        z, P = self._predict(self.z, self.P, np.asarray(u, float).reshape(NU))
         if np.all(np.isfinite(z)) and np.all(np.isfinite(P)):
             self.z = z
             self.P = 0.5 * (P + P.T)
