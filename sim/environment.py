@@ -180,10 +180,11 @@ class SeaEnvironment:
         """Announce the sub-step times (n_periods, n_sub) that :meth:`sample` will be asked for,
         one row per call, after :meth:`reset`.
 
-        What depends on time alone (the current's part of ``w`` and the wind speed) is then
-        computed for blocks of :data:`PLAN_BLOCK` periods at once, the same numbers as one
-        period at a time (``tests/sim/test_environment.py`` checks them bit for bit); a call at
-        other times is computed as without a plan. The waves depend on the platform's position
+        What depends on time alone (the current's part of ``w``, the wind speed and the waves'
+        time factors, :meth:`IrregularWaves.time_factors`) is then computed for blocks of
+        :data:`PLAN_BLOCK` periods at once, the same numbers as one period at a time
+        (``tests/sim/test_environment.py`` checks them bit for bit); a call at other times is
+        computed as without a plan. The waves' space factors depend on the platform's position
         and stay per call.
         """
         times = np.asarray(times, float)
@@ -191,8 +192,9 @@ class SeaEnvironment:
             raise ValueError(f"times has shape {times.shape}; plan takes (n_periods, n_sub)")
         self._plan = _Plan(times, {float(t0): i for i, t0 in enumerate(times[:, 0])})
 
-    def _planned(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-        """The current's rows of ``w`` (6, n_sub) and the wind speed (n_sub,) at the planned
+    def _planned(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None] | None:
+        """The current's rows of ``w`` (6, n_sub), the wind speed (n_sub,) and the waves' time
+        factors (:meth:`IrregularWaves.time_factors`, ``None`` without waves) at the planned
         times ``t``, or ``None`` when ``t`` is not a planned row."""
         plan = self._plan
         if plan is None or t.size != plan.times.shape[1]:
@@ -206,17 +208,19 @@ class SeaEnvironment:
         if block is None:
             plan.blocks.clear()                     # the loop moves forward: keep one block
             block = plan.blocks[b] = self._block(plan.times[b * PLAN_BLOCK:(b + 1) * PLAN_BLOCK])
-        return block[0][i], block[1][i]
+        return block[0][i], block[1][i], None if block[2] is None else block[2][i]
 
-    def _block(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Current rows (n, 6, n_sub) and wind speeds (n, n_sub) of the periods ``times``."""
+    def _block(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Current rows (n, 6, n_sub), wind speeds (n, n_sub) and the waves' time factors
+        (n, 2 n_waves, 2 n_sub) of the periods ``times``."""
         n, n_sub = times.shape
         Vc, bc = self.current.at(times.reshape(-1))
         cur = np.zeros((6, n * n_sub))
         cur[0:6:2, :] = Vc * np.cos(bc)
         cur[1:6:2, :] = Vc * np.sin(bc)
         return (np.ascontiguousarray(cur.reshape(6, n, n_sub).transpose(1, 0, 2)),
-                self.wind.speed_periods(times))
+                self.wind.speed_periods(times),
+                self.waves.time_factors_periods(times) if self.waves.enabled else None)
 
     def cylinder_positions(self, x) -> np.ndarray:
         """Inertial positions (3, 2) of the cylinders A, B, C for the state ``x``."""
@@ -230,16 +234,16 @@ class SeaEnvironment:
         x = np.asarray(x, float).reshape(-1)
         W = np.zeros((NW, t.size))
         planned = self._planned(t)
+        factors = None
         if planned is not None:
-            W[0:6, :] = planned[0]
-            Vw = planned[1]
+            W[0:6, :], Vw, factors = planned
         else:
             Vc, bc = self.current.at(t)
             W[0:6:2, :] = Vc * np.cos(bc)
             W[1:6:2, :] = Vc * np.sin(bc)
             Vw = self.wind.speed(t)
         if self.waves.enabled:
-            v, a = self.waves.kinematics(t, self.cylinder_positions(x))     # (3, n_t)
+            v, a = self.waves.kinematics(t, self.cylinder_positions(x), factors)   # (3, n_t)
             # rows (cylinder, x|y, time): the velocity adds to the current, the acceleration
             ve = self.waves.e[None, :, None]
             W[0:6].reshape(3, 2, t.size)[...] += v[:, None, :] * ve

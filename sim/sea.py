@@ -366,24 +366,66 @@ class IrregularWaves:
             out.append(np.cos(self._phase(t[s], xy).transpose(0, 2, 1)) @ self.amp)
         return np.concatenate(out, axis=1)
 
-    def kinematics(self, t, xy) -> tuple[np.ndarray, np.ndarray]:
+    def time_factors(self, t) -> np.ndarray:
+        """The time-only half of the kinematics at times ``t`` (n_t,): (2 n_waves, 2 n_t).
+
+        With ``A_i = omega_i t + eps_i`` and ``B_i = k_i e.p`` the phase is ``A_i - B_i`` and
+        ``cos(A - B) = cos A cos B + sin A sin B``, ``sin(A - B) = sin A cos B - cos A sin B``,
+        so the draft-averaged velocity and acceleration at positions ``p`` are
+        ``[cos B, sin B] @ time_factors(t)``: rows ``(cos B | sin B)``, columns
+        ``(velocity | acceleration)`` of each time.
+        """
+        return self.time_factors_periods(np.asarray(t, float).reshape(1, -1))[0]
+
+    def time_factors_periods(self, times) -> np.ndarray:
+        """:meth:`time_factors` of each row of ``times`` (n, m), computed for all rows at once:
+        (n, 2 n_waves, 2 m), each entry the numbers of ``time_factors(times[i])``."""
+        if self.omega is None:
+            raise RuntimeError("call reset(seed) before sampling the environment")
+        times = np.asarray(times, float)
+        n, m = times.shape
+        N = self.cfg.n_waves
+        # one layout (C order) for a block and a single period: BLAS sums them alike
+        A = self.omega[None, None, :] * times[:, :, None] + self.eps[None, None, :]  # (n, m, N)
+        cA, sA = np.cos(A), np.sin(A)
+        av, aa = self._av[None, None, :], self._aa[None, None, :]
+        out = np.empty((n, 2 * N, 2 * m))
+        out[:, :N, :m] = (cA * av).transpose(0, 2, 1)
+        out[:, :N, m:] = -(sA * aa).transpose(0, 2, 1)
+        out[:, N:, :m] = (sA * av).transpose(0, 2, 1)
+        out[:, N:, m:] = (cA * aa).transpose(0, 2, 1)
+        return out
+
+    def space_factors(self, xy) -> np.ndarray:
+        """``[cos B, sin B]`` (P, 2 n_waves), ``B = k e.p``, at positions ``xy`` (P, 2) in {I}."""
+        proj = np.asarray(xy, float).reshape(-1, 2) @ self.e                    # (P,)
+        B = proj[:, None] * self.k[None, :]
+        return np.concatenate([np.cos(B), np.sin(B)], axis=1)
+
+    def kinematics(self, t, xy, factors=None) -> tuple[np.ndarray, np.ndarray]:
         """Draft-averaged velocity [m/s] and acceleration [m/s^2] along the direction of travel.
 
         Returns two arrays (P, n_t) for positions ``xy`` (P, 2) in {I} and times ``t`` (n_t,).
+        The harmonics' phase is split into its time and space parts (:meth:`time_factors`):
+        ``2 P N + 2 n_t N`` sines and cosines instead of ``2 P n_t N``. ``factors`` are
+        ``time_factors(t)`` computed before (a planned block's row): the same numbers.
         """
         t = np.atleast_1d(np.asarray(t, float))
         P = np.asarray(xy).reshape(-1, 2).shape[0]
         if not self.enabled:
             z = np.zeros((P, t.size))
             return z, z.copy()
-        if t.size <= _CHUNK:        # the closed loop's case: one period's sub-steps at once
-            th = self._phase(t, xy).transpose(0, 2, 1)
-            return np.cos(th) @ self._av, -(np.sin(th) @ self._aa)
+        space = self.space_factors(xy)
+        if factors is not None:
+            out = space @ factors
+            return out[:, :t.size], out[:, t.size:]
         vs, accs = [], []
-        for s in _chunks(t.size):
-            th = self._phase(t[s], xy).transpose(0, 2, 1)               # (P, n_t, N)
-            vs.append(np.cos(th) @ self._av)
-            accs.append(-(np.sin(th) @ self._aa))
+        for s in _chunks(t.size):           # one chunk in the closed loop: a period's sub-steps
+            out = space @ self.time_factors(t[s])
+            vs.append(out[:, :s.stop - s.start])
+            accs.append(out[:, s.stop - s.start:])
+        if len(vs) == 1:
+            return vs[0], accs[0]
         return np.concatenate(vs, axis=1), np.concatenate(accs, axis=1)
 
 

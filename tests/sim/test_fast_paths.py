@@ -1,6 +1,7 @@
 """The closed loop's faster paths (issue 17) give the numbers of the paths they replace, on random
 inputs: buffered CasADi evaluation, the plant's one call per period, the sub-step grid, the
-blocked wind speed and the guard's vector test of a measurement."""
+blocked wind speed, the guard's vector test of a measurement, and the waves' split phase (against
+the sums at the full phase, to rounding)."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from model.numeric import NumericFunction
 from ocp.guard import PlausibilityEnvelope, _first_bad_entry, check_measurement
 from ocp.interface import Measurement
 from sim.plant import Plant
-from sim.sea import GustyWind, SeaConfig
+from sim.sea import GustyWind, IrregularWaves, SeaConfig
 
 PLAT = Platform()
 RNG = np.random.default_rng(17)
@@ -107,3 +108,24 @@ def test_guard_vector_test_decides_as_the_entry_wise_search():
             assert got == entry
         else:                   # only the distance from the target can still reject it
             assert got is None or "from the target" in got[1]
+
+
+@pytest.mark.parametrize("kw", [{}, {"n_waves": 7, "hs": 0.2, "tp": 2.5}, {"spectrum": "pm"}])
+def test_split_wave_kinematics_equal_the_direct_phase_sums(kw):
+    # cos(A - B) = cos A cos B + sin A sin B: the same sums as the harmonics at their full phase
+    waves = IrregularWaves(SeaConfig(**kw), float(RNG.uniform(-3, 3)), VerenikiParams())
+    waves.reset(np.random.default_rng(int(RNG.integers(1 << 30))))
+    for n_t in (1, 2, 5, 1500):                        # 1500: more than one chunk of times
+        t = np.sort(RNG.uniform(0.0, 600.0, n_t))
+        xy = RNG.normal(size=(3, 2)) * 30.0
+        theta = waves._phase(t, xy).transpose(0, 2, 1)            # (P, n_t, N), one phase each
+        v_ref, a_ref = np.cos(theta) @ waves._av, -(np.sin(theta) @ waves._aa)
+        v, a = waves.kinematics(t, xy)
+        # the phase reaches ~4000 rad at 600 s: both sides round it to ~5e-13 rad
+        np.testing.assert_allclose(v, v_ref, rtol=0, atol=1e-11 * np.abs(waves._av).sum())
+        np.testing.assert_allclose(a, a_ref, rtol=0, atol=1e-11 * np.abs(waves._aa).sum())
+        # a planned period's time factors give the very numbers of the call without them
+        factors = waves.time_factors_periods(np.stack([t, t]))[1]
+        for got, ref in zip(waves.kinematics(t, xy, factors), (v, a), strict=True):
+            np.testing.assert_array_equal(got, ref)
+    assert not np.allclose(v, waves.kinematics(t + 0.3, xy)[0])   # the check can fail
