@@ -65,6 +65,10 @@ def is_failure(status: str) -> bool:
     return status != Status.OK
 
 
+#: A measurement's vector entries, in the order of :meth:`Measurement.from_values`.
+_ENTRY_NAMES = ("eta", "nu", "eta_dot", "eta_ddot", "J", "phi")
+
+
 def _ro(a) -> np.ndarray:
     a = np.array(a, dtype=float).reshape(-1)
     a.setflags(write=False)
@@ -102,10 +106,38 @@ class Measurement:
     phi: np.ndarray
 
     def __post_init__(self) -> None:
-        for name in ("eta", "nu", "eta_dot", "eta_ddot", "J", "phi"):
+        for name in _ENTRY_NAMES:
             object.__setattr__(self, name, _ro(getattr(self, name)))
             if getattr(self, name).size != 3:
                 raise ValueError(f"Measurement.{name} must have 3 entries")
+
+    @classmethod
+    def from_values(cls, t: float, values) -> Measurement:
+        """The measurement whose 18 entries are ``values``, in the order eta, nu, eta_dot,
+        eta_ddot, J, phi (a sequence of floats).
+
+        The same measurement as ``Measurement(t, eta, nu, ...)``, built with one array instead
+        of six copies (a sensor's per-step path): each entry is a read-only view of it, which
+        :func:`ocp.guard.check_measurement` tests at once.
+        """
+        v = np.array(values, dtype=float)
+        if v.shape != (18,):
+            raise ValueError(f"values has shape {v.shape}; a Measurement has 18 entries")
+        v.setflags(write=False)
+        m = object.__new__(cls)
+        object.__setattr__(m, "t", t)
+        for i, name in enumerate(_ENTRY_NAMES):
+            object.__setattr__(m, name, v[3 * i:3 * i + 3])
+        object.__setattr__(m, "_stacked", v)
+        return m
+
+    def stacked(self) -> np.ndarray:
+        """Every entry in one (18,) array, in the order of :meth:`from_values` (read-only)."""
+        v = self.__dict__.get("_stacked")
+        if v is None:
+            v = np.concatenate([getattr(self, name) for name in _ENTRY_NAMES])
+            v.setflags(write=False)
+        return v
 
     @property
     def x(self) -> np.ndarray:

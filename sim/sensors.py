@@ -111,19 +111,21 @@ class ButterworthFilter:
 
     def step(self, x) -> np.ndarray:
         """Filter one sample per channel; returns the filtered values (n_channels,)."""
+        return np.array(self.step_values(np.asarray(x, float).reshape(self.n_channels).tolist()))
+
+    def step_values(self, x: list) -> list:
+        """:meth:`step` on a list of floats (one per channel), returning a list of floats."""
         if self._z is None:
             raise RuntimeError("call reset(y0) before step()")
-        x = np.asarray(x, float).reshape(self.n_channels)
-        y = np.empty(self.n_channels)
-        for c, sections in enumerate(self._z):
-            xc = float(x[c])
+        y = []
+        for xc, sections in zip(x, self._z, strict=True):
             for (b0, b1, b2, a1, a2), z in zip(self._coef, sections, strict=True):
                 # scipy's _sosfilt, operation for operation
                 xn = b0 * xc + z[0]
                 z[0] = b1 * xc - a1 * xn + z[1]
                 z[1] = b2 * xc - a2 * xn
                 xc = xn
-            y[c] = xc
+            y.append(xc)
         return y
 
     def response(self, f_hz) -> np.ndarray:
@@ -156,25 +158,34 @@ class FiniteDifference:
 
     def __init__(self, n_channels: int = 1):
         self.n_channels = n_channels
-        self._y = None
+        self._y = None          # lists of floats: the sensor steps it on floats
         self._d = None
 
     def reset(self, y0, d0=None) -> None:
         """Start at ``y0`` with the derivative ``d0`` (default 0) until the first step."""
-        self._y = np.array(np.broadcast_to(np.asarray(y0, float), (self.n_channels,)))
-        self._d = (np.zeros(self.n_channels) if d0 is None
-                   else np.array(np.broadcast_to(np.asarray(d0, float), (self.n_channels,))))
+        self._y = np.broadcast_to(np.asarray(y0, float), (self.n_channels,)).tolist()
+        self._d = ([0.0] * self.n_channels if d0 is None
+                   else np.broadcast_to(np.asarray(d0, float), (self.n_channels,)).tolist())
 
     @property
     def value(self) -> np.ndarray:
         """The latest derivative estimate."""
-        return self._d.copy()
+        return np.array(self._d)
+
+    @property
+    def values(self) -> list:
+        """The latest derivative estimate as the list of floats it is kept in (do not modify)."""
+        return self._d
 
     def step(self, y, dt: float) -> np.ndarray:
-        y = np.asarray(y, float).reshape(self.n_channels)
-        self._d = (y - self._y) / dt
-        self._y = y.copy()
-        return self._d.copy()
+        return np.array(self.step_values(np.asarray(y, float).reshape(self.n_channels).tolist(),
+                                         dt))
+
+    def step_values(self, y: list, dt: float) -> list:
+        """:meth:`step` on a list of floats, returning the estimate as a list of floats."""
+        self._d = [(a - b) / dt for a, b in zip(y, self._y, strict=True)]
+        self._y = list(y)
+        return self._d
 
 
 @dataclass(frozen=True)
@@ -286,7 +297,7 @@ class GPSCompassSensor:
         eta_dot0 = xdot0[0:3]
         self._vel.reset(eta0, eta_dot0)
         self._acc.reset(eta_dot0, np.asarray(self._eta_ddot(x0, xdot0)).reshape(3))
-        self._last = self._measurement(t0, eta0, x0)
+        self._last = self._measurement(t0, eta0.tolist(), x0)
 
     def _design(self, dt: float) -> None:
         cfg = self.config
@@ -296,13 +307,15 @@ class GPSCompassSensor:
         self.filter = ButterworthFilter(cfg.filter_order, cfg.cutoff_hz, dt, 3)
         self.filter.reset(self._eta0)
 
-    def _measurement(self, t, eta, x) -> Measurement:
-        eta_dot = self._vel.value
+    def _measurement(self, t, eta: list, x) -> Measurement:
+        """The measurement of the filtered pose ``eta`` (floats) and the estimates (floats, as
+        the filter and the differences are stepped: the numbers of the array arithmetic)."""
+        eta_dot = self._vel.values
         c, s = math.cos(eta[2]), math.sin(eta[2])
-        nu = np.array([c * eta_dot[0] + s * eta_dot[1], -s * eta_dot[0] + c * eta_dot[1],
-                       eta_dot[2]])                  # R(psi)^T eta_dot (eq. 4), filtered psi
-        return Measurement(t=t, eta=eta, nu=nu, eta_dot=eta_dot, eta_ddot=self._acc.value,
-                           J=x[6:9], phi=x[9:12])
+        nu = [c * eta_dot[0] + s * eta_dot[1], -s * eta_dot[0] + c * eta_dot[1],
+              eta_dot[2]]                            # R(psi)^T eta_dot (eq. 4), filtered psi
+        return Measurement.from_values(t, [*eta, *nu, *eta_dot, *self._acc.values,
+                                           *np.asarray(x, float)[6:12].tolist()])
 
     def measure(self, t: float, x, xdot) -> Measurement:
         if self._last is None:
@@ -319,13 +332,15 @@ class GPSCompassSensor:
         if self.filter is None:
             self._design(self._dt)
         cfg = self.config
-        noise = self._rng.standard_normal(3)
-        pos = x[0:2] + cfg.position_std * noise[0:2]
-        compass = wrap_to_pi(x[2] + cfg.heading_std * noise[2])        # what a compass shows
+        n0, n1, n2 = self._rng.standard_normal(3).tolist()
+        x0, x1, psi = x[0:3].tolist()
+        # on floats: the same IEEE operations as on the arrays, without their overhead
+        pos = (x0 + cfg.position_std * n0, x1 + cfg.position_std * n1)
+        compass = wrap_to_pi(psi + cfg.heading_std * n2)               # what a compass shows
         self._psi_raw += float(wrap_to_pi(compass - self._psi_raw))   # unwrap
-        eta_f = self.filter.step(np.array([pos[0], pos[1], self._psi_raw]))
-        v = self._vel.step(eta_f, self._dt)
-        self._acc.step(v, self._dt)
+        eta_f = self.filter.step_values([pos[0], pos[1], self._psi_raw])
+        v = self._vel.step_values(eta_f, self._dt)
+        self._acc.step_values(v, self._dt)
         self._t = float(t)
         self._last = self._measurement(t, eta_f, x)
         return self._last
