@@ -52,7 +52,7 @@ import numpy as np
 from model import VerenikiParams, wrap_to_pi
 from model.validation import check_positive
 
-from .interface import STATUSES, Measurement, Status
+from .interface import MEASUREMENT_ENTRIES, STATUSES, Measurement, Status
 
 #: Angles [rad] up to this magnitude leave the guard as the controller gave them: the plant
 #: turns the shortest way, and a continuous set-point (QP allocation, NMPC) keeps its
@@ -63,7 +63,7 @@ ANGLE_WRAP_RAD = 1e4
 #: one (the shipped controllers ask for at most about 1.5 J_max at their hardest tuning). The
 #: default of every controller's ``request_limit_factor``.
 REQUEST_LIMIT_FACTOR = 100.0
-_ENTRIES = ("eta", "nu", "eta_dot", "eta_ddot", "J", "phi")
+_ENTRIES = MEASUREMENT_ENTRIES
 
 
 @dataclass(frozen=True)
@@ -144,15 +144,21 @@ def check_measurement(m: Measurement, J_max: float, target=None,
         Default the shipped one.
     """
     env = envelope if envelope is not None else PlausibilityEnvelope()
-    lo, hi = _stacked_limits(env, float(J_max))
-    v = np.concatenate((m.eta, m.nu, m.eta_dot, m.eta_ddot, m.J, m.phi))     # _ENTRIES
+    tgt = np.zeros(2) if target is None else np.asarray(target, float).reshape(-1)[:2]
+    return _checked(m, env, float(J_max), *_stacked_limits(env, float(J_max)), tgt)
+
+
+def _checked(m: Measurement, env: PlausibilityEnvelope, J_max: float, lo: np.ndarray,
+             hi: np.ndarray, tgt: np.ndarray) -> tuple[str, str] | None:
+    """:func:`check_measurement` with the envelope's stacked bounds and the target's (x, y)
+    given (a guard computes them once)."""
+    v = m.stacked()                                                     # _ENTRIES
     # one vector test for the usual, plausible measurement (its finite bounds fail NaN and
     # infinity too); the entry-wise search names a bad entry
     if not (math.isfinite(m.t) and np.logical_and(v >= lo, v <= hi).all()):
         bad = _first_bad_entry(m, env.limits(J_max))
         if bad is not None:
             return bad
-    tgt = np.zeros(2) if target is None else np.asarray(target, float).reshape(-1)[:2]
     dist = float(np.hypot(m.eta[0] - tgt[0], m.eta[1] - tgt[1]))
     if not dist <= env.position_radius:
         return (Status.IMPLAUSIBLE_MEASUREMENT,
@@ -228,7 +234,7 @@ class GuardedController:
     """
 
     _OWN = frozenset({"_inner", "_params", "_target", "_envelope", "_phi_hold",
-                      "_request_limit_factor"})
+                      "_request_limit_factor", "_fixed"})
 
     def __init__(self, inner, params: VerenikiParams | None = None, target=None,
                  envelope: PlausibilityEnvelope | None = None,
@@ -248,6 +254,13 @@ class GuardedController:
         object.__setattr__(self, "_phi_hold", np.zeros(3))
         object.__setattr__(self, "_request_limit_factor",
                            check_request_limit_factor(request_limit_factor))
+        # what the per-step checks need and a run cannot change, computed once: J_min, J_max,
+        # the request limit, the envelope's stacked bounds, the target's (x, y)
+        p, J_max = self._params, float(self._params.J_max)
+        object.__setattr__(self, "_fixed", (
+            float(p.J_min), J_max, self._request_limit_factor * J_max,
+            *_stacked_limits(self._envelope, J_max),
+            np.zeros(2) if self._target is None else self._target[:2].copy()))
 
     # --- attribute access goes through to the controller --------------------------------------
     def __getattr__(self, name: str):
@@ -299,7 +312,7 @@ class GuardedController:
             u, _ = self._safe_command(measurement)
             return u, {"status": bad[0], "reason": bad[1],
                        "solve_time_s": time.perf_counter() - t0}
-        self._phi_hold = np.array(measurement.phi, float)
+        self._phi_hold = measurement.phi          # read-only: kept, not copied
         try:
             out = self._inner.step(t, measurement)
         except Exception as exc:    # a controller's bug must not stop the platform's loop
@@ -316,7 +329,8 @@ class GuardedController:
         if not isinstance(m, Measurement):
             raise TypeError(f"measurement={type(m).__name__} is not allowed; pass an "
                             "ocp.interface.Measurement")
-        return check_measurement(m, self._params.J_max, self._target, self._envelope)
+        _, J_max, _, lo, hi, tgt = self._fixed
+        return _checked(m, self._envelope, J_max, lo, hi, tgt)
 
     def _accept(self, out) -> tuple[np.ndarray | None, dict, str | None]:
         """``(command, info, None)`` for a usable answer of ``step``, else a reason."""
@@ -331,12 +345,13 @@ class GuardedController:
         if u.shape not in ((6,), (6, 1), (1, 6)):
             return None, info, f"the controller's command has shape {u.shape}, not (6,)"
         u = u.reshape(6)
-        if not np.isfinite(u).all():
-            return None, info, f"the controller's command {u.tolist()} is not finite"
-        factor = self._request_limit_factor
-        limit = factor * self._params.J_max
-        if (np.abs(u[:3]) > limit).any():
-            return None, info, (f"the controller's thrust command {np.abs(u[:3]).max():.6g} N is "
+        values = u.tolist()                     # six floats: cheaper than array tests
+        if not all(map(math.isfinite, values)):
+            return None, info, f"the controller's command {values} is not finite"
+        factor, limit = self._request_limit_factor, self._fixed[2]
+        largest = max(abs(values[0]), abs(values[1]), abs(values[2]))
+        if largest > limit:
+            return None, info, (f"the controller's thrust command {largest:.6g} N is "
                                 f"beyond {limit:g} N ({factor:g} J_max)")
         status = info.setdefault("status", Status.OK)
         if status not in STATUSES:
@@ -371,11 +386,13 @@ class GuardedController:
     def bound(self, u) -> np.ndarray:
         """``u`` with thrust clipped to [J_min, J_max] and angles beyond
         :data:`ANGLE_WRAP_RAD` wrapped into (-pi, pi] (a new array)."""
-        p = self._params
-        u = np.array(u, dtype=float).reshape(6)
-        u[:3] = np.minimum(np.maximum(u[:3], p.J_min), p.J_max)     # np.clip, without its cost
-        far = np.abs(u[3:]) > ANGLE_WRAP_RAD
-        if far.any():
+        J_min, J_max = self._fixed[0], self._fixed[1]
+        v = np.asarray(u, dtype=float).reshape(6).tolist()
+        # np.minimum(np.maximum(.)) on floats: the same numbers (NaN stays NaN)
+        u = np.array([min(max(v[0], J_min), J_max), min(max(v[1], J_min), J_max),
+                      min(max(v[2], J_min), J_max), v[3], v[4], v[5]])
+        if abs(v[3]) > ANGLE_WRAP_RAD or abs(v[4]) > ANGLE_WRAP_RAD or abs(v[5]) > ANGLE_WRAP_RAD:
+            far = np.abs(u[3:]) > ANGLE_WRAP_RAD
             u[3:] = np.where(far, wrap_to_pi(u[3:]), u[3:])
         return u
 

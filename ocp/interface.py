@@ -66,7 +66,7 @@ def is_failure(status: str) -> bool:
 
 
 #: A measurement's vector entries, in the order of :meth:`Measurement.from_values`.
-_ENTRY_NAMES = ("eta", "nu", "eta_dot", "eta_ddot", "J", "phi")
+MEASUREMENT_ENTRIES = ("eta", "nu", "eta_dot", "eta_ddot", "J", "phi")
 
 
 def _ro(a) -> np.ndarray:
@@ -106,7 +106,7 @@ class Measurement:
     phi: np.ndarray
 
     def __post_init__(self) -> None:
-        for name in _ENTRY_NAMES:
+        for name in MEASUREMENT_ENTRIES:
             object.__setattr__(self, name, _ro(getattr(self, name)))
             if getattr(self, name).size != 3:
                 raise ValueError(f"Measurement.{name} must have 3 entries")
@@ -126,7 +126,7 @@ class Measurement:
         v.setflags(write=False)
         m = object.__new__(cls)
         object.__setattr__(m, "t", t)
-        for i, name in enumerate(_ENTRY_NAMES):
+        for i, name in enumerate(MEASUREMENT_ENTRIES):
             object.__setattr__(m, name, v[3 * i:3 * i + 3])
         object.__setattr__(m, "_stacked", v)
         return m
@@ -135,7 +135,7 @@ class Measurement:
         """Every entry in one (18,) array, in the order of :meth:`from_values` (read-only)."""
         v = self.__dict__.get("_stacked")
         if v is None:
-            v = np.concatenate([getattr(self, name) for name in _ENTRY_NAMES])
+            v = np.concatenate([getattr(self, name) for name in MEASUREMENT_ENTRIES])
             v.setflags(write=False)
         return v
 
