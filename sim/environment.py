@@ -208,11 +208,11 @@ class SeaEnvironment:
         if block is None:
             plan.blocks.clear()                     # the loop moves forward: keep one block
             block = plan.blocks[b] = self._block(plan.times[b * PLAN_BLOCK:(b + 1) * PLAN_BLOCK])
-        return block[0][i], block[1][i], None if block[2] is None else block[2][i]
+        return block[0][i], block[1][i], None if block[2] is None else block[2][i].T
 
     def _block(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """Current rows (n, 6, n_sub), wind speeds (n, n_sub) and the waves' time factors
-        (n, 2 n_waves, 2 n_sub) of the periods ``times``."""
+        (transposed: n, 2 n_sub, 2 n_waves) of the periods ``times``."""
         n, n_sub = times.shape
         Vc, bc = self.current.at(times.reshape(-1))
         cur = np.zeros((6, n * n_sub))

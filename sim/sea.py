@@ -375,25 +375,25 @@ class IrregularWaves:
         ``[cos B, sin B] @ time_factors(t)``: rows ``(cos B | sin B)``, columns
         ``(velocity | acceleration)`` of each time.
         """
-        return self.time_factors_periods(np.asarray(t, float).reshape(1, -1))[0]
+        return np.ascontiguousarray(
+            self.time_factors_periods(np.asarray(t, float).reshape(1, -1))[0].T)
 
     def time_factors_periods(self, times) -> np.ndarray:
-        """:meth:`time_factors` of each row of ``times`` (n, m), computed for all rows at once:
-        (n, 2 n_waves, 2 m), each entry the numbers of ``time_factors(times[i])``."""
+        """:meth:`time_factors` of each row of ``times`` (n, m), computed for all rows at once,
+        transposed: (n, 2 m, 2 n_waves), each ``[i].T`` the numbers of ``time_factors(times[i])``
+        (this layout is written contiguously, four times faster than the other)."""
         if self.omega is None:
             raise RuntimeError("call reset(seed) before sampling the environment")
         times = np.asarray(times, float)
         n, m = times.shape
         N = self.cfg.n_waves
-        # one layout (C order) for a block and a single period: BLAS sums them alike
         A = self.omega[None, None, :] * times[:, :, None] + self.eps[None, None, :]  # (n, m, N)
         cA, sA = np.cos(A), np.sin(A)
-        av, aa = self._av[None, None, :], self._aa[None, None, :]
-        out = np.empty((n, 2 * N, 2 * m))
-        out[:, :N, :m] = (cA * av).transpose(0, 2, 1)
-        out[:, :N, m:] = -(sA * aa).transpose(0, 2, 1)
-        out[:, N:, :m] = (sA * av).transpose(0, 2, 1)
-        out[:, N:, m:] = (cA * aa).transpose(0, 2, 1)
+        out = np.empty((n, 2 * m, 2 * N))
+        np.multiply(cA, self._av, out=out[:, :m, :N])        # velocity: times cos B
+        np.multiply(sA, self._av, out=out[:, :m, N:])        # velocity: times sin B
+        np.multiply(sA, -self._aa, out=out[:, m:, :N])       # acceleration: times cos B
+        np.multiply(cA, self._aa, out=out[:, m:, N:])        # acceleration: times sin B
         return out
 
     def space_factors(self, xy) -> np.ndarray:
@@ -408,7 +408,8 @@ class IrregularWaves:
         Returns two arrays (P, n_t) for positions ``xy`` (P, 2) in {I} and times ``t`` (n_t,).
         The harmonics' phase is split into its time and space parts (:meth:`time_factors`):
         ``2 P N + 2 n_t N`` sines and cosines instead of ``2 P n_t N``. ``factors`` are
-        ``time_factors(t)`` computed before (a planned block's row): the same numbers.
+        ``time_factors(t)`` computed before (a planned block's row, e.g.
+        ``time_factors_periods(...)[i].T``): the same numbers.
         """
         t = np.atleast_1d(np.asarray(t, float))
         P = np.asarray(xy).reshape(-1, 2).shape[0]
@@ -417,7 +418,8 @@ class IrregularWaves:
             return z, z.copy()
         space = self.space_factors(xy)
         if factors is not None:
-            out = space @ factors
+            # one layout (C order) for a planned and an unplanned period: BLAS sums them alike
+            out = space @ np.ascontiguousarray(factors)
             return out[:, :t.size], out[:, t.size:]
         vs, accs = [], []
         for s in _chunks(t.size):           # one chunk in the closed loop: a period's sub-steps

@@ -125,7 +125,7 @@ def test_split_wave_kinematics_equal_the_direct_phase_sums(kw):
         np.testing.assert_allclose(v, v_ref, rtol=0, atol=1e-11 * np.abs(waves._av).sum())
         np.testing.assert_allclose(a, a_ref, rtol=0, atol=1e-11 * np.abs(waves._aa).sum())
         # a planned period's time factors give the very numbers of the call without them
-        factors = waves.time_factors_periods(np.stack([t, t]))[1]
+        factors = waves.time_factors_periods(np.stack([t, t]))[1].T
         for got, ref in zip(waves.kinematics(t, xy, factors), (v, a), strict=True):
             np.testing.assert_array_equal(got, ref)
     assert not np.allclose(v, waves.kinematics(t + 0.3, xy)[0])   # the check can fail
