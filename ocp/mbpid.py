@@ -110,15 +110,22 @@ class MBPID:
         self.wrench = ModelBasedWrench(platform)
         self.allocator = make_allocator(config.allocation, platform, parasitic=config.parasitic,
                                         dt=config.dt)
-        self._kp, self._kd, self._ki = (np.array(v) for v in (config.kp, config.kd, config.ki))
-        self._zone = np.array(config.integral_zone, float)
-        self._limit = np.array(config.integral_limit, float)
+        # the law runs on its three axes as floats: the same IEEE operations as on arrays
+        self._gains = [tuple(float(g[i]) for g in (config.kp, config.kd, config.ki,
+                                                   config.integral_zone, config.integral_limit))
+                       for i in range(3)]
+        self._target = [float(v) for v in problem.eta_target]
         self.reset(0.0, None)
 
     def reset(self, t0: float, measurement: Measurement | None) -> None:
-        self._integral = np.zeros(3)
+        self._integral_values = [0.0, 0.0, 0.0]
         self._t_last = None
         self.allocator.reset()
+
+    @property
+    def _integral(self) -> np.ndarray:
+        """The PID's integral of the error [m s, m s, rad s]."""
+        return np.array(self._integral_values)
 
     def error(self, eta) -> np.ndarray:
         e = np.asarray(eta, float) - self.problem.eta_target
@@ -127,15 +134,20 @@ class MBPID:
 
     def step(self, t: float, m: Measurement) -> tuple[np.ndarray, dict]:
         t0 = time.perf_counter()
-        e = self.error(m.eta)
+        eta = m.eta.tolist()
+        e = [eta[0] - self._target[0], eta[1] - self._target[1],
+             float(wrap_to_pi(eta[2] - self._target[2]))]            # self.error(m.eta)
         dt = self.dt if self._t_last is None else max(t - self._t_last, 0.0)
         self._t_last = t
-        active = np.abs(e) < self._zone
-        lim = self._limit
-        # np.clip's numbers, without its cost
-        self._integral = np.minimum(np.maximum(self._integral + np.where(active, e * dt, 0.0),
-                                               -lim), lim)
-        f_fb = -self._kp * e - self._kd * m.eta_dot - self._ki * self._integral
+        f_fb, integral = [], []
+        for e_k, eta_dot_k, i_k, (kp, kd, ki, zone, lim) in zip(
+                e, m.eta_dot.tolist(), self._integral_values, self._gains, strict=True):
+            # conditional integration, clamped (np.clip's numbers)
+            i_k = min(max(i_k + (e_k * dt if abs(e_k) < zone else 0.0), -lim), lim)
+            integral.append(i_k)
+            f_fb.append(-kp * e_k - kd * eta_dot_k - ki * i_k)
+        self._integral_values = integral
+        f_fb = np.array(f_fb)
         tau = self.wrench(m.eta, m.eta_dot, f_fb)
         u, info = self.allocator.allocate(tau, m)
         # an allocator may report its own status (the QP's fallback); "ok" otherwise
