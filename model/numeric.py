@@ -54,6 +54,7 @@ class NumericFunction:
         for i, a in enumerate(self._out):
             buf.set_res(i, a.T)
         self._buffer = buf                      # keeps the buffer alive as long as _eval
+        self._single = len(self._out) == 1
 
     @staticmethod
     def _array(shape: tuple[int, int]) -> np.ndarray:
@@ -77,8 +78,9 @@ class NumericFunction:
             except ValueError:
                 a[...] = np.reshape(v, a.shape)     # a column given as (n, 1) or (1, n)
         self._eval()
-        out = tuple(a.copy() for a in self._out)
-        return out[0] if len(out) == 1 else out
+        if self._single:
+            return self._out[0].copy()
+        return tuple([a.copy() for a in self._out])
 
     def __getstate__(self) -> dict:
         return {"function": self.function}

@@ -147,8 +147,7 @@ class Measurement:
     @property
     def finite(self) -> bool:
         """``True`` when every entry is finite (a controller must never act on NaN)."""
-        return bool(np.all(np.isfinite(self.x)) and np.all(np.isfinite(self.eta_dot))
-                    and np.all(np.isfinite(self.eta_ddot)))
+        return bool(np.isfinite(self.stacked()).all())
 
 
 @dataclass(frozen=True)
