@@ -14,6 +14,8 @@ import numpy as np
 from model import VerenikiParams
 from model.validation import check_choice, check_finite, check_int, check_range
 
+from .harmonics import chunks, on_grid, phasors
+
 CURRENT_MAX = 0.514  # m/s, 1 kn (Sec. II-A)
 WIND_MAX = 7.9       # m/s, 15 kn (Sec. II-A)
 HS_MAX = 25.0        # m, above the fully developed sea of Beaufort 11 (22.8 m): capability studies
@@ -362,7 +364,7 @@ class IrregularWaves:
         if not self.enabled:
             return np.zeros((np.asarray(xy).reshape(-1, 2).shape[0], t.size))
         out = []
-        for s in _chunks(t.size):
+        for s in chunks(t.size):
             out.append(np.cos(self._phase(t[s], xy).transpose(0, 2, 1)) @ self.amp)
         return np.concatenate(out, axis=1)
 
@@ -387,8 +389,7 @@ class IrregularWaves:
         times = np.asarray(times, float)
         n, m = times.shape
         N = self.cfg.n_waves
-        A = self.omega[None, None, :] * times[:, :, None] + self.eps[None, None, :]  # (n, m, N)
-        cA, sA = np.cos(A), np.sin(A)
+        cA, sA = phasors(self.omega, self.eps, times)                  # (n, m, N)
         out = np.empty((n, 2 * m, 2 * N))
         np.multiply(cA, self._av, out=out[:, :m, :N])        # velocity: times cos B
         np.multiply(sA, self._av, out=out[:, :m, N:])        # velocity: times sin B
@@ -422,22 +423,13 @@ class IrregularWaves:
             out = space @ np.ascontiguousarray(factors)
             return out[:, :t.size], out[:, t.size:]
         vs, accs = [], []
-        for s in _chunks(t.size):           # one chunk in the closed loop: a period's sub-steps
+        for s in chunks(t.size):           # one chunk in the closed loop: a period's sub-steps
             out = space @ self.time_factors(t[s])
             vs.append(out[:, :s.stop - s.start])
             accs.append(out[:, s.stop - s.start:])
         if len(vs) == 1:
             return vs[0], accs[0]
         return np.concatenate(vs, axis=1), np.concatenate(accs, axis=1)
-
-
-#: Times evaluated at once by the harmonic sums (bounds the (points, times, waves) arrays).
-_CHUNK = 1024
-
-
-def _chunks(n: int, size: int = _CHUNK):
-    for i in range(0, n, size):
-        yield slice(i, min(i + size, n))
 
 
 class GustyWind:
@@ -477,7 +469,7 @@ class GustyWind:
         if self.freq is None:
             raise RuntimeError("call reset(seed) before sampling the environment")
         out = np.empty(t.size)
-        for s in _chunks(t.size, 4096):
+        for s in chunks(t.size, 4096):
             out[s] = self.amp @ np.cos(2.0 * math.pi * self.freq[:, None] * t[None, s]
                                        + self.eps[:, None])
         return out
@@ -488,12 +480,17 @@ class GustyWind:
 
     def speed_periods(self, times) -> np.ndarray:
         """:meth:`speed` of each row of ``times`` (n, m), with the harmonics' cosines computed
-        for all rows at once: (n, m), each row the numbers of ``speed(times[i])``."""
+        for all rows at once: (n, m). On the closed loop's grid (:func:`sim.harmonics.on_grid`)
+        by angle addition, equal to ``speed(times[i])`` to ~1e-12; otherwise each row the very
+        numbers of ``speed(times[i])``."""
         times = np.asarray(times, float)
         if self.frozen:
             return np.clip(self.mean + np.zeros(times.shape), 0.0, self.cfg.wind_max)
         if self.freq is None:
             raise RuntimeError("call reset(seed) before sampling the environment")
+        if on_grid(times):
+            cos, _ = phasors(2.0 * math.pi * self.freq, self.eps, times)  # (n, m, n_wind)
+            return np.clip(self.mean + cos @ self.amp, 0.0, self.cfg.wind_max)
         n, m = times.shape
         cos = np.cos(2.0 * math.pi * self.freq[:, None] * times.reshape(1, -1)
                      + self.eps[:, None])

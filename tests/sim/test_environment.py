@@ -193,21 +193,32 @@ def test_same_seed_identical_different_seeds_differ_and_query_pattern_does_not_m
 @pytest.mark.parametrize("config", [
     {}, {"current_direction_std": 0.2, "current_dt": 0.7, "wind_spectrum": "harris"},
     {"frozen": True}, {"wind_speed": 0.0, "hs": 0.0}, {"n_wind": 7, "n_waves": 3}])
-def test_planned_sea_gives_the_same_bits_as_one_period_at_a_time(config):
-    # plan() computes the time-only parts per block; a period's w must not change by one bit
+@pytest.mark.parametrize("regular", [True, False])
+def test_planned_sea_gives_the_numbers_of_one_period_at_a_time(config, regular):
+    # plan() computes the time-only parts per block: on the loop's regular grid the waves' and
+    # gusts' phasors by angle addition (equal to rounding), on other times the very bits
     rng = np.random.default_rng(len(config))
     n_sub = int(rng.integers(1, 5))
     dt = float(rng.uniform(0.05, 0.5))
     starts = dt * np.arange(1300)                      # crosses two block boundaries
+    if not regular:
+        starts = starts + rng.uniform(0.0, 1e-3, starts.size)
     grid = starts[:, None] + float(rng.uniform(0.01, dt / n_sub)) * np.arange(n_sub)
     states = rng.normal(size=(len(starts), 12)) * [5, 5, 1, 0.5, 0.5, 0.05, 1e4, 1e4, 1e4, 1, 1, 1]
     planned, plain = (SeaEnvironment(SeaConfig(**config), task="B") for _ in range(2))
     for env in (planned, plain):
         env.reset(11)
     planned.plan(grid)
-    for k in rng.permutation(len(starts))[:60].tolist() + list(range(len(starts))):
-        np.testing.assert_array_equal(planned.sample(grid[k], states[k]),
-                                      plain.sample(grid[k], states[k]))
+
+    order = rng.permutation(len(starts))[:60].tolist() + list(range(len(starts)))
+    got = np.array([planned.sample(grid[k], states[k]) for k in order])
+    ref = np.array([plain.sample(grid[k], states[k]) for k in order])
+    if regular:     # per row of w, relative to its size over the run (m/s, m/s^2, N)
+        scale = np.maximum(np.abs(ref).max(axis=(0, 2)), 1e-3)[None, :, None]
+        assert (np.abs(got - ref) <= 1e-12 * scale).all()
+        assert not np.array_equal(got, ref) or config.get("hs") == 0.0   # angles were added
+    else:
+        np.testing.assert_array_equal(got, ref)
     # times that were not announced are computed as without a plan
     off = grid[3] + 1e-3
     np.testing.assert_array_equal(planned.sample(off, states[3]), plain.sample(off, states[3]))

@@ -15,6 +15,7 @@ from model import Platform, VerenikiParams
 from model.numeric import NumericFunction
 from ocp.guard import PlausibilityEnvelope, _first_bad_entry, check_measurement
 from ocp.interface import Measurement
+from sim.harmonics import FINE, on_grid, phasors
 from sim.plant import Plant
 from sim.sea import GustyWind, IrregularWaves, SeaConfig
 
@@ -129,3 +130,27 @@ def test_split_wave_kinematics_equal_the_direct_phase_sums(kw):
         for got, ref in zip(waves.kinematics(t, xy, factors), (v, a), strict=True):
             np.testing.assert_array_equal(got, ref)
     assert not np.allclose(v, waves.kinematics(t + 0.3, xy)[0])   # the check can fail
+
+
+def test_phasors_by_angle_addition_equal_the_direct_ones_on_the_loops_grid():
+    omega, eps = RNG.uniform(0.3, 7.0, 60), RNG.uniform(0.0, 2 * np.pi, 60)
+    for control_dt, plant_dt, start, n in ((0.1, 0.05, 0, 512), (0.2, 0.05, 3000, 100),
+                                           (0.1, 0.1, 5000, 64), (1.0, 0.05, 80, 300)):
+        times = Plant(PLAT, control_dt, plant_dt).substep_grid(control_dt * np.arange(start,
+                                                                                      start + n))
+        assert on_grid(times)
+        c, s = phasors(omega, eps, times)
+        A = omega[None, None, :] * times[:, :, None] + eps[None, None, :]
+        # the direct phase rounds to ~ulp(omega t) (1e-12 rad at 600 s), the additions to ~ulp(1)
+        np.testing.assert_allclose(c, np.cos(A), rtol=0, atol=5e-12 * max(1.0, times.max() / 600))
+        np.testing.assert_allclose(s, np.sin(A), rtol=0, atol=5e-12 * max(1.0, times.max() / 600))
+        assert not np.array_equal(c, np.cos(A))                 # the angles were added
+    # irregular or too few periods: the direct numbers, bit for bit
+    jittered = times + RNG.uniform(0.0, 1e-6, times.shape)
+    short = times[:2 * FINE - 1]
+    for t in (jittered, short):
+        assert not on_grid(t)
+        A = omega[None, None, :] * t[:, :, None] + eps[None, None, :]
+        c, s = phasors(omega, eps, t)
+        np.testing.assert_array_equal(c, np.cos(A))
+        np.testing.assert_array_equal(s, np.sin(A))
