@@ -247,7 +247,7 @@ class SeaEnvironment:
             # rows (cylinder, x|y, time): the velocity adds to the current, the acceleration
             ve = self.waves.e[None, :, None]
             W[0:6].reshape(3, 2, t.size)[...] += v[:, None, :] * ve
-            W[6:12].reshape(3, 2, t.size)[...] = a[:, None, :] * ve
+            np.multiply(a[:, None, :], ve, out=W[6:12].reshape(3, 2, t.size))
         if (Vw > 0).any():
             W[12:15, :] = self.wind_load.many(x[2], x[3:6], Vw, self.directions["wind"])
         return W

@@ -412,16 +412,17 @@ class IrregularWaves:
         ``time_factors(t)`` computed before (a planned block's row, e.g.
         ``time_factors_periods(...)[i].T``): the same numbers.
         """
+        if factors is not None and self.enabled:          # the closed loop's planned period
+            # one layout (C order) for a planned and an unplanned period: BLAS sums them alike
+            out = self.space_factors(xy) @ np.ascontiguousarray(factors)
+            n_t = out.shape[1] // 2
+            return out[:, :n_t], out[:, n_t:]
         t = np.atleast_1d(np.asarray(t, float))
         P = np.asarray(xy).reshape(-1, 2).shape[0]
         if not self.enabled:
             z = np.zeros((P, t.size))
             return z, z.copy()
         space = self.space_factors(xy)
-        if factors is not None:
-            # one layout (C order) for a planned and an unplanned period: BLAS sums them alike
-            out = space @ np.ascontiguousarray(factors)
-            return out[:, :t.size], out[:, t.size:]
         vs, accs = [], []
         for s in chunks(t.size):           # one chunk in the closed loop: a period's sub-steps
             out = space @ self.time_factors(t[s])

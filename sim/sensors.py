@@ -2,7 +2,8 @@
 
 A sensor has ``reset(t0, x0, xdot0)``, ``measure(t, x, xdot) -> Measurement`` and ``describe()``,
 where ``x`` is the true 12-state and ``xdot`` its true derivative. A sensor with noise also has
-``reseed(seed)`` (the simulator calls it with the run's seed).
+``reseed(seed)`` (the simulator calls it with the run's seed); one whose ``measure`` ignores
+``xdot`` says so with ``uses_xdot = False`` (the loop then passes ``None``).
 
 * :class:`IdealSensor` — the true state, exact velocities and accelerations.
 * :class:`GPSCompassSensor` — the paper's measurement chain (Sec. II and IV-B): position by GPS
@@ -24,6 +25,7 @@ import numpy as np
 import scipy.signal
 
 from model import wrap_to_pi
+from model.numeric import NumericFunction
 from model.validation import check_choice, check_int, check_range
 from ocp.interface import Measurement, config_from_settings
 
@@ -40,16 +42,18 @@ class IdealSensor:
     """
 
     name = "ideal"
+    #: :meth:`measure` reads ``xdot`` (the loop computes it before each measurement).
+    uses_xdot = True
 
     def __init__(self, platform):
-        self._eta_ddot = platform.eta_ddot
+        self._eta_ddot = NumericFunction(platform.eta_ddot)   # bit-identical, no DM round trip
 
     def reset(self, t0: float, x0, xdot0) -> None:
         """Stateless."""
 
     def measure(self, t: float, x, xdot) -> Measurement:
         x = np.asarray(x, float)
-        eta_ddot = np.asarray(self._eta_ddot(x, xdot)).reshape(3)
+        eta_ddot = self._eta_ddot(x, xdot).reshape(3)
         return Measurement(t=t, eta=x[0:3], nu=x[3:6], eta_dot=np.asarray(xdot)[0:3],
                            eta_ddot=eta_ddot, J=x[6:9], phi=x[9:12])
 
@@ -267,6 +271,9 @@ class GPSCompassSensor:
     """
 
     name = "gps"
+    #: :meth:`measure` ignores ``xdot`` (it differences the filtered pose): the loop need not
+    #: compute it (only :meth:`reset` reads it).
+    uses_xdot = False
 
     def __init__(self, platform, config: GPSCompassConfig | None = None, seed: int | None = 0):
         self.config = config if config is not None else GPSCompassConfig()

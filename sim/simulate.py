@@ -140,12 +140,13 @@ def closed_loop(task: Task, ctrl, plant: Plant, environment, sensor, seed: int |
     xdot = plant.xdot(x, u_prev, W[:, 0])
     sensor.reset(0.0, x, xdot)
     ctrl.reset(0.0, sensor.measure(0.0, x, xdot))
+    uses_xdot = getattr(sensor, "uses_xdot", True)     # the GPS sensor differences its pose
     for k in range(n + 1):
         tk = ctrl.dt * k
         if k > 0:
             W = environment.sample(grid[k], x)
             # the body acceleration does not depend on the command, only on x and w
-            xdot = plant.xdot(x, u_prev, W[:, 0])
+            xdot = plant.xdot(x, u_prev, W[:, 0]) if uses_xdot else None
         m = sensor.measure(tk, x, xdot)
         u, info = ctrl.step(tk, m)
         u = np.asarray(u, float).reshape(6)
