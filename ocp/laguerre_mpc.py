@@ -132,7 +132,7 @@ class LaguerreMPC:
         u, info = self.allocator.allocate(tau, m)
         self._u_last = u
         info.update(f_fb=self.f_fb.copy(), f_fb_dot=f_fb_dot, x_aug=x_aug,
-                    thrust_command_over_limit=bool(np.any(info["saturated"])),
+                    thrust_command_over_limit=bool(info["saturated"].any()),
                     status=info.get("status", Status.OK))    # the QP allocation's fallback shows
         self.annotate(info, extra, x_aug)
         info["solve_time_s"] = time.perf_counter() - t0
