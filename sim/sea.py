@@ -408,9 +408,8 @@ class IrregularWaves:
 
         Returns two arrays (P, n_t) for positions ``xy`` (P, 2) in {I} and times ``t`` (n_t,).
         The harmonics' phase is split into its time and space parts (:meth:`time_factors`):
-        ``2 P N + 2 n_t N`` sines and cosines instead of ``2 P n_t N``. ``factors`` are
-        ``time_factors(t)`` computed before (a planned block's row, e.g.
-        ``time_factors_periods(...)[i].T``): the same numbers.
+        ``2 P N + 2 n_t N`` sines and cosines instead of ``2 P n_t N``. ``factors``: the
+        ``time_factors(t)`` of a plan (``time_factors_periods(...)[i].T``), used as given.
         """
         if factors is not None and self.enabled:          # the closed loop's planned period
             # one layout (C order) for a planned and an unplanned period: BLAS sums them alike
@@ -424,7 +423,7 @@ class IrregularWaves:
             return z, z.copy()
         space = self.space_factors(xy)
         vs, accs = [], []
-        for s in chunks(t.size):           # one chunk in the closed loop: a period's sub-steps
+        for s in chunks(t.size):
             out = space @ self.time_factors(t[s])
             vs.append(out[:, :s.stop - s.start])
             accs.append(out[:, s.stop - s.start:])

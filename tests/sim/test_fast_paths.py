@@ -1,7 +1,8 @@
 """The closed loop's faster paths (issue 17) give the numbers of the paths they replace, on random
 inputs: buffered CasADi evaluation, the plant's one call per period, the sub-step grid, the
-blocked wind speed, the guard's vector test of a measurement, and the waves' split phase (against
-the sums at the full phase, to rounding)."""
+blocked wind speed, the guard's vector test of a measurement, a measurement built from its values,
+the sensor's float steps, and (to rounding) the waves' split phase and the phasors by angle
+addition against the direct sums."""
 
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from ocp.interface import Measurement
 from sim.harmonics import FINE, on_grid, phasors
 from sim.plant import Plant
 from sim.sea import GustyWind, IrregularWaves, SeaConfig
+from sim.sensors import ButterworthFilter, FiniteDifference
 
 PLAT = Platform()
 RNG = np.random.default_rng(17)
@@ -154,3 +156,37 @@ def test_phasors_by_angle_addition_equal_the_direct_ones_on_the_loops_grid():
         c, s = phasors(omega, eps, t)
         np.testing.assert_array_equal(c, np.cos(A))
         np.testing.assert_array_equal(s, np.sin(A))
+
+
+def test_measurement_from_values_is_the_measurement_of_its_entries():
+    for _ in range(20):
+        v, t = RNG.normal(size=18) * 10.0, float(RNG.uniform(0, 600))
+        fast, ref = Measurement.from_values(t, v.tolist()), _measurement(v, t)
+        assert fast.t == ref.t
+        for name in ("eta", "nu", "eta_dot", "eta_ddot", "J", "phi"):
+            got = getattr(fast, name)
+            np.testing.assert_array_equal(got, getattr(ref, name))
+            assert got.shape == (3,) and not got.flags.writeable
+        np.testing.assert_array_equal(fast.stacked(), ref.stacked())
+        np.testing.assert_array_equal(fast.x, ref.x)
+        assert fast.finite and ref.finite
+    v[7] = np.nan                                       # eta_dot[1]: the one array sees it
+    assert not Measurement.from_values(0.0, v).finite and not _measurement(v).finite
+    with pytest.raises(ValueError, match="18 entries"):
+        Measurement.from_values(0.0, np.zeros(17))
+
+
+def test_float_steps_of_the_filter_and_differences_equal_their_array_steps():
+    fast, ref = (ButterworthFilter(4, 0.1, 0.1, 3) for _ in range(2))
+    d_fast, d_ref = FiniteDifference(3), FiniteDifference(3)
+    y0 = RNG.normal(size=3)
+    for f in (fast, ref):
+        f.reset(y0)
+    d_fast.reset(y0, [0.1, 0.2, 0.3])
+    d_ref.reset(y0, [0.1, 0.2, 0.3])
+    for _ in range(300):
+        x = RNG.normal(size=3)
+        y = ref.step(x)
+        np.testing.assert_array_equal(fast.step_values(x.tolist()), y)
+        np.testing.assert_array_equal(d_fast.step_values(y.tolist(), 0.1), d_ref.step(y, 0.1))
+        np.testing.assert_array_equal(d_fast.values, d_ref.value)
