@@ -48,12 +48,14 @@ ENVIRONMENTS = ("calm", "sea")
 #: same list profiles the baseline's code.
 PROFILED = (
     ("sim.environment", "SeaEnvironment", "sample", "environment (rest)"),
+    ("sim.environment", "SeaEnvironment", "_block", "environment: planned blocks (time only)"),
     ("sim.sea", "IrregularWaves", "kinematics", "environment: waves"),
     ("sim.sea", "GaussMarkovCurrent", "at", "environment: current"),
     ("sim.sea", "GustyWind", "speed", "environment: wind speed"),
     ("model.wind", "WindLoad", "many", "environment: wind load"),
     ("sim.sensors", "GPSCompassSensor", "measure", "sensor (rest)"),
     ("sim.sensors", "ButterworthFilter", "step", "sensor: Butterworth"),
+    ("sim.sensors", "ButterworthFilter", "step_values", "sensor: Butterworth"),
     ("ocp.guard", "GuardedController", "step", "controller: guard"),
     ("ocp.guard", "GuardedController", "_check", "controller: guard's measurement check"),
     ("ocp.mbpid", "MBPID", "step", "controller: law"),
