@@ -54,6 +54,7 @@ class NumericFunction:
         for i, a in enumerate(self._out):
             buf.set_res(i, a.T)
         self._buffer = buf                      # keeps the buffer alive as long as _eval
+        self._single = len(self._out) == 1
 
     @staticmethod
     def _array(shape: tuple[int, int]) -> np.ndarray:
@@ -80,8 +81,9 @@ class NumericFunction:
         if self._buffer.ret():          # a solver inside that failed (CasADi's call raises)
             raise RuntimeError(f"{self.function.name()}: the evaluation failed (return code "
                                f"{self._buffer.ret()})")
-        out = tuple(a.copy() for a in self._out)
-        return out[0] if len(out) == 1 else out
+        if self._single:
+            return self._out[0].copy()
+        return tuple([a.copy() for a in self._out])
 
     def __getstate__(self) -> dict:
         return {"function": self.function}

@@ -14,6 +14,8 @@ import numpy as np
 from model import VerenikiParams
 from model.validation import check_choice, check_finite, check_int, check_range
 
+from .harmonics import chunks, on_grid, phasors
+
 CURRENT_MAX = 0.514  # m/s, 1 kn (Sec. II-A)
 WIND_MAX = 7.9       # m/s, 15 kn (Sec. II-A)
 HS_MAX = 25.0        # m, above the fully developed sea of Beaufort 11 (22.8 m): capability studies
@@ -362,38 +364,72 @@ class IrregularWaves:
         if not self.enabled:
             return np.zeros((np.asarray(xy).reshape(-1, 2).shape[0], t.size))
         out = []
-        for s in _chunks(t.size):
+        for s in chunks(t.size):
             out.append(np.cos(self._phase(t[s], xy).transpose(0, 2, 1)) @ self.amp)
         return np.concatenate(out, axis=1)
 
-    def kinematics(self, t, xy) -> tuple[np.ndarray, np.ndarray]:
+    def time_factors(self, t) -> np.ndarray:
+        """The time-only half of the kinematics at times ``t`` (n_t,): (2 n_waves, 2 n_t).
+
+        With ``A_i = omega_i t + eps_i`` and ``B_i = k_i e.p`` the phase is ``A_i - B_i`` and
+        ``cos(A - B) = cos A cos B + sin A sin B``, ``sin(A - B) = sin A cos B - cos A sin B``,
+        so the draft-averaged velocity and acceleration at positions ``p`` are
+        ``[cos B, sin B] @ time_factors(t)``: rows ``(cos B | sin B)``, columns
+        ``(velocity | acceleration)`` of each time.
+        """
+        return np.ascontiguousarray(
+            self.time_factors_periods(np.asarray(t, float).reshape(1, -1))[0].T)
+
+    def time_factors_periods(self, times) -> np.ndarray:
+        """:meth:`time_factors` of each row of ``times`` (n, m), computed for all rows at once,
+        transposed: (n, 2 m, 2 n_waves), each ``[i].T`` the numbers of ``time_factors(times[i])``
+        (this layout is written contiguously, four times faster than the other)."""
+        if self.omega is None:
+            raise RuntimeError("call reset(seed) before sampling the environment")
+        times = np.asarray(times, float)
+        n, m = times.shape
+        N = self.cfg.n_waves
+        cA, sA = phasors(self.omega, self.eps, times)                  # (n, m, N)
+        out = np.empty((n, 2 * m, 2 * N))
+        np.multiply(cA, self._av, out=out[:, :m, :N])        # velocity: times cos B
+        np.multiply(sA, self._av, out=out[:, :m, N:])        # velocity: times sin B
+        np.multiply(sA, -self._aa, out=out[:, m:, :N])       # acceleration: times cos B
+        np.multiply(cA, self._aa, out=out[:, m:, N:])        # acceleration: times sin B
+        return out
+
+    def space_factors(self, xy) -> np.ndarray:
+        """``[cos B, sin B]`` (P, 2 n_waves), ``B = k e.p``, at positions ``xy`` (P, 2) in {I}."""
+        proj = np.asarray(xy, float).reshape(-1, 2) @ self.e                    # (P,)
+        B = proj[:, None] * self.k[None, :]
+        return np.concatenate([np.cos(B), np.sin(B)], axis=1)
+
+    def kinematics(self, t, xy, factors=None) -> tuple[np.ndarray, np.ndarray]:
         """Draft-averaged velocity [m/s] and acceleration [m/s^2] along the direction of travel.
 
         Returns two arrays (P, n_t) for positions ``xy`` (P, 2) in {I} and times ``t`` (n_t,).
+        The harmonics' phase is split into its time and space parts (:meth:`time_factors`):
+        ``2 P N + 2 n_t N`` sines and cosines instead of ``2 P n_t N``. ``factors``: the
+        ``time_factors(t)`` of a plan (``time_factors_periods(...)[i].T``), used as given.
         """
+        if factors is not None and self.enabled:          # the closed loop's planned period
+            # one layout (C order) for a planned and an unplanned period: BLAS sums them alike
+            out = self.space_factors(xy) @ np.ascontiguousarray(factors)
+            n_t = out.shape[1] // 2
+            return out[:, :n_t], out[:, n_t:]
         t = np.atleast_1d(np.asarray(t, float))
         P = np.asarray(xy).reshape(-1, 2).shape[0]
         if not self.enabled:
             z = np.zeros((P, t.size))
             return z, z.copy()
-        if t.size <= _CHUNK:        # the closed loop's case: one period's sub-steps at once
-            th = self._phase(t, xy).transpose(0, 2, 1)
-            return np.cos(th) @ self._av, -(np.sin(th) @ self._aa)
+        space = self.space_factors(xy)
         vs, accs = [], []
-        for s in _chunks(t.size):
-            th = self._phase(t[s], xy).transpose(0, 2, 1)               # (P, n_t, N)
-            vs.append(np.cos(th) @ self._av)
-            accs.append(-(np.sin(th) @ self._aa))
+        for s in chunks(t.size):
+            out = space @ self.time_factors(t[s])
+            vs.append(out[:, :s.stop - s.start])
+            accs.append(out[:, s.stop - s.start:])
+        if len(vs) == 1:
+            return vs[0], accs[0]
         return np.concatenate(vs, axis=1), np.concatenate(accs, axis=1)
-
-
-#: Times evaluated at once by the harmonic sums (bounds the (points, times, waves) arrays).
-_CHUNK = 1024
-
-
-def _chunks(n: int, size: int = _CHUNK):
-    for i in range(0, n, size):
-        yield slice(i, min(i + size, n))
 
 
 class GustyWind:
@@ -433,7 +469,7 @@ class GustyWind:
         if self.freq is None:
             raise RuntimeError("call reset(seed) before sampling the environment")
         out = np.empty(t.size)
-        for s in _chunks(t.size, 4096):
+        for s in chunks(t.size, 4096):
             out[s] = self.amp @ np.cos(2.0 * math.pi * self.freq[:, None] * t[None, s]
                                        + self.eps[:, None])
         return out
@@ -444,12 +480,17 @@ class GustyWind:
 
     def speed_periods(self, times) -> np.ndarray:
         """:meth:`speed` of each row of ``times`` (n, m), with the harmonics' cosines computed
-        for all rows at once: (n, m), each row the numbers of ``speed(times[i])``."""
+        for all rows at once: (n, m). On the closed loop's grid (:func:`sim.harmonics.on_grid`)
+        by angle addition, equal to ``speed(times[i])`` to ~1e-12; otherwise each row the very
+        numbers of ``speed(times[i])``."""
         times = np.asarray(times, float)
         if self.frozen:
             return np.clip(self.mean + np.zeros(times.shape), 0.0, self.cfg.wind_max)
         if self.freq is None:
             raise RuntimeError("call reset(seed) before sampling the environment")
+        if on_grid(times):
+            cos, _ = phasors(2.0 * math.pi * self.freq, self.eps, times)  # (n, m, n_wind)
+            return np.clip(self.mean + cos @ self.amp, 0.0, self.cfg.wind_max)
         n, m = times.shape
         cos = np.cos(2.0 * math.pi * self.freq[:, None] * times.reshape(1, -1)
                      + self.eps[:, None])

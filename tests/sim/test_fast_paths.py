@@ -1,6 +1,8 @@
 """The closed loop's faster paths (issue 17) give the numbers of the paths they replace, on random
 inputs: buffered CasADi evaluation, the plant's one call per period, the sub-step grid, the
-blocked wind speed and the guard's vector test of a measurement."""
+blocked wind speed, the guard's vector test of a measurement, a measurement built from its values,
+the sensor's float steps, and (to rounding) the waves' split phase and the phasors by angle
+addition against the direct sums."""
 
 from __future__ import annotations
 
@@ -14,8 +16,10 @@ from model import Platform, VerenikiParams
 from model.numeric import NumericFunction
 from ocp.guard import PlausibilityEnvelope, _first_bad_entry, check_measurement
 from ocp.interface import Measurement
+from sim.harmonics import FINE, on_grid, phasors
 from sim.plant import Plant
-from sim.sea import GustyWind, SeaConfig
+from sim.sea import GustyWind, IrregularWaves, SeaConfig
+from sim.sensors import ButterworthFilter, FiniteDifference
 
 PLAT = Platform()
 RNG = np.random.default_rng(17)
@@ -107,3 +111,82 @@ def test_guard_vector_test_decides_as_the_entry_wise_search():
             assert got == entry
         else:                   # only the distance from the target can still reject it
             assert got is None or "from the target" in got[1]
+
+
+@pytest.mark.parametrize("kw", [{}, {"n_waves": 7, "hs": 0.2, "tp": 2.5}, {"spectrum": "pm"}])
+def test_split_wave_kinematics_equal_the_direct_phase_sums(kw):
+    # cos(A - B) = cos A cos B + sin A sin B: the same sums as the harmonics at their full phase
+    waves = IrregularWaves(SeaConfig(**kw), float(RNG.uniform(-3, 3)), VerenikiParams())
+    waves.reset(np.random.default_rng(int(RNG.integers(1 << 30))))
+    for n_t in (1, 2, 5, 1500):                        # 1500: more than one chunk of times
+        t = np.sort(RNG.uniform(0.0, 600.0, n_t))
+        xy = RNG.normal(size=(3, 2)) * 30.0
+        theta = waves._phase(t, xy).transpose(0, 2, 1)            # (P, n_t, N), one phase each
+        v_ref, a_ref = np.cos(theta) @ waves._av, -(np.sin(theta) @ waves._aa)
+        v, a = waves.kinematics(t, xy)
+        # the phase reaches ~4000 rad at 600 s: both sides round it to ~5e-13 rad
+        np.testing.assert_allclose(v, v_ref, rtol=0, atol=1e-11 * np.abs(waves._av).sum())
+        np.testing.assert_allclose(a, a_ref, rtol=0, atol=1e-11 * np.abs(waves._aa).sum())
+        # a planned period's time factors give the very numbers of the call without them
+        factors = waves.time_factors_periods(np.stack([t, t]))[1].T
+        for got, ref in zip(waves.kinematics(t, xy, factors), (v, a), strict=True):
+            np.testing.assert_array_equal(got, ref)
+    assert not np.allclose(v, waves.kinematics(t + 0.3, xy)[0])   # the check can fail
+
+
+def test_phasors_by_angle_addition_equal_the_direct_ones_on_the_loops_grid():
+    omega, eps = RNG.uniform(0.3, 7.0, 60), RNG.uniform(0.0, 2 * np.pi, 60)
+    for control_dt, plant_dt, start, n in ((0.1, 0.05, 0, 512), (0.2, 0.05, 3000, 100),
+                                           (0.1, 0.1, 5000, 64), (1.0, 0.05, 80, 300)):
+        times = Plant(PLAT, control_dt, plant_dt).substep_grid(control_dt * np.arange(start,
+                                                                                      start + n))
+        assert on_grid(times)
+        c, s = phasors(omega, eps, times)
+        A = omega[None, None, :] * times[:, :, None] + eps[None, None, :]
+        # the direct phase rounds to ~ulp(omega t) (1e-12 rad at 600 s), the additions to ~ulp(1)
+        np.testing.assert_allclose(c, np.cos(A), rtol=0, atol=5e-12 * max(1.0, times.max() / 600))
+        np.testing.assert_allclose(s, np.sin(A), rtol=0, atol=5e-12 * max(1.0, times.max() / 600))
+        assert not np.array_equal(c, np.cos(A))                 # the angles were added
+    # irregular or too few periods: the direct numbers, bit for bit
+    jittered = times + RNG.uniform(0.0, 1e-6, times.shape)
+    short = times[:2 * FINE - 1]
+    for t in (jittered, short):
+        assert not on_grid(t)
+        A = omega[None, None, :] * t[:, :, None] + eps[None, None, :]
+        c, s = phasors(omega, eps, t)
+        np.testing.assert_array_equal(c, np.cos(A))
+        np.testing.assert_array_equal(s, np.sin(A))
+
+
+def test_measurement_from_values_is_the_measurement_of_its_entries():
+    for _ in range(20):
+        v, t = RNG.normal(size=18) * 10.0, float(RNG.uniform(0, 600))
+        fast, ref = Measurement.from_values(t, v.tolist()), _measurement(v, t)
+        assert fast.t == ref.t
+        for name in ("eta", "nu", "eta_dot", "eta_ddot", "J", "phi"):
+            got = getattr(fast, name)
+            np.testing.assert_array_equal(got, getattr(ref, name))
+            assert got.shape == (3,) and not got.flags.writeable
+        np.testing.assert_array_equal(fast.stacked(), ref.stacked())
+        np.testing.assert_array_equal(fast.x, ref.x)
+        assert fast.finite and ref.finite
+    v[7] = np.nan                                       # eta_dot[1]: the one array sees it
+    assert not Measurement.from_values(0.0, v).finite and not _measurement(v).finite
+    with pytest.raises(ValueError, match="18 entries"):
+        Measurement.from_values(0.0, np.zeros(17))
+
+
+def test_float_steps_of_the_filter_and_differences_equal_their_array_steps():
+    fast, ref = (ButterworthFilter(4, 0.1, 0.1, 3) for _ in range(2))
+    d_fast, d_ref = FiniteDifference(3), FiniteDifference(3)
+    y0 = RNG.normal(size=3)
+    for f in (fast, ref):
+        f.reset(y0)
+    d_fast.reset(y0, [0.1, 0.2, 0.3])
+    d_ref.reset(y0, [0.1, 0.2, 0.3])
+    for _ in range(300):
+        x = RNG.normal(size=3)
+        y = ref.step(x)
+        np.testing.assert_array_equal(fast.step_values(x.tolist()), y)
+        np.testing.assert_array_equal(d_fast.step_values(y.tolist(), 0.1), d_ref.step(y, 0.1))
+        np.testing.assert_array_equal(d_fast.values, d_ref.value)
