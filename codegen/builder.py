@@ -148,6 +148,22 @@ def _try_serialize(fn: ca.Function) -> str | None:
         return None
 
 
+#: Classes of the Functions whose options CasADi 3.8.2 leaves out of ``Function.serialize()``:
+#: the ``hpipm`` conic writes none of its ``hpipm`` settings (measured: ``res_m_max`` 1e-8 and
+#: 1e-6 serialise to the same text, while a qrqp ``max_iter`` or a fatrop/ipopt option changes
+#: it). A Function that calls one, at any depth, is keyed by its generated C as well, which
+#: holds every option.
+OPTIONS_NOT_SERIALIZED = ("HpipmInterface",)
+
+
+def _needs_c_key(fn: ca.Function, serialized: str | None) -> bool:
+    """Whether the serialised text alone does not determine the generated C of ``fn``."""
+    if serialized is None:
+        return True
+    inner = [fn, *fn.find_functions()]
+    return any(f.class_name() in OPTIONS_NOT_SERIALIZED for f in inner)
+
+
 def _key_parts(
     fn: ca.Function,
     options: CompileOptions,
@@ -158,8 +174,11 @@ def _key_parts(
 ) -> dict:
     if serialized is not None:
         # fn.serialize() is deterministic across processes (see the package docstring), holds
-        # the plugin options and is cheap: a reuse skips code generation entirely.
+        # the plugin options (but see OPTIONS_NOT_SERIALIZED) and is cheap: a reuse then skips
+        # code generation entirely.
         fn_digest = "serialize:" + _sha256(serialized)
+        if c_text is not None:
+            fn_digest += " c-source:" + _sha256(c_text)
     elif c_text is not None:
         # Not serialisable: fall back to the generated C, which is what gets compiled.
         fn_digest = "c-source:" + _sha256(c_text)
@@ -222,7 +241,7 @@ def cache_key(
     _check_inputs(fn, options)
     info = toolchain.compiler_info(options)
     serialized, c_text = _try_serialize(fn), None
-    if serialized is None:
+    if _needs_c_key(fn, serialized):
         with tempfile.TemporaryDirectory(prefix="vereniki-codegen-") as tmp:
             c_text = _generate(fn, Path(tmp), options).read_text()
     return _digest_parts(_key_parts(fn, options, solver_options, info, serialized, c_text))
@@ -365,11 +384,11 @@ def build(
     info = toolchain.compiler_info(options)
     entries = _cache.entries_dir(cache_dir)
 
-    # Non-serialisable Functions are keyed by their C, so generate it first.
+    # Functions that serialisation does not determine are keyed by their C: generate it first.
     serialized = _try_serialize(fn)
     c_pre: Path | None = None
     tmp: Path | None = None
-    if serialized is None:
+    if _needs_c_key(fn, serialized):
         tmp = _cache.new_tmp_dir(entries, "unserialisable")
         c_pre = _generate(fn, tmp, options)
     try:

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import codegen
-from codegen import fixups
+from codegen import builder, fixups
 
 GENERATED = """#include <hpipm_d_ocp_qp_ipm.h>
 int f(void) {
@@ -156,3 +156,39 @@ def test_generated_hpipm_with_the_fixup_equals_in_memory():
         np.testing.assert_allclose(np.asarray(gen[key]), np.asarray(mem[key]), atol=1e-8,
                                    rtol=0, err_msg=key)
     assert np.max(np.abs(np.asarray(mem["x"])[[2, 5]])) <= 0.5 + 1e-8   # the bound holds
+
+
+def _qp_function(plugin: str, qp_options: dict) -> ca.Function:
+    """A Function around a QP of ``plugin`` on the tiny OCP structure (``qp_options`` for the
+    hpipm settings or qrqp's own)."""
+    _, args = _tiny_ocp_qp()
+    opts = {"error_on_fail": False}
+    if plugin == "hpipm":
+        opts.update({"N": 2, "nx": [2, 2, 2], "nu": [1, 1, 0], "ng": [1, 1, 0], "inf": 1e4,
+                     "print_problem": False, "hpipm": {"mode": "speed_abs", **qp_options}})
+    else:
+        opts.update({"print_header": False, "print_iter": False, **qp_options})
+    qp = ca.conic("key_qp", plugin, {"h": args["h"].sparsity(), "a": args["a"].sparsity()}, opts)
+    g = ca.MX.sym("g", args["g"].size)
+    x = qp(h=args["h"], g=g, a=args["a"], lba=args["lba"], uba=args["uba"], lbx=args["lbx"],
+           ubx=args["ubx"])["x"]
+    return ca.Function("key_fn", [g], [x])
+
+
+def test_an_hpipm_option_that_serialisation_leaves_out_still_changes_the_cache_key(monkeypatch):
+    if not codegen.have_compiler():
+        print("no C compiler: the cache key needs its version")
+        pytest.skip("no C compiler (the cache key includes its version)")
+    tight, loose = _qp_function("hpipm", {"res_m_max": 1e-8}), \
+        _qp_function("hpipm", {"res_m_max": 1e-6})
+    # the fact the key works around (CasADi 3.8.2): the serialisations are the same
+    assert tight.serialize() == loose.serialize()
+    assert codegen.cache_key(tight) != codegen.cache_key(loose)
+    assert codegen.cache_key(tight) == codegen.cache_key(_qp_function("hpipm",
+                                                                      {"res_m_max": 1e-8}))
+    # a plugin that serialises its options is keyed without generating any C
+    qrqp = [_qp_function("qrqp", {"max_iter": n}) for n in (10, 20)]
+    generated = []
+    real = builder._generate
+    monkeypatch.setattr(builder, "_generate", lambda *a: generated.append(1) or real(*a))
+    assert codegen.cache_key(qrqp[0]) != codegen.cache_key(qrqp[1]) and generated == []
