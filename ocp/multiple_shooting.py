@@ -42,6 +42,12 @@ QRQP_OPTIONS = {"print_iter": False, "print_header": False, "print_info": False,
 #: hpipm's bound for "no bound": its default (1e8) boxes every free variable at +-1e8, and about
 #: 25 % of the recorded benchmark QPs then hit the iteration limit; with 1e4 none of 30 did.
 HPIPM_INF = 1e4
+#: hpipm's exit tolerance on the complementarity (``res_m_max``; its default 1e-8, the only
+#: exit test of ``speed_abs``). A real-time step's QP need not be solved to 1e-8: on the
+#: benchmark OCP's 150-step closed loop 1e-6 cut the generated RTI's CPU per step from 2.07 to
+#: 1.91 ms at the median and from 2.72 to 1.99 ms on average (the tight tolerance's long
+#: tail), with the same final error (0.5475 m).
+HPIPM_MU_TOL = 1e-6
 #: hpipm modes (its ``mode`` option): ``speed_abs`` is the fastest, ``robust`` the safest.
 HPIPM_MODES = ("speed_abs", "speed", "balance", "robust")
 
@@ -101,13 +107,14 @@ class StageLayout:
         ``N``, ``nx``, ``nu`` and ``ng`` per stage (``nu`` and ``ng`` need N+1 entries, the
         last 0, not N as CasADi's documentation says: it asserts ``nu.size()==N_+1``); the gaps
         are detected as the dynamics, the ``n_path`` constraints are the stage's general ones.
-        ``inf`` :data:`HPIPM_INF`; ``comp_dual_sol_eq=1``: the multipliers of the dynamics,
-        which the next warm start and the Hessian use. ``error_on_fail``: a QP that hpipm does
-        not solve raises, in memory as in generated C (which raises whatever this option).
+        ``inf`` :data:`HPIPM_INF`; ``res_m_max`` :data:`HPIPM_MU_TOL`; ``comp_dual_sol_eq=1``:
+        the multipliers of the dynamics, which the next warm start and the Hessian use.
+        ``error_on_fail``: a QP that hpipm does not solve raises, in memory as in generated C
+        (which raises whatever this option).
         """
         if mode not in HPIPM_MODES:
             raise ValueError(f"mode={mode!r} is not known; choose one of {HPIPM_MODES}")
-        hp = {"mode": mode, "comp_dual_sol_eq": 1}
+        hp = {"mode": mode, "comp_dual_sol_eq": 1, "res_m_max": HPIPM_MU_TOL}
         if max_iter is not None:
             hp["iter_max"] = int(max_iter)
         return {"N": self.N, "nx": [self.nx] * (self.N + 1), "nu": [self.nu] * self.N + [0],
