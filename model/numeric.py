@@ -12,6 +12,9 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+#: Function classes that evaluate an expression graph only (no solver, no external code).
+_PLAIN = ("SXFunction", "MXFunction")
+
 
 class NumericFunction:
     """A dense CasADi Function evaluated numerically on NumPy arrays (see the module docstring).
@@ -55,6 +58,9 @@ class NumericFunction:
             buf.set_res(i, a.T)
         self._buffer = buf                      # keeps the buffer alive as long as _eval
         self._single = len(self._out) == 1
+        # plain expression graphs cannot fail; a solver or generated code inside can
+        self._checked = f.class_name() not in _PLAIN or any(
+            g.class_name() not in _PLAIN for g in f.find_functions())
 
     @staticmethod
     def _array(shape: tuple[int, int]) -> np.ndarray:
@@ -78,7 +84,7 @@ class NumericFunction:
             except ValueError:
                 a[...] = np.reshape(v, a.shape)     # a column given as (n, 1) or (1, n)
         self._eval()
-        if self._buffer.ret():          # a solver inside that failed (CasADi's call raises)
+        if self._checked and self._buffer.ret():   # a solver inside failed (CasADi's call raises)
             raise RuntimeError(f"{self.function.name()}: the evaluation failed (return code "
                                f"{self._buffer.ret()})")
         if self._single:
