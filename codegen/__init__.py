@@ -39,7 +39,7 @@ Findings (CasADi 3.8.2, gcc 12.2, 2-core x86-64, checked while writing this pack
   reuse needs neither code generation nor the compiler. The C is hashed too for Functions that
   cannot be serialised, and for those that use a plugin whose options the serialisation leaves
   out: the ``hpipm`` conic (found on 2026-12-15: its ``res_m_max`` did not change the key, so a
-  changed option silently reused the old library; ``builder.OPTIONS_NOT_SERIALIZED``). Their
+  changed option silently reused the old library; ``keys.OPTIONS_NOT_SERIALIZED``). Their
   key then costs one code generation (0.3 s for the NMPC's real-time Function).
 - Build the NLP in MX calling an SX stage Function per interval. On a 20-interval, 6-state
   RK4 (4 sub-steps) problem with sqpmethod + qrqp: MX + SX stage gives 0.96 MB of C, 7.1 s

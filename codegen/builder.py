@@ -3,13 +3,10 @@
 from __future__ import annotations
 
 import datetime as _dt
-import hashlib
 import json
 import os
-import platform
 import re
 import shutil
-import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,16 +16,20 @@ import casadi as ca
 from . import cache as _cache
 from . import fixups, toolchain
 from .errors import CodegenUnsupportedError, CompilationError
+from .keys import (
+    _CODEGEN_OPTIONS,
+    CACHE_FORMAT,
+    OPTIONS_NOT_SERIALIZED,  # noqa: F401 - re-exported: what the key treats specially
+)
+from .keys import digest_parts as _digest_parts
+from .keys import key_parts as _key_parts
+from .keys import needs_c_key as _needs_c_key
+from .keys import options_json as _options_json
+from .keys import sha256 as _sha256
+from .keys import try_serialize as _try_serialize
 from .options import CompileOptions
 
 __all__ = ["BuildResult", "build", "cache_key", "describe"]
-
-#: Bumped when the layout of an entry or the meaning of a key part changes.
-CACHE_FORMAT = 1
-
-# Options of ca.CodeGenerator. No header: callers load the .so through ca.external, which only
-# needs the symbols. Part of the key because they change the C.
-_CODEGEN_OPTIONS: dict = {"with_header": False}
 
 _UNSUPPORTED_RE = re.compile(r"#error\s+Code generation not supported for\s+(\w+)")
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -71,34 +72,6 @@ class BuildResult:
     reused: bool
 
 
-def _sha256(data: str | bytes) -> str:
-    return hashlib.sha256(data.encode() if isinstance(data, str) else data).hexdigest()
-
-
-def _json_default(obj):  # numpy arrays/scalars without importing numpy
-    if hasattr(obj, "tolist"):
-        return obj.tolist()
-    if isinstance(obj, (set, frozenset)):
-        return sorted(obj)
-    raise TypeError(type(obj).__name__)
-
-
-def _options_json(solver_options: dict | None) -> str:
-    if solver_options is None:
-        return "null"
-    if not isinstance(solver_options, dict):
-        raise ValueError(
-            f"solver_options={solver_options!r} is not allowed; a dict or None is allowed"
-        )
-    try:
-        return json.dumps(solver_options, sort_keys=True, default=_json_default)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(
-            f"solver_options={solver_options!r} is not JSON-serialisable ({exc}); "
-            "only dicts of str/number/bool/None/lists (and numpy arrays) are allowed"
-        ) from None
-
-
 def _check_inputs(fn, options) -> None:
     if not isinstance(fn, ca.Function):
         raise ValueError(f"fn={fn!r} is not allowed; a casadi.Function is allowed")
@@ -138,75 +111,6 @@ def _generate(fn: ca.Function, directory: Path, options: CompileOptions) -> Path
             "sqpmethod+qrqp, fatrop or ipopt)"
         )
     return c_path
-
-
-def _try_serialize(fn: ca.Function) -> str | None:
-    """``fn.serialize()``, or None if this Function cannot be serialised."""
-    try:
-        return fn.serialize()
-    except RuntimeError:
-        return None
-
-
-#: Classes of the Functions whose options CasADi 3.8.2 leaves out of ``Function.serialize()``:
-#: the ``hpipm`` conic writes none of its ``hpipm`` settings (measured: ``res_m_max`` 1e-8 and
-#: 1e-6 serialise to the same text, while a qrqp ``max_iter`` or a fatrop/ipopt option changes
-#: it). A Function that calls one, at any depth, is keyed by its generated C as well, which
-#: holds every option.
-OPTIONS_NOT_SERIALIZED = ("HpipmInterface",)
-
-
-def _needs_c_key(fn: ca.Function, serialized: str | None) -> bool:
-    """Whether the serialised text alone does not determine the generated C of ``fn``."""
-    if serialized is None:
-        return True
-    inner = [fn, *fn.find_functions()]
-    return any(f.class_name() in OPTIONS_NOT_SERIALIZED for f in inner)
-
-
-def _key_parts(
-    fn: ca.Function,
-    options: CompileOptions,
-    solver_options: dict | None,
-    info: toolchain.CompilerInfo,
-    serialized: str | None,
-    c_text: str | None,
-) -> dict:
-    if serialized is not None:
-        # fn.serialize() is deterministic across processes (see the package docstring), holds
-        # the plugin options (but see OPTIONS_NOT_SERIALIZED) and is cheap: a reuse then skips
-        # code generation entirely.
-        fn_digest = "serialize:" + _sha256(serialized)
-        if c_text is not None:
-            fn_digest += " c-source:" + _sha256(c_text)
-    elif c_text is not None:
-        # Not serialisable: fall back to the generated C, which is what gets compiled.
-        fn_digest = "c-source:" + _sha256(c_text)
-    else:  # pragma: no cover - callers always pass one of them
-        raise ValueError("either serialized or c_text is required")
-    return {
-        "format": CACHE_FORMAT,
-        "name": fn.name(),
-        "function": fn_digest,
-        "solver_options": _options_json(solver_options),
-        "casadi_version": ca.__version__,
-        "codegen_options": _CODEGEN_OPTIONS,
-        "fixups": fixups.identity(options.fixup_settings),
-        "compiler": info.path,
-        "compiler_real_path": info.real_path,
-        "compiler_argv": list(info.argv),
-        "compiler_version": info.version,
-        "flags": list(options.flags),
-        "extra_link_flags": list(options.extra_link_flags),
-        "link_casadi_libs": options.link_casadi_libs,
-        # Baked into the rpath, so a different venv needs its own entry.
-        "casadi_lib_dir": str(toolchain.casadi_lib_dir()) if options.link_casadi_libs else None,
-        "platform": f"{sys.platform}-{platform.machine()}",
-    }
-
-
-def _digest_parts(parts: dict) -> str:
-    return _sha256(json.dumps(parts, sort_keys=True))
 
 
 def cache_key(

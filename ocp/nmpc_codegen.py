@@ -153,7 +153,7 @@ def build_functions(ocp, solvers=None, *, force: bool = False, cache_dir=None,
             notify(f"NMPC: compiling the {name!r} solver to C (first use of this "
                    f"configuration, about a minute at -O2; cached for later runs) ...")
         # the plugin options are part of the key (the serialised Function, and its C where
-        # the serialisation omits them: codegen.builder.OPTIONS_NOT_SERIALIZED)
+        # the serialisation omits them: codegen.keys.OPTIONS_NOT_SERIALIZED)
         try:
             out[name] = codegen.build(fn, options=options, force=force, cache_dir=cache_dir)
         except codegen.CompilationError as exc:
