@@ -22,7 +22,8 @@ Robustness
   one warning and the in-memory solvers; ``info["codegen"]`` says which.
 * A returned plan is accepted when it is finite and (solver statistics where available, else
   the Function's own indicators) converged, or — in the real-time mode — when its constraint
-  violation is below ``accept_violation``. Otherwise the step applies the previous accepted plan,
+  violation is below ``rti_accept_violation`` (after up to ``real_time_iterations`` SQP steps,
+  :mod:`ocp.nmpc_rti`). Otherwise the step applies the previous accepted plan,
   shifted (``info["status"]`` names the failure), and the next step tries again from it: the
   controller recovers as soon as a solver does.
 * A time budget per step (``NMPCConfig.time_budget_s``, default the control period), in CPU
