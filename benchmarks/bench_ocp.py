@@ -414,8 +414,11 @@ class BenchController:
     def _call(self, fn, x, w0, lx, lg) -> tuple[dict, float, float, int | None]:
         # a CasADi Function (the generated C) through its buffers, as the NMPC calls its own:
         # no DM conversions of the ~1000-long vectors per call
-        call = self._numeric.setdefault(id(fn), NumericFunction(fn)) \
-            if isinstance(fn, ca.Function) else fn
+        call = fn
+        if isinstance(fn, ca.Function):
+            call = self._numeric.get(id(fn))
+            if call is None:        # once per Function, not per step
+                call = self._numeric[id(fn)] = NumericFunction(fn)
         t0, c0 = time.perf_counter(), time.process_time()
         try:
             res = call(x, w0, lx, lg)
