@@ -289,15 +289,14 @@ class NMPC:
                     out = self._call(solver, x0, d_hat, w0, None, None, overrides)
                     ok, why = self._judge(out, solver, overrides)
                     n = 2
-                out["iterations"] = n
                 # further SQP steps from the last while its plan violates the constraints
-                while (why == "violation" and out["iterations"] < cfg.real_time_iterations
+                while (why == "violation" and n < cfg.real_time_iterations
                        and time.thread_time() - cpu0 <= budget):
-                    n = out["iterations"] + 1
                     out = self._call(solver, x0, d_hat, out["w"], out["lam_x"], out["lam_g"],
                                      overrides)
                     ok, why = self._judge(out, solver, overrides)
-                    out["iterations"] = n
+                    n += 1
+                out["iterations"] = n
             spent = time.thread_time() - cpu0
             info["solve_cpu_s"] = spent
             if spent > budget:
