@@ -43,6 +43,7 @@ import numpy as np
 from model import NU, NW, NX, Platform
 from model.numeric import NumericFunction
 from ocp import multiple_shooting as ms
+from ocp import stagewise
 from sim.plant import Plant
 
 N_DEFAULT = 40
@@ -104,14 +105,15 @@ class BenchOCP(ms.StageLayout):
         self.L = ca.Function("bench_l", [z, v], [l_stage], ["z", "v"], ["l"])
         self.LN = ca.Function("bench_lN", [z], [TERMINAL_FACTOR * state_terms], ["z"], ["l"])
 
+        p = ca.SX.sym("p", 0)
+        self.stage_functions = stagewise.StageFunctions(
+            ca.Function("bench_dynamics", [z, v, p], [self.F(z, v)]),
+            ca.Function("bench_path", [z, v, p], [v[3:6] - z[9:12]]),
+            ca.Function("bench_cost", [z, v, p], [self.L(z, v)]),
+            ca.Function("bench_terminal", [z, p], [self.LN(z)]))
         w = ca.MX.sym("w", self.nw)
-        Z, V = self.split(w)
-        g, J = [], 0
-        for k in range(N):
-            g += [Z[k + 1] - self.F(Z[k], V[k]), V[k][3:6] - Z[k][9:12]]
-            J += self.L(Z[k], V[k])
-        J += self.LN(Z[N])
-        self.nlp = {"x": w, "f": J, "g": ca.vertcat(*g)}
+        J, g = stagewise.nlp(self, self.stage_functions, w, ca.MX(0, 1))
+        self.nlp = {"x": w, "f": J, "g": g}
         self.lbg = np.tile(np.r_[np.zeros(NX), -self.dphi_max * np.ones(3)], N)
         self.ubg = np.tile(np.r_[np.zeros(NX), self.dphi_max * np.ones(3)], N)
         self.lbw, self.ubw = self.command_bounds(

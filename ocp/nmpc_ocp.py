@@ -77,12 +77,11 @@ this OCP (``benchmarks/nmpc_inmemory.py``):
 * a diagonal regularisation of the angles (tried: 0.01-1) or CasADi's ``convexify`` either only
   slowed the SQP down or failed inside CasADi 3.8.2.
 
-So the structure-suited pair is: sqpmethod + qrqp with the exact Hessian for the warm steps (self-
-contained C, fastest at the median step) and fatrop (interior point with inertia correction; it
-cold-starts, also generated to C) for the first step and as the rescue. In closed loop in the
-realistic sea, though, 8 % of the sqp steps need the rescue and qrqp's dense active-set QPs have a
-long tail (p99 0.8 s), so the NMPC's default is fatrop alone (p99 58 ms, 2.7x less CPU per run;
-numbers in :class:`ocp.nmpc_config.NMPCConfig`); the pair stays a setting.
+So the structure-suited pair is sqpmethod with the exact Hessian for the warm steps and fatrop
+(interior point with inertia correction; it cold-starts) for the first step and as the rescue.
+With qrqp, 8 % of the sqp steps in the realistic sea need the rescue and its dense active-set QPs
+have a long tail (p99 0.8 s), so the converged default is fatrop alone (p99 58 ms; numbers in
+:class:`ocp.nmpc_config.NMPCConfig`); the real-time mode pairs sqpmethod on hpipm with it.
 
 Scaling
 -------
@@ -100,7 +99,7 @@ from model.integrators import rk4
 from model.numeric import NumericFunction
 
 from . import multiple_shooting as ms
-from . import nmpc_rti
+from . import nmpc_rti, stagewise
 from .nmpc_config import NMPCConfig
 from .nmpc_target import NREF, build_target
 
@@ -157,8 +156,7 @@ class NMPCProblem(ms.StageLayout):
         # aggressiveness (which scales the pose and velocity weights, NMPCConfig.scaled).
         self.pose_weights = np.concatenate([cfg.q_eta, cfg.terminal_eta, cfg.q_nu,
                                             cfg.terminal_nu]).astype(float)
-        self._sx = ca.DM(X_SCALE)
-        self._su = ca.DM(U_SCALE)
+        self._sx, self._su = ca.DM(X_SCALE), ca.DM(U_SCALE)
         self._build_stage_functions()
         self._build_target()
         self._build_bounds()
@@ -247,24 +245,13 @@ class NMPCProblem(ms.StageLayout):
         self.ubg = np.tile(hi, self.N)
 
     def _build_nlp(self) -> None:
-        N = self.N
-        w = ca.MX.sym("w", self.nw)
-        par = ca.MX.sym("p", self.np)
+        N, w, par = self.N, ca.MX.sym("w", self.nw), ca.MX.sym("p", self.np)
+        self.stage_functions = self._stage_view()
+        f, g = stagewise.nlp(self, self.stage_functions, w, par)
         ref = par[NX:NX + NREF]
-        d = par[NX + NREF:NX + NREF + ND]
-        Js = par[NX + NREF + ND:NX + NREF + ND + NJ]
         q_eta, q_term, q_nu, q_term_nu = (par[self.np - NPW + 3 * i:self.np - NPW + 3 * i + 3]
                                           for i in range(4))
         Z, V = self.split(w)
-        g, f = [], 0
-        for k in range(N):
-            g.append(Z[k + 1] - self.stage(Z[k], V[k], d))
-            g.append(V[k][3:6] - Z[k][9:12])
-            if self.with_thrust_rate:
-                g.append(V[k][0:3] - Z[k][6:9])
-            f += self.stage_cost(Z[k], V[k], ref, Js, q_eta, q_nu)
-        f += self.terminal_cost(Z[N], ref, q_term, q_term_nu)
-        g = ca.vertcat(*g)
         self.nlp = {"x": w, "p": par, "f": f, "g": g}
         self.g_fn = ca.Function("nmpc_g", [w, par], [g], ["w", "p"], ["g"])
         self.f_fn = ca.Function("nmpc_f", [w, par], [f], ["w", "p"], ["f"])
@@ -276,6 +263,19 @@ class NMPCProblem(ms.StageLayout):
         self.grad_lag_fn = ms.lagrangian_gradient("nmpc_grad_lag", w, par, f, g)
         self.post = self._build_post()
         self.post_rti = self._build_post(kkt=False)
+
+    def _stage_view(self) -> stagewise.StageFunctions:
+        """The OCP interval by interval (:class:`ocp.stagewise.StageFunctions`)."""
+        z, v, p = ca.SX.sym("z", NX), ca.SX.sym("v", NU), ca.SX.sym("p", self.np)
+        o = NX + NREF + ND
+        ref, d, Js = p[NX:NX + NREF], p[NX + NREF:o], p[o:o + NJ]
+        q = [p[self.np - NPW + 3 * i:self.np - NPW + 3 * i + 3] for i in range(4)]
+        return stagewise.StageFunctions(
+            ca.Function("nmpc_dynamics", [z, v, p], [self.stage(z, v, d)]),
+            ca.Function("nmpc_path", [z, v, p], [ca.vertcat(v[3:6] - z[9:12], *(
+                [v[0:3] - z[6:9]] if self.with_thrust_rate else []))]),
+            ca.Function("nmpc_cost", [z, v, p], [self.stage_cost(z, v, ref, Js, q[0], q[2])]),
+            ca.Function("nmpc_terminal", [z, p], [self.terminal_cost(z, ref, q[1], q[3])]))
 
     # --- solvers ---------------------------------------------------------------------------------
     def _hess_lag(self, solver: str) -> ca.Function:

@@ -1,0 +1,159 @@
+"""The derivatives of a multiple-shooting OCP, stage by stage (issue 17).
+
+The NLPs of :mod:`ocp.multiple_shooting` (the NMPC's and the benchmark OCP's) are MX graphs
+that call one SX stage Function per interval. CasADi differentiates such a graph as a whole: the
+constraint Jacobian by seeding every column colour through all N calls, the Lagrangian Hessian by
+forward-over-reverse sweeps, again through all N calls, although each call only ever sees its own
+stage's 18 variables. Measured on the NMPC's OCP (N = 40, generated C at -O2, 300 recorded
+real-time steps): sqpmethod's own ``nlp_hess_l`` 1.32 ms and ``nlp_jac_fg`` 0.42 ms per call,
+i.e. two thirds of a real-time step. The same derivatives from one SX Function per stage (the
+stage's Lagrangian differentiated twice in SX, where the expression graph of one interval is
+small) take 0.26 ms for the Hessian: same sparsity, same values to rounding (1.4e-14 on entries
+up to 1.6e4).
+
+:class:`StageFunctions` describes the OCP once, interval by interval; :func:`nlp` builds the
+NLP's ``f`` and ``g`` from it and :func:`derivatives` its ``nlp_jac_fg`` and ``nlp_hess_l`` in
+sqpmethod's signatures (so that they can be its ``jac_fg`` and ``hess_lag`` options, and feed
+the real-time step, :func:`ocp.multiple_shooting.rti_qp_data`). Derivatives still come from
+CasADi's automatic differentiation; only the graph they are taken on is smaller. The tests check
+them against CasADi's whole-graph derivatives and against finite differences.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+__all__ = ["StageFunctions", "derivatives", "nlp"]
+
+
+@dataclass(frozen=True)
+class StageFunctions:
+    """A multiple-shooting OCP, one interval at a time (SX Functions of one stage's scaled
+    variables ``z`` (``nx``), ``v`` (``nu``) and the NLP's whole parameter vector ``p``).
+
+    Per interval ``k`` the constraints are the gap ``z_{k+1} - dynamics(z_k, v_k, p)`` followed
+    by ``path(z_k, v_k, p)``; the objective is ``sum_k cost(z_k, v_k, p) + terminal(z_N, p)``.
+
+    Attributes
+    ----------
+    dynamics : casadi.Function
+        ``(z, v, p) -> z_next`` (scaled).
+    path : casadi.Function
+        ``(z, v, p) -> c`` (``n_path`` values).
+    cost : casadi.Function
+        ``(z, v, p) -> l`` (scalar).
+    terminal : casadi.Function
+        ``(z, p) -> l_N`` (scalar).
+    """
+
+    dynamics: ca.Function
+    path: ca.Function
+    cost: ca.Function
+    terminal: ca.Function
+
+    def __post_init__(self):
+        for name, n_in in (("dynamics", 3), ("path", 3), ("cost", 3), ("terminal", 2)):
+            fn = getattr(self, name)
+            if not isinstance(fn, ca.Function) or fn.n_in() != n_in or fn.n_out() != 1:
+                raise ValueError(f"{name}={fn!r} is not allowed; it must be a casadi.Function "
+                                 f"with {n_in} inputs and one output")
+
+    @property
+    def nx(self) -> int:
+        return self.dynamics.size1_in(0)
+
+    @property
+    def nu(self) -> int:
+        return self.dynamics.size1_in(1)
+
+    @property
+    def n_path(self) -> int:
+        return self.path.size1_out(0)
+
+    @property
+    def n_p(self) -> int:
+        return self.dynamics.size1_in(2)
+
+
+def _check(layout, stages: StageFunctions) -> None:
+    if (stages.nx, stages.nu, stages.n_path) != (layout.nx, layout.nu, layout.n_path):
+        raise ValueError(f"stages=(nx={stages.nx}, nu={stages.nu}, n_path={stages.n_path}) is "
+                         f"not allowed; the layout has nx={layout.nx}, nu={layout.nu}, "
+                         f"n_path={layout.n_path}")
+
+
+def nlp(layout, stages: StageFunctions, w, p) -> tuple:
+    """The NLP's objective and constraints ``(f, g)`` (MX) at the variables ``w`` and the
+    parameters ``p`` of a :class:`ocp.multiple_shooting.StageLayout`."""
+    _check(layout, stages)
+    Z, V = layout.split(w)
+    g, f = [], 0
+    for k in range(layout.N):
+        g.append(Z[k + 1] - stages.dynamics(Z[k], V[k], p))
+        g.append(stages.path(Z[k], V[k], p))
+        f += stages.cost(Z[k], V[k], p)
+    f += stages.terminal(Z[layout.N], p)
+    return f, ca.vertcat(*g)
+
+
+def _stage_sx(stages: StageFunctions, name: str) -> tuple[ca.Function, ...]:
+    """One interval's first and second derivatives, then the terminal's, in SX (the first and
+    second apart: an MX call's outputs all depend on all its inputs)."""
+    nx, nu, npath = stages.nx, stages.nu, stages.n_path
+    z, v = ca.SX.sym("z", nx), ca.SX.sym("v", nu)
+    p = ca.SX.sym("p", stages.n_p)
+    zv = ca.vertcat(z, v)
+    F, c, l = stages.dynamics(z, v, p), stages.path(z, v, p), stages.cost(z, v, p)
+    first = ca.Function(f"{name}_stage_jac", [z, v, p],
+                        [l, ca.gradient(l, zv), F, ca.jacobian(F, zv), c, ca.jacobian(c, zv)])
+    lam_f = ca.SX.sym("lam_f")
+    lam = ca.SX.sym("lam", nx + npath)
+    # the gap is z_{k+1} - F: linear in z_{k+1}, so the interval's curvature is in (z_k, v_k)
+    L = lam_f * l - ca.dot(lam[:nx], F) + ca.dot(lam[nx:], c)
+    second = ca.Function(f"{name}_stage_hess", [z, v, p, lam_f, lam], [ca.hessian(L, zv)[0]])
+    lN = stages.terminal(z, p)
+    last = ca.Function(f"{name}_terminal_jac", [z, p], [lN, ca.gradient(lN, z)])
+    last2 = ca.Function(f"{name}_terminal_hess", [z, p, lam_f], [ca.hessian(lam_f * lN, z)[0]])
+    return first, second, last, last2
+
+
+def derivatives(layout, stages: StageFunctions, name: str = "ocp") -> tuple[ca.Function,
+                                                                            ca.Function]:
+    """``(nlp_jac_fg, nlp_hess_l)`` of the NLP of :func:`nlp`, computed stage by stage.
+
+    ``nlp_jac_fg: (x, p) -> (f, grad_f_x, g, jac_g_x)`` and ``nlp_hess_l: (x, p, lam_f,
+    lam_g) -> hess_gamma_x_x`` (the whole symmetric matrix), sqpmethod's signatures: its
+    ``jac_fg`` and ``hess_lag`` options. ``name`` prefixes the Functions' names.
+    """
+    _check(layout, stages)
+    N, nx, nu, npath = layout.N, layout.nx, layout.nu, layout.n_path
+    first, second, last, last2 = _stage_sx(stages, name)
+    x = ca.MX.sym("x", layout.nw)
+    p = ca.MX.sym("p", stages.n_p)
+    lam_f = ca.MX.sym("lam_f")
+    lam_g = ca.MX.sym("lam_g", layout.ng)
+    Z, V = layout.split(x)
+    nr, ns = nx + npath, nx + nu
+    f, grad, g, rows, hess = 0, [], [], [], []
+    gap_next = ca.vertcat(ca.MX.eye(nx), ca.MX(npath, nx))
+    for k in range(N):
+        l, gl, F, JF, c, Jc = first(Z[k], V[k], p)
+        f += l
+        grad.append(gl)
+        g += [Z[k + 1] - F, c]
+        after = layout.nw - (k + 1) * ns - nx
+        rows.append(ca.horzcat(ca.MX(nr, k * ns), ca.vertcat(-JF, Jc), gap_next,
+                               ca.MX(nr, after)))
+        hess.append(second(Z[k], V[k], p, lam_f, lam_g[k * nr:(k + 1) * nr]))
+    lN, glN = last(Z[N], p)
+    f += lN
+    grad.append(glN)
+    hess.append(last2(Z[N], p, lam_f))
+    jac_fg = ca.Function(f"{name}_nlp_jac_fg", [x, p],
+                         [f, ca.vertcat(*grad), ca.vertcat(*g), ca.vertcat(*rows)],
+                         ["x", "p"], ["f", "grad_f_x", "g", "jac_g_x"])
+    hess_l = ca.Function(f"{name}_nlp_hess_l", [x, p, lam_f, lam_g], [ca.diagcat(*hess)],
+                         ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
+    return jac_fg, hess_l

@@ -1,0 +1,140 @@
+"""ocp.stagewise: the NLP and its derivatives built interval by interval.
+
+Checked against CasADi's derivatives of the whole NLP graph (what sqpmethod builds itself) on the
+NMPC's OCP, with and without the thrust-rate path constraints, and against central finite
+differences (crocoddyl's habit: every derivative checked numerically).
+"""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from model import Platform
+from ocp import multiple_shooting as ms
+from ocp import stagewise
+from ocp.nmpc_config import NMPCConfig
+from ocp.nmpc_ocp import NMPCProblem
+
+
+@pytest.fixture(scope="module")
+def platform():
+    return Platform()
+
+
+def _point(ocp, seed):
+    """A plausible point of the OCP: the cold guess plus noise, random parameters and
+    multipliers (scaled units are O(0.1..30))."""
+    rng = np.random.default_rng(seed)
+    x0 = np.array([3.0, -2.0, 0.3, 0.5, -0.2, 0.01, 5e3, 8e3, 1e3, 0.4, -1.0, 2.0])
+    w = ocp.initial_guess(x0) * (1 + 0.1 * rng.standard_normal(ocp.nw))
+    w += 0.05 * rng.standard_normal(ocp.nw)
+    par = ocp.parameters(x0, [1.0, 2.0, 0.1], [2e3, -1e3, 5e4])[0]
+    return w, par, rng.standard_normal(ocp.ng)
+
+
+def _whole_graph(ocp):
+    """CasADi's own derivatives of the NLP as one graph (sqpmethod's, without options)."""
+    S = ca.nlpsol("whole", "sqpmethod", ocp.nlp, {"print_time": False})
+    return S.get_function("nlp_jac_fg"), S.get_function("nlp_hess_l")
+
+
+@pytest.mark.parametrize("thrust_rate", [np.inf, 5e3])
+def test_stagewise_derivatives_equal_the_whole_graph_ones(platform, thrust_rate):
+    ocp = NMPCProblem(platform, NMPCConfig(horizon=6, thrust_rate_max=thrust_rate,
+                                           codegen=False))
+    jac_fg, hess_l = stagewise.derivatives(ocp, ocp.stage_functions, "t")
+    ref_jac, ref_hess = _whole_graph(ocp)
+    for seed in range(3):
+        w, par, lam = _point(ocp, seed)
+        mine, ref = jac_fg(w, par), ref_jac(w, par)
+        for name, a, b in zip(("f", "grad_f", "g", "jac_g"), mine, ref, strict=True):
+            a, b = np.array(ca.densify(a)), np.array(ca.densify(b))
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-9 * max(1.0, np.abs(b).max()),
+                                       err_msg=name)
+        for lam_f in (1.0, 0.0):
+            a = np.array(ca.densify(hess_l(w, par, lam_f, lam)))
+            b = np.array(ca.densify(ref_hess(w, par, lam_f, lam)))
+            assert np.abs(b).max() > 0
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-11 * np.abs(b).max())
+            np.testing.assert_array_equal(a, a.T)
+    # the Jacobian's sparsity keeps the stage structure hpipm detects (the identity on z_{k+1})
+    A = jac_fg.sparsity_out(3)
+    assert A.nnz() <= ref_jac.sparsity_out(3).nnz()
+    gap = np.array(ca.DM(A, 1.0))[0:ocp.nx, ocp.nx + ocp.nu:2 * ocp.nx + ocp.nu]
+    np.testing.assert_array_equal(gap, np.eye(ocp.nx))
+
+
+def test_stagewise_nlp_is_the_ocps_nlp_written_out(platform):
+    # the NLP as it was written before ocp.stagewise: the same values, bit for bit
+    ocp = NMPCProblem(platform, NMPCConfig(horizon=5, codegen=False))
+    w, par = ocp.nlp["x"], ocp.nlp["p"]
+    ref, d, Js = par[12:15], par[15:18], par[18:21]
+    q_eta, q_term, q_nu, q_term_nu = (par[21 + 3 * i:24 + 3 * i] for i in range(4))
+    Z, V = ocp.split(w)
+    g, f = [], 0
+    for k in range(ocp.N):
+        g += [Z[k + 1] - ocp.stage(Z[k], V[k], d), V[k][3:6] - Z[k][9:12]]
+        f += ocp.stage_cost(Z[k], V[k], ref, Js, q_eta, q_nu)
+    f += ocp.terminal_cost(Z[ocp.N], ref, q_term, q_term_nu)
+    written = ca.Function("written", [w, par], [f, ca.vertcat(*g)])
+    wv, pv, _ = _point(ocp, 7)
+    f1, g1 = written(wv, pv)
+    assert float(f1) == float(ocp.f_fn(wv, pv))
+    np.testing.assert_array_equal(np.array(g1), np.array(ocp.g_fn(wv, pv)))
+    # and the layout's own methods are not shadowed by the stage description
+    X, U = ocp.stages(wv)
+    assert X.shape == (ocp.N + 1, ocp.nx) and U.shape == (ocp.N, ocp.nu)
+
+
+def _tiny():
+    """A two-interval OCP with every kind of curvature: nonlinear dynamics, path and costs
+    that depend on the parameters."""
+    z, v, p = ca.SX.sym("z", 2), ca.SX.sym("v", 1), ca.SX.sym("p", 2)
+    stages = stagewise.StageFunctions(
+        ca.Function("dyn", [z, v, p], [ca.vertcat(z[0] + p[0] * ca.sin(z[1]) * v,
+                                                  z[1] * ca.cos(v) + z[0] ** 2)]),
+        ca.Function("path", [z, v, p], [z[0] * v ** 2 - p[1]]),
+        ca.Function("cost", [z, v, p], [ca.exp(0.3 * z[0]) + p[1] * z[1] ** 2 * v ** 2]),
+        ca.Function("term", [z, p], [ca.cos(z[0] * z[1]) + p[0] * z[1] ** 4]))
+    return ms.StageLayout(2, np.ones(2), np.ones(1), 1), stages
+
+
+def test_stagewise_derivatives_match_finite_differences():
+    layout, stages = _tiny()
+    jac_fg, hess_l = stagewise.derivatives(layout, stages, "tiny")
+    rng = np.random.default_rng(3)
+    w, par, lam = (rng.uniform(-1, 1, layout.nw), rng.uniform(0.5, 1.5, 2),
+                   rng.standard_normal(layout.ng))
+    x, p = ca.MX.sym("x", layout.nw), ca.MX.sym("p", 2)
+    f, g = stagewise.nlp(layout, stages, x, p)
+    fg = ca.Function("fg", [x, p], [f, g])
+    f0, grad, g0, A = (np.array(ca.densify(a)) for a in jac_fg(w, par))
+    np.testing.assert_allclose(f0.item(), float(fg(w, par)[0]))
+    np.testing.assert_allclose(g0.ravel(), np.array(fg(w, par)[1]).ravel())
+
+    def lag_grad(wv):
+        _, gr, _, Av = (np.array(ca.densify(a)) for a in jac_fg(wv, par))
+        return gr.ravel() + Av.T @ lam
+
+    eps = 1e-6
+    for i in range(layout.nw):
+        e = np.zeros(layout.nw)
+        e[i] = eps
+        fp, gp = (np.array(a).ravel() for a in fg(w + e, par))
+        fm, gm = (np.array(a).ravel() for a in fg(w - e, par))
+        np.testing.assert_allclose(grad[i], (fp - fm)[0] / (2 * eps), rtol=1e-7, atol=1e-8)
+        np.testing.assert_allclose(A[:, i], (gp - gm) / (2 * eps), rtol=1e-7, atol=1e-8)
+        H = np.array(ca.densify(hess_l(w, par, 1.0, lam)))
+        np.testing.assert_allclose(H[:, i], (lag_grad(w + e) - lag_grad(w - e)) / (2 * eps),
+                                   rtol=1e-6, atol=1e-7)
+
+
+def test_stage_functions_are_validated():
+    layout, stages = _tiny()
+    with pytest.raises(ValueError, match="dynamics=.*3 inputs"):
+        stagewise.StageFunctions(stages.terminal, stages.path, stages.cost, stages.terminal)
+    with pytest.raises(ValueError, match="terminal=.*casadi.Function"):
+        stagewise.StageFunctions(stages.dynamics, stages.path, stages.cost, "lN")
+    other = ms.StageLayout(2, np.ones(2), np.ones(1), 2)
+    with pytest.raises(ValueError, match="n_path=1.*n_path=2"):
+        stagewise.derivatives(other, stages)
