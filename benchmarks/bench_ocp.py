@@ -30,6 +30,11 @@ converge here (checked: 20 iterations, violation 0.1, from a converged shifted g
 exact-Hessian SQP needs 3): the curvature of the bilinear jet forces ``J sin phi`` times the
 dynamics' multipliers dominates the tiny command weights (1e-2 per kN^2 and per rad^2). Every
 SQP variant therefore uses the exact Lagrangian Hessian.
+
+Derivatives: every sqpmethod variant (converged and real-time) takes the Jacobian and the
+Lagrangian Hessian stage by stage (:mod:`ocp.stagewise`, given as its ``jac_fg`` and
+``hess_lag``); IPOPT and fatrop differentiate the NLP graph as a whole, as CasADi does for a user
+who passes the NLP alone (neither plugin takes both Functions as options in CasADi 3.8.2).
 """
 
 from __future__ import annotations
@@ -114,6 +119,7 @@ class BenchOCP(ms.StageLayout):
         w = ca.MX.sym("w", self.nw)
         J, g = stagewise.nlp(self, self.stage_functions, w, ca.MX(0, 1))
         self.nlp = {"x": w, "f": J, "g": g}
+        self.jac_fg, self.hess_l = stagewise.derivatives(self, self.stage_functions, "bench")
         self.lbg = np.tile(np.r_[np.zeros(NX), -self.dphi_max * np.ones(3)], N)
         self.ubg = np.tile(np.r_[np.zeros(NX), self.dphi_max * np.ones(3)], N)
         self.lbw, self.ubw = self.command_bounds(
@@ -130,15 +136,6 @@ class BenchOCP(ms.StageLayout):
             Hf = ca.Function("bench_hess_f", [self._w], [ca.hessian(self.nlp["f"], self._w)[0]])
             self._H = ca.sparsify(Hf(np.zeros(self.nw)))
         return self._H
-
-    def gauss_newton_hess_lag(self) -> ca.Function:
-        """``nlp_hess_l`` for sqpmethod: ``lam_f * H_cost`` (no constraint curvature)."""
-        w = ca.MX.sym("x", self.nw)
-        p = ca.MX.sym("p", 0)
-        lam_f = ca.MX.sym("lam_f")
-        lam_g = ca.MX.sym("lam_g", self.ng)
-        return ca.Function("nlp_hess_l", [w, p, lam_f, lam_g], [lam_f * ca.DM(self.hess_cost())],
-                           ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
 
     def bounds(self, x0) -> tuple[np.ndarray, np.ndarray]:
         return self.fix_initial(self.lbw, self.ubw, x0)
@@ -188,8 +185,10 @@ class BenchOCP(ms.StageLayout):
             rti, hp = kw.get("rti", False), kw.get("qp", "qrqp") == "hpipm"
             opts = ms.sqpmethod_options(1 if rti else kw.get("max_iter", 50), kw.get("tol", 1e-8),
                                         rti=rti, hpipm=self.qp_options(kw) if hp else None)
-            if kw.get("gauss_newton", False):
-                opts["hess_lag"] = self.gauss_newton_hess_lag()
+            opts.update(jac_fg=self.jac_fg, hess_lag=self.hess_l)     # stage by stage
+            if kw.get("gauss_newton", False):     # the objective's constant Hessian alone
+                opts["hess_lag"] = stagewise.hess_lag_approximation(
+                    "sqpmethod", self.nlp, ca.DM(self.hess_cost()))
             name = ("bench_sqp_rti" if rti else "bench_sqp") + ("_hpipm" if hp else "")
             return ca.nlpsol(kw.get("name", name), "sqpmethod", self.nlp, opts)
         raise ValueError(f"kind={kind!r} is not known; ipopt, fatrop or sqp")
@@ -250,11 +249,12 @@ class BenchOCP(ms.StageLayout):
                            list(FN_INPUTS), list(FN_OUTPUTS))
 
     def _rti_qp(self, qp: str = "qrqp", **kw) -> tuple:
-        """The QP of one real-time iteration at ``w0``, built from the sqpmethod's own
-        derivative Functions: ``(jac_fg, hess_l, x0, w0, lam_g0, the QP's data
-        (:func:`ocp.multiple_shooting.rti_qp_data`), lbw, ubw, conic)`` (shared by :meth:`rti_function`
-        and :meth:`qp_parts`); ``qp`` the conic, ``"qrqp"`` or ``"hpipm"`` (structured, its
-        ``mode`` in ``kw``)."""
+        """The QP of one real-time iteration at ``w0``, built from the sqpmethod's
+        derivative Functions (the stage-wise ones it is given, :mod:`ocp.stagewise`):
+        ``(jac_fg, hess_l, x0, w0, lam_g0, the QP's data
+        (:func:`ocp.multiple_shooting.rti_qp_data`), lbw, ubw, conic)`` (shared by
+        :meth:`rti_function` and :meth:`qp_parts`); ``qp`` the conic, ``"qrqp"`` or
+        ``"hpipm"`` (structured, its ``mode`` in ``kw``)."""
         S = self.nlpsol("sqp", rti=True)
         jac_fg, hess_l = S.get_function("nlp_jac_fg"), S.get_function("nlp_hess_l")
         x0 = ca.MX.sym("x0", NX)

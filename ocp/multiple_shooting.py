@@ -241,7 +241,8 @@ def lagrangian_gradient(name: str, w, p, f, g, names: bool = True) -> ca.Functio
 
 # --- one real-time iteration -----------------------------------------------------------------
 def rti_qp_data(sqp: ca.Function, w0, p, lam_g0) -> dict:
-    """The QP of one SQP step at ``w0`` from a sqpmethod's own derivative Functions (symbolic).
+    """The QP of one SQP step at ``w0`` from a sqpmethod's derivative Functions (symbolic;
+    those it was given as its ``jac_fg`` and ``hess_lag`` options, :mod:`ocp.stagewise`).
 
     ``{"h", "g", "a", "g0"}``: the exact Lagrangian Hessian at the multipliers ``lam_g0``, the
     objective's gradient, the constraint Jacobian and the constraints at ``w0`` — one

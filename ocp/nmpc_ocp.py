@@ -248,6 +248,7 @@ class NMPCProblem(ms.StageLayout):
         N, w, par = self.N, ca.MX.sym("w", self.nw), ca.MX.sym("p", self.np)
         self.stage_functions = self._stage_view()
         f, g = stagewise.nlp(self, self.stage_functions, w, par)
+        self.jac_fg, self.hess_l = stagewise.derivatives(self, self.stage_functions, "nmpc")
         ref = par[NX:NX + NREF]
         q_eta, q_term, q_nu, q_term_nu = (par[self.np - NPW + 3 * i:self.np - NPW + 3 * i + 3]
                                           for i in range(4))
@@ -278,22 +279,6 @@ class NMPCProblem(ms.StageLayout):
             ca.Function("nmpc_terminal", [z, p], [self.terminal_cost(z, ref, q[1], q[3])]))
 
     # --- solvers ---------------------------------------------------------------------------------
-    def _hess_lag(self, solver: str) -> ca.Function:
-        """The Gauss-Newton ``nlp_hess_l`` in the signature each plugin expects."""
-        w, par = self._w, self._p
-        lam_f = ca.MX.sym("lam_f")
-        lam_g = ca.MX.sym("lam_g", self.ng)
-        H = lam_f * self._gn_hessian
-        ins = [w, par, lam_f, lam_g]
-        names = ["x", "p", "lam_f", "lam_g"]
-        if solver == "ipopt":
-            return ca.Function("nlp_hess_l", ins, [ca.triu(H)], names, ["triu_hess_gamma_x_x"])
-        if solver == "fatrop":
-            grad = lam_f * ca.gradient(self.nlp["f"], w) + ca.jtimes(self.nlp["g"], w, lam_g, True)
-            return ca.Function("nlp_hess_l", ins, [grad, H], names,
-                               ["grad_gamma_x", "hess_gamma_x_x"])
-        return ca.Function("nlp_hess_l", ins, [H], names, ["hess_gamma_x_x"])
-
     def solver_options(self, solver: str | None = None, **overrides) -> tuple[str, dict]:
         """The nlpsol plugin and options for ``solver`` (``"sqp"``, ``"fatrop"``, ``"ipopt"``).
 
@@ -331,8 +316,11 @@ class NMPCProblem(ms.StageLayout):
         if key not in self._solvers:
             plugin, opts = self.solver_options(solver, **overrides)
             hessian = overrides.get("hessian", self.config.hessian)
+            if solver == "sqp":         # its derivatives stage by stage (ocp.stagewise)
+                opts = dict(opts, jac_fg=self.jac_fg, hess_lag=self.hess_l)
             if hessian == "gauss-newton" and solver != "fatrop":     # fatrop: always exact
-                opts = dict(opts, hess_lag=self._hess_lag(solver))
+                opts = dict(opts, hess_lag=stagewise.hess_lag_approximation(
+                    plugin, self.nlp, self._gn_hessian))
             self._solvers[key] = ca.nlpsol(f"nmpc_{solver}", plugin, self.nlp, opts)
         return self._solvers[key]
 

@@ -1,16 +1,17 @@
 """The NMPC's real-time iteration on the structured QP (``NMPCConfig.mode="rti"``, issue 17).
 
 Per control step a full SQP step from the shifted previous solution: the exact Lagrangian
-Hessian and the constraint Jacobian at the guess (one evaluation of the sqpmethod's own
-``nlp_jac_fg`` and ``nlp_hess_l``), one QP solved by hpipm on the OCP's stage structure
-(:meth:`ocp.multiple_shooting.StageLayout.hpipm_options`), the QP's multipliers as the next
-ones (:func:`ocp.multiple_shooting.rti_step`). The NMPC (:meth:`ocp.nmpc.NMPC.step`) accepts
-the plan when it violates the constraints by at most ``rti_accept_violation``, else takes a
-further step from it (up to ``real_time_iterations``). A QP that hpipm does not solve raises
-(in memory, with ``error_on_fail``, as in the generated C, which always does); the NMPC then
-tries the same step once more without the multipliers (the cost's convex Hessian), and after
-that runs the converged ``cold_start_solver`` (fatrop) as the rescue, which also solves the
-first step.
+Hessian and the constraint Jacobian at the guess (one evaluation of the sqpmethod's
+``nlp_jac_fg`` and ``nlp_hess_l``, the stage-wise ones of :mod:`ocp.stagewise`: a generated step
+takes 1.4 instead of 2.6 ms at the median on Task A's sea run with them), one QP solved by hpipm
+on the OCP's stage structure (:meth:`ocp.multiple_shooting.StageLayout.hpipm_options`), the QP's
+multipliers as the next ones (:func:`ocp.multiple_shooting.rti_step`). The NMPC
+(:meth:`ocp.nmpc.NMPC.step`) accepts the plan when it violates the constraints by at most
+``rti_accept_violation``, else takes a further step from it (up to ``real_time_iterations``). A
+QP that hpipm does not solve raises (in memory, with ``error_on_fail``, as in the generated C,
+which always does); the NMPC then tries the same step once more without the multipliers (the
+cost's convex Hessian), and after that runs the converged ``cold_start_solver`` (fatrop) as the
+rescue, which also solves the first step.
 
 The Hessian is indefinite where a jet idles (see :mod:`ocp.nmpc_ocp`). hpipm's speed modes
 factorise it with the classical Riccati recursion (``square_root_alg=0``, set in the generated

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-__all__ = ["StageFunctions", "derivatives", "nlp"]
+__all__ = ["StageFunctions", "derivatives", "hess_lag_approximation", "nlp"]
 
 
 @dataclass(frozen=True)
@@ -157,3 +157,23 @@ def derivatives(layout, stages: StageFunctions, name: str = "ocp") -> tuple[ca.F
     hess_l = ca.Function(f"{name}_nlp_hess_l", [x, p, lam_f, lam_g], [ca.diagcat(*hess)],
                          ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
     return jac_fg, hess_l
+
+
+def hess_lag_approximation(plugin: str, nlp: dict, H) -> ca.Function:
+    """``nlp_hess_l`` of the Hessian approximation ``lam_f * H`` (no constraint curvature,
+    e.g. Gauss-Newton; ``H`` an MX expression of the NLP's ``x`` and ``p``) in the signature
+    the nlpsol ``plugin`` expects: its upper triangle for ``"ipopt"``, with the Lagrangian's
+    gradient for ``"fatrop"``, the whole matrix otherwise (sqpmethod)."""
+    w = nlp["x"]
+    p = nlp.get("p", ca.MX.sym("p", 0))
+    lam_f = ca.MX.sym("lam_f")
+    lam_g = ca.MX.sym("lam_g", nlp["g"].size1())
+    ins, names = [w, p, lam_f, lam_g], ["x", "p", "lam_f", "lam_g"]
+    Hl = lam_f * H
+    if plugin == "ipopt":
+        return ca.Function("nlp_hess_l", ins, [ca.triu(Hl)], names, ["triu_hess_gamma_x_x"])
+    if plugin == "fatrop":
+        grad = lam_f * ca.gradient(nlp["f"], w) + ca.jtimes(nlp["g"], w, lam_g, True)
+        return ca.Function("nlp_hess_l", ins, [grad, Hl], names,
+                           ["grad_gamma_x", "hess_gamma_x_x"])
+    return ca.Function("nlp_hess_l", ins, [Hl], names, ["hess_gamma_x_x"])
