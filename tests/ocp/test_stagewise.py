@@ -138,3 +138,28 @@ def test_stage_functions_are_validated():
     other = ms.StageLayout(2, np.ones(2), np.ones(1), 2)
     with pytest.raises(ValueError, match="n_path=1.*n_path=2"):
         stagewise.derivatives(other, stages)
+
+
+def test_hess_lag_approximation_has_each_plugins_signature():
+    layout, stages = _tiny()
+    x, p = ca.MX.sym("x", layout.nw), ca.MX.sym("p", 2)
+    f, g = stagewise.nlp(layout, stages, x, p)
+    nlp = {"x": x, "p": p, "f": f, "g": g}
+    H0 = ca.DM(np.diag(np.arange(1.0, layout.nw + 1)))
+    H0[0, 1] = H0[1, 0] = 0.5
+    rng = np.random.default_rng(5)
+    w, par, lam = (rng.uniform(-1, 1, layout.nw), rng.uniform(0.5, 1.5, 2),
+                   rng.standard_normal(layout.ng))
+    full = stagewise.hess_lag_approximation("sqpmethod", nlp, H0)
+    assert full.name_out() == ["hess_gamma_x_x"]
+    np.testing.assert_array_equal(np.array(full(w, par, 2.0, lam)), 2.0 * np.array(H0))
+    tri = stagewise.hess_lag_approximation("ipopt", nlp, H0)
+    assert tri.name_out() == ["triu_hess_gamma_x_x"]
+    np.testing.assert_array_equal(np.array(ca.densify(tri(w, par, 1.0, lam))),
+                                  np.triu(np.array(H0)))
+    fat = stagewise.hess_lag_approximation("fatrop", nlp, H0)
+    assert fat.name_out() == ["grad_gamma_x", "hess_gamma_x_x"]
+    jac_fg, _ = stagewise.derivatives(layout, stages, "tiny")
+    _, gf, _, A = (np.array(ca.densify(a)) for a in jac_fg(w, par))
+    np.testing.assert_allclose(np.array(fat(w, par, 1.0, lam)[0]).ravel(),
+                               gf.ravel() + A.T @ lam, rtol=1e-12, atol=1e-12)
