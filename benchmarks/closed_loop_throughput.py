@@ -197,8 +197,14 @@ def table(results: dict, baseline: dict | None) -> str:
                    f"{r['sim_s_per_cpu_s']:.0f} |")
             b = (baseline or {}).get(label, {}).get(env_kind)
             if baseline is not None:
-                row += (f" {b['cpu_s_per_600s']:.3f} | {b['cpu_s_per_600s'] / r['cpu_s_per_600s']:.2f}x |"
-                        if b else " - | - |")
+                # a run that failed there (e.g. a setting the old code does not know) has no time
+                if b and b.get("status") == "failed":
+                    row += " (failed there) | - |"
+                elif b:
+                    row += (f" {b['cpu_s_per_600s']:.3f} | "
+                            f"{b['cpu_s_per_600s'] / r['cpu_s_per_600s']:.2f}x |")
+                else:
+                    row += " - | - |"
             rows.append(row)
     return "\n".join(rows)
 
