@@ -198,10 +198,10 @@ CLI_ARGS = ["robustness", "--task", "all", "--controllers", "mbpid", "--mass-inc
             "--no-figures"]
 
 
-def _start_and_stop(out, sig, n_on_disk, jobs, extra=()):
+def _start_and_stop(out, sig, n_on_disk, jobs):
     env = dict(os.environ, PYTHONWARNINGS="ignore")
-    proc = subprocess.Popen([sys.executable, "-m", "sim.cli", *CLI_ARGS, *extra, "--jobs",
-                             str(jobs), "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    proc = subprocess.Popen([sys.executable, "-m", "sim.cli", *CLI_ARGS, "--jobs", str(jobs),
+                             "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, env=env)
     deadline = time.time() + 120
     runs = out / "runs"
@@ -244,10 +244,7 @@ def test_resume_after_a_kill_reruns_nothing_that_was_done(tmp_path, capsys):
 
 def test_ctrl_c_keeps_the_finished_runs(tmp_path):
     out = tmp_path / "interrupted"
-    # 600 s runs (about 0.3 s of CPU each for MB-PID in calm water): with 30 s ones the
-    # other worker finished the remaining seven before the signal arrived
-    rc, err = _start_and_stop(out, signal.SIGINT, n_on_disk=1, jobs=2,
-                              extra=("--t-final", "600"))
+    rc, err = _start_and_stop(out, signal.SIGINT, n_on_disk=1, jobs=2)
     assert rc == 130, err
     assert "interrupted" in err and "--resume" in err
     recs = [json.loads(p.read_text()) for p in (out / "runs").glob("*.json")]
