@@ -200,9 +200,12 @@ CLI_ARGS = ["robustness", "--task", "all", "--controllers", "mbpid", "--mass-inc
 
 def _start_and_stop(out, sig, n_on_disk, jobs):
     env = dict(os.environ, PYTHONWARNINGS="ignore")
+    # SIGINT back to its default in the child: a shell without job control starts background
+    # commands with SIGINT ignored, and Python then never raises KeyboardInterrupt
     proc = subprocess.Popen([sys.executable, "-m", "sim.cli", *CLI_ARGS, "--jobs", str(jobs),
                              "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=env)
+                            text=True, env=env,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 120
     runs = out / "runs"
     while time.time() < deadline and proc.poll() is None:
