@@ -91,6 +91,8 @@ variable of a typical plan is O(0.1..30).
 
 from __future__ import annotations
 
+import functools
+
 import casadi as ca
 import numpy as np
 
@@ -248,10 +250,7 @@ class NMPCProblem(ms.StageLayout):
         N, w, par = self.N, ca.MX.sym("w", self.nw), ca.MX.sym("p", self.np)
         self.stage_functions = self._stage_view()
         f, g = stagewise.nlp(self, self.stage_functions, w, par)
-        self.jac_fg, self.hess_l = stagewise.derivatives(self, self.stage_functions, "nmpc")
-        ref = par[NX:NX + NREF]
-        q_eta, q_term, q_nu, q_term_nu = (par[self.np - NPW + 3 * i:self.np - NPW + 3 * i + 3]
-                                          for i in range(4))
+        ref, _, _, (q_eta, q_term, q_nu, q_term_nu) = self._parameter_parts(par)
         Z, V = self.split(w)
         self.nlp = {"x": w, "p": par, "f": f, "g": g}
         self.g_fn = ca.Function("nmpc_g", [w, par], [g], ["w", "p"], ["g"])
@@ -265,12 +264,17 @@ class NMPCProblem(ms.StageLayout):
         self.post = self._build_post()
         self.post_rti = self._build_post(kkt=False)
 
+    def _parameter_parts(self, p) -> tuple:
+        """``(eta_ref, d, J_s, [q_eta, terminal_eta, q_nu, terminal_nu])`` of the NLP's
+        parameter vector ``p`` (SX or MX; the layout of :meth:`parameters`)."""
+        o = NX + NREF + ND
+        return (p[NX:NX + NREF], p[NX + NREF:o], p[o:o + NJ],
+                [p[self.np - NPW + 3 * i:self.np - NPW + 3 * i + 3] for i in range(4)])
+
     def _stage_view(self) -> stagewise.StageFunctions:
         """The OCP interval by interval (:class:`ocp.stagewise.StageFunctions`)."""
         z, v, p = ca.SX.sym("z", NX), ca.SX.sym("v", NU), ca.SX.sym("p", self.np)
-        o = NX + NREF + ND
-        ref, d, Js = p[NX:NX + NREF], p[NX + NREF:o], p[o:o + NJ]
-        q = [p[self.np - NPW + 3 * i:self.np - NPW + 3 * i + 3] for i in range(4)]
+        ref, d, Js, q = self._parameter_parts(p)
         return stagewise.StageFunctions(
             ca.Function("nmpc_dynamics", [z, v, p], [self.stage(z, v, d)]),
             ca.Function("nmpc_path", [z, v, p], [ca.vertcat(v[3:6] - z[9:12], *(
@@ -279,6 +283,12 @@ class NMPCProblem(ms.StageLayout):
             ca.Function("nmpc_terminal", [z, p], [self.terminal_cost(z, ref, q[1], q[3])]))
 
     # --- solvers ---------------------------------------------------------------------------------
+    @functools.cached_property
+    def stage_derivatives(self) -> tuple[ca.Function, ca.Function]:
+        """sqpmethod's ``(nlp_jac_fg, nlp_hess_l)`` taken stage by stage
+        (:func:`ocp.stagewise.derivatives`), built on first use: only sqpmethod takes them."""
+        return stagewise.derivatives(self, self.stage_functions, "nmpc")
+
     def solver_options(self, solver: str | None = None, **overrides) -> tuple[str, dict]:
         """The nlpsol plugin and options for ``solver`` (``"sqp"``, ``"fatrop"``, ``"ipopt"``).
 
@@ -317,7 +327,8 @@ class NMPCProblem(ms.StageLayout):
             plugin, opts = self.solver_options(solver, **overrides)
             hessian = overrides.get("hessian", self.config.hessian)
             if solver == "sqp":         # its derivatives stage by stage (ocp.stagewise)
-                opts = dict(opts, jac_fg=self.jac_fg, hess_lag=self.hess_l)
+                jac_fg, hess_l = self.stage_derivatives
+                opts = dict(opts, jac_fg=jac_fg, hess_lag=hess_l)
             if hessian == "gauss-newton" and solver != "fatrop":     # fatrop: always exact
                 opts = dict(opts, hess_lag=stagewise.hess_lag_approximation(
                     plugin, self.nlp, self._gn_hessian))
