@@ -3,7 +3,10 @@
 * :class:`PseudoInverseAllocator` — eqs. (7)-(10): the minimum-norm ``f_c,des = B^+ tau_des``,
   resolved per jet into thrust and angle (eq. 9, angle in [0, 2 pi)), with the optional
   parasitic-thrust reduction of eq. (11): ``J_des,i <- c_i J_des,i``,
-  ``c_i = exp(-a |phi_des,i - phi_i|)``, the angle difference wrapped to [0, pi].
+  ``c_i = exp(-a |phi_des,i - phi_i|)``, the angle difference wrapped to [0, pi]. Written
+  once as a CasADi Function (:meth:`PseudoInverseAllocator.allocation_function`), evaluated
+  in one call per step; the MB-PID and the LMPC compose it with the model-based wrench (77)
+  (:meth:`ocp.model_based.ModelBasedWrench.command`).
 * :class:`QPAllocator` — eq. (8) linearised about the jets' present set-points and solved with
   OSQP for thrust and angle increments (Johansen, Fossen & Berge, IEEE TCST 12(1), 2004): thrust
   bounds, the angle change one control period allows at 0.84 rad/s, a power proxy from the
@@ -22,26 +25,34 @@ import casadi as ca
 import numpy as np
 
 from model import Platform, PowerCurve, wrap_to_pi
+from model.numeric import NumericFunction
 from model.validation import check_choice, check_int, check_nonnegative, check_positive, check_range
 
 from .interface import Status, check_dt, config_from_settings
 from .qp import FixedPatternQP, OsqpSettings, qp_reason
 
 ALLOCATIONS = ("pinv", "qp")
+TWO_PI = 2.0 * math.pi
 
 
-def parasitic_factor(phi_des, phi, a: float) -> np.ndarray:
-    """Eq. (11): ``exp(-a |phi_des - phi|)`` with the difference wrapped to [0, pi]."""
-    d = np.abs(wrap_to_pi(np.asarray(phi_des) - phi))
-    return np.exp(-a * d)
+def mod_2pi(angle):
+    """``angle`` modulo 2 pi into [0, 2 pi) as a CasADi expression, with ``numpy.mod``'s rule
+    (C's ``fmod``, plus 2 pi where that is negative)."""
+    r = ca.fmod(angle, TWO_PI)
+    return ca.if_else(r < 0, r + TWO_PI, r)
 
 
-def resolve_jets(f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Eq. (9): ``[J sin phi, J cos phi]`` pairs -> thrusts [N] and angles in [0, 2 pi)."""
-    f = np.asarray(f, dtype=float).reshape(3, 2)
-    J = np.hypot(f[:, 0], f[:, 1])
-    phi = np.mod(np.arctan2(f[:, 0], f[:, 1]), 2.0 * np.pi)
-    return J, phi
+def parasitic_factor(phi_des, phi, a: float):
+    """Eq. (11) as a CasADi expression: ``exp(-a |phi_des - phi|)`` with the difference
+    wrapped to [0, pi]."""
+    return ca.exp(-a * ca.fabs(wrap_to_pi(phi_des - phi)))
+
+
+def resolve_jets(f):
+    """Eq. (9) as CasADi expressions: the ``[J sin phi, J cos phi]`` pairs ``f`` (6,) ->
+    thrusts [N] (3,) and angles in [0, 2 pi) (3,)."""
+    f_x, f_y = f[0::2], f[1::2]
+    return ca.hypot(f_x, f_y), mod_2pi(ca.atan2(f_x, f_y))
 
 
 class PseudoInverseAllocator:
@@ -83,20 +94,39 @@ class PseudoInverseAllocator:
         self.B_pinv = np.linalg.pinv(self.B)
         self.parasitic = bool(parasitic)
         self.a = check_nonnegative("a", self.params.a_parasitic if a is None else a, " 1/rad")
+        self.function = self.allocation_function()   # evaluated through its buffer, one call
+        self._numeric = self.allocation_function()
+        self._numeric = NumericFunction(self.function)
+
+    def allocation_function(self) -> ca.Function:
+        """Eqs. (7)-(11) as one CasADi Function ``(tau_des, phi) -> (command, J_alloc,
+        parasitic_factor, saturated)`` of the desired wrench and the jets' measured angles
+        (``saturated`` 1 where the command exceeds ``J_max``, else 0)."""
+        tau_des = ca.SX.sym("tau_des", 3)
+        phi = ca.SX.sym("phi", 3)
+        J, phi_des = resolve_jets(ca.DM(self.B_pinv) @ tau_des)        # eqs. (7), (9), (10)
+        phi_now = mod_2pi(phi)
+        phi_des = ca.if_else(J < max(self.hold_below, 1e-9), phi_now, phi_des)
+        c = parasitic_factor(phi_des, phi_now, self.a) if self.parasitic else ca.DM.ones(3)
+        J_cmd = ca.fmax(c * J, self.params.J_min)
+        return ca.Function("pinv_allocation", [tau_des, phi],
+                           [ca.vertcat(J_cmd, phi_des), J, c, J_cmd > self.params.J_max],
+                           ["tau_des", "phi"],
+                           ["command", "J_alloc", "parasitic_factor", "saturated"])
 
     def reset(self) -> None:
         """Stateless; present for the allocator interface."""
 
     def allocate(self, tau_des, measurement) -> tuple[np.ndarray, dict]:
         tau_des = np.asarray(tau_des, dtype=float).reshape(3)
-        J, phi = resolve_jets(self.B_pinv @ tau_des)
-        phi_now = np.mod(measurement.phi, 2.0 * np.pi)
-        phi = np.where(J < max(self.hold_below, 1e-9), phi_now, phi)
-        c = parasitic_factor(phi, phi_now, self.a) if self.parasitic else np.ones(3)
-        J_cmd = np.maximum(c * J, self.params.J_min)
-        info = {"tau_des": tau_des, "J_alloc": J, "parasitic_factor": c,
-                "saturated": J_cmd > self.params.J_max}
-        return np.concatenate([J_cmd, phi]), info
+        return self.evaluated(tau_des, *self._numeric(tau_des, measurement.phi))
+
+    @staticmethod
+    def evaluated(tau_des, command, J, c, saturated) -> tuple[np.ndarray, dict]:
+        """``(command, info)`` from the outputs of :attr:`function` (or of a Function that
+        ends in it, :meth:`ocp.model_based.ModelBasedWrench.command`)."""
+        return command, {"tau_des": tau_des, "J_alloc": J, "parasitic_factor": c,
+                         "saturated": saturated != 0.0}
 
 
 @dataclass(frozen=True)

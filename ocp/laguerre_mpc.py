@@ -128,8 +128,7 @@ class LaguerreMPC:
         x_aug = self.augmented_state(m, 0.0 if first else h)
         f_fb_dot, extra = self.feedback(x_aug, m)
         self.f_fb = self.f_fb + h * f_fb_dot            # Wang's velocity form: integrate
-        tau = self.wrench(m.eta, x_aug[0:3], self.f_fb)   # eq. (77)
-        u, info = self.allocator.allocate(tau, m)
+        u, info = self.wrench.command(m.eta, x_aug[0:3], self.f_fb, self.allocator, m)  # (77)
         self._u_last = u
         info.update(f_fb=self.f_fb.copy(), f_fb_dot=f_fb_dot, x_aug=x_aug,
                     thrust_command_over_limit=bool(info["saturated"].any()),

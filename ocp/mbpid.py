@@ -148,8 +148,7 @@ class MBPID:
             f_fb.append(-kp * e_k - kd * eta_dot_k - ki * i_k)
         self._integral_values = integral
         f_fb = np.array(f_fb)
-        tau = self.wrench(m.eta, m.eta_dot, f_fb)
-        u, info = self.allocator.allocate(tau, m)
+        u, info = self.wrench.command(m.eta, m.eta_dot, f_fb, self.allocator, m)   # eq. (77)
         # an allocator may report its own status (the QP's fallback); "ok" otherwise
         info.update(f_fb=f_fb, solve_time_s=time.perf_counter() - t0,
                     status=info.get("status", Status.OK))

@@ -2,12 +2,14 @@
 
 import math
 
+import casadi as ca
 import numpy as np
 import pytest
 
 from model import Platform, VerenikiParams
-from ocp.allocation import PseudoInverseAllocator, parasitic_factor, resolve_jets
+from ocp.allocation import PseudoInverseAllocator, mod_2pi, parasitic_factor, resolve_jets
 from ocp.interface import Measurement
+from ocp.model_based import ModelBasedWrench
 
 
 def meas(phi, J=(10.0, 10.0, 10.0)):
@@ -64,16 +66,84 @@ def test_parasitic_factor_lowers_thrust_when_jet_points_away(plat):
 
 def test_parasitic_factor_wraps_the_angle_difference():
     # 350 deg vs 10 deg is 20 deg apart, not 340
-    c = parasitic_factor(np.radians([350.0]), np.radians([10.0]), 0.735)
-    assert c[0] == pytest.approx(math.exp(-0.735 * math.radians(20.0)))
-    assert parasitic_factor(np.array([math.pi]), np.array([0.0]), 0.735)[0] == pytest.approx(
+    c = parasitic_factor(ca.DM(np.radians([350.0])), ca.DM(np.radians([10.0])), 0.735)
+    assert float(c[0]) == pytest.approx(math.exp(-0.735 * math.radians(20.0)))
+    assert float(parasitic_factor(ca.DM(math.pi), ca.DM(0.0), 0.735)) == pytest.approx(
         math.exp(-0.735 * math.pi))
 
 
 def test_resolve_jets_angles_and_thrusts():
-    J, phi = resolve_jets([0.0, -1.0, 1.0, 0.0, 0.0, 2.0])
-    np.testing.assert_allclose(J, [1.0, 1.0, 2.0])
-    np.testing.assert_allclose(phi, [math.pi, math.pi / 2, 0.0])
+    J, phi = resolve_jets(ca.DM([0.0, -1.0, 1.0, 0.0, 0.0, 2.0]))
+    np.testing.assert_allclose(np.asarray(J).ravel(), [1.0, 1.0, 2.0])
+    np.testing.assert_allclose(np.asarray(phi).ravel(), [math.pi, math.pi / 2, 0.0])
+
+
+def test_mod_2pi_follows_numpy():
+    a = np.array([-13.0, -2 * math.pi, -1.0, -1e-300, 0.0, 1.0, 2 * math.pi, 7.0, 40.0])
+    np.testing.assert_array_equal(np.asarray(mod_2pi(ca.DM(a))).ravel(), np.mod(a, 2 * math.pi))
+
+
+def numpy_allocation(alloc, tau, phi):
+    """Eqs. (7)-(11) in NumPy, written independently of the package's CasADi Function."""
+    f = (alloc.B_pinv @ tau).reshape(3, 2)
+    J = np.hypot(f[:, 0], f[:, 1])
+    phi_des = np.mod(np.arctan2(f[:, 0], f[:, 1]), 2 * np.pi)
+    phi_now = np.mod(phi, 2 * np.pi)
+    phi_des = np.where(J < max(alloc.hold_below, 1e-9), phi_now, phi_des)
+    d = np.abs(np.arctan2(np.sin(phi_des - phi_now), np.cos(phi_des - phi_now)))
+    c = np.exp(-alloc.a * d) if alloc.parasitic else np.ones(3)
+    J_cmd = np.maximum(c * J, alloc.params.J_min)
+    return np.concatenate([J_cmd, phi_des]), J, c, J_cmd > alloc.params.J_max
+
+
+@pytest.mark.parametrize("parasitic", [True, False])
+def test_the_casadi_allocation_matches_a_numpy_reference(plat, parasitic):
+    alloc = PseudoInverseAllocator(plat, parasitic=parasitic, hold_below=200.0)
+    rng = np.random.default_rng(3)
+    for i in range(2000):
+        tau = rng.normal(0, [1.5e4, 1.5e4, 2e5]) * (1e-2 if i % 4 == 0 else 1.0)  # some held
+        phi = rng.uniform(-8.0, 8.0, 3)
+        u, info = alloc.allocate(tau, meas(phi))
+        u_ref, J_ref, c_ref, sat_ref = numpy_allocation(alloc, tau, phi)
+        # the same operations; libm and NumPy's vector loops may round the last bit apart
+        np.testing.assert_allclose(u, u_ref, rtol=1e-13, atol=1e-12)
+        np.testing.assert_allclose(info["J_alloc"], J_ref, rtol=1e-13, atol=1e-12)
+        np.testing.assert_allclose(info["parasitic_factor"], c_ref, rtol=1e-13)
+        assert info["saturated"].dtype == bool
+        np.testing.assert_array_equal(info["saturated"], sat_ref)
+        np.testing.assert_array_equal(info["tau_des"], tau)
+
+
+def test_the_composed_command_is_the_wrench_then_the_allocation(plat):
+    wrench = ModelBasedWrench(plat)
+    alloc = PseudoInverseAllocator(plat)
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        eta, eta_dot = rng.normal(0, [20, 20, 2]), rng.normal(0, [0.5, 0.5, 0.05])
+        f_fb, m = rng.normal(0, 0.05, 3), meas(rng.uniform(-4, 4, 3))
+        u, info = wrench.command(eta, eta_dot, f_fb, alloc, m)
+        u_2, info_2 = alloc.allocate(wrench(eta, eta_dot, f_fb), m)
+        np.testing.assert_array_equal(u, u_2)               # one call, the same numbers
+        assert info.keys() == info_2.keys()
+        for k in info:
+            np.testing.assert_array_equal(info[k], info_2[k])
+
+
+def test_the_command_follows_a_swapped_allocator(plat):
+    wrench = ModelBasedWrench(plat)
+    on, off = PseudoInverseAllocator(plat), PseudoInverseAllocator(plat, parasitic=False)
+    tau_args = (np.zeros(3), np.zeros(3), np.array([0.02, 0.0, 0.0]))
+    m = meas([math.pi, math.pi, math.pi])                    # every jet pointing away
+    u_on, _ = wrench.command(*tau_args, on, m)
+    u_off, info = wrench.command(*tau_args, off, m)
+    np.testing.assert_array_equal(info["parasitic_factor"], np.ones(3))
+    assert np.all(u_off[:3] > u_on[:3])
+
+    class Other:                                           # no CasADi allocation: the wrench
+        def allocate(self, tau, measurement):
+            return np.concatenate([tau, tau]), {"tau_des": tau}
+    u, info = wrench.command(*tau_args, Other(), m)
+    np.testing.assert_array_equal(u[:3], wrench(*tau_args))
 
 
 def test_commanded_thrust_never_below_idle(plat):
