@@ -94,8 +94,8 @@ class PseudoInverseAllocator:
         self.B_pinv = np.linalg.pinv(self.B)
         self.parasitic = bool(parasitic)
         self.a = check_nonnegative("a", self.params.a_parasitic if a is None else a, " 1/rad")
-        self.function = self.allocation_function()   # evaluated through its buffer, one call
-        self._numeric = self.allocation_function()
+        #: eqs. (7)-(11) in one Function (:meth:`allocation_function`), evaluated through its buffer
+        self.function = self.allocation_function()
         self._numeric = NumericFunction(self.function)
 
     def allocation_function(self) -> ca.Function:
