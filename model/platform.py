@@ -17,6 +17,8 @@ As in the paper's eq. (5) there is no Coriolis/centripetal term: the platform tu
 
 from __future__ import annotations
 
+import functools
+
 import casadi as ca
 import numpy as np
 
@@ -73,6 +75,22 @@ class Platform:
         Mass matrix (6), its inverse, and the allocation matrix B (3x6) of eq. (8), with
         ``tau = B @ [J_A sin phi_A, J_A cos phi_A, J_B sin phi_B, ...]``.
     """
+
+    @classmethod
+    def shared(cls, params: VerenikiParams | None = None) -> Platform:
+        """The process's one ``Platform`` of ``params`` (default the paper's), built on first
+        use: what the simulator and the studies take per run, instead of building the same
+        CasADi expressions again (about 17 ms each time). Treat it as read-only.
+
+        Raises
+        ------
+        ValueError
+            For ``params`` that is not a :class:`VerenikiParams`.
+        """
+        params = params if params is not None else VerenikiParams()
+        if not isinstance(params, VerenikiParams):
+            raise ValueError(f"params={params!r} is not allowed; pass a model.VerenikiParams")
+        return _shared_platform(cls, params)
 
     def __init__(self, params: VerenikiParams | None = None):
         self.params = p = params if params is not None else VerenikiParams()
@@ -162,3 +180,10 @@ class Platform:
         J = np.full(3, self.params.J_min) if J is None else np.asarray(J, float)
         return np.concatenate([np.asarray(eta, float), np.asarray(nu, float), J,
                                np.asarray(phi, float)])
+
+
+@functools.lru_cache(maxsize=16)
+def _shared_platform(cls: type, params: VerenikiParams) -> Platform:
+    """:meth:`Platform.shared`'s store: one instance per class and parameter set (frozen, so
+    equal parameters are the same model)."""
+    return cls(params)

@@ -137,5 +137,6 @@ def failure_settings(controller: str, settings: dict | None, jet: str, problem) 
 
 def failed_controller(controller: str, settings: dict | None, jet: str, problem):
     """``controller`` built with ``settings`` for ``problem`` and told that ``jet`` failed."""
-    return prepare_failed(make_controller(controller, Platform(), problem, **(settings or {})),
+    return prepare_failed(make_controller(controller, Platform.shared(), problem,
+                                          **(settings or {})),
                           jet)

@@ -217,8 +217,9 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
     if t_final is not None:
         task = task.with_duration(t_final)
     params = params if params is not None else VerenikiParams()
-    nominal = Platform(params)
-    plant_platform = nominal if mass_factor == 1.0 else Platform(params.with_mass_factor(mass_factor))
+    nominal = Platform.shared(params)
+    plant_platform = (nominal if mass_factor == 1.0
+                      else Platform.shared(params.with_mass_factor(mass_factor)))
     problem = task.problem()
     if isinstance(controller, str):
         ctrl = make_controller(controller, nominal, problem, **(controller_settings or {}))

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from model import Platform, VerenikiParams
+from model import Platform
 from model.validation import check_choice, check_int, check_positive
 from ocp.interface import is_failure
 from ocp.registry import make_controller
@@ -214,7 +214,7 @@ def make_models(environment: str, environment_config, sensor: str, sensor_config
     settings (:func:`sim.environment.make_environment`, :func:`sim.sensors.make_sensor`). The
     seed is not given here: the closed loop reseeds both with the run's seed."""
     return (make_environment(environment, task=task, **dict(environment_config)),
-            make_sensor(sensor, Platform(VerenikiParams()), **dict(sensor_config)))
+            make_sensor(sensor, Platform.shared(), **dict(sensor_config)))
 
 
 def build_controller(name: str, task, settings: dict):
@@ -232,7 +232,7 @@ def build_controller(name: str, task, settings: dict):
     codegen.CompilationError, codegen.CompilerNotFoundError
         When the NMPC's solvers do not compile (propagated for the caller to report).
     """
-    return make_controller(name, Platform(), task.problem(), **settings)
+    return make_controller(name, Platform.shared(), task.problem(), **settings)
 
 
 def execute(spec: RunSpec) -> tuple[dict, dict | None]:

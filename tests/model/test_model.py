@@ -212,3 +212,16 @@ def test_power_curve_rejects_bad_files(tmp_path):
     good = tmp_path / "good.csv"
     good.write_text("# a user's curve\nthrust_N,power_W\n0,0\n1e4,5e4\n2e4,2e5\n3e4,4e5\n")
     assert PowerCurve(good).power(5e3) == pytest.approx(2.5e4)
+
+
+def test_shared_platform_is_one_instance_per_parameter_set():
+    nominal = Platform.shared()
+    assert Platform.shared(VerenikiParams()) is nominal
+    heavy = Platform.shared(VerenikiParams().with_mass_factor(2.0))
+    assert heavy is not nominal and heavy is Platform.shared(VerenikiParams().with_mass_factor(2.0))
+    np.testing.assert_array_equal(heavy.M, Platform(VerenikiParams().with_mass_factor(2.0)).M)
+    x, u, w = np.linspace(0.1, 1.2, NX), np.array([5e3, 6e3, 7e3, 0.3, 1.0, 2.0]), np.zeros(NW)
+    np.testing.assert_array_equal(np.asarray(nominal.ode(x, u, w)),
+                                  np.asarray(Platform().ode(x, u, w)))   # the same model
+    with pytest.raises(ValueError, match="params="):
+        Platform.shared({"m": 1.0})
