@@ -62,6 +62,7 @@ PROFILED = (
     ("ocp.laguerre_mpc", "LaguerreMPC", "step", "controller: law"),
     ("ocp.nmpc", "NMPC", "step", "controller: law"),
     ("ocp.allocation", "PseudoInverseAllocator", "allocate", "controller: allocation"),
+    ("ocp.model_based", "ModelBasedWrench", "command", "controller: wrench and allocation"),
     ("sim.plant", "Plant", "advance", "plant: advance (RK4)"),
     ("sim.plant", "Plant", "xdot", "plant: xdot"),
     ("sim.plant", "Plant", "period", "plant: period (xdot and RK4)"),
