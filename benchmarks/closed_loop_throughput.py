@@ -7,16 +7,19 @@ controller runs once briefly first, so that the NMPC's generated C is compiled a
 before the clock starts.
 
 ``--baseline REV`` (default ``dfa1750``, the commit before issue 17's closed-loop work) measures
-the same runs, in the same invocation and alternating with the working tree, on that commit's
-code: ``git archive REV`` unpacked in a temporary directory and imported first through
-``PYTHONPATH`` in a child process. ``--profile`` adds the split of a sea run's CPU time between
+the same runs, in the same invocation, on that commit's code: ``git archive REV`` unpacked in a
+temporary directory and imported first through ``PYTHONPATH`` in a child process that runs one
+request at a time. The repeats alternate run by run (tree, baseline, tree, ...), so that a slow
+phase of a shared machine falls on both; the table gives the ratio of the least times and the
+median of the paired ratios. ``--profile`` adds the split of a sea run's CPU time between
 the environment (waves, current, wind speed, wind load), the sensor, the controller (command
 guard, control law, allocation), the plant and the rest (the loop, ``Step``, metrics), timed by
 wrapping those methods (exclusive times; the wrappers' own cost, about 1 us per call, is in
 them), for the working tree and the baseline.
 
 Prints a table and writes ``benchmarks/results/closed_loop_throughput.json`` (keys
-``<controller>.<calm|sea>.cpu_s_per_600s``, and the same under ``baseline``) and ``.md``. Not a
+``<controller>.<calm|sea>.cpu_s_per_600s``, and the same under ``baseline`` with
+``paired_speedup_median``) and ``.md``. Not a
 test: it asserts nothing about time.
 
     python benchmarks/closed_loop_throughput.py [--controllers mbpid,lmpc,nmpc] [--t-final 600]
@@ -30,6 +33,7 @@ import argparse
 import importlib
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tarfile
@@ -133,64 +137,131 @@ class Split:
         self._restore.clear()
 
 
-def measure(jobs: list[dict], t_final: float, profile: bool, repeats: int = 1) -> dict:
-    """Thread CPU [s] per 600 simulated s of each job (``label``, ``controller``, ``settings``,
-    ``environment``), the least of ``repeats`` runs; with ``profile`` also the split of each
-    sea run (of its last repeat)."""
-    out = {}
-    for job in jobs:
-        spec = RunSpec(task="A", controller=job["controller"], settings=job["settings"],
-                       environment=job["environment"], sensor="gps", seed=0, t_final=t_final)
-        execute(spec.replace(t_final=1.0))            # warm: generated C compiled and loaded
-        cpus = []
-        for _ in range(repeats):
-            split = Split() if profile and job["environment"] == "sea" else None
-            if split is not None:
-                split.install()
-            t0 = time.thread_time()
-            try:
-                record, _ = execute(spec)
-            finally:
-                cpus.append(time.thread_time() - t0)
-                if split is not None:
-                    split.remove()
-        cpu = min(cpus)
-        scale = 600.0 / t_final
-        entry = {"cpu_s_per_600s": cpu * scale, "status": record["status"],
-                 "sim_s_per_cpu_s": t_final / cpu if cpu > 0 else None,
-                 "repeats_cpu_s_per_600s": [c * scale for c in cpus]}
+#: Prefix of the baseline worker's answer lines (anything else a library prints is skipped).
+ANSWER = "@@closed_loop_throughput "
+
+
+def job_spec(job: dict, t_final: float) -> RunSpec:
+    return RunSpec(task="A", controller=job["controller"], settings=job["settings"],
+                   environment=job["environment"], sensor="gps", seed=0, t_final=t_final)
+
+
+def warm(job: dict) -> None:
+    """A 1 s run of ``job``: its generated C compiled and loaded before the clock starts."""
+    execute(job_spec(job, 1.0))
+
+
+def run_once(job: dict, t_final: float, profile: bool) -> dict:
+    """One timed run: its thread CPU [s], status and (``profile``, sea) exclusive split."""
+    split = Split() if profile and job["environment"] == "sea" else None
+    if split is not None:
+        split.install()
+    t0 = time.thread_time()
+    try:
+        record, _ = execute(job_spec(job, t_final))
+    finally:
+        cpu = time.thread_time() - t0
         if split is not None:
-            parts = {k: v * scale for k, v in sorted(split.exclusive.items())}
-            parts["rest (loop, Step, metrics, run record)"] = cpus[-1] * scale - sum(parts.values())
-            entry["profile_cpu_s_per_600s"] = parts
-        out.setdefault(job["label"], {})[job["environment"]] = entry
-    return out
+            split.remove()
+    return {"cpu": cpu, "status": record["status"],
+            "profile": dict(split.exclusive) if split is not None else None}
 
 
-def run_baseline(rev: str, jobs: list[dict], t_final: float, profile: bool, repeats: int) -> dict:
-    """:func:`measure` on commit ``rev``'s code, in a child process."""
-    with tempfile.TemporaryDirectory(prefix="vereniki-baseline-") as tmp:
+def summarise(runs: list[dict], t_final: float) -> dict:
+    """A cell of the table from its runs: the least CPU counts; the profile of the last run."""
+    scale = 600.0 / t_final
+    cpus = [r["cpu"] for r in runs]
+    cpu = min(cpus)
+    entry = {"cpu_s_per_600s": cpu * scale, "status": runs[-1]["status"],
+             "sim_s_per_cpu_s": t_final / cpu if cpu > 0 else None,
+             "repeats_cpu_s_per_600s": [c * scale for c in cpus]}
+    if runs[-1]["profile"]:
+        parts = {k: v * scale for k, v in sorted(runs[-1]["profile"].items())}
+        parts["rest (loop, Step, metrics, run record)"] = cpus[-1] * scale - sum(parts.values())
+        entry["profile_cpu_s_per_600s"] = parts
+    return entry
+
+
+class BaselineWorker:
+    """Commit ``rev``'s code in a child process that runs one request at a time (JSON lines on
+    its stdin, answers on its stdout), so that the baseline's repeats alternate with the
+    working tree's run by run: a slow phase of the machine then falls on both."""
+
+    def __init__(self, rev: str):
+        self._tmp = tempfile.TemporaryDirectory(prefix="vereniki-baseline-")
+        tmp = Path(self._tmp.name)
         archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev], check=True,
                                  capture_output=True).stdout
-        tar_path = Path(tmp) / "src.tar"
-        tar_path.write_bytes(archive)
-        with tarfile.open(tar_path) as tar:
-            tar.extractall(Path(tmp) / "src", filter="data")
-        env = dict(os.environ, PYTHONPATH=str(Path(tmp) / "src"))
-        args = [sys.executable, __file__, "--worker", json.dumps(jobs), "--t-final", str(t_final),
-                "--repeats", str(repeats)]
-        if profile:
-            args.append("--profile")
-        done = subprocess.run(args, check=True, capture_output=True, text=True, env=env, cwd=tmp)
-        return json.loads(done.stdout.strip().splitlines()[-1])
+        (tmp / "src.tar").write_bytes(archive)
+        with tarfile.open(tmp / "src.tar") as tar:
+            tar.extractall(tmp / "src", filter="data")
+        self._log = open(tmp / "stderr.log", "w+")           # noqa: SIM115 - closed in close()
+        self._proc = subprocess.Popen(
+            [sys.executable, __file__, "--serve"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+            stderr=self._log, text=True, cwd=tmp, env=dict(os.environ, PYTHONPATH=str(tmp / "src")))
+
+    def request(self, **req) -> dict:
+        self._proc.stdin.write(json.dumps(req) + "\n")
+        self._proc.stdin.flush()
+        for line in self._proc.stdout:
+            if line.startswith(ANSWER):
+                return json.loads(line[len(ANSWER):])
+        self._log.seek(0)
+        tail = self._log.read().strip().splitlines()[-1:] or ["(no output)"]
+        raise SystemExit(f"the baseline worker stopped: {tail[0]}")
+
+    def close(self) -> None:
+        if self._proc.poll() is None:
+            self._proc.stdin.close()
+            self._proc.wait(timeout=60)
+        self._log.close()
+        self._tmp.cleanup()
+
+
+def serve() -> None:
+    """The baseline worker's loop (``--serve``): one request per line of stdin."""
+    for line in sys.stdin:
+        req = json.loads(line)
+        if req.get("warm"):
+            warm(req["job"])
+            answer = {}
+        else:
+            answer = run_once(req["job"], req["t_final"], req["profile"])
+        print(ANSWER + json.dumps(answer), flush=True)
+
+
+def measure(jobs: list[dict], t_final: float, profile: bool, repeats: int,
+            worker: BaselineWorker | None = None) -> tuple[dict, dict | None]:
+    """The table's cells for the working tree and (with ``worker``) the baseline: each job warmed
+    on both, then its repeats alternating, tree then baseline."""
+    results, baseline = {}, ({} if worker is not None else None)
+    for job in jobs:
+        warm(job)
+        if worker is not None:
+            worker.request(warm=True, job=job)
+        tree, base = [], []
+        for _ in range(repeats):
+            tree.append(run_once(job, t_final, profile))
+            if worker is not None:
+                base.append(worker.request(job=job, t_final=t_final, profile=profile))
+        results.setdefault(job["label"], {})[job["environment"]] = summarise(tree, t_final)
+        if worker is not None:
+            cell = summarise(base, t_final)
+            ratios = [b["cpu"] / t["cpu"] for t, b in zip(tree, base, strict=True) if t["cpu"] > 0]
+            cell["paired_speedup_median"] = statistics.median(ratios) if ratios else None
+            baseline.setdefault(job["label"], {})[job["environment"]] = cell
+        print(f"{job['label']:>12} {job['environment']:>4}: "
+              f"{results[job['label']][job['environment']]['cpu_s_per_600s']:.3f} CPU s / 600 s",
+              file=sys.stderr)
+    return results, baseline
 
 
 def table(results: dict, baseline: dict | None) -> str:
     head = "| controller | environment | CPU s / 600 s | sim s / CPU s |"
     rule = "|---|---|---|---|"
     if baseline is not None:
-        head += " baseline CPU s / 600 s | speed-up |"
-        rule += "---|---|"
+        head += " baseline CPU s / 600 s | speed-up | paired speed-up (median) |"
+        rule += "---|---|---|"
     rows = [head, rule]
     for label, per_env in results.items():
         for env_kind, r in per_env.items():
@@ -200,12 +271,14 @@ def table(results: dict, baseline: dict | None) -> str:
             if baseline is not None:
                 # a run that failed there (e.g. a setting the old code does not know) has no time
                 if b and b.get("status") == "failed":
-                    row += " (failed there) | - |"
+                    row += " (failed there) | - | - |"
                 elif b:
+                    paired = b.get("paired_speedup_median")
                     row += (f" {b['cpu_s_per_600s']:.3f} | "
-                            f"{b['cpu_s_per_600s'] / r['cpu_s_per_600s']:.2f}x |")
+                            f"{b['cpu_s_per_600s'] / r['cpu_s_per_600s']:.2f}x | "
+                            f"{'-' if paired is None else f'{paired:.2f}x'} |")
                 else:
-                    row += " - | - |"
+                    row += " - | - | - |"
             rows.append(row)
     return "\n".join(rows)
 
@@ -241,29 +314,25 @@ def main() -> None:
     ap.add_argument("--profile", action="store_true")
     ap.add_argument("--out", default=str(RESULTS / "closed_loop_throughput.json"),
                     help="the JSON file (a .md table goes next to it)")
-    ap.add_argument("--worker", help=argparse.SUPPRESS)
+    ap.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
-    if args.worker is not None:                 # the baseline's child process
-        print(json.dumps(measure(json.loads(args.worker), args.t_final, args.profile,
-                                 args.repeats)))
+    if args.serve:                              # the baseline's child process
+        serve()
         return
+    if args.repeats < 1:
+        raise SystemExit(f"--repeats {args.repeats}: give at least 1")
     variants = [(c, c, {}) for c in filter(None, args.controllers.split(","))]
     if args.variant is None:
         args.variant = [DEFAULT_VARIANT] if any(c == "nmpc" for _, c, _ in variants) else []
     variants += [parse_variant(v) for v in args.variant]
     jobs = [{"label": label, "controller": c, "settings": s, "environment": e}
             for label, c, s in variants for e in args.environments.split(",")]
-    results, baseline = {}, ({} if not args.no_baseline else None)
-    for job in jobs:                            # alternate: both see the same machine load
-        results.update({k: {**results.get(k, {}), **v}
-                        for k, v in measure([job], args.t_final, args.profile,
-                                            args.repeats).items()})
-        if baseline is not None:
-            b = run_baseline(args.baseline, [job], args.t_final, args.profile, args.repeats)
-            baseline.update({k: {**baseline.get(k, {}), **v} for k, v in b.items()})
-        print(f"{job['label']:>12} {job['environment']:>4}: "
-              f"{results[job['label']][job['environment']]['cpu_s_per_600s']:.3f} CPU s / 600 s",
-              file=sys.stderr)
+    worker = None if args.no_baseline else BaselineWorker(args.baseline)
+    try:
+        results, baseline = measure(jobs, args.t_final, args.profile, args.repeats, worker)
+    finally:
+        if worker is not None:
+            worker.close()
     text = table(results, baseline) + "\n" + profile_table(results, baseline)
     machine = machine_info()
     print(text)
