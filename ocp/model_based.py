@@ -47,10 +47,11 @@ class ModelBasedWrench:
     def command(self, eta, eta_dot, f_fb, allocator, measurement) -> tuple[np.ndarray, dict]:
         """Eq. (77), then ``allocator.allocate``: the command and the allocator's info.
 
-        An allocator whose allocation is a CasADi Function (``allocator.function``, the
-        pseudo-inverse one: :class:`ocp.allocation.PseudoInverseAllocator`) is composed with
-        the wrench into one Function, evaluated in one call per control period: the same
-        operations as the two calls. Another allocator (the QP) gets the wrench.
+        An allocator whose allocation is a CasADi Function (``allocator.function``, with
+        ``allocator.evaluated`` turning its outputs into ``(command, info)``: the pseudo-inverse
+        one, :class:`ocp.allocation.PseudoInverseAllocator`) is composed with the wrench into
+        one Function, evaluated in one call per control period: the same operations as the two
+        calls. Another allocator (the QP) gets the wrench.
         """
         owner, composed = self._command
         if owner is not allocator:          # built on first use (an allocator may be swapped)
@@ -63,7 +64,7 @@ class ModelBasedWrench:
 
     def _composed(self, allocator) -> NumericFunction | None:
         alloc = getattr(allocator, "function", None)
-        if not isinstance(alloc, ca.Function):
+        if not (isinstance(alloc, ca.Function) and callable(getattr(allocator, "evaluated", None))):
             return None
         eta, eta_dot, f_fb = (ca.SX.sym(n, 3) for n in ("eta", "eta_dot", "f_fb"))
         phi = ca.SX.sym("phi", 3)

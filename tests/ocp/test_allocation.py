@@ -145,6 +145,11 @@ def test_the_command_follows_a_swapped_allocator(plat):
     u, info = wrench.command(*tau_args, Other(), m)
     np.testing.assert_array_equal(u[:3], wrench(*tau_args))
 
+    class HalfCasadi(Other):                              # a Function, but no evaluated()
+        function = on.function
+    u, info = wrench.command(*tau_args, HalfCasadi(), m)
+    np.testing.assert_array_equal(u[:3], wrench(*tau_args))
+
 
 def test_commanded_thrust_never_below_idle(plat):
     alloc = PseudoInverseAllocator(plat)
