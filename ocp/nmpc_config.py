@@ -7,8 +7,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
-import shlex
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,6 +21,7 @@ from model.validation import (
 )
 
 from .interface import check_dt
+from .nmpc_fields import check_compile_flags, check_flag_vector, check_weights, codegen_default
 
 SOLVERS = ("sqp", "fatrop", "ipopt")
 HESSIANS = ("exact", "gauss-newton")
@@ -34,54 +33,6 @@ HPIPM_MODES = ("speed_abs", "speed", "balance", "robust")
 #: only while the plan violates the constraints by more than ``rti_accept_violation``.
 RTI_ITERATIONS = 3
 RTI_MAX_ITERATIONS = 10
-
-
-def _weights(name: str, value, size: int) -> tuple:
-    """A non-negative weight vector of exactly ``size`` entries (ValueError otherwise)."""
-    return tuple(float(v) for v in check_vector(name, value, size, nonnegative=True))
-
-
-def _flag_vector(name: str, value, size: int) -> tuple:
-    try:
-        vals = tuple(value)
-    except TypeError:
-        raise ValueError(f"{name}={value!r} is not a sequence of {size} booleans") from None
-    if len(vals) != size:
-        raise ValueError(f"{name} has {len(vals)} entries; exactly {size} booleans are required")
-    out = []
-    for v in vals:
-        if isinstance(v, (bool, np.bool_)):
-            out.append(bool(v))
-        elif isinstance(v, (int, float)) and v in (0, 1):
-            out.append(bool(v))              # the CLI gives numbers: 1,1,0
-        else:
-            raise ValueError(f"{name}={list(vals)!r} must hold booleans (or 0/1)")
-    return tuple(out)
-
-
-# generated solver (issue 7)
-def _codegen_default() -> bool:
-    """Default of ``NMPCConfig.codegen``: True unless ``VERENIKI_NMPC_CODEGEN`` is 0/false/no."""
-    return os.environ.get("VERENIKI_NMPC_CODEGEN", "1").strip().lower() not in ("0", "false",
-                                                                                "no", "off")
-
-
-def _compile_flags(value) -> tuple:
-    if isinstance(value, str):
-        try:
-            value = shlex.split(value)
-        except ValueError as exc:
-            raise ValueError(f"compile_flags={value!r} cannot be split into words ({exc})") from None
-    try:
-        flags = tuple(value)
-    except TypeError:
-        raise ValueError(f"compile_flags={value!r} is not allowed; a sequence of compiler flags "
-                         "(strings) or one string is allowed") from None
-    for f in flags:
-        if not isinstance(f, str) or not f.strip():
-            raise ValueError(f"compile_flags={value!r} contains {f!r}; only non-empty strings "
-                             "are allowed")
-    return flags
 
 
 @dataclass(frozen=True)
@@ -321,7 +272,7 @@ class NMPCConfig:
     ekf_measurement_std: tuple = (0.1, 3.5e-3, 0.02, 5e-4)
     ekf_disturbance_max: tuple = (6e4, 6e4, 2e6)
     # generated solver (issue 7)
-    codegen: bool = dataclasses.field(default_factory=_codegen_default)
+    codegen: bool = dataclasses.field(default_factory=codegen_default)
     compile_flags: tuple = ()
     # structured QP and the real-time mode (issue 17)
     mode: str = "converged"
@@ -349,13 +300,13 @@ class NMPCConfig:
                 raise ValueError(f"dt={self.dt:g} s is not allowed; it must be shorter than the "
                                  f"horizon ({self.horizon} x {self.interval:g} s)")
         for name in ("q_eta", "q_nu", "r_thrust", "r_angle", "terminal_eta", "terminal_nu"):
-            set_(name, _weights(name, getattr(self, name), 3))
+            set_(name, check_weights(name, getattr(self, name), 3))
         set_("w_power", check_nonnegative("w_power", self.w_power, " 1/(kW s)"))
         if not (isinstance(self.thrust_rate_max, (int, float)) and self.thrust_rate_max > 0):
             raise ValueError(f"thrust_rate_max={self.thrust_rate_max!r} is not allowed; "
                              "it must be > 0 N/s (inf to leave it out)")
         set_("thrust_rate_max", float(self.thrust_rate_max))
-        set_("jets_available", _flag_vector("jets_available", self.jets_available, 3))
+        set_("jets_available", check_flag_vector("jets_available", self.jets_available, 3))
         if not any(self.jets_available):
             raise ValueError("jets_available=(False, False, False) leaves no jet; at least one "
                              "jet must be available")
@@ -382,8 +333,8 @@ class NMPCConfig:
             set_("time_budget_s", check_positive("time_budget_s", self.time_budget_s, " s"))
         check_choice("observer", self.observer, ("ekf", "none"))
         set_("use_estimated_state", bool(self.use_estimated_state))
-        set_("ekf_disturbance_rate", _weights("ekf_disturbance_rate", self.ekf_disturbance_rate, 3))
-        set_("ekf_process_std", _weights("ekf_process_std", self.ekf_process_std, 4))
+        set_("ekf_disturbance_rate", check_weights("ekf_disturbance_rate", self.ekf_disturbance_rate, 3))
+        set_("ekf_process_std", check_weights("ekf_process_std", self.ekf_process_std, 4))
         std = check_vector("ekf_measurement_std", self.ekf_measurement_std, 4)
         if np.any(std <= 0):
             raise ValueError(f"ekf_measurement_std={std.tolist()} is not allowed; every std must "
@@ -398,7 +349,7 @@ class NMPCConfig:
         if not isinstance(self.codegen, (bool, np.bool_)):
             raise ValueError(f"codegen={self.codegen!r} is not allowed; True or False")
         set_("codegen", bool(self.codegen))
-        set_("compile_flags", _compile_flags(self.compile_flags))
+        set_("compile_flags", check_compile_flags(self.compile_flags))
 
     def _structured_qp(self, set_) -> None:
         """Check the fields of the structured QP and expand ``mode="rti"`` (before the rest is
