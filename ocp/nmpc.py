@@ -26,11 +26,13 @@ Robustness
   :mod:`ocp.nmpc_rti`). Otherwise the step applies the previous accepted plan,
   shifted (``info["status"]`` names the failure), and the next step tries again from it: the
   controller recovers as soon as a solver does.
-* A time budget per step (``NMPCConfig.time_budget_s``, default the control period), in CPU
-  time of the calling thread: a plan that comes later is not applied where there is a plan to
-  fall back on (``status="fallback"``, the reason says so) and no rescue solve starts; inside
-  the solve, ipopt stops itself (``max_cpu_time``), fatrop and sqpmethod at their iteration
-  limits. A state beyond :data:`STATE_RANGE` or a guess whose cost overflows never reaches
+* Deterministic by default: every solve is bounded by its iteration limits, never by a
+  clock, so a run's results do not depend on the machine's speed or load. With
+  ``NMPCConfig.deadline`` a time budget per step (``time_budget_s``, default the control
+  period), in CPU time of the calling thread: a plan that comes later is not applied where
+  there is a plan to fall back on (``status="fallback"``, the reason says so) and no rescue
+  solve starts; inside the solve, ipopt stops itself (``max_cpu_time``), fatrop and sqpmethod
+  at their iteration limits. A state beyond :data:`STATE_RANGE` or a guess whose cost overflows never reaches
   the solver (fatrop iterated for minutes on eta[0] = 1e12 m). :meth:`safe_command` is what a
   command guard applies instead of a step.
 * The command sent is always finite and inside the bounds: thrust in [J_min, J_max] (a jet out
@@ -357,7 +359,8 @@ class NMPC:
                 # ipopt alone has a time option (one value: its nlpsol is built once); not
                 # without a plan to fall back on, where a late plan is still applied
                 limit = ({"cpu_time": self.config.time_budget}
-                         if solver == "ipopt" and self._has_plan() else {})
+                         if solver == "ipopt" and self.config.deadline and self._has_plan()
+                         else {})
                 out = ocp.solve(solver, x0, self.eta_ref, d_hat, w0, lx, lg, **overrides,
                                 **limit)
         except RuntimeError as exc:         # a solver that raises counts as a failure

@@ -141,14 +141,22 @@ class NMPCConfig:
         Largest inf-norm of the Lagrangian gradient of such a plan (scaled units).
     verbose : bool
         Solver printout.
+    deadline : bool
+        Act on the CPU-time budget as a controller on the platform must (``True``), or leave
+        every step's solve to its iteration limits (``False``, default). Off, a run's results
+        are a function of its inputs alone, whatever the machine's speed or load; each run
+        still reports its step times and how many steps took longer than the control period
+        (``solve_time_p99_ms``, ``steps_over_period``). On, the results depend on the
+        machine, and the run record says so (``controller_config.deadline``).
     time_budget_s : float or None
-        CPU time [s] one control step may spend in its solvers (``None``, default: the control
-        period). Past it the step's plan is not applied: the step falls back to the shifted
-        previous plan (``status="fallback"``, ``info["reason"]`` says the budget was exceeded)
-        and no rescue solve starts. A late plan is still applied when there is no plan to fall
-        back on (the first step: the alternative is idle jets); ``info["budget_exceeded"]``
-        says so. Measured with the calling thread's CPU clock, so that other processes on the
-        machine do not change a run's result. Bounded inside the solve by ipopt's
+        With ``deadline``: the CPU time [s] one control step may spend in its solvers
+        (``None``, default: the control period). Past it the step's plan is not applied: the
+        step falls back to the shifted previous plan (``status="fallback"``,
+        ``info["reason"]`` says the budget was exceeded) and no rescue solve starts. A late
+        plan is still applied when there is no plan to fall back on (the first step: the
+        alternative is idle jets); ``info["budget_exceeded"]`` says so. Measured with the
+        calling thread's CPU clock, so that other processes do not count (cache and memory
+        contention, a slower or throttled CPU still do). Bounded inside the solve by ipopt's
         ``max_cpu_time`` (in memory, when there is a plan to fall back on) and, for fatrop
         and sqpmethod, which have no time option in CasADi 3.8.2, by the iteration limits (a
         generated solver's limits are compiled in; the budget is checked after its call and
@@ -264,6 +272,7 @@ class NMPCConfig:
     accept_violation: float = 1e-3
     max_kkt: float = 1e-3
     verbose: bool = False
+    deadline: bool = False
     time_budget_s: float | None = None
     observer: str = "ekf"
     use_estimated_state: bool = False
@@ -329,8 +338,15 @@ class NMPCConfig:
         check_positive("accept_violation", self.accept_violation)
         check_positive("max_kkt", self.max_kkt)
         set_("verbose", bool(self.verbose))
+        if not isinstance(self.deadline, (bool, np.bool_)):
+            raise ValueError(f"deadline={self.deadline!r} is not allowed; True or False")
+        set_("deadline", bool(self.deadline))
         if self.time_budget_s is not None:
             set_("time_budget_s", check_positive("time_budget_s", self.time_budget_s, " s"))
+            if not self.deadline:
+                raise ValueError(f"time_budget_s={self.time_budget_s:g} s applies only with "
+                                 "deadline=True (without it the solvers are bounded by their "
+                                 "iteration limits alone)")
         check_choice("observer", self.observer, ("ekf", "none"))
         set_("use_estimated_state", bool(self.use_estimated_state))
         set_("ekf_disturbance_rate", check_weights("ekf_disturbance_rate", self.ekf_disturbance_rate, 3))
@@ -378,7 +394,10 @@ class NMPCConfig:
 
     @property
     def time_budget(self) -> float:
-        """The CPU time [s] a step may spend in its solvers (``time_budget_s`` or the period)."""
+        """The CPU time [s] a step may spend in its solvers: with ``deadline``,
+        ``time_budget_s`` or the control period; without, unbounded (``inf``)."""
+        if not self.deadline:
+            return math.inf
         return self.control_dt if self.time_budget_s is None else self.time_budget_s
 
     @property

@@ -255,6 +255,10 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
     metrics.update({
         "solve_time_median_ms": float(np.median(finite_st) * 1e3) if finite_st.size else None,
         "solve_time_max_ms": float(np.max(finite_st) * 1e3) if finite_st.size else None,
+        "solve_time_p99_ms": (float(np.percentile(finite_st, 99) * 1e3) if finite_st.size
+                              else None),
+        # real-time capability, measured and not acted on (unless the controller's deadline is)
+        "steps_over_period": int(np.sum(finite_st > ctrl.dt)),
         "wall_time_s": wall,
         "sim_seconds_per_wall_second": task.t_final / wall if wall > 0 else None,
         "controller_failures": int(sum(is_failure(s) for s in status)),

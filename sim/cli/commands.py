@@ -74,8 +74,12 @@ def _print_metrics(result) -> None:
          " / ".join(f"{100 * v:.1f}" for v in m["angle_rate_on_bound_fraction"])),
         ("time thrust command >= J_max [%]",
          " / ".join(f"{100 * v:.1f}" for v in m["thrust_command_on_bound_fraction"])),
-        ("controller time median/max [ms]",
-         f"{m['solve_time_median_ms']:.3f} / {m['solve_time_max_ms']:.3f}"),
+        ("controller time median/p99/max [ms]",
+         f"{m['solve_time_median_ms']:.3f} / {m['solve_time_p99_ms']:.3f} / "
+         f"{m['solve_time_max_ms']:.3f}"),
+        ("steps longer than the period", f"{m['steps_over_period']}"
+         + ("" if not (result.config.get("controller_config") or {}).get("deadline")
+            else " (deadline enforced: results depend on this machine)")),
         ("wall time [s]", f"{m['wall_time_s']:.2f}"),
     ]
     w = max(len(k) for k, _ in rows)

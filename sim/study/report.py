@@ -175,11 +175,12 @@ def performance_table(metrics: dict, task: str) -> str:
     """Table V / XV: E, G, PI, d_max, time to target, peak thrust, time on bounds, compute time."""
     header = ["controller", "E [MJ]", "G [m s]", "PI [W m]", "d_max [m]", "t enter & stay [s]",
               "in target at T", "peak thrust [kN]", "on thrust bound [%]",
-              "on rate bound [%]", "step time median / max [ms]", "aggressiveness", "note"]
+              "on rate bound [%]", "step time median / p99 / max [ms]", "steps over period",
+              "aggressiveness", "note"]
     rows = []
     for c, cell in metrics["performance"].get(task, {}).items():
         if not cell.get("available"):
-            rows.append([label(c)] + ["—"] * 11 + [_status_note(cell)])
+            rows.append([label(c)] + ["—"] * 12 + [_status_note(cell)])
             continue
         share = cell.get("in_target_share")
         rows.append([
@@ -188,8 +189,9 @@ def performance_table(metrics: dict, task: str) -> str:
             "—" if share is None else f"{100 * share:.0f} %",
             mean_std(cell, "max_thrust_N", 1e-3), mean_std(cell, "thrust_on_bound_pct", digits=3),
             mean_std(cell, "angle_rate_on_bound_pct", digits=3),
-            f"{num(cell.get('solve_time_median_ms'), 3)} / {num(cell.get('solve_time_max_ms'), 3)}",
-            num(cell.get("aggressiveness"), 4), _status_note(cell)])
+            " / ".join(num(cell.get(f"solve_time_{k}_ms"), 3) for k in ("median", "p99", "max")),
+            num(cell.get("steps_over_period"), 3), num(cell.get("aggressiveness"), 4),
+            _status_note(cell)])
     return markdown_table(header, rows)
 
 
@@ -336,6 +338,9 @@ def render_report(metrics: dict, figures: dict | None = None, title: str = "") -
         lines.append(f"- **{label(c)}** (`{c}`, {status}): {e.get('description') or e.get('reason')}")
         for task, cc in (e.get("config") or {}).items():
             lines.append(f"  - Task {task} config: `{json.dumps(cc)}`")
+            if isinstance(cc, dict) and cc.get("deadline"):
+                lines.append(f"  - Task {task}: the CPU-time deadline is enforced, so these "
+                             "results depend on the speed and load of the machine that ran them")
     lines += ["", "### Software", ""]
     lines += [f"- {k}: {v}" for k, v in camp["software"].items()]
     lines += ["", "Machine-readable numbers: `metrics.json` (schema `sim/data/metrics.schema.json`);"

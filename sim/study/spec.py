@@ -37,8 +37,8 @@ from ..tasks import TASKS, get_task
 #: Format of a run record; part of every run's hash.
 RUN_FORMAT = "vereniki-run/1"
 #: Metrics that measure compute time: the only ones that differ between repeated runs.
-TIMING_KEYS = frozenset({"solve_time_median_ms", "solve_time_max_ms", "wall_time_s",
-                         "sim_seconds_per_wall_second"})
+TIMING_KEYS = frozenset({"solve_time_median_ms", "solve_time_max_ms", "solve_time_p99_ms",
+                         "steps_over_period", "wall_time_s", "sim_seconds_per_wall_second"})
 
 
 def freeze(value):

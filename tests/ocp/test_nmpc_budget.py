@@ -1,8 +1,8 @@
 """The NMPC's time budget per step (issue 15), its absurd-measurement defence and
 ``NMPC.safe_command`` (what a command guard applies instead of a step).
 
-The budget is forced deterministically with a tiny ``time_budget_s`` (every solve is then late);
-wall-clock limits appear only as generous hang guards.
+The budget acts only with ``deadline=True``; it is forced deterministically with a tiny
+``time_budget_s`` (every solve is then late); wall-clock limits appear only as generous hang guards.
 """
 
 import dataclasses
@@ -47,20 +47,28 @@ def _assert_safe(u, x):
 @pytest.mark.parametrize("value", [0.0, -1.0, math.nan, math.inf, "fast"])
 def test_time_budget_must_be_a_positive_finite_number(value):
     with pytest.raises(ValueError, match="time_budget_s"):
-        NMPCConfig(time_budget_s=value)
+        NMPCConfig(deadline=True, time_budget_s=value)
 
 
-def test_time_budget_defaults_to_the_control_period():
-    assert NMPCConfig().time_budget == 1.0
-    assert NMPCConfig(dt=2.0).time_budget == 2.0
-    assert NMPCConfig(time_budget_s=0.25).time_budget == 0.25
+def test_without_a_deadline_there_is_no_budget():
+    assert NMPCConfig().time_budget == math.inf and not NMPCConfig().deadline
+    with pytest.raises(ValueError, match="time_budget_s=0.25 s applies only with deadline=True"):
+        NMPCConfig(time_budget_s=0.25)
+    with pytest.raises(ValueError, match="deadline='yes' is not allowed"):
+        NMPCConfig(deadline="yes")
+
+
+def test_the_deadline_defaults_to_the_control_period():
+    assert NMPCConfig(deadline=True).time_budget == 1.0
+    assert NMPCConfig(deadline=True, dt=2.0).time_budget == 2.0
+    assert NMPCConfig(deadline=True, time_budget_s=0.25).time_budget == 0.25
 
 
 def test_the_budget_does_not_change_the_generated_functions():
     """Checked after the call, so every budget shares the default's Functions (and cache keys);
     only the in-memory ipopt gets a time option of its own."""
     a = NMPCProblem(PLATFORM, NMPCConfig(**SMALL))
-    b = NMPCProblem(PLATFORM, NMPCConfig(**SMALL, time_budget_s=0.05))
+    b = NMPCProblem(PLATFORM, NMPCConfig(**SMALL, deadline=True, time_budget_s=0.05))
     sa, sb = a.solver_specs(), b.solver_specs()
     assert sa.keys() == sb.keys()
     for name in sa:
@@ -72,7 +80,7 @@ def test_the_budget_does_not_change_the_generated_functions():
 
 # --- past the budget ---------------------------------------------------------------------------
 def test_a_late_first_step_is_applied_when_there_is_no_plan_to_fall_back_on():
-    ctrl = _controller(time_budget_s=1e-6)
+    ctrl = _controller(deadline=True, time_budget_s=1e-6)
     x = _start()
     ctrl.reset(0.0, _measurement(x))
     u, first = ctrl.step(0.0, _measurement(x))
@@ -86,7 +94,7 @@ def test_a_late_solve_falls_back_to_the_shifted_plan_and_says_so():
     x = _start()
     ctrl.reset(0.0, _measurement(x))
     ctrl.step(0.0, _measurement(x))                  # the first plan, within the budget
-    ctrl.config = dataclasses.replace(ctrl.config, time_budget_s=1e-6)
+    ctrl.config = dataclasses.replace(ctrl.config, deadline=True, time_budget_s=1e-6)
     plan = ctrl._plan.copy()
     u1, info = ctrl.step(1.0, _measurement(x, 1.0))
     assert info["status"] == "fallback" and info["fallback"] and info["budget_exceeded"]
@@ -101,7 +109,7 @@ def test_within_the_budget_nothing_changes():
     x = _start()
     runs = []
     for budget in (None, 1e6):
-        ctrl = _controller(time_budget_s=budget)
+        ctrl = _controller(deadline=budget is not None, time_budget_s=budget)
         ctrl.reset(0.0, _measurement(x))
         runs.append([ctrl.step(float(k), _measurement(x, float(k))) for k in range(3)])
     for (ua, ia), (ub, ib) in zip(*runs, strict=True):
@@ -115,7 +123,7 @@ def test_ipopt_stops_itself_at_the_budget():
     x = _start()
     ctrl.reset(0.0, _measurement(x))
     ctrl.step(0.0, _measurement(x))                  # no plan yet: ipopt runs uncapped
-    ctrl.config = dataclasses.replace(ctrl.config, time_budget_s=1e-6)
+    ctrl.config = dataclasses.replace(ctrl.config, deadline=True, time_budget_s=1e-6)
     u, info = ctrl.step(1.0, _measurement(x, 1.0))
     assert info["status"] == "fallback" and info["budget_exceeded"]
     assert "Maximum_CpuTime_Exceeded" in info["reason"] and "time budget" in info["reason"]
