@@ -24,6 +24,9 @@ from model.validation import check_int, check_positive
 #: Largest magnitude of a finite QP value [-] passed to OSQP; beyond it (OSQP reads 1e30 as
 #: infinity, and its scaling overflows well before) the data are rejected before OSQP sees them.
 DATA_LIMIT = 1e20
+#: ADMM iterations between OSQP's rho adaptations: a count, so that a solve never depends on
+#: how fast the machine is.
+ADAPTIVE_RHO_INTERVAL = 50
 
 
 @dataclass(frozen=True)
@@ -108,6 +111,9 @@ class FixedPatternQP:
         kw = dict(verbose=False, max_iter=int(settings.max_iter), eps_abs=settings.eps_abs,
                   eps_rel=settings.eps_rel, rho=float(settings.rho),
                   adaptive_rho=bool(settings.adaptive_rho),
+                  # rho adapted every 50 iterations (OSQP 1.x's default): OSQP 0.6's automatic
+                  # interval (0) is a fraction of the measured setup time, i.e. of the clock
+                  adaptive_rho_interval=ADAPTIVE_RHO_INTERVAL,
                   polish_refine_iter=int(settings.polish_refine_iter))
         if settings.time_limit > 0:
             kw["time_limit"] = float(settings.time_limit)
