@@ -1,5 +1,7 @@
-"""The closed loop's speed-ups (issue 17) keep its trajectories: short sea and calm runs against
-the recording made with the loop as it was before them (``tests/sim/reference/record.py``)."""
+"""Short sea and calm closed-loop runs keep their recorded trajectories
+(``tests/sim/reference/record.py``), each series within the spread that rounding-level
+perturbations give it, so that a change of processor passes and a change of behaviour does not.
+"""
 
 from __future__ import annotations
 
@@ -14,15 +16,6 @@ _spec = importlib.util.spec_from_file_location(
 reference = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(reference)
 
-#: Largest relative difference allowed: rounding, not behaviour (issue 17).
-RTOL = 1e-12
-
-
-def relative_difference(new: np.ndarray, ref: np.ndarray) -> float:
-    """max |new - ref| / max(|ref|, 1) per column, the worst column."""
-    scale = np.maximum(np.abs(ref).max(axis=0), 1.0)
-    return float((np.abs(new - ref).max(axis=0) / scale).max())
-
 
 @pytest.fixture(scope="module")
 def recorded():
@@ -30,20 +23,43 @@ def recorded():
         return {k: data[k] for k in data.files}
 
 
+@pytest.fixture(scope="module")
+def spread():
+    return reference.load_spread()
+
+
+def excess(name: str, new: np.ndarray, ref: np.ndarray, spread: dict) -> float:
+    """The worst column's deviation beyond its tolerance (<= 0: within)."""
+    return float((reference.column_deviation(new, ref) - reference.tolerance(name, spread)).max())
+
+
 @pytest.mark.parametrize("case", reference.CASES, ids=lambda c: reference.case_name(*c))
-def test_trajectory_matches_the_recording(case, recorded):
+def test_trajectory_matches_the_recording(case, recorded, spread):
     new = reference.run_case(*case)
     name = reference.case_name(*case)
     for key, value in new.items():
         ref = recorded[f"{name}.{key}"]
         assert value.shape == ref.shape, key
-        assert relative_difference(value, ref) <= RTOL, (
-            f"{name}.{key}: relative difference {relative_difference(value, ref):.3g}")
+        dev = reference.column_deviation(value, ref).max()
+        assert excess(f"{name}.{key}", value, ref, spread) <= 0, (
+            f"{name}.{key}: relative deviation {dev:.3g} beyond its tolerance")
 
 
-def test_the_comparison_sees_a_small_change(recorded):
-    ref = recorded["A_mbpid_sea.x"]
-    changed = ref.copy()
-    changed[-1, 0] *= 1 + 1e-10
-    assert relative_difference(changed, ref) > RTOL
-    assert relative_difference(ref, ref) == 0.0
+def test_the_spread_covers_every_series(recorded, spread):
+    assert set(spread) == set(recorded)
+    for name, s in spread.items():
+        assert len(s) == recorded[name].shape[1] and min(s) >= 0
+    for case in reference.CASES:
+        # a perturbation of the last bit moves a 30 s closed loop, or it did not run
+        name = reference.case_name(*case)
+        assert max(max(spread[f"{name}.{k}"]) for k in ("x", "u")) > 0, name
+
+
+def test_a_one_percent_gain_change_is_caught(recorded, spread):
+    from ocp.mbpid import MBPIDConfig
+    kp = tuple(1.01 * k for k in MBPIDConfig().kp)
+    case = ("A", "mbpid", "sea")
+    new = reference.run_case(*case, settings={"kp": kp})
+    name = reference.case_name(*case)
+    assert excess(f"{name}.x", new["x"], recorded[f"{name}.x"], spread) > 0
+    assert excess(f"{name}.u", new["u"], recorded[f"{name}.u"], spread) > 0

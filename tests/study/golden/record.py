@@ -1,32 +1,52 @@
-"""Golden metrics that the architecture refactor (issue 14) keeps bit-identical.
+"""Golden metrics: a change of behaviour shows, a change of processor does not.
 
 ``campaign_reduced.json``: ``vereniki compare`` on both tasks with ``mbpid``, ``bs``, ``lmpc``,
 ``lmpc+qp``, ``lmpc-constrained`` and ``nmpc`` (generated C), 120 s, 2 seeds, realistic sea and
 GPS sensor. ``reproduce_quick.json``: the numbers of ``vereniki reproduce --quick``. Both hold
-``metrics.json`` without its timing keys and campaign header (:func:`deterministic`, written
-here on purpose rather than imported, so that it cannot move with the code it checks).
+``metrics.json`` without its timing keys and campaign header (:func:`tolerance.deterministic`).
 
-Record (only when a change of behaviour is intended; say why in the commit)::
+``spread.json`` holds, per case, how far each value moved when the golden cases were re-run
+with rounding-level perturbations (:data:`PERTURBATIONS`: NumPy's SIMD dispatch lowered one
+group at a time, the plant's mass moved by one unit of the last place); the default check
+allows each value ten times its spread (:mod:`tolerance`).
+
+Record (only when a change of behaviour is intended; say why in the commit), then measure the
+spread anew::
 
     python tests/study/golden/record.py              # both files
     python tests/study/golden/record.py --only campaign
+    python tests/study/golden/record.py --spread [--openblas]
 
-Check the working tree against them (what ``tests/study/test_golden.py`` runs)::
+Check the working tree against them (what ``tests/study/test_golden.py`` runs), or bit for bit
+on the recording machine (for refactors)::
 
-    python tests/study/golden/record.py --check [--only campaign]
+    python tests/study/golden/record.py --check [--exact] [--only campaign]
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import os
+import platform
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+
+
+def _load(name: str):
+    spec = importlib.util.spec_from_file_location(f"golden_{name}", HERE / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+tolerance = _load("tolerance")
+deterministic = tolerance.deterministic
 
 GOLDEN_CONTROLLERS = ("mbpid", "bs", "lmpc", "lmpc+qp", "lmpc-constrained", "nmpc")
 CASES = {
@@ -35,27 +55,76 @@ CASES = {
                   "--seeds", "2", "--t-final", "120", "--no-figures", "--quiet"]),
     "quick": ("reproduce_quick.json", ["reproduce", "--quick", "--no-figures", "--quiet"]),
 }
-#: Keys whose values measure compute time (or the campaign's bookkeeping), never behaviour.
-TIMING_KEYS = frozenset({"solve_time_median_ms", "solve_time_max_ms", "wall_time_s",
-                         "sim_seconds_per_wall_second", "campaign", "std_timing"})
+SPREAD_FILE = HERE / "spread.json"
+#: NumPy's dispatch groups, lowest first (NumPy 2.4 names; older names are ignored silently).
+DISPATCH_GROUPS = ("X86_V3", "X86_V4", "AVX512_ICL", "AVX512_SPR")
+_EPS = 2.0 ** -52
+#: The plant's mass factors of the perturbed runs: one and two units of the last place above 1,
+#: one below (1 - 2**-53 is the next float below 1).
+MASS_FACTORS = (1.0 + _EPS, 1.0 + 2 * _EPS, 1.0 - _EPS / 2)
+
+# The CLI with the plant's mass scaled: sim.simulate.simulate wrapped before the study imports it.
+_RUNNER = """
+import sys
+factor = float(sys.argv[1])
+if factor != 1.0:
+    import importlib
+    module = importlib.import_module("sim.simulate")
+    plain = module.simulate
+    def simulate(*args, mass_factor=1.0, **kwargs):
+        return plain(*args, mass_factor=mass_factor * factor, **kwargs)
+    module.simulate = simulate
+from sim.cli import main
+sys.exit(main(sys.argv[2:]))
+"""
 
 
-def deterministic(obj):
-    """``obj`` without :data:`TIMING_KEYS`, recursively."""
-    if isinstance(obj, dict):
-        return {k: deterministic(v) for k, v in obj.items() if k not in TIMING_KEYS}
-    if isinstance(obj, list):
-        return [deterministic(v) for v in obj]
-    return obj
+def dispatch_found() -> list[str]:
+    """NumPy's dispatch groups that this CPU runs, lowest first."""
+    from numpy._core._multiarray_umath import __cpu_features__
+    return [g for g in DISPATCH_GROUPS if __cpu_features__.get(g)]
 
 
-def run_case(name: str, out: Path, jobs: int | None = None) -> dict:
+def dispatch_ladder() -> list[str]:
+    """``NPY_DISABLE_CPU_FEATURES`` values that lower NumPy's dispatch one group at a time."""
+    found = dispatch_found()
+    return [" ".join(found[i:]) for i in range(len(found) - 1, -1, -1)]
+
+
+def perturbations(openblas: bool = False) -> dict[str, dict]:
+    """Name -> ``{"env": ..., "mass_factor": ...}`` of each perturbed run."""
+    out = {f"NPY_DISABLE_CPU_FEATURES={v}": {"env": {"NPY_DISABLE_CPU_FEATURES": v}}
+           for v in dispatch_ladder()}
+    for f in MASS_FACTORS:
+        out[f"plant mass x {f!r}"] = {"mass_factor": f}
+    if openblas:
+        # another OpenBLAS kernel, in this command only: unset where the machine sets one
+        if os.environ.get("OPENBLAS_CORETYPE"):
+            out["OpenBLAS kernel detected"] = {"unset": ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE")}
+        else:
+            out["OPENBLAS_CORETYPE=Haswell"] = {"env": {"OPENBLAS_CORETYPE": "Haswell"}}
+    return out
+
+
+def run_case(name: str, out: Path, jobs: int | None = None, **perturbation) -> dict:
     """Run case ``name`` with the CLI into ``out``; its deterministic ``metrics.json``."""
-    args = list(CASES[name][1]) + ["--out", str(out)]
+    args = list(CASES[name][1])
     if jobs is not None:
         args += ["--jobs", str(jobs)]
-    env = dict(os.environ, VERENIKI_NMPC_CODEGEN="1", MPLBACKEND="Agg")  # as a user runs it
-    subprocess.run([sys.executable, "-m", "sim.cli", *args], check=True, env=env)
+    return run_cli(args, out, **perturbation)
+
+
+def run_cli(args: list, out: Path, *, env: dict | None = None, mass_factor: float = 1.0,
+            unset: tuple = ()) -> dict:
+    """``vereniki ARGS --out OUT`` as a user runs it (the plant's mass times ``mass_factor``);
+    its deterministic ``metrics.json``."""
+    args = list(args) + ["--out", str(out)]
+    full_env = dict(os.environ, VERENIKI_NMPC_CODEGEN="1", MPLBACKEND="Agg")  # as a user runs it
+    full_env.update(env or {})
+    for k in unset:
+        full_env.pop(k, None)
+    subprocess.run([sys.executable, "-c", _RUNNER, repr(mass_factor), *args], check=True,
+                   env=full_env)
     return deterministic(json.loads((out / "metrics.json").read_text()))
 
 
@@ -63,39 +132,88 @@ def load(name: str) -> dict:
     return json.loads((HERE / CASES[name][0]).read_text())
 
 
-def differences(a, b, path: str = "", out: list | None = None) -> list[str]:
-    """Paths at which ``b`` (new) differs from ``a`` (golden), values compared exactly.
+def load_spread(name: str) -> dict:
+    """path -> measured deviation of case ``name`` (empty where none was measured)."""
+    if not SPREAD_FILE.exists():
+        return {}
+    return json.loads(SPREAD_FILE.read_text())["cases"].get(name, {}).get("spread", {})
 
-    A key only in ``b`` is not a difference: ``metrics.json`` may gain keys (e.g. a new
-    controller setting recorded in ``controllers.<name>.config``), never lose or rename one.
-    """
-    out = [] if out is None else out
-    if isinstance(a, dict) and isinstance(b, dict):
-        for k in sorted(a):
-            if k not in b:
-                out.append(f"{path}.{k}: only in golden")
-            else:
-                differences(a[k], b[k], f"{path}.{k}", out)
-    elif isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
-        for i, (x, y) in enumerate(zip(a, b, strict=True)):
-            differences(x, y, f"{path}[{i}]", out)
-    elif a != b or type(a) is not type(b):
-        out.append(f"{path}: golden {a!r} != new {b!r}")
-    return out
+
+def differences(golden: dict, new: dict, name: str | None = None, exact: bool = False) -> list:
+    """The differences of ``new`` from ``golden``: exactly, or within case ``name``'s spread."""
+    spread = load_spread(name) if name is not None else {}
+    return tolerance.differences(golden, new, spread, exact=exact)
+
+
+def machine() -> dict:
+    """What the spread was measured on."""
+    import casadi
+    import numpy as np
+    model = next((line.split(":", 1)[1].strip() for line in
+                  Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("model name")),
+                 platform.processor()) if Path("/proc/cpuinfo").exists() else platform.processor()
+    return {"cpu": model, "machine": platform.machine(), "numpy": np.__version__,
+            "numpy_dispatch": dispatch_found(), "casadi": casadi.__version__,
+            "python": platform.python_version(),
+            "openblas_coretype": os.environ.get("OPENBLAS_CORETYPE")}
+
+
+def measure_spread(names, tmp: Path, openblas: bool) -> dict:
+    """Run every case plainly and under each perturbation; the spread record."""
+    record = {"safety": tolerance.SAFETY, "floor_rel": tolerance.FLOOR_REL,
+              "machine": machine(), "cases": {}}
+    for name in names:
+        base = run_case(name, tmp / f"{name}-base")
+        runs, unstable = [], []
+        for i, (label, p) in enumerate(perturbations(openblas).items()):
+            print(f"{name}: {label}", flush=True)
+            runs.append(run_case(name, tmp / f"{name}-{i}", env=p.get("env"),
+                                 mass_factor=p.get("mass_factor", 1.0), unset=p.get("unset", ())))
+        spread, unstable = tolerance.spread_of(base, runs)
+        moved = {p: v for p, v in sorted(spread.items()) if v > 0}
+        gold = tolerance.differences(load(name), base, moved)
+        record["cases"][name] = {"perturbations": list(perturbations(openblas)),
+                                 "values": len(spread), "moved": len(moved),
+                                 "unstable": unstable, "golden_outside": gold, "spread": moved}
+        print(f"{name}: {len(moved)} of {len(spread)} values moved; {len(unstable)} differences "
+              f"of structure or text; the golden record {'is within' if not gold else 'is NOT within'}"
+              f" the tolerances", flush=True)
+    return record
 
 
 def main() -> int:
-    p = argparse.ArgumentParser()
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--only", choices=tuple(CASES))
     p.add_argument("--check", action="store_true", help="compare instead of recording")
+    p.add_argument("--exact", action="store_true", help="with --check: bit for bit")
+    p.add_argument("--spread", action="store_true", help="measure the spread (spread.json)")
+    p.add_argument("--openblas", action="store_true",
+                   help="with --spread: one more run with another OpenBLAS kernel")
+    p.add_argument("--lowered-dispatch", action="store_true",
+                   help="print the NPY_DISABLE_CPU_FEATURES value that lowers NumPy's SIMD "
+                        "dispatch by one group on this CPU, and exit")
     a = p.parse_args()
+    if a.lowered_dispatch:
+        ladder = dispatch_ladder()
+        print(ladder[0] if ladder else "")
+        return 0
+    names = [a.only] if a.only else list(CASES)
     bad = 0
     with tempfile.TemporaryDirectory() as tmp:
-        for name in ([a.only] if a.only else CASES):
+        if a.spread:
+            record = measure_spread(names, Path(tmp), a.openblas)
+            if SPREAD_FILE.exists() and a.only:
+                record["cases"] = {**json.loads(SPREAD_FILE.read_text())["cases"],
+                                   **record["cases"]}
+            SPREAD_FILE.write_text(json.dumps(record, indent=1, sort_keys=True) + "\n")
+            return 1 if any(c["unstable"] for c in record["cases"].values()) else 0
+        for name in names:
             m = run_case(name, Path(tmp) / name)
             if a.check:
-                diff = differences(load(name), m)
-                print(f"{name}: {'identical' if not diff else f'{len(diff)} differences'}")
+                diff = differences(load(name), m, None if a.exact else name, exact=a.exact)
+                verdict = (f"{len(diff)} differences" if diff else
+                           "identical" if a.exact else "within tolerance")
+                print(f"{name}: {verdict}")
                 for d in diff[:40]:
                     print("  ", d)
                 bad += bool(diff)
