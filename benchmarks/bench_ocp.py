@@ -1,4 +1,4 @@
-"""The fixed benchmark OCP of issue 7, its solvers, and its closed loop.
+"""The fixed benchmark OCP, its solvers, and its closed loop.
 
 Kept apart from the project's NMPC on purpose: the benchmark must stay the same problem over time
 so that its figures stay comparable, whereas the NMPC's cost (power curve, wrap-safe heading,
@@ -11,8 +11,8 @@ contains the target sub-solver. So the problem is written here, compactly, from 
 multiple-shooting machinery (stage-wise layout, bounds, status indicators, solver options,
 warm-start shift, the solve sequence) is the NMPC's own, :mod:`ocp.multiple_shooting`.
 
-Problem (issue 7, "The benchmark OCP")
---------------------------------------
+Problem
+-------
 N = 40 intervals of h = 1 s, one RK4 step each, multiple shooting; thrusts (the jets' states
 and commands) in kN inside the solver, everything else SI. Variables stage by stage (fatrop's
 order) ``w = [z_0, v_0, ..., z_{N-1}, v_{N-1}, z_N]``, ``z_0`` fixed to the measured state by

@@ -26,8 +26,8 @@ from sim.study import run_campaign
 from sim.study.plan import STUDIES
 from sim.study.report import build_report
 
-#: The studies of the paper's evaluation (Sec. V): what ``reproduce`` ran before issue 18 added
-#: the parasitic-thrust study.
+#: The studies of the paper's evaluation (Sec. V): ``reproduce`` without the parasitic-thrust
+#: study.
 PAPER_STUDIES = ("performance", "parasitic", "robustness")
 
 

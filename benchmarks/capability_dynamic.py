@@ -1,5 +1,5 @@
 """Time of the dynamic capability: 36 directions for one allocation-based controller, intact
-(issue 16's target: <= 15 min on 2 cores), and what the NMPC would take.
+(target: <= 15 min on 2 cores), and what the NMPC would take.
 
 Run ``python benchmarks/capability_dynamic.py [--quick] [--controller lmpc] [--jobs 2]
 [--nmpc-sample]``. The search runs from scratch into ``benchmarks/results/capability_dynamic/``

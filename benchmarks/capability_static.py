@@ -1,4 +1,4 @@
-"""Speed of the static capability (issue 16): 36 directions x 4 cases (intact and each single
+"""Speed of the static capability: 36 directions x 4 cases (intact and each single
 jet failure), the target being <= 10 s on the project's 2-core machine.
 
 Measured side by side in one run: building the mean-load model (the sea's wave-velocity table

@@ -6,7 +6,7 @@ GPS/compass sensor, seed 0, in calm water and in the realistic sea), timed in th
 controller runs once briefly first, so that the NMPC's generated C is compiled and loaded
 before the clock starts.
 
-``--baseline REV`` (default ``dfa1750``, the commit before issue 17's closed-loop work) measures
+``--baseline REV`` (default ``dfa1750``, a commit before the closed loop's speed-ups) measures
 the same runs, in the same invocation, on that commit's code: ``git archive REV`` unpacked in a
 temporary directory and imported first through ``PYTHONPATH`` in a child process that runs one
 request at a time. The repeats alternate run by run (tree, baseline, tree, ...), so that a slow

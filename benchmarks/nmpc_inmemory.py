@@ -3,7 +3,7 @@
 For each variant: per-step controller time (median / p90 / max, the whole step: EKF, target,
 solve, fallbacks), solver iterations of the step's accepted solve (median / max), how many steps
 needed the cold-start solver, failures, and E, G, PI, final error. The generated-C comparison is
-``benchmarks/solver_bench.py`` (issue 7); this script measures the in-memory solvers only.
+``benchmarks/solver_bench.py``; this script measures the in-memory solvers only.
 Not a test: it asserts nothing.
 
     python benchmarks/nmpc_inmemory.py [--t-final 600] [--variants sqp,fatrop,ipopt,rti]

@@ -1,6 +1,6 @@
 """Does the NMPC's real-time mode (``mode="rti"``) close the loop as the converged NMPC does?
 
-Issue 17, item 2: in the realistic sea (the campaigns' environment and sensor), Tasks A and B
+In the realistic sea (the campaigns' environment and sensor), Tasks A and B
 (B at the campaign's d_max-matched tuning, ``--b-aggressiveness``), 3 seeds, 600 s, E, G and
 PI of ``mode="rti"`` must lie within 2 % of the converged NMPC's (``mode="converged"``, the
 default fatrop). Every run goes through the campaign's own path

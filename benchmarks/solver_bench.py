@@ -1,11 +1,11 @@
 """Generated C solvers against in-memory CasADi solvers (IPOPT and the structure-suited ones),
-on the fixed benchmark OCP of issue 7 and on the project's NMPC, in closed loop, on this machine.
+on the fixed benchmark OCP and on the project's NMPC, in closed loop, on this machine.
 
 Not a test: it prints and saves tables and asserts nothing about time.
 
 Problems
 --------
-``benchmark_ocp``: the fixed problem of issue 7 (:mod:`bench_ocp`): 40 x 1 s, RK4, 150
+``benchmark_ocp``: the fixed problem (:mod:`bench_ocp`): 40 x 1 s, RK4, 150
 closed-loop steps of 1 s from x = y = -20 m, psi = -20 deg on the model's plant (RK4 at 0.1 s),
 calm water, warm-started from the shifted solution (primal and multipliers).
 ``project_nmpc``: the project's NMPC (:mod:`ocp.nmpc`) on Task A, calm water, ideal sensor,
@@ -32,7 +32,7 @@ nothing measurable), ``generated_rti_hpipm_robust`` (the hpipm RTI in hpipm's ro
 square-root Riccati, CasADi's own options only) and ``generated_fatrop`` (generated fatrop
 every step, the robust interior point).
 
-The structured QP (issue 17), under both problems: ``generated_rti_hpipm`` the one-Jacobian
+The structured QP, under both problems: ``generated_rti_hpipm`` the one-Jacobian
 real-time iteration whose QP hpipm solves on the OCP's stage structure (``speed_abs``,
 ``comp_dual_sol_eq=1``, ``inf=1e4``, the classical Riccati ``square_root_alg=0`` set in the
 generated C by the codegen fix-up); on the NMPC its ``mode="rti"``. ``generated_converged_hpipm``
@@ -224,7 +224,7 @@ def nmpc_settings(variant: str) -> dict:
     if variant == "generated_rti":
         return {"solver": "sqp", "cold_start_solver": "fatrop", "real_time_iterations": 1,
                 "accept_violation": 0.05}
-    if variant == "generated_rti_hpipm":          # the NMPC's real-time mode (issue 17)
+    if variant == "generated_rti_hpipm":          # the NMPC's real-time mode
         return {"mode": "rti"}
     if variant == "generated_converged_hpipm":
         return {"solver": "sqp", "cold_start_solver": "fatrop", "qp_solver": "hpipm"}
@@ -418,7 +418,7 @@ def profile_rti(ocp: bo.BenchOCP, build: Builder, loop: dict) -> dict:
     out["qp_qrqp_ms"] = timeit(qp, args)
     full = build(ocp.function("sqp", rti=True))
     out["rti_total_ms"] = timeit(full, [x0, w0, i["lam_x0"], lg0])
-    # the structured QP on the same data, and the one-Jacobian hpipm RTI Function (issue 17)
+    # the structured QP on the same data, and the one-Jacobian hpipm RTI Function
     hqp = build(ocp.qp_parts("hpipm", mode="speed_abs")["qp"], SQRT0)
     try:
         out["qp_hpipm_ms"] = timeit(hqp, args)

@@ -38,8 +38,8 @@ Findings (CasADi 3.8.2, gcc 12.2, 2-core x86-64, checked while writing this pack
   ``qpsol_options``) and with the Function name. So the key hashes the serialisation and a
   reuse needs neither code generation nor the compiler. The C is hashed too for Functions that
   cannot be serialised, and for those that use a plugin whose options the serialisation leaves
-  out: the ``hpipm`` conic (found on 2026-12-15: its ``res_m_max`` did not change the key, so a
-  changed option silently reused the old library; ``keys.OPTIONS_NOT_SERIALIZED``). Their
+  out: the ``hpipm`` conic (its ``res_m_max`` does not change the serialisation, so without the
+  C in the key a changed option would reuse the old library; ``keys.OPTIONS_NOT_SERIALIZED``). Their
   key then costs one code generation (0.3 s for the NMPC's real-time Function).
 - Build the NLP in MX calling an SX stage Function per interval. On a 20-interval, 6-state
   RK4 (4 sub-steps) problem with sqpmethod + qrqp: MX + SX stage gives 0.96 MB of C, 7.1 s
@@ -57,7 +57,7 @@ Findings (CasADi 3.8.2, gcc 12.2, 2-core x86-64, checked while writing this pack
   ``structure_detection='auto'`` needs the ``equality`` option, and the constraint vector has
   to start with a gap-closing constraint ``x1 - F(x0, u0)``, followed by the stage-0 path
   constraints (initial-state constraint included), then the next gap, and so on.
-- ``ipopt`` DOES support code generation in 3.8.2 (this corrects the earlier probe): the C
+- ``ipopt`` supports code generation in 3.8.2: the C
   includes ``<coin-or/IpStdCInterface.h>`` and links with ``-lipopt`` from the wheel (which pulls
   in its own MUMPS, METIS, gfortran and OpenBLAS). ``CodegenUnsupportedError`` is raised for
   plugins that write ``#error Code generation not supported for <Class>``: seen for cvodes, idas,

@@ -349,7 +349,7 @@ class QPAllocator:
     def fail_jet(self, index: int) -> None:
         """Take jet ``index`` (0, 1, 2 for A, B, C) out of service: its thrust bound becomes
         ``J_min`` in the QP (and for the pseudo-inverse fallback's command), so the other two
-        jets take its share (issue 16's single failure)."""
+        jets take its share (a single failure)."""
         index = check_int("jet", index, 0, 2)
         self.J_upper[index] = self.params.J_min
 

@@ -57,7 +57,7 @@ class MBPIDConfig:
       :class:`sim.environment.SeaEnvironment`. Its mean push is up to ~11 kN (a current near
       0.5 m/s, 6-8 m/s of wind), ``d = 0.017 m/s^2`` on the platform's 658 730 kg; for a step
       ``d`` the triple pole's error is ``d t^2 exp(-omega t) / 2``, peaking at ``t = 2/omega``
-      at ``2 exp(-2) d / omega^2``: 7.2 m at the earlier ``omega = 0.025`` (Task B left the
+      at ``2 exp(-2) d / omega^2``: 7.2 m at ``omega = 0.025`` (Task B left the
       5 m circle for 2 of 5 seeds, d_max up to 6.6 m), 3.7 m at 0.035 (d_max 2.4-3.6 m over
       5 seeds with the GPS/compass sensor). The price: at Task A's 20 m start error the
       controller asks for 3 omega^2 * 20 m * M = 48 kN per axis: up to 26-31 kN commanded per

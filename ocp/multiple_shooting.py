@@ -35,7 +35,7 @@ __all__ = ["HPIPM_INF", "HPIPM_MODES", "QRQP_OPTIONS", "StageLayout", "WarmStart
            "rti_qp_data", "rti_step", "shift_stages", "solve_in_order", "sqpmethod_options"]
 
 #: qrqp settings of every sqpmethod here. ``min_lam`` avoids a very long first QP after an
-#: interior-point warm start (issue 7's probe).
+#: interior-point warm start.
 QRQP_OPTIONS = {"print_iter": False, "print_header": False, "print_info": False,
                 "error_on_fail": False, "min_lam": 1e-6}
 

@@ -15,7 +15,7 @@ Robustness
   optionally a cold-start solver for the first step and whenever the main solver fails (e.g.
   ``solver="sqp", cold_start_solver="fatrop"``: sqpmethod + qrqp warm, fastest at the median
   step but with a long tail of slow QPs in a sea; the numbers are in :class:`NMPCConfig`).
-* Generated C by default (``NMPCConfig.codegen``, issue 7): the registry's factory
+* Generated C by default (``NMPCConfig.codegen``): the registry's factory
   :func:`make_nmpc` builds the OCP, has its solvers' Functions generated, compiled, cached by
   content and loaded by ``casadi.external`` (:mod:`ocp.nmpc_codegen`) and hands them to
   :class:`NMPC`, which only calls them (it never builds anything itself); without a C compiler
@@ -179,7 +179,7 @@ class NMPC:
     def step(self, t: float, m: Measurement) -> tuple[np.ndarray, dict]:
         t_start = time.perf_counter()
         cfg = self.config
-        info = {"codegen": self.codegen_status,  # generated solver or why not (issue 7)
+        info = {"codegen": self.codegen_status,  # generated solver or why not
                 "iterations": None, "cost": np.nan, "max_violation": np.nan, "kkt_inf": np.nan,
                 "solver": None, "fallback": False, "converged": False, "attempts": []}
         self._age += cfg.shift

@@ -25,7 +25,7 @@ from .nmpc_fields import check_compile_flags, check_flag_vector, check_weights, 
 
 SOLVERS = ("sqp", "fatrop", "ipopt")
 HESSIANS = ("exact", "gauss-newton")
-# structured QP and the real-time mode (issue 17)
+# the structured QP and the real-time mode
 MODES = ("converged", "rti")
 QP_SOLVERS = ("qrqp", "hpipm")
 HPIPM_MODES = ("speed_abs", "speed", "balance", "robust")
@@ -195,7 +195,7 @@ class NMPCConfig:
     Task A (ideal sensor) the estimate follows the larger drag while the platform moves into the
     current (up to 29 kN at 60 s) and settles on the current's 8.9 kN at rest by 180 s.
 
-    Generated solver (issue 7, see :mod:`ocp.nmpc_codegen`)
+    Generated solver (see :mod:`ocp.nmpc_codegen`)
 
     Attributes
     ----------
@@ -211,7 +211,7 @@ class NMPCConfig:
         C compiler flags; empty (default) means codegen's default (``-O2``). A string is split
         like a shell command line (``"-O3 -march=native"``).
 
-    Structured QP and the real-time mode (issue 17)
+    Structured QP and the real-time mode
 
     Attributes
     ----------
@@ -280,10 +280,10 @@ class NMPCConfig:
     ekf_process_std: tuple = (1e-3, 1e-5, 1e-4, 1e-6)
     ekf_measurement_std: tuple = (0.1, 3.5e-3, 0.02, 5e-4)
     ekf_disturbance_max: tuple = (6e4, 6e4, 2e6)
-    # generated solver (issue 7)
+    # generated solver
     codegen: bool = dataclasses.field(default_factory=codegen_default)
     compile_flags: tuple = ()
-    # structured QP and the real-time mode (issue 17)
+    # structured QP and the real-time mode
     mode: str = "converged"
     qp_solver: str = "qrqp"
     hpipm_mode: str = "speed_abs"
@@ -361,7 +361,7 @@ class NMPCConfig:
             raise ValueError(f"ekf_disturbance_max={dmax.tolist()} is not allowed; it must be > 0")
         set_("ekf_disturbance_max", tuple(float(v) for v in dmax))
         check_finite("tol", self.tol)
-        # generated solver (issue 7)
+        # generated solver
         if not isinstance(self.codegen, (bool, np.bool_)):
             raise ValueError(f"codegen={self.codegen!r} is not allowed; True or False")
         set_("codegen", bool(self.codegen))
@@ -450,7 +450,7 @@ class NMPCConfig:
         intensity sigma seen through the measured velocity the estimator's bandwidth grows
         with ``sqrt(sigma)``, so ``sigma * s**2`` moves it by ``s`` too.
 
-        Scaling the pose weights alone (the earlier meaning, ``q_eta * s**2``) could not detune
+        Scaling the pose weights alone (``q_eta * s**2``) could not detune
         the NMPC: the velocity weights keep damping the platform and the estimate cancels a
         steady push within about a minute, so Task B's d_max levelled off near 3 m (3.01 m at
         0.023 in 300 s runs; 3.14 m at 0.03 with the estimate slowed as well, 600 s) instead of

@@ -6,7 +6,7 @@ Multiple shooting over N intervals of length h on the model's :attr:`model.Platf
 (platform eqs. (2)-(8), jets as the plain linear lags of eq. (1), unwrapped angles): the limits
 that the plant's jets impose by clipping are constraints here. One SX Function does one interval
 (``rk4_steps`` explicit RK4 steps of its own, not the simulator's integrator) and the MX NLP calls
-it once per interval: inlining every step in SX makes the generated C huge (see issue 7).
+it once per interval: inlining every step in SX makes the generated C huge.
 
 Variables, stage by stage (fatrop needs this order), in scaled units ``z = x / X_SCALE``,
 ``v = u / U_SCALE``::

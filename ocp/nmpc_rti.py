@@ -1,4 +1,4 @@
-"""The NMPC's real-time iteration on the structured QP (``NMPCConfig.mode="rti"``, issue 17).
+"""The NMPC's real-time iteration on the structured QP (``NMPCConfig.mode="rti"``).
 
 Per control step a full SQP step from the shifted previous solution: the exact Lagrangian
 Hessian and the constraint Jacobian at the guess (one evaluation of the sqpmethod's

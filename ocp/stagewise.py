@@ -1,4 +1,4 @@
-"""The derivatives of a multiple-shooting OCP, stage by stage (issue 17).
+"""The derivatives of a multiple-shooting OCP, stage by stage.
 
 The NLPs of :mod:`ocp.multiple_shooting` (the NMPC's and the benchmark OCP's) are MX graphs
 that call one SX stage Function per interval. CasADi differentiates such a graph as a whole: the

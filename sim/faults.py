@@ -1,4 +1,4 @@
-"""Jet failures in the closed loop (issue 16's single failure), on both sides of the loop.
+"""Single jet failures in the closed loop, on both sides of the loop.
 
 * **Plant side** — :class:`JetFailure`: the failed jet's thrust command is held at ``J_min`` from
   ``t = 0`` between the command guard and the plant (:func:`sim.simulate.closed_loop`'s

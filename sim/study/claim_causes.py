@@ -1,4 +1,4 @@
-"""A measured cause for every conclusion that does not hold (issue 18), from the numbers of
+"""A measured cause for every conclusion that does not hold, from the numbers of
 ``metrics.json`` alone: each gets a one-line ``cause`` and the runs it cites (``cause_runs``).
 
 * An ordering of E, G or PI (:data:`CLAIMS`): the two controllers' E and G side by side, which

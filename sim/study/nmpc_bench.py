@@ -1,6 +1,6 @@
 """The solver benchmark's saved results as the notebooks show them: table, sentences, targets.
 
-``benchmarks/solver_bench.py`` (issue 7; generated C solvers against in-memory CasADi solvers on
+``benchmarks/solver_bench.py`` (generated C solvers against in-memory CasADi solvers on
 the fixed benchmark OCP and on the project's NMPC) writes ``benchmarks/results/solver_bench.json``
 (documented in the README). This module only reads that file; it never runs the benchmark.
 """
@@ -38,7 +38,7 @@ def solver_bench_path() -> Path:
     return repo_root() / RESULTS_FILE
 
 
-#: Variants of the solver benchmark (issue 7), in table order.
+#: Variants of the solver benchmark, in table order.
 BENCH_VARIANTS = ("ipopt_inmemory", "inmemory", "generated_converged", "generated_rti")
 BENCH_LABELS = {"ipopt_inmemory": "IPOPT in memory", "inmemory": "CasADi solver in memory",
                 "inmemory_rti": "in memory, real-time iteration",

@@ -1,4 +1,4 @@
-"""The parasitic-thrust study (issue 18): in which regimes does the reduction of eq. (11) save
+"""The parasitic-thrust study: in which regimes does the reduction of eq. (11) save
 energy, and what does it cost?
 
 Eq. (11) lowers a jet's thrust while the jet is far from its commanded angle,

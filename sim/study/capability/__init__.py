@@ -1,4 +1,4 @@
-"""DP capability analysis (issue 16): in what weather, from which direction, and after which
+"""DP capability analysis: in what weather, from which direction, and after which
 single jet failure can Vereniki hold station.
 
 * :mod:`~sim.study.capability.relation`: the intensity scale (wind speed -> sea state,

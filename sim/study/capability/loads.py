@@ -1,5 +1,5 @@
-"""The mean environmental wrench on Vereniki at rest, along the intensity scale (issue 16,
-item 2): what a quasi-static (Level 1/2 style) capability analysis balances with the jets.
+"""The mean environmental wrench on Vereniki at rest, along the intensity scale:
+what a quasi-static (Level 1/2 style) capability analysis balances with the jets.
 
 Everything comes from the project's own load models, none is written again here:
 

@@ -1,5 +1,5 @@
 """The intensity scale of the capability analysis: one number, the wind speed, sets the wind, the
-sea and the current together (issue 16, item 1).
+sea and the current together.
 
 A relationship file (CSV, comments ``#``) lists per Beaufort number the wind speed [m/s] and the
 significant wave height ``H_s`` [m] and peak period ``T_p`` [s] of the sea that goes with it; the

@@ -1,5 +1,5 @@
-"""The shape of a capability result, shared by the static and the dynamic analyses (issue 16,
-item 5: the ``capability.json`` contract).
+"""The shape of a capability result, shared by the static and the dynamic analyses: the
+``capability.json`` contract.
 
 Directions
 ----------

@@ -1,4 +1,4 @@
-"""Static (quasi-static, Level 1/2 style) DP capability (issue 16, item 2).
+"""Static (quasi-static, Level 1/2 style) DP capability.
 
 For each direction and case, the largest wind speed ``V`` of the intensity scale whose mean
 wrench (:class:`~sim.study.capability.loads.MeanLoads`) the jets can balance with every jet's
