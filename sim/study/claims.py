@@ -224,7 +224,7 @@ def evaluate_conclusions(metrics: dict) -> list[dict]:
     for task in ("A", "B"):
         out.append(_pair(metrics, f"nmpc_pi_below_mpc_{task}",
                          f"NMPC has a lower PI than the Laguerre MPC in Task {task}",
-                         "extra: constrained NMPC (issue 6)", task, "PI", NMPC, MPC))
+                         "extra: constrained NMPC", task, "PI", NMPC, MPC))
         out.append(_pair(metrics, f"nmpc_e_below_mpc_{task}",
                          f"NMPC uses less energy than the Laguerre MPC in Task {task}",
                          "extra: energy term of the NMPC cost", task, "E_J", NMPC, MPC))
