@@ -160,8 +160,8 @@ def test_lyapunov_function_decreases_and_errors_vanish_at_a_constant_reference(p
     V = 0.5 * np.sum(cfg.weights() * w**2, axis=1)
     assert V[0] > 1.0
     assert np.all(np.diff(V) <= 1e-9 * V[:-1] + 1e-12)
-    assert np.hypot(X[-1, 0], X[-1, 1]) < 1e-3
-    assert abs(X[-1, 2]) < 1e-3
+    assert np.hypot(X[-1, 0], X[-1, 1]) < 1e-3                 # measured 2e-11 m
+    assert abs(X[-1, 2]) < 1e-3                                # measured 2e-7 rad
 
 
 def test_lyapunov_function_decreases_along_the_task_a_quintic(platform, laws):
@@ -179,8 +179,9 @@ def test_lyapunov_function_decreases_along_the_task_a_quintic(platform, laws):
     assert np.max(np.abs(w[t < T, 2])) < 1e-9                  # the heading stays on its reference
     steady = np.abs(t[:-1] - T) > 1.5 * H
     assert np.all((np.diff(V) <= 1e-9 * V[:-1] + 1e-12)[steady])
-    assert np.max(np.hypot(w[-200:, 0], w[-200:, 1])) < 1e-3
-    assert np.hypot(X[-1, 0], X[-1, 1]) < 1e-3                 # and the reference ended at the target
+    assert np.max(np.hypot(w[-200:, 0], w[-200:, 1])) < 1e-3   # measured 5e-5 m
+    # and the reference ended at the target (measured 1e-6 m)
+    assert np.hypot(X[-1, 0], X[-1, 1]) < 1e-3
 
 
 # --- AD derivatives --------------------------------------------------------------------------------
@@ -234,10 +235,13 @@ def test_task_a_on_the_real_plant_ends_in_the_target_within_the_bounds(platform,
     m = res.metrics
     p = platform.params
     assert m["in_target_at_end"], m["final_position_m"]
+    # measured 103.6 s calm, 124.9 s in the current
     assert m["time_to_target_s"] is not None and m["time_to_target_s"] < 200.0
+    # the paper's 20 kN and 0.84 rad/s bounds, to round-off
     assert np.all(res.x[:, 6:9] <= p.J_max * (1 + 1e-9))
     assert m["max_angle_rate_rad_s"] <= p.phi_rate_max * (1 + 1e-9)
     # not sitting on the thrust bound: the command exceeds J_max less than 2 % of the time
+    # (measured never)
     assert max(m["thrust_command_on_bound_fraction"]) < 0.02
     assert set(res.status) == {"ok"}
 
@@ -247,6 +251,7 @@ def test_task_b_holds_the_target_against_a_current(platform):
     res = simulate(task, "bs", environment=ConstantCurrent(0.5, task.disturbance_direction),
                    t_final=300.0)
     m = res.metrics
+    # the task's target circle and 10 deg heading tolerance; measured 2.4 m and 0.3 deg
     assert m["in_target_at_end"] and m["d_max_m"] < task.target_radius
     assert abs(m["final_heading_deg"]) < 10.0
 
@@ -258,6 +263,7 @@ def test_task_a_in_the_realistic_sea_with_gps_reaches_the_target_off_the_thrust_
     res = simulate("A", "bs", environment=SeaEnvironment(SeaConfig(), task="A"),
                    sensor=GPSCompassSensor(platform, seed=0), t_final=300.0, seed=0)
     m = res.metrics
+    # the task's 10 deg heading tolerance; measured 0.4 deg
     assert m["in_target_at_end"] and abs(m["final_heading_deg"]) < 10.0
     assert max(m["thrust_command_on_bound_fraction"]) == 0.0
     assert m["max_angle_rate_rad_s"] <= platform.params.phi_rate_max * (1 + 1e-9)

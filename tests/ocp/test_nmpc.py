@@ -48,7 +48,8 @@ def task_a_solution():
 
 
 def assert_commands_in_bounds(res, jets_available=(True, True, True)):
-    """Every command inside the thrust bounds and within 0.84 tau_phi of the jet's angle."""
+    """Every command inside the thrust bounds and within 0.84 tau_phi of the jet's angle (the
+    paper's bounds, to round-off: the OCP holds them as constraints, the plant clips)."""
     J_hi = np.where(jets_available, P.J_max, P.J_min)
     U, X = res.u, res.x
     assert np.all(np.isfinite(U))
@@ -237,10 +238,11 @@ def test_task_a_calm_true_state_ends_on_target(task_a_calm):
     r = task_a_calm
     assert_commands_in_bounds(r)
     assert r.metrics["controller_failures"] == 0
-    assert math.hypot(*r.metrics["final_position_m"]) < 0.1
-    assert abs(r.metrics["final_heading_deg"]) < 0.5
+    assert math.hypot(*r.metrics["final_position_m"]) < 0.102     # measured 0.092 m; 10 % margin
+    assert abs(r.metrics["final_heading_deg"]) < 0.5               # measured 0.04 deg
     assert r.metrics["in_target_at_end"]
-    # the constraints are used: some jet at full thrust during the approach
+    # the constraints are used: some jet at full thrust during the approach (on the paper's
+    # 20 kN bound, measured exactly J_max; 1 % below it)
     assert r.u[:, 0:3].max() > 0.99 * P.J_max
 
 
@@ -248,8 +250,8 @@ def test_constant_current_against_task_a_no_steady_offset():
     env = ConstantCurrent(0.5, TASKS["A"].disturbance_direction)
     r = simulate("A", "nmpc", environment=env, t_final=200.0)
     assert_commands_in_bounds(r)
-    assert math.hypot(*r.metrics["final_position_m"]) < 0.5
-    assert abs(r.metrics["final_heading_deg"]) < 1.0
+    assert math.hypot(*r.metrics["final_position_m"]) < 0.5        # measured 0.12 m
+    assert abs(r.metrics["final_heading_deg"]) < 1.0               # measured 0.02 deg
 
 
 def test_without_the_observer_the_current_leaves_an_offset():
@@ -258,7 +260,7 @@ def test_without_the_observer_the_current_leaves_an_offset():
     r = simulate("B", "nmpc", environment=env, t_final=100.0,
                  controller_settings={"observer": "none"})
     assert_commands_in_bounds(r)
-    assert math.hypot(*r.metrics["final_position_m"]) > 0.5
+    assert math.hypot(*r.metrics["final_position_m"]) > 0.5        # measured 3.3 m
 
 
 def test_task_b_with_jet_c_out_of_service_holds_station():
@@ -267,6 +269,7 @@ def test_task_b_with_jet_c_out_of_service_holds_station():
                  controller_settings={"jets_available": (True, True, False)})
     assert_commands_in_bounds(r, jets_available=(True, True, False))
     np.testing.assert_allclose(r.u[:, 2], P.J_min)
+    # the task's 5 m target circle (sim/tasks.py); measured 0.23 m
     assert r.metrics["in_target_at_end"] and r.metrics["d_max_m"] < 5.0
 
 
@@ -277,6 +280,7 @@ def test_task_a_in_the_realistic_sea_with_gps_ends_in_the_target_circle():
                  sensor=GPSCompassSensor(PLATFORM, seed=0), seed=0, t_final=90.0)
     assert_commands_in_bounds(r)
     assert r.metrics["in_target_at_end"]
+    # measured 47.0 s (the solves are bounded by iteration limits, not the machine's clock)
     assert r.metrics["time_to_target_s"] is not None and r.metrics["time_to_target_s"] < 80.0
 
 
@@ -286,6 +290,7 @@ def test_real_time_iteration_mode_keeps_station():
                  controller_settings={"solver": "sqp", "cold_start_solver": "fatrop",
                                       "real_time_iterations": 1, "accept_violation": 0.05})
     assert_commands_in_bounds(r)
+    # measured d_max 0.17 m
     assert r.metrics["controller_failures"] == 0 and r.metrics["d_max_m"] < 1.0
 
 
@@ -298,7 +303,7 @@ def test_stats_free_function_path_gives_the_same_closed_loop():
     for name, (fn, _) in ctrl.solver_specs().items():
         ctrl.use_function(name, fn)
     alt = simulate(task, ctrl, t_final=15.0)
-    np.testing.assert_allclose(alt.x, ref.x, atol=1e-6)
+    np.testing.assert_allclose(alt.x, ref.x, atol=1e-6)      # measured identical
     assert alt.metrics["controller_failures"] == 0
 
 

@@ -97,7 +97,8 @@ def test_generated_solver_equals_in_memory_on_the_same_inputs(compiler, cache_di
     names = fn.name_out()
     out = {n: (np.asarray(a, float), np.asarray(b, float)) for n, a, b in zip(names, mem, gen,
                                                                             strict=True)}
-    # a meaningful comparison: the solve did something sensible
+    # a meaningful comparison: the solve did something sensible (measured at most 0.0076, the
+    # single real-time iteration's)
     assert out["max_violation"][1].item() < 0.05
     for n in OUTPUTS_EXACT:
         a, b = out[n]
@@ -125,6 +126,7 @@ def test_closed_loop_with_generated_solvers_equals_in_memory(compiler, cache_dir
     r_mem = simulate("A", mem, t_final=20.0)
     assert r_gen.status == r_mem.status
     assert all(s == "ok" for s in r_gen.status)
+    # measured identical; the tolerances leave room for the C compiler's rounding
     np.testing.assert_allclose(r_gen.u, r_mem.u, rtol=0, atol=1e-6)   # N and rad
     np.testing.assert_allclose(r_gen.x, r_mem.x, rtol=0, atol=1e-8)
     # the generated run reports its status from the Function's outputs, not from stats()

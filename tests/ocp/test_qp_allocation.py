@@ -224,6 +224,7 @@ def test_mbpid_with_qp_allocation_reaches_the_target_within_bounds():
     p = r.config["params"]
     assert set(r.status) == {"ok"}
     assert r.metrics["in_target_at_end"]
+    # the paper's 20 kN and 0.84 rad/s bounds, to round-off
     assert r.u[:, :3].max() <= p["J_max"] and r.u[:, :3].min() >= p["J_min"]
     step = np.abs(np.diff(r.u[:, 3:], axis=0))
     assert step.max() <= p["phi_rate_max"] * r.config["control_dt_s"] * (1 + 1e-9)

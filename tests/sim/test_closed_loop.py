@@ -37,6 +37,7 @@ def test_task_a_calm_full_600s_ends_in_target(task_a_calm):
     assert_finite_run(r)
     m = r.metrics
     assert m["in_target_at_end"] and m["time_to_target_s"] is not None
+    # the task's 5 m target circle and 10 deg heading tolerance (sim/tasks.py)
     assert math.hypot(*m["final_position_m"]) < 5.0 and abs(m["final_heading_deg"]) < 10.0
     assert m["E_J"] > 0 and m["G"] > 0 and m["PI"] > 0
 
@@ -45,7 +46,7 @@ def test_task_a_with_head_current_ends_in_target(task_a_current, task_a_calm):
     r = task_a_current
     assert_finite_run(r)
     assert r.metrics["in_target_at_end"]
-    # the integrator removes the current's steady push
+    # the integrator removes the current's steady push (measured 3.6 mm)
     assert math.hypot(*r.metrics["final_position_m"]) < 1.0
     # holding station against a current costs energy
     assert r.metrics["E_J"] > task_a_calm.metrics["E_J"]
@@ -60,6 +61,7 @@ def test_task_b_holds_station_and_turns_to_zero():
     r = simulate("B", "mbpid", t_final=200.0,
                  environment=ConstantCurrent(0.3, TASKS["B"].disturbance_direction))
     assert_finite_run(r)
+    # the task's 5 m target circle; measured 1.0 m
     assert r.metrics["in_target_at_end"] and r.metrics["d_max_m"] < 5.0
 
 

@@ -92,7 +92,8 @@ def test_every_controller_commands_what_it_promises(name, settings):
     assert command_violations(steps, bounded) == []
     J = np.array([s.u[:3] for s in steps])
     if settings.get("aggressiveness") == HARD:
-        # the run is hard enough to test the promise: the demand reaches the thrust limit
+        # the run is hard enough to test the promise: the demand reaches the paper's 20 kN
+        # limit (measured on it for the bounded controllers, 1.1 to 86 J_max for the others)
         assert J.max() >= P.J_max * (1 - 1e-3)
 
 
