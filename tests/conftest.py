@@ -1,6 +1,6 @@
 """Settings shared by the whole test session.
 
-The NMPC solves with its OCP generated to C by default (issue 7), and the first use of a
+The NMPC solves with its OCP generated to C by default, and the first use of a
 configuration compiles for one to two minutes per solver. So that the suite stays inside its
 time budget, the NMPC's tests run it in memory (same solutions: tests/ocp/test_nmpc_codegen.py checks
 that, with the generated solvers it compiles itself, once per session). A value set by the caller

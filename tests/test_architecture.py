@@ -9,6 +9,7 @@ reader meets it.
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -133,3 +134,34 @@ def test_the_checks_catch_a_violation():
     assert "sim.study.plan" in got and layer(got[0]) == "sim.study"
     assert "sim.study" not in ALLOWED["sim"]
     assert [n for _, n in _function_imports(tree)] == [["numpy"], ["distributed"]]
+
+
+#: A tracker reference (the word issue and a number): users have never seen the tracker.
+TRACKER = re.compile(r"\bissues? +#?\d+", re.IGNORECASE)
+#: Where code, its output and its tests live (the golden files hold that output).
+SPEAKING = ("model", "ocp", "codegen", "sim", "tests", "benchmarks", "notebooks")
+TEXT_SUFFIXES = {".py", ".json", ".csv", ".ipynb", ".md", ".toml", ".txt"}
+
+
+def tracker_references(root: Path = ROOT) -> list[str]:
+    """``path:line`` of every tracker reference in :data:`SPEAKING`."""
+    out = []
+    for top in SPEAKING:
+        for p in sorted((root / top).rglob("*")):
+            if p.suffix not in TEXT_SUFFIXES or not p.is_file() or "__pycache__" in p.parts:
+                continue
+            for i, line in enumerate(p.read_text(errors="replace").splitlines(), 1):
+                if TRACKER.search(line):
+                    out.append(f"{p.relative_to(root)}:{i}")
+    return out
+
+
+def test_no_tracker_history_in_code_tests_or_output():
+    bad = tracker_references()
+    assert not bad, f"{len(bad)} tracker references, e.g. {bad[:5]}"
+
+
+def test_the_tracker_check_sees_one(tmp_path):
+    (tmp_path / "sim").mkdir()
+    (tmp_path / "sim" / "a.py").write_text('"""Done in ' + "Issue" + ' 12."""\n')
+    assert tracker_references(tmp_path) == ["sim/a.py:1"]

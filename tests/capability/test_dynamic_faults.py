@@ -1,4 +1,4 @@
-"""Jet failures in the closed loop (issue 16, item 3): the plant's failed jet stays at J_min,
+"""Jet failures in the closed loop: the plant's failed jet stays at J_min,
 the controller re-allocates through its bounds, and a controller that cannot is refused."""
 
 import numpy as np

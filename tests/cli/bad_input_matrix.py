@@ -1,4 +1,4 @@
-"""The bad-input matrix (issue 15): every case a user can get wrong, generated from tables, over
+"""The bad-input matrix: every case a user can get wrong, generated from tables, over
 the ``vereniki`` command line (in-process through :func:`sim.cli.main`) and the library API.
 
 A CLI case passes when ``main`` returns 2, prints exactly one stderr line ``vereniki: error:``,
@@ -135,7 +135,7 @@ OUTPUTS = (("a_file.txt", ("run", "compare", "robustness", "disturbances")),
            ("a_file.txt/sub", ("run", "compare")))
 
 
-#: ``capability`` (issue 16): options out of range, and the names a message may use.
+#: ``capability``: options out of range, and the names a message may use.
 CAPABILITY_NUMERIC = {
     "--directions": (("400", "-10", "0,0", "360"), ("--directions", "directions_deg")),
     "--direction-step": (("0", "-5", "400"), ("--direction-step", "direction_step_deg")),

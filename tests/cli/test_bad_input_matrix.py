@@ -1,4 +1,4 @@
-"""The bad-input matrix of issue 15 (tables in ``tests/cli/bad_input_matrix.py``): every case
+"""The bad-input matrix (tables in ``tests/cli/bad_input_matrix.py``): every case
 gives exit code 2 and one stderr line naming the parameter (CLI, in-process), or a ValueError /
 TypeError naming it (API); a handful again through a real subprocess."""
 

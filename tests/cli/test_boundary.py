@@ -1,4 +1,4 @@
-"""Validation at the boundary (issue 15): what the checks let through behaves as asked, and
+"""Validation at the boundary: what the checks let through behaves as asked, and
 compile errors are one line in ``run`` and in campaigns (before the first run)."""
 
 import contextlib

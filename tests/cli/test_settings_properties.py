@@ -1,4 +1,4 @@
-"""Property-based tests of the settings parser (issue 15): whatever text a user types after
+"""Property-based tests of the settings parser: whatever text a user types after
 ``--set KEY=``, the parser returns a value or raises ValueError, never anything else; numbers
 and the boolean words round-trip."""
 

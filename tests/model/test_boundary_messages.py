@@ -1,4 +1,4 @@
-"""Messages name what the user gave (issue 15): the field or option, not a derived quantity;
+"""Messages name what the user gave: the field or option, not a derived quantity;
 the boolean table; settings checked against their field's type."""
 
 import math

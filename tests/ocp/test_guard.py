@@ -1,6 +1,6 @@
-"""The command guard (issue 15): the issue's failing cases, garbage controllers, injected OSQP
+"""The command guard: the failing cases it was built for, garbage controllers, injected OSQP
 failures, the plausibility envelope and the guard's attribute pass-through; its per-controller
-request limit (issue 18 follow-up: ``bs-paper`` saturates where the shipped ones refuse)."""
+request limit (``bs-paper`` saturates where the shipped ones refuse)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Property tests of the command guard (issue 15, item 7): random plausible, huge and non-finite
+"""Property tests of the command guard: random plausible, huge and non-finite
 measurements into every registered controller, and random garbage from a controller.
 
 Whatever the measurement, the command that leaves ``step`` is a finite 6-vector with thrust in

@@ -1,4 +1,4 @@
-"""The NMPC's time budget per step (issue 15), its absurd-measurement defence and
+"""The NMPC's time budget per step, its absurd-measurement defence and
 ``NMPC.safe_command`` (what a command guard applies instead of a step).
 
 The budget acts only with ``deadline=True``; it is forced deterministically with a tiny

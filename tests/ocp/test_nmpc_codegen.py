@@ -1,4 +1,4 @@
-"""The NMPC's generated solvers (issue 7): same solutions and closed loop as in memory, the
+"""The NMPC's generated solvers: same solutions and closed loop as in memory, the
 `vereniki codegen` command, and the fallbacks.
 
 Compile time is kept small: one short-horizon configuration (10 intervals) compiled at -O0

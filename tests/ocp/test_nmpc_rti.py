@@ -1,4 +1,4 @@
-"""The NMPC's real-time mode on the structured QP (issue 17): its settings, generated against
+"""The NMPC's real-time mode on the structured QP: its settings, generated against
 in-memory on recorded steps, and the rescue when a QP fails.
 
 Compile time is kept small as in tests/ocp/test_nmpc_codegen.py: a short horizon at -O0, one

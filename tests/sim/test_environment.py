@@ -1,4 +1,4 @@
-"""The realistic sea (issue 3): statistics against the spectra, bounds, seeds, Morison in closed
+"""The realistic sea: statistics against the spectra, bounds, seeds, Morison in closed
 form, the wind load, closed-loop pushes, validation and the CLI."""
 
 from __future__ import annotations

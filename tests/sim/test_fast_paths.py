@@ -1,4 +1,4 @@
-"""The closed loop's faster paths (issue 17) give the numbers of the paths they replace, on random
+"""The closed loop's faster paths give the numbers of the paths they replace, on random
 inputs: buffered CasADi evaluation, the plant's one call per period, the sub-step grid, the
 blocked wind speed, the guard's vector test of a measurement, a measurement built from its values,
 the sensor's float steps, and (to rounding) the waves' split phase and the phasors by angle

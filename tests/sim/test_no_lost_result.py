@@ -1,4 +1,4 @@
-"""No lost result, no partial record (issue 15): a write failing half-way leaves nothing
+"""No lost result, no partial record: a write failing half-way leaves nothing
 half-written; ``vereniki run`` then writes its result to a fresh fallback directory and says
 where."""
 

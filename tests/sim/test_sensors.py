@@ -1,4 +1,4 @@
-"""GPS/compass sensing (issue 3): the Butterworth filter against its design, differencing against
+"""GPS/compass sensing: the Butterworth filter against its design, differencing against
 a known sinusoid, noise levels, seeds, heading unwrapping, validation."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Evaluation campaigns (issue 9): identical results whatever the backend, resume after a kill,
+"""Evaluation campaigns: identical results whatever the backend, resume after a kill,
 failures recorded, metrics.json against its schema, the paper's conclusions from crafted numbers,
 option errors. Runs are short (T = 20-30 s) so the file stays fast."""
 

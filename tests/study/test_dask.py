@@ -1,4 +1,4 @@
-"""Dask with timeouts (issue 15): a malformed address, a closed port, a listener that is not Dask,
+"""Dask with timeouts: a malformed address, a closed port, a listener that is not Dask,
 a worker's address, a scheduler without workers and workers leaving mid-campaign each give one
 clear error within their timeout; a campaign on a real scheduler ends without a traceback.
 

@@ -1,4 +1,4 @@
-"""The parasitic-thrust study (issue 18) on synthetic records: ΔE/ΔG/ΔPI, the angle-error
+"""The parasitic-thrust study on synthetic records: ΔE/ΔG/ΔPI, the angle-error
 measures, the regimes where each claim holds, the generated sentence; the measured causes of
 the conclusions that do not hold and their schema; the NMPC's aggressiveness (the Task B
 protocol); bad input for the new options."""

@@ -1,4 +1,4 @@
-"""The study store's faults (issue 15): a record write failing half-way leaves nothing of that run
+"""The study store's faults: a record write failing half-way leaves nothing of that run
 on disk, the campaign goes on with the run in memory, and ``--resume`` runs only that run again
 with the same metrics. (SIGKILL + ``--resume`` is in ``test_campaign.py``.)"""
 

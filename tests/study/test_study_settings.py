@@ -1,5 +1,5 @@
 """The registry's study settings: every study runs the NMPC in its real-time mode unless told
-otherwise (issue 17), and nothing else changes."""
+otherwise, and nothing else changes."""
 
 import pytest
 
