@@ -3,13 +3,13 @@
 Kept apart from the project's NMPC on purpose: the benchmark must stay the same problem over time
 so that its figures stay comparable, whereas the NMPC's cost (power curve, wrap-safe heading,
 command-change terms, a steady-state target solved inside its Function) is tuned as the project
-evolves. :class:`ocp.nmpc_ocp.NMPCProblem` cannot express this cost as a configuration: it has no
+evolves. :class:`ocp.nmpc.problem.NMPCProblem` cannot express this cost as a configuration: it has no
 quadratic thrust term ``(J_des/1e4)^2`` (its thrust terms are the power curve and the change
 ``J_des - J``), its heading term is ``4 sin^2(e/2)`` instead of ``psi^2``, and its Function always
 contains the target sub-solver. So the problem is written here, compactly, from the model's
 :attr:`model.Platform.smooth_ode` (no physics of its own): only its dynamics and cost. The
 multiple-shooting machinery (stage-wise layout, bounds, status indicators, solver options,
-warm-start shift, the solve sequence) is the NMPC's own, :mod:`ocp.multiple_shooting`.
+warm-start shift, the solve sequence) is the NMPC's own, :mod:`ocp.nmpc.multiple_shooting`.
 
 Problem
 -------
@@ -32,7 +32,7 @@ dynamics' multipliers dominates the tiny command weights (1e-2 per kN^2 and per 
 SQP variant therefore uses the exact Lagrangian Hessian.
 
 Derivatives: every sqpmethod variant (converged and real-time) takes the Jacobian and the
-Lagrangian Hessian stage by stage (:mod:`ocp.stagewise`, given as its ``jac_fg`` and
+Lagrangian Hessian stage by stage (:mod:`ocp.nmpc.stagewise`, given as its ``jac_fg`` and
 ``hess_lag``); IPOPT and fatrop differentiate the NLP graph as a whole, as CasADi does for a user
 who passes the NLP alone (neither plugin takes both Functions as options in CasADi 3.8.2).
 """
@@ -47,8 +47,8 @@ import numpy as np
 
 from model import NU, NW, NX, Platform
 from model.numeric import NumericFunction
-from ocp import multiple_shooting as ms
-from ocp import stagewise
+from ocp.nmpc import multiple_shooting as ms
+from ocp.nmpc import stagewise
 from sim.plant import Plant
 
 N_DEFAULT = 40
@@ -250,9 +250,9 @@ class BenchOCP(ms.StageLayout):
 
     def _rti_qp(self, qp: str = "qrqp", **kw) -> tuple:
         """The QP of one real-time iteration at ``w0``, built from the sqpmethod's
-        derivative Functions (the stage-wise ones it is given, :mod:`ocp.stagewise`):
+        derivative Functions (the stage-wise ones it is given, :mod:`ocp.nmpc.stagewise`):
         ``(jac_fg, hess_l, x0, w0, lam_g0, the QP's data
-        (:func:`ocp.multiple_shooting.rti_qp_data`), lbw, ubw, conic)`` (shared by
+        (:func:`ocp.nmpc.multiple_shooting.rti_qp_data`), lbw, ubw, conic)`` (shared by
         :meth:`rti_function` and :meth:`qp_parts`); ``qp`` the conic, ``"qrqp"`` or
         ``"hpipm"`` (structured, its ``mode`` in ``kw``)."""
         S = self.nlpsol("sqp", rti=True)

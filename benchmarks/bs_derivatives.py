@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from model import Platform
-from ocp.backstepping import REF_COLUMNS, Backstepping, BacksteppingLaw, default_config
+from ocp.classical.backstepping import REF_COLUMNS, Backstepping, BacksteppingLaw, default_config
 from sim.environment import ConstantCurrent
 from sim.simulate import simulate
 from sim.tasks import TASKS, Task

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from model import Platform
-from ocp.laguerre_mpc import TUNINGS, LaguerreMPCDesign, critical_alpha, stability_table
+from ocp.lmpc.controller import TUNINGS, LaguerreMPCDesign, critical_alpha, stability_table
 from sim import TASKS, simulate
 from sim.environment import CalmWater, ConstantCurrent, SeaConfig, SeaEnvironment
 from sim.sensors import GPSCompassSensor

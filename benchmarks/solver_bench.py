@@ -235,7 +235,7 @@ def nmpc_controller(variant: str, build: Builder | None):
     """``(controller, codegen.BuildResult list)`` of ``variant`` on the project's NMPC.
 
     The generated variants go through the registry's factory (``codegen=True``: it builds or
-    loads them through :mod:`ocp.nmpc_codegen`, the same cache entries as ``vereniki run`` /
+    loads them through :mod:`ocp.nmpc.codegen`, the same cache entries as ``vereniki run`` /
     ``vereniki codegen``) and hand them to the NMPC.
     """
     gen = variant.startswith("generated")

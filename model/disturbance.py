@@ -1,6 +1,6 @@
 """A wrench in the inertial frame as the model's disturbance input.
 
-The NMPC's prediction (:mod:`ocp.nmpc_ocp`) and its EKF (:mod:`ocp.observer`) both model what
+The NMPC's prediction (:mod:`ocp.nmpc.problem`) and its EKF (:mod:`ocp.nmpc.observer`) both model what
 they cannot see (current, mean wind, wave drift) as one wrench ``d = [X, Y, N]`` fixed in {I}
 [N, N, N m]; this module turns it into the model's disturbance vector ``w`` (15).
 """

@@ -26,7 +26,7 @@ ALLOWED = {
     "sim.cli": {"model", "ocp", "sim", "sim.study", "sim.cli", "codegen"},
 }
 #: The modules that may import codegen besides the CLI: the NMPC's factory.
-CODEGEN_USERS = {"ocp.nmpc_codegen"}
+CODEGEN_USERS = {"ocp.nmpc.codegen"}
 #: Optional dependencies that may be imported inside a function (where they are used; IPython
 #: only exists where a notebook displays a figure).
 OPTIONAL = {"distributed", "dask", "IPython"}

@@ -12,7 +12,7 @@ import codegen
 from model import Platform, PowerCurve
 from model.validation import check_range
 from ocp.nmpc import make_nmpc
-from ocp.nmpc_codegen import build_solvers
+from ocp.nmpc.codegen import build_solvers
 from ocp.registry import available_controllers, get_factory
 
 from ..disturbances import force_sizes, format_sizes, plot_disturbances, rest_forces

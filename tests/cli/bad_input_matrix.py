@@ -27,8 +27,8 @@ from unittest import mock
 
 from model import Platform, PowerCurve, VerenikiParams
 from model.validation import coerce_setting, parse_bool
+from ocp.classical.mbpid import MBPIDConfig
 from ocp.interface import parse_setting_value
-from ocp.mbpid import MBPIDConfig
 from sim.cli import capability as capability_cli
 from sim.cli import commands, main
 from sim.environment import make_environment

@@ -7,7 +7,7 @@ import pytest
 
 from model import PowerCurve, VerenikiParams
 from model.validation import BOOL_WORDS, check_settings, coerce_setting, parse_bool
-from ocp.mbpid import MBPIDConfig
+from ocp.classical.mbpid import MBPIDConfig
 
 
 def test_added_mass_coefficient_is_named_not_m_a_paper():

@@ -3,7 +3,7 @@ AD derivatives, the real plant, validation, and the references of Sec. V.
 
 The nominal harness integrates the extended model the design assumes — kinematics (4), dynamics
 (15) with the model's calm-water wrench ``Platform.q``, and the wrench build-up (12) written here
-independently of ``ocp.backstepping`` — with the controller's command as ``tau_c,des``.
+independently of ``ocp.classical.backstepping`` — with the controller's command as ``tau_c,des``.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from model import Platform, VerenikiParams
-from ocp.backstepping import (
+from ocp.classical.backstepping import (
     ERROR_NAMES,
     GAIN_NAMES,
     BacksteppingConfig,
@@ -26,8 +26,7 @@ from ocp.backstepping import (
     default_config,
     make_backstepping,
 )
-from ocp.interface import ControlProblem
-from ocp.reference import (
+from ocp.classical.reference import (
     DEFAULT_DURATION,
     ConstantReference,
     QuinticReference,
@@ -35,6 +34,7 @@ from ocp.reference import (
     make_reference,
     quintic_peak_demand,
 )
+from ocp.interface import ControlProblem
 from ocp.registry import make_controller
 from sim.environment import ConstantCurrent
 from sim.simulate import simulate

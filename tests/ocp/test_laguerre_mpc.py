@@ -10,7 +10,16 @@ from scipy.integrate import quad_vec
 from scipy.special import eval_laguerre
 
 from model import Platform
-from ocp.laguerre import (
+from ocp.lmpc.controller import (
+    TUNINGS,
+    LaguerreMPC,
+    LaguerreMPCConfig,
+    LaguerreMPCDesign,
+    augmented_model,
+    critical_alpha,
+    stability_table,
+)
+from ocp.lmpc.laguerre import (
     LaguerreBasis,
     laguerre_functions,
     laguerre_gram,
@@ -20,15 +29,6 @@ from ocp.laguerre import (
     phi_block_exponential,
     phi_sylvester,
     prediction_gramian,
-)
-from ocp.laguerre_mpc import (
-    TUNINGS,
-    LaguerreMPC,
-    LaguerreMPCConfig,
-    LaguerreMPCDesign,
-    augmented_model,
-    critical_alpha,
-    stability_table,
 )
 from ocp.registry import make_controller
 from sim import TASKS, simulate

@@ -8,7 +8,7 @@ import pytest
 
 from model import Platform, VerenikiParams
 from ocp.interface import Measurement
-from ocp.laguerre_mpc_constrained import (
+from ocp.lmpc.constrained import (
     ConstrainedLaguerreMPC,
     ConstrainedLaguerreMPCConfig,
     capacity_polytope,

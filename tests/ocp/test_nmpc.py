@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 
 from model import Platform
-from ocp import multiple_shooting as ms
 from ocp.interface import Measurement
 from ocp.nmpc import NMPC, NMPCConfig, make_nmpc
-from ocp.nmpc_ocp import X_SCALE, NMPCProblem
-from ocp.observer import DisturbanceEKF
+from ocp.nmpc import multiple_shooting as ms
+from ocp.nmpc.observer import DisturbanceEKF
+from ocp.nmpc.problem import X_SCALE, NMPCProblem
 from ocp.registry import make_controller
 from sim import TASKS, simulate
 from sim.environment import ConstantCurrent, SeaConfig, SeaEnvironment
@@ -409,7 +409,7 @@ def test_cli_runs_the_nmpc_through_the_registry(tmp_path):
     assert summary["metrics"]["controller_failures"] == 0
 
 
-# --- the shared multiple-shooting machinery (ocp.multiple_shooting) ------------------------------
+# --- the shared multiple-shooting machinery (ocp.nmpc.multiple_shooting) ------------------------------
 
 def test_stage_layout_packs_shifts_and_bounds_stage_by_stage():
     lay = ms.StageLayout(3, [1.0, 10.0], [100.0], n_path=1)

@@ -15,7 +15,7 @@ import pytest
 from model import Platform
 from ocp.interface import Measurement
 from ocp.nmpc import NMPC, STATE_RANGE, NMPCConfig
-from ocp.nmpc_ocp import NMPCProblem
+from ocp.nmpc.problem import NMPCProblem
 from sim import TASKS
 
 PLATFORM = Platform()

@@ -20,7 +20,7 @@ import pytest
 import codegen
 from model import Platform
 from ocp.nmpc import NMPC, NMPCConfig, build_nmpc
-from ocp.nmpc_codegen import build_functions, build_solvers, missing_solvers
+from ocp.nmpc.codegen import build_functions, build_solvers, missing_solvers
 from sim import TASKS, simulate
 
 PLATFORM = Platform()

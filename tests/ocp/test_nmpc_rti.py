@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 
 import codegen
-import ocp.nmpc_codegen as nc
+import ocp.nmpc.codegen as nc
 from model import Platform
 from ocp.nmpc import NMPCConfig, build_nmpc
-from ocp.nmpc_codegen import build_solvers, solver_compile_options
-from ocp.nmpc_config import RTI_ITERATIONS
-from ocp.nmpc_rti import qp_plugin
+from ocp.nmpc.codegen import build_solvers, solver_compile_options
+from ocp.nmpc.config import RTI_ITERATIONS
+from ocp.nmpc.rti import qp_plugin
 from sim import TASKS, simulate
 
 PLATFORM = Platform()

@@ -232,7 +232,7 @@ def test_mbpid_with_qp_allocation_reaches_the_target_within_bounds():
 
 
 def test_injected_failure_in_closed_loop_is_reported_per_step(plat):
-    from ocp.mbpid import make_mbpid
+    from ocp.classical.mbpid import make_mbpid
     from sim import TASKS, simulate
 
     ctrl = make_mbpid(plat, TASKS["B"].problem(), allocation="qp")

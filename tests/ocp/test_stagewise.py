@@ -1,4 +1,4 @@
-"""ocp.stagewise: the NLP and its derivatives built interval by interval.
+"""ocp.nmpc.stagewise: the NLP and its derivatives built interval by interval.
 
 Checked against CasADi's derivatives of the whole NLP graph (what sqpmethod builds itself) on the
 NMPC's OCP, with and without the thrust-rate path constraints, and against central finite
@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from model import Platform
-from ocp import multiple_shooting as ms
-from ocp import stagewise
-from ocp.nmpc_config import NMPCConfig
-from ocp.nmpc_ocp import NMPCProblem
+from ocp.nmpc import multiple_shooting as ms
+from ocp.nmpc import stagewise
+from ocp.nmpc.config import NMPCConfig
+from ocp.nmpc.problem import NMPCProblem
 
 
 @pytest.fixture(scope="module")
@@ -65,7 +65,7 @@ def test_stagewise_derivatives_equal_the_whole_graph_ones(platform, thrust_rate)
 
 
 def test_stagewise_nlp_is_the_ocps_nlp_written_out(platform):
-    # the NLP as it was written before ocp.stagewise: the same values, bit for bit
+    # the NLP as it was written before ocp.nmpc.stagewise: the same values, bit for bit
     ocp = NMPCProblem(platform, NMPCConfig(horizon=5, codegen=False))
     w, par = ocp.nlp["x"], ocp.nlp["p"]
     ref, d, Js = par[12:15], par[15:18], par[18:21]

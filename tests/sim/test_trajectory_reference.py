@@ -56,7 +56,7 @@ def test_the_spread_covers_every_series(recorded, spread):
 
 
 def test_a_one_percent_gain_change_is_caught(recorded, spread):
-    from ocp.mbpid import MBPIDConfig
+    from ocp.classical.mbpid import MBPIDConfig
     kp = tuple(1.01 * k for k in MBPIDConfig().kp)
     case = ("A", "mbpid", "sea")
     new = reference.run_case(*case, settings={"kp": kp})

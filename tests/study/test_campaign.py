@@ -15,7 +15,7 @@ import warnings
 import numpy as np
 import pytest
 
-from ocp.mbpid import make_mbpid
+from ocp.classical.mbpid import make_mbpid
 from ocp.registry import register_controller
 from sim import simulate
 from sim.cli import build_parser, campaign_config

@@ -48,7 +48,7 @@ def _mbpid_task_a(tmp: Path, *settings: str) -> dict:
 
 
 def test_a_one_percent_gain_change_is_caught(tmp_path):
-    from ocp.mbpid import MBPIDConfig
+    from ocp.classical.mbpid import MBPIDConfig
     cell = golden.load("campaign")["performance"]["A"]["mbpid"]
     spread = golden.load_spread("campaign")
     path = ".performance.A.mbpid"

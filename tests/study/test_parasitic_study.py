@@ -11,7 +11,7 @@ import pytest
 import scipy.linalg
 
 from model import Platform
-from ocp.nmpc_config import NMPCConfig
+from ocp.nmpc.config import NMPCConfig
 from ocp.registry import make_controller
 from sim.metrics import angle_error_metrics
 from sim.study import CampaignConfig

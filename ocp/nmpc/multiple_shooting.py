@@ -1,6 +1,6 @@
 """The multiple-shooting machinery shared by the NMPC's OCP and the benchmark OCP.
 
-Both problems (:class:`ocp.nmpc_ocp.NMPCProblem` and ``benchmarks/bench_ocp.py``) are multiple
+Both problems (:class:`ocp.nmpc.problem.NMPCProblem` and ``benchmarks/bench_ocp.py``) are multiple
 shooting over ``N`` intervals with the variables stage by stage, in scaled units
 ``z = x / x_scale``, ``v = u / u_scale`` (fatrop's structure detection needs this order)::
 
@@ -242,7 +242,7 @@ def lagrangian_gradient(name: str, w, p, f, g, names: bool = True) -> ca.Functio
 # --- one real-time iteration -----------------------------------------------------------------
 def rti_qp_data(sqp: ca.Function, w0, p, lam_g0) -> dict:
     """The QP of one SQP step at ``w0`` from a sqpmethod's derivative Functions (symbolic;
-    those it was given as its ``jac_fg`` and ``hess_lag`` options, :mod:`ocp.stagewise`).
+    those it was given as its ``jac_fg`` and ``hess_lag`` options, :mod:`ocp.nmpc.stagewise`).
 
     ``{"h", "g", "a", "g0"}``: the exact Lagrangian Hessian at the multipliers ``lam_g0``, the
     objective's gradient, the constraint Jacobian and the constraints at ``w0`` — one

@@ -12,8 +12,8 @@ import scipy.signal as sig
 
 from model.validation import check_int, check_positive
 
+from .config import N_AUG, N_IN, LaguerreMPCConfig, augmented_model
 from .laguerre import LaguerreBasis, phi_block_exponential, phi_sylvester, prediction_gramian
-from .laguerre_mpc_config import N_AUG, N_IN, LaguerreMPCConfig, augmented_model
 
 
 class LaguerreMPCDesign:
@@ -29,11 +29,11 @@ class LaguerreMPCDesign:
         The augmented model (80).
     A_alpha : array
         ``A - alpha I`` (89).
-    basis : ocp.laguerre.LaguerreBasis
+    basis : ocp.lmpc.laguerre.LaguerreBasis
         The Laguerre functions of the three input channels.
     Omega, Psi : arrays
         Eq. (96): ``Omega = int phi Q phi^T + W_L`` (n_coef x n_coef), ``Psi = int phi Q
-        exp(A_alpha tau)`` (n_coef x 9), in closed form (:func:`ocp.laguerre.prediction_gramian`).
+        exp(A_alpha tau)`` (n_coef x 9), in closed form (:func:`ocp.lmpc.laguerre.prediction_gramian`).
     W_L : array
         ``blkdiag(w_1 I_N1, w_2 I_N2, w_3 I_N3)``; for a full ``W`` the coupled generalisation
         ``int_0^inf Lblk W Lblk^T`` (identical for a diagonal W by orthonormality).

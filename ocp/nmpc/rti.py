@@ -2,10 +2,10 @@
 
 Per control step a full SQP step from the shifted previous solution: the exact Lagrangian
 Hessian and the constraint Jacobian at the guess (one evaluation of the sqpmethod's
-``nlp_jac_fg`` and ``nlp_hess_l``, the stage-wise ones of :mod:`ocp.stagewise`: a generated step
+``nlp_jac_fg`` and ``nlp_hess_l``, the stage-wise ones of :mod:`ocp.nmpc.stagewise`: a generated step
 takes 1.4 instead of 2.6 ms at the median on Task A's sea run with them), one QP solved by hpipm
-on the OCP's stage structure (:meth:`ocp.multiple_shooting.StageLayout.hpipm_options`), the QP's
-multipliers as the next ones (:func:`ocp.multiple_shooting.rti_step`). The NMPC
+on the OCP's stage structure (:meth:`ocp.nmpc.multiple_shooting.StageLayout.hpipm_options`), the QP's
+multipliers as the next ones (:func:`ocp.nmpc.multiple_shooting.rti_step`). The NMPC
 (:meth:`ocp.nmpc.NMPC.step`) accepts the plan when it violates the constraints by at most
 ``rti_accept_violation``, else takes a further step from it (up to ``real_time_iterations``). A
 QP that hpipm does not solve raises (in memory, with ``error_on_fail``, as in the generated C,
@@ -13,7 +13,7 @@ which always does); the NMPC then tries the same step once more without the mult
 cost's convex Hessian), and after that runs the converged ``cold_start_solver`` (fatrop) as the
 rescue, which also solves the first step.
 
-The Hessian is indefinite where a jet idles (see :mod:`ocp.nmpc_ocp`). hpipm's speed modes
+The Hessian is indefinite where a jet idles (see :mod:`ocp.nmpc.problem`). hpipm's speed modes
 factorise it with the classical Riccati recursion (``square_root_alg=0``, set in the generated
 C by the codegen fix-up, :mod:`codegen.fixups`) but not with the square-root one, CasADi's
 only choice in memory. Measured on 40 QPs recorded on Task A (calm, the first 40 s, the
@@ -58,7 +58,7 @@ def is_rti(config, solver: str, overrides: dict) -> bool:
 
 
 def rti_solution(ocp, sqp, w0, par, lbw, ubw, lam_x0, lam_g0) -> dict:
-    """One full SQP step of ``ocp`` (an :class:`ocp.nmpc_ocp.NMPCProblem`) on hpipm, symbolic:
+    """One full SQP step of ``ocp`` (an :class:`ocp.nmpc.problem.NMPCProblem`) on hpipm, symbolic:
     ``{"x", "lam_x", "lam_g", "f"}`` like an nlpsol's outputs."""
     data = ms.rti_qp_data(sqp, w0, par, lam_g0)
     plugin = qp_plugin(ocp.config)
@@ -72,7 +72,7 @@ def rti_solution(ocp, sqp, w0, par, lbw, ubw, lam_x0, lam_g0) -> dict:
 def evaluate(ocp, fn, x0, eta_ref, d_hat, w0, lam_x0=None, lam_g0=None,
              pose_weights=None) -> dict:
     """The in-memory solve of the real-time iteration: its Function ``fn`` evaluated, with the
-    outputs of :meth:`ocp.nmpc_ocp.NMPCProblem.solve` (``stats=None``: it has none)."""
+    outputs of :meth:`ocp.nmpc.problem.NMPCProblem.solve` (``stats=None``: it has none)."""
     pw = ocp.pose_weights if pose_weights is None else pose_weights
     lx = np.zeros(ocp.nw) if lam_x0 is None else lam_x0
     lg = np.zeros(ocp.ng) if lam_g0 is None else lam_g0

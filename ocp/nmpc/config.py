@@ -1,5 +1,5 @@
-"""Settings of the constrained NMPC (:mod:`ocp.nmpc`), its OCP (:mod:`ocp.nmpc_ocp`) and its EKF
-(:mod:`ocp.observer`), as one flat frozen dataclass so that ``vereniki run --set KEY=VALUE`` reaches
+"""Settings of the constrained NMPC (:mod:`ocp.nmpc`), its OCP (:mod:`ocp.nmpc.problem`) and its EKF
+(:mod:`ocp.nmpc.observer`), as one flat frozen dataclass so that ``vereniki run --set KEY=VALUE`` reaches
 every field.
 """
 
@@ -20,8 +20,8 @@ from model.validation import (
     check_vector,
 )
 
-from .interface import check_dt
-from .nmpc_fields import check_compile_flags, check_flag_vector, check_weights, codegen_default
+from ..interface import check_dt
+from .fields import check_compile_flags, check_flag_vector, check_weights, codegen_default
 
 SOLVERS = ("sqp", "fatrop", "ipopt")
 HESSIANS = ("exact", "gauss-newton")
@@ -39,7 +39,7 @@ RTI_MAX_ITERATIONS = 10
 class NMPCConfig:
     """Settings of the constrained NMPC.
 
-    OCP (formulation in :mod:`ocp.nmpc_ocp`)
+    OCP (formulation in :mod:`ocp.nmpc.problem`)
 
     Attributes
     ----------
@@ -94,7 +94,7 @@ class NMPCConfig:
       the true state, where idle jets (10 N) are not worth turning: Task B G 3.7 m s at 0.01,
       29.8 at 3 (the platform sits 5-7 cm off), Task A PI 6.08e4 against 6.16e4.
     * ``r_thrust = 0.05`` per kN^2: ten times more changed that PI by 0.4 %.
-    * ``terminal_* = 20 x`` the stage weights (see :mod:`ocp.nmpc_ocp`).
+    * ``terminal_* = 20 x`` the stage weights (see :mod:`ocp.nmpc.problem`).
 
     Solver
 
@@ -112,7 +112,7 @@ class NMPCConfig:
     hessian : str
         ``"exact"`` (default; Lagrangian Hessian by AD) or ``"gauss-newton"`` (J_r^T J_r of the
         least-squares terms plus the exact curvature of the power term: convex QPs, but slow
-        convergence on this OCP; see :mod:`ocp.nmpc_ocp`). For sqp and ipopt; fatrop always uses
+        convergence on this OCP; see :mod:`ocp.nmpc.problem`). For sqp and ipopt; fatrop always uses
         the exact Hessian (its CasADi interface takes no custom one).
     max_iter : int or None
         Iteration limit of a warm-started solve (>= 0; 0 only to inject a failure). ``None``
@@ -164,7 +164,7 @@ class NMPCConfig:
         state beyond the OCP's range (:data:`ocp.nmpc.STATE_RANGE`) or a guess whose cost
         overflows never reaches the solver: fatrop iterates on such input for minutes.
 
-    Observer (see :class:`ocp.observer.DisturbanceEKF`)
+    Observer (see :class:`ocp.nmpc.observer.DisturbanceEKF`)
 
     Attributes
     ----------
@@ -195,7 +195,7 @@ class NMPCConfig:
     Task A (ideal sensor) the estimate follows the larger drag while the platform moves into the
     current (up to 29 kN at 60 s) and settles on the current's 8.9 kN at rest by 180 s.
 
-    Generated solver (see :mod:`ocp.nmpc_codegen`)
+    Generated solver (see :mod:`ocp.nmpc.codegen`)
 
     Attributes
     ----------
@@ -233,7 +233,7 @@ class NMPCConfig:
         hpipm's mode: ``"speed_abs"`` (default, the fastest), ``"speed"``, ``"balance"``,
         ``"robust"``. With the exact, indefinite Hessian of this OCP the speed modes need the
         classical Riccati recursion (``hpipm_square_root_alg=0``); measured in
-        :mod:`ocp.nmpc_rti`.
+        :mod:`ocp.nmpc.rti`.
     rti_accept_violation : float
         Largest constraint violation [scaled units] of a real-time plan in ``mode="rti"``
         (default 0.01); above it a further SQP step, then the rescue. The bounds and the linear
@@ -246,7 +246,7 @@ class NMPCConfig:
         does not expose it: it is set in the generated C (:mod:`codegen.fixups`); in memory
         (``codegen=False``), where CasADi always runs 1, 0 makes the QP solver qrqp instead
         (the square-root Riccati fails on most of this OCP's indefinite QPs; measurements in
-        :mod:`ocp.nmpc_rti`). Only used with ``qp_solver="hpipm"``.
+        :mod:`ocp.nmpc.rti`). Only used with ``qp_solver="hpipm"``.
     """
 
     horizon: int = 40

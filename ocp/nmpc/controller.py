@@ -1,8 +1,8 @@
 """Constrained NMPC for Vereniki: thrust and jet angle-rate bounds inside the optimisation, the
 energy-optimal allocation embedded, offset-free under unknown disturbances.
 
-Per control step: the EKF (:mod:`ocp.observer`) updates the state and the disturbance wrench from
-the measurement; the OCP (:mod:`ocp.nmpc_ocp`) is solved from the shifted previous solution for
+Per control step: the EKF (:mod:`ocp.nmpc.observer`) updates the state and the disturbance wrench from
+the measurement; the OCP (:mod:`ocp.nmpc.problem`) is solved from the shifted previous solution for
 the jets' thrusts and angles directly (no allocation, no parasitic-thrust heuristic); the first
 command of the plan is applied and the EKF predicts with it.
 
@@ -17,13 +17,13 @@ Robustness
   step but with a long tail of slow QPs in a sea; the numbers are in :class:`NMPCConfig`).
 * Generated C by default (``NMPCConfig.codegen``): the registry's factory
   :func:`make_nmpc` builds the OCP, has its solvers' Functions generated, compiled, cached by
-  content and loaded by ``casadi.external`` (:mod:`ocp.nmpc_codegen`) and hands them to
+  content and loaded by ``casadi.external`` (:mod:`ocp.nmpc.codegen`) and hands them to
   :class:`NMPC`, which only calls them (it never builds anything itself); without a C compiler
   one warning and the in-memory solvers; ``info["codegen"]`` says which.
 * A returned plan is accepted when it is finite and (solver statistics where available, else
   the Function's own indicators) converged, or — in the real-time mode — when its constraint
   violation is below ``rti_accept_violation`` (after up to ``real_time_iterations`` SQP steps,
-  :mod:`ocp.nmpc_rti`). Otherwise the step applies the previous accepted plan,
+  :mod:`ocp.nmpc.rti`). Otherwise the step applies the previous accepted plan,
   shifted (``info["status"]`` names the failure), and the next step tries again from it: the
   controller recovers as soon as a solver does.
 * Deterministic by default: every solve is bounded by its iteration limits, never by a
@@ -59,12 +59,13 @@ import numpy as np
 from model import NX, Platform, PowerCurve
 from model.numeric import NumericFunction
 
+from ..interface import ControlProblem, Measurement, Status, config_from_settings
+from . import codegen as nmpc_codegen
 from . import multiple_shooting as ms
-from . import nmpc_codegen, nmpc_rti
-from .interface import ControlProblem, Measurement, Status, config_from_settings
-from .nmpc_config import NMPCConfig
-from .nmpc_ocp import FUNCTION_OUTPUTS, NMPCProblem
+from . import rti as nmpc_rti
+from .config import NMPCConfig
 from .observer import DisturbanceEKF, unwrap_like
+from .problem import FUNCTION_OUTPUTS, NMPCProblem
 
 __all__ = ["NMPC", "NMPCConfig", "NMPCProblem", "STATE_RANGE", "build_nmpc", "make_nmpc"]
 
@@ -447,7 +448,7 @@ def make_nmpc(platform: Platform, problem: ControlProblem, **settings) -> NMPC:
 
     This is where the generated solvers come from: with ``config.codegen`` (default on, off
     with ``VERENIKI_NMPC_CODEGEN=0``) it builds the OCP, builds or loads its solvers' C through
-    :func:`ocp.nmpc_codegen.generate` (one stderr line before a compile; without a C compiler
+    :func:`ocp.nmpc.codegen.generate` (one stderr line before a compile; without a C compiler
     one warning and ``codegen=False``) and hands the loaded Functions to :class:`NMPC`.
     """
     settings = dict(settings)

@@ -1,7 +1,7 @@
 """The NMPC's steady-state target: the power-optimal jet thrusts that hold the platform at the
 reference heading against the disturbance estimate (offset-free MPC's target problem).
 
-Solved inside the NMPC's OCP Function (:mod:`ocp.nmpc_ocp`), so that a generated solver carries it.
+Solved inside the NMPC's OCP Function (:mod:`ocp.nmpc.problem`), so that a generated solver carries it.
 """
 
 from __future__ import annotations

@@ -16,9 +16,9 @@ import numpy as np
 from model import Platform, wrap_to_pi
 from model.validation import check_choice, check_vector
 
-from .allocation import ALLOCATIONS, make_allocator
-from .interface import ControlProblem, Measurement, Status, check_dt, config_from_settings
-from .model_based import ModelBasedWrench
+from ..allocation import ALLOCATIONS, make_allocator
+from ..interface import ControlProblem, Measurement, Status, check_dt, config_from_settings
+from ..model_based import ModelBasedWrench
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """The derivatives of a multiple-shooting OCP, stage by stage.
 
-The NLPs of :mod:`ocp.multiple_shooting` (the NMPC's and the benchmark OCP's) are MX graphs
+The NLPs of :mod:`ocp.nmpc.multiple_shooting` (the NMPC's and the benchmark OCP's) are MX graphs
 that call one SX stage Function per interval. CasADi differentiates such a graph as a whole: the
 constraint Jacobian by seeding every column colour through all N calls, the Lagrangian Hessian by
 forward-over-reverse sweeps, again through all N calls, although each call only ever sees its own
@@ -14,7 +14,7 @@ up to 1.6e4).
 :class:`StageFunctions` describes the OCP once, interval by interval; :func:`nlp` builds the
 NLP's ``f`` and ``g`` from it and :func:`derivatives` its ``nlp_jac_fg`` and ``nlp_hess_l`` in
 sqpmethod's signatures (so that they can be its ``jac_fg`` and ``hess_lag`` options, and feed
-the real-time step, :func:`ocp.multiple_shooting.rti_qp_data`). Derivatives still come from
+the real-time step, :func:`ocp.nmpc.multiple_shooting.rti_qp_data`). Derivatives still come from
 CasADi's automatic differentiation; only the graph they are taken on is smaller. The tests check
 them against CasADi's whole-graph derivatives and against finite differences.
 """
@@ -86,7 +86,7 @@ def _check(layout, stages: StageFunctions) -> None:
 
 def nlp(layout, stages: StageFunctions, w, p) -> tuple:
     """The NLP's objective and constraints ``(f, g)`` (MX) at the variables ``w`` and the
-    parameters ``p`` of a :class:`ocp.multiple_shooting.StageLayout`."""
+    parameters ``p`` of a :class:`ocp.nmpc.multiple_shooting.StageLayout`."""
     _check(layout, stages)
     Z, V = layout.split(w)
     g, f = [], 0

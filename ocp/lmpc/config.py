@@ -20,7 +20,7 @@ We keep the paper's formulas literally: the cost (84) weights the prediction by
   grows polynomially over the horizon and Omega of (96) stays well conditioned for the horizons
   used here, so the shipped tunings use a small negative ``alpha`` as the paper did.
 
-:func:`ocp.laguerre_mpc_design.stability_table` gives ``max Re eig(A - B K_mpc)`` over
+:func:`ocp.lmpc.design.stability_table` gives ``max Re eig(A - B K_mpc)`` over
 ``alpha`` for a tuning; the table for the shipped tunings is in :class:`LaguerreMPCConfig`.
 """
 
@@ -39,8 +39,8 @@ from model.validation import (
     check_positive,
 )
 
-from .allocation import ALLOCATIONS
-from .interface import check_dt
+from ..allocation import ALLOCATIONS
+from ..interface import check_dt
 
 N_AUG = 9          # [eta_dot, eta_ddot, eta_error]
 N_IN = 3           # f_fb_dot
@@ -172,7 +172,7 @@ class LaguerreMPCConfig:
       from the LQR gain of the same (Q, W)); cond(Omega) grows from 3 to 2e6 (7e3 at 250 s).
     * ``alpha = -1e-5 1/s``, the paper's value: no weighting in effect (module docstring for
       the sign). Stability over alpha, ``max Re eig(A - B K_mpc)`` [1/s]
-      (:mod:`ocp.laguerre_mpc_design`, ``benchmarks/lmpc_report.py``):
+      (:mod:`ocp.lmpc.design`, ``benchmarks/lmpc_report.py``):
 
       ===========  =========  =========  =========  =========  =========  =========  ========
       alpha [1/s]    -0.05      -0.01      -1e-5       0.01       0.02       0.03      0.10

@@ -47,7 +47,7 @@ residuals
   "holds now, saves later" (drifts towards the end of every horizon) and the closed loop
   settles 0.7 m up-stream against a 0.5 m/s current in Task B, whatever the terminal weights.
 
-The energy term allocates thrust at least power. ``J_s`` (:func:`ocp.nmpc_target.build_target`,
+The energy term allocates thrust at least power. ``J_s`` (:func:`ocp.nmpc.target.build_target`,
 in the same Function): the power-optimal jet forces holding the reference against the estimate.
 
 Terminal cost: the stage pose and velocity weights times 20 (``NMPCConfig.terminal_*``): 20 s of
@@ -81,7 +81,7 @@ So the structure-suited pair is sqpmethod with the exact Hessian for the warm st
 (interior point with inertia correction; it cold-starts) for the first step and as the rescue.
 With qrqp, 8 % of the sqp steps in the realistic sea need the rescue and its dense active-set QPs
 have a long tail (p99 0.8 s), so the converged default is fatrop alone (p99 58 ms; numbers in
-:class:`ocp.nmpc_config.NMPCConfig`); the real-time mode pairs sqpmethod on hpipm with it.
+:class:`ocp.nmpc.config.NMPCConfig`); the real-time mode pairs sqpmethod on hpipm with it.
 
 Scaling
 -------
@@ -101,9 +101,10 @@ from model.integrators import rk4
 from model.numeric import NumericFunction
 
 from . import multiple_shooting as ms
-from . import nmpc_rti, stagewise
-from .nmpc_config import NMPCConfig
-from .nmpc_target import NREF, build_target
+from . import rti as nmpc_rti
+from . import stagewise
+from .config import NMPCConfig
+from .target import NREF, build_target
 
 X_SCALE = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.01, 1e3, 1e3, 1e3, 1.0, 1.0, 1.0])
 U_SCALE = np.array([1e3, 1e3, 1e3, 1.0, 1.0, 1.0])
@@ -223,7 +224,7 @@ class NMPCProblem(ms.StageLayout):
                                        [2 * ca.mtimes(Jt.T, Jt)])
 
     def _build_target(self) -> None:
-        """The steady-state target (:func:`ocp.nmpc_target.build_target`) with this OCP's power
+        """The steady-state target (:func:`ocp.nmpc.target.build_target`) with this OCP's power
         curve and jets."""
         self._target_solver, self.target, self.target_forces = build_target(
             self.platform, self.config.jets_available, self.P)
@@ -272,7 +273,7 @@ class NMPCProblem(ms.StageLayout):
                 [p[self.np - NPW + 3 * i:self.np - NPW + 3 * i + 3] for i in range(4)])
 
     def _stage_view(self) -> stagewise.StageFunctions:
-        """The OCP interval by interval (:class:`ocp.stagewise.StageFunctions`)."""
+        """The OCP interval by interval (:class:`ocp.nmpc.stagewise.StageFunctions`)."""
         z, v, p = ca.SX.sym("z", NX), ca.SX.sym("v", NU), ca.SX.sym("p", self.np)
         ref, d, Js, q = self._parameter_parts(p)
         return stagewise.StageFunctions(
@@ -286,7 +287,7 @@ class NMPCProblem(ms.StageLayout):
     @functools.cached_property
     def stage_derivatives(self) -> tuple[ca.Function, ca.Function]:
         """sqpmethod's ``(nlp_jac_fg, nlp_hess_l)`` taken stage by stage
-        (:func:`ocp.stagewise.derivatives`), built on first use: only sqpmethod takes them."""
+        (:func:`ocp.nmpc.stagewise.derivatives`), built on first use: only sqpmethod takes them."""
         return stagewise.derivatives(self, self.stage_functions, "nmpc")
 
     def solver_options(self, solver: str | None = None, **overrides) -> tuple[str, dict]:
@@ -326,7 +327,7 @@ class NMPCProblem(ms.StageLayout):
         if key not in self._solvers:
             plugin, opts = self.solver_options(solver, **overrides)
             hessian = overrides.get("hessian", self.config.hessian)
-            if solver == "sqp":         # its derivatives stage by stage (ocp.stagewise)
+            if solver == "sqp":         # its derivatives stage by stage (ocp.nmpc.stagewise)
                 jac_fg, hess_l = self.stage_derivatives
                 opts = dict(opts, jac_fg=jac_fg, hess_lag=hess_l)
             if hessian == "gauss-newton" and solver != "fatrop":     # fatrop: always exact
@@ -378,7 +379,7 @@ class NMPCProblem(ms.StageLayout):
         the weights ``q_eta``, ``terminal_eta``, ``q_nu`` then ``terminal_nu``
         (:attr:`pose_weights` holds the config's). These weights are inputs so that the
         generated C does not depend on them: every ``aggressiveness`` (which scales them and
-        the EKF, :meth:`ocp.nmpc_config.NMPCConfig.scaled`) reuses one compiled solver.
+        the EKF, :meth:`ocp.nmpc.config.NMPCConfig.scaled`) reuses one compiled solver.
 
         Outputs ``(w, lam_x, lam_g, u_plan (6 x N), x_plan (12 x N+1), cost, max_violation,
         kkt_inf)``: the solution and its multipliers (scaled, for the next warm start), the plan

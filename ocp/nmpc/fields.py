@@ -1,4 +1,4 @@
-"""Value checks of the NMPC's settings (:class:`ocp.nmpc_config.NMPCConfig`) that the generic
+"""Value checks of the NMPC's settings (:class:`ocp.nmpc.config.NMPCConfig`) that the generic
 ones of :mod:`model.validation` do not cover: weight and flag vectors, compiler flags, and the
 default of ``codegen`` from the environment."""
 

@@ -1,7 +1,7 @@
 """The backstepping (BS) controller of Sec. IV-A behind the common interface (Fig. 7).
 
 The law (22)-(68), its derivation, settings and error dynamics (74) are in
-:mod:`ocp.backstepping_law` (its public names are importable from here too). Here: the
+:mod:`ocp.classical.backstepping_law` (its public names are importable from here too). Here: the
 controller's own wrench model (12), integrated exactly over a held input, and the per-step
 sequence reference -> law -> allocation -> model advance; and the registry factory.
 """
@@ -15,7 +15,8 @@ import scipy.linalg
 
 from model import Platform
 
-from .allocation import make_allocator
+from ..allocation import make_allocator
+from ..interface import ControlProblem, Measurement, Status, config_from_settings
 from .backstepping_law import (
     ERROR_NAMES,
     GAIN_NAMES,
@@ -24,7 +25,6 @@ from .backstepping_law import (
     BacksteppingLaw,
     closed_loop_matrix,
 )
-from .interface import ControlProblem, Measurement, Status, config_from_settings
 from .reference import make_reference
 
 __all__ = ["ERROR_NAMES", "GAIN_NAMES", "REF_COLUMNS", "TASK_DEFAULTS", "Backstepping",

@@ -1,10 +1,10 @@
 """The NMPC's solvers generated to C: the factory side (build or load, then hand them over).
 
 Code generation is one-way. :func:`ocp.nmpc.make_nmpc` builds the OCP
-(:class:`ocp.nmpc_ocp.NMPCProblem`) and calls :func:`generate`, which — when
+(:class:`ocp.nmpc.problem.NMPCProblem`) and calls :func:`generate`, which — when
 ``NMPCConfig.codegen`` is on — gives every solver the NMPC uses (``NMPCProblem.solver_specs()``:
 the main solver and, if set, a separate cold-start/rescue solver; each the nlpsol wrapped with its
-own status outputs, :meth:`ocp.nmpc_ocp.NMPCProblem.function`) to :func:`codegen.build`, which
+own status outputs, :meth:`ocp.nmpc.problem.NMPCProblem.function`) to :func:`codegen.build`, which
 generates C, compiles it with the system compiler into a shared library, caches it by content and
 loads it with ``casadi.external``. The loaded Functions have the same signature; the factory
 passes them to :class:`ocp.nmpc.NMPC`, which only calls them. This module is the only place in
@@ -118,7 +118,7 @@ def build_functions(ocp, solvers=None, *, force: bool = False, cache_dir=None,
 
     Parameters
     ----------
-    ocp : ocp.nmpc_ocp.NMPCProblem
+    ocp : ocp.nmpc.problem.NMPCProblem
     solvers : sequence of str, optional
         Solver names; default every solver the NMPC uses (``ocp.solver_specs()``). A name it
         does not use is built with the config's settings for it (e.g. ``"ipopt"``).

@@ -3,7 +3,7 @@
 The paper keeps its Laguerre MPC unconstrained: a constrained QP "is computationally intensive
 ... may lead to loss of control" (Sec. IV-B-6). This module tests that choice. The
 parameterisation, prediction matrices and tuning are the unconstrained controller's
-(:mod:`ocp.laguerre_mpc`, :class:`~ocp.laguerre_mpc.LaguerreMPCDesign`); only the coefficients
+(:mod:`ocp.lmpc.controller`, :class:`~ocp.lmpc.controller.LaguerreMPCDesign`); only the coefficients
 ``eta`` are found differently: each step OSQP solves ::
 
     min_eta  eta^T Omega eta + 2 eta^T Psi x_aug                                     (eq. 88)
@@ -70,11 +70,11 @@ import scipy.sparse as sp
 from model import Platform
 from model.validation import check_int, check_positive, check_range
 
-from .interface import ControlProblem, Measurement, Status, config_from_settings
-from .laguerre_mpc import LaguerreMPC, LaguerreMPCConfig, make_lmpc
-from .laguerre_mpc_config import pop_tuning
-from .model_based import model_based_wrench_function
-from .qp import FixedPatternQP, OsqpSettings, qp_reason
+from ..interface import ControlProblem, Measurement, Status, config_from_settings
+from ..model_based import model_based_wrench_function
+from ..qp import FixedPatternQP, OsqpSettings, qp_reason
+from .config import pop_tuning
+from .controller import LaguerreMPC, LaguerreMPCConfig, make_lmpc
 
 
 # --- the jets' capacity as a polytope ---------------------------------------------------------
@@ -130,7 +130,7 @@ def capacity_polytope(platform: Platform, sides: int = 8) -> tuple[np.ndarray, n
 # --- settings ---------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class ConstrainedLaguerreMPCConfig(LaguerreMPCConfig):
-    """The Laguerre MPC's settings (same tuning, :class:`~ocp.laguerre_mpc.LaguerreMPCConfig`)
+    """The Laguerre MPC's settings (same tuning, :class:`~ocp.lmpc.controller.LaguerreMPCConfig`)
     plus the constraints.
 
     Attributes

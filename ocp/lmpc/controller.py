@@ -13,12 +13,12 @@ Pipeline per control period (Fig. 8):
 
 ``K_mpc`` is computed once, at construction (:class:`LaguerreMPCDesign`), from the augmented
 model (80), the Laguerre parameterisation (82)-(83), (94) of ``f_fb_dot``, the exponential data
-weighting (84)-(90) and the closed-form prediction integrals (92)-(96) of :mod:`ocp.laguerre`.
+weighting (84)-(90) and the closed-form prediction integrals (92)-(96) of :mod:`ocp.lmpc.laguerre`.
 The controller knows nothing of the thrust and angle-rate limits: the plant enforces them, and
 ``info["saturated"]`` says per step which jets were commanded above ``J_max``.
 
 The settings, the shipped tunings and the sign of ``alpha`` are in
-:mod:`ocp.laguerre_mpc_config`, the offline design of ``K_mpc`` in :mod:`ocp.laguerre_mpc_design`;
+:mod:`ocp.lmpc.config`, the offline design of ``K_mpc`` in :mod:`ocp.lmpc.design`;
 their public names are importable from here too.
 """
 
@@ -30,9 +30,10 @@ import numpy as np
 
 from model import Platform, wrap_to_pi
 
-from .allocation import make_allocator
-from .interface import ControlProblem, Measurement, Status, config_from_settings
-from .laguerre_mpc_config import (
+from ..allocation import make_allocator
+from ..interface import ControlProblem, Measurement, Status, config_from_settings
+from ..model_based import ModelBasedWrench
+from .config import (
     N_AUG,
     N_IN,
     STATE_LABELS,
@@ -41,8 +42,7 @@ from .laguerre_mpc_config import (
     augmented_model,
     pop_tuning,
 )
-from .laguerre_mpc_design import LaguerreMPCDesign, critical_alpha, stability_table
-from .model_based import ModelBasedWrench
+from .design import LaguerreMPCDesign, critical_alpha, stability_table
 
 __all__ = ["N_AUG", "N_IN", "STATE_LABELS", "TUNINGS", "LaguerreMPC", "LaguerreMPCConfig",
            "LaguerreMPCDesign", "augmented_model", "critical_alpha", "make_lmpc", "stability_table"]

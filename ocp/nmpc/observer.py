@@ -31,7 +31,7 @@ from model import ND, NU, NX, Platform, disturbance_w, wrap_to_pi
 from model.integrators import rk4
 from model.numeric import NumericFunction
 
-from .nmpc_config import NMPCConfig
+from .config import NMPCConfig
 
 ANGLE_INDEX = (2, 9, 10, 11)   # psi and the jet angles: innovations are wrapped, states unwrapped
 

@@ -46,7 +46,7 @@ We therefore keep the design with the *weighted* ``V_f = 1/2 sum (w_i / s_i)^2``
 matrix A of (74) is ``-diag(gains) + skew`` (coupling rates ``(V/L, F/(m11 V), P/F)``), hence
 Hurwitz for every positive gain and every heading, with every real part <= -min(gain) (71).
 
-Reference (Sec. V, :mod:`ocp.reference`): Task A the quintic from the problem's start to its
+Reference (Sec. V, :mod:`ocp.classical.reference`): Task A the quintic from the problem's start to its
 target, Task B the constant target (the paper's "psi_R = 5 deg" is read as the start heading).
 The law needs the reference's derivatives up to the fourth (``p_des_dot``); the quintic's jerk
 jumps at its ends, so u_F (and z_p, z_pz) jump there once.
@@ -64,8 +64,8 @@ import numpy as np
 from model import Platform
 from model.validation import check_choice, check_positive, check_vector
 
-from .allocation import ALLOCATIONS
-from .interface import check_dt
+from ..allocation import ALLOCATIONS
+from ..interface import check_dt
 from .reference import DEFAULT_DURATION
 
 #: Reference jet columns the law uses: pose and derivatives 1..4 (p_des_dot needs the fourth).
@@ -108,7 +108,7 @@ class BacksteppingConfig:
         Time derivatives of the virtual controls: exact by CasADi AD along the nominal
         dynamics, or with the platform's angular rate neglected as in (24).
     reference : {"auto", "quintic", "constant"}
-        Reference of Sec. V (see :func:`ocp.reference.make_reference`): ``"auto"`` is the
+        Reference of Sec. V (see :func:`ocp.classical.reference.make_reference`): ``"auto"`` is the
         quintic when the task moves the platform (Task A), the constant target otherwise
         (Task B).
     reference_duration : float
@@ -160,7 +160,7 @@ class BacksteppingConfig:
       there, at 1.25 the jets chatter on 20 kN for 54-91 % of the time (the filter's ~4 s lag on
       top of the model's lead). With tau = 10 s the sea runs are clean up to aggressiveness 2
       (Task B d_max 3.2 m at 1, 2.3 m at 1.25, 1.2 m at 2).
-    * Reference duration 150 s (:data:`ocp.reference.DEFAULT_DURATION`): the quintic asks for
+    * Reference duration 150 s (:data:`ocp.classical.reference.DEFAULT_DURATION`): the quintic asks for
       at most 46 % of the jets' 60 kN against a 1 kn current.
     * ``model_input="saturated"``: with the paper's unit scales, ``"raw"`` winds the model up
       beyond the jets and the platform is lost (Task A calm ends 51 m away).
