@@ -1,6 +1,6 @@
 """Sizes of the default sea's forces on Vereniki at rest, next to the jets' capacity.
 
-For each task and seed: a 600 s sample (sim.disturbances.rest_forces) of the wind, wave and
+For each task and seed: a 600 s sample (sim.sea_forces.rest_forces) of the wind, wave and
 current wrenches in {B} at the task's start pose; prints the mean push, RMS and peak of the force
 magnitude and of the yaw moment per source (per seed, and the mean/max over seeds) and saves the
 table as CSV. Not a test: it asserts nothing.
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from model import VerenikiParams
-from sim.disturbances import SOURCES, force_sizes, rest_forces
+from sim.sea_forces import SOURCES, force_sizes, rest_forces
 
 KEYS = ("F_push_mean_N", "F_rms_N", "F_peak_N", "N_rms_Nm", "N_peak_Nm")
 

@@ -29,7 +29,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from sim.study.notebook_plan import QUICK_ENV  # the variable quick_mode() reads
+from sim.study.notebooks.plan import QUICK_ENV  # the variable quick_mode() reads
 
 HERE = Path(__file__).resolve().parent
 NOTEBOOKS = ("lmpc_vs_nmpc.ipynb", "robustness.ipynb", "codegen.ipynb", "capability.ipynb")

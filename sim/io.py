@@ -22,15 +22,32 @@ import numpy as np
 import scipy
 
 
+def _umask() -> int:
+    """The process's umask, read without changing it where Linux shows it (``os.umask`` can
+    only be read by setting it, which would race with other threads creating files)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write(path: str | Path, writer, binary: bool = False) -> None:
     """Write ``path`` through ``writer(file)`` into a temporary file beside it, then rename.
 
-    On any failure (including ``KeyboardInterrupt``) the temporary file is removed and ``path``
-    is left as it was.
+    The file gets the mode a plain ``open`` would give it (0666 less the user's umask: 0644
+    under umask 022), not ``mkstemp``'s 0600, so that colleagues can read the results. On any
+    failure (including ``KeyboardInterrupt``) the temporary file is removed and ``path`` is
+    left as it was.
     """
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.chmod(tmp, 0o666 & ~_umask())
         with os.fdopen(fd, "wb" if binary else "w") as f:
             writer(f)
         os.replace(tmp, path)
@@ -38,6 +55,16 @@ def atomic_write(path: str | Path, writer, binary: bool = False) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def save_figure(fig, path: str | Path | None, dpi: int = 110):
+    """Write the matplotlib Figure ``fig`` to ``path`` atomically (:func:`atomic_write`), in the
+    format of its suffix (PNG by default); nothing if ``path`` is ``None``. Returns ``fig``."""
+    if path is not None:
+        path = Path(path)
+        fmt = path.suffix.lstrip(".").lower() or "png"
+        atomic_write(path, lambda f: fig.savefig(f, format=fmt, dpi=dpi), binary=True)
+    return fig
 
 
 def check_writable_dir(path: str | Path, name: str = "out") -> Path:

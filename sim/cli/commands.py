@@ -15,14 +15,14 @@ from ocp.nmpc import make_nmpc
 from ocp.nmpc.codegen import build_solvers
 from ocp.registry import available_controllers, get_factory
 
-from ..disturbances import force_sizes, format_sizes, plot_disturbances, rest_forces
 from ..environment import SeaConfig, make_environment
 from ..io import check_writable_dir, fallback_dir
+from ..sea_forces import force_sizes, format_sizes, plot_disturbances, rest_forces
 from ..sensors import make_sensor
 from ..simulate import simulate
 from ..study import make_workers, run_campaign
-from ..study.figures import plot_jets, plot_path
 from ..study.report import build_report, print_summary
+from ..study.run_figures import plot_jets, plot_paths
 from ..study.spec import build_controller
 from ..tasks import T_FINAL_MAX, TASKS, get_task
 from .options import (
@@ -107,7 +107,7 @@ def _save_run(result, out: Path, stem: str, plots: bool) -> int:
     def write(where: Path) -> None:
         result.save(where, stem)
         if plots:
-            plot_path(result, where / f"{stem}_path.png")
+            plot_paths(result, where / f"{stem}_path.png")
             plot_jets(result, where / f"{stem}_jets.png")
 
     out, code = _write_or_fallback(write, out)

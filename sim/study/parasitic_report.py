@@ -10,6 +10,7 @@ from matplotlib.figure import Figure
 
 from ocp.registry import color, label
 
+from ..io import save_figure
 from .tables import fmt, markdown_table
 
 #: One marker per controller in the scatter plot (others: ``"o"``).
@@ -68,9 +69,7 @@ def plot_scatter(section: dict, path: str | Path | None = None) -> Figure:
                 title="parasitic-thrust reduction: saving against angle error")
     axes[0].legend(fontsize=8)
     fig.tight_layout()
-    if path is not None:
-        fig.savefig(path, dpi=110)
-    return fig
+    return save_figure(fig, path)
 
 
 def study_section(section: dict, figure: str | None = None) -> list[str]:

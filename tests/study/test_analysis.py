@@ -14,9 +14,11 @@ from ocp.registry import color, label
 from sim import simulate
 from sim.environment import make_environment
 from sim.sensors import make_sensor
-from sim.study import compare, jets, sentences, sweep, tables
-from sim.study import notebook_plan as plan
-from sim.study import plots as nbp
+from sim.study import jet_demand as jets
+from sim.study import run_figures, tables
+from sim.study.notebooks import controller_runs as compare
+from sim.study.notebooks import plan, sentences, sweep
+from sim.study.notebooks import plots as nbp
 
 PARAMS = {"J_min": 10.0, "J_max": 20e3, "phi_rate_max": 0.84, "tau_phi": 1.0}
 
@@ -191,7 +193,7 @@ def test_one_markdown_table_and_number_formats():
 
 def test_legends_and_colours_come_from_the_registry():
     comp = crafted_comparison(60e6, 50e6, 2000.0, 1000.0)
-    ax = nbp.plot_paths(comp).axes[0]
+    ax = run_figures.plot_paths(comp.results).axes[0]
     lines = {ln.get_label(): ln for ln in ax.get_lines()}
     for name in ("lmpc", "nmpc"):
         assert lines[label(name)].get_color() == color(name)
@@ -298,7 +300,7 @@ def test_mass_sweep_rows_equal_direct_runs():
 def test_figures_render_without_pyplot():
     comp = crafted_comparison(60e6, 50e6, 2000.0, 1000.0, J_des=30e3, phi_des=2.0)
     comp.task = "A"
-    figs = [nbp.plot_paths(comp), nbp.plot_jet_demand(comp.results["lmpc"], "lmpc"),
+    figs = [run_figures.plot_paths(comp.results), run_figures.plot_jets(comp.results["lmpc"], name="lmpc"),
             nbp.plot_parasitic(comp),
             nbp.plot_step_times({"a": np.full(10, 0.01), "b": np.full(10, 0.2)}, 1.0),
             nbp.plot_mass_sweep(crafted_sweep((10.0, 20.0), (5.0, 40.0)), "A"),

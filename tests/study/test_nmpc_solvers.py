@@ -1,6 +1,6 @@
-"""sim.study.nmpc_solvers and sim.study.nmpc_bench: which solver the notebooks' NMPC runs use,
-step times per solver, the codegen walk-through (build, cache, same answers) and the solver
-benchmark's saved tables and sentences.
+"""sim.study.notebooks.nmpc_solvers and sim.study.notebooks.nmpc_bench: which solver the
+notebooks' NMPC runs use, step times per solver, the codegen walk-through (build, cache, same
+answers) and the solver benchmark's saved tables and sentences.
 
 Compiling is kept to the small configuration QUICK_CODEGEN (10 intervals at -O0, seconds; the
 same one tests/ocp/test_nmpc_codegen.py compiles, so a shared cache is reused) and skipped, with the
@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 
 import codegen
-from sim.study import nmpc_bench as nb
-from sim.study import nmpc_solvers as ns
-from sim.study import plots as nbp
-from sim.study.compare import step_time_stats
-from sim.study.sentences import step_time_conclusions
+from sim.study.notebooks import nmpc_bench as nb
+from sim.study.notebooks import nmpc_solvers as ns
+from sim.study.notebooks import plots as nbp
+from sim.study.notebooks.controller_runs import step_time_stats
+from sim.study.notebooks.sentences import step_time_conclusions
 
 
 def tiny_function(name="tiny", k=2.0):

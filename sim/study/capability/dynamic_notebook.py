@@ -18,7 +18,7 @@ import numpy as np
 
 from ocp.registry import label as controller_label
 
-from ..notebook_plan import quick_mode
+from ..notebooks.plan import quick_mode
 from .config import QUICK_DURATION_S, QUICK_SETTLING_TIME_S, CapabilityConfig
 from .dynamic import SearchSettings
 from .figures import CASE_LABEL
@@ -61,7 +61,7 @@ class CapabilityNotebookPlan:
 
 
 def notebook_plan(quick: bool | None = None) -> CapabilityNotebookPlan:
-    """The plan of the notebook (``quick`` default: :func:`sim.study.notebook_plan.quick_mode`)."""
+    """The plan of the notebook (``quick`` default: :func:`sim.study.notebooks.plan.quick_mode`)."""
     quick = quick_mode() if quick is None else quick
     if quick:
         dyn = CapabilityConfig(directions_deg=(0.0, 90.0), dynamic=True,

@@ -20,7 +20,7 @@ from matplotlib.figure import Figure
 
 from model import JETS
 
-from ...io import atomic_write
+from ...io import save_figure
 from .relation import IntensityRelation
 from .result import CASES, CapabilityCurve
 
@@ -35,13 +35,6 @@ CASE_STYLE = {
 CASE_LABEL = {"intact": "intact", "jet_A_failed": "jet A failed", "jet_B_failed": "jet B failed",
               "jet_C_failed": "jet C failed", "worst_failure": "worst single failure"}
 JET_COLORS = ("tab:red", "tab:blue", "tab:green")
-
-
-def save_figure(fig: Figure, path: str | Path | None) -> Figure:
-    """Write ``fig`` as PNG to ``path`` atomically (nothing if ``path`` is ``None``)."""
-    if path is not None:
-        atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110), binary=True)
-    return fig
 
 
 def series(curve: CapabilityCurve, label: str | None = None, **style) -> dict:
@@ -137,4 +130,4 @@ def plot_utilisation(curves: dict, utilisation_limit: float, path: str | Path | 
     return save_figure(fig, path)
 
 
-__all__ = ["CASE_LABEL", "CASE_STYLE", "plot_polar", "plot_utilisation", "save_figure", "series"]
+__all__ = ["CASE_LABEL", "CASE_STYLE", "plot_polar", "plot_utilisation", "series"]

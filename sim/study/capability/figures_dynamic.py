@@ -18,7 +18,8 @@ from model import wrap_to_pi
 from ocp.registry import color as controller_color
 from ocp.registry import label as controller_label
 
-from .figures import CASE_LABEL, CASE_STYLE, plot_polar, save_figure, series
+from ...io import save_figure
+from .figures import CASE_LABEL, CASE_STYLE, plot_polar, series
 from .relation import IntensityRelation
 from .result import CASES
 

@@ -12,8 +12,8 @@ import numpy as np
 
 from ocp.registry import label
 
-from ..tasks import get_task
-from .compare import Comparison, metrics_rows
+from ...tasks import get_task
+from .controller_runs import Comparison, metrics_rows
 from .sweep import Sweep, sweep_stats
 
 

@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from .tables import fmt, markdown_table
+from ..tables import fmt, markdown_table
 
 __all__ = ["BENCH_LABELS", "BENCH_SECTIONS", "BENCH_VARIANTS", "HOW_TO_RUN", "RESULTS_FILE",
            "BenchResults", "load_solver_bench", "repo_root", "solver_bench",
@@ -28,14 +28,18 @@ HOW_TO_RUN = ("run `python benchmarks/solver_bench.py` in a source checkout to w
               "is a 20-step run without the two-core part)")
 
 
-def repo_root() -> Path:
-    """The source checkout this package runs from (``benchmarks/`` lives there)."""
-    return Path(__file__).resolve().parents[2]
+def repo_root(start: str | Path | None = None) -> Path:
+    """The source checkout that holds ``benchmarks/``: ``start`` (default the working
+    directory) or the nearest of its parents that has a ``benchmarks`` directory; ``start``
+    itself where none has (the results are then reported missing, with :data:`HOW_TO_RUN`)."""
+    here = Path(start if start is not None else Path.cwd()).resolve()
+    return next((d for d in (here, *here.parents) if (d / "benchmarks").is_dir()), here)
 
 
-def solver_bench_path() -> Path:
-    """Where ``benchmarks/solver_bench.py`` writes its JSON (:data:`RESULTS_FILE`)."""
-    return repo_root() / RESULTS_FILE
+def solver_bench_path(start: str | Path | None = None) -> Path:
+    """Where ``benchmarks/solver_bench.py`` writes its JSON (:data:`RESULTS_FILE`), in the
+    checkout found from ``start`` (:func:`repo_root`)."""
+    return repo_root(start) / RESULTS_FILE
 
 
 #: Variants of the solver benchmark, in table order.

@@ -18,8 +18,8 @@ import numpy as np
 from model.validation import check_int
 from ocp.registry import label
 
-from .plan import CampaignConfig, run_campaign
-from .tables import markdown_table
+from ..plan import CampaignConfig, run_campaign
+from ..tables import markdown_table
 
 SWEEP_KEYS = ("E_J", "G", "PI", "d_max_m", "final_error_m", "in_target_at_end")
 

@@ -1,5 +1,5 @@
-"""Figures of the notebooks (``notebooks/``), from the comparisons (:mod:`sim.study.compare`),
-jet demands (:mod:`sim.study.jets`) and sweeps (:mod:`sim.study.sweep`) of the studies.
+"""Figures of the notebooks (``notebooks/``), from the comparisons (:mod:`sim.study.notebooks.controller_runs`),
+jet demands (:mod:`sim.study.jet_demand`) and sweeps (:mod:`sim.study.notebooks.sweep`) of the studies.
 
 Figures are built on :class:`matplotlib.figure.Figure` directly, not through ``pyplot``: they
 do not depend on the backend (the tests run with ``MPLBACKEND=Agg``), are never shown twice, and
@@ -18,13 +18,13 @@ from scipy.integrate import cumulative_trapezoid
 from model import JETS
 from ocp.registry import color, label
 
-from ..tasks import get_task
-from .compare import Comparison
-from .jets import BOUND_RTOL, jet_demand
+from ...tasks import get_task
+from .controller_runs import Comparison
+from ..jet_demand import jet_demand
+from ..run_figures import BOUND_STYLE
 from .nmpc_bench import BENCH_LABELS, BENCH_SECTIONS, BENCH_VARIANTS
 from .sweep import Sweep, sweep_stats
 
-BOUND_STYLE = {"color": "k", "ls": "--", "lw": 1.0}
 
 
 def png_bytes(fig: Figure, dpi: int = 90) -> bytes:
@@ -39,89 +39,6 @@ def show(fig: Figure, dpi: int = 90):
     from IPython.display import Image  # optional: only where a notebook kernel runs
 
     return Image(data=png_bytes(fig, dpi), format="png")
-
-
-def plot_paths(comp: Comparison) -> Figure:
-    """Plane paths of every run of ``comp`` with the target circle, and the heading vs time with
-    the heading tolerance."""
-    task = get_task(comp.task)
-    fig = Figure(figsize=(12, 4.8))
-    ax, axh = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1, 1.5]})
-    tgt = np.asarray(task.eta_target)
-    c = np.linspace(0, 2 * np.pi, 200)
-    ax.plot(tgt[0] + task.target_radius * np.cos(c), tgt[1] + task.target_radius * np.sin(c),
-            **BOUND_STYLE, label=f"{task.target_radius:g} m target circle")
-    for name, r in comp.results.items():
-        ax.plot(r.x[:, 0], r.x[:, 1], color=color(name), lw=1.3, label=label(name))
-        ax.plot(r.x[-1, 0], r.x[-1, 1], "o", color=color(name), ms=5)
-        axh.plot(r.t, np.degrees(r.x[:, 2]), color=color(name), lw=1.2, label=label(name))
-    ax.plot(*task.eta_start[:2], "ks", ms=5, label="start")
-    tol = np.degrees(task.heading_tolerance)
-    axh.axhspan(np.degrees(tgt[2]) - tol, np.degrees(tgt[2]) + tol, color="g", alpha=0.1,
-                label=f"±{tol:g}° tolerance")
-    ax.set(xlabel="x [m]", ylabel="y [m]", title=f"Task {comp.task}: path in the plane")
-    ax.set_aspect("equal", adjustable="datalim")
-    axh.set(xlabel="t [s]", ylabel="heading ψ [deg]", title="heading")
-    for a in (ax, axh):
-        a.grid(True, alpha=0.4)
-        a.legend(fontsize=8)
-    fig.tight_layout()
-    return fig
-
-
-def plot_jet_demand(result, name: str | None = None) -> Figure:
-    """Per jet (columns A, B, C): thrust commanded vs achieved with the thrust bound, angle
-    commanded vs achieved, and angle rate asked for (``wrap(φ_des − φ)/τ_φ``) vs achieved with
-    the rate bounds. Where a command is beyond a bound the axis is shaded."""
-    d = jet_demand(result)
-    name = name or result.config.get("controller", "")
-    fig = Figure(figsize=(13, 8))
-    axes = fig.subplots(3, 3, sharex=True)
-    t = d.t
-    col = color(name)
-    for i, jet in enumerate(JETS):
-        a, b, c = axes[0, i], axes[1, i], axes[2, i]
-        # commands are held over the control period: drawn as steps
-        a.plot(t, d.thrust_command[:, i] / 1e3, color=col, lw=0.9, alpha=0.8, label="commanded",
-               drawstyle="steps-post")
-        a.plot(t, d.thrust_actual[:, i] / 1e3, color="k", lw=1.0, label="achieved")
-        a.axhline(d.J_max / 1e3, **BOUND_STYLE, label=f"{d.J_max / 1e3:g} kN bound")
-        _shade(a, t, d.thrust_command[:, i] > d.J_max * (1 + BOUND_RTOL))
-        a.set(title=f"jet {jet}", ylabel="thrust [kN]")
-        a.set_ylim(bottom=0)
-        b.plot(t, np.degrees(d.angle_command[:, i]), color=col, lw=0.9, alpha=0.8,
-               label="commanded", drawstyle="steps-post")
-        b.plot(t, np.degrees(d.angle_actual[:, i]), color="k", lw=1.0, label="achieved")
-        b.set(ylabel="angle [deg]")
-        c.plot(t, d.rate_demand[:, i], color=col, lw=0.9, alpha=0.8, label="asked for")
-        c.plot(t, d.rate_actual[:, i], color="k", lw=1.0, label="achieved")
-        for s in (-1, 1):
-            c.axhline(s * d.phi_rate_max, **BOUND_STYLE)
-        _shade(c, t, np.abs(d.rate_demand[:, i]) > d.phi_rate_max * (1 + BOUND_RTOL))
-        lim = max(1.5 * d.phi_rate_max, min(float(np.abs(d.rate_demand[:, i]).max()) * 1.05,
-                                            math.pi / d.tau_phi))
-        c.set(ylabel="angle rate [rad/s]", xlabel="t [s]", ylim=(-lim, lim))
-        for ax in (a, b, c):
-            ax.grid(True, alpha=0.4)
-    axes[0, 0].legend(fontsize=8, loc="upper right")
-    axes[1, 0].legend(fontsize=8, loc="upper right")
-    axes[2, 0].legend(fontsize=8, loc="upper right")
-    fig.suptitle(f"{label(name)}: what the jets were asked for and what they gave "
-                 "(shaded: command beyond a bound)")
-    fig.tight_layout()
-    return fig
-
-
-def _shade(ax, t, mask) -> None:
-    """Shade the time spans where ``mask`` holds."""
-    mask = np.asarray(mask, bool)
-    if not mask.any():
-        return
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
-    for k0, k1 in zip(edges[0::2], edges[1::2], strict=True):
-        t0 = t[k0]
-        t1 = t[min(k1, t.size - 1)]
-        ax.axvspan(t0, max(t1, t0 + 1e-9), color="orange", alpha=0.25, lw=0)
 
 
 def plot_parasitic(comp: Comparison) -> Figure:
@@ -269,7 +186,7 @@ def plot_solve_calls(rows: list) -> Figure:
     ----------
     rows : list of dict
         Each with ``label`` (e.g. ``"sqp, warm"``), ``reference_ms`` (in memory) and
-        ``other_ms`` (generated), as :func:`sim.study.nmpc_solvers.compare_functions` gives them.
+        ``other_ms`` (generated), as :func:`sim.study.notebooks.nmpc_solvers.compare_functions` gives them.
     """
     fig = Figure(figsize=(9, 1.2 + 0.55 * max(len(rows), 1)))
     ax = fig.subplots()
@@ -287,5 +204,5 @@ def plot_solve_calls(rows: list) -> Figure:
     return fig
 
 
-__all__ = ["png_bytes", "plot_jet_demand", "plot_mass_sweep", "plot_parasitic", "plot_paths",
+__all__ = ["png_bytes", "plot_mass_sweep", "plot_parasitic",
            "plot_seed_sweep", "plot_solve_calls", "plot_solver_bench", "plot_step_times", "show"]

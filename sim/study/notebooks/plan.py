@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-from ..tasks import get_task
+from ...tasks import get_task
 
 #: Environment variable of the notebooks' quick mode (``1``: short runs and sweeps).
 QUICK_ENV = "VERENIKI_QUICK"

@@ -23,6 +23,7 @@ from matplotlib.figure import Figure
 from model import Platform, VerenikiParams
 
 from .environment import SeaConfig, SeaEnvironment
+from .io import save_figure
 from .tasks import Task, get_task
 
 SOURCES = ("wind", "waves", "current", "total")
@@ -145,6 +146,4 @@ def plot_disturbances(series: dict, path: str | Path | None = None):
         ax.grid(True)
     axes[-1].set_xlabel("t [s]")
     fig.tight_layout()
-    if path is not None:
-        fig.savefig(path, dpi=110)
-    return fig
+    return save_figure(fig, path)

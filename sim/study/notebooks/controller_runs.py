@@ -15,12 +15,12 @@ from model import Platform, VerenikiParams
 from model.validation import check_int, check_positive
 from ocp.registry import available_controllers, label
 
-from ..environment import make_environment
-from ..sensors import make_sensor
-from ..simulate import simulate
-from ..tasks import get_task
-from .jets import jet_summary
-from .tables import fmt, markdown_table
+from ...environment import make_environment
+from ...sensors import make_sensor
+from ...simulate import simulate
+from ...tasks import get_task
+from ..jet_demand import jet_summary
+from ..tables import fmt, markdown_table
 
 
 def available(controller: str) -> tuple[bool, str]:

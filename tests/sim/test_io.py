@@ -1,0 +1,45 @@
+"""Files are written with the user's umask, as a plain ``open`` would, and figures through the
+same atomic write."""
+
+from __future__ import annotations
+
+import os
+import stat
+
+import pytest
+from matplotlib.figure import Figure
+
+from sim.io import atomic_write, save_figure
+
+
+@pytest.fixture
+def umask():
+    def set_(mask):
+        os.umask(mask)
+    old = os.umask(0o022)
+    yield set_
+    os.umask(old)
+
+
+@pytest.mark.parametrize("mask, mode", [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
+def test_atomic_write_applies_the_umask(tmp_path, umask, mask, mode):
+    umask(mask)
+    p = tmp_path / "result.json"
+    atomic_write(p, lambda f: f.write("{}"))
+    assert stat.S_IMODE(p.stat().st_mode) == mode
+    plain = tmp_path / "plain.json"
+    plain.write_text("{}")
+    assert stat.S_IMODE(plain.stat().st_mode) == mode            # what open() gives
+
+
+@pytest.mark.parametrize("suffix, magic", [(".png", b"\x89PNG"), (".pdf", b"%PDF"),
+                                           (".svg", b"<?xml")])
+def test_save_figure_writes_the_format_of_its_suffix(tmp_path, umask, suffix, magic):
+    fig = Figure(figsize=(2, 2))
+    fig.subplots().plot([0, 1], [1, 0])
+    p = tmp_path / f"f{suffix}"
+    assert save_figure(fig, p) is fig
+    assert p.read_bytes().startswith(magic)
+    assert stat.S_IMODE(p.stat().st_mode) == 0o644
+    assert not [q for q in tmp_path.iterdir() if q.name.startswith(".")]   # no temporary left
+    assert save_figure(fig, None) is fig
