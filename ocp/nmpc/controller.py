@@ -64,8 +64,9 @@ from . import codegen as nmpc_codegen
 from . import multiple_shooting as ms
 from . import rti as nmpc_rti
 from .config import NMPCConfig
+from .layout import FUNCTION_OUTPUTS
 from .observer import DisturbanceEKF, unwrap_like
-from .problem import FUNCTION_OUTPUTS, NMPCProblem
+from .problem import NMPCProblem
 
 __all__ = ["NMPC", "NMPCConfig", "NMPCProblem", "STATE_RANGE", "build_nmpc", "make_nmpc"]
 

@@ -17,8 +17,9 @@ from model import Platform
 from ocp.interface import Measurement
 from ocp.nmpc import NMPC, NMPCConfig, make_nmpc
 from ocp.nmpc import multiple_shooting as ms
+from ocp.nmpc.layout import X_SCALE
 from ocp.nmpc.observer import DisturbanceEKF
-from ocp.nmpc.problem import X_SCALE, NMPCProblem
+from ocp.nmpc.problem import NMPCProblem
 from ocp.registry import make_controller
 from sim import TASKS, simulate
 from sim.environment import ConstantCurrent, SeaConfig, SeaEnvironment

@@ -1,0 +1,21 @@
+"""The NMPC problem's scaling and the names of its Function's inputs and outputs: the contract
+between the problem (:mod:`ocp.nmpc.problem`), its solvers (:mod:`ocp.nmpc.solvers`), the
+controller and the generated code."""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Scale of the state: the NLP's variables are ``z = x / X_SCALE``, O(1) in operation.
+X_SCALE = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.01, 1e3, 1e3, 1e3, 1.0, 1.0, 1.0])
+#: Scale of the command: ``v = u / U_SCALE``.
+U_SCALE = np.array([1e3, 1e3, 1e3, 1.0, 1.0, 1.0])
+NJ = 3          # steady-state thrust target of the jets [N]
+NPW = 12        # weights: q_eta, terminal_eta, q_nu, terminal_nu (3 each)
+
+#: Names of the OCP Function's inputs and outputs (the controller and the generated code use them).
+FUNCTION_INPUTS = ("x0", "eta_ref", "d_hat", "w0", "lam_x0", "lam_g0", "pose_weights")
+FUNCTION_OUTPUTS = ("w", "lam_x", "lam_g", "u_plan", "x_plan", "cost", "max_violation",
+                    "kkt_inf", "J_target")
+
+__all__ = ["FUNCTION_INPUTS", "FUNCTION_OUTPUTS", "NJ", "NPW", "U_SCALE", "X_SCALE"]
