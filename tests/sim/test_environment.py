@@ -25,8 +25,8 @@ from sim.environment import (
     make_environment,
 )
 from sim.metrics import inside_target
-from sim.sea import harris_wind_spectrum, jonswap_spectrum, norsok_wind_spectrum
 from sim.sensors import GPSCompassSensor, IdealSensor
+from sim.spectra import harris_wind_spectrum, jonswap_spectrum, norsok_wind_spectrum
 from sim.tasks import TASKS
 
 P = VerenikiParams()

@@ -14,7 +14,8 @@ from dataclasses import dataclass
 
 from model.validation import check_choice, check_finite, check_range
 from ocp.registry import available_controllers
-from sim.sea import CURRENT_MAX, WAVE_SPECTRA
+from sim.sea import CURRENT_MAX
+from sim.spectra import WAVE_SPECTRA
 
 from .relation import DEFAULT_CURRENT_M_S, IntensityRelation
 from .result import DEFAULT_DIRECTIONS, check_directions
