@@ -230,38 +230,51 @@ def test_ekf_estimates_a_constant_inertial_wrench():
 
 
 # --- closed loop on the real plant ---------------------------------------------------------------
-@pytest.fixture(scope="module")
-def task_a_calm():
-    return simulate("A", "nmpc", t_final=150.0)
+#: The NMPC as the studies run it (the generated real-time iteration on hpipm, see
+#: ocp.registry.study_settings) and the in-memory converged NMPC: one design, two solvers (not
+#: one bit for bit, ocp/nmpc/rti.py says why); every limit below holds for both.
+NMPC_VARIANTS = {"generated-rti": {"mode": "rti", "codegen": True}, "in-memory": {"codegen": False}}
+variants = pytest.mark.parametrize("variant", list(NMPC_VARIANTS))
+
+
+@pytest.fixture(scope="module", params=list(NMPC_VARIANTS))
+def task_a_calm(request):
+    return request.param, simulate("A", "nmpc", t_final=150.0,
+                                   controller_settings=NMPC_VARIANTS[request.param])
 
 
 def test_task_a_calm_true_state_ends_on_target(task_a_calm):
-    r = task_a_calm
+    variant, r = task_a_calm
     assert_commands_in_bounds(r)
     assert r.metrics["controller_failures"] == 0
-    assert math.hypot(*r.metrics["final_position_m"]) < 0.102     # measured 0.092 m; 10 % margin
-    assert abs(r.metrics["final_heading_deg"]) < 0.5               # measured 0.04 deg
+    # measured 0.128 m (generated rti) and 0.092 m (in memory, converged); 10 % margin
+    limit = {"generated-rti": 0.141, "in-memory": 0.102}[variant]
+    assert math.hypot(*r.metrics["final_position_m"]) < limit
+    assert abs(r.metrics["final_heading_deg"]) < 0.5               # measured 0.10 and 0.04 deg
     assert r.metrics["in_target_at_end"]
     # the constraints are used: some jet at full thrust during the approach (on the paper's
     # 20 kN bound, measured exactly J_max; 1 % below it)
     assert r.u[:, 0:3].max() > 0.99 * P.J_max
 
 
-def test_constant_current_against_task_a_no_steady_offset():
+@variants
+def test_constant_current_against_task_a_no_steady_offset(variant):
     env = ConstantCurrent(0.5, TASKS["A"].disturbance_direction)
-    r = simulate("A", "nmpc", environment=env, t_final=200.0)
+    r = simulate("A", "nmpc", environment=env, t_final=200.0,
+                 controller_settings=NMPC_VARIANTS[variant])
     assert_commands_in_bounds(r)
-    assert math.hypot(*r.metrics["final_position_m"]) < 0.5        # measured 0.12 m
-    assert abs(r.metrics["final_heading_deg"]) < 1.0               # measured 0.02 deg
+    assert math.hypot(*r.metrics["final_position_m"]) < 0.5        # measured 0.12 m (both)
+    assert abs(r.metrics["final_heading_deg"]) < 1.0               # measured 0.02 deg (both)
 
 
-def test_without_the_observer_the_current_leaves_an_offset():
+@variants
+def test_without_the_observer_the_current_leaves_an_offset(variant):
     # the contrast to the test above: it is the disturbance estimate that removes the offset
     env = ConstantCurrent(0.5, TASKS["B"].disturbance_direction)
     r = simulate("B", "nmpc", environment=env, t_final=100.0,
-                 controller_settings={"observer": "none"})
+                 controller_settings={**NMPC_VARIANTS[variant], "observer": "none"})
     assert_commands_in_bounds(r)
-    assert math.hypot(*r.metrics["final_position_m"]) > 0.5        # measured 3.3 m
+    assert math.hypot(*r.metrics["final_position_m"]) > 0.5        # measured 3.3 m (both)
 
 
 def test_task_b_with_jet_c_out_of_service_holds_station():
@@ -274,14 +287,16 @@ def test_task_b_with_jet_c_out_of_service_holds_station():
     assert r.metrics["in_target_at_end"] and r.metrics["d_max_m"] < 5.0
 
 
-def test_task_a_in_the_realistic_sea_with_gps_ends_in_the_target_circle():
+@variants
+def test_task_a_in_the_realistic_sea_with_gps_ends_in_the_target_circle(variant):
     # the default sea (current, waves, gusty wind against the task) and the GPS/compass chain
     task = TASKS["A"]
     r = simulate(task, "nmpc", environment=SeaEnvironment(SeaConfig(), task=task),
-                 sensor=GPSCompassSensor(PLATFORM, seed=0), seed=0, t_final=90.0)
+                 sensor=GPSCompassSensor(PLATFORM, seed=0), seed=0, t_final=90.0,
+                 controller_settings=NMPC_VARIANTS[variant])
     assert_commands_in_bounds(r)
     assert r.metrics["in_target_at_end"]
-    # measured 47.0 s (the solves are bounded by iteration limits, not the machine's clock)
+    # measured 47.0 s for both (the solves are bounded by iteration limits, not by a clock)
     assert r.metrics["time_to_target_s"] is not None and r.metrics["time_to_target_s"] < 80.0
 
 

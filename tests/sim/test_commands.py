@@ -35,6 +35,8 @@ PLATFORM = Platform(P)
 TASK = TASKS["A"].with_duration(40.0)
 #: Aggressiveness that drives the pinv controllers' commands above J_max within 40 s of Task A.
 HARD = 3.0
+#: The NMPC's settings in the studies (ocp.registry.study_settings), generated to C.
+STUDY_NMPC = {"mode": "rti", "codegen": True}
 
 
 def promises_bounds(name: str, ctrl) -> bool:
@@ -78,9 +80,13 @@ def cases():
     # the package's own controllers (other test modules register callables of their own)
     for name in sorted(n for n in available_controllers()
                        if isinstance(controller_info(n).factory, str)):
-        yield pytest.param(name, {}, id=name)
+        # the NMPC as the studies run it (generated real-time iteration), and in memory
+        base = STUDY_NMPC if name == "nmpc" else {}
+        yield pytest.param(name, base, id=name)
+        if name == "nmpc":
+            yield pytest.param(name, {"codegen": False}, id="nmpc-in-memory")
         if controller_info(name).aggressiveness is not None:
-            yield pytest.param(name, {"aggressiveness": HARD}, id=f"{name}-aggressive")
+            yield pytest.param(name, {**base, "aggressiveness": HARD}, id=f"{name}-aggressive")
     yield pytest.param("mbpid", {"allocation": "qp", "aggressiveness": HARD}, id="mbpid-qp")
 
 
