@@ -22,8 +22,7 @@ import warnings
 from pathlib import Path
 
 from sim.cli import build_parser, campaign_config
-from sim.study import run_campaign
-from sim.study.plan import STUDIES
+from sim.study import STUDIES, run_campaign
 from sim.study.report import build_report
 
 #: The studies of the paper's evaluation (Sec. V): ``reproduce`` without the parasitic-thrust

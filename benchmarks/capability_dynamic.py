@@ -28,7 +28,7 @@ from sim.study.capability import QUICK_DIRECTIONS, CapabilityConfig
 from sim.study.capability.config import QUICK_DURATION_S, QUICK_SETTLING_TIME_S
 from sim.study.capability.dynamic import capability_spec, run_dynamic
 from sim.study.capability.run import static_capability
-from sim.study.spec import execute
+from sim.study.engine.spec import execute
 
 OUT = Path("benchmarks/results")
 

@@ -1,6 +1,6 @@
 """Throughput of the closed loop: CPU seconds per 600 simulated seconds, per controller, calm and sea.
 
-Each run is a campaign's run (:func:`sim.study.spec.execute` of a :class:`RunSpec`: Task A, the
+Each run is a campaign's run (:func:`sim.study.engine.spec.execute` of a :class:`RunSpec`: Task A, the
 GPS/compass sensor, seed 0, in calm water and in the realistic sea), timed in thread CPU time
 (``time.thread_time``: what the run itself costs, whatever else loads the machine). Every
 controller runs once briefly first, so that the NMPC's generated C is compiled and loaded
@@ -43,7 +43,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from sim.io import machine_info
-from sim.study.spec import RunSpec, execute
+from sim.study.engine.spec import RunSpec, execute
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"

@@ -4,7 +4,7 @@ In the realistic sea (the campaigns' environment and sensor), Tasks A and B
 (B at the campaign's d_max-matched tuning, ``--b-aggressiveness``), 3 seeds, 600 s, E, G and
 PI of ``mode="rti"`` must lie within 2 % of the converged NMPC's (``mode="converged"``, the
 default fatrop). Every run goes through the campaign's own path
-(:class:`sim.study.spec.RunSpec` and :func:`sim.study.spec.execute`), and so through the
+(:class:`sim.study.engine.spec.RunSpec` and :func:`sim.study.engine.spec.execute`), and so through the
 generated solvers (``codegen=True``, the default; compiled once into the codegen cache).
 
 Not a test: it prints and saves a table and asserts nothing. Per run it records the metrics,
@@ -31,8 +31,8 @@ from tqdm import tqdm
 
 from sim.io import loadavg, machine_info
 from sim.sensors import DEFAULT_SENSOR
-from sim.study.plan import DEFAULT_ENVIRONMENT, DEFAULT_ENVIRONMENT_CONFIG
-from sim.study.spec import RunSpec, execute, pairs
+from sim.study.engine.campaign import DEFAULT_ENVIRONMENT, DEFAULT_ENVIRONMENT_CONFIG
+from sim.study.engine.spec import RunSpec, execute, pairs
 
 MODES = ("converged", "rti")
 METRICS = ("E_J", "G", "PI")

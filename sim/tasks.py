@@ -5,7 +5,7 @@
 * Task B: start at (0, 0) m, heading 5 deg; stay in the circle at 0 deg +- 10 deg under the
   disturbances. The paper's "psi_R = 5 deg" for Task B is read as the start heading (the target
   heading is 0 deg, as its text says twice).
-* ``step`` (not the paper's; the parasitic-thrust study, :mod:`sim.study.parasitic_study`):
+* ``step`` (not the paper's; the parasitic-thrust study, :mod:`sim.study.parasitic.study`):
   Task B's station with the target stepped 20 m behind the platform, so that the required
   force reverses (back towards the target, then braking, then holding against the sea).
 """

@@ -22,8 +22,10 @@ ALLOWED = {
     "codegen": {"codegen"},
     "ocp": {"model", "ocp"},
     "sim": {"model", "ocp", "sim"},
-    "sim.study": {"model", "ocp", "sim", "sim.study"},
-    "sim.cli": {"model", "ocp", "sim", "sim.study", "sim.cli", "codegen"},
+    # the campaign engine knows no particular study: nothing of sim.study outside it
+    "sim.study.engine": {"model", "ocp", "sim", "sim.study.engine"},
+    "sim.study": {"model", "ocp", "sim", "sim.study", "sim.study.engine"},
+    "sim.cli": {"model", "ocp", "sim", "sim.study", "sim.study.engine", "sim.cli", "codegen"},
 }
 #: The modules that may import codegen besides the CLI: the NMPC's factory.
 CODEGEN_USERS = {"ocp.nmpc.codegen"}
@@ -44,7 +46,7 @@ def modules():
 
 
 def layer(module: str) -> str:
-    for prefix in ("sim.study", "sim.cli"):
+    for prefix in ("sim.study.engine", "sim.study", "sim.cli"):
         if module == prefix or module.startswith(prefix + "."):
             return prefix
     return module.split(".")[0]
@@ -128,11 +130,13 @@ def test_no_docstring_points_outside_the_repository():
 
 
 def test_the_checks_catch_a_violation():
-    tree = ast.parse("import sim.study.plan\nfrom ..study import report\n"
+    tree = ast.parse("import sim.study.report\nfrom ..study import report\n"
                      "def f():\n    import numpy\n    import distributed\n")
     got = [t for _, t in project_imports("sim.simulate", tree)]
-    assert "sim.study.plan" in got and layer(got[0]) == "sim.study"
+    assert "sim.study.report" in got and layer(got[0]) == "sim.study"
     assert "sim.study" not in ALLOWED["sim"]
+    assert layer("sim.study.engine.campaign") == "sim.study.engine"
+    assert "sim.study" not in ALLOWED["sim.study.engine"]
     assert [n for _, n in _function_imports(tree)] == [["numpy"], ["distributed"]]
 
 

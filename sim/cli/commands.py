@@ -21,9 +21,9 @@ from ..sea_forces import force_sizes, format_sizes, plot_disturbances, rest_forc
 from ..sensors import make_sensor
 from ..simulate import simulate
 from ..study import make_workers, run_campaign
+from ..study.engine.spec import build_controller
 from ..study.report import build_report, print_summary
 from ..study.run_figures import plot_jets, plot_paths
-from ..study.spec import build_controller
 from ..tasks import T_FINAL_MAX, TASKS, get_task
 from .options import (
     CODEGEN_ERRORS,

@@ -22,8 +22,8 @@ from ocp.registry import available_controllers
 from ..simulate import MASS_FACTOR_RANGE
 from ..study import FULL as FULL_PRESET
 from ..study import PAPER_CONTROLLERS, PAPER_DMAX_B, QUICK, STUDIES, CampaignConfig
-from ..study.executors import DASK_TIMEOUT_MAX, DaskTimeouts
-from ..study.parasitic_study import REGIMES
+from ..study.engine.executors import DASK_TIMEOUT_MAX, DaskTimeouts
+from ..study.parasitic.study import REGIMES
 from ..tasks import PAPER_TASKS, T_FINAL_MAX, TASKS
 
 

@@ -1,45 +1,69 @@
 """The studies: many independent closed-loop runs, scheduled in parallel, persisted as they
-finish, aggregated into the paper's studies (Sec. V).
+finish, aggregated into the studies' sections of ``metrics.json``.
 
-* :mod:`~sim.study.spec`: :class:`RunSpec` (everything that decides one run, its content hash
-  names the run's files) and :func:`execute` (one run -> a JSON-ready record; never raises for a
-  failing controller);
-* :mod:`~sim.study.store`: :class:`RunStore`, the finished runs on disk (atomic writes);
-* :mod:`~sim.study.executors`: where runs execute (in this process, a process pool, or Dask),
-  all through :mod:`concurrent.futures`;
-* :mod:`~sim.study.schedule`: :class:`RunQueue`, each run once, longest first, saved as it
-  finishes, Ctrl-C keeps what finished;
-* :mod:`~sim.study.dmax`: :class:`DmaxSearch`, the Task B same-``d_max`` tuning;
-* :mod:`~sim.study.plan`: :class:`CampaignConfig` and :func:`run_campaign`;
-* :mod:`~sim.study.aggregate`: mean and std over seeds into ``metrics.json``'s studies;
-* :mod:`~sim.study.presets`: the full and ``--quick`` campaign sizes.
+* :mod:`~sim.study.engine` -- the campaign engine (run specs, store, executors, scheduling, the
+  :class:`~sim.study.engine.Study` protocol and its registry, :class:`CampaignConfig`,
+  :func:`run_campaign`), which knows no particular study;
+* :mod:`~sim.study.paper` -- the paper's evaluation (Sec. V), a study;
+* :mod:`~sim.study.parasitic` -- the parasitic-thrust study, a study;
+* :mod:`~sim.study.capability` -- the DP capability analysis (its own runner on the engine's
+  queue);
+* :mod:`~sim.study.report`, :mod:`~sim.study.schema` -- ``metrics.json`` and ``report.md`` from a
+  campaign's studies;
+* :mod:`~sim.study.presets` -- the full and ``--quick`` sizes of ``vereniki reproduce``;
+* :mod:`~sim.study.notebooks` -- the notebooks' back-ends.
 
-The layers and their import arrows are described in ``docs/architecture.md``.
+Importing this package registers the paper's evaluation and the parasitic-thrust study, in
+that order (the order of their sections and report parts); a further study registers itself
+with :func:`register_study` and needs no change here or in the engine. The layers and their import arrows
+are described in ``docs/architecture.md``.
 """
 
-from .aggregate import aggregate, aggregate_records, deterministic_view, mass_key, unavailable_entry
-from .dmax import DmaxSearch
-from .executors import DaskTimeouts, InProcessExecutor, Workers, make_workers
-from .plan import (
+from .engine import (
     DEFAULT_ENVIRONMENT,
     DEFAULT_SENSOR,
+    RUN_FORMAT,
+    TIMING_KEYS,
+    CampaignConfig,
+    CampaignResult,
+    DaskTimeouts,
+    InProcessExecutor,
+    RunQueue,
+    RunSpec,
+    RunStore,
+    Study,
+    Workers,
+    deterministic_view,
+    execute,
+    make_workers,
+    register_study,
+    run_campaign,
+    section_names,
+)
+from .paper import (
     MASS_INCREASES,
     PAPER_CONTROLLERS,
     PAPER_DMAX_B,
-    STUDIES,
-    CampaignConfig,
-    CampaignResult,
+    DmaxSearch,
+    PaperStudy,
     Scenario,
-    run_campaign,
+    aggregate_records,
+    mass_key,
+    unavailable_entry,
 )
+from .parasitic import ParasiticStudy
 from .presets import FULL, QUICK, Preset
-from .schedule import RunQueue
-from .spec import RUN_FORMAT, TIMING_KEYS, RunSpec, execute
-from .store import RunStore
+
+# the composition root: the studies a campaign can select, in the order of their sections
+register_study(PaperStudy())
+register_study(ParasiticStudy())
+
+#: Every section a campaign may select (the registered studies').
+STUDIES = section_names()
 
 __all__ = ["DEFAULT_ENVIRONMENT", "DEFAULT_SENSOR", "FULL", "MASS_INCREASES",
            "PAPER_CONTROLLERS", "PAPER_DMAX_B", "QUICK", "RUN_FORMAT", "STUDIES", "TIMING_KEYS",
-           "CampaignConfig", "CampaignResult", "DaskTimeouts", "DmaxSearch", "InProcessExecutor", "Preset",
-           "RunQueue", "RunSpec", "RunStore", "Scenario", "Workers", "aggregate",
-           "aggregate_records", "deterministic_view", "execute",
-           "make_workers", "mass_key", "run_campaign", "unavailable_entry"]
+           "CampaignConfig", "CampaignResult", "DaskTimeouts", "DmaxSearch", "InProcessExecutor",
+           "Preset", "RunQueue", "RunSpec", "RunStore", "Scenario", "Study", "Workers",
+           "aggregate_records", "deterministic_view", "execute", "make_workers", "mass_key",
+           "register_study", "run_campaign", "unavailable_entry"]

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
-from .parasitic_study import QUICK_STUDY, ParasiticStudyConfig
-from .plan import MASS_INCREASES
+from .paper.options import MASS_INCREASES
+from .parasitic.study import QUICK_STUDY, ParasiticStudyConfig
 
 
 @dataclass(frozen=True)
@@ -39,7 +39,7 @@ class Preset:
     parasitic_study: ParasiticStudyConfig = ParasiticStudyConfig()
 
     def settings(self, **given) -> dict:
-        """:class:`sim.study.plan.CampaignConfig` arguments: the preset's values, each replaced
+        """:class:`sim.study.engine.CampaignConfig` arguments: the preset's values, each replaced
         by the one in ``given`` unless that is ``None`` (not given)."""
         out = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "name"}
         unknown = sorted(set(given) - set(out))

@@ -11,7 +11,7 @@ from sim.study.capability import CapabilityConfig
 from sim.study.capability.dynamic import SearchSettings, capability_spec, run_dynamic
 from sim.study.capability.footprint import Footprint, judge
 from sim.study.capability.run import static_capability
-from sim.study.spec import execute
+from sim.study.engine.spec import execute
 from sim.tasks import get_task
 
 SHORT = dict(duration_s=300.0, settling_time_s=120.0)

@@ -13,7 +13,7 @@ from sim.faults import FailureUnsupported, JetFailure, failed_controller, failur
 from sim.plant import Plant
 from sim.sensors import IdealSensor
 from sim.simulate import closed_loop
-from sim.study.spec import RunSpec, execute
+from sim.study.engine.spec import RunSpec, execute
 from sim.tasks import get_task
 
 P = VerenikiParams()

@@ -13,9 +13,9 @@ import pytest
 
 from sim.cli import main
 from sim.io import atomic_write
-from sim.study import store as store_module
-from sim.study.spec import RunSpec
-from sim.study.store import RunStore
+from sim.study.engine import store as store_module
+from sim.study.engine.spec import RunSpec
+from sim.study.engine.store import RunStore
 
 
 def _half_then_fail(real):

@@ -32,13 +32,8 @@ from sim.study import (
     make_workers,
     run_campaign,
 )
-from sim.study.report import (
-    build_report,
-    evaluate_conclusions,
-    finalize_metrics,
-    load_schema,
-    schema_errors,
-)
+from sim.study.paper.claims import evaluate_conclusions
+from sim.study.report import build_report, finalize_metrics, load_schema, schema_errors
 from sim.tasks import TASKS
 
 # -- controllers for the tests (registered in this process; the fork pool and Dask threads see them)

@@ -18,7 +18,7 @@ import pytest
 from sim.cli import build_parser
 from sim.cli import main as cli_main
 from sim.cli.options import dask_timeouts
-from sim.study.executors import DaskTimeouts, _worker_watch, make_workers
+from sim.study.engine.executors import DaskTimeouts, _worker_watch, make_workers
 
 pytest.importorskip("distributed", reason="dask.distributed is not installed")
 

@@ -15,9 +15,9 @@ from ocp.nmpc.config import NMPCConfig
 from ocp.registry import make_controller
 from sim.metrics import angle_error_metrics
 from sim.study import CampaignConfig
-from sim.study import parasitic_study as ps
-from sim.study.claim_causes import add_causes
-from sim.study.parasitic_report import plot_scatter, study_section
+from sim.study.paper.claim_causes import add_causes
+from sim.study.parasitic import study as ps
+from sim.study.parasitic.report import plot_scatter, study_section
 from sim.study.report import load_schema, schema_errors
 from sim.tasks import get_task
 

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from sim.study import CampaignConfig, RunStore, deterministic_view, run_campaign
-from sim.study import store as store_module
+from sim.study.engine import store as store_module
+from sim.study.engine.spec import RunSpec
+from sim.study.engine.store import StoreError
 from sim.study.report import finalize_metrics
-from sim.study.spec import RunSpec
-from sim.study.store import StoreError
 
 SMALL = dict(studies=("robustness",), tasks=("A",), controllers=("mbpid",), seeds=1,
              t_final=20.0, mass_increases=(0.0, 0.3), environment="current",

@@ -7,7 +7,7 @@ from ocp.registry import ControllerInfo, available_controllers, controller_info,
 from sim.study import CampaignConfig
 from sim.study.capability import CapabilityConfig
 from sim.study.capability.dynamic import capability_spec
-from sim.study.plan import _Plan
+from sim.study.paper.scenarios import PaperPlan as _Plan
 
 
 def test_only_the_nmpc_has_study_settings_and_they_are_its_real_time_mode():

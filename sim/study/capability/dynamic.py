@@ -1,7 +1,7 @@
 """The dynamic (DNV-ST-0111 Level 3 style) capability: time-domain runs with a controller in the
 loop, in the seeded realistic sea, per case and direction, searching the limiting intensity.
 
-One run is a :class:`~sim.study.spec.RunSpec` of Task B (station keeping at the origin, heading
+One run is a :class:`~sim.study.engine.spec.RunSpec` of Task B (station keeping at the origin, heading
 0; the controllers' station-keeping tunings) in :class:`sim.sea.SeaConfig`'s sea at one point of
 the intensity scale (:meth:`~sim.study.capability.relation.IntensityRelation.at`): the mean wind
 with its gusts, the relation's ``H_s`` and ``T_p`` and the constant current (no Gauss-Markov
@@ -13,7 +13,7 @@ that cannot be told is reported in ``unavailable``, not run.
 
 Each (case, direction) has a :class:`~.dynamic_search.LimitSearch` starting from the static
 limit; every search asks for its next run as soon as its last one is finished, all of them
-through one :class:`~sim.study.schedule.RunQueue` (parallel, resumable, content-hashed,
+through one :class:`~sim.study.engine.schedule.RunQueue` (parallel, resumable, content-hashed,
 Dask-capable, with a progress bar), so both cores stay busy. A run passes when the platform stays
 inside the footprint after the settling time (:mod:`.footprint`).
 """
@@ -37,10 +37,10 @@ from ...faults import FailureUnsupported, failure_settings
 from ...sea import WIND_MAX_LIMIT
 from ...sensors import DEFAULT_SENSOR
 from ...tasks import get_task
-from ..executors import DaskTimeouts, Workers, make_workers
-from ..schedule import RunQueue
-from ..spec import RunSpec, build_controller
-from ..store import RunStore
+from ..engine.executors import DaskTimeouts, Workers, make_workers
+from ..engine.schedule import RunQueue
+from ..engine.spec import RunSpec, build_controller
+from ..engine.store import RunStore
 from .config import CapabilityConfig
 from .dynamic_search import LimitSearch
 from .figures_dynamic import plot_comparison, plot_footprints, plot_static_dynamic
@@ -280,7 +280,7 @@ def run_dynamic(config: CapabilityConfig, static: dict, out_dir: str | Path, *,
         Default ``config.controllers``.
     search : SearchSettings, optional
     jobs, dask, resume, progress, workers, dask_timeouts
-        As for :func:`sim.study.plan.run_campaign`.
+        As for :func:`sim.study.engine.campaign.run_campaign`.
     cases : sequence of str
         The cases to run (default all of :data:`~.result.CASES`).
 

@@ -13,15 +13,15 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
-from pathlib import Path
+from importlib import resources
 
 from ...io import all_versions, jsonable
-from ..report import schema_errors
+from ..schema import schema_errors
 from ..tables import markdown_table
 from .figures import CASE_LABEL
 from .result import CASES, FAILURES, CapabilityCurve
 
-SCHEMA_PATH = Path(__file__).resolve().parents[2] / "data" / "capability.schema.json"
+SCHEMA_PATH = resources.files("sim.data") / "capability.schema.json"
 SCHEMA_VERSION = 1
 
 DIRECTION_CONVENTION = ("direction the wind, waves and current (collinear) go towards, relative "

@@ -1,5 +1,5 @@
 """Plant-mass and seed sweeps for the notebooks: every (task, controller, mass increase, seed)
-run through the evaluation campaign (:func:`sim.study.plan.run_campaign`, its ``robustness``
+run through the evaluation campaign (:func:`sim.study.engine.campaign.run_campaign`, its ``robustness``
 study), one row of metrics per run (:class:`Sweep`), statistics over the seeds
 (:func:`sweep_stats`) and their table (:func:`sweep_table`).
 """
@@ -18,7 +18,7 @@ import numpy as np
 from model.validation import check_int
 from ocp.registry import label
 
-from ..plan import CampaignConfig, run_campaign
+from ..engine.campaign import CampaignConfig, run_campaign
 from ..tables import markdown_table
 
 SWEEP_KEYS = ("E_J", "G", "PI", "d_max_m", "final_error_m", "in_target_at_end")
@@ -73,7 +73,7 @@ def mass_seed_sweep(tasks=("A",), controllers=("lmpc", "nmpc"), mass_increases=(
                     sensor: str | None = None, settings: dict | None = None) -> Sweep:
     """Every (task, controller, plant mass increase, seed) run, on the campaign's default sea.
 
-    The runs go through :func:`sim.study.plan.run_campaign` (its ``robustness`` study: process
+    The runs go through :func:`sim.study.engine.campaign.run_campaign` (its ``robustness`` study: process
     pool, each run persisted as it finishes, failed runs recorded).
 
     Parameters

@@ -23,9 +23,9 @@ Per run pair: ΔE, ΔG and ΔPI [%] (on against off) and the angle error that dr
 above 30 deg, of the run with the reduction on). :func:`analyse` finds the regimes in which each
 of the paper's parasitic claims holds; :func:`study_sentence` says so from the numbers.
 
-The runs go through the campaign's :class:`sim.study.schedule.RunQueue` (parallel, resumable,
+The runs go through the campaign's :class:`sim.study.engine.schedule.RunQueue` (parallel, resumable,
 shared by content hash: Task A's regime is the campaign's own Task A on/off pair). The table
-and the scatter plot are in :mod:`sim.study.parasitic_report`.
+and the scatter plot are in :mod:`sim.study.parasitic.report`.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ from dataclasses import dataclass
 from model.validation import check_choice, check_range
 from ocp.registry import cost_hint, label
 
-from .spec import RunSpec, pairs, thaw_pairs
+from ..engine.spec import RunSpec, pairs, thaw_pairs
 
 #: The allocation-based controllers of the study (``lmpc+qp``: the OSQP allocation, for contrast).
 STUDY_CONTROLLERS = ("mbpid", "bs", "lmpc", "lmpc+qp")

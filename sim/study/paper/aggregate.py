@@ -1,6 +1,5 @@
 """From the finished runs to the studies of ``metrics.json``: mean and std over the seeds of
-every scenario, the parasitic on/off comparison, the mass robustness and the tuning searches;
-:func:`deterministic_view` is what must not depend on ``jobs``, the executor or resuming."""
+every scenario, the parasitic on/off comparison, the mass robustness and the tuning searches."""
 
 from __future__ import annotations
 
@@ -8,13 +7,7 @@ import numpy as np
 
 from ocp.registry import allocates
 
-from .spec import TIMING_KEYS
-
-
-def mass_key(increase: float) -> str:
-    """Mass increase as the key of ``robustness.<task>.<controller>``: 0.3 -> ``"0.3"``."""
-    return f"{increase:g}"
-
+from .options import mass_key
 
 _SCALARS = ("E_J", "G", "PI", "d_max_m", "time_to_target_s", "final_heading_deg", "max_thrust_N",
             "max_commanded_thrust_N", "max_angle_rate_rad_s", "mean_power_W", "final_error_m",
@@ -96,7 +89,7 @@ def aggregate(cfg, scenarios: list, records: dict, unavailable: dict, searches: 
     unavailable : dict
         Controller -> reason it has no result.
     searches : dict
-        (task, controller) -> :class:`sim.study.dmax.DmaxSearch`.
+        (task, controller) -> :class:`sim.study.paper.dmax.DmaxSearch`.
     rows : list of str
         The controllers that ran.
     """
@@ -139,14 +132,3 @@ def aggregate(cfg, scenarios: list, records: dict, unavailable: dict, searches: 
     for (task, c), s in searches.items():
         out["tuning"].setdefault(task, {})[c] = s.to_dict()
     return out
-
-
-def deterministic_view(obj):
-    """``obj`` (e.g. ``metrics.json`` content) without compute-time metrics, the campaign
-    header and run bookkeeping: what must not depend on ``jobs``, the backend or resuming."""
-    if isinstance(obj, dict):
-        return {k: deterministic_view(v) for k, v in obj.items()
-                if k not in TIMING_KEYS and k not in ("campaign", "std_timing")}
-    if isinstance(obj, list):
-        return [deterministic_view(v) for v in obj]
-    return obj

@@ -10,7 +10,7 @@
   imported only when a Dask scheduler is asked for.
 
 Every run is deterministic given its spec, so results do not depend on the executor or ``jobs``
-(only the compute-time metrics in :data:`sim.study.spec.TIMING_KEYS` do). :class:`Workers`
+(only the compute-time metrics in :data:`sim.study.engine.spec.TIMING_KEYS` do). :class:`Workers`
 holds the executor with the few things the scheduler needs: how many runs to keep in flight,
 a fresh pool after a worker died, and how to end the workers on Ctrl-C.
 """

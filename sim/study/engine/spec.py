@@ -27,12 +27,12 @@ from model.validation import check_choice, check_int, check_positive
 from ocp.interface import is_failure
 from ocp.registry import make_controller
 
-from ..environment import make_environment
-from ..faults import JetFailure, failed_controller, jet_index
-from ..io import git_commit, jsonable
-from ..sensors import make_sensor
-from ..simulate import simulate
-from ..tasks import TASKS, get_task
+from ...environment import make_environment
+from ...faults import JetFailure, failed_controller, jet_index
+from ...io import git_commit, jsonable
+from ...sensors import make_sensor
+from ...simulate import simulate
+from ...tasks import TASKS, get_task
 
 #: Format of a run record; part of every run's hash.
 RUN_FORMAT = "vereniki-run/1"

@@ -1,6 +1,6 @@
 """The parasitic-thrust study in ``report.md``: its table, the scatter plot of ΔE against the
 angle error (one marker per controller) and the section that puts them together with the
-generated sentence (:func:`sim.study.parasitic_study.study_sentence`)."""
+generated sentence (:func:`sim.study.parasitic.study.study_sentence`)."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ from matplotlib.figure import Figure
 
 from ocp.registry import color, label
 
-from ..io import save_figure
-from .tables import fmt, markdown_table
+from ...io import save_figure
+from ..tables import fmt, markdown_table
 
 #: One marker per controller in the scatter plot (others: ``"o"``).
 MARKERS = {"mbpid": "s", "bs": "^", "lmpc": "o", "lmpc+qp": "D", "bs-paper": "v"}

@@ -17,7 +17,7 @@ from __future__ import annotations
 from model import VerenikiParams
 from ocp.registry import label
 
-from .parasitic_study import PAPER_THREE, saturation_text
+from ..parasitic.study import PAPER_THREE, saturation_text
 
 #: What each conclusion compares: (kind, task, metric, target, among).
 CLAIMS = {

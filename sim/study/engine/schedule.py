@@ -1,9 +1,9 @@
 """The runs of one campaign, each run once: asked for by spec (with a priority and, optionally,
 a callback that wants its record), reused from disk when resuming, executed on
-:class:`sim.study.executors.Workers` (longest first) and saved as they finish.
+:class:`sim.study.engine.executors.Workers` (longest first) and saved as they finish.
 
 On ``KeyboardInterrupt`` the runs already finished are saved, the workers are ended and the
-exception propagates. A run that cannot be saved (:class:`sim.study.store.StoreError`) is kept in
+exception propagates. A run that cannot be saved (:class:`sim.study.engine.store.StoreError`) is kept in
 memory, so the campaign goes on and its report has it; a warning says how many runs are not on
 disk (``--resume`` would run those again).
 """

@@ -13,8 +13,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from .plan import CampaignResult
-from .run_figures import plot_jets, plot_paths
+from ..engine.campaign import CampaignResult
+from ..run_figures import plot_jets, plot_paths
 
 # --------------------------------------------------------------------------------------------
 # The figures of a campaign's report

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io import atomic_write, jsonable
+from ...io import atomic_write, jsonable
 from .spec import RUN_FORMAT, RunSpec
 
 

@@ -10,7 +10,7 @@ import math
 
 from ocp.registry import label
 
-from .plan import PAPER_CONTROLLERS
+from .options import PAPER_CONTROLLERS
 
 MPC, BS, PID, NMPC = "lmpc", "bs", "mbpid", "nmpc"
 #: The paper's three controllers (its conclusions are about them).

@@ -1,0 +1,223 @@
+"""The paper evaluation's part of ``metrics.json`` and ``report.md``: the rows every report has
+(:data:`~sim.study.paper.options.PAPER_CONTROLLERS`), each controller's config, the Task B
+protocol's header, the conclusions with their measured causes (:mod:`~sim.study.paper.claims`,
+:mod:`~sim.study.paper.claim_causes`), and Tables V/XV (performance), VI/XVI (parasitic-thrust
+reduction) and VII-IX/XVII-XIX (mass robustness)."""
+
+from __future__ import annotations
+
+import sys
+
+from ocp.registry import available_controllers, label
+
+from ..tables import markdown_table, mean_std, num
+from .aggregate import unavailable_entry
+from .claim_causes import add_causes
+from .claims import evaluate_conclusions
+from .options import PAPER_CONTROLLERS
+
+
+def _first_record(result, cell: dict) -> dict | None:
+    keys = cell.get("run_keys") or []
+    for k in keys:
+        rec = result.records.get(k)
+        if rec and rec.get("config"):
+            return rec
+    return None
+
+
+def finalize_paper(metrics: dict, result) -> None:
+    """Complete ``metrics`` (the campaign's, with the studies' sections) for the paper: its rows
+    in every section (a controller not in the campaign as unavailable, saying why), each
+    controller's config per task (from its first performance run), the protocol's header
+    (``campaign.mass_increases``, ``campaign.match_dmax_m``) and the conclusions."""
+    cfg = result.config
+    known = available_controllers()
+    rows = list(dict.fromkeys(list(PAPER_CONTROLLERS) + list(cfg.row_names)))
+    not_run = {c: f"{c} was not selected for this campaign (--controllers)" for c in rows
+               if c not in cfg.row_names}
+    for study in ("performance", "parasitic", "robustness"):
+        metrics.setdefault(study, {})
+        for task, sec in metrics[study].items():
+            for c, why in not_run.items():
+                u = unavailable_entry(why if c in known else result.unavailable.get(c, why))
+                sec[c] = u if study != "parasitic" else {"applicable": None, "on": u, "off": u,
+                                                          "relative_change_E": None}
+            metrics[study][task] = {c: sec[c] for c in rows}      # the paper's rows first
+    metrics.setdefault("tuning", {})
+    for c in rows:
+        entry = metrics["controllers"].get(c)
+        if entry is None:
+            entry = metrics["controllers"][c] = {
+                "available": c in known, "description": known.get(c), "in_campaign": False,
+                "reason": result.unavailable.get(c) or not_run.get(c), "config": {}}
+        for task in cfg.tasks:
+            cell = metrics["performance"].get(task, {}).get(c, {})
+            rec = _first_record(result, cell) if cell.get("available") else None
+            if rec:
+                entry["config"][task] = rec["config"].get("controller_config", {})
+    metrics["controllers"] = {c: metrics["controllers"][c]
+                              for c in dict.fromkeys(rows + list(metrics["controllers"]))}
+    metrics["campaign"]["mass_increases"] = list(cfg.mass_increases)
+    metrics["campaign"]["match_dmax_m"] = cfg.match_dmax
+    metrics["conclusions"] = evaluate_conclusions(metrics)
+    add_causes(metrics)
+
+
+def _status_note(cell: dict) -> str:
+    if not cell.get("available"):
+        return f"unavailable: {cell.get('reason', '')}"
+    notes = []
+    if cell.get("n_failed"):
+        notes.append(f"{cell['n_failed']}/{cell['n_runs']} failed")
+    if cell.get("n_solver_failures"):
+        notes.append(f"{cell['n_solver_failures']}/{cell['n_runs']} with solver failures")
+    return "; ".join(notes)
+
+
+def performance_table(metrics: dict, task: str) -> str:
+    """Table V / XV: E, G, PI, d_max, time to target, peak thrust, time on bounds, compute time."""
+    header = ["controller", "E [MJ]", "G [m s]", "PI [W m]", "d_max [m]", "t enter & stay [s]",
+              "in target at T", "peak thrust [kN]", "on thrust bound [%]",
+              "on rate bound [%]", "step time median / p99 / max [ms]", "steps over period",
+              "aggressiveness", "note"]
+    rows = []
+    for c, cell in metrics["performance"].get(task, {}).items():
+        if not cell.get("available"):
+            rows.append([label(c)] + ["—"] * 12 + [_status_note(cell)])
+            continue
+        share = cell.get("in_target_share")
+        rows.append([
+            label(c), mean_std(cell, "E_J", 1e-6), mean_std(cell, "G"), mean_std(cell, "PI"),
+            mean_std(cell, "d_max_m"), mean_std(cell, "time_to_target_s"),
+            "—" if share is None else f"{100 * share:.0f} %",
+            mean_std(cell, "max_thrust_N", 1e-3), mean_std(cell, "thrust_on_bound_pct", digits=3),
+            mean_std(cell, "angle_rate_on_bound_pct", digits=3),
+            " / ".join(num(cell.get(f"solve_time_{k}_ms"), 3) for k in ("median", "p99", "max")),
+            num(cell.get("steps_over_period"), 3), num(cell.get("aggressiveness"), 4),
+            _status_note(cell)])
+    return markdown_table(header, rows)
+
+
+def parasitic_table(metrics: dict, task: str) -> str:
+    """Table VI / XVI: E with and without the reduction, relative change, and G."""
+    header = ["controller", "E on [MJ]", "E off [MJ]", "ΔE [%]", "G on [m s]", "G off [m s]",
+              "PI on [W m]", "PI off [W m]", "note"]
+    rows = []
+    for c, row in metrics["parasitic"].get(task, {}).items():
+        on, off = row["on"], row["off"]
+        if not (on.get("available") and off.get("available")):
+            why = on.get("reason") or off.get("reason") or ""
+            rows.append([label(c)] + ["—"] * 7 + [f"n/a: {why}"])
+            continue
+        rel = row.get("relative_change_E")
+        rows.append([label(c), mean_std(on, "E_J", 1e-6), mean_std(off, "E_J", 1e-6),
+                     "—" if rel is None else f"{100 * rel:+.1f}", mean_std(on, "G"), mean_std(off, "G"),
+                     mean_std(on, "PI"), mean_std(off, "PI"),
+                     "; ".join(n for n in (_status_note(on), _status_note(off)) if n)])
+    return markdown_table(header, rows)
+
+
+def robustness_table(metrics: dict, task: str, controller: str) -> str:
+    """Tables VII-IX / XVII-XIX: E, G, PI per plant mass increase."""
+    row = metrics["robustness"].get(task, {}).get(controller)
+    if row is None or row.get("available") is False and "reason" in row:
+        return f"*{label(controller)}: {row.get('reason') if row else 'not run'}*"
+    header = ["mass increase [%]", "E [MJ]", "G [m s]", "PI [W m]", "d_max [m]",
+              "in target at T", "note"]
+    rows = []
+    for mk, cell in sorted(row.items(), key=lambda kv: float(kv[0])):
+        if not cell.get("available"):
+            rows.append([f"+{float(mk) * 100:g}"] + ["—"] * 5 + [_status_note(cell)])
+            continue
+        share = cell.get("in_target_share")
+        rows.append([f"+{float(mk) * 100:g}", mean_std(cell, "E_J", 1e-6), mean_std(cell, "G"),
+                     mean_std(cell, "PI"), mean_std(cell, "d_max_m"),
+                     "—" if share is None else f"{100 * share:.0f} %", _status_note(cell)])
+    return markdown_table(header, rows)
+
+
+def _cause(c: dict) -> str:
+    if not c.get("cause"):
+        return ""
+    runs = c.get("cause_runs") or []
+    cited = ", ".join(f"`{k}`" for k in runs[:4]) + (f" and {len(runs) - 4} more" if len(runs) > 4
+                                                     else "")
+    return c["cause"].replace("|", "\\|") + (f" (runs {cited})" if runs else "")
+
+
+def conclusions_table(conclusions: list) -> str:
+    """The paper's conclusions against ours, with the measured cause of each that does not
+    hold and the runs it cites (their keys name the files in ``runs/``)."""
+    mark = {True: "holds", False: "does not hold", None: "—"}
+    rows = [[c["claim"] + ("" if c.get("kind") == "paper" else " *(extra)*"),
+             c.get("source", ""), f"**{mark[c['holds']]}**", c["evidence"].replace("|", "/"),
+             _cause(c)]
+            for c in conclusions]
+    return markdown_table(["claim", "source", "ours", "evidence", "cause (measured)"], rows)
+
+
+_TABLE_NAMES = {"A": ("V", "VI", "VII-IX"), "B": ("XV", "XVI", "XVII-XIX")}
+
+
+def paper_lines(metrics: dict, figures: dict | None = None) -> list[str]:
+    """The paper evaluation's part of ``report.md``: the conclusions against ours, then per task
+    the tuning, the tables and the figures."""
+    camp = metrics["campaign"]
+    figures = figures or {}
+    lines: list[str] = []
+    lines += ["## The paper's conclusions against ours", "",
+              conclusions_table(metrics["conclusions"]), ""]
+    for task in camp["tasks"]:
+        tv, tvi, trob = _TABLE_NAMES[task]
+        lines += [f"## Task {task}", ""]
+        tuning = metrics.get("tuning", {}).get(task)
+        if tuning:
+            lines += [f"### Same-d_max tuning (Task B protocol, target {camp['match_dmax_m']:g} m)",
+                      "", "Each controller's `aggressiveness` scale was searched (bracketing and "
+                      "bisection in log scale) on the first seed so that its d_max equals the "
+                      "target; every Task B run below uses the scale found.", ""]
+            rows = [[label(c), num(t["aggressiveness"]), num(t["d_max_m"]),
+                     "yes" if t["matched"] else "no", len(t["evaluations"]),
+                     t.get("cause") or t["message"]]
+                    for c, t in tuning.items()]
+            lines += [markdown_table(["controller", "aggressiveness", "d_max [m]", "matched", "runs",
+                                 "search"], rows), ""]
+        if task in metrics["performance"]:
+            lines += [f"### Performance (like Table {tv})", "", performance_table(metrics, task), ""]
+        if task in metrics["parasitic"]:
+            lines += [f"### Parasitic-thrust reduction on/off (like Table {tvi})", "",
+                      "ΔE = (E_on − E_off)/E_off; a saving bought with accuracy shows in G.", "",
+                      parasitic_table(metrics, task), ""]
+        if task in metrics["robustness"]:
+            lines += [f"### Mass robustness (like Tables {trob})", "",
+                      "The plant's mass and inertia are increased; every controller keeps the "
+                      "nominal model and tuning.", ""]
+            for c in metrics["robustness"][task]:
+                lines += [f"**{label(c)}**", "", robustness_table(metrics, task, c), ""]
+        figs = figures.get(task, {})
+        if figs:
+            lines += ["### Figures (first seed, nominal mass; like Figs. 9-20)", ""]
+            if "_all" in figs:
+                lines += [f"![Task {task}: all paths]({figs['_all']['path']})", ""]
+            for c, f in figs.items():
+                if c == "_all":
+                    continue
+                lines += [f"**{label(c)}** — path and heading; jets", "",
+                          f"![{c} path]({f['path']})", "", f"![{c} jets]({f['jets']})", ""]
+    return lines
+
+
+def print_summary(metrics: dict, stream=None) -> None:
+    """A short console view: PI per task and the conclusions' marks."""
+    stream = stream or sys.stdout
+    for task, sec in metrics["performance"].items():
+        cells = [f"{label(c)} {num(v.get('PI'))}" for c, v in sec.items() if v.get("available")]
+        stream.write(f"  Task {task} PI [W m]: {', '.join(cells) or '—'}\n")
+    mark = {True: "holds", False: "does not hold", None: "n/a"}
+    for c in metrics["conclusions"]:
+        stream.write(f"  [{mark[c['holds']]:>13}] {c['claim']}\n")
+
+
+__all__ = ["conclusions_table", "finalize_paper", "paper_lines", "parasitic_table",
+           "performance_table", "print_summary", "robustness_table"]
