@@ -121,9 +121,19 @@ def parse_bool(name: str, value) -> bool:
                      f"{'/'.join(BOOL_WORDS)} (any case)")
 
 
+def setting_fields(cls) -> tuple:
+    """The settings of the config dataclass ``cls`` as :class:`dataclasses.Field`: its own
+    ``setting_fields()`` where it flattens sections into one set of names (e.g.
+    :class:`ocp.nmpc.NMPCConfig`), else its init fields."""
+    own = getattr(cls, "setting_fields", None)
+    if callable(own):
+        return tuple(own())
+    return tuple(f for f in dataclasses.fields(cls) if f.init)
+
+
 def _field_kind(cls, name: str) -> str | None:
-    """``"bool"``, ``"number"`` or ``None`` (anything else) for the field ``name`` of ``cls``."""
-    for f in dataclasses.fields(cls):
+    """``"bool"``, ``"number"`` or ``None`` (anything else) for the setting ``name`` of ``cls``."""
+    for f in setting_fields(cls):
         if f.name == name:
             # annotations are strings under ``from __future__ import annotations``
             t = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", "")

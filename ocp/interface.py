@@ -42,6 +42,7 @@ from model.validation import (
     check_positive,
     check_settings,
     check_vector,
+    setting_fields,
 )
 
 
@@ -270,7 +271,7 @@ def config_from_settings(cls, settings: dict, base=None):
     if scale is not None and not callable(getattr(cls, "scaled", None)):
         raise ValueError(f"aggressiveness={scale!r} is not allowed: {cls.__name__} has no "
                          "aggressiveness setting")
-    names = [f.name for f in dataclasses.fields(cls) if f.init]
+    names = [f.name for f in setting_fields(cls)]
     unknown = sorted(set(settings) - set(names))
     if unknown:
         raise ValueError(f"setting {unknown[0]!r} is not known to {cls.__name__}; "

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from model import JETS, Platform, VerenikiParams
-from model.validation import check_choice, check_positive
+from model.validation import check_choice, check_positive, setting_fields
 from ocp.registry import make_controller
 
 
@@ -72,7 +72,7 @@ class JetFailure:
 
 def _config_fields(ctrl) -> set:
     cfg = getattr(ctrl, "config", None)
-    return set(getattr(cfg, "__dataclass_fields__", {}))
+    return {f.name for f in setting_fields(type(cfg))} if dataclasses.is_dataclass(cfg) else set()
 
 
 def prepare_failed(ctrl, jet: str):

@@ -334,4 +334,6 @@ def _config_dict(ctrl) -> dict:
     cfg = getattr(ctrl, "config", None)
     if cfg is None or not hasattr(cfg, "__dataclass_fields__"):
         return {}
-    return jsonable(dataclasses.asdict(cfg))
+    # the flat settings of a config by sections (ocp.nmpc.NMPCConfig), else its fields
+    return jsonable(cfg.to_dict() if callable(getattr(cfg, "to_dict", None))
+                    else dataclasses.asdict(cfg))
