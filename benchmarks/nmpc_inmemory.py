@@ -31,9 +31,9 @@ VARIANTS = {
     "fatrop": {},
     # IPOPT every step, what a typical user would run
     "ipopt": {"solver": "ipopt", "cold_start_solver": ""},
-    # one SQP iteration per step (real-time iteration), fatrop rescue
-    "rti": {"solver": "sqp", "cold_start_solver": "fatrop", "real_time_iterations": 1,
-            "accept_violation": 0.05},
+    # the real-time iteration (SQP steps on hpipm's structured QP; in memory its QP is qrqp,
+    # ocp/nmpc/rti.py says why), fatrop first step and rescue
+    "rti": {"mode": "rti"},
     # sqpmethod with the Gauss-Newton Hessian (convex QPs), fatrop rescue
     "sqp_gn": {"solver": "sqp", "cold_start_solver": "fatrop", "hessian": "gauss-newton"},
 }

@@ -20,7 +20,9 @@ Variants (one entry each, same names under both problems)
                      exact Hessian, converged (tol 1e-8), warm-started; fatrop for the first step
                      and as fallback.
 ``generated_converged``  the same solvers generated to C, compiled, loaded by casadi.external.
-``generated_rti``    a generated real-time iteration: sqpmethod with ``max_iter=1`` and no line
+``generated_rti``    (benchmark OCP; on the NMPC the real-time iteration is one scheme, its
+                     ``mode="rti"``: ``generated_rti_hpipm``) a generated real-time
+                     iteration: sqpmethod with ``max_iter=1`` and no line
                      search, i.e. one full SQP step per control step (exact Hessian, qrqp), after
                      a converged fatrop first step; a step whose result violates the constraints
                      by more than 1e-2 falls back to the converged SQP (counted in
@@ -105,7 +107,8 @@ REQUIRED = ("ipopt_inmemory", "inmemory", "generated_converged", "generated_rti"
 HPIPM = ("generated_rti_hpipm", "generated_converged_hpipm")
 OCP_VARIANTS = REQUIRED + HPIPM + ("inmemory_rti", "generated_rti_onejac",
                                    "generated_rti_hpipm_robust", "generated_fatrop")
-NMPC_VARIANTS = REQUIRED + HPIPM
+#: on the NMPC the real-time iteration is one scheme, its mode="rti" (generated_rti_hpipm)
+NMPC_VARIANTS = ("ipopt_inmemory", "inmemory", "generated_converged") + HPIPM
 #: hpipm's classical Riccati recursion, set in the generated C (codegen.fixups): the exact,
 #: indefinite Hessian needs it in the speed modes
 SQRT0 = {"square_root_alg": 0}
@@ -221,10 +224,7 @@ def nmpc_settings(variant: str) -> dict:
     # (the NMPC's default is fatrop alone; benchmarks/nmpc_inmemory.py compares the two)
     if variant in ("inmemory", "generated_converged"):
         return {"solver": "sqp", "cold_start_solver": "fatrop"}
-    if variant == "generated_rti":
-        return {"solver": "sqp", "cold_start_solver": "fatrop", "real_time_iterations": 1,
-                "accept_violation": 0.05}
-    if variant == "generated_rti_hpipm":          # the NMPC's real-time mode
+    if variant == "generated_rti_hpipm":          # the NMPC's real-time mode, its one scheme
         return {"mode": "rti"}
     if variant == "generated_converged_hpipm":
         return {"solver": "sqp", "cold_start_solver": "fatrop", "qp_solver": "hpipm"}

@@ -65,8 +65,9 @@ class NMPCConfig:
     Every field of these is also a flat keyword and attribute (the module docstring). What
     spans two sections is checked here: ``mode="rti"`` sets ``solver="sqp"``,
     ``qp_solver="hpipm"``, ``real_time_iterations`` (3 unless given, at most 10) and
-    ``cold_start_solver`` (fatrop unless given; not ``"sqp"``); in the converged mode
-    ``real_time_iterations > 0`` needs ``solver="sqp"``. The tuning behind the defaults:
+    ``cold_start_solver`` (fatrop unless given; not ``"sqp"``), and ``real_time_iterations``
+    applies to it alone: the real-time iteration is one scheme, the converged mode solves to
+    ``tol``. The tuning behind the defaults:
     ``docs/nmpc.md``.
     """
 
@@ -99,9 +100,9 @@ class NMPCConfig:
                 raise ValueError(f"{section}={base!r} is not allowed; a {cls.__name__} is")
             fields = {**_values(base), **by_section.get(section, {})}
             object.__setattr__(self, section, cls(**fields))
-        if self.real_time_iterations and self.solver != "sqp":
-            raise ValueError(f"real_time_iterations={self.real_time_iterations} needs solver='sqp' "
-                             f"(got solver={self.solver!r})")
+        if self.real_time_iterations and self.mode != "rti":
+            raise ValueError(f"real_time_iterations={self.real_time_iterations} applies to "
+                             "mode='rti' only (the converged mode solves to tol); set mode=rti")
 
     def __getattr__(self, name):
         # a section's field as a flat attribute (the module docstring's flattening)

@@ -383,10 +383,9 @@ class NMPC:
         if not finite:
             return False, "nonfinite"
         viol, kkt = out["max_violation"], out["kkt_inf"]
-        rti = solver == "sqp" and cfg.real_time_iterations > 0 and not overrides
+        rti = nmpc_rti.is_rti(cfg, solver, overrides)
         # the real-time mode's own threshold (NMPCConfig.rti_accept_violation)
-        rti_ok = viol <= (cfg.rti_accept_violation if cfg.mode == "rti" else
-                          cfg.accept_violation)
+        rti_ok = viol <= cfg.rti_accept_violation
         st = out.get("stats")
         if st:
             if st.get("success"):

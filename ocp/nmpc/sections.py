@@ -225,8 +225,7 @@ class RealTime:
     mode : str
         ``"converged"`` (each solve to ``tol``) or ``"rti"`` (real-time iteration on hpipm) [-].
     real_time_iterations : int
-        SQP steps per control step: in ``rti`` at most this many (0: 3); in ``converged`` with
-        ``solver="sqp"`` exactly this many (0: to ``tol``) [-].
+        In ``mode="rti"``: at most this many SQP steps per control step (0: 3; at most 10) [-].
     rti_accept_violation : float
         Largest constraint violation of a real-time plan before a further step [scaled units].
     deadline : bool

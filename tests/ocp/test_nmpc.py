@@ -300,14 +300,11 @@ def test_task_a_in_the_realistic_sea_with_gps_ends_in_the_target_circle(variant)
     assert r.metrics["time_to_target_s"] is not None and r.metrics["time_to_target_s"] < 80.0
 
 
-def test_real_time_iteration_mode_keeps_station():
-    env = ConstantCurrent(0.3, TASKS["B"].disturbance_direction)
-    r = simulate("B", "nmpc", environment=env, t_final=40.0,
-                 controller_settings={"solver": "sqp", "cold_start_solver": "fatrop",
-                                      "real_time_iterations": 1, "accept_violation": 0.05})
-    assert_commands_in_bounds(r)
-    # measured d_max 0.17 m
-    assert r.metrics["controller_failures"] == 0 and r.metrics["d_max_m"] < 1.0
+def test_the_real_time_iteration_is_one_scheme():
+    # real_time_iterations caps mode="rti"'s SQP steps; the converged mode solves to tol
+    with pytest.raises(ValueError, match="applies to mode='rti' only"):
+        NMPCConfig(solver="sqp", cold_start_solver="fatrop", real_time_iterations=1)
+    assert NMPCConfig(mode="rti", real_time_iterations=1).real_time_iterations == 1
 
 
 def test_stats_free_function_path_gives_the_same_closed_loop():

@@ -77,15 +77,13 @@ def warm_inputs():
     return x1, ctrl.eta_ref, d_hat, w0, lx, lg, ocp.pose_weights
 
 
-# settings of the NMPC -> the solvers it uses (sqp warm + fatrop cold start; the default fatrop; the
-# real-time iteration; IPOPT every step)
+# settings of the NMPC -> the solvers it uses (sqp warm + fatrop cold start; the default fatrop;
+# IPOPT every step; the real-time iteration's generated Function: tests/ocp/test_nmpc_rti.py)
 SQP = {"solver": "sqp", "cold_start_solver": "fatrop"}
-SOLVER_CHOICES = [(SQP, "sqp"), ({}, "fatrop"), ({**SQP, "real_time_iterations": 1}, "sqp"),
-                  ({"solver": "ipopt", "cold_start_solver": ""}, "ipopt")]
+SOLVER_CHOICES = [(SQP, "sqp"), ({}, "fatrop"), ({"solver": "ipopt", "cold_start_solver": ""}, "ipopt")]
 
 
-@pytest.mark.parametrize("settings,solver", SOLVER_CHOICES,
-                         ids=["sqp", "fatrop", "sqp-rti", "ipopt"])
+@pytest.mark.parametrize("settings,solver", SOLVER_CHOICES, ids=["sqp", "fatrop", "ipopt"])
 def test_generated_solver_equals_in_memory_on_the_same_inputs(compiler, cache_dir, warm_inputs,
                                                               settings, solver):
     ctrl = controller(codegen=False, **settings)
