@@ -6,19 +6,20 @@ finish, aggregated into the studies' sections of ``metrics.json``.
   :func:`run_campaign`), which knows no particular study;
 * :mod:`~sim.study.paper` -- the paper's evaluation (Sec. V), a study;
 * :mod:`~sim.study.parasitic` -- the parasitic-thrust study, a study;
-* :mod:`~sim.study.capability` -- the DP capability analysis (its own runner on the engine's
-  queue);
+* :mod:`~sim.study.capability` -- the DP capability analysis, a study (not run by default;
+  ``vereniki capability`` runs it on its own with the same plan);
 * :mod:`~sim.study.report`, :mod:`~sim.study.schema` -- ``metrics.json`` and ``report.md`` from a
   campaign's studies;
 * :mod:`~sim.study.presets` -- the full and ``--quick`` sizes of ``vereniki reproduce``;
 * :mod:`~sim.study.notebooks` -- the notebooks' back-ends.
 
-Importing this package registers the paper's evaluation and the parasitic-thrust study, in
-that order (the order of their sections and report parts); a further study registers itself
-with :func:`register_study` and needs no change here or in the engine. The layers and their import arrows
-are described in ``docs/architecture.md``.
+Importing this package registers the paper's evaluation, the parasitic-thrust study and the
+capability analysis, in that order (the order of their sections and report parts); a further
+study registers itself with :func:`register_study` and needs no change here or in the engine.
+The layers and their import arrows are described in ``docs/architecture.md``.
 """
 
+from .capability.plugin import CapabilityStudy
 from .engine import (
     DEFAULT_ENVIRONMENT,
     DEFAULT_SENSOR,
@@ -40,6 +41,7 @@ from .engine import (
     run_campaign,
     section_names,
 )
+from .engine.study import default_sections
 from .paper import (
     MASS_INCREASES,
     PAPER_CONTROLLERS,
@@ -57,13 +59,15 @@ from .presets import FULL, QUICK, Preset
 # the composition root: the studies a campaign can select, in the order of their sections
 register_study(PaperStudy())
 register_study(ParasiticStudy())
+register_study(CapabilityStudy())
 
-#: Every section a campaign may select (the registered studies').
-STUDIES = section_names()
+#: The sections a campaign runs when it names none (``vereniki reproduce``'s).
+STUDIES = default_sections()
 
 __all__ = ["DEFAULT_ENVIRONMENT", "DEFAULT_SENSOR", "FULL", "MASS_INCREASES",
            "PAPER_CONTROLLERS", "PAPER_DMAX_B", "QUICK", "RUN_FORMAT", "STUDIES", "TIMING_KEYS",
-           "CampaignConfig", "CampaignResult", "DaskTimeouts", "DmaxSearch", "InProcessExecutor",
-           "Preset", "RunQueue", "RunSpec", "RunStore", "Scenario", "Study", "Workers",
-           "aggregate_records", "deterministic_view", "execute", "make_workers", "mass_key",
-           "register_study", "run_campaign", "unavailable_entry"]
+           "CampaignConfig", "CampaignResult", "CapabilityStudy", "DaskTimeouts", "DmaxSearch",
+           "InProcessExecutor", "PaperStudy", "ParasiticStudy", "Preset", "RunQueue", "RunSpec",
+           "RunStore", "Scenario", "Study", "Workers", "aggregate_records", "default_sections",
+           "deterministic_view", "execute", "make_workers", "mass_key", "register_study",
+           "run_campaign", "section_names", "unavailable_entry"]

@@ -101,3 +101,24 @@ def test_the_engine_imports_no_study():
                 parts = set(target.replace(".", " ").split())
                 assert not (node.level >= 2 and parts & studies), f"{path.name}: {target}"
                 assert not (node.module or "").startswith(tuple(f"sim.study.{s}" for s in studies))
+
+
+def test_the_capability_analysis_is_a_study_of_the_engine(tmp_path):
+    from sim.study.capability.config import CapabilityConfig
+    from sim.study.capability.run import static_capability
+    # one direction and 60 s runs: the engine's part, not the capability's numbers
+    cap = CapabilityConfig(directions_deg=(0.0,), dynamic=True, controllers=("mbpid",),
+                           duration_s=60.0, settling_time_s=20.0)
+    cfg = CampaignConfig(studies=("capability",), tasks=("B",), controllers=("mbpid",),
+                         capability=cap)
+    assert "capability" not in CampaignConfig().studies        # not run unless asked for
+    result = run_campaign(cfg, tmp_path, jobs=1, progress=False)
+    section = result.metrics["capability"]
+    static = static_capability(cap)                            # what vereniki capability gives
+    assert section["static"]["cases"]["intact"]["limit_wind_speed_m_s"] == \
+        static.curves["intact"].to_dict()["limit_wind_speed_m_s"]
+    dyn = section["dynamic"]["mbpid"]
+    assert dyn["directions_deg"] == [0.0] and dyn["runs"]
+    assert result.n_executed == len({r["key"] for r in dyn["runs"]})
+    build_report(result, "capability", figures=False)           # metrics.json valid without paper
+    assert "## DP capability" in (tmp_path / "report.md").read_text()

@@ -156,8 +156,10 @@ class DynamicCapability:
         return out
 
 
-class _DynamicPlan:
-    """Every controller's searches, asking the queue for their runs."""
+class DynamicPlan:
+    """Every controller's searches, asking the queue for their runs: what :func:`run_dynamic`
+    runs, and what the campaign's capability study plans
+    (:class:`~sim.study.capability.plugin.CapabilityStudy`)."""
 
     def __init__(self, config: CapabilityConfig, static: dict, queue: RunQueue,
                  search: SearchSettings):
@@ -234,11 +236,13 @@ class _DynamicPlan:
         out.update(judge(series["t"], series["x"], self.task.eta_target, self.footprint))
         return out
 
+    def expected_searches(self) -> int:
+        """Runs the searches in progress will still ask for, beyond those queued."""
+        return sum(max(s.expected_remaining() - 1, 0)
+                   for res in self.results.values() for s in res.searches.values())
+
     def expected_total(self) -> int:
-        n = len(self.queue.records) + self.queue.n_queued
-        for res in self.results.values():
-            n += sum(max(s.expected_remaining() - 1, 0) for s in res.searches.values())
-        return n
+        return len(self.queue.records) + self.queue.n_queued + self.expected_searches()
 
 
 @dataclass
@@ -296,7 +300,7 @@ def run_dynamic(config: CapabilityConfig, static: dict, out_dir: str | Path, *,
     t0 = time.perf_counter()
     store = RunStore(out_dir)
     queue = RunQueue(store, resume=resume)
-    plan = _DynamicPlan(config, static, queue, search)
+    plan = DynamicPlan(config, static, queue, search)
     for name in controllers:
         plan.add(name, cases)
     queue.deliver()

@@ -28,7 +28,7 @@ from .executors import DaskTimeouts, Workers, make_workers
 from .schedule import RunQueue
 from .spec import TIMING_KEYS, build_controller, make_models, pairs, thaw_pairs
 from .store import RunStore
-from .study import registered_studies, section_names, selected_studies
+from .study import default_sections, registered_studies, section_names, selected_studies
 
 #: The rows of a campaign by default: the paper's three controllers and the constrained NMPC.
 DEFAULT_CONTROLLERS = ("mbpid", "bs", "lmpc", "nmpc")
@@ -48,7 +48,7 @@ class CampaignConfig:
     ----------
     studies : tuple of str
         Sections of the registered studies (:func:`sim.study.engine.study.section_names`;
-        default every one of them).
+        default :func:`~sim.study.engine.study.default_sections`).
     tasks : tuple of str
         ``"A"`` and/or ``"B"``.
     controllers : tuple of str
@@ -122,7 +122,7 @@ class CampaignConfig:
             if by_study.get(study.name):
                 base = dataclasses.replace(base, **by_study[study.name])
             opts.append((study.name, base))
-        values = dict(studies=section_names() if studies is None else studies, tasks=tasks,
+        values = dict(studies=default_sections() if studies is None else studies, tasks=tasks,
                       controllers=controllers, extra_controllers=extra_controllers, seeds=seeds,
                       seed0=seed0, t_final=t_final, environment=environment,
                       environment_config=environment_config, sensor=sensor,
@@ -266,7 +266,8 @@ class CampaignConfig:
         for _, opts in self.options:
             for f in dataclasses.fields(opts):
                 v = getattr(opts, f.name)
-                d[f.name] = v.to_dict() if callable(getattr(v, "to_dict", None)) else v
+                d[f.name] = (v.to_dict() if callable(getattr(v, "to_dict", None)) else
+                             dataclasses.asdict(v) if dataclasses.is_dataclass(v) else v)
         d["seed_list"] = self.seed_list
         return jsonable(d)
 

@@ -31,6 +31,10 @@ class Study(Protocol):
     options : type or None
         A frozen dataclass of the study's options with defaults; its fields are keywords of
         ``CampaignConfig`` (and attributes of it), or ``None``.
+
+    A study may also have ``by_default = False``: a campaign that names no ``studies`` then
+    leaves it out (the capability analysis, which ``vereniki reproduce`` does not run); and the
+    report hooks ``finalize(metrics, result)`` and ``figures(result, metrics, out_dir, jobs)``.
     """
 
     name: str
@@ -97,11 +101,18 @@ def section_names() -> tuple:
     return tuple(s for study in _STUDIES.values() for s in study.sections)
 
 
+def default_sections() -> tuple:
+    """The sections a campaign runs when it names none: those of every study not marked
+    ``by_default = False``."""
+    return tuple(s for study in _STUDIES.values() if getattr(study, "by_default", True)
+                 for s in study.sections)
+
+
 def selected_studies(sections) -> list[Study]:
     """The registered studies that provide any of ``sections``, in registration order."""
     wanted = set(sections)
     return [s for s in _STUDIES.values() if wanted & set(s.sections)]
 
 
-__all__ = ["Study", "register_study", "registered_studies", "section_names",
+__all__ = ["Study", "default_sections", "register_study", "registered_studies", "section_names",
            "selected_studies", "unregister_study"]
