@@ -121,6 +121,25 @@ def parse_bool(name: str, value) -> bool:
                      f"{'/'.join(BOOL_WORDS)} (any case)")
 
 
+def group_settings(owner: str, settings: dict, sections: dict) -> dict:
+    """Flat ``settings`` (name -> value) grouped by the section each belongs to: the one
+    flattening of configs made of sections (:class:`ocp.nmpc.NMPCConfig`, the campaign's study
+    options). ``sections`` maps each flat name to its section.
+
+    Raises
+    ------
+    TypeError
+        For a name that no section has, as a constructor does (``owner`` names it).
+    """
+    unknown = sorted(set(settings) - set(sections))
+    if unknown:
+        raise TypeError(f"{owner}() got an unexpected keyword argument {unknown[0]!r}")
+    grouped: dict = {}
+    for k, v in settings.items():
+        grouped.setdefault(sections[k], {})[k] = v
+    return grouped
+
+
 def setting_fields(cls) -> tuple:
     """The settings of the config dataclass ``cls`` as :class:`dataclasses.Field`: its own
     ``setting_fields()`` where it flattens sections into one set of names (e.g.

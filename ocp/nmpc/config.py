@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from model.validation import check_int, check_positive
+from model.validation import check_int, check_positive, group_settings
 
 from .sections import (
     HESSIANS,
@@ -80,14 +80,9 @@ class NMPCConfig:
 
     def __init__(self, discretisation=None, cost=None, jets=None, solving=None, real_time=None,
                  estimation=None, **settings):
-        unknown = sorted(set(settings) - set(_OWNER))
-        if unknown:
-            raise TypeError(f"NMPCConfig() got an unexpected keyword argument {unknown[0]!r}")
+        by_section = group_settings("NMPCConfig", settings, _OWNER)
         given = dict(discretisation=discretisation, cost=cost, jets=jets, solving=solving,
                      real_time=real_time, estimation=estimation)
-        by_section: dict = {}
-        for k, v in settings.items():
-            by_section.setdefault(_OWNER[k], {})[k] = v
         # the real-time mode's solvers first, so that the sections check what it sets
         rt = {**_values(given["real_time"]), **by_section.get("real_time", {})}
         if rt.get("mode", "converged") == "rti":

@@ -14,7 +14,7 @@ Robustness
   copes with a poor guess, every step; the first step with ``cold_start_max_iter``) and
   optionally a cold-start solver for the first step and whenever the main solver fails (e.g.
   ``solver="sqp", cold_start_solver="fatrop"``: sqpmethod + qrqp warm, fastest at the median
-  step but with a long tail of slow QPs in a sea; the numbers are in :class:`NMPCConfig`).
+  step but with a long tail of slow QPs in a sea; the numbers are in ``docs/nmpc.md``).
 * Generated C by default (``NMPCConfig.codegen``): the registry's factory
   :func:`make_nmpc` builds the OCP, has its solvers' Functions generated, compiled, cached by
   content and loaded by ``casadi.external`` (:mod:`ocp.nmpc.codegen`) and hands them to

@@ -47,7 +47,7 @@ def _task_of(result) -> dict:
     return {**full, **given}
 
 
-def _style(name: str, result, k: int) -> tuple[str, str]:
+def _style(name: str, k: int) -> tuple[str, str]:
     """Colour and legend label: the controller's own where ``name`` is a registered one."""
     if name in available_controllers():
         return color(name), label(name)
@@ -76,7 +76,7 @@ def plot_paths(results, path: str | Path | None = None, labels=None) -> Figure:
     ax.plot(tgt[0] + radius * np.cos(c), tgt[1] + radius * np.sin(c), **BOUND_STYLE,
             label=f"{radius:g} m target circle")
     for k, (name, r) in enumerate(runs.items()):
-        col, lab = _style(name, r, k)
+        col, lab = _style(name, k)
         ax.plot(r.x[:, 0], r.x[:, 1], color=col, lw=1.3, label=lab)
         ax.plot(r.x[-1, 0], r.x[-1, 1], "o", color=col, ms=5)
         axh.plot(r.t, np.degrees(r.x[:, 2]), color=col, lw=1.2, label=lab)

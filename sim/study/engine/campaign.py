@@ -17,7 +17,7 @@ import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
-from model.validation import check_choice, check_int, check_positive, check_range
+from model.validation import check_choice, check_int, check_positive, check_range, group_settings
 from ocp.registry import available_controllers, controller_info, study_settings
 
 from ...environment import DEFAULT_ENVIRONMENT, ENVIRONMENTS
@@ -35,9 +35,6 @@ DEFAULT_CONTROLLERS = ("mbpid", "bs", "lmpc", "nmpc")
 #: The campaign's default sea: the realistic one with its default settings.
 DEFAULT_ENVIRONMENT_CONFIG: dict = {}
 
-_GENERIC = ("studies", "tasks", "controllers", "extra_controllers", "seeds", "seed0", "t_final",
-            "environment", "environment_config", "sensor", "sensor_config", "settings",
-            "plant_dt")
 
 
 @dataclass(frozen=True, init=False)
@@ -106,13 +103,7 @@ class CampaignConfig:
                  environment_config=(), sensor=None, sensor_config=(), settings=(),
                  plant_dt=0.05, options=(), **study_options):
         given = dict(options)
-        fields_of = _option_fields()
-        unknown = sorted(set(study_options) - set(fields_of))
-        if unknown:
-            raise TypeError(f"CampaignConfig() got an unexpected keyword argument {unknown[0]!r}")
-        by_study: dict = {}
-        for k, v in study_options.items():
-            by_study.setdefault(fields_of[k], {})[k] = v
+        by_study = group_settings("CampaignConfig", study_options, _option_fields())
         opts = []
         for study in registered_studies():
             if study.options is None:
@@ -134,12 +125,10 @@ class CampaignConfig:
 
     def __getattr__(self, name):
         # a study option as an attribute (the flattening of the class docstring)
-        if name.startswith("_") or name in _GENERIC or name == "options":
-            raise AttributeError(name)
-        for _, opts in object.__getattribute__(self, "options"):
-            if any(f.name == name for f in dataclasses.fields(opts)):
-                return getattr(opts, name)
-        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        study = None if name.startswith("_") else _option_fields().get(name)
+        if study is None:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        return getattr(dict(object.__getattribute__(self, "options"))[study], name)
 
     def __post_init__(self) -> None:
         allowed = section_names()
@@ -270,6 +259,10 @@ class CampaignConfig:
                              dataclasses.asdict(v) if dataclasses.is_dataclass(v) else v)
         d["seed_list"] = self.seed_list
         return jsonable(d)
+
+
+#: The campaign's own fields (every field but the studies' options).
+_GENERIC = tuple(f.name for f in dataclasses.fields(CampaignConfig) if f.name != "options")
 
 
 def _option_fields() -> dict:

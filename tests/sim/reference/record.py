@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
-import os
 import subprocess
 import sys
 import tempfile
@@ -110,13 +109,11 @@ def _golden_record():
     return module
 
 
-def _perturbed(p: dict, out: Path) -> dict[str, np.ndarray]:
-    env = dict(os.environ, **p.get("env", {}))
-    for k in p.get("unset", ()):
-        env.pop(k, None)
+def _perturbed(golden, p: dict, out: Path) -> dict[str, np.ndarray]:
     code = (f"import sys; sys.path.insert(0, {str(HERE)!r}); import numpy as np, record; "
             f"np.savez({str(out)!r}, **record.run_all({p.get('mass_factor', 1.0)!r}))")
-    subprocess.run([sys.executable, "-c", code], check=True, env=env)
+    subprocess.run([sys.executable, "-c", code], check=True,
+                   env=golden.environment(p.get("env"), p.get("unset", ())))
     with np.load(out) as data:
         return {k: data[k] for k in data.files}
 
@@ -130,12 +127,12 @@ def measure_spread(openblas: bool) -> dict:
         perturbations = golden.perturbations(openblas)
         for i, (label, p) in enumerate(perturbations.items()):
             print(label, flush=True)
-            for k, v in _perturbed(p, Path(tmp) / f"{i}.npz").items():
+            for k, v in _perturbed(golden, p, Path(tmp) / f"{i}.npz").items():
                 spread[k] = np.maximum(spread[k], column_deviation(v, base[k]))
     with np.load(FILE) as data:
-        recorded = {k: float((column_deviation(base[k], data[k]) - tolerance(k, {
-            k: s.tolist()})).max()) for k, s in spread.items()}
-    outside = {k: v for k, v in recorded.items() if v > 0}
+        excess = {k: float((column_deviation(base[k], data[k]) - SAFETY * s - FLOOR).max())
+                  for k, s in spread.items()}
+    outside = {k: v for k, v in excess.items() if v > 0}
     print(f"largest spread {max(float(s.max()) for s in spread.values()):.3g}; the recording "
           f"{'is within' if not outside else 'is NOT within'} the tolerances")
     return {"safety": SAFETY, "floor": FLOOR, "machine": golden.machine(),

@@ -6,7 +6,7 @@ GPS sensor. ``reproduce_quick.json``: the numbers of ``vereniki reproduce --quic
 ``metrics.json`` without its timing keys and campaign header (:func:`tolerance.deterministic`).
 
 ``spread.json`` holds, per case, how far each value moved when the golden cases were re-run
-with rounding-level perturbations (:data:`PERTURBATIONS`: NumPy's SIMD dispatch lowered one
+with rounding-level perturbations (:func:`perturbations`: NumPy's SIMD dispatch lowered one
 group at a time, the plant's mass moved by one unit of the last place); the default check
 allows each value ten times its spread (:mod:`tolerance`).
 
@@ -114,15 +114,21 @@ def run_case(name: str, out: Path, jobs: int | None = None, **perturbation) -> d
     return run_cli(args, out, **perturbation)
 
 
+def environment(env: dict | None = None, unset: tuple = (), **fixed) -> dict:
+    """This process's environment with a perturbation's variables set (``env``, ``fixed``) and
+    removed (``unset``): what a perturbed run is started with."""
+    out = dict(os.environ, **fixed, **(env or {}))
+    for k in unset:
+        out.pop(k, None)
+    return out
+
+
 def run_cli(args: list, out: Path, *, env: dict | None = None, mass_factor: float = 1.0,
             unset: tuple = ()) -> dict:
     """``vereniki ARGS --out OUT`` as a user runs it (the plant's mass times ``mass_factor``);
     its deterministic ``metrics.json``."""
     args = list(args) + ["--out", str(out)]
-    full_env = dict(os.environ, VERENIKI_NMPC_CODEGEN="1", MPLBACKEND="Agg")  # as a user runs it
-    full_env.update(env or {})
-    for k in unset:
-        full_env.pop(k, None)
+    full_env = environment(env, unset, VERENIKI_NMPC_CODEGEN="1", MPLBACKEND="Agg")
     subprocess.run([sys.executable, "-c", _RUNNER, repr(mass_factor), *args], check=True,
                    env=full_env)
     return deterministic(json.loads((out / "metrics.json").read_text()))
@@ -149,10 +155,9 @@ def machine() -> dict:
     """What the spread was measured on."""
     import casadi
     import numpy as np
-    model = next((line.split(":", 1)[1].strip() for line in
-                  Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("model name")),
-                 platform.processor()) if Path("/proc/cpuinfo").exists() else platform.processor()
-    return {"cpu": model, "machine": platform.machine(), "numpy": np.__version__,
+
+    from sim.io import cpu_model
+    return {"cpu": cpu_model(), "machine": platform.machine(), "numpy": np.__version__,
             "numpy_dispatch": dispatch_found(), "casadi": casadi.__version__,
             "python": platform.python_version(),
             "openblas_coretype": os.environ.get("OPENBLAS_CORETYPE")}
@@ -162,17 +167,18 @@ def measure_spread(names, tmp: Path, openblas: bool) -> dict:
     """Run every case plainly and under each perturbation; the spread record."""
     record = {"safety": tolerance.SAFETY, "floor_rel": tolerance.FLOOR_REL,
               "machine": machine(), "cases": {}}
+    runs_under = perturbations(openblas)
     for name in names:
         base = run_case(name, tmp / f"{name}-base")
-        runs, unstable = [], []
-        for i, (label, p) in enumerate(perturbations(openblas).items()):
+        runs = []
+        for i, (label, p) in enumerate(runs_under.items()):
             print(f"{name}: {label}", flush=True)
             runs.append(run_case(name, tmp / f"{name}-{i}", env=p.get("env"),
                                  mass_factor=p.get("mass_factor", 1.0), unset=p.get("unset", ())))
         spread, unstable = tolerance.spread_of(base, runs)
         moved = {p: v for p, v in sorted(spread.items()) if v > 0}
         gold = tolerance.differences(load(name), base, moved)
-        record["cases"][name] = {"perturbations": list(perturbations(openblas)),
+        record["cases"][name] = {"perturbations": list(runs_under),
                                  "values": len(spread), "moved": len(moved),
                                  "unstable": unstable, "golden_outside": gold, "spread": moved}
         print(f"{name}: {len(moved)} of {len(spread)} values moved; {len(unstable)} differences "
