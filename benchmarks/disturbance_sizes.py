@@ -3,7 +3,8 @@
 For each task and seed: a 600 s sample (sim.sea_forces.rest_forces) of the wind, wave and
 current wrenches in {B} at the task's start pose; prints the mean push, RMS and peak of the force
 magnitude and of the yaw moment per source (per seed, and the mean/max over seeds) and saves the
-table as CSV. Not a test: it asserts nothing.
+table as CSV, and the mean/max summary with the machine it ran on as
+``benchmarks/results/disturbance_sizes.json``. Not a test: it asserts nothing.
 
     python benchmarks/disturbance_sizes.py [--seeds 10] [--out results/benchmarks]
 """
@@ -12,11 +13,13 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 from pathlib import Path
 
 import numpy as np
 
 from model import VerenikiParams
+from sim.io import all_versions, machine_info
 from sim.sea_forces import SOURCES, force_sizes, rest_forces
 
 KEYS = ("F_push_mean_N", "F_rms_N", "F_peak_N", "N_rms_Nm", "N_peak_Nm")
@@ -29,6 +32,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="results/benchmarks")
     args = ap.parse_args(argv)
     params = VerenikiParams()
+    machine = machine_info()
     rows = []
     for task in ("A", "B"):
         for seed in range(args.seeds):
@@ -44,10 +48,14 @@ def main(argv=None) -> int:
     print(hdr)
     print(f"{'':<14}{'(mean)':>10}{'(mean)':>9}{'(mean / max)':>15}{'(mean)':>9}"
           f"{'(mean / max)':>15}")
+    summary = []
     for task in ("A", "B"):
         for src in SOURCES:
             sel = [r for r in rows if r["task"] == task and r["source"] == src]
             col = {k: np.array([r[k] for r in sel]) for k in KEYS}
+            summary.append({"task": task, "source": src,
+                            **{f"{k}_mean": float(col[k].mean()) for k in KEYS},
+                            **{f"{k}_max": float(col[k].max()) for k in KEYS}})
             print(f"{task:<5}{src:<9}{col['F_push_mean_N'].mean() / 1e3:10.2f}"
                   f"{col['F_rms_N'].mean() / 1e3:9.2f}"
                   f"{col['F_peak_N'].mean() / 1e3:8.1f} / {col['F_peak_N'].max() / 1e3:5.1f}"
@@ -60,7 +68,13 @@ def main(argv=None) -> int:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    print(f"written {path}")
+    res = Path(__file__).parent / "results" / "disturbance_sizes.json"
+    res.parent.mkdir(exist_ok=True)
+    res.write_text(json.dumps({
+        "machine": machine, "versions": all_versions(), "seeds": args.seeds,
+        "duration_s": args.duration, "jet_capacity_N": params.jet_capacity,
+        "rows": summary}, indent=2))
+    print(f"written {path} and {res}")
     return 0
 
 

@@ -1,0 +1,245 @@
+"""MkDocs hook: the performance page, generated at build time from the committed results JSONs
+in ``benchmarks/results/``.
+
+``performance.md`` holds the marker :data:`MARKER`; :func:`on_page_markdown` replaces it with
+one section per results file (:func:`render_results`): what the benchmark measures, the
+machine it ran on (CPU, cores, SIMD flags, Python, NumPy, CasADi) and its numbers. Files of the
+known benchmarks (:data:`KNOWN`) get a tailored table, any other JSON a generic one; a known
+benchmark without its file is stated on the page with the command that writes it, not an error.
+
+The module needs neither MkDocs nor the project: ``tests/docs/test_performance_hook.py`` loads
+it by path and renders a hand-made file.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import NamedTuple
+
+#: The page the hook fills, relative to the docs directory.
+PAGE = "performance.md"
+#: Where on that page the sections go.
+MARKER = "<!-- performance-tables -->"
+#: The results directory relative to the directory of ``mkdocs.yml``.
+RESULTS = Path("benchmarks") / "results"
+#: Largest number of rows a generic table shows (the rest is counted, not shown).
+MAX_ROWS = 60
+#: Machine fields shown first, in this order, with their labels; other fields follow.
+MACHINE_FIELDS = {"cpu": "CPU", "cores": "cores", "cores_available": "cores available",
+                  "simd": "SIMD", "python": "Python", "numpy": "NumPy", "casadi": "CasADi",
+                  "loadavg_start": "load average at start", "date": "measured"}
+
+
+def fmt(value) -> str:
+    """A table cell: numbers to 4 significant digits, lists joined, pipes escaped."""
+    if value is None:
+        return "–"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            return str(value)
+        return f"{value:.4g}"
+    if isinstance(value, (list, tuple)):
+        if len(value) > 12:
+            return ", ".join(fmt(v) for v in value[:12]) + f", … ({len(value)} in all)"
+        return ", ".join(fmt(v) for v in value)
+    if isinstance(value, dict):
+        return "; ".join(f"{k}: {fmt(v)}" for k, v in value.items())
+    return str(value).replace("|", "\\|").replace("\n", " ")
+
+
+def table(header, rows) -> str:
+    """A markdown table of ``rows`` (sequences of cells, already formatted or not)."""
+    lines = ["| " + " | ".join(str(h) for h in header) + " |",
+             "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(c if isinstance(c, str) else fmt(c) for c in row) + " |"
+              for row in rows]
+    return "\n".join(lines)
+
+
+def _simd(machine: dict) -> str | None:
+    for key in ("simd", "simd_flags", "cpu_features", "numpy_simd", "dispatch"):
+        if machine.get(key):
+            return fmt(machine[key])
+    return None
+
+
+def machine_table(doc: dict) -> str:
+    """The machine the file was measured on, from its ``machine`` entry (or a sentence saying
+    the file has none)."""
+    machine = doc.get("machine") or doc.get("machine_info")
+    if not isinstance(machine, dict):
+        return "*The file records no machine.*"
+    rows = []
+    simd = _simd(machine)
+    for key, label in MACHINE_FIELDS.items():
+        if key == "simd":
+            if simd is not None:
+                rows.append((label, simd))
+        elif key in machine:
+            rows.append((label, fmt(machine[key])))
+    skip = set(MACHINE_FIELDS) | {"simd_flags", "cpu_features", "numpy_simd", "dispatch"}
+    rows += [(k, fmt(v)) for k, v in machine.items() if k not in skip]
+    return table(("machine", ""), rows)
+
+
+def _rows_table(rows: list, columns=None) -> str:
+    """A table of a list of dicts: the union of their keys (or ``columns``) as columns."""
+    if columns is None:
+        columns = []
+        for r in rows:
+            columns += [k for k in r if k not in columns]
+    shown = rows[:MAX_ROWS]
+    out = table(columns, [[r.get(c) for c in columns] for r in shown])
+    if len(rows) > len(shown):
+        out += f"\n\n*{len(rows) - len(shown)} further rows in the file.*"
+    return out
+
+
+def _flatten(value, prefix=""):
+    """(dotted key, scalar or list of scalars) for every leaf of nested dicts."""
+    if isinstance(value, dict):
+        for k, v in value.items():
+            yield from _flatten(v, f"{prefix}.{k}" if prefix else str(k))
+    else:
+        yield prefix, value
+
+
+def generic(doc) -> str:
+    """Any results file: each list of records as a table, the other values as key/value rows
+    (``machine`` and ``versions`` apart)."""
+    if not isinstance(doc, dict):
+        doc = {"value": doc}
+    parts, scalars = [], []
+    for key, value in doc.items():
+        if key in ("machine", "machine_info", "versions"):
+            continue
+        if isinstance(value, list) and value and all(isinstance(r, dict) for r in value):
+            parts.append(f"**{key}**\n\n{_rows_table(value)}")
+        else:
+            scalars += list(_flatten(value, key))
+    if scalars:
+        shown = scalars[:MAX_ROWS]
+        text = table(("key", "value"), [(k, fmt(v)) for k, v in shown])
+        if len(scalars) > len(shown):
+            text += f"\n\n*{len(scalars) - len(shown)} further values in the file.*"
+        parts.insert(0, text)
+    return "\n\n".join(parts) or "*The file holds no values.*"
+
+
+def capability_static(doc: dict) -> str:
+    """``benchmarks/capability_static.py``: CPU and wall time of the parts of the static analysis."""
+    rows = [(r.get("what"), r.get("cpu_s"), r.get("wall_s"), r.get("solves"), r.get("cpu_ms_per_solve"))
+            for r in doc.get("rows", [])]
+    note = f"Median of {doc['repeats']} repeats; CPU is `time.process_time`." if "repeats" in doc else ""
+    return table(("part", "CPU [s]", "wall [s]", "solves", "CPU per solve [ms]"), rows) + (
+        f"\n\n{note}" if note else "")
+
+
+def disturbance_sizes(doc: dict) -> str:
+    """``benchmarks/disturbance_sizes.py``: the sea's forces at rest per task and source."""
+    def kilo(r, key):
+        v = r.get(key)
+        # a source without a moment (the current's) gives rounding noise: show it as 0
+        return None if v is None else (0.0 if abs(v) < 1e-6 else v / 1e3)
+
+    rows = [(r.get("task"), r.get("source"), kilo(r, "F_push_mean_N_mean"), kilo(r, "F_rms_N_mean"),
+             f"{fmt(kilo(r, 'F_peak_N_mean'))} / {fmt(kilo(r, 'F_peak_N_max'))}",
+             kilo(r, "N_rms_Nm_mean"),
+             f"{fmt(kilo(r, 'N_peak_Nm_mean'))} / {fmt(kilo(r, 'N_peak_Nm_max'))}")
+            for r in doc.get("rows", [])]
+    head = ("task", "source", "mean push [kN]", "RMS \\|F\\| [kN]", "peak \\|F\\| mean / max [kN]",
+            "RMS \\|N\\| [kN m]", "peak \\|N\\| mean / max [kN m]")
+    note = []
+    if "seeds" in doc:
+        note.append(f"{doc['seeds']} seeds of {fmt(doc.get('duration_s'))} s each, means over the seeds")
+    if "jet_capacity_N" in doc:
+        note.append(f"the jets' capacity: {fmt(doc['jet_capacity_N'] / 1e3)} kN")
+    return table(head, rows) + (f"\n\n{'; '.join(note)}." if note else "")
+
+
+class Benchmark(NamedTuple):
+    """A known benchmark: what it measures, the command that writes its file, its table."""
+
+    title: str
+    what: str
+    command: str
+    render: Callable[[dict], str] = generic
+
+
+#: The benchmarks whose results files the page expects, by file stem.
+KNOWN: dict[str, Benchmark] = {
+    "capability_static": Benchmark(
+        "Static DP capability", "The whole static capability analysis (36 directions x 4 cases) "
+        "and its parts: the mean-load model, the two IPOPT problems, the direct solves, and the "
+        "bisection fallback for scale.", "python benchmarks/capability_static.py", capability_static),
+    "disturbance_sizes": Benchmark(
+        "Sizes of the sea's forces", "The default sea's wind, wave and current forces on the "
+        "platform at rest at each task's start pose, next to the jets' capacity.",
+        "python benchmarks/disturbance_sizes.py", disturbance_sizes),
+    "closed_loop_throughput": Benchmark(
+        "Closed-loop throughput", "CPU seconds per 600 simulated seconds per controller and "
+        "environment.", "python benchmarks/closed_loop_throughput.py"),
+    "solver_bench": Benchmark(
+        "NMPC solvers", "Generated C against in-memory CasADi and IPOPT on the benchmark OCP "
+        "and the project's NMPC, per control step.", "python benchmarks/solver_bench.py"),
+    "cli_startup": Benchmark(
+        "Command start-up", "Time from starting `vereniki` to its first output.",
+        "python benchmarks/cli_startup.py"),
+}
+
+
+def section(stem: str, doc, bench: Benchmark | None) -> str:
+    """One results file as a page section."""
+    title = bench.title if bench else stem
+    head = f"## {title}\n\n`benchmarks/results/{stem}.json`"
+    if bench:
+        head += f", written by `{bench.command}`. {bench.what}"
+    render = bench.render if bench else generic
+    try:
+        body = render(doc)
+    except (KeyError, TypeError, ValueError, AttributeError):
+        body = generic(doc)          # a file of another shape still shows its numbers
+    machine = machine_table(doc) if isinstance(doc, dict) else "*The file records no machine.*"
+    return f"{head}\n\n{body}\n\n{machine}\n"
+
+
+def render_results(results_dir: str | Path) -> str:
+    """Every section of the performance page: the known benchmarks first (a missing file is
+    stated with the command that writes it), then any other JSON in ``results_dir``."""
+    results_dir = Path(results_dir)
+    found = {p.stem: p for p in sorted(results_dir.glob("*.json"))} if results_dir.is_dir() else {}
+    parts, missing = [], []
+    for stem, bench in KNOWN.items():
+        if stem in found:
+            parts.append(section(stem, _load(found[stem]), bench))
+        else:
+            missing.append(f"- {bench.title}: no `benchmarks/results/{stem}.json` in this "
+                           f"checkout; `{bench.command}` writes it.")
+    for stem, path in found.items():
+        if stem not in KNOWN:
+            parts.append(section(stem, _load(path), None))
+    if missing:
+        parts.append("## Not measured in this checkout\n\n" + "\n".join(missing) + "\n")
+    return "\n".join(parts)
+
+
+def _load(path: Path):
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        return {"error": f"{path.name} could not be read: {exc}"}
+
+
+def on_page_markdown(markdown: str, page, config, files, **kwargs) -> str:
+    """MkDocs event: fill :data:`MARKER` on :data:`PAGE` from ``benchmarks/results/``."""
+    if page.file.src_uri != PAGE:
+        return markdown
+    root = Path(config["config_file_path"]).resolve().parent
+    return markdown.replace(MARKER, render_results(root / RESULTS))

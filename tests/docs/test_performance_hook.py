@@ -1,0 +1,85 @@
+"""The docs' performance page is generated from results JSONs: a hand-made file of a known
+benchmark gives its tailored table, any other file a generic one with its machine, and a known
+benchmark without its file is stated, not an error."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def hook():
+    path = ROOT / "docs" / "hooks" / "performance.py"
+    spec = importlib.util.spec_from_file_location("performance_hook", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+MACHINE = {"cpu": "Test CPU 9000", "cores": 2, "simd": ["SSE42", "AVX2"], "python": "3.11.0",
+           "numpy": "2.0.0", "casadi": "3.8.2"}
+
+
+def _table_rows(text: str) -> list[list[str]]:
+    return [[c.strip() for c in line.strip().strip("|").split("|")]
+            for line in text.splitlines() if line.startswith("|") and "---" not in line]
+
+
+def test_known_benchmark_gets_its_table_and_machine(hook, tmp_path):
+    doc = {"machine": MACHINE, "repeats": 3,
+           "rows": [{"what": "part one", "cpu_s": 0.25, "wall_s": 0.5, "solves": 4,
+                     "cpu_ms_per_solve": 62.5}]}
+    (tmp_path / "capability_static.json").write_text(json.dumps(doc))
+    text = hook.render_results(tmp_path)
+    rows = _table_rows(text)
+    assert ["part one", "0.25", "0.5", "4", "62.5"] in rows
+    assert ["CPU", "Test CPU 9000"] in rows
+    assert ["SIMD", "SSE42, AVX2"] in rows
+    assert "Median of 3 repeats" in text
+    # the other known benchmarks are stated as missing, with the command that writes them
+    assert "no `benchmarks/results/solver_bench.json`" in text
+    assert "`python benchmarks/solver_bench.py` writes it" in text
+
+
+def test_unknown_file_is_rendered_generically(hook, tmp_path):
+    doc = {"machine": MACHINE, "startup_ms": {"vereniki --help": 812.5, "vereniki list": 640.0},
+           "runs": [{"command": "run", "median_ms": 1.5}, {"command": "list", "median_ms": 2.0}]}
+    (tmp_path / "my_bench.json").write_text(json.dumps(doc))
+    text = hook.render_results(tmp_path)
+    assert "## my_bench" in text
+    rows = _table_rows(text)
+    assert ["startup_ms.vereniki --help", "812.5"] in rows
+    assert ["list", "2"] in rows
+    assert ["NumPy", "2.0.0"] in rows
+
+
+def test_file_without_machine_or_of_another_shape_still_renders(hook, tmp_path):
+    (tmp_path / "disturbance_sizes.json").write_text(json.dumps({"rows": "not a list"}))
+    (tmp_path / "broken.json").write_text("{not json")
+    text = hook.render_results(tmp_path)
+    assert "The file records no machine" in text
+    assert "broken.json could not be read" in text
+
+
+def test_missing_directory_states_every_known_benchmark(hook, tmp_path):
+    text = hook.render_results(tmp_path / "absent")
+    for stem in hook.KNOWN:
+        assert f"no `benchmarks/results/{stem}.json`" in text
+
+
+def test_hook_fills_only_the_performance_page(hook, tmp_path):
+    (tmp_path / "benchmarks" / "results").mkdir(parents=True)
+    (tmp_path / "benchmarks" / "results" / "x.json").write_text(json.dumps({"a": 1.0}))
+    config = {"config_file_path": str(tmp_path / "mkdocs.yml")}
+    page = SimpleNamespace(file=SimpleNamespace(src_uri=hook.PAGE))
+    filled = hook.on_page_markdown(f"# P\n\n{hook.MARKER}\n", page, config, None)
+    assert hook.MARKER not in filled and ["a", "1"] in _table_rows(filled)
+    other = SimpleNamespace(file=SimpleNamespace(src_uri="index.md"))
+    assert hook.on_page_markdown(hook.MARKER, other, config, None) == hook.MARKER
