@@ -35,6 +35,8 @@ plugins:
             members_order: source
             filters: ["!^_"]
             merge_init_into_class: true
+            extensions:
+              - docs/hooks/sphinx_roles.py
 
 markdown_extensions:
   - admonition
