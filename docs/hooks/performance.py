@@ -30,7 +30,10 @@ MAX_ROWS = 60
 #: Machine fields shown first, in this order, with their labels; other fields follow.
 MACHINE_FIELDS = {"cpu": "CPU", "cores": "cores", "cores_available": "cores available",
                   "simd": "SIMD", "python": "Python", "numpy": "NumPy", "casadi": "CasADi",
-                  "loadavg_start": "load average at start", "date": "measured"}
+                  "loadavg_start": "load average at start"}
+#: Machine fields left off the page: when a file was measured is the file's business, the page
+#: shows what it was measured on.
+MACHINE_HIDDEN = {"date", "datetime", "timestamp"}
 
 
 def fmt(value) -> str:
@@ -84,7 +87,7 @@ def machine_table(doc: dict) -> str:
                 rows.append((label, simd))
         elif key in machine:
             rows.append((label, fmt(machine[key])))
-    skip = set(MACHINE_FIELDS) | {"simd_flags", "cpu_features", "numpy_simd", "dispatch"}
+    skip = set(MACHINE_FIELDS) | MACHINE_HIDDEN | {"simd_flags", "cpu_features", "numpy_simd", "dispatch"}
     rows += [(k, fmt(v)) for k, v in machine.items() if k not in skip]
     return table(("machine", ""), rows)
 

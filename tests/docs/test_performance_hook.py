@@ -24,7 +24,7 @@ def hook():
 
 
 MACHINE = {"cpu": "Test CPU 9000", "cores": 2, "simd": ["SSE42", "AVX2"], "python": "3.11.0",
-           "numpy": "2.0.0", "casadi": "3.8.2"}
+           "numpy": "2.0.0", "casadi": "3.8.2", "date": "2000-01-02T03:04:05+00:00"}
 
 
 def _table_rows(text: str) -> list[list[str]]:
@@ -43,6 +43,7 @@ def test_known_benchmark_gets_its_table_and_machine(hook, tmp_path):
     assert ["CPU", "Test CPU 9000"] in rows
     assert ["SIMD", "SSE42, AVX2"] in rows
     assert "Median of 3 repeats" in text
+    assert "2000-01-02" not in text             # the page shows the machine, not a date
     # the other known benchmarks are stated as missing, with the command that writes them
     assert "no `benchmarks/results/solver_bench.json`" in text
     assert "`python benchmarks/solver_bench.py` writes it" in text
