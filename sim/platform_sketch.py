@@ -77,8 +77,13 @@ def draw_platform(ax, platform=None, *, scale=1.0, rotate_deg=0.0, annotate=True
     Raises
     ------
     ValueError
-        For a ``scale`` that is not a finite positive number or a non-finite ``rotate_deg``.
+        For a ``scale`` that is not a finite positive number, a non-finite ``rotate_deg``, or
+        polar axes (their data are angle and radius: draw on a cartesian inset instead, e.g.
+        ``ax.inset_axes([0.4, 0.4, 0.2, 0.2])`` with ``axis("off")``).
     """
+    if getattr(ax, "name", "rectilinear") == "polar":
+        raise ValueError("ax is a polar axes, whose data are angle and radius; draw the platform "
+                         "on a cartesian inset, e.g. ax.inset_axes([0.4, 0.4, 0.2, 0.2])")
     if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0):
         raise ValueError(f"scale={scale!r} is not allowed; it must be a finite number > 0 "
                          "(data units per metre)")

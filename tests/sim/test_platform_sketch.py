@@ -79,3 +79,12 @@ def test_plot_platform_sketch_writes_a_png(tmp_path):
     fig = plot_platform_sketch(out)
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert set(JETS) <= _texts(fig.axes[0])
+
+
+def test_polar_axes_are_refused_with_the_way_out():
+    polar = Figure().add_subplot(projection="polar")
+    with pytest.raises(ValueError, match="inset_axes"):
+        draw_platform(polar, annotate=False)
+    inset = polar.inset_axes([0.4, 0.4, 0.2, 0.2])
+    draw_platform(inset, scale=0.1, rotate_deg=90.0, annotate=False)
+    assert _jet_markers(inset).shape == (3, 2)
