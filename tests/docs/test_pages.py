@@ -55,7 +55,8 @@ def test_readme_python_example_runs(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)                 # it saves into results/
     ns: dict = {}
     exec(compile(code, "README.md", "exec"), ns)
-    mine = ns["mine"]
+    mine = ns["res"]                            # the last run: the user's own controller
+    assert mine.config["controller"] == "station-pd"
     assert mine.metrics["controller_failures"] == 0
     assert mine.metrics["in_target_at_end"]     # the PD settles in the 5 m circle
     assert (tmp_path / "results" / "taskA_station_pd.json").is_file()
