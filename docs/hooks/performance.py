@@ -175,6 +175,11 @@ class Benchmark(NamedTuple):
     command: str
     render: Callable[[dict], str] = generic
 
+    @property
+    def script(self) -> str:
+        """The benchmark's script, relative to the repository (the command's last word)."""
+        return self.command.split()[-1]
+
 
 #: The benchmarks whose results files the page expects, by file stem.
 KNOWN: dict[str, Benchmark] = {
@@ -213,16 +218,19 @@ def section(stem: str, doc, bench: Benchmark | None) -> str:
     return f"{head}\n\n{body}\n\n{machine}\n"
 
 
-def render_results(results_dir: str | Path) -> str:
-    """Every section of the performance page: the known benchmarks first (a missing file is
-    stated with the command that writes it), then any other JSON in ``results_dir``."""
+def render_results(results_dir: str | Path, root: str | Path | None = None) -> str:
+    """Every section of the performance page: the known benchmarks first, then any other JSON in
+    ``results_dir``. A known benchmark whose script is in the checkout (``root``, default two
+    levels above ``results_dir``) but whose file is missing is stated with the command that
+    writes it."""
     results_dir = Path(results_dir)
+    root = Path(root) if root is not None else results_dir.parent.parent
     found = {p.stem: p for p in sorted(results_dir.glob("*.json"))} if results_dir.is_dir() else {}
     parts, missing = [], []
     for stem, bench in KNOWN.items():
         if stem in found:
             parts.append(section(stem, _load(found[stem]), bench))
-        else:
+        elif (root / bench.script).is_file():
             missing.append(f"- {bench.title}: no `benchmarks/results/{stem}.json` in this "
                            f"checkout; `{bench.command}` writes it.")
     for stem, path in found.items():
@@ -245,4 +253,4 @@ def on_page_markdown(markdown: str, page, config, files, **kwargs) -> str:
     if page.file.src_uri != PAGE:
         return markdown
     root = Path(config["config_file_path"]).resolve().parent
-    return markdown.replace(MARKER, render_results(root / RESULTS))
+    return markdown.replace(MARKER, render_results(root / RESULTS, root))

@@ -32,12 +32,19 @@ def _table_rows(text: str) -> list[list[str]]:
             for line in text.splitlines() if line.startswith("|") and "---" not in line]
 
 
+def _scripts(root: Path, *names: str) -> None:
+    (root / "benchmarks").mkdir(parents=True, exist_ok=True)
+    for name in names:
+        (root / "benchmarks" / f"{name}.py").write_text("")
+
+
 def test_known_benchmark_gets_its_table_and_machine(hook, tmp_path):
     doc = {"machine": MACHINE, "repeats": 3,
            "rows": [{"what": "part one", "cpu_s": 0.25, "wall_s": 0.5, "solves": 4,
                      "cpu_ms_per_solve": 62.5}]}
     (tmp_path / "capability_static.json").write_text(json.dumps(doc))
-    text = hook.render_results(tmp_path)
+    _scripts(tmp_path, "solver_bench")
+    text = hook.render_results(tmp_path, root=tmp_path)
     rows = _table_rows(text)
     assert ["part one", "0.25", "0.5", "4", "62.5"] in rows
     assert ["CPU", "Test CPU 9000"] in rows
@@ -69,10 +76,14 @@ def test_file_without_machine_or_of_another_shape_still_renders(hook, tmp_path):
     assert "broken.json could not be read" in text
 
 
-def test_missing_directory_states_every_known_benchmark(hook, tmp_path):
-    text = hook.render_results(tmp_path / "absent")
+def test_missing_files_are_stated_for_the_scripts_in_the_checkout(hook, tmp_path):
+    _scripts(tmp_path, *hook.KNOWN)
+    text = hook.render_results(tmp_path / "benchmarks" / "results")
     for stem in hook.KNOWN:
         assert f"no `benchmarks/results/{stem}.json`" in text
+    # a benchmark whose script the checkout lacks is not announced
+    (tmp_path / "benchmarks" / "solver_bench.py").unlink()
+    assert "solver_bench" not in hook.render_results(tmp_path / "benchmarks" / "results")
 
 
 def test_hook_fills_only_the_performance_page(hook, tmp_path):
