@@ -28,6 +28,7 @@ from ..study.capability import (
 from ..study.capability.config import QUICK_DURATION_S, QUICK_SETTLING_TIME_S
 from ..study.capability.relation import DEFAULT_CURRENT_M_S, DEFAULT_RELATION
 from ..study.capability.report import summary_lines
+from ..study.capability.result import PLOT_CONVENTIONS
 from .options import UsageError, _float, _float_list, _name_list, _nonneg_int, _positive_int
 
 #: The controller of ``--dynamic`` without ``--controller``: the allocation-based Laguerre MPC.
@@ -71,6 +72,10 @@ def capability_options(p: argparse.ArgumentParser) -> None:
                         "%(default)g: 20 %% kept for the dynamics)")
     g.add_argument("--wave-spectrum", default="pm", metavar="NAME",
                    help="sea spectrum: pm (fully developed, default) or jonswap")
+    g.add_argument("--convention", default=PLOT_CONVENTIONS[0], metavar="NAME",
+                   help="how the figures draw the directions: marine (default: bow up, "
+                        "clockwise, where the environment comes from; IMCA M 140, DNV-ST-0111) "
+                        "or math (0 deg right, counter-clockwise, where it goes towards)")
     dy = p.add_argument_group("dynamic capability (time-domain runs)")
     dy.add_argument("--dynamic", action="store_true",
                     help="also search the limits in closed-loop runs in the realistic sea")
@@ -115,7 +120,8 @@ def capability_config(args) -> CapabilityConfig:
         current_speed_m_s=args.current, utilisation_limit=args.utilisation,
         wave_spectrum=args.wave_spectrum, dynamic=args.dynamic, controllers=controllers,
         footprint_radius_m=args.footprint_radius, heading_tolerance_deg=args.heading_tolerance,
-        settling_time_s=settling, duration_s=duration, seed0=args.seed)
+        settling_time_s=settling, duration_s=duration, seed0=args.seed,
+        convention=args.convention)
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:

@@ -43,6 +43,7 @@ from ..engine.spec import RunSpec, build_controller
 from ..engine.store import RunStore
 from .config import CapabilityConfig
 from .dynamic_search import LimitSearch
+from .figures import DEFAULT_CONVENTION
 from .figures_dynamic import plot_comparison, plot_footprints, plot_static_dynamic
 from .footprint import Footprint, judge
 from .relation import IntensityRelation, SeaState
@@ -324,8 +325,12 @@ def limit_series(run: DynamicRun, result: DynamicCapability, case: str = "intact
     return out
 
 
-def write_figures(run: DynamicRun, static: dict, out_dir: str | Path) -> dict:
-    """The dynamic figures under ``out_dir/figures``; controller -> {name: relative path}."""
+def write_figures(run: DynamicRun, static: dict, out_dir: str | Path, *,
+                  convention: str = DEFAULT_CONVENTION, utilisation_limit: float | None = None
+                  ) -> dict:
+    """The dynamic figures under ``out_dir/figures``, their angles drawn as ``convention``
+    (:mod:`sim.study.capability.figures`); controller -> {name: relative path}."""
+    style = {"convention": convention}
     out = Path(out_dir)
     figs = out / "figures"
     figs.mkdir(parents=True, exist_ok=True)
@@ -335,15 +340,17 @@ def write_figures(run: DynamicRun, static: dict, out_dir: str | Path) -> dict:
         safe = "".join(ch if ch.isalnum() else "_" for ch in name)
         p_polar = figs / f"capability_dynamic_{safe}.png"
         p_fp = figs / f"capability_footprint_{safe}.png"
-        plot_static_dynamic(static, curves[name], run.relation, name, p_polar)
+        plot_static_dynamic(static, curves[name], run.relation, name, p_polar, **style,
+                            utilisation_limit=utilisation_limit)
         files = {f"dynamic_{name}": str(p_polar.relative_to(out))}
         if "intact" in res.settings:
-            plot_footprints(limit_series(run, res), res.footprint, name, "intact", p_fp)
+            plot_footprints(limit_series(run, res), res.footprint, name, "intact", p_fp, **style)
             files[f"footprint_{name}"] = str(p_fp.relative_to(out))
         paths[name] = files
     if run.results:
         p_cmp = figs / "capability_controllers.png"
-        plot_comparison(static, curves, run.relation, "intact", p_cmp)
+        plot_comparison(static, curves, run.relation, "intact", p_cmp, **style,
+                        utilisation_limit=utilisation_limit)
         first = next(iter(paths))
         paths[first]["controllers"] = str(p_cmp.relative_to(out))
     return paths
@@ -359,7 +366,8 @@ def capability_runner(config: CapabilityConfig, static, out_dir, *, jobs=None, d
     run = run_dynamic(config, curves, out_dir, jobs=jobs, dask=dask, resume=resume,
                       progress=progress)
     entries = run.entries()
-    figures = write_figures(run, curves, out_dir)
+    figures = write_figures(run, curves, out_dir, convention=config.convention,
+                            utilisation_limit=config.utilisation_limit)
     for name, entry in entries.items():
         entry["footprint"] = config.footprint()
         entry["figures"] = figures.get(name, {})

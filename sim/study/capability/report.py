@@ -50,7 +50,7 @@ def settings_entry(config, relation, J_max: float) -> dict:
             "direction_convention": DIRECTION_CONVENTION, "wave_spectrum": config.wave_spectrum,
             "wind_tolerance_m_s": config.wind_tolerance_m_s, "J_max_N": J_max,
             "dynamic": config.dynamic, "controllers": list(config.controllers),
-            "seed0": config.seed0}
+            "seed0": config.seed0, "figure_convention": config.convention}
 
 
 def static_entry(curves: dict, worst: CapabilityCurve, worst_case: tuple,
@@ -126,7 +126,10 @@ def render_markdown(doc: dict, figures: dict | None = None) -> str:
              f"Relationship file `{s['relation_file']}`; current {s['current_speed_m_s']:g} m/s "
              f"(constant); utilisation limit {s['utilisation_limit']:g} of J_max = "
              f"{s['J_max_N'] / 1e3:g} kN per jet; {len(st['directions_deg'])} directions "
-             f"({s['direction_convention']}).", "",
+             f"({s['direction_convention']})"
+             + (f"; the figures draw them in the {s['figure_convention']} convention "
+                "(marine: bow up, clockwise, where the environment comes from)"
+                if s.get("figure_convention") == "marine" else "") + ".", "",
              "## Static capability (mean loads balanced by the jets)", "",
              "Cells: limiting wind speed [m/s] (DP capability number = highest Beaufort number "
              "held; -1 = none). A limit equal to the relation's top "

@@ -50,6 +50,10 @@ from model.validation import check_finite
 CASES = ("intact", *(f"jet_{k}_failed" for k in JETS))
 #: The failure cases (each one jet at J_min).
 FAILURES = CASES[1:]
+#: How the figures draw a direction (:mod:`sim.study.capability.figures`; no number changes):
+#: ``"marine"`` (default) bow up, clockwise, where the environment comes from (towards + 180
+#: deg); ``"math"`` 0 deg to the right, counter-clockwise, where it goes towards.
+PLOT_CONVENTIONS = ("marine", "math")
 #: Default direction step [deg] and the ``--quick`` one (12 directions).
 DEFAULT_STEP_DEG = 10.0
 QUICK_STEP_DEG = 30.0
@@ -197,6 +201,7 @@ def worst_failure(curves: dict) -> tuple[CapabilityCurve, tuple]:
             tuple(names[pick[i]] for i in rows))
 
 
-__all__ = ["CASES", "DEFAULT_DIRECTIONS", "DEFAULT_STEP_DEG", "FAILURES", "QUICK_DIRECTIONS",
+__all__ = ["CASES", "DEFAULT_DIRECTIONS", "DEFAULT_STEP_DEG", "FAILURES", "PLOT_CONVENTIONS",
+           "QUICK_DIRECTIONS",
            "QUICK_STEP_DEG", "CapabilityCurve", "check_directions", "curves_entry", "directions_from_step",
            "failed_jet", "worst_failure"]

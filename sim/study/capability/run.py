@@ -26,7 +26,7 @@ from model import VerenikiParams
 from ...io import atomic_write, check_writable_dir, fallback_dir
 from .config import CapabilityConfig
 from .dynamic import capability_runner
-from .figures import plot_polar, plot_utilisation, series
+from .figures import DEFAULT_CONVENTION, plot_polar, plot_utilisation, series
 from .loads import MeanLoads
 from .relation import IntensityRelation
 from .report import build_document, curves_from_document, render_markdown, settings_entry, static_entry
@@ -129,9 +129,10 @@ def _reuse_static(path: Path, settings: dict, relation: IntensityRelation):
     return StaticResult(curves, worst, which, relation, doc["static"].get("cpu_time_s", 0.0))
 
 
-def write_outputs(document: dict, static: StaticResult, out: Path, utilisation_limit: float
-                  ) -> dict:
-    """Write ``capability.json``, the figures and ``capability.md`` into ``out``."""
+def write_outputs(document: dict, static: StaticResult, out: Path, utilisation_limit: float,
+                  convention: str = DEFAULT_CONVENTION) -> dict:
+    """Write ``capability.json``, the figures (their angles drawn as ``convention``,
+    :mod:`sim.study.capability.figures`) and ``capability.md`` into ``out``."""
     figs = out / FIGURES_DIR
     figs.mkdir(parents=True, exist_ok=True)
     files = {"json": out / JSON_NAME, "markdown": out / MD_NAME,
@@ -139,8 +140,9 @@ def write_outputs(document: dict, static: StaticResult, out: Path, utilisation_l
              "utilisation": figs / "capability_utilisation.png"}
     atomic_write(files["json"], lambda f: json.dump(document, f, indent=1))
     items = [series(static.curves[c]) for c in CASES] + [series(static.worst)]
-    plot_polar(items, static.relation, files["polar"])
-    plot_utilisation(static.curves, utilisation_limit, files["utilisation"])
+    plot_polar(items, static.relation, files["polar"], convention=convention,
+               utilisation_limit=utilisation_limit)
+    plot_utilisation(static.curves, utilisation_limit, files["utilisation"], convention=convention)
     rel = {k: str(v.relative_to(out)) for k, v in files.items() if k in ("polar", "utilisation")}
     for entry in document.get("dynamic", {}).values():   # the dynamic runner wrote its own
         rel.update(entry.get("figures", {}))
@@ -192,12 +194,14 @@ def run_capability(config: CapabilityConfig, out_dir: str | Path, *, jobs: int |
                                                      static.worst_case, static.cpu_time_s),
                               dynamic, command, argv)
     try:
-        files = write_outputs(document, static, out, config.utilisation_limit)
+        files = write_outputs(document, static, out, config.utilisation_limit,
+                              config.convention)
     except OSError as exc:
         spare = fallback_dir()
         warnings.warn(f"could not write to {out} ({exc.strerror or exc}); the results are in "
                       f"{spare}", stacklevel=2)
-        out, files = spare, write_outputs(document, static, spare, config.utilisation_limit)
+        out, files = spare, write_outputs(document, static, spare, config.utilisation_limit,
+                                           config.convention)
     return CapabilityResult(config, static, document, out, files, reused)
 
 
