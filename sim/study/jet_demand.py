@@ -1,6 +1,7 @@
 """What the jets were asked for against what they gave, and the parasitic thrust of Sec. III —
 the component of a jet's thrust normal to its commanded direction, ``J_i |sin(phi_i - phi_des,i)|``
-(:func:`jet_demand`, :func:`jet_summary`)."""
+(:func:`jet_demand`, :func:`jet_summary`); the wrench the controller demanded against the one the
+jets produced, and the jets' power (:func:`wrench_and_power`)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import trapezoid
 
-from model import VerenikiParams, wrap_to_pi
+from model import Platform, PowerCurve, VerenikiParams, wrap_to_pi
 
 #: Relative tolerance when deciding that a value is beyond a bound (solver round-off is not).
 BOUND_RTOL = 1e-6
@@ -136,4 +137,59 @@ def jet_summary(result) -> dict:
     }
 
 
-__all__ = ["BOUND_RTOL", "JetDemand", "jet_demand", "jet_summary"]
+@dataclass
+class WrenchPower:
+    """The generalized force demanded against the one produced, and the jets' power, of one run.
+
+    Attributes
+    ----------
+    t : (N,) array [s]
+    demanded : (N, 3) array — the controller's demanded wrench ``tau_des`` in {B} [N, N, N m]
+        (what it handed its allocation; the NMPC's: the wrench of its command), NaN where the
+        controller reports none
+    achieved : (N, 3) array — eq. (8), the model's ``jet_wrench`` at the jets' actual thrusts and
+        angles [N, N, N m]
+    power : (N, 3) array — each jet's shaft power at its actual thrust [W] (the power curve,
+        as the energy E takes it)
+    power_curve : str — where the power curve was read from
+    """
+
+    t: np.ndarray
+    demanded: np.ndarray
+    achieved: np.ndarray
+    power: np.ndarray
+    power_curve: str
+
+
+def _platform_of(result) -> Platform:
+    given = result.config.get("params") or {}
+    known = set(VerenikiParams.__dataclass_fields__)
+    return Platform.shared(VerenikiParams(**{k: v for k, v in given.items() if k in known}))
+
+
+def _power_curve_of(result) -> PowerCurve:
+    """The run's power curve; the shipped one where the run names none or its file is gone."""
+    where = result.config.get("power_curve")
+    try:
+        return PowerCurve(where) if where else PowerCurve()
+    except ValueError:
+        return PowerCurve()
+
+
+def wrench_and_power(result) -> WrenchPower:
+    """Demanded against achieved wrench and the jets' power of a run (:class:`WrenchPower`),
+    both evaluated with the model (``Platform.jet_wrench``, :class:`model.PowerCurve`)."""
+    x = np.asarray(result.x, float)
+    n = x.shape[0]
+    J, phi = x[:, 6:9], x[:, 9:12]
+    achieved = np.asarray(_platform_of(result).jet_wrench.map(n)(J.T, phi.T)).T.reshape(n, 3)
+    tau = getattr(result, "tau_des", None)
+    demanded = (np.asarray(tau, float).reshape(n, 3) if tau is not None and np.size(tau) == 3 * n
+                else np.full((n, 3), np.nan))
+    curve = _power_curve_of(result)
+    return WrenchPower(t=np.asarray(result.t, float), demanded=demanded, achieved=achieved,
+                       power=curve.power(J), power_curve=curve.path)
+
+
+__all__ = ["BOUND_RTOL", "JetDemand", "WrenchPower", "jet_demand", "jet_summary",
+           "wrench_and_power"]

@@ -305,7 +305,7 @@ def test_figures_render_without_pyplot():
             nbp.plot_step_times({"a": np.full(10, 0.01), "b": np.full(10, 0.2)}, 1.0),
             nbp.plot_mass_sweep(crafted_sweep((10.0, 20.0), (5.0, 40.0)), "A"),
             nbp.plot_seed_sweep(crafted_sweep((10.0, 20.0), (5.0, 40.0)), "A")]
-    n_axes = [2, 9, 4, 1, 3, 3]
+    n_axes = [5, 12, 4, 1, 3, 3]
     for fig, n in zip(figs, n_axes, strict=True):
         assert isinstance(fig, Figure)
         assert len(fig.axes) == n

@@ -240,9 +240,10 @@ def execute(spec: RunSpec) -> tuple[dict, dict | None]:
 
     ``record`` is JSON-ready: ``status`` is ``"ok"``, ``"solver_failures"`` (the run completed but
     the controller reported failed steps; metrics are kept) or ``"failed"`` (it raised; no
-    metrics). ``series`` holds float32 time series for the figures (``t``, ``x``, ``u`` and the
-    jets' angle rates ``phi_rate``) where :attr:`RunSpec.wants_series`, else ``None``. Only
-    ``KeyboardInterrupt``/``SystemExit`` propagate.
+    metrics). ``series`` holds float32 time series for the figures (``t``, ``x``, ``u``, the
+    jets' angle rates ``phi_rate`` and the controller's demanded wrench ``tau_des``) where
+    :attr:`RunSpec.wants_series`, else ``None``. Only ``KeyboardInterrupt``/``SystemExit``
+    propagate.
     """
     record = {"format": RUN_FORMAT, "key": spec.key, "spec": spec.to_dict(), "status": "failed",
               "error": None, "traceback": None, "metrics": None, "config": None,
@@ -281,7 +282,8 @@ def execute(spec: RunSpec) -> tuple[dict, dict | None]:
         # what the figures need, in float32: ~0.4 MB per 600 s run (compressed)
         series = {"t": result.t.astype(np.float32), "x": result.x.astype(np.float32),
                   "u": result.u.astype(np.float32),
-                  "phi_rate": result.xdot[:, 9:12].astype(np.float32)}
+                  "phi_rate": result.xdot[:, 9:12].astype(np.float32),
+                  "tau_des": result.tau_des.astype(np.float32)}
     return record, series
 
 

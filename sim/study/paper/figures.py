@@ -25,8 +25,9 @@ def _load_series(npz_path: str, config: dict):
         x = z["x"].astype(float)
         xdot = np.full_like(x, np.nan)          # only the angle rates are kept (plot_jets)
         xdot[:, 9:12] = z["phi_rate"]
+        tau = z["tau_des"].astype(float) if "tau_des" in z else None   # the jets' wrench panel
         return SimpleNamespace(t=z["t"].astype(float), x=x, u=z["u"].astype(float), xdot=xdot,
-                               config=config)
+                               tau_des=tau, config=config)
 
 
 def _render(job: tuple) -> str:
