@@ -10,7 +10,6 @@ time, interleave or inspect single steps iterate it themselves instead of copyin
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -18,16 +17,17 @@ from pathlib import Path
 
 import numpy as np
 
-from model import COMMAND_NAMES, STATE_NAMES, Platform, PowerCurve, VerenikiParams
+from model import Platform, PowerCurve, VerenikiParams
 from model.validation import check_int, check_positive, check_range
 from ocp.guard import guard
 from ocp.interface import Status, is_failure
 from ocp.registry import make_controller
 
 from .environment import CalmWater
-from .io import atomic_write, jsonable, software_versions
+from .io import jsonable, software_versions
 from .metrics import compute_metrics
 from .plant import Plant
+from .run_record import failure_summary, health, save_run, settings_far_outside
 from .sensors import IdealSensor
 from .tasks import Task, get_task
 
@@ -49,6 +49,12 @@ class SimulationResult:
     config : dict — full configuration of the run
     extra : dict — further time series saved with the run
     reasons : list of str — the controller's ``info["reason"]`` per step ("" where none)
+    eta_ref : (N, 3) array — the pose the controller steered to: its reference where it reports
+      one (``info["eta_ref"]``, the backstepping's trajectory), else the task's target [m, m, rad]
+    measurement : (N, 18) array — what the controller was given (the entries of
+      :meth:`ocp.interface.Measurement.stacked`: eta, nu, eta_dot, eta_ddot, J, phi)
+    tau_env : (N, 3) array — the environment's wrench on the platform in {B} about G [N, N, N m]
+      (current, waves and wind: what the water and air add to the calm-water drag)
     """
 
     t: np.ndarray
@@ -62,26 +68,31 @@ class SimulationResult:
     config: dict
     extra: dict = field(default_factory=dict)
     reasons: list = field(default_factory=list)
+    eta_ref: np.ndarray | None = None
+    measurement: np.ndarray | None = None
+    tau_env: np.ndarray | None = None
+
+    @property
+    def healthy(self) -> bool:
+        """``False`` when too many steps failed or a setting is far outside its range
+        (:mod:`sim.run_record`); the metrics' ``healthy``."""
+        return bool(self.metrics.get("healthy", True))
 
     @property
     def summary(self) -> dict:
-        """JSON-ready summary: task, controller, seed, metrics and the configuration."""
+        """JSON-ready summary: task, controller, seed, ``healthy`` (and why not), metrics and the
+        configuration."""
         return {"task": self.config["task"]["name"], "controller": self.config["controller"],
-                "seed": self.config.get("seed"), "metrics": self.metrics, "config": self.config}
+                "seed": self.config.get("seed"), "healthy": self.healthy,
+                "unhealthy_because": self.metrics.get("unhealthy_because", []),
+                "metrics": self.metrics, "config": self.config}
 
-    def save(self, out_dir: str | Path, stem: str | None = None) -> dict[str, Path]:
-        """Write ``<stem>.npz`` (time series) and ``<stem>.json`` (summary) atomically."""
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
+    def save(self, out_dir: str | Path, stem: str | None = None,
+             formats=("json", "npz")) -> dict[str, Path]:
+        """Write ``<stem>.npz`` (time series), ``<stem>.json`` (summary) and, with ``"csv"`` in
+        ``formats``, ``<stem>.csv`` atomically (:func:`sim.run_record.save_run`)."""
         stem = stem or f"task{self.config['task']['name']}_{self.config['controller']}"
-        paths = {"npz": out / f"{stem}.npz", "json": out / f"{stem}.json"}
-        arrays = dict(t=self.t, x=self.x, u=self.u, xdot=self.xdot, tau_des=self.tau_des,
-                      solve_time_s=self.solve_time_s, status=np.array(self.status),
-                      state_names=np.array(STATE_NAMES), command_names=np.array(COMMAND_NAMES))
-        arrays.update({k: np.asarray(v) for k, v in self.extra.items()})
-        atomic_write(paths["npz"], lambda f: np.savez_compressed(f, **arrays), binary=True)
-        atomic_write(paths["json"], lambda f: json.dump(jsonable(self.summary), f, indent=2))
-        return paths
+        return save_run(self, out_dir, stem, formats)
 
 
 @dataclass
@@ -194,7 +205,8 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
         Curve for the energy metric, or its CSV file (read before the run; default the shipped
         curve).
     progress : callable, optional
-        Called as ``progress(k, n)`` every few hundred steps.
+        Called as ``progress(k, n, failures)`` every 50 steps and at the last: step ``k`` of
+        ``n``, the controller's failed steps so far (e.g. :meth:`sim.progress.Progress.set`).
     fault : sim.faults.JetFailure, optional
         A jet out of service on the plant side (see :func:`closed_loop`).
 
@@ -236,18 +248,26 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
     U = np.zeros((n + 1, 6))
     TAU = np.full((n + 1, 3), np.nan)
     ST = np.zeros(n + 1)
+    REF = np.tile(np.asarray(task.eta_target, float), (n + 1, 1))
+    MEAS = np.full((n + 1, 18), np.nan)
     status, reasons = [], []
+    n_failed = 0
     wall0 = time.perf_counter()
     for s in closed_loop(task, ctrl, plant, environment, sensor, seed, fault):
         k, info = s.k, s.info
         X[k], U[k], Xd[k] = s.x, s.u, s.xdot
         if "tau_des" in info:
             TAU[k] = info["tau_des"]
+        if "eta_ref" in info:
+            REF[k] = info["eta_ref"]
+        if callable(getattr(s.measurement, "stacked", None)):
+            MEAS[k] = s.measurement.stacked()
         ST[k] = info.get("solve_time_s", np.nan)
         status.append(str(info.get("status", Status.OK)))
         reasons.append(str(info.get("reason", "")))
-        if progress is not None and (k % 500 == 0 or k == n):
-            progress(k, n)
+        n_failed += is_failure(status[-1])
+        if progress is not None and (k % 50 == 0 or k == n):
+            progress(k, n, n_failed)
     wall = time.perf_counter() - wall0
     metrics = compute_metrics(t, X, U, Xd, power_curve, task.eta_target, task.target_radius,
                               task.heading_tolerance, params.J_max, params.phi_rate_max)
@@ -261,8 +281,11 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
         "steps_over_period": int(np.sum(finite_st > ctrl.dt)),
         "wall_time_s": wall,
         "sim_seconds_per_wall_second": task.t_final / wall if wall > 0 else None,
-        "controller_failures": int(sum(is_failure(s) for s in status)),
     })
+    failures = failure_summary(status, reasons)
+    far = settings_far_outside(getattr(ctrl, "config", None))
+    healthy, why = health(failures, far)
+    metrics.update(failures, settings_far_outside=far, healthy=healthy, unhealthy_because=why)
     config = {
         "task": {"name": task.name, "eta_start": list(task.eta_start),
                  "eta_target": list(task.eta_target), "t_final": task.t_final,
@@ -280,7 +303,19 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
     if fault is not None:
         config["fault"] = fault.describe()
     return SimulationResult(t, X, U, Xd, TAU, ST, status, metrics, jsonable(config),
-                            reasons=reasons)
+                            reasons=reasons, eta_ref=REF, measurement=MEAS,
+                            tau_env=environment_wrench(plant_platform, X, Xd))
+
+
+def environment_wrench(platform: Platform, X: np.ndarray, Xd: np.ndarray) -> np.ndarray:
+    """The environment's wrench (N, 3) in {B} about G [N, N, N m] at each step, read off the
+    plant's own derivative: eq. (6)'s balance ``M nu_dot = tau_h + tau_wind + tau_jets`` less
+    the jets (``Platform.jet_wrench``) and the calm-water drag of the platform's own motion
+    (``Platform.q``), so nothing of the environment is sampled or integrated again."""
+    n = X.shape[0]
+    jets = np.asarray(platform.jet_wrench.map(n)(X[:, 6:9].T, X[:, 9:12].T)).T
+    calm = np.asarray(platform.q.map(n)(X[:, 3:6].T)).T
+    return Xd[:, 3:6] @ np.asarray(platform.M).T - jets - calm
 
 
 #: Allowed plant mass factors [-]: the robustness study's +0..900 % and lighter plants down to

@@ -129,23 +129,27 @@ def cmd_capability(args) -> int:
     cfg.relation()                                   # a malformed file fails before any work
     out = check_writable_dir(Path(args.out) if args.out else Path("results") / (
         "capability-quick" if args.quick else "capability"), "--out")
+
+    def print_static(static, entry, reused) -> None:     # before any dynamic run starts
+        print(f"static capability, {len(cfg.directions_deg)} directions, utilisation "
+              f"{cfg.utilisation_limit:g}, current {cfg.current_speed_m_s:g} m/s"
+              + (" (reused)" if reused else f" ({static.cpu_time_s:.1f} s CPU)") + ":")
+        for line in summary_lines(entry):
+            print(" ", line.replace("**", ""))
+        sys.stdout.flush()
+
     with warnings.catch_warnings():
         warnings.showwarning = _show_warning
         warnings.simplefilter("always", UserWarning)
         result = run_capability(cfg, out, jobs=args.jobs, dask=args.dask, resume=args.resume,
                                 progress=not args.quiet, command="capability",
-                                argv=sys.argv[1:] if sys.argv else None)
-    static = result.document["static"]
-    print(f"static capability, {len(cfg.directions_deg)} directions, utilisation "
-          f"{cfg.utilisation_limit:g}, current {cfg.current_speed_m_s:g} m/s"
-          + (" (reused)" if result.reused_static else
-             f" ({result.static.cpu_time_s:.1f} s CPU)") + ":")
-    for line in summary_lines(static):
-        print(" ", line.replace("**", ""))
+                                argv=sys.argv[1:] if sys.argv else None, on_static=print_static)
     for ctrl, entry in result.document.get("dynamic", {}).items():
         print(f"dynamic capability, {ctrl}: {len(entry['runs'])} runs ({entry['executed_runs']} "
               f"executed, {entry['reused_runs']} reused, {entry['runs_cpu_time_s']:.0f} s CPU "
-              f"in the runs, {entry['wall_time_s']:.0f} s wall):")
+              f"in the runs, {entry['wall_time_s']:.0f} s wall"
+              + (f", {entry['unhealthy_runs']} unhealthy" if entry.get("unhealthy_runs") else "")
+              + "):")
         for line in summary_lines(entry):
             print(" ", line.replace("**", ""))
         for case, why in entry.get("unavailable", {}).items():

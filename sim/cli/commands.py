@@ -16,7 +16,9 @@ from ocp.nmpc.codegen import build_solvers
 from ocp.registry import available_controllers, get_factory
 
 from ..environment import SeaConfig, make_environment
-from ..io import check_writable_dir, fallback_dir
+from ..io import check_writable_dir, fallback_dir, save_figure
+from ..progress import Progress
+from ..run_record import config_dict, run_stem
 from ..sea_forces import force_sizes, format_sizes, plot_disturbances, rest_forces
 from ..sensors import make_sensor
 from ..simulate import simulate
@@ -54,6 +56,14 @@ def _conditions(args, env, sensor) -> str:
     return f"{sea}, sensor {sensor.name}, seed {args.seed}"
 
 
+def _failures_text(m: dict, n_steps: int) -> str:
+    n = m.get("controller_failures", 0)
+    if not n:
+        return f"0 of {n_steps} steps"
+    return (f"{n} of {n_steps} steps ({100 * n / n_steps:.1f} %); commonest "
+            f"({m['failure_reason_count']}x): {m['failure_reason']}")
+
+
 def _print_metrics(result) -> None:
     m = result.metrics
     rows = [
@@ -81,6 +91,8 @@ def _print_metrics(result) -> None:
          + ("" if not (result.config.get("controller_config") or {}).get("deadline")
             else " (deadline enforced: results depend on this machine)")),
         ("wall time [s]", f"{m['wall_time_s']:.2f}"),
+        ("controller failures", _failures_text(m, len(result.t))),
+        ("healthy", "yes" if result.healthy else "NO (see the warning)"),
     ]
     w = max(len(k) for k, _ in rows)
     for k, v in rows:
@@ -102,25 +114,53 @@ def _write_or_fallback(write, out: Path) -> tuple[Path, int]:
         return fallback, 1
 
 
-def _save_run(result, out: Path, stem: str, plots: bool) -> int:
+def _run_files(stem: str, formats, figure_formats, plots: bool) -> list[str]:
+    """The names of the files a run writes."""
+    names = [f"{stem}.{f}" for f in ("json", "npz", "csv") if f in ("json", "npz") or f in formats]
+    if plots:
+        names += [f"{stem}_{fig}.{ext}" for fig in ("path", "jets") for ext in figure_formats]
+    return names
+
+
+def _save_run(result, out: Path, stem: str, plots: bool, formats=("json", "npz"),
+              figure_formats=("png",)) -> int:
     """Write the run's files (:func:`_write_or_fallback`)."""
     def write(where: Path) -> None:
-        result.save(where, stem)
+        result.save(where, stem, formats)
         if plots:
-            plot_paths(result, where / f"{stem}_path.png")
-            plot_jets(result, where / f"{stem}_jets.png")
+            for name, fig in (("path", plot_paths(result)), ("jets", plot_jets(result))):
+                for ext in figure_formats:
+                    save_figure(fig, where / f"{stem}_{name}.{ext}")
 
     out, code = _write_or_fallback(write, out)
-    print(f"  results written to {out}/{stem}.{{npz,json}}"
-          + (" and _path.png, _jets.png" if plots else ""))
+    print(f"  results written to {out}/: "
+          + ", ".join(_run_files(stem, formats, figure_formats, plots)))
     return code
 
 
-def cmd_run(args) -> int:
-    """Simulate one task with one controller; metrics, ``.npz``/``.json`` and figures.
+def _stem(args, task, ctrl, env_choice) -> str:
+    """``--name``, else :func:`sim.run_record.run_stem` of the choices that change the result."""
+    if args.name is not None:
+        if not args.name.strip() or any(c in args.name for c in "/\\\0") or args.name[0] == ".":
+            raise UsageError(f"--name {args.name!r} is not a file stem; give a name without "
+                             "path separators that does not start with a dot")
+        return args.name
+    choices = {"controller_config": config_dict(getattr(ctrl, "config", None)),
+               "environment": env_choice, "sensor": args.sensor,
+               "mass_factor": args.mass_factor,
+               "t_final_s": args.t_final if args.t_final is not None else task.t_final,
+               "power_curve": args.power_curve}
+    return run_stem(task.name, args.controller, args.seed, choices)
 
-    Every option, the output directory and the controller (settings, compile) are checked
-    before the run."""
+
+def cmd_run(args) -> int:
+    """Simulate one task with one controller; metrics, ``.npz``/``.json`` (``.csv``) and
+    figures.
+
+    Every option, the output directory, the file stem (an existing one is refused unless
+    ``--overwrite``) and the controller (settings, compile) are checked before the run. Exit 0
+    for a healthy run, 1 for an unhealthy one (too many failed steps, a setting far outside
+    its range: :mod:`sim.run_record`) or results that went to a fallback directory."""
     task = get_task(args.task)
     get_factory(args.controller)          # unknown controller -> ValueError before any work
     settings = run_settings(args)
@@ -130,11 +170,35 @@ def cmd_run(args) -> int:
     curve = PowerCurve(args.power_curve) if args.power_curve else None
     out = check_writable_dir(args.out or "results", "--out")
     ctrl = build_controller(args.controller, task, settings)    # settings, compile: now
+    stem = _stem(args, task, ctrl, {"kind": kind, **env_settings})
+    plots = not args.no_plots
+    existing = [n for n in _run_files(stem, args.format, args.figure_format, plots)
+                if (out / n).exists()]
+    if existing and not args.overwrite:
+        raise UsageError(f"{out / existing[0]} exists; give --name STEM for another stem or "
+                         "--overwrite to replace it")
     print(f"  conditions: {_conditions(args, env, sensor)}")
-    result = simulate(task, ctrl, mass_factor=args.mass_factor, environment=env, sensor=sensor,
-                      t_final=args.t_final, seed=args.seed, power_curve=curve)
+    bar: list = []
+
+    def progress(k: int, n: int, failed: int) -> None:     # step k of 0..n done
+        if not bar:
+            bar.append(Progress(n + 1, "run", "step", enabled=not args.quiet))
+        bar[0].set(k + 1, failed=failed)
+
+    try:
+        result = simulate(task, ctrl, mass_factor=args.mass_factor, environment=env,
+                          sensor=sensor, t_final=args.t_final, seed=args.seed,
+                          power_curve=curve, progress=progress)
+    finally:
+        for b in bar:
+            b.close()
     _print_metrics(result)
-    return _save_run(result, out, f"task{task.name}_{args.controller}", not args.no_plots)
+    code = _save_run(result, out, stem, plots, args.format, args.figure_format)
+    if not result.healthy:
+        for why in result.metrics["unhealthy_because"]:
+            print(f"vereniki: warning: unhealthy run: {why}", file=sys.stderr)
+        code = max(code, 1)
+    return code
 
 
 def cmd_list(args) -> int:

@@ -144,6 +144,24 @@ def _float_list(text: str) -> tuple:
     return vals
 
 
+def _choice_list(allowed: tuple, what: str):
+    """An argparse type: a comma list of names out of ``allowed`` (in the order given)."""
+    def parse(text: str) -> tuple:
+        names = tuple(dict.fromkeys(n.strip().lower() for n in text.split(",") if n.strip()))
+        bad = [n for n in names if n not in allowed]
+        if not names or bad:
+            raise argparse.ArgumentTypeError(f"{(bad or [text])[0]!r} is not a {what}; choose a "
+                                             f"comma list of {', '.join(allowed)}")
+        return names
+    return parse
+
+
+#: ``run --format``: what is written besides ``.json`` and ``.npz`` (always written).
+RUN_FORMATS = ("json", "npz", "csv")
+#: ``run --figure-format``: the run figures' formats (:func:`sim.io.save_figure`).
+FIGURE_FORMATS = ("png", "pdf", "svg")
+
+
 def _dask_seconds(text: str) -> float:
     """A Dask timeout: seconds in (0, DASK_TIMEOUT_MAX]."""
     v = _float(text)
@@ -201,6 +219,19 @@ def run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", type=_setting, action="append", default=[], metavar="KEY=VALUE",
                    help="override a field of the controller's config (repeatable)")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
+    p.add_argument("--name", default=None, metavar="STEM",
+                   help="file stem of the results (default task<T>_<controller>_s<seed>_<hash "
+                        "of the other choices>)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace results of the same stem (otherwise refused, exit 2)")
+    p.add_argument("--format", type=_choice_list(RUN_FORMATS, "result format"),
+                   default=("json", "npz"), metavar="LIST",
+                   help="csv adds <stem>.csv (the time series, a unit per column) to the .json "
+                        "and .npz always written")
+    p.add_argument("--figure-format", type=_choice_list(FIGURE_FORMATS, "figure format"),
+                   default=("png",), metavar="LIST",
+                   help="comma list of the figures' formats: png, pdf, svg (default png)")
+    p.add_argument("--quiet", action="store_true", help="no progress")
     p.add_argument("--allocation", default=None, choices=("pinv", "qp"),
                    help="thrust allocation of an allocation-based controller: pinv "
                         "(pseudo-inverse, eqs. 9-11) or qp (OSQP); default the controller's")

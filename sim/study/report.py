@@ -42,13 +42,17 @@ def finalize_metrics(result: CampaignResult, command: str, argv: list | None = N
                for task in cfg.tasks}
     failures = []
     for k, rec in sorted(result.records.items()):
-        if rec.get("status") != "ok":
+        healthy = _healthy(rec)
+        if rec.get("status") != "ok" or not healthy:
             sp = rec["spec"]
+            why = "; ".join((rec.get("metrics") or {}).get("unhealthy_because") or [])
             failures.append({"key": k, "task": sp["task"], "controller": sp["controller"],
                              "seed": sp["seed"], "mass_factor": sp["mass_factor"],
                              "settings": sp["settings"], "parasitic": sp["parasitic"],
-                             "status": rec["status"], "error": rec.get("error") or ""})
+                             "status": rec["status"], "error": rec.get("error") or why,
+                             "healthy": healthy})
     n_failed = sum(1 for f in failures if f["status"] == "failed")
+    n_unhealthy = sum(not _healthy(rec) for rec in result.records.values())
     metrics = {
         "schema_version": SCHEMA_VERSION,
         "campaign": {
@@ -58,6 +62,7 @@ def finalize_metrics(result: CampaignResult, command: str, argv: list | None = N
             "studies": list(cfg.studies), "seeds": cfg.seed_list, "t_final_s": t_final,
             "environment": {"kind": cfg.environment, **env}, "sensor": {"kind": cfg.sensor, **sens},
             "config": cfg.to_dict(), "n_runs": len(result.records), "n_failed": n_failed,
+            "n_unhealthy": n_unhealthy,
             "n_executed": result.n_executed, "n_reused": result.n_reused,
             "backend": result.backend, "jobs": jobs, "wall_time_s": result.wall_time_s,
             "software": all_versions(),
@@ -79,6 +84,12 @@ def finalize_metrics(result: CampaignResult, command: str, argv: list | None = N
     return metrics
 
 
+def _healthy(rec: dict) -> bool:
+    """A run is healthy when it produced metrics that say so (:mod:`sim.run_record`)."""
+    m = rec.get("metrics")
+    return m is not None and bool(m.get("healthy", True))
+
+
 def render_report(metrics: dict, figures: dict | None = None, title: str = "") -> str:
     camp = metrics["campaign"]
     figures = figures or {}
@@ -97,10 +108,12 @@ def render_report(metrics: dict, figures: dict | None = None, title: str = "") -
     for study in selected_studies(camp["studies"]):
         lines += study.report_section(metrics, figures)
     if metrics["failures"]:
-        lines += ["## Failed runs", "", markdown_table(
-            ["task", "controller", "seed", "mass factor", "settings", "status", "error"],
+        lines += ["## Failed or unhealthy runs", "", markdown_table(
+            ["task", "controller", "seed", "mass factor", "settings", "status", "healthy",
+             "error"],
             [[f["task"], f["controller"], f["seed"], f["mass_factor"],
-              json.dumps(f["settings"]), f["status"], f["error"].replace("|", "/")]
+              json.dumps(f["settings"]), f["status"], "yes" if f.get("healthy") else "no",
+              f["error"].replace("|", "/")]
              for f in metrics["failures"][:50]]), ""]
         if len(metrics["failures"]) > 50:
             lines += [f"... and {len(metrics['failures']) - 50} more (see metrics.json).", ""]

@@ -400,7 +400,7 @@ def lost_results() -> int:
     """A short real ``vereniki run`` whose output directory fails at the summary file, after
     the run: 1 if its result is not found complete in the fallback directory it names, else 0."""
     out = SCRATCH / "failing_out"
-    simulate_module = sys.modules["sim.simulate"]
+    simulate_module = sys.modules["sim.run_record"]
     real = simulate_module.atomic_write
 
     def flaky(path, writer, binary=False):
@@ -412,7 +412,7 @@ def lost_results() -> int:
     with mock.patch.object(simulate_module, "atomic_write", flaky), \
             contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
         main(["run", "--task", "B", "--controller", "mbpid", "--t-final", "1", "--calm",
-              "--no-plots", "--out", str(out)])
+              "--no-plots", "--out", str(out), "--name", "taskB_mbpid", "--quiet"])
     named = [w.split(" instead")[0].rsplit(" ", 1)[-1] for w in err.getvalue().splitlines()
              if "the results go to" in w]
     ok = len(named) == 1 and all((Path(named[0]) / f"taskB_mbpid.{ext}").is_file()

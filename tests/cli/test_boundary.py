@@ -28,7 +28,8 @@ def test_boolean_words_reach_the_config(tmp_path, word, value):
                          "--no-plots", "--calm", "--out", str(tmp_path), "--set",
                          f"parasitic={word}")
     assert code == 0, err
-    cfg = json.loads((tmp_path / "taskB_mbpid.json").read_text())["config"]
+    (summary,) = tmp_path.glob("taskB_mbpid_s0_*.json")
+    cfg = json.loads(summary.read_text())["config"]
     assert cfg["controller_config"]["parasitic"] is value
 
 

@@ -48,11 +48,11 @@ def test_run_writes_to_a_fallback_directory_when_out_fails_after_the_run(tmp_pat
             return atomic_write(path, lambda f: _half_then_fail(None)({"x": 1}, f), binary)
         return atomic_write(path, writer, binary)
 
-    monkeypatch.setattr(importlib.import_module("sim.simulate"), "atomic_write", flaky)
+    monkeypatch.setattr(importlib.import_module("sim.run_record"), "atomic_write", flaky)
     err, stdout = io.StringIO(), io.StringIO()
     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(stdout):
         code = main(["run", "--task", "B", "--controller", "mbpid", "--t-final", "1",
-                     "--no-plots", "--out", str(out)])
+                     "--no-plots", "--out", str(out), "--name", "taskB_mbpid", "--quiet"])
     assert code == 1
     assert not list(out.glob("*.json")) and not list(out.glob(".*.tmp"))
     fallbacks = list((tmp_path / "system_tmp").glob("vereniki-results-*"))

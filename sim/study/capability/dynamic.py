@@ -21,6 +21,7 @@ inside the footprint after the settling time (:mod:`.footprint`).
 from __future__ import annotations
 
 import math
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -34,6 +35,7 @@ from ocp.registry import cost_hint, study_settings
 from ocp.registry import label as controller_label
 
 from ...faults import FailureUnsupported, failure_settings
+from ...progress import format_duration
 from ...sea import WIND_MAX_LIMIT
 from ...sensors import DEFAULT_SENSOR
 from ...tasks import get_task
@@ -152,7 +154,8 @@ class DynamicCapability:
                                         for d in self.directions_deg]
                                     for c in self.settings}},
             "runs": sorted(self.runs, key=lambda r: (CASES.index(r["case"]),
-                                                     r["direction_deg"], r["wind_speed_m_s"]))})
+                                                     r["direction_deg"], r["wind_speed_m_s"])),
+            "unhealthy_runs": sum(not r.get("healthy", True) for r in self.runs)})
         return out
 
 
@@ -228,7 +231,8 @@ class DynamicPlan:
         env = dict(spec.environment_config)
         out = {"key": spec.key, "stem": spec.stem, "status": rec.get("status"),
                "error": rec.get("error"), "failed_steps": rec.get("failed_steps"),
-               "hs_m": env["hs"], "tp_s": env["tp"], "passed": False}
+               "hs_m": env["hs"], "tp_s": env["tp"], "passed": False,
+               "healthy": bool((rec.get("metrics") or {}).get("healthy", bool(rec.get("metrics"))))}
         series = self.queue.store.load_series(spec) if rec.get("metrics") else None
         if series is None:
             out["error"] = out["error"] or "no time series (the run failed or was not stored)"
@@ -305,11 +309,32 @@ def run_dynamic(config: CapabilityConfig, static: dict, out_dir: str | Path, *,
         plan.add(name, cases)
     queue.deliver()
     workers = workers if workers is not None else make_workers(jobs, dask, dask_timeouts)
-    queue.run(workers, plan.expected_total, progress)
+    if progress:
+        print(plan_line(plan.expected_total() - len(queue.records), len(queue.records),
+                        controllers, config.duration_s, workers.capacity), file=sys.stderr)
+    queue.run(workers, plan.expected_total, progress, desc="capability dynamic")
     # the runs' own CPU time (reused ones included: what the analysis costs from scratch)
     cpu = sum(float(r.get("run_cpu_time_s") or 0.0) for r in queue.records.values())
     return DynamicRun(plan.results, plan.relation, search, store, queue.executed, queue.reused,
                       time.perf_counter() - t0, cpu, workers.name, plan.spec)
+
+
+#: Simulated seconds per wall-clock second of a cost-1 controller (:func:`ocp.registry.cost_hint`)
+#: on one worker in the capability's sea (MB-PID measured at ~600); a controller of cost ``c`` is
+#: taken ``c**3`` times slower (the NMPC, cost 3, runs ~20x real time). Only the plan's estimate
+#: uses it: the progress ETA follows the runs themselves.
+ROUGH_SIM_SPEED = 600.0
+
+
+def plan_line(n_runs: int, n_reused: int, controllers, duration_s: float, capacity: int) -> str:
+    """The dynamic plan in one line: the runs expected (an estimate: each search stops when it
+    has found its limit), their length and a rough time on ``capacity`` workers."""
+    per_run = sum(duration_s * cost_hint(c) ** 3 / ROUGH_SIM_SPEED for c in controllers)
+    per_run /= max(len(controllers), 1)
+    estimate = n_runs * per_run / max(capacity, 1)
+    return (f"[capability dynamic] plan: about {n_runs} runs of {duration_s:g} s simulated "
+            f"({', '.join(controllers)}; {n_reused} found on disk) on {capacity} worker(s), "
+            f"roughly {format_duration(estimate)} (from the controllers' cost hints)")
 
 
 def limit_series(run: DynamicRun, result: DynamicCapability, case: str = "intact") -> dict:

@@ -142,7 +142,9 @@ def render_markdown(doc: dict, figures: dict | None = None) -> str:
                   f"Footprint {fp.get('radius_m', '?')} m, heading "
                   f"+-{fp.get('heading_tolerance_deg', '?')} deg after "
                   f"{fp.get('settling_time_s', '?')} s of {fp.get('duration_s', '?')} s; "
-                  f"{len(entry.get('runs', []))} runs.", ""]
+                  f"{len(entry.get('runs', []))} runs"
+                  + (f", {entry['unhealthy_runs']} of them unhealthy (too many failed steps)"
+                     if entry.get("unhealthy_runs") else "") + ".", ""]
         for case, why in (entry.get("unavailable") or {}).items():
             lines.append(f"- {CASE_LABEL.get(case, case)}: not run ({why})")
         if entry.get("cases"):

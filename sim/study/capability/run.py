@@ -13,17 +13,15 @@ same settings.
 from __future__ import annotations
 
 import json
-import sys
 import time
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from tqdm import tqdm
-
 from model import VerenikiParams
 
 from ...io import atomic_write, check_writable_dir, fallback_dir
+from ...progress import Progress
 from .config import CapabilityConfig
 from .dynamic import capability_runner
 from .figures import plot_polar, plot_utilisation, series
@@ -96,7 +94,7 @@ def static_capability(config: CapabilityConfig, progress: bool = False,
     ----------
     config : CapabilityConfig
     progress : bool
-        A tqdm bar on stderr (only where stderr is a terminal).
+        Progress on stderr (:class:`sim.progress.Progress`: a bar on a terminal, else lines).
     loads : MeanLoads, optional
         The mean load model (default: the project's, on ``config``'s relation).
     """
@@ -105,8 +103,7 @@ def static_capability(config: CapabilityConfig, progress: bool = False,
     t0 = time.process_time()
     solver = StaticCapability(loads, config.wind_tolerance_m_s)
     total = len(config.directions_deg) * len(CASES)
-    with tqdm(total=total, desc="[capability static]", unit="case", file=sys.stderr,
-              disable=None if progress else True) as bar:
+    with Progress(total, "capability static", "case", enabled=progress) as bar:
         curves = solver.curves(config.directions_deg, config.utilisation_limit, progress=bar)
     worst, which = worst_failure(curves)
     return StaticResult(curves, worst, which, relation, time.process_time() - t0)
@@ -150,8 +147,8 @@ def write_outputs(document: dict, static: StaticResult, out: Path, utilisation_l
 
 def run_capability(config: CapabilityConfig, out_dir: str | Path, *, jobs: int | None = None,
                    dask=None, resume: bool = False, progress: bool = True,
-                   command: str = "capability", argv=None, dynamic_runner=None
-                   ) -> CapabilityResult:
+                   command: str = "capability", argv=None, dynamic_runner=None,
+                   on_static=None) -> CapabilityResult:
     """The capability analysis with its files (module docstring).
 
     Parameters
@@ -173,6 +170,9 @@ def run_capability(config: CapabilityConfig, out_dir: str | Path, *, jobs: int |
         ``runner(config, static, out_dir, jobs=, dask=, resume=, progress=) -> dict`` of
         ``dynamic`` entries (controller -> entry); used when ``config.dynamic`` (default
         :func:`sim.study.capability.dynamic.capability_runner`, the time-domain analysis).
+    on_static : callable, optional
+        ``on_static(static, entry, reused)`` once the static capability is ready, before any
+        dynamic run: ``entry`` is its ``capability.json`` section (the CLI prints its summary).
     """
     runner = None
     if config.dynamic:
@@ -184,13 +184,14 @@ def run_capability(config: CapabilityConfig, out_dir: str | Path, *, jobs: int |
     reused = static is not None
     if static is None:
         static = static_capability(config, progress)
+    entry = static_entry(static.curves, static.worst, static.worst_case, static.cpu_time_s)
+    if on_static is not None:
+        on_static(static, entry, reused)
     dynamic = {}
     if runner is not None:
         dynamic = runner(config, static, out, jobs=jobs, dask=dask, resume=resume,
                          progress=progress)
-    document = build_document(settings, static_entry(static.curves, static.worst,
-                                                     static.worst_case, static.cpu_time_s),
-                              dynamic, command, argv)
+    document = build_document(settings, entry, dynamic, command, argv)
     try:
         files = write_outputs(document, static, out, config.utilisation_limit)
     except OSError as exc:

@@ -16,8 +16,7 @@ import sys
 import warnings
 from collections.abc import Callable
 
-from tqdm import tqdm
-
+from ...progress import Progress
 from .executors import Workers, harvest
 from .spec import RunSpec, execute, failed_record
 from .store import RunStore, StoreError
@@ -116,17 +115,17 @@ class RunQueue:
         self._finished(k)
 
     def run(self, workers: Workers, expected_total: Callable[[], int],
-            progress: bool = True) -> None:
+            progress: bool = True, desc: str = "campaign") -> None:
         """Execute every requested run (and those their callbacks request) on ``workers``.
 
-        A run whose worker died is tried once more, then recorded as failed. The progress bar
-        (on stderr, ``expected_total()`` runs, an ETA and a rate) is quiet when stderr is not a
-        terminal or ``progress`` is false.
+        A run whose worker died is tried once more, then recorded as failed. The progress
+        (:class:`sim.progress.Progress` on stderr, named ``desc``: a bar on a terminal, else a
+        line every 10 s or 5 %, each with ``expected_total()``, an ETA and the failures) is
+        silent when ``progress`` is false.
         """
         inflight: dict = {}
         retries: dict[str, int] = {}
-        bar = tqdm(total=expected_total(), initial=len(self.records), desc="[campaign]",
-                   unit="run", file=sys.stderr, disable=None if progress else True)
+        bar = Progress(expected_total(), desc, "run", enabled=progress, initial=len(self.records))
         try:
             self._show(bar, expected_total)
             while self._ready or inflight:
@@ -167,11 +166,9 @@ class RunQueue:
                           f"{self.store.dir}: they are in this campaign's report but a --resume "
                           f"would run them again", stacklevel=2)
 
-    def _show(self, bar, expected_total) -> None:
-        bar.total = expected_total()
-        bar.n = len(self.records)
-        bar.set_postfix_str(f"{self.failed} failed, {self.reused} from disk", refresh=False)
-        bar.refresh()
+    def _show(self, bar: Progress, expected_total) -> None:
+        bar.set(len(self.records), total=expected_total(), failed=self.failed,
+                note=f"{self.reused} from disk")
 
 
 def _first_done(futures, stall: Callable[[], None] | None = None) -> set:

@@ -44,6 +44,9 @@ def aggregate_records(records: list[dict]) -> dict:
         "errors": list(dict.fromkeys(r["error"] for r in records if r.get("error")))[:5],
     }
     ms = [r["metrics"] for r in with_m]
+    # a run is unhealthy when its metrics say so (sim.run_record) or it produced none
+    entry["n_unhealthy"] = sum(not m.get("healthy", True) for m in ms)
+    entry["healthy"] = bool(records) and len(ms) == len(records) and not entry["n_unhealthy"]
     std = {}
     for k in _SCALARS:
         vals = [m[k] for m in ms if m.get(k) is not None]

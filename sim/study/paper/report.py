@@ -72,6 +72,8 @@ def _status_note(cell: dict) -> str:
         notes.append(f"{cell['n_failed']}/{cell['n_runs']} failed")
     if cell.get("n_solver_failures"):
         notes.append(f"{cell['n_solver_failures']}/{cell['n_runs']} with solver failures")
+    if cell.get("n_unhealthy"):
+        notes.append(f"{cell['n_unhealthy']}/{cell['n_runs']} unhealthy")
     return "; ".join(notes)
 
 

@@ -256,7 +256,10 @@ def pair_entry(pair: StudyPair, rec_on: dict | None, rec_off: dict | None) -> di
              "status": "ok" if statuses == ["ok", "ok"] else
                        ("failed" if "failed" in statuses or "missing" in statuses
                         else "solver_failures"),
-             "errors": errors[:2]}
+             "errors": errors[:2],
+             # both runs produced metrics that say healthy (sim.run_record)
+             "healthy": bool(m_on and m_off and m_on.get("healthy", True)
+                             and m_off.get("healthy", True))}
     for k, name in (("E_J", "E"), ("G", "G"), ("PI", "PI")):
         entry[f"{name}_on"], entry[f"{name}_off"] = m_on.get(k), m_off.get(k)
         entry[f"d{name}_pct"] = _pct(m_on.get(k), m_off.get(k))
