@@ -412,7 +412,7 @@ def lost_results() -> int:
     with mock.patch.object(simulate_module, "atomic_write", flaky), \
             contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
         main(["run", "--task", "B", "--controller", "mbpid", "--t-final", "1", "--calm",
-              "--no-plots", "--out", str(out), "--name", "taskB_mbpid", "--quiet"])
+              "--no-plots", "--out", str(out), "--name", "taskB_mbpid", "--quiet", "--overwrite"])
     named = [w.split(" instead")[0].rsplit(" ", 1)[-1] for w in err.getvalue().splitlines()
              if "the results go to" in w]
     ok = len(named) == 1 and all((Path(named[0]) / f"taskB_mbpid.{ext}").is_file()

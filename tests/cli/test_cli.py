@@ -39,10 +39,12 @@ def test_run_writes_results_and_prints_metrics(tmp_path):
                  "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
     assert "energy E" in r.stdout and "PI" in r.stdout
-    summary = json.loads((tmp_path / "taskB_mbpid.json").read_text())
+    (path,) = tmp_path.glob("taskB_mbpid_s0_*.json")
+    summary = json.loads(path.read_text())
     assert summary["task"] == "B" and summary["controller"] == "mbpid"
-    for name in ("taskB_mbpid.npz", "taskB_mbpid_path.png", "taskB_mbpid_jets.png"):
-        assert (tmp_path / name).stat().st_size > 0
+    assert summary["healthy"] is True
+    for suffix in (".npz", "_path.png", "_jets.png"):
+        assert (tmp_path / f"{path.stem}{suffix}").stat().st_size > 0
 
 
 def test_console_script_is_installed():
