@@ -7,6 +7,7 @@ import csv
 import io
 import json
 import os
+import re
 import stat
 
 import pytest
@@ -152,3 +153,23 @@ def test_a_campaign_shows_the_flag_per_cell_and_run(tmp_path):
     (failure,) = m["failures"]
     assert failure["healthy"] is False
     assert "unhealthy" in (tmp_path / "report.md").read_text()
+
+
+def test_capability_dynamic_prints_the_static_summary_then_the_plan_then_progress(tmp_path):
+    buf = io.StringIO()                  # stdout and stderr in one stream: their order shows
+    with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(buf):
+        code = main(["capability", "--dynamic", "--directions", "0", "--duration", "10",
+                     "--settling-time", "5", "--jobs", "1", "--out", str(tmp_path)])
+    assert code == 0, buf.getvalue()
+    lines = buf.getvalue().splitlines()
+    first = {key: next(i for i, ln in enumerate(lines) if ln.startswith(key))
+             for key in ("static capability,", "  - intact: DP number",
+                         "[capability dynamic] plan: about ", "[capability dynamic] ",
+                         "dynamic capability, lmpc")}
+    plan = lines[first["[capability dynamic] plan: about "]]
+    assert " runs of 10 s simulated (lmpc" in plan and "roughly " in plan
+    progress = [ln for ln in lines if re.match(r"\[capability dynamic\] \d+/\d+ runs", ln)]
+    assert progress and "ETA" in progress[-1] and "failed" in progress[-1]
+    assert (first["static capability,"] < first["  - intact: DP number"]
+            < first["[capability dynamic] plan: about "]
+            < lines.index(progress[0]) < first["dynamic capability, lmpc"])
