@@ -205,7 +205,7 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
         Curve for the energy metric, or its CSV file (read before the run; default the shipped
         curve).
     progress : callable, optional
-        Called as ``progress(k, n, failures)`` every 50 steps and at the last: step ``k`` of
+        Called as ``progress(k, n, failures)`` every 10 steps and at the last: step ``k`` of
         ``n``, the controller's failed steps so far (e.g. :meth:`sim.progress.Progress.set`).
     fault : sim.faults.JetFailure, optional
         A jet out of service on the plant side (see :func:`closed_loop`).
@@ -266,7 +266,7 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
         status.append(str(info.get("status", Status.OK)))
         reasons.append(str(info.get("reason", "")))
         n_failed += is_failure(status[-1])
-        if progress is not None and (k % 50 == 0 or k == n):
+        if progress is not None and (k % 10 == 0 or k == n):
             progress(k, n, n_failed)
     wall = time.perf_counter() - wall0
     metrics = compute_metrics(t, X, U, Xd, power_curve, task.eta_target, task.target_radius,

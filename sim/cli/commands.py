@@ -16,7 +16,7 @@ from ocp.nmpc.codegen import build_solvers
 from ocp.registry import available_controllers, get_factory
 
 from ..environment import SeaConfig, make_environment
-from ..io import check_writable_dir, fallback_dir, save_figure
+from ..io import atomic_write, check_writable_dir, fallback_dir, save_figure
 from ..progress import Progress
 from ..run_record import config_dict, run_stem
 from ..sea_forces import force_sizes, format_sizes, plot_disturbances, rest_forces
@@ -226,7 +226,7 @@ def cmd_disturbances(args) -> int:
     plot_disturbances(series, out / f"{stem}.png")
     summary = {"task": task.name, "seed": args.seed, "duration_s": args.duration,
                "sizes": sizes, "environment": series["environment"].describe()}
-    (out / f"{stem}.json").write_text(json.dumps(summary, indent=2, default=str))
+    atomic_write(out / f"{stem}.json", lambda f: json.dump(summary, f, indent=2, default=str))
     print(f"  written {out}/{stem}.png and .json")
     return 0
 
