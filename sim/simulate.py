@@ -26,6 +26,7 @@ from ocp.registry import make_controller
 
 from .environment import CalmWater
 from .io import atomic_write, jsonable, software_versions
+from .limits import MASS_FACTOR_RANGE
 from .metrics import compute_metrics
 from .plant import Plant
 from .sensors import IdealSensor
@@ -281,11 +282,6 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
         config["fault"] = fault.describe()
     return SimulationResult(t, X, U, Xd, TAU, ST, status, metrics, jsonable(config),
                             reasons=reasons)
-
-
-#: Allowed plant mass factors [-]: the robustness study's +0..900 % and lighter plants down to
-#: a tenth (lighter still and the RK4 plant step is no longer stable at its 0.05 s).
-MASS_FACTOR_RANGE = (0.1, 10.0)
 
 
 def _has_methods(obj, *names) -> bool:

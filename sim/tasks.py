@@ -19,6 +19,8 @@ from dataclasses import dataclass
 from model.validation import check_choice, check_finite, check_range
 from ocp.interface import ControlProblem
 
+from .limits import T_FINAL_MAX
+
 
 @dataclass(frozen=True, init=False, eq=False)
 class Task:
@@ -103,12 +105,6 @@ class Task:
         t_final = check_range("t_final", t_final, 0.0, T_FINAL_MAX, " s", low_open=True)
         return Task.from_problem(dataclasses.replace(self.control, t_final=t_final),
                                  self.disturbance_direction)
-
-
-#: Longest run [s]: one day. A run keeps its whole time series in memory (about 300 bytes per
-#: control period, so 0.1 s periods make a day about 0.3 GB); longer durations would exhaust
-#: memory deep into the run instead of failing here.
-T_FINAL_MAX = 86400.0
 
 
 def _towards(start, target) -> float:

@@ -25,14 +25,8 @@ from ..study.engine.spec import build_controller
 from ..study.report import build_report, print_summary
 from ..study.run_figures import plot_jets, plot_paths
 from ..tasks import T_FINAL_MAX, TASKS, get_task
-from .options import (
-    CODEGEN_ERRORS,
-    UsageError,
-    campaign_config,
-    dask_timeouts,
-    environment_choice,
-    run_settings,
-)
+from .campaign import CODEGEN_ERRORS, campaign_config
+from .options import UsageError, dask_timeouts, environment_choice, run_settings
 
 #: Report titles of the study commands.
 TITLES = {"reproduce": "the paper's evaluation (Sec. V)",

@@ -1,65 +1,33 @@
 """The options of every ``vereniki`` command, and their translation into library arguments,
 each option once: :func:`environment_choice` (``--calm``, ``--current``, the sea's options,
 ``--environment``, ``--env-set``), :func:`run_settings` (``run``'s controller options) and
-:func:`campaign_config` (the study commands).
+:func:`sim.cli.campaign.campaign_config` (the study commands).
 
 Every error a user can cause ends with exit code 2 and one line saying what is wrong and what is
 allowed: option types raise :class:`argparse.ArgumentTypeError`, contradictions
 :class:`UsageError`, values the library rejects ``ValueError``, and a failing C compile one of
-:data:`CODEGEN_ERRORS`; :func:`error_line` is the line printed.
+:data:`sim.cli.campaign.CODEGEN_ERRORS`; :func:`error_line` is the line printed.
+
+This module loads nothing of the model: the ranges come from :mod:`sim.limits`, and a help text
+that lists the library's names (controllers, tasks, regimes) is a function called only when the
+help is shown (:mod:`sim.cli.lazy`).
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 
-import codegen
-from ocp.interface import parse_setting_value
-from ocp.registry import available_controllers
-
-from ..simulate import MASS_FACTOR_RANGE
-from ..study import FULL as FULL_PRESET
-from ..study import PAPER_CONTROLLERS, PAPER_DMAX_B, QUICK, STUDIES, CampaignConfig
-from ..study.engine.executors import DASK_TIMEOUT_MAX, DaskTimeouts
-from ..study.parasitic.study import REGIMES
-from ..tasks import PAPER_TASKS, T_FINAL_MAX, TASKS
+from ..limits import DASK_TIMEOUT_MAX, MASS_FACTOR_RANGE, T_FINAL_MAX
+from .errors import Parser, UsageError, error_line
+from .lazy import load
 
 
-class UsageError(Exception):
-    """A user error: printed as one line, exit code 2."""
-
-
-#: Code-generation failures a user causes (bad flags, no compiler): one line, exit 2.
-CODEGEN_ERRORS = (codegen.CompilationError, codegen.CompilerNotFoundError,
-                  codegen.CodegenUnsupportedError)
-
-
-def _compiler_message(exc) -> str:
-    """The first line of the compiler's stderr that says what is wrong."""
-    text = str(exc)
-    tail = text.split("stderr:", 1)[1] if "stderr:" in text else text
-    lines = [ln.strip() for ln in tail.splitlines() if ln.strip()]
-    for ln in lines:
-        if "error" in ln.lower():
-            return ln
-    return lines[0] if lines else text.splitlines()[0]
-
-
-def error_line(exc: BaseException) -> str:
-    """The one line ``vereniki: error: ...`` says for an expected failure."""
-    if isinstance(exc, codegen.CompilationError):
-        return f"C compiler failed: {_compiler_message(exc)}"
-    text = str(exc).strip()
-    return text.splitlines()[0] if text else type(exc).__name__
-
-
-class Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line (no usage dump)."""
-
-    def error(self, message):
-        raise UsageError(message)
+def _names(target: str) -> str:
+    """The names of the table ``"module:attribute"`` (a dict, a tuple or a function that
+    returns one) as a comma list, for a help text."""
+    table = load(target)
+    return ", ".join(table() if callable(table) else table)
 
 
 # -- option types ----------------------------------------------------------------------------
@@ -95,7 +63,7 @@ def _setting(text: str):
     if not sep or not key.strip():
         raise argparse.ArgumentTypeError(f"--set {text!r}: expected KEY=VALUE")
     try:
-        return key.strip(), parse_setting_value(raw)
+        return key.strip(), load("ocp.interface:parse_setting_value")(raw)
     except ValueError as exc:
         raise argparse.ArgumentTypeError(f"--set {key.strip()}: {exc}") from None
 
@@ -156,7 +124,8 @@ def _dask_seconds(text: str) -> float:
 # -- option builders ---------------------------------------------------------------------------
 
 def _task_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--task", default="A", help=f"task: {', '.join(TASKS)} (default A)")
+    p.add_argument("--task", default="A",
+                   help=lambda: f"task: {_names('sim.tasks:TASKS')} (default A; any case)")
 
 
 def sea_options(p: argparse.ArgumentParser, with_sensor: bool = True) -> None:
@@ -195,7 +164,8 @@ def run_options(p: argparse.ArgumentParser) -> None:
                    help="thrust->power curve for the energy E (default the shipped one)")
     p.add_argument("--out", default=None, metavar="DIR", help="output directory")
     p.add_argument("--controller", default="mbpid",
-                   help=f"controller: {', '.join(sorted(available_controllers()))}")
+                   help=lambda: "controller: "
+                   + ", ".join(sorted(load("ocp.registry:available_controllers")())))
     p.add_argument("--no-parasitic", action="store_true",
                    help="switch the parasitic-thrust reduction of eq. (11) off")
     p.add_argument("--set", type=_setting, action="append", default=[], metavar="KEY=VALUE",
@@ -204,6 +174,13 @@ def run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--allocation", default=None, choices=("pinv", "qp"),
                    help="thrust allocation of an allocation-based controller: pinv "
                         "(pseudo-inverse, eqs. 9-11) or qp (OSQP); default the controller's")
+
+
+def list_options(p: argparse.ArgumentParser) -> None:
+    """``vereniki list``."""
+    p.add_argument("--settings", default=None, metavar="CONTROLLER",
+                   help="every setting of CONTROLLER's config (--set KEY=VALUE) with its "
+                        "default, unit and meaning")
 
 
 def disturbances_options(p: argparse.ArgumentParser) -> None:
@@ -231,10 +208,9 @@ def codegen_options(p: argparse.ArgumentParser) -> None:
 def campaign_options(p: argparse.ArgumentParser, studies: str) -> None:
     """The study commands (``compare``, ``parasitic``, ``robustness``, ``reproduce``)."""
     p.add_argument("--task", default="all", help="task: A, B or all (default all)")
-    p.add_argument("--controllers", type=_name_list, default=PAPER_CONTROLLERS, metavar="LIST",
-                   help="comma list of controllers, the table rows "
-                        f"(default {','.join(PAPER_CONTROLLERS)}; unregistered ones are "
-                        "reported as unavailable)")
+    p.add_argument("--controllers", type=_name_list, default=None, metavar="LIST",
+                   help=lambda: "comma list of controllers, the table rows (default "
+                                f"{_names('sim.study:PAPER_CONTROLLERS').replace(', ', ',')})")
     p.add_argument("--extra-controllers", type=_name_list, default=(), metavar="LIST",
                    help="further rows, e.g. lmpc+qp,lmpc-constrained")
     p.add_argument("--seeds", type=_positive_int, default=None, metavar="N",
@@ -268,12 +244,12 @@ def campaign_options(p: argparse.ArgumentParser, studies: str) -> None:
                    help="worker processes (default every core)")
     p.add_argument("--dask", default=None, metavar="ADDRESS",
                    help="run on a Dask distributed scheduler (tcp://HOST:PORT) instead")
-    p.add_argument("--dask-timeout", type=_dask_seconds, default=DaskTimeouts.connect,
-                   metavar="SECONDS", help="give up reaching the Dask scheduler after this "
-                                           "(default %(default)g s)")
-    p.add_argument("--dask-worker-timeout", type=_dask_seconds, default=DaskTimeouts.workers,
-                   metavar="SECONDS", help="give up when the Dask scheduler has no worker for "
-                                           "this long (default %(default)g s)")
+    p.add_argument("--dask-timeout", type=_dask_seconds, default=None, metavar="SECONDS",
+                   help=lambda: "give up reaching the Dask scheduler after this (default "
+                                f"{load('sim.study.engine.executors:DaskTimeouts').connect:g} s)")
+    p.add_argument("--dask-worker-timeout", type=_dask_seconds, default=None, metavar="SECONDS",
+                   help=lambda: "give up when the Dask scheduler has no worker for this long "
+                                f"(default {load('sim.study.engine.executors:DaskTimeouts').workers:g} s)")
     p.add_argument("--resume", action="store_true",
                    help="reuse the finished runs found in the output directory")
     p.add_argument("--retry-failed", action="store_true",
@@ -288,8 +264,8 @@ def campaign_options(p: argparse.ArgumentParser, studies: str) -> None:
                             "keep turning (filter cutoff, sea state, aggressiveness, the paper's "
                             "unit-weight BS, force-reversing manoeuvres)")
         p.add_argument("--regimes", type=_name_list, default=None, metavar="LIST",
-                       help="with --study: comma list of its regimes (default all: "
-                            f"{','.join(REGIMES)})")
+                       help=lambda: "with --study: comma list of its regimes (default all: "
+                                    f"{_names('sim.study.parasitic.study:REGIMES')})")
     if studies in ("all", "parasitic"):
         p.add_argument("--quick", action="store_true",
                        help="shorter runs (T = 300 s), one seed, mass +0/50/90 %%, the parasitic "
@@ -346,40 +322,15 @@ def run_settings(args) -> dict:
     return settings
 
 
-def dask_timeouts(args) -> DaskTimeouts:
-    """``--dask-timeout`` and ``--dask-worker-timeout``."""
-    return DaskTimeouts(connect=args.dask_timeout, workers=args.dask_worker_timeout)
+def dask_timeouts(args):
+    """``--dask-timeout`` and ``--dask-worker-timeout`` as a
+    :class:`~sim.study.engine.executors.DaskTimeouts` (its defaults for those not given)."""
+    given = {"connect": args.dask_timeout, "workers": args.dask_worker_timeout}
+    return load("sim.study.engine.executors:DaskTimeouts")(
+        **{k: v for k, v in given.items() if v is not None})
 
 
-def campaign_config(args, command: str) -> CampaignConfig:
-    """The :class:`sim.study.CampaignConfig` of a study command's options (every option is
-    checked here, before any run)."""
-    tasks = PAPER_TASKS if args.task == "all" else (args.task,)
-    for t in tasks:
-        if t not in PAPER_TASKS:
-            raise ValueError(f"task={args.task!r} is not allowed; choose one of "
-                             f"{', '.join(PAPER_TASKS)}, all")
-    studies = STUDIES if command == "reproduce" else (
-        "performance" if command == "compare" else command,)
-    if command == "parasitic" and args.study:
-        studies += ("parasitic_study",)
-    elif getattr(args, "regimes", None) is not None:
-        raise UsageError("--regimes needs --study")
-    match = args.match_dmax
-    if command == "reproduce" and match is None and not args.no_match and "B" in tasks:
-        match = PAPER_DMAX_B
-    env, env_cfg = environment_choice(args, default=None)
-    settings: dict = {}
-    for ctrl, field, value in args.ctrl_set:
-        settings.setdefault(ctrl, {})[field] = value
-    preset = QUICK if getattr(args, "quick", False) else FULL_PRESET
-    regimes = getattr(args, "regimes", None)
-    study = (None if regimes is None
-             else dataclasses.replace(preset.parasitic_study, regimes=regimes))
-    size = preset.settings(seeds=args.seeds, t_final=args.t_final,
-                           mass_increases=getattr(args, "mass_increases", None),
-                           parasitic_study=study)
-    return CampaignConfig(studies=studies, tasks=tasks, controllers=args.controllers,
-                          extra_controllers=args.extra_controllers, seed0=args.seed,
-                          match_dmax=match, environment=env, environment_config=env_cfg,
-                          sensor=args.sensor, settings=settings, **size)
+__all__ = ["Parser", "UsageError", "campaign_options", "codegen_options", "dask_timeouts",
+           "disturbances_options", "environment_choice", "error_line", "list_options",
+           "run_options",
+           "run_settings", "sea_options"]

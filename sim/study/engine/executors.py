@@ -33,6 +33,8 @@ from dataclasses import dataclass, field
 
 from model.validation import check_int, check_range
 
+from ...limits import DASK_TIMEOUT_MAX
+
 
 class InProcessExecutor(cf.Executor):
     """A :class:`concurrent.futures.Executor` that runs each call in this process when it is
@@ -138,10 +140,6 @@ def harvest(futures) -> list[tuple[cf.Future, object]]:
     """``(future, value)`` of the futures that finished without an error (used on Ctrl-C)."""
     return [(f, f.result()) for f in futures
             if f.done() and not f.cancelled() and f.exception() is None]
-
-
-#: Longest accepted Dask timeout [s] (a day: anything longer is a typo, not a wait).
-DASK_TIMEOUT_MAX = 86400.0
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,122 @@
+"""How the ``vereniki`` command says what is wrong: one line ``vereniki: error: ...``, exit code
+2, with a suggestion for a mistyped name (``did you mean ...?``) and the flag the user typed
+rather than the library's field. Imports nothing of the model, so that an option error is
+reported before any of it loads.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import difflib
+import re
+import sys
+
+
+class UsageError(Exception):
+    """A user error: printed as one line, exit code 2."""
+
+
+def did_you_mean(word: str, choices) -> str:
+    """``" (did you mean X?)"`` for the closest of ``choices`` to ``word`` (any case), else
+    ``""``."""
+    names = [str(c) for c in choices]
+    lower = {n.lower(): n for n in names}
+    close = difflib.get_close_matches(str(word).lower(), list(lower), n=1, cutoff=0.6)
+    return f" (did you mean {lower[close[0]]}?)" if close else ""
+
+
+def _codegen_errors() -> tuple:
+    """The code-generation failures a user causes (bad flags, no compiler), once ``codegen`` is
+    loaded (before, none can have been raised)."""
+    cg = sys.modules.get("codegen")
+    if cg is None:
+        return ()
+    return (cg.CompilationError, cg.CompilerNotFoundError, cg.CodegenUnsupportedError)
+
+
+def user_errors() -> tuple:
+    """The exception types that are a user's error: one line and exit 2."""
+    return (UsageError, ValueError, *_codegen_errors())
+
+
+def _compiler_message(exc) -> str:
+    """The first line of the compiler's stderr that says what is wrong."""
+    text = str(exc)
+    tail = text.split("stderr:", 1)[1] if "stderr:" in text else text
+    lines = [ln.strip() for ln in tail.splitlines() if ln.strip()]
+    for ln in lines:
+        if "error" in ln.lower():
+            return ln
+    return lines[0] if lines else text.splitlines()[0]
+
+
+def error_line(exc: BaseException) -> str:
+    """The one line ``vereniki: error: ...`` says for an expected failure."""
+    cg = sys.modules.get("codegen")
+    if cg is not None and isinstance(exc, cg.CompilationError):
+        return f"C compiler failed: {_compiler_message(exc)}"
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
+def with_flags(message: str, flags: dict[str, str]) -> str:
+    """``message`` with each library field of ``flags`` (field -> flag) written as the flag the
+    user typed: ``current_speed_m_s=1 is not allowed`` -> ``--current 1 is not allowed``."""
+    for field in sorted(flags, key=len, reverse=True):
+        message = re.sub(rf"(?<![\w.-]){re.escape(field)}(=|\b)",
+                         lambda m, f=flags[field]: f + (" " if m.group(1) == "=" else ""),
+                         message)
+    return message
+
+
+class HelpFormatter(argparse.HelpFormatter):
+    """Help text that may be a function: called only when the help is shown (a text that needs
+    the library, such as the list of controllers, loads it then and not for every command)."""
+
+    def _format_action(self, action):
+        if callable(action.help):
+            action = copy.copy(action)
+            action.help = action.help()
+        return super()._format_action(action)
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (no usage dump) with a suggestion for a
+    mistyped command, option or choice."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
+
+    def error(self, message):
+        raise UsageError(message)
+
+    def _check_value(self, action, value):
+        if action.choices is not None and value not in action.choices:
+            choices = list(action.choices)
+            raise argparse.ArgumentError(
+                action, f"{value!r} is not known{did_you_mean(value, choices)}; choose one of "
+                        f"{', '.join(map(str, choices))}")
+
+    def parse_args(self, args=None, namespace=None):
+        ns, extras = self.parse_known_args(args, namespace)
+        if extras:
+            self.error(self._unrecognized(ns, extras))
+        return ns
+
+    def _unrecognized(self, ns, extras) -> str:
+        parser = self
+        for action in self._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                parser = action.choices.get(getattr(ns, action.dest, None), self)
+        options = [s for a in parser._actions for s in a.option_strings]
+        for token in extras:
+            if token.startswith("-"):
+                name = token.split("=", 1)[0]
+                return f"unrecognized option {name}{did_you_mean(name, options)}"
+        return f"unrecognized argument {extras[0]!r}"
+
+
+__all__ = ["HelpFormatter", "Parser", "UsageError", "did_you_mean", "error_line",
+           "user_errors", "with_flags"]
