@@ -7,6 +7,7 @@ allowed range, so that a CLI can print it as its one-line error.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 from collections.abc import Iterable
 
@@ -88,11 +89,20 @@ def check_vector(name: str, value, size: int, nonnegative: bool = False) -> np.n
     return arr
 
 
+def did_you_mean(word, choices: Iterable[str]) -> str:
+    """``" (did you mean X?)"`` for the closest of ``choices`` to ``word`` (any case), else
+    ``""``: the suggestion a message about a mistyped name ends its first part with."""
+    lower = {str(c).lower(): str(c) for c in choices}
+    close = difflib.get_close_matches(str(word).lower(), list(lower), n=1, cutoff=0.6)
+    return f" (did you mean {lower[close[0]]}?)" if close else ""
+
+
 def check_choice(name: str, value, choices: Iterable[str]) -> str:
-    """One of a fixed set of names."""
+    """One of a fixed set of names (a mistyped one gets a suggestion)."""
     choices = list(choices)
     if value not in choices:
-        raise ValueError(f"{name}={value!r} is not known; choose one of {', '.join(map(str, choices))}")
+        raise ValueError(f"{name}={value!r} is not known{did_you_mean(value, choices)}; choose "
+                         f"one of {', '.join(map(str, choices))}")
     return value
 
 

@@ -42,6 +42,7 @@ from model.validation import (
     check_positive,
     check_settings,
     check_vector,
+    did_you_mean,
     setting_fields,
 )
 
@@ -274,8 +275,8 @@ def config_from_settings(cls, settings: dict, base=None):
     names = [f.name for f in setting_fields(cls)]
     unknown = sorted(set(settings) - set(names))
     if unknown:
-        raise ValueError(f"setting {unknown[0]!r} is not known to {cls.__name__}; "
-                         f"allowed: {', '.join(names)}")
+        raise ValueError(f"setting {unknown[0]!r} is not known to {cls.__name__}"
+                         f"{did_you_mean(unknown[0], names)}; allowed: {', '.join(names)}")
     settings = check_settings(cls, settings)     # strict booleans, no text in number fields
     cfg = dataclasses.replace(base, **settings) if base is not None else cls(**settings)
     return cfg.scaled(scale) if scale is not None else cfg

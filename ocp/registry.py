@@ -19,6 +19,8 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from model.validation import did_you_mean
+
 from .guard import REQUEST_LIMIT_FACTOR, check_request_limit_factor, guard
 
 #: Colour of a controller that has none registered.
@@ -63,6 +65,10 @@ class ControllerInfo:
         the capability analysis) gets unless the study's own settings say otherwise. The
         NMPC's is its real-time mode (``mode="rti"``): within 2 % of the converged NMPC's E, G
         and PI in the sea, at a third of its CPU (``benchmarks/nmpc_rti_match.py``).
+    config : str or None
+        ``"module:Class"`` of the frozen dataclass the factory builds from the settings (what
+        ``--set KEY=VALUE`` may name, each field documented in its docstring; ``vereniki list
+        --settings``), or ``None`` when unknown.
     """
 
     name: str
@@ -75,6 +81,7 @@ class ControllerInfo:
     aggressiveness: str | None = None
     request_limit_factor: float = REQUEST_LIMIT_FACTOR
     study_settings: tuple = ()
+    config: str | None = None
 
     def __post_init__(self) -> None:
         if not self.name or not isinstance(self.name, str):
@@ -107,27 +114,33 @@ class ControllerInfo:
 _BUILTIN: dict[str, ControllerInfo] = {c.name: c for c in (
     ControllerInfo("mbpid", "ocp.classical.mbpid:make_mbpid",
                    "model-based PID of eq. (77) with pseudo-inverse allocation",
+                   config="ocp.classical.mbpid:MBPIDConfig",
                    label="MB-PID", color="tab:green", cost_hint=1.0,
                    aggressiveness="the PID gains' bandwidth (MBPIDConfig.scaled)"),
     ControllerInfo("lmpc", "ocp.lmpc.controller:make_lmpc",
                    "Laguerre MPC of Sec. IV-B (eqs. 75-100) with pinv allocation",
+                   config="ocp.lmpc.config:LaguerreMPCConfig",
                    label="MPC (Laguerre)", color="tab:blue", cost_hint=2.0,
                    aggressiveness="the design-model loop's time scale (LaguerreMPCConfig.scaled)"),
     ControllerInfo("lmpc+qp", "ocp.lmpc.constrained:make_lmpc_qp",
                    "Laguerre MPC with the OSQP thrust allocation",
+                   config="ocp.lmpc.config:LaguerreMPCConfig",
                    label="lmpc+qp", color="tab:cyan", cost_hint=2.0,
                    aggressiveness="as for lmpc (LaguerreMPCConfig.scaled)"),
     ControllerInfo("lmpc-constrained", "ocp.lmpc.constrained:make_lmpc_constrained",
                    "Laguerre MPC with eta from an OSQP QP: jets' capacity and wrench-rate "
                    "constraints",
+                   config="ocp.lmpc.constrained:ConstrainedLaguerreMPCConfig",
                    label="lmpc-constrained", color="tab:olive", cost_hint=2.0,
                    aggressiveness="as for lmpc (LaguerreMPCConfig.scaled)"),
     ControllerInfo("bs", "ocp.classical.backstepping:make_backstepping",
                    "backstepping of Sec. IV-A, AD derivatives, allocation",
+                   config="ocp.classical.backstepping_law:BacksteppingConfig",
                    label="BS", color="tab:purple", cost_hint=2.0,
                    aggressiveness="the closed-loop error dynamics (74) (BacksteppingConfig.scaled)"),
     ControllerInfo("nmpc", "ocp.nmpc:make_nmpc",
                    "constrained NMPC: jet bounds in the OCP, power-optimal, EKF offset-free",
+                   config="ocp.nmpc.config:NMPCConfig",
                    label="NMPC", color="tab:red", allocates=False, cost_hint=3.0,
                    aggressiveness="its bandwidth: pose weights s^4, velocity weights s^2, the "
                                   "disturbance estimate's rate s^2 below 1 (NMPCConfig.scaled)",
@@ -168,7 +181,8 @@ _VARIANTS: dict[str, ControllerInfo] = {c.name: c for c in (
                    "backstepping with the paper's unit-weight Lyapunov function (scales 1)",
                    label="BS (paper's unit weights)", color="tab:pink", cost_hint=2.0,
                    aggressiveness="as for bs (BacksteppingConfig.scaled)",
-                   request_limit_factor=math.inf),
+                   request_limit_factor=math.inf,
+                   config="ocp.classical.backstepping_law:BacksteppingConfig"),
 )}
 _BUILTIN.update(_VARIANTS)
 
@@ -200,8 +214,9 @@ def controller_info(name: str) -> ControllerInfo:
         return _REGISTERED[name]
     if name in _BUILTIN:
         return _BUILTIN[name]
-    raise ValueError(f"controller={name!r} is not known; choose one of "
-                     f"{', '.join(sorted(available_controllers()))}")
+    known = sorted(available_controllers())
+    raise ValueError(f"controller={name!r} is not known{did_you_mean(name, known)}; choose one "
+                     f"of {', '.join(known)}")
 
 
 def label(name: str) -> str:
@@ -247,6 +262,16 @@ def cost_hint(name: str) -> float:
         return controller_info(name).cost_hint
     except ValueError:
         return DEFAULT_COST_HINT
+
+
+def config_class(name: str) -> type | None:
+    """The settings dataclass of controller ``name`` (:attr:`ControllerInfo.config`), or
+    ``None`` when its registration does not say."""
+    target = controller_info(name).config
+    if target is None:
+        return None
+    mod, attr = target.split(":")
+    return getattr(importlib.import_module(mod), attr)
 
 
 def get_factory(name: str) -> Callable:

@@ -123,5 +123,8 @@ PAPER_TASKS = ("A", "B")
 
 
 def get_task(name: str) -> Task:
-    """Task by name; ``ValueError`` naming the known ones otherwise."""
+    """Task by name, in any case (``"a"`` is Task A); ``ValueError`` naming the known ones (and
+    the closest) otherwise."""
+    if isinstance(name, str):
+        name = {k.lower(): k for k in TASKS}.get(name.lower(), name)
     return TASKS[check_choice("task", name, TASKS)]

@@ -18,8 +18,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 
-from .errors import Parser, UsageError, did_you_mean, error_line, user_errors
+from .errors import Parser, UsageError, did_you_mean, error_line, given_flags, user_errors, with_flags
 from .lazy import Lazy, load
+from .outdir import discard_created, keep_created
 from .version import VersionAction
 
 EXIT_USAGE = 2
@@ -93,11 +94,18 @@ def _command_of(argv: list[str]) -> str | None:
 def main(argv=None) -> int:
     """Run ``vereniki ARGV``; the exit code (2 for a user error, 130 on Ctrl-C)."""
     argv = sys.argv[1:] if argv is None else list(argv)
+    args = None
     try:
-        args = build_parser(_command_of(argv) or "").parse_args(argv)
-        if args.command is None:
-            raise UsageError(f"a command is required; choose one of {', '.join(COMMANDS)}")
-        return COMMANDS[args.command].handler(args)
+        try:
+            args = build_parser(_command_of(argv) or "").parse_args(argv)
+            if args.command is None:
+                raise UsageError(f"a command is required; choose one of {', '.join(COMMANDS)}")
+            return COMMANDS[args.command].handler(args)
+        except BaseException:
+            discard_created()       # a failed command leaves no empty --out behind
+            raise
+        finally:
+            keep_created()
     except KeyboardInterrupt:
         print("vereniki: interrupted", file=sys.stderr)
         return 130
@@ -108,7 +116,10 @@ def main(argv=None) -> int:
     except Exception as exc:
         if not isinstance(exc, user_errors()):
             raise
-        print(f"vereniki: error: {error_line(exc)}", file=sys.stderr)
+        line = with_flags(error_line(exc), given_flags(args))
+        if " entries; exactly " in line:      # a vector setting: say its order
+            line = load("sim.cli.settings_doc:with_order")(line, args)
+        print(f"vereniki: error: {line}", file=sys.stderr)
         return EXIT_USAGE
 
 

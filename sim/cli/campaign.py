@@ -6,9 +6,11 @@ from __future__ import annotations
 import dataclasses
 
 import codegen
+from ocp.registry import available_controllers
 
 from ..study import FULL as FULL_PRESET
 from ..study import PAPER_CONTROLLERS, PAPER_DMAX_B, QUICK, STUDIES, CampaignConfig
+from ..study.engine.store import RunStore
 from ..tasks import PAPER_TASKS
 from .errors import UsageError, did_you_mean
 from .options import environment_choice
@@ -55,4 +57,23 @@ def campaign_config(args, command: str) -> CampaignConfig:
                           sensor=args.sensor, settings=settings, **size)
 
 
-__all__ = ["CODEGEN_ERRORS", "campaign_config"]
+def recorded_controllers(out) -> set:
+    """The controllers of the runs recorded under ``out`` (a campaign to resume)."""
+    return {(r.get("spec") or {}).get("controller") for r in RunStore(out).records()}
+
+
+def check_controller_names(cfg: CampaignConfig, out, resume: bool) -> None:
+    """Every row's controller is registered: ``ValueError`` with a suggestion otherwise. With
+    ``resume``, a controller of the campaign recorded in ``out`` that this installation lacks
+    is accepted (the campaign reports it as unavailable and warns, naming it); a name that is
+    neither registered nor recorded is refused."""
+    known = available_controllers()
+    recorded = recorded_controllers(out) if resume else set()
+    for name in cfg.row_names:
+        if name not in known and name not in recorded:
+            raise ValueError(f"--controllers {name!r} is not known"
+                             f"{did_you_mean(name, known)}; choose one of "
+                             f"{', '.join(sorted(known))}")
+
+
+__all__ = ["CODEGEN_ERRORS", "campaign_config", "check_controller_names", "recorded_controllers"]

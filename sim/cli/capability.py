@@ -12,7 +12,6 @@ import sys
 import warnings
 from pathlib import Path
 
-from ..io import check_writable_dir
 from ..study.capability import (
     DEFAULT_DIRECTIONS,
     DEFAULT_DURATION_S,
@@ -29,6 +28,7 @@ from ..study.capability.config import QUICK_DURATION_S, QUICK_SETTLING_TIME_S
 from ..study.capability.relation import DEFAULT_CURRENT_M_S, DEFAULT_RELATION
 from ..study.capability.report import summary_lines
 from .options import UsageError, _float, _float_list, _name_list, _nonneg_int, _positive_int
+from .outdir import prepare_out
 
 #: The controller of ``--dynamic`` without ``--controller``: the allocation-based Laguerre MPC.
 DEFAULT_DYNAMIC_CONTROLLER = "lmpc"
@@ -127,7 +127,7 @@ def cmd_capability(args) -> int:
     ``capability.json`` and ``figures/`` (exit 1 if the results had to go elsewhere)."""
     cfg = capability_config(args)
     cfg.relation()                                   # a malformed file fails before any work
-    out = check_writable_dir(Path(args.out) if args.out else Path("results") / (
+    out = prepare_out(Path(args.out) if args.out else Path("results") / (
         "capability-quick" if args.quick else "capability"), "--out")
     with warnings.catch_warnings():
         warnings.showwarning = _show_warning

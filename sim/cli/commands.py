@@ -13,20 +13,23 @@ from model import Platform, PowerCurve
 from model.validation import check_range
 from ocp.nmpc import make_nmpc
 from ocp.nmpc.codegen import build_solvers
-from ocp.registry import available_controllers, get_factory
+from ocp.registry import available_controllers, controller_info, get_factory
 
 from ..environment import SeaConfig, make_environment
-from ..io import check_writable_dir, fallback_dir
+from ..io import fallback_dir
 from ..sea_forces import force_sizes, format_sizes, plot_disturbances, rest_forces
 from ..sensors import make_sensor
 from ..simulate import simulate
 from ..study import make_workers, run_campaign
+from ..study.engine.executors import check_scheduler
 from ..study.engine.spec import build_controller
 from ..study.report import build_report, print_summary
 from ..study.run_figures import plot_jets, plot_paths
 from ..tasks import T_FINAL_MAX, TASKS, get_task
-from .campaign import CODEGEN_ERRORS, campaign_config
+from .campaign import CODEGEN_ERRORS, campaign_config, check_controller_names
 from .options import UsageError, dask_timeouts, environment_choice, run_settings
+from .outdir import prepare_out
+from .settings_doc import settings_table
 
 #: Report titles of the study commands.
 TITLES = {"reproduce": "the paper's evaluation (Sec. V)",
@@ -122,7 +125,7 @@ def cmd_run(args) -> int:
     env = make_environment(kind, task=task, **env_settings)
     sensor = make_sensor(args.sensor, Platform())      # simulate() seeds it with --seed
     curve = PowerCurve(args.power_curve) if args.power_curve else None
-    out = check_writable_dir(args.out or "results", "--out")
+    out = prepare_out(args.out or "results", "--out")
     ctrl = build_controller(args.controller, task, settings)    # settings, compile: now
     print(f"  conditions: {_conditions(args, env, sensor)}")
     result = simulate(task, ctrl, mass_factor=args.mass_factor, environment=env, sensor=sensor,
@@ -132,7 +135,16 @@ def cmd_run(args) -> int:
 
 
 def cmd_list(args) -> int:
-    """Tasks and controllers."""
+    """Tasks and controllers; with ``--settings NAME`` every setting of that controller."""
+    if args.settings is not None:
+        info = controller_info(args.settings)
+        rows = settings_table(info.name)
+        print(f"settings of {info.name} (--set KEY=VALUE; default, meaning [unit]):")
+        w = max(len(r[0]) for r in rows)
+        d = min(24, max(len(r[1]) for r in rows))
+        for name, default, meaning in rows:
+            print(f"  {name:<{w}}  {default:<{d}}  {meaning}")
+        return 0
     print("tasks:", ", ".join(TASKS))
     for name, desc in sorted(available_controllers().items()):
         print(f"  {name:<18} {desc}")
@@ -146,7 +158,7 @@ def cmd_disturbances(args) -> int:
         raise UsageError("--calm leaves no disturbances to plot; drop it")
     check_range("--duration", args.duration, 0.0, T_FINAL_MAX, " s", low_open=True)
     _, sea = environment_choice(args, default="sea")
-    out = check_writable_dir(args.out or "results", "--out")
+    out = prepare_out(args.out or "results", "--out")
     series = rest_forces(task, SeaConfig(**sea), seed=args.seed, duration=args.duration)
     sizes = force_sizes(series)
     print(f"  sea forces on the platform at rest, task {task.name}, seed {args.seed}, "
@@ -191,7 +203,11 @@ def cmd_campaign(args) -> int:
     if args.retry_failed and not args.resume:
         raise UsageError("--retry-failed needs --resume")
     name = command + ("-quick" if getattr(args, "quick", False) else "")
-    out = check_writable_dir(args.out or Path("results") / name, "--out")
+    out_path = Path(args.out) if args.out else Path("results") / name
+    check_controller_names(cfg, out_path, args.resume)
+    if args.dask is not None:               # reach the scheduler first: no compile for nothing
+        check_scheduler(args.dask, dask_timeouts(args))
+    out = prepare_out(out_path, "--out")
     cfg.resolved().check(fatal=CODEGEN_ERRORS)  # bad settings, compile errors: before any run
     # an unreachable scheduler, or one without workers, fails here (within --dask-timeout, ...)
     workers = make_workers(args.jobs, args.dask, dask_timeouts(args))

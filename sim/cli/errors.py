@@ -64,9 +64,7 @@ def with_flags(message: str, flags: dict[str, str]) -> str:
     """``message`` with each library field of ``flags`` (field -> flag) written as the flag the
     user typed: ``current_speed_m_s=1 is not allowed`` -> ``--current 1 is not allowed``."""
     for field in sorted(flags, key=len, reverse=True):
-        message = re.sub(rf"(?<![\w.-]){re.escape(field)}(=|\b)",
-                         lambda m, f=flags[field]: f + (" " if m.group(1) == "=" else ""),
-                         message)
+        message = re.sub(rf"(?<![\w.-]){re.escape(field)}=", flags[field] + " ", message)
     return message
 
 
@@ -118,5 +116,43 @@ class Parser(argparse.ArgumentParser):
         return f"unrecognized argument {extras[0]!r}"
 
 
-__all__ = ["HelpFormatter", "Parser", "UsageError", "did_you_mean", "error_line",
-           "user_errors", "with_flags"]
+
+
+#: The library's field behind each flag: (field, flag, the option's ``dest``). A message about
+#: the field is written with the flag when the user gave that option.
+FIELD_FLAGS = (
+    ("t_final", "--t-final", "t_final"), ("mass_factor", "--mass-factor", "mass_factor"),
+    ("power_curve", "--power-curve", "power_curve"), ("match_dmax", "--match-dmax", "match_dmax"),
+    ("mass_increases", "--mass-increases", "mass_increases"), ("seeds", "--seeds", "seeds"),
+    ("current_speed", "--current", "current"), ("speed", "--current", "current"),
+    ("current", "--current", "current"),
+    ("hs", "--hs", "hs"), ("tp", "--tp", "tp"), ("wind_speed", "--wind", "wind"),
+    ("dask timeout connect", "--dask-timeout", "dask_timeout"),
+    ("dask timeout workers", "--dask-worker-timeout", "dask_worker_timeout"),
+    ("dask", "--dask", "dask"), ("jobs", "--jobs", "jobs"),
+    # capability (CapabilityConfig)
+    ("directions_deg", "--directions", "directions"),
+    ("direction_step_deg", "--direction-step", "direction_step"),
+    ("current_speed_m_s", "--current", "current"),
+    ("utilisation_limit", "--utilisation", "utilisation"),
+    ("wave_spectrum", "--wave-spectrum", "wave_spectrum"),
+    ("relation_file", "--relation", "relation"),
+    ("footprint_radius_m", "--footprint-radius", "footprint_radius"),
+    ("heading_tolerance_deg", "--heading-tolerance", "heading_tolerance"),
+    ("settling_time_s", "--settling-time", "settling_time"),
+    ("duration_s", "--duration", "duration"), ("seed0", "--seed", "seed"),
+    ("cases", "--cases", "cases"),
+)
+
+
+def given_flags(args) -> dict[str, str]:
+    """Field -> flag of :data:`FIELD_FLAGS` for the options ``args`` gave (``None``: none)."""
+    if args is None:
+        return {}
+    a = vars(args)
+    return {field: flag for field, flag, dest in FIELD_FLAGS
+            if a.get(dest) is not None and a.get(dest) is not False}
+
+
+__all__ = ["FIELD_FLAGS", "HelpFormatter", "Parser", "UsageError", "did_you_mean", "error_line",
+           "given_flags", "user_errors", "with_flags"]

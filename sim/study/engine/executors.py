@@ -268,6 +268,26 @@ def _wait_for_a_worker(client, address, timeout: float) -> None:
                          f"--dask-worker-timeout)") from None
 
 
+def check_scheduler(address, timeouts: DaskTimeouts | None = None) -> None:
+    """``ValueError`` unless a Dask scheduler answers at ``address`` within
+    ``timeouts.connect`` (no client is opened): what a campaign checks before it builds its
+    controllers, so that a wrong address fails at once and not after the compiles. A
+    ``distributed.Client`` is accepted as it is."""
+    timeouts = DaskTimeouts() if timeouts is None else timeouts
+    try:
+        from distributed import Client  # optional dependency
+    except ImportError:
+        raise ValueError("--dask needs the 'distributed' package "
+                         "(pip install 'dask[distributed]')") from None
+    if isinstance(address, Client):
+        return
+    address, host, port = _dask_address(address)
+    if address.startswith(("tcp://", "tls://")):
+        _listening(address, host, port, timeouts.connect)
+    if port is not None:
+        _probe(address, timeouts.connect)
+
+
 def dask_workers(address, timeouts: DaskTimeouts | None = None) -> Workers:
     """The executor of the Dask scheduler at ``address`` (``tcp://HOST:PORT``) or of a
     ``distributed.Client``, once it has at least one worker.
