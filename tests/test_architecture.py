@@ -9,7 +9,10 @@ reader meets it.
 from __future__ import annotations
 
 import ast
+import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -121,6 +124,78 @@ def test_modules_stay_short(module, path):
     n = len(path.read_text().splitlines())
     assert n <= MAX_LINES or module in LONG_EXCEPTIONS, \
         f"{path.relative_to(ROOT)} has {n} lines (> {MAX_LINES}); split it by concern"
+
+
+#: The modules that import by name at run time (``importlib.import_module``, ``__import__``),
+#: each with its reason: the command line's one lazy-loading mechanism, and the library's few
+#: deliberate ones. Anywhere else an import is a statement at the top of the module.
+DYNAMIC_IMPORTERS = {
+    "sim.cli.lazy": "the CLI's handlers and help texts named as 'module:attribute'",
+    "ocp.registry": "controller factories registered as 'module:function'",
+    "sim": "the closed loop's names re-exported on first use (import sim.cli stays light)",
+    "sim.io": "the versions of optional packages, if installed",
+}
+
+
+def _dynamic_imports(tree: ast.AST):
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call):
+            f = node.func
+            name = (f.attr if isinstance(f, ast.Attribute) else f.id if isinstance(f, ast.Name)
+                    else "")
+            if name in ("import_module", "__import__"):
+                yield node.lineno
+
+
+@pytest.mark.parametrize("module,path", list(modules()), ids=lambda v: str(v))
+def test_only_the_listed_modules_import_by_name(module, path):
+    lines = list(_dynamic_imports(ast.parse(path.read_text())))
+    assert not lines or module in DYNAMIC_IMPORTERS, \
+        f"{path.relative_to(ROOT)} imports by name at lines {lines}; use an import statement " \
+        f"(the CLI: sim.cli.lazy)"
+
+
+def test_the_dynamic_import_check_sees_one():
+    tree = ast.parse("import importlib\ndef f():\n    return importlib.import_module('x')\n")
+    assert list(_dynamic_imports(tree)) == [3]
+
+
+#: What the light part of the CLI must not load: the model's and solvers' dependencies, the
+#: plots, the studies.
+HEAVY = ("casadi", "scipy", "matplotlib", "sim.study", "sim.simulate", "codegen")
+LIGHT_CHECK = """
+import sys
+import sim.cli
+from sim.cli import COMMANDS, build_parser, main
+for name in COMMANDS:
+    if name != "capability":
+        build_parser(name)
+for argv in (["--version"], ["--help"], ["run", "--help"], ["run", "--t-final", "abc"],
+             ["run", "--contoller", "x"], ["frobnicate"]):
+    try:
+        main(argv)
+    except SystemExit:
+        pass
+print(" ".join(m for m in {heavy!r} if m in sys.modules))
+"""
+
+
+def test_the_cli_parses_without_the_heavy_modules():
+    """Importing sim.cli, building the parsers, --help, --version and option errors load none of
+    HEAVY (a fresh interpreter; ``run --help`` lists the controllers and so loads ``ocp``)."""
+    code = LIGHT_CHECK.format(heavy=tuple(m for m in HEAVY))
+    code = code.replace('["run", "--help"], ', "")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip().splitlines()[-1:] in ([], [""]), \
+        f"loaded: {r.stdout.strip().splitlines()[-1]}"
+
+
+def test_the_light_check_can_fail():
+    code = "import sys, json\nprint(' '.join(m for m in ('json',) if m in sys.modules))\n"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.stdout.strip() == "json"
 
 
 def test_no_docstring_points_outside_the_repository():

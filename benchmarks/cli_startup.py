@@ -1,0 +1,147 @@
+"""Start-up time of the ``vereniki`` command: ``--help``, ``run --help``, ``--version`` and a
+one-line option error (the median wall time of N fresh subprocesses each), and the import time
+of ``sim.cli``, per source tree, so that one run gives a before/after comparison.
+
+The targets: ``vereniki --help`` <= 0.5 s, ``vereniki run --help`` <= 1 s. This is a timing
+script, not a test: it prints a table and writes ``benchmarks/results/cli_startup.json`` with
+the machine's description; it asserts nothing about time.
+
+Usage::
+
+    python benchmarks/cli_startup.py                          # this tree
+    python benchmarks/cli_startup.py --pythonpath /work/main  # ... and another tree
+    python benchmarks/cli_startup.py --runs 21
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+RESULTS = HERE / "results" / "cli_startup.json"
+
+#: What is timed: label -> the command's arguments.
+CASES = {
+    "vereniki --help": ["--help"],
+    "vereniki run --help": ["run", "--help"],
+    "vereniki --version": ["--version"],
+    "vereniki run --t-final abc (error)": ["run", "--t-final", "abc"],
+}
+#: The exit code each case should give (a tree without the option gives another: noted).
+EXPECTED_EXIT = {"vereniki run --t-final abc (error)": 2}
+IMPORT = "import time; t = time.perf_counter(); import sim.cli; print(time.perf_counter() - t)"
+#: CPU flags worth naming (the SIMD extensions).
+SIMD = ("sse4_2", "avx", "avx2", "fma", "avx512f", "neon", "asimd")
+
+
+def _env(tree: Path) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(tree), MPLBACKEND="Agg")
+    env.pop("PYTHONSTARTUP", None)
+    return env
+
+
+def time_command(tree: Path, args: list[str], runs: int, cwd: str) -> dict:
+    """Median, min and max wall time [s] of ``python -m sim.cli ARGS`` over ``runs`` runs."""
+    times, code, line = [], None, ""
+    for _ in range(runs):
+        t = time.perf_counter()
+        r = subprocess.run([sys.executable, "-m", "sim.cli", *args], capture_output=True,
+                           text=True, env=_env(tree), cwd=cwd)
+        times.append(time.perf_counter() - t)
+        code = r.returncode
+        line = (r.stderr.strip().splitlines() or r.stdout.strip().splitlines() or [""])[-1]
+    return {"median_s": statistics.median(times), "min_s": min(times), "max_s": max(times),
+            "exit_code": code, "last_line": line[:160]}
+
+
+def time_import(tree: Path, runs: int, cwd: str) -> dict:
+    """Median import time [s] of ``sim.cli`` in a fresh interpreter."""
+    times = []
+    for _ in range(runs):
+        r = subprocess.run([sys.executable, "-c", IMPORT], capture_output=True, text=True,
+                           env=_env(tree), cwd=cwd, check=True)
+        times.append(float(r.stdout.strip()))
+    return {"median_s": statistics.median(times), "min_s": min(times), "max_s": max(times)}
+
+
+def heavy_modules(tree: Path, cwd: str) -> list[str]:
+    """Which of the heavy modules ``vereniki --help`` imports (``-X importtime``)."""
+    r = subprocess.run([sys.executable, "-X", "importtime", "-m", "sim.cli", "--help"],
+                       capture_output=True, text=True, env=_env(tree), cwd=cwd)
+    names = {ln.rsplit("|", 1)[-1].strip() for ln in r.stderr.splitlines() if "|" in ln}
+    return sorted(m for m in ("casadi", "scipy", "matplotlib", "sim.study", "numpy") if m in names)
+
+
+def machine() -> dict:
+    """CPU model, SIMD flags, core count and the versions of python, numpy and casadi."""
+    info = {"python": sys.version.split()[0], "cores": os.cpu_count()}
+    try:
+        cpuinfo = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        cpuinfo = ""
+    for ln in cpuinfo.splitlines():
+        key, _, value = ln.partition(":")
+        if key.strip() in ("model name", "Model") and "cpu" not in info:
+            info["cpu"] = value.strip()
+        if key.strip() in ("flags", "Features") and "simd" not in info:
+            info["simd"] = [f for f in SIMD if f in value.split()]
+    for mod in ("numpy", "casadi"):
+        r = subprocess.run([sys.executable, "-c", f"import {mod}; print({mod}.__version__)"],
+                           capture_output=True, text=True)
+        info[mod] = r.stdout.strip() or None
+    info["loadavg"] = os.getloadavg() if hasattr(os, "getloadavg") else None
+    return info
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--runs", type=int, default=11, help="subprocesses per case (default 11)")
+    p.add_argument("--pythonpath", action="append", default=[], metavar="DIR",
+                   help="a further source tree to time (repeatable), e.g. the main checkout")
+    p.add_argument("--out", type=Path, default=RESULTS, help="results JSON")
+    a = p.parse_args(argv)
+    trees = [ROOT] + [Path(t).resolve() for t in a.pythonpath]
+    results: dict = {}
+    with tempfile.TemporaryDirectory() as cwd:
+        for tree in trees:
+            row = {label: time_command(tree, args, a.runs, cwd) for label, args in CASES.items()}
+            row["import sim.cli"] = time_import(tree, a.runs, cwd)
+            row["heavy modules on --help"] = heavy_modules(tree, cwd)
+            results[str(tree)] = row
+    labels = [*CASES, "import sim.cli"]
+    w = max(len(x) for x in labels)
+    print(f"{'median of ' + str(a.runs) + ' runs [s]':<{w}}  " + "  ".join(
+        f"{str(t)[-28:]:>28}" for t in trees))
+    for label in labels:
+        cells = []
+        for t in trees:
+            r = results[str(t)][label]
+            code = r.get("exit_code", 0)
+            note = "" if code == EXPECTED_EXIT.get(label, 0) else f" (exit {code})"
+            cells.append(f"{r['median_s']:.3f}{note}".rjust(28))
+        print(f"{label:<{w}}  " + "  ".join(cells))
+    for t in trees:
+        heavy = results[str(t)]["heavy modules on --help"]
+        print(f"  {t}: --help imports "
+              f"{', '.join(heavy) or 'none of numpy, casadi, scipy, matplotlib, sim.study'}")
+    doc = {"benchmark": "cli_startup", "runs": a.runs, "trees": [str(t) for t in trees],
+           "targets_s": {"vereniki --help": 0.5, "vereniki run --help": 1.0},
+           "results": results, "machine": machine(),
+           "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+    a.out.parent.mkdir(parents=True, exist_ok=True)
+    a.out.write_text(json.dumps(doc, indent=1) + "\n")
+    print(f"written {a.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
