@@ -170,32 +170,35 @@ from sim.cli import COMMANDS, build_parser, main
 for name in COMMANDS:
     if name != "capability":
         build_parser(name)
-for argv in (["--version"], ["--help"], ["run", "--help"], ["run", "--t-final", "abc"],
-             ["run", "--contoller", "x"], ["frobnicate"]):
+for argv in (["--version"], ["--help"], ["run", "--t-final", "abc"], ["run", "--contoller", "x"],
+             ["frobnicate"]):
     try:
         main(argv)
     except SystemExit:
         pass
-print(" ".join(m for m in {heavy!r} if m in sys.modules))
+print("LOADED:" + " ".join(m for m in HEAVY if m in sys.modules))
 """
 
 
-def test_the_cli_parses_without_the_heavy_modules():
-    """Importing sim.cli, building the parsers, --help, --version and option errors load none of
-    HEAVY (a fresh interpreter; ``run --help`` lists the controllers and so loads ``ocp``)."""
-    code = LIGHT_CHECK.format(heavy=tuple(m for m in HEAVY))
-    code = code.replace('["run", "--help"], ', "")
+def _loaded(prelude: str = "") -> set[str]:
+    """Which of HEAVY a fresh interpreter has loaded after ``prelude`` and LIGHT_CHECK."""
+    code = f"HEAVY = {HEAVY!r}\n{prelude}\n{LIGHT_CHECK}"
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                        cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=120)
     assert r.returncode == 0, r.stderr
-    assert r.stdout.strip().splitlines()[-1:] in ([], [""]), \
-        f"loaded: {r.stdout.strip().splitlines()[-1]}"
+    line = next(ln for ln in r.stdout.splitlines() if ln.startswith("LOADED:"))
+    return set(line[len("LOADED:"):].split())
+
+
+def test_the_cli_parses_without_the_heavy_modules():
+    """Importing sim.cli, building the parsers (but capability's, whose defaults are the
+    study's), --help, --version and option errors load none of HEAVY (``run --help`` lists the
+    controllers, and so loads ``ocp``)."""
+    assert _loaded() == set()
 
 
 def test_the_light_check_can_fail():
-    code = "import sys, json\nprint(' '.join(m for m in ('json',) if m in sys.modules))\n"
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert r.stdout.strip() == "json"
+    assert _loaded("import sim.study") >= {"sim.study", "casadi"}
 
 
 def test_no_docstring_points_outside_the_repository():

@@ -65,6 +65,8 @@ def with_flags(message: str, flags: dict[str, str]) -> str:
     user typed: ``current_speed_m_s=1 is not allowed`` -> ``--current 1 is not allowed``."""
     for field in sorted(flags, key=len, reverse=True):
         message = re.sub(rf"(?<![\w.-]){re.escape(field)}=", flags[field] + " ", message)
+        if "_" in field:          # a distinctive name: also where the message says it bare
+            message = re.sub(rf"(?<![\w.-]){re.escape(field)}\b", flags[field], message)
     return message
 
 
@@ -121,6 +123,9 @@ class Parser(argparse.ArgumentParser):
 #: The library's field behind each flag: (field, flag, the option's ``dest``). A message about
 #: the field is written with the flag when the user gave that option.
 FIELD_FLAGS = (
+    ("task", "--task", "task"), ("sensor", "--sensor", "sensor"),
+    ("environment", "--environment", "environment"),
+    ("controller", "--controller", "controller"), ("controller", "--settings", "settings"),
     ("t_final", "--t-final", "t_final"), ("mass_factor", "--mass-factor", "mass_factor"),
     ("power_curve", "--power-curve", "power_curve"), ("match_dmax", "--match-dmax", "match_dmax"),
     ("mass_increases", "--mass-increases", "mass_increases"), ("seeds", "--seeds", "seeds"),

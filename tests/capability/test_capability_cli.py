@@ -99,18 +99,18 @@ def test_a_dynamic_runner_fills_the_documented_slot(tmp_path):
 
 BAD = [
     (("--directions", ""), "--directions"),
-    (("--directions", "0,0"), "directions_deg"),
-    (("--directions", "-10"), "directions_deg"),
-    (("--direction-step", "0"), "direction_step_deg"),
-    (("--utilisation", "0"), "utilisation_limit"),
-    (("--utilisation", "1.01"), "utilisation_limit"),
-    (("--current", "-0.1"), "current_speed_m_s"),
-    (("--wave-spectrum", "storm"), "wave_spectrum"),
+    (("--directions", "0,0"), "--directions"),
+    (("--directions", "-10"), "--directions"),
+    (("--direction-step", "0"), "--direction-step"),
+    (("--utilisation", "0"), "--utilisation"),
+    (("--utilisation", "1.01"), "--utilisation"),
+    (("--current", "-0.1"), "--current"),
+    (("--wave-spectrum", "storm"), "--wave-spectrum"),
     (("--dynamic", "--controller", "nope"), "controller"),
     (("--controller", "lmpc"), "--controller"),
-    (("--dynamic", "--footprint-radius", "0"), "footprint_radius_m"),
-    (("--dynamic", "--heading-tolerance", "181"), "heading_tolerance_deg"),
-    (("--dynamic", "--duration", "100", "--settling-time", "200"), "settling_time_s"),
+    (("--dynamic", "--footprint-radius", "0"), "--footprint-radius"),
+    (("--dynamic", "--heading-tolerance", "181"), "--heading-tolerance"),
+    (("--dynamic", "--duration", "100", "--settling-time", "200"), "--settling-time"),
     (("--jobs", "0"), "--jobs"),
 ]
 

@@ -48,13 +48,15 @@ SCRATCH = Path(tempfile.gettempdir()) / "vereniki-bad-input-matrix"
 @dataclass(frozen=True)
 class Case:
     """One bad input: ``argv`` for the CLI, or ``call`` for the API; ``names``: any of these
-    in the message names the parameter."""
+    in the message names the parameter; ``leak``: a library field the CLI's line must not say
+    (it names the flag instead)."""
 
     label: str
     names: tuple
     argv: tuple = ()
     call: object = None
     kind: str = field(default="cli")
+    leak: str = ""
 
 
 # -- tables --------------------------------------------------------------------------------------
@@ -116,18 +118,53 @@ CONTRADICTIONS = ((("run", "--calm", "--hs", "1"), "--hs"),
                   (("disturbances", "--calm"), "--calm"),
                   (("disturbances", "--duration", "0"), "--duration"),
                   (("disturbances", "--duration", "1e9"), "--duration"),
-                  (("compare", "--task", "A", "--match-dmax", "1"), "match_dmax"),
+                  (("compare", "--task", "A", "--match-dmax", "1"), "--match-dmax"),
                   (("frobnicate",), "frobnicate"), ((), "command"),
                   (("run", "--bogus-option"), "--bogus-option"),
                   (("compare", "--env-set", "bogus=1"), "bogus"),
                   (("compare", "--env-set", "hs=abc"), "hs"))
 
+#: Mistyped names: (argv, the suggestion the line must make).
+SUGGESTIONS = ((("runn",), "did you mean run?"),
+               (("run", "--contoller", "mbpid"), "did you mean --controller?"),
+               (("run", "--t-finale", "3"), "did you mean --t-final?"),
+               (("compare", "--controlers", "mbpid"), "did you mean --controllers?"),
+               (("run", "--controller", "nmcp"), "did you mean nmpc?"),
+               (("run", "--controller", "MBPD"), "did you mean mbpid?"),
+               (("run", "--task", "stepp"), "did you mean step?"),
+               (("run", "--allocation", "pinvv"), "did you mean pinv?"),
+               (("run", "--sensor", "gsp"), "did you mean gps?"),
+               (("run", "--controller", "mbpid", "--set", "kpp=1"), "did you mean kp?"),
+               (("run", "--controller", "nmpc", "--set", "r_angel=1"), "did you mean r_angle?"),
+               (("compare", "--task", "B", "--controllers", "mbpid,nmcp"), "did you mean nmpc?"),
+               (("compare", "--task", "B", "--controllers", "mbpid", "--set", "mbpid.kpp=1"),
+                "did you mean kp?"),
+               (("compare", "--task", "BB", "--controllers", "mbpid"), "did you mean B?"),
+               (("list", "--settings", "nmcp"), "did you mean nmpc?"),
+               (("codegen", "--solver", "fatropp"), "did you mean fatrop?"))
+
+#: Library fields that must not leak where the user typed a flag: (argv, the flag, the field).
+FLAG_NAMES = ((("run", "--task", "B", "--current", "1"), "--current", "current_speed="),
+              (("run", "--task", "B", "--calm", "--current", "1"), "--current", "current="),
+              (("run", "--task", "B", "--hs", "5"), "--hs", "hs="),
+              (("run", "--task", "B", "--wind", "9"), "--wind", "wind_speed="),
+              (("capability", "--current", "1"), "--current", "current_speed_m_s"),
+              (("capability", "--directions", "400"), "--directions", "directions_deg"),
+              (("capability", "--utilisation", "2"), "--utilisation", "utilisation_limit"),
+              (("capability", "--dynamic", "--footprint-radius", "0"), "--footprint-radius",
+               "footprint_radius_m"),
+              (("capability", "--dynamic", "--duration", "0"), "--duration", "duration_s"),
+              (("capability", "--wave-spectrum", "jonswapp"), "--wave-spectrum",
+               "wave_spectrum="),
+              (("compare", "--task", "B", "--controllers", "mbpid", "--dask", "nonsense:x"),
+               "--dask", "dask="))
+
 #: Power-curve files: (name, content, the message's fragment).
-POWER_CURVES = (("binary.csv", b"\xff\xfe\x00\x01", "power_curve"),
-                ("noheader.csv", b"1,2\n3,4\n5,6\n7,8\n", "power_curve"),
-                ("short.csv", b"thrust_N,power_W\n0,0\n1,1\n", "power_curve"),
-                ("text.csv", b"thrust_N,power_W\na,b\nc,d\ne,f\ng,h\n", "power_curve"),
-                ("decreasing.csv", b"thrust_N,power_W\n3,0\n2,1\n1,2\n0,3\n", "power_curve"))
+POWER_CURVES = (("binary.csv", b"\xff\xfe\x00\x01", "--power-curve"),
+                ("noheader.csv", b"1,2\n3,4\n5,6\n7,8\n", "--power-curve"),
+                ("short.csv", b"thrust_N,power_W\n0,0\n1,1\n", "--power-curve"),
+                ("text.csv", b"thrust_N,power_W\na,b\nc,d\ne,f\ng,h\n", "--power-curve"),
+                ("decreasing.csv", b"thrust_N,power_W\n3,0\n2,1\n1,2\n0,3\n", "--power-curve"))
 
 #: Output directories that cannot take a result: (path under SCRATCH or absolute, commands).
 OUTPUTS = (("a_file.txt", ("run", "compare", "robustness", "disturbances")),
@@ -174,7 +211,7 @@ def capability_cases() -> list[Case]:
                  ("capability", "--dynamic", "--controller", "nope")),
             Case("capability --controller lmpc (no --dynamic)", ("--controller",),
                  ("capability", "--controller", "lmpc")),
-            Case("capability --wave-spectrum storm", ("wave_spectrum",),
+            Case("capability --wave-spectrum storm", ("--wave-spectrum",),
                  ("capability", "--wave-spectrum", "storm")),
             Case("capability --directions 0 --direction-step 10", ("--direction-step",),
                  ("capability", "--directions", "0", "--direction-step", "10")),
@@ -245,10 +282,14 @@ def cli_cases() -> list[Case]:
         out.append(Case(f"{cmd} {opt} {v}", (name,), (cmd, opt, v)))
     for argv, name in CONTRADICTIONS:
         out.append(Case(" ".join(argv) or "(nothing)", (name,), argv))
-    for fname, _, frag in POWER_CURVES + (("missing.csv", b"", "power_curve"),):
+    for argv, suggestion in SUGGESTIONS:
+        out.append(Case(" ".join(argv), (suggestion,), argv))
+    for argv, flag, field_ in FLAG_NAMES:
+        out.append(Case(" ".join(argv), (flag,), argv, leak=field_))
+    for fname, _, frag in POWER_CURVES + (("missing.csv", b"", "--power-curve"),):
         out.append(Case(f"run --power-curve {fname}", (frag,),
                         ("run", "--task", "B", "--power-curve", str(SCRATCH / fname))))
-    out.append(Case("run --power-curve <dir>", ("power_curve",),
+    out.append(Case("run --power-curve <dir>", ("--power-curve",),
                     ("run", "--task", "B", "--power-curve", str(SCRATCH))))
     for path, cmds in OUTPUTS:
         for cmd in cmds:
@@ -385,6 +426,8 @@ def _run(case: Case) -> tuple[str, str]:
         return "lines", f"{case.label}: {text!r}"
     if not any(n in lines[0] for n in case.names):
         return "unnamed", f"{case.label}: {lines[0]}"
+    if case.leak and case.leak in lines[0]:       # the library's field, not the flag typed
+        return "unnamed", f"{case.label}: {lines[0]} (says {case.leak})"
     return "ok", lines[0]
 
 

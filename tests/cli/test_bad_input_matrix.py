@@ -44,7 +44,7 @@ def _vereniki(*args, cwd):
     (["run", "--task", "B", "--t-final", "1e10"], "--t-final"),
     (["compare", "--task", "B", "--controllers", "mbpid", "--set", "zzz.kp=1"], "zzz"),
     (["robustness", "--task", "B", "--controllers", "mbpid", "--mass-increases", "0,0.00001"],
-     "mass_increases"),
+     "--mass-increases"),
     (["run", "--task", "B", "--out", "a_file.txt"], "--out"),
 ])
 def test_subprocess_one_line_exit_2(args, name):

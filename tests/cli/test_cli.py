@@ -15,8 +15,8 @@ def vereniki(*args, cwd=None):
 
 
 @pytest.mark.parametrize("args,fragment", [
-    (["run", "--task", "C"], "task='C'"),
-    (["run", "--controller", "nope"], "controller='nope'"),
+    (["run", "--task", "C"], "--task 'C'"),
+    (["run", "--controller", "nope"], "--controller 'nope'"),
     (["run", "--mass-factor", "abc"], "--mass-factor"),
     (["run", "--mass-factor", "-1"], "--mass-factor"),
     (["run", "--current", "2"], "current"),
