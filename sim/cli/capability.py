@@ -27,6 +27,7 @@ from ..study.capability import (
 from ..study.capability.config import QUICK_DURATION_S, QUICK_SETTLING_TIME_S
 from ..study.capability.relation import DEFAULT_CURRENT_M_S, DEFAULT_RELATION
 from ..study.capability.report import summary_lines
+from ..study.engine.executors import check_scheduler
 from .options import UsageError, _float, _float_list, _name_list, _nonneg_int, _positive_int
 from .outdir import prepare_out
 
@@ -127,6 +128,8 @@ def cmd_capability(args) -> int:
     ``capability.json`` and ``figures/`` (exit 1 if the results had to go elsewhere)."""
     cfg = capability_config(args)
     cfg.relation()                                   # a malformed file fails before any work
+    if args.dask is not None and cfg.dynamic:         # ... and so does an unreachable scheduler
+        check_scheduler(args.dask)
     out = prepare_out(Path(args.out) if args.out else Path("results") / (
         "capability-quick" if args.quick else "capability"), "--out")
     with warnings.catch_warnings():

@@ -206,7 +206,7 @@ def test_cli_not_an_address_prints_one_line_and_no_teardown_traceback(tmp_path):
     r, _ = _cli("--out", str(tmp_path), "--dask", "not-an-address")
     assert r.returncode == 2
     assert r.stderr.strip().splitlines() == [
-        "vereniki: error: dask='not-an-address' is not a scheduler address: missing port "
+        "vereniki: error: --dask 'not-an-address' is not a scheduler address: missing port "
         "number in address 'not-an-address' (expected tcp://HOST:PORT)"], r.stderr
 
 
