@@ -13,6 +13,7 @@ import warnings
 from pathlib import Path
 
 from ..study.capability import (
+    CASES,
     DEFAULT_DIRECTIONS,
     DEFAULT_DURATION_S,
     DEFAULT_FOOTPRINT_RADIUS_M,
@@ -72,6 +73,9 @@ def capability_options(p: argparse.ArgumentParser) -> None:
                         "%(default)g: 20 %% kept for the dynamics)")
     g.add_argument("--wave-spectrum", default="pm", metavar="NAME",
                    help="sea spectrum: pm (fully developed, default) or jonswap")
+    g.add_argument("--cases", type=_name_list, default=None, metavar="LIST",
+                   help=f"comma list of the cases analysed (default all: {','.join(CASES)}); "
+                        "the worst single failure is over the failures among them")
     dy = p.add_argument_group("dynamic capability (time-domain runs)")
     dy.add_argument("--dynamic", action="store_true",
                     help="also search the limits in closed-loop runs in the realistic sea")
@@ -116,7 +120,8 @@ def capability_config(args) -> CapabilityConfig:
         current_speed_m_s=args.current, utilisation_limit=args.utilisation,
         wave_spectrum=args.wave_spectrum, dynamic=args.dynamic, controllers=controllers,
         footprint_radius_m=args.footprint_radius, heading_tolerance_deg=args.heading_tolerance,
-        settling_time_s=settling, duration_s=duration, seed0=args.seed)
+        settling_time_s=settling, duration_s=duration, seed0=args.seed,
+        cases=CASES if args.cases is None else args.cases)
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:

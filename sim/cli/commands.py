@@ -139,7 +139,8 @@ def cmd_list(args) -> int:
     if args.settings is not None:
         info = controller_info(args.settings)
         rows = settings_table(info.name)
-        print(f"settings of {info.name} (--set KEY=VALUE; default, meaning [unit]):")
+        print(f"settings of {info.name} (--set KEY=VALUE; the config's default, meaning [unit]; "
+              "a task's shipped tuning may differ):")
         w = max(len(r[0]) for r in rows)
         d = min(24, max(len(r[1]) for r in rows))
         for name, default, meaning in rows:

@@ -12,7 +12,7 @@ import re
 import sys
 
 from model.validation import setting_fields
-from ocp.registry import config_class
+from ocp.registry import config_class, controller_info
 
 #: A numpydoc entry's head: ``name : type`` or ``a, b : type``.
 _HEAD = re.compile(r"^(\w+(?:\s*,\s*\w+)*)\s*:\s*(.+)$")
@@ -80,15 +80,20 @@ def _show(value) -> str:
 
 
 def settings_table(controller: str) -> list[tuple[str, str, str]]:
-    """``(name, default, meaning with its unit)`` of every setting of ``controller``."""
+    """``(name, default, meaning with its unit)`` of every setting of ``controller`` (the
+    defaults of its config class, and a variant's fixed settings; a task's shipped tuning may
+    set others, as the class's documentation says)."""
     cls = config_class(controller)
     if cls is None:
         raise ValueError(f"--settings {controller!r}: its registration names no settings class")
     docs = field_docs(cls)
+    # a variant row (``bs-paper``) fixes some settings of its base controller
+    fixed = dict(getattr(controller_info(controller).factory, "fixed", ()))
     rows = []
     for f in setting_fields(cls):
         kind, text = docs.get(f.name, ("", ""))
-        rows.append((f.name, _show(_default(f)), text.rstrip('.') or f"({kind or 'undocumented'})"))
+        meaning = text.rstrip(".") or f"({kind or 'undocumented'})"
+        rows.append((f.name, _show(fixed.get(f.name, _default(f))), meaning))
     return rows
 
 

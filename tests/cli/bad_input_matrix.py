@@ -141,7 +141,8 @@ SUGGESTIONS = ((("runn",), "did you mean run?"),
                 "did you mean kp?"),
                (("compare", "--task", "BB", "--controllers", "mbpid"), "did you mean B?"),
                (("list", "--settings", "nmcp"), "did you mean nmpc?"),
-               (("codegen", "--solver", "fatropp"), "did you mean fatrop?"))
+               (("codegen", "--solver", "fatropp"), "did you mean fatrop?"),
+               (("capability", "--cases", "intact,jet_A_faild"), "did you mean jet_A_failed?"))
 
 #: Library fields that must not leak where the user typed a flag: (argv, the flag, the field).
 FLAG_NAMES = ((("run", "--task", "B", "--current", "1"), "--current", "current_speed="),
@@ -230,6 +231,9 @@ def capability_cases() -> list[Case]:
             lambda: CapabilityConfig(current_speed_m_s=-1.0)),
            ("CapabilityConfig(controllers=('nope',))", ("controller",),
             lambda: CapabilityConfig(controllers=("nope",))),
+           ("CapabilityConfig(cases=())", ("cases",), lambda: CapabilityConfig(cases=())),
+           ("CapabilityConfig(cases=('jet_D_failed',))", ("cases",),
+            lambda: CapabilityConfig(cases=("jet_D_failed",))),
            ("CapabilityConfig(dynamic=True)", ("controllers",),
             lambda: CapabilityConfig(dynamic=True)),
            ("IntensityRelation.from_file(missing)", ("relation",),

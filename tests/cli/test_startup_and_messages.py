@@ -24,6 +24,9 @@ from sim.cli.campaign import campaign_config, check_controller_names
 from sim.cli.lazy import Lazy, load
 from sim.cli.settings_doc import axes_of, field_docs, settings_table
 from sim.study import CampaignConfig
+from sim.study.capability import CASES, CapabilityConfig
+from sim.study.capability.report import static_entry
+from sim.study.capability.run import static_capability
 from sim.study.engine import spec as engine_spec
 from sim.tasks import TASKS, get_task
 
@@ -187,3 +190,23 @@ def test_a_wrong_length_vector_setting_names_its_order(capsys):
     line = _error(["compare", "--task", "B", "--controllers", "mbpid", "--set", "mbpid.kp=1,2"],
                   capsys)
     assert line.endswith(f"in the order {order}")
+
+
+# -- capability --cases ----------------------------------------------------------------------
+
+def test_capability_cases_are_a_checked_selection():
+    assert CapabilityConfig().cases == CASES
+    picked = CapabilityConfig(cases=("jet_B_failed", "intact", "intact"))
+    assert picked.cases == ("intact", "jet_B_failed")           # in CASES' order, once
+    with pytest.raises(ValueError, match="did you mean jet_A_failed"):
+        CapabilityConfig(cases=("jet_A_faild",))
+
+
+def test_capability_cases_reach_the_analysis():
+    one = static_capability(CapabilityConfig(directions_deg=(0.0, 90.0), cases=("jet_B_failed",)))
+    assert set(one.curves) == {"jet_B_failed"}
+    # the envelope of one failure is that failure
+    assert one.worst.limit_wind_speed_m_s == one.curves["jet_B_failed"].limit_wind_speed_m_s
+    intact = static_capability(CapabilityConfig(directions_deg=(0.0, 90.0), cases=("intact",)))
+    assert intact.worst is None
+    assert "worst_failure" not in static_entry(intact.curves, intact.worst, intact.worst_case)

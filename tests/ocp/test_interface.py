@@ -63,7 +63,8 @@ def test_config_without_scaled_rejects_aggressiveness_naming_the_config():
 
 
 def test_unknown_setting_names_the_allowed_ones():
-    with pytest.raises(ValueError, match=r"'gian' is not known to _Plain \(did you mean gain\?\); allowed: gain"):
+    with pytest.raises(ValueError,
+                       match=r"'gian' is not known to _Plain \(did you mean gain\?\); allowed: gain"):
         config_from_settings(_Plain, {"gian": 2.0})
 
 

@@ -332,7 +332,7 @@ def test_other_bad_inputs():
 @pytest.mark.parametrize("argv,word", [
     (["disturbances", "--hs", "-1"], "hs"),
     (["disturbances", "--tp", "0"], "tp"),
-    (["disturbances", "--wind", "9"], "wind_speed"),
+    (["disturbances", "--wind", "9"], "--wind"),
     (["run", "--current", "0.6", "--t-final", "1"], "current"),
     (["run", "--calm", "--hs", "0.3", "--t-final", "1"], "--hs"),
     (["run", "--sensor", "radar", "--t-final", "1"], "sensor"),

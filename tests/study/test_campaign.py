@@ -446,21 +446,21 @@ def test_a_missing_controller_leaves_its_claims_undecided():
 @pytest.mark.parametrize("args,fragment", [
     (["compare", "--jobs", "0"], "--jobs"),
     (["reproduce", "--jobs", "-2"], "--jobs"),
-    (["compare", "--task", "C"], "task='C'"),
-    (["parasitic", "--task", "all,B"], "task="),
+    (["compare", "--task", "C"], "--task 'C'"),
+    (["parasitic", "--task", "all,B"], "--task 'all,B'"),
     (["robustness", "--mass-increases", "0,-0.1"], "mass increase=-0.1"),
     (["reproduce", "--mass-increases", "abc"], "--mass-increases"),
-    (["compare", "--task", "B", "--match-dmax", "0"], "match_dmax=0"),
-    (["reproduce", "--match-dmax", "-13"], "match_dmax=-13"),
+    (["compare", "--task", "B", "--match-dmax", "0"], "--match-dmax 0"),
+    (["reproduce", "--match-dmax", "-13"], "--match-dmax -13"),
     (["compare", "--task", "A", "--match-dmax", "13"], "Task B"),
     (["compare", "--seeds", "0"], "--seeds"),
     (["compare", "--retry-failed"], "--resume"),
-    (["compare", "--environment", "lava"], "environment='lava'"),
+    (["compare", "--environment", "lava"], "--environment 'lava'"),
     (["compare", "--environment", "calm", "--current", "0.3"], "contradict"),
-    (["compare", "--calm", "--current", "0.9"], "current=0.9"),
+    (["compare", "--calm", "--current", "0.9"], "--current 0.9"),
     (["parasitic", "--regimes", "B"], "--regimes needs --study"),
     (["parasitic", "--study", "--regimes", "B,lava"], "regime='lava'"),
-    (["compare", "--task", "step"], "task='step'"),
+    (["compare", "--task", "step"], "--task 'step'"),
 ])
 def test_bad_options_exit_2_with_one_line(args, fragment, capsys, tmp_path):
     rc = cli_main(args + ["--out", str(tmp_path), "--quiet"])

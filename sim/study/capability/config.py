@@ -18,7 +18,7 @@ from sim.sea import CURRENT_MAX
 from sim.spectra import WAVE_SPECTRA
 
 from .relation import DEFAULT_CURRENT_M_S, IntensityRelation
-from .result import DEFAULT_DIRECTIONS, check_directions
+from .result import CASES, DEFAULT_DIRECTIONS, check_directions
 
 #: Default thrust utilisation limit [-]: a quasi-static balance holds only the mean loads, so DP
 #: practice (IMCA M 140, DNV-ST-0111 Level 2; Smogeli's DynCap comparison) keeps a reserve of
@@ -74,6 +74,10 @@ class CapabilityConfig:
         Length of a dynamic run [s], > 0.
     seed0 : int
         First seed of the dynamic runs' seas, >= 0.
+    cases : tuple of str
+        The cases analysed, of :data:`~sim.study.capability.result.CASES` (default all: intact
+        and each single jet failure); the worst single failure is the envelope of the failures
+        among them (none without a failure).
     """
 
     directions_deg: tuple = DEFAULT_DIRECTIONS
@@ -89,6 +93,7 @@ class CapabilityConfig:
     settling_time_s: float = DEFAULT_SETTLING_TIME_S
     duration_s: float = DEFAULT_DURATION_S
     seed0: int = 0
+    cases: tuple = CASES
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "directions_deg", check_directions(self.directions_deg))
@@ -120,6 +125,12 @@ class CapabilityConfig:
                              f"[0, duration_s={self.duration_s:g}) s")
         if isinstance(self.seed0, bool) or not isinstance(self.seed0, int) or self.seed0 < 0:
             raise ValueError(f"seed0={self.seed0!r} is not allowed; it must be an integer >= 0")
+        cases = (self.cases,) if isinstance(self.cases, str) else tuple(self.cases)
+        for case in cases:
+            check_choice("cases", case, CASES)
+        if not cases:
+            raise ValueError(f"cases=() is empty; choose among {', '.join(CASES)}")
+        object.__setattr__(self, "cases", tuple(c for c in CASES if c in cases))
 
     def relation(self) -> IntensityRelation:
         """The intensity relation these settings name (file read and checked)."""

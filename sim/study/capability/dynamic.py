@@ -357,7 +357,7 @@ def capability_runner(config: CapabilityConfig, static, out_dir, *, jobs=None, d
     ``out_dir/figures``."""
     curves = static.curves if hasattr(static, "curves") else dict(static)
     run = run_dynamic(config, curves, out_dir, jobs=jobs, dask=dask, resume=resume,
-                      progress=progress)
+                      progress=progress, cases=config.cases)
     entries = run.entries()
     figures = write_figures(run, curves, out_dir)
     for name, entry in entries.items():

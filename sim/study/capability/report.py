@@ -50,17 +50,20 @@ def settings_entry(config, relation, J_max: float) -> dict:
             "direction_convention": DIRECTION_CONVENTION, "wave_spectrum": config.wave_spectrum,
             "wind_tolerance_m_s": config.wind_tolerance_m_s, "J_max_N": J_max,
             "dynamic": config.dynamic, "controllers": list(config.controllers),
-            "seed0": config.seed0}
+            "seed0": config.seed0,
+            # only a selection is recorded: a document of every case keeps its shape
+            **({"cases": list(config.cases)} if tuple(config.cases) != CASES else {})}
 
 
-def static_entry(curves: dict, worst: CapabilityCurve, worst_case: tuple,
+def static_entry(curves: dict, worst: CapabilityCurve | None, worst_case: tuple,
                  cpu_time_s: float | None = None) -> dict:
     """``static``: directions, the four cases and the worst single failure."""
     first = curves[next(iter(curves))]
     entry = {"directions_deg": list(first.directions_deg),
              "cases": {c: curves[c].to_dict() for c in CASES if c in curves},
-             "worst_failure": {**worst.to_dict(), "case": list(worst_case)},
              "method": "max V s.t. jet_wrench(J, phi) + mean load(V) = 0, IPOPT (eq. 8)"}
+    if worst is not None:
+        entry["worst_failure"] = {**worst.to_dict(), "case": list(worst_case)}
     if cpu_time_s is not None:
         entry["cpu_time_s"] = cpu_time_s
     return entry

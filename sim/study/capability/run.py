@@ -30,7 +30,7 @@ from .figures import plot_polar, plot_utilisation, series
 from .loads import MeanLoads
 from .relation import IntensityRelation
 from .report import build_document, curves_from_document, render_markdown, settings_entry, static_entry
-from .result import CASES, CapabilityCurve, worst_failure
+from .result import CASES, FAILURES, CapabilityCurve, worst_failure
 from .static import StaticCapability
 
 JSON_NAME = "capability.json"
@@ -46,8 +46,9 @@ class StaticResult:
     ----------
     curves : dict
         Case (:data:`~sim.study.capability.result.CASES`) -> :class:`CapabilityCurve`.
-    worst : CapabilityCurve
-        The worst single failure per direction (``case="worst_failure"``).
+    worst : CapabilityCurve or None
+        The worst single failure per direction (``case="worst_failure"``; ``None`` when no
+        failure case was analysed).
     worst_case : tuple of str
         Which failure that is, per direction.
     relation : IntensityRelation
@@ -104,12 +105,20 @@ def static_capability(config: CapabilityConfig, progress: bool = False,
     loads = loads if loads is not None else MeanLoads(relation, wave_spectrum=config.wave_spectrum)
     t0 = time.process_time()
     solver = StaticCapability(loads, config.wind_tolerance_m_s)
-    total = len(config.directions_deg) * len(CASES)
+    total = len(config.directions_deg) * len(config.cases)
     with tqdm(total=total, desc="[capability static]", unit="case", file=sys.stderr,
               disable=None if progress else True) as bar:
-        curves = solver.curves(config.directions_deg, config.utilisation_limit, progress=bar)
-    worst, which = worst_failure(curves)
+        curves = solver.curves(config.directions_deg, config.utilisation_limit,
+                               cases=config.cases, progress=bar)
+    worst, which = _worst(curves)
     return StaticResult(curves, worst, which, relation, time.process_time() - t0)
+
+
+def _worst(curves: dict) -> tuple[CapabilityCurve | None, tuple]:
+    """:func:`worst_failure` of ``curves``, or ``(None, ())`` when they hold no failure."""
+    if not any(c in curves for c in FAILURES):
+        return None, ()
+    return worst_failure(curves)
 
 
 def _reuse_static(path: Path, settings: dict, relation: IntensityRelation):
@@ -125,7 +134,7 @@ def _reuse_static(path: Path, settings: dict, relation: IntensityRelation):
            for k in keys) or "static" not in doc:
         return None
     curves = curves_from_document(doc)
-    worst, which = worst_failure(curves)
+    worst, which = _worst(curves)
     return StaticResult(curves, worst, which, relation, doc["static"].get("cpu_time_s", 0.0))
 
 
@@ -138,7 +147,8 @@ def write_outputs(document: dict, static: StaticResult, out: Path, utilisation_l
              "polar": figs / "capability_polar.png",
              "utilisation": figs / "capability_utilisation.png"}
     atomic_write(files["json"], lambda f: json.dump(document, f, indent=1))
-    items = [series(static.curves[c]) for c in CASES] + [series(static.worst)]
+    items = [series(static.curves[c]) for c in CASES if c in static.curves]
+    items += [series(static.worst)] if static.worst is not None else []
     plot_polar(items, static.relation, files["polar"])
     plot_utilisation(static.curves, utilisation_limit, files["utilisation"])
     rel = {k: str(v.relative_to(out)) for k, v in files.items() if k in ("polar", "utilisation")}
