@@ -49,28 +49,37 @@ def _env(tree: Path) -> dict:
     return env
 
 
-def time_command(tree: Path, args: list[str], runs: int, cwd: str) -> dict:
-    """Median, min and max wall time [s] of ``python -m sim.cli ARGS`` over ``runs`` runs."""
-    times, code, line = [], None, ""
-    for _ in range(runs):
-        t = time.perf_counter()
-        r = subprocess.run([sys.executable, "-m", "sim.cli", *args], capture_output=True,
-                           text=True, env=_env(tree), cwd=cwd)
-        times.append(time.perf_counter() - t)
-        code = r.returncode
-        line = (r.stderr.strip().splitlines() or r.stdout.strip().splitlines() or [""])[-1]
+def _summary(times: list[float], **extra) -> dict:
     return {"median_s": statistics.median(times), "min_s": min(times), "max_s": max(times),
-            "exit_code": code, "last_line": line[:160]}
+            **extra}
 
 
-def time_import(tree: Path, runs: int, cwd: str) -> dict:
-    """Median import time [s] of ``sim.cli`` in a fresh interpreter."""
-    times = []
+def time_command(trees: list[Path], args: list[str], runs: int, cwd: str) -> dict:
+    """Per tree, the median, min and max wall time [s] of ``python -m sim.cli ARGS`` over
+    ``runs`` runs; the trees take turns run by run, so that a change of the machine's load
+    falls on each alike."""
+    times = {t: [] for t in trees}
+    last = {}
     for _ in range(runs):
-        r = subprocess.run([sys.executable, "-c", IMPORT], capture_output=True, text=True,
-                           env=_env(tree), cwd=cwd, check=True)
-        times.append(float(r.stdout.strip()))
-    return {"median_s": statistics.median(times), "min_s": min(times), "max_s": max(times)}
+        for tree in trees:
+            t = time.perf_counter()
+            r = subprocess.run([sys.executable, "-m", "sim.cli", *args], capture_output=True,
+                               text=True, env=_env(tree), cwd=cwd)
+            times[tree].append(time.perf_counter() - t)
+            line = (r.stderr.strip().splitlines() or r.stdout.strip().splitlines() or [""])[-1]
+            last[tree] = (r.returncode, line[:160])
+    return {t: _summary(times[t], exit_code=last[t][0], last_line=last[t][1]) for t in trees}
+
+
+def time_import(trees: list[Path], runs: int, cwd: str) -> dict:
+    """Per tree, the import time [s] of ``sim.cli`` in a fresh interpreter (taking turns)."""
+    times = {t: [] for t in trees}
+    for _ in range(runs):
+        for tree in trees:
+            r = subprocess.run([sys.executable, "-c", IMPORT], capture_output=True, text=True,
+                               env=_env(tree), cwd=cwd, check=True)
+            times[tree].append(float(r.stdout.strip()))
+    return {t: _summary(times[t]) for t in trees}
 
 
 def heavy_modules(tree: Path, cwd: str) -> list[str]:
@@ -110,13 +119,15 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, default=RESULTS, help="results JSON")
     a = p.parse_args(argv)
     trees = [ROOT] + [Path(t).resolve() for t in a.pythonpath]
-    results: dict = {}
+    results: dict = {str(t): {} for t in trees}
     with tempfile.TemporaryDirectory() as cwd:
+        for label, args in CASES.items():
+            for tree, r in time_command(trees, args, a.runs, cwd).items():
+                results[str(tree)][label] = r
+        for tree, r in time_import(trees, a.runs, cwd).items():
+            results[str(tree)]["import sim.cli"] = r
         for tree in trees:
-            row = {label: time_command(tree, args, a.runs, cwd) for label, args in CASES.items()}
-            row["import sim.cli"] = time_import(tree, a.runs, cwd)
-            row["heavy modules on --help"] = heavy_modules(tree, cwd)
-            results[str(tree)] = row
+            results[str(tree)]["heavy modules on --help"] = heavy_modules(tree, cwd)
     labels = [*CASES, "import sim.cli"]
     w = max(len(x) for x in labels)
     print(f"{'median of ' + str(a.runs) + ' runs [s]':<{w}}  " + "  ".join(
