@@ -72,7 +72,8 @@ def check_controller_names(cfg: CampaignConfig, out, resume: bool) -> None:
     for name in cfg.row_names:
         if name not in known and name not in recorded:
             raise ValueError(f"--controllers {name!r} is not known"
-                             f"{did_you_mean(name, known)}; choose one of "
+                             f"{did_you_mean(name, [*known, *sorted(recorded - {None})])}; "
+                             "choose one of "
                              f"{', '.join(sorted(known))}")
 
 

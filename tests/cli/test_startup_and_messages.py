@@ -127,6 +127,18 @@ def test_resuming_a_recorded_controller_this_installation_lacks(tmp_path):
         check_controller_names(typo, tmp_path, resume=True)   # not recorded: still a typo
 
 
+def test_resuming_warns_naming_the_missing_controller(tmp_path, capsys):
+    (tmp_path / "runs").mkdir()
+    (tmp_path / "runs" / "ghost.json").write_text(json.dumps({"spec": {"controller": "ghost"}}))
+    argv = ["compare", "--task", "B", "--controllers", "mbpid,ghost", "--t-final", "2", "--calm",
+            "--jobs", "1", "--no-figures", "--quiet", "--resume", "--out", str(tmp_path)]
+    assert main(argv) == 0
+    warned = [ln for ln in capsys.readouterr().err.splitlines() if "warning" in ln]
+    assert any("'ghost'" in ln and "unavailable" in ln for ln in warned), warned
+    line = _error([*argv[:4], "mbpid,ghots", *argv[5:]], capsys)
+    assert "did you mean ghost?" in line                 # a typo of it is still refused
+
+
 def _closed_port() -> int:
     """A loopback port nothing listens on (bound once, then released)."""
     with socket.socket() as s:
