@@ -25,6 +25,7 @@ from ocp.registry import make_controller
 
 from .environment import CalmWater
 from .io import jsonable, software_versions
+from .limits import MASS_FACTOR_RANGE
 from .metrics import compute_metrics
 from .plant import Plant
 from .run_record import failure_summary, health, save_run, settings_far_outside
@@ -316,11 +317,6 @@ def environment_wrench(platform: Platform, X: np.ndarray, Xd: np.ndarray) -> np.
     jets = np.asarray(platform.jet_wrench.map(n)(X[:, 6:9].T, X[:, 9:12].T)).T
     calm = np.asarray(platform.q.map(n)(X[:, 3:6].T)).T
     return Xd[:, 3:6] @ np.asarray(platform.M).T - jets - calm
-
-
-#: Allowed plant mass factors [-]: the robustness study's +0..900 % and lighter plants down to
-#: a tenth (lighter still and the RK4 plant step is no longer stable at its 0.05 s).
-MASS_FACTOR_RANGE = (0.1, 10.0)
 
 
 def _has_methods(obj, *names) -> bool:

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 from model.validation import check_choice, check_finite, check_range
 from ocp.interface import ControlProblem
 
+from .limits import T_FINAL_MAX
+
 
 @dataclass(frozen=True, init=False, eq=False)
 class Task:
@@ -105,12 +107,6 @@ class Task:
                                  self.disturbance_direction)
 
 
-#: Longest run [s]: one day. A run keeps its whole time series in memory (about 300 bytes per
-#: control period, so 0.1 s periods make a day about 0.3 GB); longer durations would exhaust
-#: memory deep into the run instead of failing here.
-T_FINAL_MAX = 86400.0
-
-
 def _towards(start, target) -> float:
     return math.atan2(start[1] - target[1], start[0] - target[0])
 
@@ -127,5 +123,8 @@ PAPER_TASKS = ("A", "B")
 
 
 def get_task(name: str) -> Task:
-    """Task by name; ``ValueError`` naming the known ones otherwise."""
+    """Task by name, in any case (``"a"`` is Task A); ``ValueError`` naming the known ones (and
+    the closest) otherwise."""
+    if isinstance(name, str):
+        name = {k.lower(): k for k in TASKS}.get(name.lower(), name)
     return TASKS[check_choice("task", name, TASKS)]

@@ -12,8 +12,8 @@ import sys
 import warnings
 from pathlib import Path
 
-from ..io import check_writable_dir
 from ..study.capability import (
+    CASES,
     DEFAULT_DIRECTIONS,
     DEFAULT_DURATION_S,
     DEFAULT_FOOTPRINT_RADIUS_M,
@@ -29,7 +29,9 @@ from ..study.capability.config import QUICK_DURATION_S, QUICK_SETTLING_TIME_S
 from ..study.capability.relation import DEFAULT_CURRENT_M_S, DEFAULT_RELATION
 from ..study.capability.report import summary_lines
 from ..study.capability.result import PLOT_CONVENTIONS
+from ..study.engine.executors import check_scheduler
 from .options import UsageError, _float, _float_list, _name_list, _nonneg_int, _positive_int
+from .outdir import prepare_out
 
 #: The controller of ``--dynamic`` without ``--controller``: the allocation-based Laguerre MPC.
 DEFAULT_DYNAMIC_CONTROLLER = "lmpc"
@@ -76,6 +78,9 @@ def capability_options(p: argparse.ArgumentParser) -> None:
                    help="how the figures draw the directions: marine (default: bow up, "
                         "clockwise, where the environment comes from; IMCA M 140, DNV-ST-0111) "
                         "or math (0 deg right, counter-clockwise, where it goes towards)")
+    g.add_argument("--cases", type=_name_list, default=None, metavar="LIST",
+                   help=f"comma list of the cases analysed (default all: {','.join(CASES)}); "
+                        "the worst single failure is over the failures among them")
     dy = p.add_argument_group("dynamic capability (time-domain runs)")
     dy.add_argument("--dynamic", action="store_true",
                     help="also search the limits in closed-loop runs in the realistic sea")
@@ -121,7 +126,8 @@ def capability_config(args) -> CapabilityConfig:
         wave_spectrum=args.wave_spectrum, dynamic=args.dynamic, controllers=controllers,
         footprint_radius_m=args.footprint_radius, heading_tolerance_deg=args.heading_tolerance,
         settling_time_s=settling, duration_s=duration, seed0=args.seed,
-        convention=args.convention)
+        convention=args.convention,
+        cases=CASES if args.cases is None else args.cases)
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
@@ -133,7 +139,9 @@ def cmd_capability(args) -> int:
     ``capability.json`` and ``figures/`` (exit 1 if the results had to go elsewhere)."""
     cfg = capability_config(args)
     cfg.relation()                                   # a malformed file fails before any work
-    out = check_writable_dir(Path(args.out) if args.out else Path("results") / (
+    if args.dask is not None and cfg.dynamic:         # ... and so does an unreachable scheduler
+        check_scheduler(args.dask)
+    out = prepare_out(Path(args.out) if args.out else Path("results") / (
         "capability-quick" if args.quick else "capability"), "--out")
 
     def print_static(static, entry, reused) -> None:     # before any dynamic run starts

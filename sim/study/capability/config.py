@@ -18,7 +18,7 @@ from sim.sea import CURRENT_MAX
 from sim.spectra import WAVE_SPECTRA
 
 from .relation import DEFAULT_CURRENT_M_S, IntensityRelation
-from .result import DEFAULT_DIRECTIONS, PLOT_CONVENTIONS, check_directions
+from .result import CASES, DEFAULT_DIRECTIONS, PLOT_CONVENTIONS, check_directions
 
 #: Default thrust utilisation limit [-]: a quasi-static balance holds only the mean loads, so DP
 #: practice (IMCA M 140, DNV-ST-0111 Level 2; Smogeli's DynCap comparison) keeps a reserve of
@@ -78,6 +78,10 @@ class CapabilityConfig:
         How the figures draw the directions, a plotting option that changes no number:
         ``"marine"`` (default: bow up, clockwise, where the environment comes from) or
         ``"math"`` (0 deg right, counter-clockwise, where it goes towards).
+    cases : tuple of str
+        The cases analysed, of :data:`~sim.study.capability.result.CASES` (default all: intact
+        and each single jet failure); the worst single failure is the envelope of the failures
+        among them (none without a failure).
     """
 
     directions_deg: tuple = DEFAULT_DIRECTIONS
@@ -94,6 +98,7 @@ class CapabilityConfig:
     duration_s: float = DEFAULT_DURATION_S
     seed0: int = 0
     convention: str = PLOT_CONVENTIONS[0]
+    cases: tuple = CASES
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "directions_deg", check_directions(self.directions_deg))
@@ -126,6 +131,12 @@ class CapabilityConfig:
         if isinstance(self.seed0, bool) or not isinstance(self.seed0, int) or self.seed0 < 0:
             raise ValueError(f"seed0={self.seed0!r} is not allowed; it must be an integer >= 0")
         check_choice("convention", self.convention, PLOT_CONVENTIONS)
+        cases = (self.cases,) if isinstance(self.cases, str) else tuple(self.cases)
+        for case in cases:
+            check_choice("cases", case, CASES)
+        if not cases:
+            raise ValueError(f"cases=() is empty; choose among {', '.join(CASES)}")
+        object.__setattr__(self, "cases", tuple(c for c in CASES if c in cases))
 
     def relation(self) -> IntensityRelation:
         """The intensity relation these settings name (file read and checked)."""

@@ -33,6 +33,8 @@ from dataclasses import dataclass, field
 
 from model.validation import check_int, check_range
 
+from ...limits import DASK_TIMEOUT_MAX
+
 
 class InProcessExecutor(cf.Executor):
     """A :class:`concurrent.futures.Executor` that runs each call in this process when it is
@@ -138,10 +140,6 @@ def harvest(futures) -> list[tuple[cf.Future, object]]:
     """``(future, value)`` of the futures that finished without an error (used on Ctrl-C)."""
     return [(f, f.result()) for f in futures
             if f.done() and not f.cancelled() and f.exception() is None]
-
-
-#: Longest accepted Dask timeout [s] (a day: anything longer is a typo, not a wait).
-DASK_TIMEOUT_MAX = 86400.0
 
 
 @dataclass(frozen=True)
@@ -268,6 +266,26 @@ def _wait_for_a_worker(client, address, timeout: float) -> None:
         raise ValueError(f"dask={address!r}: the scheduler has no worker after {timeout:g} s "
                          f"(start one with `dask worker {address}`; see "
                          f"--dask-worker-timeout)") from None
+
+
+def check_scheduler(address, timeouts: DaskTimeouts | None = None) -> None:
+    """``ValueError`` unless a Dask scheduler answers at ``address`` within
+    ``timeouts.connect`` (no client is opened): what a campaign checks before it builds its
+    controllers, so that a wrong address fails at once and not after the compiles. A
+    ``distributed.Client`` is accepted as it is."""
+    timeouts = DaskTimeouts() if timeouts is None else timeouts
+    try:
+        from distributed import Client  # optional dependency
+    except ImportError:
+        raise ValueError("--dask needs the 'distributed' package "
+                         "(pip install 'dask[distributed]')") from None
+    if isinstance(address, Client):
+        return
+    address, host, port = _dask_address(address)
+    if address.startswith(("tcp://", "tls://")):
+        _listening(address, host, port, timeouts.connect)
+    if port is not None:
+        _probe(address, timeouts.connect)
 
 
 def dask_workers(address, timeouts: DaskTimeouts | None = None) -> Workers:
