@@ -131,7 +131,10 @@ def plot_paths(results, path: str | Path | None = None, labels=None) -> Figure:
     tgt = np.asarray(task["eta_target"], float)
     start = np.asarray(task["eta_start"], float)
     radius = task["target_radius_m"]
-    ref = reference_of(first, task)
+    # only a controller that tracks a trajectory (its settings name one) gets it drawn; the
+    # others steer to the target, which is drawn for every run
+    tracks = "reference" in (first.config.get("controller_config") or {})
+    ref = reference_of(first, task) if tracks else None
     points = [start[None, :2], tgt[None, :2]]
     if isinstance(ref, QuinticReference):
         tr = np.asarray(first.t, float)

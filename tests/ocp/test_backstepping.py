@@ -275,7 +275,7 @@ def test_cli_runs_bs_for_both_tasks(tmp_path, capsys):
     for task in ("A", "B"):
         assert main(["run", "--task", task, "--controller", "bs", "--t-final", "20",
                      "--no-plots", "--out", str(tmp_path)]) == 0
-        assert (tmp_path / f"task{task}_bs.json").exists()
+        assert len(list(tmp_path.glob(f"task{task}_bs_s0_*.json"))) == 1
     assert main(["run", "--task", "A", "--controller", "bs", "--t-final", "5", "--no-plots",
                  "--out", str(tmp_path), "--set", "c_u=0"]) == 2
     assert "c_u" in capsys.readouterr().err

@@ -372,4 +372,4 @@ def test_cli_runs_lmpc_and_prints_both_bound_shares(tmp_path, capsys):
     out = capsys.readouterr().out
     assert rc == 0
     assert "time on angle-rate bound [%]" in out and "time thrust command >= J_max [%]" in out
-    assert (tmp_path / "taskB_lmpc.json").exists()
+    assert len(list(tmp_path.glob("taskB_lmpc_s0_*.json"))) == 1

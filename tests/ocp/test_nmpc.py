@@ -416,7 +416,8 @@ def test_cli_runs_the_nmpc_through_the_registry(tmp_path):
                               "ideal", "--t-final", "5", "--no-plots", "--out", str(tmp_path)],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
-    summary = json.loads((tmp_path / "taskB_nmpc.json").read_text())
+    (record,) = tmp_path.glob("taskB_nmpc_s0_*.json")
+    summary = json.loads(record.read_text())
     assert summary["controller"] == "nmpc"
     assert summary["config"]["controller_config"]["horizon"] == 40
     assert summary["metrics"]["controller_failures"] == 0

@@ -256,7 +256,8 @@ def test_cli_allocation_option(tmp_path):
     r = vereniki("run", "--task", "B", "--controller", "mbpid", "--allocation", "qp",
                  "--t-final", "10", "--no-plots", "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
-    summary = json.loads((tmp_path / "taskB_mbpid.json").read_text())
+    (record,) = tmp_path.glob("taskB_mbpid_s0_*.json")
+    summary = json.loads(record.read_text())
     assert summary["config"]["controller_config"]["allocation"] == "qp"
     bad = vereniki("run", "--allocation", "lsq")
     lines = [ln for ln in bad.stderr.splitlines() if ln.strip()]

@@ -152,3 +152,14 @@ def test_a_controller_without_a_demanded_wrench_says_so():
     forces = fig.axes[9]
     assert not any("demanded" in lab for lab in _lines(forces))
     assert "no demanded wrench" in forces.get_title()
+
+
+def test_a_controller_without_a_reference_gets_none_drawn():
+    def approach(t):
+        s = np.clip(t / 200.0, 0, 1)
+        return np.column_stack([-20 + 19 * s, -20 + 19 * s, np.radians(-20) * (1 - s)])
+
+    r = _run("A", approach)
+    r.config["controller_config"] = {"kp": [1.0, 1.0, 1.0]}      # steers to the target
+    ax = run_figures.plot_paths(r).axes[0]
+    assert not [lab for lab in _lines(ax) if lab.startswith("reference")]

@@ -321,10 +321,11 @@ def run_dynamic(config: CapabilityConfig, static: dict, out_dir: str | Path, *,
 
 
 #: Simulated seconds per wall-clock second of a cost-1 controller (:func:`ocp.registry.cost_hint`)
-#: on one worker in the capability's sea (MB-PID measured at ~600); a controller of cost ``c`` is
+#: on one worker in the capability's sea (MB-PID: 38 quick runs of 600 s took 69 s of CPU, ~330 s
+#: simulated per second, less with the workers' start-up); a controller of cost ``c`` is
 #: taken ``c**3`` times slower (the NMPC, cost 3, runs ~20x real time). Only the plan's estimate
 #: uses it: the progress ETA follows the runs themselves.
-ROUGH_SIM_SPEED = 600.0
+ROUGH_SIM_SPEED = 300.0
 
 
 def plan_line(n_runs: int, n_reused: int, controllers, duration_s: float, capacity: int) -> str:
