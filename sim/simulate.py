@@ -51,11 +51,11 @@ class SimulationResult:
     extra : dict — further time series saved with the run
     reasons : list of str — the controller's ``info["reason"]`` per step ("" where none)
     eta_ref : (N, 3) array — the pose the controller steered to: its reference where it reports
-      one (``info["eta_ref"]``, the backstepping's trajectory), else the task's target [m, m, rad]
+        one (``info["eta_ref"]``, the backstepping's trajectory), else the task's target [m, m, rad]
     measurement : (N, 18) array — what the controller was given (the entries of
-      :meth:`ocp.interface.Measurement.stacked`: eta, nu, eta_dot, eta_ddot, J, phi)
+        :meth:`ocp.interface.Measurement.stacked`: eta, nu, eta_dot, eta_ddot, J, phi)
     tau_env : (N, 3) array — the environment's wrench on the platform in {B} about G [N, N, N m]
-      (current, waves and wind: what the water and air add to the calm-water drag)
+        (current, waves and wind: what the water and air add to the calm-water drag)
     """
 
     t: np.ndarray
