@@ -111,6 +111,13 @@ def machine() -> dict:
     return info
 
 
+def _commit(tree: Path) -> str:
+    """The tree's git commit (short), or "" outside git: what the tree's row measured."""
+    r = subprocess.run(["git", "-C", str(tree), "rev-parse", "--short", "HEAD"],
+                       capture_output=True, text=True)
+    return r.stdout.strip() if r.returncode == 0 else ""
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--runs", type=int, default=11, help="subprocesses per case (default 11)")
@@ -145,6 +152,7 @@ def main(argv=None) -> int:
         print(f"  {t}: --help imports "
               f"{', '.join(heavy) or 'none of numpy, casadi, scipy, matplotlib, sim.study'}")
     doc = {"benchmark": "cli_startup", "runs": a.runs, "trees": [str(t) for t in trees],
+           "tree_commits": {str(t): _commit(t) for t in trees},
            "targets_s": {"vereniki --help": 0.5, "vereniki run --help": 1.0},
            "results": results, "machine": machine(),
            "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}

@@ -167,6 +167,24 @@ def disturbance_sizes(doc: dict) -> str:
     return table(head, rows) + (f"\n\n{'; '.join(note)}." if note else "")
 
 
+def cli_startup(doc: dict) -> str:
+    """``benchmarks/cli_startup.py``: the median start-up per case, one column per source tree
+    (the first is the checkout that ran it, the others the trees it was compared with)."""
+    trees = doc.get("trees", [])
+    commits = doc.get("tree_commits", {})
+    results = doc.get("results", {})
+    cases = [c for c in (results.get(trees[0], {}) if trees else {}) if c != "heavy modules on --help"]
+    head = ("case", *(f"{'this checkout' if k == 0 else 'compared'} {commits.get(t, '')} [s]".strip()
+                      for k, t in enumerate(trees)), "target [s]")
+    targets = doc.get("targets_s", {})
+    rows = [(c, *(results.get(t, {}).get(c, {}).get("median_s") for t in trees), targets.get(c))
+            for c in cases]
+    heavy = [f"`{commits.get(t) or t}`: {', '.join(results[t].get('heavy modules on --help') or []) or 'none'}"
+             for t in trees if t in results]
+    return (table(head, rows) + f"\n\nMedian of {doc.get('runs')} fresh processes per case, the "
+            "trees taking turns run by run. Heavy modules `--help` imports: " + "; ".join(heavy) + ".")
+
+
 class Benchmark(NamedTuple):
     """A known benchmark: what it measures, the command that writes its file, its table."""
 
@@ -199,7 +217,7 @@ KNOWN: dict[str, Benchmark] = {
         "and the project's NMPC, per control step.", "python benchmarks/solver_bench.py"),
     "cli_startup": Benchmark(
         "Command start-up", "Time from starting `vereniki` to its first output.",
-        "python benchmarks/cli_startup.py"),
+        "python benchmarks/cli_startup.py", cli_startup),
 }
 
 

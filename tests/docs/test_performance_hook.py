@@ -95,3 +95,20 @@ def test_hook_fills_only_the_performance_page(hook, tmp_path):
     assert hook.MARKER not in filled and ["a", "1"] in _table_rows(filled)
     other = SimpleNamespace(file=SimpleNamespace(src_uri="index.md"))
     assert hook.on_page_markdown(hook.MARKER, other, config, None) == hook.MARKER
+
+
+def test_cli_startup_gets_a_column_per_tree_with_the_targets(hook, tmp_path):
+    case = {"median_s": 0.062, "min_s": 0.05, "max_s": 0.07, "exit_code": 0, "last_line": ""}
+    doc = {"benchmark": "cli_startup", "runs": 5, "trees": ["/x/new", "/x/old"],
+           "tree_commits": {"/x/new": "abc1234", "/x/old": "def5678"},
+           "targets_s": {"vereniki --help": 0.5},
+           "results": {"/x/new": {"vereniki --help": case, "heavy modules on --help": []},
+                       "/x/old": {"vereniki --help": {**case, "median_s": 1.381},
+                                  "heavy modules on --help": ["casadi", "scipy"]}},
+           "machine": MACHINE}
+    (tmp_path / "cli_startup.json").write_text(json.dumps(doc))
+    text = hook.render_results(tmp_path, root=tmp_path)
+    rows = _table_rows(text)
+    assert ["case", "this checkout abc1234 [s]", "compared def5678 [s]", "target [s]"] in rows
+    assert ["vereniki --help", "0.062", "1.381", "0.5"] in rows
+    assert "`def5678`: casadi, scipy" in text and "`abc1234`: none" in text
