@@ -142,6 +142,7 @@ class NMPC(RealTimePhases):
         self.ocp = ocp if ocp is not None else NMPCProblem(platform, cfg, power_curve)
         self.eta_ref = np.asarray(problem.eta_target, float)
         self.observer = DisturbanceEKF(platform, self.dt, cfg) if cfg.observer == "ekf" else None
+        self._jet_wrench = NumericFunction(platform.jet_wrench)    # no DM conversions per step
         self.functions: dict = {}
         self._numeric: dict = {}
         for name, fn in (functions or {}).items():
@@ -185,6 +186,7 @@ class NMPC(RealTimePhases):
         self._x_last = None       # last finite (unwrapped) measured state
         self._failures = 0        # consecutive failed steps
         self._prepared = None     # the next step's preparation (ocp.nmpc.phases)
+        self._applied = None      # the last command, until the EKF's time update takes it
         if measurement is not None and measurement.finite:
             self._x_last = np.asarray(measurement.x, float)
         if self.observer is not None:
@@ -225,8 +227,6 @@ class NMPC(RealTimePhases):
             else:
                 d_hat = np.zeros(3)
                 x0 = y
-            if cfg.mode == "rti":     # one OCP per step, at the EKF's prediction (phases)
-                d_hat = prep.d_hat
             info["d_hat"] = d_hat
             out, reason = self._solve(x0, d_hat, info, prep)
             info["reason"] = reason
@@ -242,9 +242,8 @@ class NMPC(RealTimePhases):
                 self._failures += 1
         u, clipped = self._enforce_bounds(u)
         info["clipped"] = clipped
-        if self.observer is not None:
-            self.observer.predict(u)
-        info["tau_des"] = np.asarray(self.platform.jet_wrench(u[0:3], u[3:6])).reshape(3)
+        self._applied = u         # the EKF predicts with it in the next preparation
+        info["tau_des"] = self._jet_wrench(u[0:3], u[3:6]).reshape(3)
         info["prepare_time_s"] = prep.time_s
         info["feedback_time_s"] = time.perf_counter() - t_start
         info["solve_time_s"] = prep.time_s + info["feedback_time_s"]
@@ -260,6 +259,7 @@ class NMPC(RealTimePhases):
         the angles are taken from a measurement that must not reach the law), else the last
         measured. The EKF predicts with the command, so a later step starts at the right time.
         """
+        self._time_update()
         self._age += self.config.shift
         self._failures += 1
         phi = np.asarray(measurement.phi, float) if measurement is not None else None
@@ -299,12 +299,15 @@ class NMPC(RealTimePhases):
         refused = self._check_guess(x0, d_hat, w0, finite=not first_rti)
         if refused is not None:
             return None, f"{sequence[0][0]}:{refused}"
-        budget, cpu0 = cfg.time_budget, time.thread_time()
+        # the thread's CPU clock is a system call (3 us, and a point where a loaded machine
+        # preempts the step): read only when a deadline acts on it
+        clock = time.thread_time if cfg.deadline else _no_clock
+        budget, cpu0 = cfg.time_budget, clock()
 
         def attempt(candidate):
             solver, is_cold = candidate
             overrides = self.solver_overrides(solver, is_cold)
-            spent = time.thread_time() - cpu0
+            spent = clock() - cpu0
             if info["attempts"] and spent > budget:        # no rescue once the budget is gone
                 info["attempts"].append({"solver": solver, "status": "skipped",
                                          "iterations": None})
@@ -317,7 +320,7 @@ class NMPC(RealTimePhases):
                                              "iterations": None})
                     return None, False, refused
             if rti and split:       # the prepared QP with the measured initial state
-                out = self._call_feedback(x0, prep)
+                out = self._call_feedback(x0, d_hat, prep)
             else:
                 out = self._call(solver, x0, d_hat, w0, lx, lg, overrides)
             ok, why = self._judge(out, solver, overrides)
@@ -331,14 +334,15 @@ class NMPC(RealTimePhases):
                     n = 2
                 # further SQP steps from the last while its plan violates the constraints
                 while (why == "violation" and n < cfg.real_time_iterations
-                       and time.thread_time() - cpu0 <= budget):
+                       and clock() - cpu0 <= budget):
                     out = self._call(solver, x0, d_hat, out["w"], out["lam_x"], out["lam_g"],
                                      overrides)
                     ok, why = self._judge(out, solver, overrides)
                     n += 1
                 out["iterations"] = n
-            spent = time.thread_time() - cpu0
-            info["solve_cpu_s"] = spent
+            spent = clock() - cpu0
+            if cfg.deadline:
+                info["solve_cpu_s"] = spent
             if spent > budget:
                 info["budget_exceeded"] = True
                 if ok and self._has_plan():     # late: the shifted plan is what runs now
@@ -444,6 +448,11 @@ class NMPC(RealTimePhases):
         tol = 1e-9 * np.maximum(1.0, np.abs(u))
         clipped = bool(np.any(bad) or np.any(np.abs(v - u) > tol))
         return v, clipped
+
+
+def _no_clock() -> float:
+    """The solvers' CPU clock without a deadline: not read (no budget acts on it)."""
+    return 0.0
 
 
 def make_nmpc(platform: Platform, problem: ControlProblem, **settings) -> NMPC:

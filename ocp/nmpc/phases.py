@@ -1,24 +1,29 @@
 """The NMPC's real-time step in two phases: preparation and feedback (``mode="rti"``).
 
 A real-time iteration linearises the OCP at a guess and solves one QP. Only the QP's
-initial-state constraint depends on the new measurement, so the step splits in two:
+initial-state constraint and the disturbance estimate depend on the new measurement, so the
+step splits in two:
 
 * :meth:`RealTimePhases.prepare`, called after the previous command was applied and before the
-  next measurement arrives: the warm start shifted by the intervals the next step will have
-  elapsed, its initial state kept at the plan's own prediction; the QP of one SQP step at it
-  (Hessian, Jacobian, gradient, bounds: one call of the generated preparation Function,
+  next measurement arrives: the EKF's time update with that command, the warm start shifted
+  by the intervals the next step will have elapsed, its initial state kept at the plan's own
+  prediction; the QP of one SQP step at it (Hessian, Jacobian, gradient, bounds, and their
+  sensitivities to the disturbance estimate: one call of the generated preparation Function,
   :func:`ocp.nmpc.rti.prepare_function`) and the steady-state target;
 * the feedback (:meth:`ocp.nmpc.NMPC.feedback`): the EKF update with the measurement, the QP
   with the measured initial state (one call of the feedback Function,
   :func:`ocp.nmpc.rti.feedback_function`), its judgement, any further SQP step or the rescue,
-  the guard of the command and the command.
+  the bounds of the command and the command.
 
 The disturbance estimate enters the linearisation (the dynamics and the steady-state target
 depend on it), so the preparation takes the EKF's prediction of it (its value after the time
-update with the previous command, before this step's measurement update), and every solve of
-the step (a further SQP step, the converged rescue) uses that same value: one OCP per step.
-The measurement update's estimate enters the OCP one step later, through the next prediction
-(the estimate follows a steady push on a time scale of a minute: ``docs/nmpc.md``).
+update with the previous command, before this step's measurement update) and also returns
+the constraints' sensitivity to it. The feedback takes the estimate after the measurement
+update: it and its steady-state target move the QP's constraint bounds and gradient to first
+order (the Jacobian and the Hessian stay at the prediction), and the further SQP steps and the
+rescue solve the OCP at it, as the unsplit step did. Why not the prediction alone: delaying the estimate by
+one step that way moved Task B's G in the sea by +8 % (seed 0, 600 s: 6238 against the
+converged 5756 m s, where the unsplit step was within 2 %).
 
 ``step(t, m)`` is ``prepare()`` then ``feedback(t, m)`` whenever no valid preparation is at
 hand, so a caller that never prepares gets the same commands. A preparation is valid for the
@@ -81,6 +86,7 @@ class RealTimePhases:
     ``eta_ref``, ``_warm``, ``_age`` and ``_numeric``."""
 
     _prepared: Prepared | None = None
+    _applied: np.ndarray | None = None
 
     def _token(self) -> tuple:
         return (self._age, id(self._warm.w))
@@ -93,10 +99,19 @@ class RealTimePhases:
             self._numeric[name] = fn
         return fn
 
+    def _time_update(self) -> None:
+        """The EKF's time update with the last applied command, once (the first thing a
+        preparation, or a safe command, does)."""
+        if self._applied is not None and self.observer is not None:
+            self.observer.predict(self._applied)
+        self._applied = None
+
     def prepare(self) -> None:
         """Prepare the next step from what is known before its measurement (the module
-        docstring). Cheap and harmless to call when there is nothing to prepare."""
+        docstring): the EKF's time update with the command just applied, and in the real-time
+        mode the shifted guess and its QP. Harmless to call when there is nothing to prepare."""
         t0 = time.perf_counter()
+        self._time_update()
         cfg, ocp, warm = self.config, self.ocp, self._warm
         d = self.observer.d if self.observer is not None else np.zeros(3)
         prep = Prepared(self._token(), warm.w, d)
@@ -122,21 +137,22 @@ class RealTimePhases:
         self._prepared = None
         return prep
 
-    def _feedback_qp(self, x0, prep: Prepared) -> dict:
-        """The feedback Function on the prepared QP: the OCP Function's outputs by name
-        (raises ``RuntimeError`` when its QP fails)."""
+    def _feedback_qp(self, x0, d_hat, prep: Prepared) -> dict:
+        """The feedback Function on the prepared QP with the measured state ``x0`` and the
+        updated estimate ``d_hat``: the OCP Function's outputs by name (raises
+        ``RuntimeError`` when its QP fails)."""
         ocp = self.ocp
         res = self._phase_function("rti_feedback")(
-            x0, self.eta_ref, prep.d_hat, ocp.pose_weights, prep.J_target, prep.qp, prep.w0,
-            prep.lam_x, prep.lam_g)
+            x0, prep.d_hat, d_hat, self.eta_ref, ocp.pose_weights, prep.J_target, prep.qp,
+            prep.w0, prep.lam_x, prep.lam_g)
         out = ms.outputs_dict(res, FUNCTION_OUTPUTS)
         out["stats"] = None
         return out
 
-    def _call_feedback(self, x0, prep: Prepared) -> dict:
+    def _call_feedback(self, x0, d_hat, prep: Prepared) -> dict:
         """:meth:`_feedback_qp` as :meth:`_call`'s output dict (a failure as its error)."""
         try:
-            return self._feedback_qp(x0, prep)
+            return self._feedback_qp(x0, d_hat, prep)
         except RuntimeError as exc:
             return self._failed_call(exc)
 

@@ -50,8 +50,8 @@ PREPARE_INPUTS = ("eta_ref", "d_hat", "w0", "lam_g0", "pose_weights")
 PREPARE_OUTPUTS = ("qp", "J_target")
 #: Inputs of the feedback Function (:func:`feedback_function`); its outputs are the OCP
 #: Function's (:data:`ocp.nmpc.layout.FUNCTION_OUTPUTS`).
-FEEDBACK_INPUTS = ("x0", "eta_ref", "d_hat", "pose_weights", "J_s", "qp", "w0", "lam_x0",
-                   "lam_g0")
+FEEDBACK_INPUTS = ("x0", "d_prepared", "d_hat", "eta_ref", "pose_weights", "J_s", "qp", "w0",
+                   "lam_x0", "lam_g0")
 
 #: hpipm's iterations per QP (its speed_abs default of 15 is short for the approach of Task A).
 HPIPM_MAX_ITER = 50
@@ -92,13 +92,37 @@ def _qp_parts(ocp, sqp):
     h_sp = sqp.get_function("nlp_hess_l").sparsity_out(0)
     a_sp = sqp.get_function("nlp_jac_fg").sparsity_out("jac_g_x")
     rest = ocp.nw - ocp.nx
-    return h_sp, a_sp, (h_sp.nnz(), a_sp.nnz(), ocp.nw, ocp.ng, ocp.ng, rest, rest)
+    return h_sp, a_sp, (h_sp.nnz(), a_sp.nnz(), ocp.nw, ocp.ng, ocp.ng, rest, rest, ND * ocp.ng,
+                        NJ * ocp.nw)
+
+
+def _gradient_sensitivity(ocp) -> ca.Function:
+    """``(w, p) -> d(grad_w f)/dJ_s`` (``nw x 3``): how the cost's gradient moves with the
+    steady-state target (its power term's tangent point; the Hessian does not)."""
+    w, p = ca.MX.sym("w", ocp.nw), ca.MX.sym("p", ocp.np)
+    js = ca.MX.sym("J_s", NJ)
+    o = NX + NREF + ND
+    grad = ca.gradient(ocp.f_fn(w, ca.vertcat(p[:o], js, p[o + NJ:])), w)
+    jac = ca.Function("dgrad_dJ", [w, p, js], [ca.jacobian(grad, js)])
+    return ca.Function("nmpc_gradient_sensitivity", [w, p], [jac(w, p, p[o:o + NJ])])
+
+
+def _gap_sensitivity(ocp) -> ca.Function:
+    """``(w, p) -> dg/dd_hat`` (``ng x 3``): how the constraints move with the disturbance
+    estimate at fixed variables (only the shooting gaps do)."""
+    w, p = ca.MX.sym("w", ocp.nw), ca.MX.sym("p", ocp.np)
+    d = ca.MX.sym("d", ND)
+    o = NX + NREF
+    g = ocp.g_fn(w, ca.vertcat(p[:o], d, p[o + ND:]))
+    jac = ca.Function("dg_dd", [w, p, d], [ca.jacobian(g, d)])
+    return ca.Function("nmpc_gap_sensitivity", [w, p], [jac(w, p, p[o:o + ND])])
 
 
 def qp_sizes(ocp) -> tuple[int, ...]:
     """Lengths of the pieces of the packed QP vector of :func:`prepare_function`: Hessian
     nonzeros, Jacobian nonzeros, gradient, lower and upper constraint bounds, lower and upper
-    variable bounds of ``w`` without ``z_0``."""
+    variable bounds of ``w`` without ``z_0``, the constraints' sensitivity to ``d_hat``
+    (``ng x 3``, column-major) and the gradient's to ``J_s`` (``nw x 3``)."""
     return _qp_parts(ocp, ocp.nlpsol("sqp"))[2]
 
 
@@ -108,12 +132,13 @@ def prepare_function(ocp) -> ca.Function:
     ``(eta_ref, d_hat, w0, lam_g0, pose_weights) -> (qp, J_target)``: the Lagrangian Hessian at
     the multipliers ``lam_g0``, the constraint Jacobian, the gradient and the bounds of the
     step ``dw`` (constraints ``lbg - g(w0) <= A dw <= ubg - g(w0)``, variables ``lbw - w0 <= dw
-    <= ubw - w0``), packed into one vector of nonzeros (:func:`qp_sizes`), and the steady-state
-    target. Nothing here depends on the measurement: the guess's own initial state ``z_0`` (the
-    shifted plan's prediction) is the linearisation point of the first stage, and the
-    measured state enters the feedback as the bound on ``dz_0`` alone (the initial-state
-    constraint). The OCP's parameter ``x0`` is not read by its cost or constraints; it is set
-    to the guess's.
+    <= ubw - w0``) and the constraints' sensitivity to the disturbance estimate ``dg/dd``,
+    packed into one vector of nonzeros (:func:`qp_sizes`), and the steady-state target.
+    Nothing here depends on the measurement: the guess's own initial state ``z_0`` (the
+    shifted plan's prediction) is the linearisation point of the first stage, and ``d_hat``
+    is the EKF's prediction; the measured state enters the feedback as the bound on ``dz_0``
+    (the initial-state constraint), the measurement-updated estimate through ``dg/dd``. The
+    OCP's parameter ``x0`` is not read by its cost or constraints; it is set to the guess's.
     """
     S = ocp.nlpsol("sqp")
     eta_ref = ca.MX.sym("eta_ref", NREF)
@@ -126,7 +151,9 @@ def prepare_function(ocp) -> ca.Function:
     data = ms.rti_qp_data(S, w0, par, lam_g0)
     lbx, ubx = ca.DM(ocp.lbw) - w0, ca.DM(ocp.ubw) - w0
     qp = ca.vertcat(data["h"].nz[:], data["a"].nz[:], data["g"], ca.DM(ocp.lbg) - data["g0"],
-                    ca.DM(ocp.ubg) - data["g0"], lbx[NX:], ubx[NX:])
+                    ca.DM(ocp.ubg) - data["g0"], lbx[NX:], ubx[NX:],
+                    ca.vec(ca.densify(_gap_sensitivity(ocp)(w0, par))),
+                    ca.vec(ca.densify(_gradient_sensitivity(ocp)(w0, par))))
     return ca.Function("nmpc_rti_prepare", [eta_ref, d_hat, w0, lam_g0, pw], [qp, J_s],
                        list(PREPARE_INPUTS), list(PREPARE_OUTPUTS))
 
@@ -135,18 +162,23 @@ def feedback_function(ocp) -> ca.Function:
     """The feedback phase of a real-time step: the QP of :func:`prepare_function` with the
     measured initial state, solved (hpipm on the OCP's stages, or qrqp: :func:`qp_plugin`).
 
-    ``(x0, eta_ref, d_hat, pose_weights, J_s, qp, w0, lam_x0, lam_g0)`` (``J_s`` the prepared
-    ``J_target``) -> the outputs of
-    the OCP Function (:data:`ocp.nmpc.layout.FUNCTION_OUTPUTS`): ``dz_0 = x0 / x_scale - z_0``
-    is the only measured input of the QP; the new point ``w0 + dw`` with the QP's
-    multipliers, the plan, the cost and the constraint violation at the new point (by which
-    the step is judged; ``kkt_inf`` NaN as in the unsplit real-time Function).
+    ``(x0, d_prepared, d_hat, eta_ref, pose_weights, J_s, qp, w0, lam_x0, lam_g0)`` (``J_s``
+    the prepared ``J_target``) -> the outputs of the OCP Function
+    (:data:`ocp.nmpc.layout.FUNCTION_OUTPUTS`). The measured inputs: ``dz_0 = x0 / x_scale -
+    z_0``, the initial-state constraint, and the estimate ``d_hat`` after the measurement
+    update, whose change from the prepared ``d_prepared`` moves the constraint bounds to first
+    order (``lbg - g - dg/dd (d_hat - d_prepared)``), and the steady-state target of it moves
+    the gradient to first order (``d(grad f)/dJ_s``); the Jacobian and the Hessian stay at the
+    prediction. Out: the new point ``w0 + dw`` with the QP's multipliers, the plan, the cost
+    and the constraint violation at the new point with ``d_hat`` (by which the step is
+    judged; ``kkt_inf`` NaN as in the unsplit real-time Function).
     """
     S = ocp.nlpsol("sqp")
     h_sp, a_sp, sizes = _qp_parts(ocp, S)
     x0 = ca.MX.sym("x0", NX)
-    eta_ref = ca.MX.sym("eta_ref", NREF)
+    d_prep = ca.MX.sym("d_prepared", ND)
     d_hat = ca.MX.sym("d_hat", ND)
+    eta_ref = ca.MX.sym("eta_ref", NREF)
     pw = ca.MX.sym("pose_weights", NPW)
     J_s = ca.MX.sym("J_s", NJ)
     qp = ca.MX.sym("qp", sum(sizes))
@@ -157,8 +189,12 @@ def feedback_function(ocp) -> ca.Function:
     for n in sizes:
         parts.append(qp[o:o + n])
         o += n
-    h_nz, a_nz, g, lba, uba, lbx, ubx = parts
+    h_nz, a_nz, g, lba, uba, lbx, ubx, gd, gj = parts
     H, A = ca.MX(h_sp, h_nz), ca.MX(a_sp, a_nz)
+    shift = ca.mtimes(ca.reshape(gd, ocp.ng, ND), d_hat - d_prep)
+    lba, uba = lba - shift, uba - shift
+    J_new = ocp.target(eta_ref, d_hat)        # the target of the updated estimate
+    g = g + ca.mtimes(ca.reshape(gj, ocp.nw, NJ), J_new - J_s)
     dz0 = x0 / ca.DM(ocp.x_scale) - w0[:NX]
     plugin = qp_plugin(ocp.config)
     opts = (ocp.hpipm_options(ocp.config.hpipm_mode, HPIPM_MAX_ITER, error_on_fail=True)
@@ -167,12 +203,12 @@ def feedback_function(ocp) -> ca.Function:
     q = conic(h=H, g=g, a=A, lba=lba, uba=uba, lbx=ca.vertcat(dz0, lbx),
               ubx=ca.vertcat(dz0, ubx), x0=ca.DM.zeros(ocp.nw), lam_x0=lam_x0, lam_a0=lam_g0)
     w = w0 + q["x"]
-    par = ca.vertcat(x0, eta_ref, d_hat, J_s, pw)
-    u_plan, x_plan, viol, kkt = ocp.post_rti(x0, eta_ref, d_hat, J_s, pw, w, q["lam_x"],
+    par = ca.vertcat(x0, eta_ref, d_hat, J_new, pw)
+    u_plan, x_plan, viol, kkt = ocp.post_rti(x0, eta_ref, d_hat, J_new, pw, w, q["lam_x"],
                                              q["lam_a"])
-    outs = [w, q["lam_x"], q["lam_a"], u_plan, x_plan, ocp.f_fn(w, par), viol, kkt, J_s]
-    return ca.Function("nmpc_rti_feedback", [x0, eta_ref, d_hat, pw, J_s, qp, w0, lam_x0,
-                                             lam_g0], outs, list(FEEDBACK_INPUTS),
+    outs = [w, q["lam_x"], q["lam_a"], u_plan, x_plan, ocp.f_fn(w, par), viol, kkt, J_new]
+    return ca.Function("nmpc_rti_feedback", [x0, d_prep, d_hat, eta_ref, pw, J_s, qp, w0,
+                                             lam_x0, lam_g0], outs, list(FEEDBACK_INPUTS),
                        list(FUNCTION_OUTPUTS))
 
 

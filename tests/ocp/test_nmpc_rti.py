@@ -46,10 +46,10 @@ def through_solve(ctrl):
     """``ctrl`` with its prepared real-time QP solved by ``ctrl.ocp.solve("sqp", ...)`` from
     the prepared guess (its ``z_0`` the measured state), so that a spy on ``ocp.solve`` sees
     every real-time QP of a step: the rescue logic's tests."""
-    def feedback_qp(x0, prep):
+    def feedback_qp(x0, d_hat, prep):
         w0 = prep.w0.copy()
         w0[:12] = np.asarray(x0, float) / ctrl.ocp.x_scale
-        return ctrl.ocp.solve("sqp", x0, ctrl.eta_ref, prep.d_hat, w0, prep.lam_x, prep.lam_g)
+        return ctrl.ocp.solve("sqp", x0, ctrl.eta_ref, d_hat, w0, prep.lam_x, prep.lam_g)
 
     ctrl._feedback_qp = feedback_qp
     return ctrl
@@ -314,7 +314,7 @@ def test_the_feedback_uses_the_prepared_qp_and_a_stale_preparation_is_made_again
     ctrl.step(0.0, m[0])
     fed = []
     real = ctrl._feedback_qp
-    ctrl._feedback_qp = lambda x0, prep: fed.append(prep) or real(x0, prep)
+    ctrl._feedback_qp = lambda x0, d, prep: fed.append(prep) or real(x0, d, prep)
     ctrl.prepare()
     prepared = ctrl._prepared
     assert prepared.qp is not None and not np.any(np.isnan(prepared.qp))   # free: +-inf
@@ -337,3 +337,30 @@ def simulate_measurements(ctrl, n):
     other.step = lambda t, m: seen.append(m) or real(t, m)
     simulate("A", other, t_final=float(n - 1), seed=0)
     return seen
+
+
+def test_the_feedback_moves_the_prepared_qp_with_the_updated_disturbance_to_first_order():
+    ctrl = controller(mode="rti", codegen=False)
+    m = simulate_measurements(ctrl, 3)
+    ctrl.reset(0.0, m[0])
+    ctrl.step(0.0, m[0])
+    ctrl.step(1.0, m[1])
+    ocp, prep_fn = ctrl.ocp, ctrl._phase_function("rti_prepare")
+    fb = ctrl._phase_function("rti_feedback")
+    ctrl.prepare()
+    p = ctrl._prepared
+    x0 = np.asarray(m[2].x, float)
+    d0 = p.d_hat
+    d1 = d0 + np.array([8.0, -5.0, 200.0])            # a measurement update's size
+
+    def plan(d_prep, d_new):
+        qp, J = prep_fn(ctrl.eta_ref, d_prep, p.w0, p.lam_g, ocp.pose_weights)
+        out = fb(x0, d_prep, d_new, ctrl.eta_ref, ocp.pose_weights, J, qp, p.w0, p.lam_x,
+                 p.lam_g)
+        return np.asarray(out[3])                       # u_plan
+
+    exact, stale, moved = plan(d1, d1), plan(d0, d0), plan(d0, d1)
+    # prepared at the prediction and moved to the update: far closer to the QP prepared at
+    # the update than the unmoved one (measured 2.5 orders of magnitude; first order: the
+    # error shrinks with the square of the change, until the active set changes)
+    assert np.max(np.abs(moved - exact)) < 0.05 * np.max(np.abs(stale - exact))
