@@ -9,11 +9,18 @@ simulated seconds of the real-time NMPC in the realistic sea cost. The solvers a
 once before the clock (a first run), so the figure never contains a compile. Both runs of a
 seed follow each other, so a busy phase of a shared machine falls on both.
 
+Each 600 s run's record also gives its step times (the run's ``solve_time_*_ms``, and
+``prepare_time_*_ms``, ``feedback_time_*_ms`` of the two phases, wall clock per step): the
+real-time targets are the p99 step against the 1 s control period and the feedback's p99
+against the whole step's median. ``--busy`` keeps one more process spinning on the memory bus
+during every run (the other core busy, as on a platform computer that does more than DP).
+
 Prints a table and writes ``benchmarks/results/nmpc_run_cpu.json`` (per seed the two CPU times
-and their difference, the median over seeds, machine info). Not a test: it asserts nothing.
+and their difference, the step times, the median over seeds, machine info; ``--busy``:
+``nmpc_run_cpu_busy.json``). Not a test: it asserts nothing.
 
     python benchmarks/nmpc_run_cpu.py [--seeds 0,1,2] [--repeats 1] [--set KEY=VALUE ...]
-        [--out benchmarks/results/nmpc_run_cpu.json]
+        [--busy] [--out benchmarks/results/nmpc_run_cpu.json]
 """
 
 from __future__ import annotations
@@ -31,6 +38,12 @@ from sim.io import machine_info
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
+#: The other core's load of ``--busy``: copies a 32 MB array without end.
+LOAD = "import numpy as np\na = np.ones(4_000_000)\nwhile True:\n    b = a.copy()\n    a += 1e-9\n"
+#: Step-time metrics read from each 600 s run's record [ms].
+STEP_KEYS = ("solve_time_median_ms", "solve_time_p99_ms", "solve_time_max_ms",
+             "prepare_time_p50_ms", "prepare_time_p99_ms", "feedback_time_p50_ms",
+             "feedback_time_p99_ms", "feedback_time_max_ms", "controller_failures")
 
 
 def simd_flags() -> list:
@@ -44,8 +57,8 @@ def simd_flags() -> list:
     return sorted(f for f in flags if f.startswith(keep))
 
 
-def run_cpu(t_final: float, seed: int, settings: list, out_dir: str) -> float:
-    """User + sys CPU [s] of one ``vereniki run`` child process."""
+def run_cpu(t_final: float, seed: int, settings: list, out_dir: str) -> tuple[float, dict]:
+    """User + sys CPU [s] of one ``vereniki run`` child process, and its run's step times."""
     cmd = [sys.executable, "-m", "sim.cli", "run", "--task", "A", "--controller", "nmpc",
            "--set", "mode=rti", *[a for s in settings for a in ("--set", s)],
            "--t-final", f"{t_final:g}", "--seed", str(seed), "--out", out_dir]
@@ -58,7 +71,8 @@ def run_cpu(t_final: float, seed: int, settings: list, out_dir: str) -> float:
     proc.returncode = os.waitstatus_to_exitcode(status)
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}):\n{err}")
-    return usage.ru_utime + usage.ru_stime
+    metrics = json.loads((Path(out_dir) / "taskA_nmpc.json").read_text())["metrics"]
+    return usage.ru_utime + usage.ru_stime, {k: metrics.get(k) for k in STEP_KEYS}
 
 
 def main(argv=None) -> dict:
@@ -67,34 +81,51 @@ def main(argv=None) -> dict:
     ap.add_argument("--repeats", type=int, default=1, help="pairs per seed (least kept)")
     ap.add_argument("--set", action="append", default=[], dest="settings",
                     help="further NMPC settings KEY=VALUE (besides mode=rti)")
-    ap.add_argument("--out", default=str(RESULTS / "nmpc_run_cpu.json"))
+    ap.add_argument("--busy", action="store_true", help="one more process busy during the runs")
+    ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
+    out = Path(args.out or RESULTS / ("nmpc_run_cpu_busy.json" if args.busy
+                                      else "nmpc_run_cpu.json"))
     seeds = [int(s) for s in args.seeds.split(",")]
     rows = []
-    with tempfile.TemporaryDirectory() as tmp:
-        run_cpu(1.0, seeds[0], args.settings, tmp)          # compiles, if anything is missing
-        for seed in seeds:
-            full, short = [], []
-            for _ in range(args.repeats):
-                full.append(run_cpu(600.0, seed, args.settings, tmp))
-                short.append(run_cpu(1.0, seed, args.settings, tmp))
-            rows.append({"seed": seed, "cpu_600s_s": min(full), "cpu_1s_s": min(short),
-                         "beyond_startup_s": min(full) - min(short),
-                         "all_600s_s": full, "all_1s_s": short})
+    load = (subprocess.Popen([sys.executable, "-c", LOAD]) if args.busy else None)
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            run_cpu(1.0, seeds[0], args.settings, tmp)      # compiles, if anything is missing
+            for seed in seeds:
+                full, short, steps = [], [], []
+                for _ in range(args.repeats):
+                    cpu, times = run_cpu(600.0, seed, args.settings, tmp)
+                    full.append(cpu)
+                    steps.append(times)
+                    short.append(run_cpu(1.0, seed, args.settings, tmp)[0])
+                rows.append({"seed": seed, "cpu_600s_s": min(full), "cpu_1s_s": min(short),
+                             "beyond_startup_s": min(full) - min(short),
+                             "all_600s_s": full, "all_1s_s": short,
+                             "steps_ms": steps[full.index(min(full))]})
+    finally:
+        if load is not None:
+            load.kill()
+            load.wait()
     beyond = [r["beyond_startup_s"] for r in rows]
     result = {"command": "vereniki run --task A --controller nmpc --set mode=rti "
                          + " ".join(f"--set {s}" for s in args.settings)
                          + " --t-final 600 (minus --t-final 1)",
               "runs": rows, "beyond_startup_median_s": statistics.median(beyond),
-              "beyond_startup_max_s": max(beyond),
+              "beyond_startup_max_s": max(beyond), "busy": args.busy,
               "machine": {**machine_info(), "simd": simd_flags()}}
-    print(f"{'seed':>4} {'600 s run':>10} {'1 s run':>9} {'beyond':>8}   [CPU s, user+sys]")
+    print(f"{'seed':>4} {'600 s run':>10} {'1 s run':>9} {'beyond':>8}   [CPU s, user+sys]  "
+          "step p50/p99 | prepare p50/p99 | feedback p50/p99/max [ms], failures")
     for r in rows:
+        m = r["steps_ms"]
         print(f"{r['seed']:>4} {r['cpu_600s_s']:>10.3f} {r['cpu_1s_s']:>9.3f} "
-              f"{r['beyond_startup_s']:>8.3f}")
+              f"{r['beyond_startup_s']:>8.3f}   {m['solve_time_median_ms']:.2f}/"
+              f"{m['solve_time_p99_ms']:.1f} | {m['prepare_time_p50_ms']:.2f}/"
+              f"{m['prepare_time_p99_ms']:.2f} | {m['feedback_time_p50_ms']:.2f}/"
+              f"{m['feedback_time_p99_ms']:.1f}/{m['feedback_time_max_ms']:.1f}, "
+              f"{m['controller_failures']}")
     print(f"median beyond start-up {result['beyond_startup_median_s']:.3f} s, "
           f"max {result['beyond_startup_max_s']:.3f} s")
-    out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=2))
     return result
