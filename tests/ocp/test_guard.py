@@ -401,3 +401,43 @@ def test_bs_paper_runs_saturated_where_bs_with_the_default_limit_is_refused():
     assert any(np.isclose(s.applied[:3], P.J_max).any() for s in saturated)
     assert all(s.info["status"] == Status.SOLVER_FAILED for s in refused)
     assert all(np.all(s.applied[:3] == P.J_min) for s in refused)
+
+
+# --- the preparation phase ----------------------------------------------------------------------
+class _Preparing:
+    name, dt = "preparing", 1.0
+
+    def __init__(self, fail=False):
+        self.fail, self.prepared, self.steps = fail, 0, 0
+
+    def reset(self, t0, m):
+        pass
+
+    def prepare(self):
+        self.prepared += 1
+        if self.fail:
+            raise ValueError("broken preparation")
+
+    def step(self, t, m):
+        self.steps += 1
+        return np.array([10.0, 10.0, 10.0, 0.0, 0.0, 0.0]), {"status": Status.OK}
+
+
+@pytest.mark.parametrize("fail", [False, True])
+def test_the_closed_loop_prepares_after_each_command_and_a_failing_preparation_is_dropped(fail):
+    inner = _Preparing(fail)
+    task = TASKS["A"].with_duration(5.0)
+    plant = Plant(Platform(), control_dt=1.0, plant_dt=0.05)
+    steps = list(closed_loop(task, inner, plant, make_environment("calm"),
+                             make_sensor("ideal", Platform()), seed=0))
+    # after every step but the last, before the next measurement
+    assert inner.steps == len(steps) == 6 and inner.prepared == 5
+    assert all(s.info["status"] == Status.OK for s in steps)
+
+
+def test_a_controller_without_a_preparation_is_not_prepared():
+    guarded = GuardedController(_Unprepared := type("U", (), {
+        "name": "u", "dt": 1.0, "reset": lambda self, t, m: None,
+        "step": lambda self, t, m: (np.zeros(6), {})})())
+    guarded.prepare()            # nothing to call, nothing raised
+    assert not hasattr(_Unprepared, "prepare")
