@@ -187,6 +187,7 @@ class NMPC(RealTimePhases):
         self._failures = 0        # consecutive failed steps
         self._prepared = None     # the next step's preparation (ocp.nmpc.phases)
         self._applied = None      # the last command, until the EKF's time update takes it
+        self._last_target = None  # (estimate, its steady-state target) of the last solve
         if measurement is not None and measurement.finite:
             self._x_last = np.asarray(measurement.x, float)
         if self.observer is not None:
@@ -231,6 +232,7 @@ class NMPC(RealTimePhases):
             out, reason = self._solve(x0, d_hat, info, prep)
             info["reason"] = reason
             if out is not None:
+                self._last_target = (d_hat, np.asarray(out["J_target"], float).reshape(-1))
                 info["status"] = Status.OK
                 self._accept(out)
                 u = out["u_plan"][:, 0].copy()

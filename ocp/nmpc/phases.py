@@ -87,6 +87,7 @@ class RealTimePhases:
 
     _prepared: Prepared | None = None
     _applied: np.ndarray | None = None
+    _last_target: tuple | None = None
 
     def _token(self) -> tuple:
         return (self._age, id(self._warm.w))
@@ -120,13 +121,23 @@ class RealTimePhases:
             prep.w0 = ocp.shift_primal(warm.w, None, age)
             prep.lam_x, prep.lam_g = ocp.shift_dual(warm.lam_x, warm.lam_g, age)
             if np.all(np.isfinite(prep.w0)):
+                prep.J_target = self._target_of(d)
                 try:
-                    prep.qp, prep.J_target = self._phase_function("rti_prepare")(
-                        self.eta_ref, d, prep.w0, prep.lam_g, ocp.pose_weights)
+                    prep.qp = self._phase_function("rti_prepare")(
+                        self.eta_ref, d, prep.J_target, prep.w0, prep.lam_g, ocp.pose_weights)
                 except RuntimeError:        # the feedback then runs the unsplit step
                     prep.qp = prep.J_target = None
         prep.time_s = time.perf_counter() - t0
         self._prepared = prep
+
+    def _target_of(self, d) -> np.ndarray:
+        """The steady-state target of the estimate ``d``: the last step's (every solve returns
+        the target of its estimate, and the EKF's time update leaves the estimate as it is, a
+        random walk), else solved now."""
+        last = self._last_target
+        if last is not None and np.array_equal(last[0], d):
+            return last[1]
+        return self.ocp._target_num(self.eta_ref, d).reshape(-1)
 
     def _take_prepared(self) -> Prepared:
         """The valid preparation of this step (made now if there is none), consumed."""

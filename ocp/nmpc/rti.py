@@ -46,8 +46,8 @@ __all__ = ["FEEDBACK_INPUTS", "HPIPM_MAX_ITER", "PREPARE_INPUTS", "PREPARE_OUTPU
            "rti_solution"]
 
 #: Inputs and outputs of the preparation Function (:func:`prepare_function`).
-PREPARE_INPUTS = ("eta_ref", "d_hat", "w0", "lam_g0", "pose_weights")
-PREPARE_OUTPUTS = ("qp", "J_target")
+PREPARE_INPUTS = ("eta_ref", "d_hat", "J_s", "w0", "lam_g0", "pose_weights")
+PREPARE_OUTPUTS = ("qp",)
 #: Inputs of the feedback Function (:func:`feedback_function`); its outputs are the OCP
 #: Function's (:data:`ocp.nmpc.layout.FUNCTION_OUTPUTS`).
 FEEDBACK_INPUTS = ("x0", "d_prepared", "d_hat", "eta_ref", "pose_weights", "J_s", "qp", "w0",
@@ -129,11 +129,12 @@ def qp_sizes(ocp) -> tuple[int, ...]:
 def prepare_function(ocp) -> ca.Function:
     """The preparation phase of a real-time step: the QP of one SQP step at the guess ``w0``.
 
-    ``(eta_ref, d_hat, w0, lam_g0, pose_weights) -> (qp, J_target)``: the Lagrangian Hessian at
+    ``(eta_ref, d_hat, J_s, w0, lam_g0, pose_weights) -> qp``, ``J_s`` the steady-state target
+    of ``d_hat`` (the caller has it: the last feedback's ``J_target``): the Lagrangian Hessian at
     the multipliers ``lam_g0``, the constraint Jacobian, the gradient and the bounds of the
     step ``dw`` (constraints ``lbg - g(w0) <= A dw <= ubg - g(w0)``, variables ``lbw - w0 <= dw
     <= ubw - w0``) and the constraints' sensitivity to the disturbance estimate ``dg/dd``,
-    packed into one vector of nonzeros (:func:`qp_sizes`), and the steady-state target.
+    packed into one vector of nonzeros (:func:`qp_sizes`).
     Nothing here depends on the measurement: the guess's own initial state ``z_0`` (the
     shifted plan's prediction) is the linearisation point of the first stage, and ``d_hat``
     is the EKF's prediction; the measured state enters the feedback as the bound on ``dz_0``
@@ -146,7 +147,7 @@ def prepare_function(ocp) -> ca.Function:
     w0 = ca.MX.sym("w0", ocp.nw)
     lam_g0 = ca.MX.sym("lam_g0", ocp.ng)
     pw = ca.MX.sym("pose_weights", NPW)
-    J_s = ocp.target(eta_ref, d_hat)
+    J_s = ca.MX.sym("J_s", NJ)
     par = ca.vertcat(w0[:NX] * ca.DM(ocp.x_scale), eta_ref, d_hat, J_s, pw)
     data = ms.rti_qp_data(S, w0, par, lam_g0)
     lbx, ubx = ca.DM(ocp.lbw) - w0, ca.DM(ocp.ubw) - w0
@@ -154,7 +155,7 @@ def prepare_function(ocp) -> ca.Function:
                     ca.DM(ocp.ubg) - data["g0"], lbx[NX:], ubx[NX:],
                     ca.vec(ca.densify(_gap_sensitivity(ocp)(w0, par))),
                     ca.vec(ca.densify(_gradient_sensitivity(ocp)(w0, par))))
-    return ca.Function("nmpc_rti_prepare", [eta_ref, d_hat, w0, lam_g0, pw], [qp, J_s],
+    return ca.Function("nmpc_rti_prepare", [eta_ref, d_hat, J_s, w0, lam_g0, pw], [qp],
                        list(PREPARE_INPUTS), list(PREPARE_OUTPUTS))
 
 

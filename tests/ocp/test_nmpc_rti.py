@@ -354,7 +354,8 @@ def test_the_feedback_moves_the_prepared_qp_with_the_updated_disturbance_to_firs
     d1 = d0 + np.array([8.0, -5.0, 200.0])            # a measurement update's size
 
     def plan(d_prep, d_new):
-        qp, J = prep_fn(ctrl.eta_ref, d_prep, p.w0, p.lam_g, ocp.pose_weights)
+        J = ocp._target_num(ctrl.eta_ref, d_prep)
+        qp = prep_fn(ctrl.eta_ref, d_prep, J, p.w0, p.lam_g, ocp.pose_weights)
         out = fb(x0, d_prep, d_new, ctrl.eta_ref, ocp.pose_weights, J, qp, p.w0, p.lam_x,
                  p.lam_g)
         return np.asarray(out[3])                       # u_plan
