@@ -117,7 +117,7 @@ def main(argv=None) -> dict:
     print(f"{'seed':>4} {'600 s run':>10} {'1 s run':>9} {'beyond':>8}   [CPU s, user+sys]  "
           "step p50/p99 | prepare p50/p99 | feedback p50/p99/max [ms], failures")
     for r in rows:
-        m = r["steps_ms"]
+        m = {k: (v if v is not None else float("nan")) for k, v in r["steps_ms"].items()}
         print(f"{r['seed']:>4} {r['cpu_600s_s']:>10.3f} {r['cpu_1s_s']:>9.3f} "
               f"{r['beyond_startup_s']:>8.3f}   {m['solve_time_median_ms']:.2f}/"
               f"{m['solve_time_p99_ms']:.1f} | {m['prepare_time_p50_ms']:.2f}/"
