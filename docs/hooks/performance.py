@@ -179,7 +179,8 @@ def cli_startup(doc: dict) -> str:
     targets = doc.get("targets_s", {})
     rows = [(c, *(results.get(t, {}).get(c, {}).get("median_s") for t in trees), targets.get(c))
             for c in cases]
-    heavy = [f"`{commits.get(t) or t}`: {', '.join(results[t].get('heavy modules on --help') or []) or 'none'}"
+    heavy = [f"`{commits.get(t) or t}`: "
+             + (", ".join(results[t].get("heavy modules on --help") or []) or "none")
              for t in trees if t in results]
     return (table(head, rows) + f"\n\nMedian of {doc.get('runs')} fresh processes per case, the "
             "trees taking turns run by run. Heavy modules `--help` imports: " + "; ".join(heavy) + ".")
