@@ -81,6 +81,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_ocp as bo  # noqa: E402
+from peers import bench as peer_bench  # noqa: E402
 from solver_bench_report import (  # noqa: E402
     PROBLEMS,
     _print_row,
@@ -192,7 +193,7 @@ def ocp_controller(ocp: bo.BenchOCP, variant: str, build: Builder | None):
 def ocp_loop(ocp, ctrl, steps, result: dict):
     """Generator: the closed loop of ``ctrl`` on the benchmark OCP, one step per ``next()``."""
     ctrl.reset()
-    return bo.closed_loop_steps(ocp, ctrl.step, steps, result)
+    return bo.closed_loop_steps(ocp, peer_bench.timed(ctrl.step), steps, result)
 
 
 def lockstep(loops: dict) -> None:
@@ -458,6 +459,9 @@ def main(argv=None) -> int:
     ap.add_argument("--flags", type=shlex.split, default=list(codegen.DEFAULT_FLAGS),
                     help='compiler flags, one string (default "-O2")')
     ap.add_argument("--cache-dir", default=None)
+    ap.add_argument("--peers", default="",
+                    help="peer solvers beside ours on the benchmark OCP: 'acados' (its own "
+                         "environment under the cache, made on first use)")
     ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"))
     ap.add_argument("--worker", nargs=2, metavar=("PROBLEM", "VARIANT"), help=argparse.SUPPRESS)
     ap.add_argument("--core", type=int, default=None, help=argparse.SUPPRESS)
@@ -495,16 +499,24 @@ def main(argv=None) -> int:
         variants = [v for v in OCP_VARIANTS if not (wanted and v not in wanted)
                     and not (v.startswith("generated") and not have_cc)]
         ctrls, loops, gens = {}, {}, {}
-        for v in variants:
-            ctrls[v] = ocp_controller(ocp, v, build)
+        peers = peer_bench.start(args.cache_dir) if "acados" in args.peers.split(",") else {}
+        for v in variants + list(peers):
+            ctrls[v] = (ocp_controller(ocp, v, build) if v not in peers else
+                        (peer_bench.client.PeerController(peers[v]), [], None))
             loops[v] = {}
             gens[v] = ocp_loop(ocp, ctrls[v][0], steps, loops[v])
         lockstep(gens)
         rows = {}
-        for v in variants:
+        for v in variants + list(peers):
             _, names, twin = ctrls[v]
             rows[v] = ocp_entry(ocp, v, loops[v], build, names, twin)
+            rows[v].update(peer_bench.extras(loops[v]))
             _print_row(v, rows[v])
+        peer_bench.ratios(rows)
+        if peers:
+            doc["acados_checks"] = peer_bench.checks(peers, ocp, loops)
+            print(f"acados checks: {doc['acados_checks']}", flush=True)
+            peer_bench.close(peers)
         if args.profile and "generated_rti" in loops:
             doc["profile"] = profile_rti(ocp, build, loops["generated_rti"])
         doc["benchmark_ocp"] = rows

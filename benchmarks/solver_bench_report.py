@@ -154,6 +154,21 @@ def markdown(doc: dict) -> str:
                 f"{e['fallbacks']} | {fmt(tc.get('single_solves_per_s'), '.0f')} | "
                 f"{fmt(tc.get('parallel_solves_per_s'), '.0f')} |")
         lines.append("")
+        if any("step_median_ms" in e for e in rows.values()):
+            lines += ["distributions (steps 2..N): the solver call alone, the whole step as a Python "
+                      "user calls it (data in, solve, data out)", "",
+                      "| variant | solve median / p99 / max ms | step median / p99 / max ms | "
+                      "fallbacks | × IPOPT | × acados exact (solve / step / p99) |",
+                      "|---|---|---|---|---|---|"]
+            for name, e in rows.items():
+                lines.append(
+                    f"| {name} | {fmt(e['median_ms'], '.3f')} / {fmt(e.get('p99_ms'), '.3f')} / "
+                    f"{fmt(e['max_ms'], '.3f')} | {fmt(e.get('step_median_ms'), '.3f')} / "
+                    f"{fmt(e.get('step_p99_ms'), '.3f')} / {fmt(e.get('step_max_ms'), '.3f')} | "
+                    f"{e['fallbacks']} | {fmt(e.get('ratio_to_ipopt'), '.1f')} | "
+                    f"{fmt(e.get('ratio_to_acados'))} / {fmt(e.get('step_ratio_to_acados'))} / "
+                    f"{fmt(e.get('p99_ratio_to_acados'))} |")
+            lines.append("")
     comp = {}
     for prob in PROBLEMS:
         for v, e in (doc.get(prob) or {}).items():
@@ -207,4 +222,5 @@ def _print_row(v, e) -> None:
     print(f"  {v:<20} median {fmt(e['median_ms']):>8} ms  p90 {fmt(e['p90_ms']):>8}  "
           f"max {fmt(e['max_ms']):>8}  first {e['first_step_ms']:8.1f}  it "
           f"{fmt(e['iterations_median'], 'g')}  fallbacks {e['fallbacks']}  "
-          f"err {e['final_error_m']:.3g} m  viol {e['max_bound_violation']:.1e}", flush=True)
+          f"err {e['final_error_m']:.3g} m  viol {e['max_bound_violation']:.1e}  p99 "
+          f"{fmt(e.get('p99_ms'), '.3f')}  step {fmt(e.get('step_median_ms'), '.3f')}", flush=True)

@@ -13,10 +13,10 @@ its own on random points (``check`` request).
 Solvers: ``rti`` — SQP-RTI, partial condensing HPIPM (``BALANCE``, classical Riccati
 ``qp_solver_ric_alg=0``, ``NO_REGULARIZE``: with the exact, indefinite Hessian acados' other
 settings fail or are slower), exact Hessian or Gauss-Newton (``--hessian``); ``sqp`` — the same
-with full SQP iterations to ``1e-10``, the fallback of an RTI step that fails or violates the
-constraints by more than 1e-2 (there ``cold``: merit backtracking, ``MIRROR``
-regularisation, also the first, cold step), and the converged reference of the equivalence
-check.
+with full SQP iterations to ``1e-10`` (exact Hessian), the converged reference of the
+equivalence check; ``cold`` — SQP with merit backtracking and ``MIRROR`` regularisation to
+``1e-6``, the first (cold) step and the fallback of an RTI step that fails or violates the
+constraints by more than 1e-2 (the project's fatrop plays these parts).
 
 Protocol: one JSON object per line on stdin, one answer per line on stdout (the compiler's and
 acados' printout go to stderr). Requests: ``{"op": "check", "z": [...], "v": [...]}``,
@@ -45,6 +45,7 @@ import bench_ocp as bo  # noqa: E402
 from model import NU, NX, Platform  # noqa: E402
 
 RTI_TOL = 1e-2          # as the project's RTI: above this violation a step falls back
+TIMERS = ("time_tot", "time_lin", "time_qp", "time_reg", "time_sim", "time_qp_solver_call")
 
 
 def _hessian(fn: ca.Function, args) -> np.ndarray:
@@ -219,8 +220,7 @@ class AcadosBench:
         t1, c1 = time.perf_counter(), time.process_time()
         status = s.solve() if not first else 1      # the cold first step goes to the SQP
         t2, c2 = time.perf_counter(), time.process_time()
-        stats = {k: float(np.ravel(s.get_stats(k))[0]) for k in ("time_tot", "time_lin", "time_qp", "time_reg",
-                                                     "time_sim", "time_qp_solver_call")}
+        stats = {k: float(np.ravel(s.get_stats(k))[0]) for k in TIMERS}
         viol = self._violation(s, x) if not first else np.inf
         attempts, solve_s, solve_cpu_s = 1, t2 - t1, c2 - c1
         if status != 0 or viol > RTI_TOL:      # the fallback: the globalised SQP, same start
@@ -241,8 +241,8 @@ class AcadosBench:
         u = s.get(0, "u") * bo.U_SCALE
         step_s = time.perf_counter() - t0
         self.have_warm = True
-        return {"u": u.tolist(), "solve_s": solve_s, "solve_cpu_s": solve_cpu_s, "step_s": step_s, "status": int(status),
-                "attempts": attempts, "first": first, "max_violation": float(viol),
+        return {"u": u.tolist(), "solve_s": solve_s, "solve_cpu_s": solve_cpu_s, "step_s": step_s,
+                "status": int(status), "attempts": attempts, "first": first, "max_violation": float(viol),
                 "acados": stats}
 
     def converge(self, x) -> dict:
@@ -262,8 +262,8 @@ class AcadosBench:
 
     def check(self, z, v) -> dict:
         """The dynamics and costs this process uses, at the client's points."""
-        F = [np.asarray(self.bench.F(zi, vi)).reshape(-1).tolist() for zi, vi in zip(z, v)]
-        L = [0.5 * float(np.r_[zi, vi] @ self.W @ np.r_[zi, vi]) for zi, vi in zip(z, v)]
+        F = [np.asarray(self.bench.F(zi, vi)).reshape(-1).tolist() for zi, vi in zip(z, v, strict=True)]
+        L = [0.5 * float(np.r_[zi, vi] @ self.W @ np.r_[zi, vi]) for zi, vi in zip(z, v, strict=True)]
         LN = [0.5 * float(np.asarray(zi) @ self.W_e @ np.asarray(zi)) for zi in z]
         return {"F": F, "L": L, "LN": LN, "lbu": self.lbu.tolist(), "ubu": self.ubu.tolist(),
                 "idxbu": self.idxbu.tolist(), "lg": self.lg.tolist(), "ug": self.ug.tolist(),

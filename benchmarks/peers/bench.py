@@ -1,0 +1,93 @@
+"""The acados peer's rows of ``solver_bench.py --peers acados`` on the benchmark OCP.
+
+Each acados variant is a :class:`peers.client.PeerController` in the same lockstep as the
+project's variants: the project's process runs the plant and sends the state, the peer answers
+the command and its times. Per step two times: ``solve`` (acados' ``solve()`` alone, as ours is
+the generated Function's call alone) and ``step`` (the whole step as a Python user calls it:
+the state and the shifted warm start in, the solve, the command out; ours the same around the
+controller's step).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from . import client
+
+#: variant name -> acados' Hessian
+VARIANTS = {"acados_sqp_rti_exact": "exact", "acados_sqp_rti_gn": "gauss-newton"}
+TIMERS = ("time_tot", "time_lin", "time_qp", "time_qp_solver_call", "time_reg", "time_sim")
+
+
+def start(cache_dir=None) -> dict:
+    """variant -> :class:`client.AcadosPeer` (empty, with the reason printed, when the wheel
+    cannot be installed)."""
+    peers = {}
+    for v, hess in VARIANTS.items():
+        try:
+            peers[v] = client.AcadosPeer(hess, cache_dir)
+        except client.PeerUnavailable as exc:
+            print(f"acados peer unavailable: {exc}", flush=True)
+            for p in peers.values():
+                p.close()
+            return {}
+    return peers
+
+
+def timed(step):
+    """``step`` with the wall time of the whole call in ``info["step_s"]`` (unless it has one)."""
+    def call(x):
+        t0 = time.perf_counter()
+        u, info = step(x)
+        info.setdefault("step_s", time.perf_counter() - t0)
+        return u, info
+    return call
+
+
+def _dist(ms: np.ndarray, prefix: str) -> dict:
+    if ms.size == 0:
+        return {}
+    return {f"{prefix}median_ms": float(np.median(ms)), f"{prefix}p99_ms": float(np.percentile(ms, 99)),
+            f"{prefix}max_ms": float(ms.max())}
+
+
+def extras(loop: dict) -> dict:
+    """Distributions of one loop (steps 2..N): solve p99 and the whole step's median, p99, max."""
+    infos = loop["infos"][1:]
+    out = {"p99_ms": float(np.percentile(loop["times_s"][1:] * 1e3, 99)) if infos else None}
+    out.update(_dist(np.array([i["step_s"] for i in infos]) * 1e3, "step_"))
+    if infos and "acados" in infos[0]:
+        warm = [i for i in infos if i["attempts"] == 1]
+        out["acados_timers_median_ms"] = {
+            k: float(np.median([i["acados"][k] for i in warm]) * 1e3) for k in TIMERS} if warm else {}
+    return out
+
+
+def checks(peers: dict, ocp, loops: dict) -> dict:
+    """The expression check and the equivalence check (on the exact variant's recorded states)."""
+    v = "acados_sqp_rti_exact"
+    if v not in peers:
+        return {}
+    out = {"expressions": client.check_expressions(peers[v], ocp)}
+    out["equivalence"] = client.equivalence(peers[v], ocp, loops[v]["x"][:-1], every=15)
+    return out
+
+
+def ratios(rows: dict) -> None:
+    """``ratio_to_acados`` (acados SQP-RTI exact's median / this one's), of the solve and of the
+    whole step."""
+    ref = rows.get("acados_sqp_rti_exact")
+    if not ref:
+        return
+    for e in rows.values():
+        e["ratio_to_acados"] = ref["median_ms"] / e["median_ms"] if e.get("median_ms") else None
+        e["step_ratio_to_acados"] = (ref["step_median_ms"] / e["step_median_ms"]
+                                     if e.get("step_median_ms") else None)
+        e["p99_ratio_to_acados"] = ref["p99_ms"] / e["p99_ms"] if e.get("p99_ms") else None
+
+
+def close(peers: dict) -> None:
+    for p in peers.values():
+        p.close()
