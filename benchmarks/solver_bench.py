@@ -93,6 +93,7 @@ from solver_bench_report import (  # noqa: E402
 )
 
 import codegen  # noqa: E402
+from codegen import hostblas  # noqa: E402
 from model import Platform, PowerCurve  # noqa: E402
 from ocp.nmpc import make_nmpc  # noqa: E402
 from sim import TASKS  # noqa: E402
@@ -106,8 +107,11 @@ from sim.simulate import closed_loop  # noqa: E402
 
 REQUIRED = ("ipopt_inmemory", "inmemory", "generated_converged", "generated_rti")
 HPIPM = ("generated_rti_hpipm", "generated_converged_hpipm")
-OCP_VARIANTS = REQUIRED + HPIPM + ("inmemory_rti", "generated_rti_onejac",
-                                   "generated_rti_hpipm_robust", "generated_fatrop")
+OCP_VARIANTS = REQUIRED + HPIPM + ("generated_rti_hpipm_host", "inmemory_rti",
+                                   "generated_rti_onejac", "generated_rti_hpipm_robust",
+                                   "generated_fatrop")
+#: the name of a build linked to the host's BLASFEO/HPIPM (codegen.hostblas)
+HOST_SUFFIX = "@host"
 #: on the NMPC the real-time iteration is one scheme, its mode="rti" (generated_rti_hpipm)
 NMPC_VARIANTS = ("ipopt_inmemory", "inmemory", "generated_converged") + HPIPM
 #: hpipm's classical Riccati recursion, set in the generated C (codegen.fixups): the exact,
@@ -135,16 +139,17 @@ class Builder:
         self.options, self.cache_dir, self.verbose = options, cache_dir, verbose
         self.built: dict = {}
 
-    def __call__(self, fn: ca.Function, hpipm_arg=()) -> ca.Function:
-        if fn.name() not in self.built:
+    def __call__(self, fn: ca.Function, hpipm_arg=(), host_blas="") -> ca.Function:
+        name = fn.name() + (HOST_SUFFIX if host_blas else "")
+        if name not in self.built:
             if self.verbose:
-                print(f"  building {fn.name()} ...", flush=True)
-            opts = dataclasses.replace(self.options, hpipm_arg=hpipm_arg)
+                print(f"  building {name} ...", flush=True)
+            opts = dataclasses.replace(self.options, hpipm_arg=hpipm_arg, host_blas=host_blas)
             res = codegen.build(fn, options=opts, cache_dir=self.cache_dir)
             if self.verbose:
                 print("  " + codegen.describe(res), flush=True)
-            self.built[fn.name()] = res
-        return self.built[fn.name()].function
+            self.built[name] = res
+        return self.built[name].function
 
     def describe(self, names) -> dict:
         return describe_builds([self.built[n] for n in names])
@@ -182,6 +187,14 @@ def ocp_controller(ocp: bo.BenchOCP, variant: str, build: Builder | None):
         return (C(ocp, build(rti, () if robust else SQRT0), cold=build(fat),
                   rescue=[build(sqp)], accept="rti"), [rti.name(), sqp.name(), fat.name()],
                 None)
+    if variant == "generated_rti_hpipm_host":    # the same, on the host-built libraries
+        host = hostblas.find(cache_dir=build.cache_dir)
+        if host is None:
+            raise RuntimeError(f"{variant}: no host build of BLASFEO/HPIPM for this CPU "
+                               "(benchmarks/host_blas.py makes one)")
+        rti = ocp.rti_function("hpipm", mode="speed_abs")
+        return (C(ocp, build(rti, SQRT0, str(host)), cold=build(fat), rescue=[build(sqp)],
+                  accept="rti"), [rti.name() + HOST_SUFFIX, sqp.name(), fat.name()], None)
     if variant == "generated_converged_hpipm":
         shp = ocp.function("sqp", qp="hpipm")
         return C(ocp, build(shp, SQRT0), cold=build(fat)), [shp.name(), fat.name()], None
@@ -501,13 +514,17 @@ def main(argv=None) -> int:
         ctrls, loops, gens = {}, {}, {}
         peers = peer_bench.start(args.cache_dir) if "acados" in args.peers.split(",") else {}
         for v in variants + list(peers):
-            ctrls[v] = (ocp_controller(ocp, v, build) if v not in peers else
-                        (peer_bench.client.PeerController(peers[v]), [], None))
+            try:
+                ctrls[v] = (ocp_controller(ocp, v, build) if v not in peers else
+                            (peer_bench.client.PeerController(peers[v]), [], None))
+            except RuntimeError as exc:        # e.g. no host build: say so, run the others
+                print(f"  {v}: skipped: {exc}", flush=True)
+                continue
             loops[v] = {}
             gens[v] = ocp_loop(ocp, ctrls[v][0], steps, loops[v])
         lockstep(gens)
         rows = {}
-        for v in variants + list(peers):
+        for v in ctrls:
             _, names, twin = ctrls[v]
             rows[v] = ocp_entry(ocp, v, loops[v], build, names, twin)
             rows[v].update(peer_bench.extras(loops[v]))

@@ -14,6 +14,7 @@ import hashlib
 import json
 import platform
 import sys
+from pathlib import Path
 
 import casadi as ca
 
@@ -99,7 +100,7 @@ def key_parts(
         fn_digest = "c-source:" + sha256(c_text)
     else:  # pragma: no cover - callers always pass one of them
         raise ValueError("either serialized or c_text is required")
-    return {
+    parts = {
         "format": CACHE_FORMAT,
         "name": fn.name(),
         "function": fn_digest,
@@ -118,6 +119,11 @@ def key_parts(
         "casadi_lib_dir": str(toolchain.casadi_lib_dir()) if options.link_casadi_libs else None,
         "platform": f"{sys.platform}-{platform.machine()}",
     }
+    if options.host_blas:        # only then, so that the wheel's entries keep their keys
+        parts["host_blas"] = {"dir": options.host_blas,
+                              "manifest": sha256((Path(options.host_blas) / "manifest.json")
+                                                 .read_text())}
+    return parts
 
 
 def digest_parts(parts: dict) -> str:

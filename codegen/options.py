@@ -80,6 +80,11 @@ class CompileOptions:
         set in the generated C by the fix-up of :mod:`codegen.fixups` (e.g.
         ``{"square_root_alg": 0}``); empty (default) leaves CasADi's values. Stored as sorted
         pairs. Only for C with an hpipm solver, on a CasADi version that needs the fix-up.
+    host_blas : str
+        Directory of a host build of BLASFEO and HPIPM (:func:`codegen.hostblas.build`); empty
+        (default) links the wheel's. When set, C that calls hpipm or blasfeo is compiled with
+        that build's headers and linked to its ``libhpipm_vereniki_<target>.so`` and
+        ``libblasfeo_vereniki_<target>.so`` (fatrop keeps the wheel's libraries).
 
     Raises
     ------
@@ -92,6 +97,7 @@ class CompileOptions:
     extra_link_flags: tuple[str, ...] = DEFAULT_LINK_FLAGS
     link_casadi_libs: bool = True
     hpipm_arg: tuple = ()
+    host_blas: str = ""
 
     def __post_init__(self) -> None:
         if not isinstance(self.compiler, str) or not self.compiler.strip():
@@ -124,6 +130,10 @@ class CompileOptions:
                 raise ValueError(f"hpipm_arg={self.hpipm_arg!r} is not allowed; field names "
                                  "of d_ocp_qp_ipm_arg mapped to numbers are allowed")
         object.__setattr__(self, "hpipm_arg", pairs)
+        if not isinstance(self.host_blas, str) or (
+                self.host_blas and not os.path.isfile(os.path.join(self.host_blas, "manifest.json"))):
+            raise ValueError(f"host_blas={self.host_blas!r} is not allowed; empty or the "
+                             "directory of a host build (codegen.hostblas.build)")
         if not isinstance(self.link_casadi_libs, bool):
             raise ValueError(
                 f"link_casadi_libs={self.link_casadi_libs!r} is not allowed; True or False"

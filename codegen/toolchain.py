@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import json
 import os
 import re
 import shutil
@@ -39,6 +40,9 @@ _WHEEL_LIBS: tuple[tuple[str, tuple[str, ...], tuple[str, ...]], ...] = (
     ("interfaces/highs_c_api.h", ("highs",), ("highs",)),
     ("daqp/", (), ("daqp",)),
 )
+
+# Libraries a host build (codegen.hostblas) replaces.
+_HOST_LIBS = ("hpipm", "blasfeo")
 
 # Headers of the C standard library: their presence needs no flag.
 _STD_HEADERS = frozenset(
@@ -223,7 +227,15 @@ def link_flags_for(c_source: str, options: CompileOptions) -> tuple[list[str], l
                 pre += [f"-I{incdir / s}" for s in subdirs if f"-I{incdir / s}" not in pre]
                 libs += [n for n in names if n not in libs]
     # rpath so that the loaded .so finds libfatrop & co without LD_LIBRARY_PATH.
-    post = [f"-L{libdir}", f"-Wl,-rpath,{libdir}", *(f"-l{n}" for n in libs)]
+    post = [f"-L{libdir}", f"-Wl,-rpath,{libdir}"]
+    if options.host_blas and any(n in libs for n in _HOST_LIBS):
+        # the host build's headers first, its own sonames instead of the wheel's
+        host = Path(options.host_blas)
+        target = json.loads((host / "manifest.json").read_text())["target"]
+        pre.insert(0, f"-I{host / 'include'}")
+        post = [f"-L{host / 'lib'}", f"-Wl,-rpath,{host / 'lib'}", *post]
+        libs = [f":lib{n}_vereniki_{target}.so" if n in _HOST_LIBS else n for n in libs]
+    post += [f"-l{n}" for n in libs]
     return pre, post
 
 
