@@ -11,8 +11,10 @@ calm water, warm-started from the shifted solution (primal and multipliers).
 ``project_nmpc``: the project's NMPC (:mod:`ocp.nmpc`) on Task A, calm water, ideal sensor,
 150 s; the time is the whole control step (EKF, target, solve, checks); for the generated
 variants ``solver_call_median_ms`` is the part spent inside the generated solver calls.
+``project_nmpc_sea``: the project's NMPC as above in the realistic sea
+(:class:`sim.environment.SeaEnvironment`, seed 0).
 
-Variants (one entry each, same names under both problems)
+Variants (one entry each, same names under every problem)
 ---------------------------------------------------------
 ``ipopt_inmemory``   IPOPT in memory (defaults: exact Hessian, MUMPS, tol 1e-8) every step —
                      what a typical do-mpc user runs.
@@ -41,6 +43,13 @@ generated C by the codegen fix-up); on the NMPC its ``mode="rti"``. ``generated_
 the converged sqpmethod with hpipm as its QP solver (same hpipm settings). Both have fatrop for
 the first step and the converged SQP (qrqp; on the NMPC fatrop) as rescue. A generated hpipm
 that does not solve its QP raises; the step then falls back (counted in ``fallbacks``).
+``generated_rti_hpipm_host``: ``generated_rti_hpipm`` linked to BLASFEO/HPIPM built for this
+CPU (``benchmarks/host_blas.py``; skipped without such a build).
+
+Peers (``--peers acados``, benchmark OCP; :mod:`peers.bench`): ``acados_sqp_rti_exact`` and
+``acados_sqp_rti_gn``, acados SQP-RTI with HPIPM, exact Hessian and Gauss-Newton, in their own
+process and environment, in the same lockstep; ``acados_checks`` holds the check of their
+dynamics, costs and bounds against ours and the equivalence check of the first control.
 
 Per variant: ``median_ms``, ``p90_ms``, ``max_ms`` of the solver time per step over steps
 2..N (the cold first step is ``first_step_ms``), ``iterations_median`` (generated solvers have no
@@ -50,6 +59,9 @@ also checks that both agree, ``twin_max_abs_diff``; an RTI is 1 by construction)
 [rad]), ``ratio_to_ipopt`` (IPOPT median / this median, same run), the compile time and library
 size of what it loads, and ``two_cores`` (one closed loop alone on core 0 vs two at once, one
 per core, in separate processes: solver throughput in solves per second of solver time).
+Distributions: ``p99_ms``; ``step_median_ms``, ``step_p99_ms``, ``step_max_ms`` the whole step
+as a Python user calls it (data in, solve, data out; benchmark OCP); ``ratio_to_acados``,
+``step_ratio_to_acados``, ``p99_ratio_to_acados`` (acados SQP-RTI exact's figure / this one's).
 
 Usage::
 
@@ -58,6 +70,7 @@ Usage::
     python benchmarks/solver_bench.py --problems benchmark_ocp --variants generated_rti
     python benchmarks/solver_bench.py --profile       # also time jac / hess / QP separately
     python benchmarks/solver_bench.py --flags "-O3 -march=native"
+    python benchmarks/solver_bench.py --problems benchmark_ocp --peers acados
 
 The cache is codegen's (``$VERENIKI_CACHE_DIR`` or ``--cache-dir``). Results:
 ``benchmarks/results/solver_bench.json`` and ``.md`` (git-ignored).
@@ -97,7 +110,7 @@ from codegen import hostblas  # noqa: E402
 from model import Platform, PowerCurve  # noqa: E402
 from ocp.nmpc import make_nmpc  # noqa: E402
 from sim import TASKS  # noqa: E402
-from sim.environment import CalmWater  # noqa: E402
+from sim.environment import CalmWater, make_environment  # noqa: E402
 from sim.io import loadavg  # noqa: E402
 from sim.io import machine_info as _machine  # noqa: E402
 from sim.metrics import compute_metrics  # noqa: E402
@@ -301,7 +314,7 @@ class _TimedStep:
         return u, info
 
 
-def nmpc_loop(ctrl, t_final: float, result: dict):
+def nmpc_loop(ctrl, t_final: float, result: dict, environment: str = "calm"):
     """Generator: the NMPC on Task A, calm water, ideal sensor, one control step per ``next()``.
 
     :func:`sim.simulate.closed_loop` (the loop of :func:`sim.simulate`, plant RK4 at 0.05 s)
@@ -315,7 +328,8 @@ def nmpc_loop(ctrl, t_final: float, result: dict):
     t = ctrl.dt * np.arange(n + 1)
     X, Xd, U = np.zeros((n + 1, 12)), np.zeros((n + 1, 12)), np.zeros((n + 1, 6))
     infos, states = [], []
-    for st in closed_loop(task, _TimedStep(ctrl), plant, CalmWater(), IdealSensor(plat), seed=0):
+    env = CalmWater() if environment == "calm" else make_environment(environment, task)
+    for st in closed_loop(task, _TimedStep(ctrl), plant, env, IdealSensor(plat), seed=0):
         infos.append(st.info)
         states.append(np.asarray(st.measurement.x, float))
         X[st.k], U[st.k], Xd[st.k] = st.x, st.u, st.xdot
@@ -390,7 +404,7 @@ def worker(args) -> int:
         gen = ocp_loop(ocp, ctrl, args.steps, loop)
     else:
         ctrl, _ = nmpc_controller(variant, build)
-        gen = nmpc_loop(ctrl, float(args.steps), loop)
+        gen = nmpc_loop(ctrl, float(args.steps), loop, "sea" if problem.endswith("_sea") else "calm")
     print("READY", flush=True)
     sys.stdin.readline()
     for _ in gen:
@@ -540,8 +554,9 @@ def main(argv=None) -> int:
         del loops, gens
         save()
 
-    if "project_nmpc" in problems:
-        print(f"project NMPC (Task A, calm, ideal sensor), {steps} s, variants in lockstep",
+    for prob in [p for p in problems if p.startswith("project_nmpc")]:
+        env = "sea" if prob.endswith("_sea") else "calm"
+        print(f"project NMPC (Task A, {env}, ideal sensor), {steps} s, variants in lockstep",
               flush=True)
         variants = [v for v in NMPC_VARIANTS if not (wanted and v not in wanted)
                     and not (v.startswith("generated") and not have_cc)]
@@ -549,14 +564,15 @@ def main(argv=None) -> int:
         for v in variants:
             ctrls[v] = nmpc_controller(v, build)
             loops[v] = {}
-            gens[v] = nmpc_loop(ctrls[v][0], float(steps), loops[v])
+            gens[v] = nmpc_loop(ctrls[v][0], float(steps), loops[v], env)
         lockstep(gens)
         rows = {}
         for v in variants:
             ctrl, builds = ctrls[v]
             rows[v] = nmpc_entry(ctrl, v, loops[v], builds, nmpc_settings(v))
+            rows[v].update(peer_bench.extras(loops[v]))
             _print_row(v, rows[v])
-        doc["project_nmpc"] = rows
+        doc[prob] = rows
         del loops, gens
         save()
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import bench_ocp as bo
 import numpy as np
 
-PROBLEMS = ("benchmark_ocp", "project_nmpc")
+PROBLEMS = ("benchmark_ocp", "project_nmpc", "project_nmpc_sea")
 
 
 TARGETS = {"generated_rti": 60.0, "generated_converged": 10.0,

@@ -57,7 +57,10 @@ def extras(loop: dict) -> dict:
     """Distributions of one loop (steps 2..N): solve p99 and the whole step's median, p99, max."""
     infos = loop["infos"][1:]
     out = {"p99_ms": float(np.percentile(loop["times_s"][1:] * 1e3, 99)) if infos else None}
-    out.update(_dist(np.array([i["step_s"] for i in infos]) * 1e3, "step_"))
+    if infos and "step_s" in infos[0]:
+        out.update(_dist(np.array([i["step_s"] for i in infos]) * 1e3, "step_"))
+    if infos and infos[0].get("feedback_time_s") is not None:     # the NMPC's split RTI step
+        out.update(_dist(np.array([i["feedback_time_s"] for i in infos]) * 1e3, "feedback_"))
     if infos and "acados" in infos[0]:
         warm = [i for i in infos if i["attempts"] == 1]
         out["acados_timers_median_ms"] = {
