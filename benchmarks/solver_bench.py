@@ -596,6 +596,9 @@ def main(argv=None) -> int:
                 save()
     save()
     md = markdown(doc)
+    if peer_bench.phases(doc):
+        md += "\n" + peer_bench.phases(doc) + "\n"
+        (out / "solver_bench.md").write_text(md + "\n")
     print(md)
     print(f"written {out / 'solver_bench.json'} and {out / 'solver_bench.md'}")
     return 0

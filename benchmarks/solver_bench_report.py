@@ -158,7 +158,7 @@ def markdown(doc: dict) -> str:
             lines += ["distributions (steps 2..N): the solver call alone, the whole step as a Python "
                       "user calls it (data in, solve, data out)", "",
                       "| variant | solve median / p99 / max ms | step median / p99 / max ms | "
-                      "fallbacks | × IPOPT | × acados exact (solve / step / p99) |",
+                      "fallbacks | × IPOPT | × acados exact (solve / CPU / step / p99) |",
                       "|---|---|---|---|---|---|"]
             for name, e in rows.items():
                 lines.append(
@@ -166,7 +166,8 @@ def markdown(doc: dict) -> str:
                     f"{fmt(e['max_ms'], '.3f')} | {fmt(e.get('step_median_ms'), '.3f')} / "
                     f"{fmt(e.get('step_p99_ms'), '.3f')} / {fmt(e.get('step_max_ms'), '.3f')} | "
                     f"{e['fallbacks']} | {fmt(e.get('ratio_to_ipopt'), '.1f')} | "
-                    f"{fmt(e.get('ratio_to_acados'))} / {fmt(e.get('step_ratio_to_acados'))} / "
+                    f"{fmt(e.get('ratio_to_acados'))} / {fmt(e.get('cpu_ratio_to_acados'))} / "
+                    f"{fmt(e.get('step_ratio_to_acados'))} / "
                     f"{fmt(e.get('p99_ratio_to_acados'))} |")
             lines.append("")
     comp = {}

@@ -169,10 +169,13 @@ def build(blasfeo_src, hpipm_src, target: str | None = None, cache_dir=None,
         stage = tmp / "out"
         (stage / "lib").mkdir(parents=True)
         (stage / "include").mkdir()
-        link = lambda so, a, *more: subprocess.run(  # noqa: E731
-            [cc, "-shared", f"-Wl,-soname,{so}", "-Wl,--no-undefined", "-o",
-             str(stage / "lib" / so), "-Wl,--whole-archive", str(a), "-Wl,--no-whole-archive",
-             *more, "-lm"], check=True, capture_output=True)
+        def link(so, a, *more):
+            proc = subprocess.run(
+                [cc, "-shared", f"-Wl,-soname,{so}", "-Wl,--no-undefined", "-o",
+                 str(stage / "lib" / so), "-Wl,--whole-archive", str(a),
+                 "-Wl,--no-whole-archive", *more, "-lm"], capture_output=True, text=True)
+            if proc.returncode != 0:
+                raise RuntimeError(f"linking {so} failed: {proc.stderr[-2000:]}")
         link(libb, b / "lib" / "libblasfeo.a")
         link(libh, h / "libhpipm.a", f"-L{stage / 'lib'}", f"-l:{libb}", "-Wl,-rpath,$ORIGIN")
         for inc in (b / "include", h / "include"):

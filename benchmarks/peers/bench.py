@@ -89,6 +89,26 @@ def ratios(rows: dict) -> None:
         e["step_ratio_to_acados"] = (ref["step_median_ms"] / e["step_median_ms"]
                                      if e.get("step_median_ms") else None)
         e["p99_ratio_to_acados"] = ref["p99_ms"] / e["p99_ms"] if e.get("p99_ms") else None
+        e["cpu_ratio_to_acados"] = (ref["cpu_median_ms"] / e["cpu_median_ms"]
+                                    if e.get("cpu_median_ms") else None)
+
+
+def phases(doc: dict) -> str:
+    """One line: acados' own timers (medians of its warm steps) against the pieces of our
+    real-time iteration (``--profile``), where both are present."""
+    e = (doc.get("benchmark_ocp") or {}).get("acados_sqp_rti_exact") or {}
+    t, pr = e.get("acados_timers_median_ms"), doc.get("profile")
+    if not t:
+        return ""
+    line = ("acados SQP-RTI exact, its timers (median ms): total {time_tot:.3f}, linearisation "
+            "{time_lin:.3f} (integrator {time_sim:.3f}), QP {time_qp:.3f} (HPIPM call "
+            "{time_qp_solver_call:.3f}), regularisation {time_reg:.3f}").format(**t)
+    if pr:
+        fmt = lambda v: f"{v:.3f}" if isinstance(v, (int, float)) else str(v)  # noqa: E731
+        line += (f"; ours (profile, CPU ms): jac_fg {fmt(pr['nlp_jac_fg_ms'])}, hess_l "
+                 f"{fmt(pr['nlp_hess_l_ms'])}, QP hpipm {fmt(pr.get('qp_hpipm_ms'))}, whole "
+                 f"hpipm RTI {fmt(pr.get('rti_hpipm_total_ms'))}")
+    return line
 
 
 def close(peers: dict) -> None:
