@@ -304,6 +304,17 @@ class GuardedController:
             measurement = None
         self._inner.reset(t0, measurement)
 
+    def prepare(self) -> None:
+        """The controller's ``prepare()`` where it has one (:class:`ocp.interface.Preparable`);
+        a preparation that raises is dropped (the step then prepares itself or fails there,
+        behind the guard)."""
+        prepare = getattr(self._inner, "prepare", None)
+        if callable(prepare):
+            try:
+                prepare()
+            except Exception:   # noqa: BLE001 - a controller's bug must not stop the loop
+                pass
+
     def step(self, t: float, measurement: Measurement) -> tuple[np.ndarray, dict[str, Any]]:
         """The controller's step behind the guard: a bounded command and an honest status."""
         t0 = time.perf_counter()

@@ -6,7 +6,9 @@ A controller is an object with
 * ``reset(t0, measurement)`` — clears all internal state (integrators, filters, warm starts);
 * ``step(t, measurement) -> (command, info)`` — ``command`` is the 6-vector jet command
   ``[Jdes_A, Jdes_B, Jdes_C, phides_A, phides_B, phides_C]`` [N, rad] and ``info`` a small dict
-  (solver status, iterations, solve time, desired wrench ...).
+  (solver status, iterations, solve time, desired wrench ...);
+* optionally ``prepare()`` (:class:`Preparable`) — the part of the next step that does not
+  depend on its measurement, which the closed loop calls after applying each command.
 
 The simulator knows nothing else about controllers; it picks them by name from
 :mod:`ocp.registry`.
@@ -197,6 +199,16 @@ class Controller(Protocol):
     def reset(self, t0: float, measurement: Measurement) -> None: ...
 
     def step(self, t: float, measurement: Measurement) -> tuple[np.ndarray, dict[str, Any]]: ...
+
+
+@runtime_checkable
+class Preparable(Protocol):
+    """A controller whose step has a preparation phase (the NMPC's real-time step): the closed
+    loop calls ``prepare()`` after applying each command, before the next measurement, so that
+    the next ``step`` only does what depends on that measurement. Optional: ``step`` alone
+    gives the same commands (it prepares itself when nothing was prepared)."""
+
+    def prepare(self) -> None: ...
 
 
 def check_dt(dt) -> float:

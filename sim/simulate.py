@@ -21,7 +21,7 @@ import numpy as np
 from model import COMMAND_NAMES, STATE_NAMES, Platform, PowerCurve, VerenikiParams
 from model.validation import check_int, check_positive, check_range
 from ocp.guard import guard
-from ocp.interface import Status, is_failure
+from ocp.interface import Preparable, Status, is_failure
 from ocp.registry import make_controller
 
 from .environment import CalmWater
@@ -43,7 +43,8 @@ class SimulationResult:
     u : (N, 6) array — commands applied from each sample on
     xdot : (N, 12) array — true state derivatives
     tau_des : (N, 3) array — the controller's desired wrench where it reports one (else NaN)
-    solve_time_s : (N,) array — controller compute time per step [s]
+    solve_time_s : (N,) array — controller compute time per step [s] (a preparing controller's:
+      its preparation and its feedback, ``extra["prepare_time_s"]``, ``extra["feedback_time_s"]``)
     status : list of str — controller status per step
     metrics : dict — see :func:`sim.metrics.compute_metrics`
     config : dict — full configuration of the run
@@ -121,6 +122,10 @@ def closed_loop(task: Task, ctrl, plant: Plant, environment, sensor, seed: int |
     step but the last. The environment and sensor are reset with ``seed``, the controller with
     the first measurement, before the first step. :func:`simulate` is this loop drained.
 
+    A controller with a preparation phase (:class:`ocp.interface.Preparable`, the real-time
+    NMPC) has its ``prepare()`` called after each command was applied (after the step is
+    yielded), before the next measurement.
+
     A controller that is not yet behind the command guard (:mod:`ocp.guard`: a user's own
     object) is wrapped here, so that no command of any controller reaches the plant unbounded.
     A ``fault`` (:class:`sim.faults.JetFailure`) acts on the command between the guard and
@@ -141,6 +146,7 @@ def closed_loop(task: Task, ctrl, plant: Plant, environment, sensor, seed: int |
     sensor.reset(0.0, x, xdot)
     ctrl.reset(0.0, sensor.measure(0.0, x, xdot))
     uses_xdot = getattr(sensor, "uses_xdot", True)     # the GPS sensor differences its pose
+    prepare = ctrl.prepare if isinstance(ctrl, Preparable) else None
     for k in range(n + 1):
         tk = ctrl.dt * k
         if k > 0:
@@ -157,6 +163,8 @@ def closed_loop(task: Task, ctrl, plant: Plant, environment, sensor, seed: int |
         yield Step(k, tk, x, m, asked, info, xdot_u, u)
         if k < n:
             x = x_next
+            if prepare is not None:     # the next step's work that needs no measurement
+                prepare()
         u_prev = u
 
 
@@ -236,6 +244,7 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
     U = np.zeros((n + 1, 6))
     TAU = np.full((n + 1, 3), np.nan)
     ST = np.zeros(n + 1)
+    PT, FT = np.full(n + 1, np.nan), np.full(n + 1, np.nan)    # the two phases, where reported
     status, reasons = [], []
     wall0 = time.perf_counter()
     for s in closed_loop(task, ctrl, plant, environment, sensor, seed, fault):
@@ -244,6 +253,8 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
         if "tau_des" in info:
             TAU[k] = info["tau_des"]
         ST[k] = info.get("solve_time_s", np.nan)
+        PT[k] = info.get("prepare_time_s", np.nan)
+        FT[k] = info.get("feedback_time_s", np.nan)
         status.append(str(info.get("status", Status.OK)))
         reasons.append(str(info.get("reason", "")))
         if progress is not None and (k % 500 == 0 or k == n):
@@ -263,6 +274,10 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
         "sim_seconds_per_wall_second": task.t_final / wall if wall > 0 else None,
         "controller_failures": int(sum(is_failure(s) for s in status)),
     })
+    extra = {}
+    if np.any(np.isfinite(FT)):     # a controller that reports its preparation and feedback
+        metrics.update(_phase_metrics(PT, FT))
+        extra = {"prepare_time_s": PT, "feedback_time_s": FT}
     config = {
         "task": {"name": task.name, "eta_start": list(task.eta_start),
                  "eta_target": list(task.eta_target), "t_final": task.t_final,
@@ -280,7 +295,18 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
     if fault is not None:
         config["fault"] = fault.describe()
     return SimulationResult(t, X, U, Xd, TAU, ST, status, metrics, jsonable(config),
-                            reasons=reasons)
+                            extra=extra, reasons=reasons)
+
+
+def _phase_metrics(prepare_s: np.ndarray, feedback_s: np.ndarray) -> dict:
+    """Median, p99 and largest time [ms] of the preparation and the feedback phase."""
+    out = {}
+    for name, v in (("prepare", prepare_s), ("feedback", feedback_s)):
+        v = v[np.isfinite(v)] * 1e3
+        out[f"{name}_time_p50_ms"] = float(np.median(v)) if v.size else None
+        out[f"{name}_time_p99_ms"] = float(np.percentile(v, 99)) if v.size else None
+        out[f"{name}_time_max_ms"] = float(np.max(v)) if v.size else None
+    return out
 
 
 #: Allowed plant mass factors [-]: the robustness study's +0..900 % and lighter plants down to

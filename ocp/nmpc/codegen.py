@@ -75,10 +75,12 @@ def solver_compile_options(config, solver: str,
                            options: codegen.CompileOptions | None = None
                            ) -> codegen.CompileOptions:
     """The compile options of one solver: those of the config (or ``options``), plus, for the
-    sqp solver on hpipm, hpipm's ``square_root_alg`` when it is not CasADi's (1), which the
-    codegen fix-up sets in the generated C (:attr:`NMPCConfig.hpipm_square_root_alg`)."""
+    sqp solver and the real-time feedback on hpipm, hpipm's ``square_root_alg`` when it is not
+    CasADi's (1), which the codegen fix-up sets in the generated C
+    (:attr:`NMPCConfig.hpipm_square_root_alg`)."""
     options = options if options is not None else compile_options(config)
-    if solver == "sqp" and config.qp_solver == "hpipm" and config.hpipm_square_root_alg != 1:
+    if (solver in ("sqp", "rti_feedback") and config.qp_solver == "hpipm"
+            and config.hpipm_square_root_alg != 1):
         return dataclasses.replace(
             options, hpipm_arg={"square_root_alg": config.hpipm_square_root_alg})
     return options

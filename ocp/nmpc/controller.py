@@ -66,6 +66,7 @@ from . import rti as nmpc_rti
 from .config import NMPCConfig
 from .layout import FUNCTION_OUTPUTS
 from .observer import DisturbanceEKF, unwrap_like
+from .phases import RealTimePhases
 from .problem import NMPCProblem
 
 __all__ = ["NMPC", "NMPCConfig", "NMPCProblem", "STATE_RANGE", "build_nmpc", "make_nmpc"]
@@ -76,8 +77,16 @@ __all__ = ["NMPC", "NMPCConfig", "NMPCProblem", "STATE_RANGE", "build_nmpc", "ma
 STATE_RANGE = 1e4
 
 
-class NMPC:
+#: The real-time step's phase Functions (:meth:`ocp.nmpc.NMPCProblem.rti_split_functions`).
+PHASES = ("rti_prepare", "rti_feedback")
+
+
+class NMPC(RealTimePhases):
     """The constrained NMPC controller (see the module docstring and :class:`NMPCConfig`).
+
+    In ``mode="rti"`` a step is :meth:`prepare` (what does not depend on the measurement, done
+    by the closed loop after the previous command was applied) then :meth:`feedback`; ``step``
+    is both (:mod:`ocp.nmpc.phases`).
 
     Parameters
     ----------
@@ -149,11 +158,14 @@ class NMPC:
         The factory passes the generated, compiled and loaded solvers here; they have no
         statistics, so acceptance then rests on their ``max_violation`` and ``kkt_inf``.
         """
-        if solver not in ("sqp", "fatrop", "ipopt"):
-            raise ValueError(f"solver={solver!r} is not known; choose one of sqp, fatrop, ipopt")
-        if list(function.name_out()) != list(FUNCTION_OUTPUTS):
+        if solver not in ("sqp", "fatrop", "ipopt", *PHASES):
+            raise ValueError(f"solver={solver!r} is not known; choose one of sqp, fatrop, "
+                             f"ipopt, {', '.join(PHASES)}")
+        expected = (self.ocp.rti_split_functions()[solver].name_out() if solver in PHASES
+                    else FUNCTION_OUTPUTS)
+        if list(function.name_out()) != list(expected):
             raise ValueError(f"function outputs {function.name_out()} differ from the OCP's "
-                             f"{list(FUNCTION_OUTPUTS)}")
+                             f"{list(expected)}")
         self.functions[solver] = function
         self._numeric[solver] = NumericFunction(function)   # no DM conversions per step
 
@@ -172,6 +184,7 @@ class NMPC:
         self._age = 0             # intervals since the accepted plan's first command
         self._x_last = None       # last finite (unwrapped) measured state
         self._failures = 0        # consecutive failed steps
+        self._prepared = None     # the next step's preparation (ocp.nmpc.phases)
         if measurement is not None and measurement.finite:
             self._x_last = np.asarray(measurement.x, float)
         if self.observer is not None:
@@ -179,6 +192,16 @@ class NMPC:
 
     # --- one step -------------------------------------------------------------------------------
     def step(self, t: float, m: Measurement) -> tuple[np.ndarray, dict]:
+        """One control step: :meth:`prepare` (unless a valid preparation is at hand) and
+        :meth:`feedback`."""
+        return self.feedback(t, m)
+
+    def feedback(self, t: float, m: Measurement) -> tuple[np.ndarray, dict]:
+        """The step's feedback phase: the measurement update, the solve from the prepared
+        QP (preparing first when no valid preparation is at hand), the command.
+        ``info["prepare_time_s"]`` and ``info["feedback_time_s"]`` time the two phases,
+        ``info["solve_time_s"]`` is their sum."""
+        prep = self._take_prepared()
         t_start = time.perf_counter()
         cfg = self.config
         info = {"codegen": self.codegen_status,  # generated solver or why not
@@ -202,8 +225,10 @@ class NMPC:
             else:
                 d_hat = np.zeros(3)
                 x0 = y
+            if cfg.mode == "rti":     # one OCP per step, at the EKF's prediction (phases)
+                d_hat = prep.d_hat
             info["d_hat"] = d_hat
-            out, reason = self._solve(x0, d_hat, info)
+            out, reason = self._solve(x0, d_hat, info, prep)
             info["reason"] = reason
             if out is not None:
                 info["status"] = Status.OK
@@ -220,7 +245,9 @@ class NMPC:
         if self.observer is not None:
             self.observer.predict(u)
         info["tau_des"] = np.asarray(self.platform.jet_wrench(u[0:3], u[3:6])).reshape(3)
-        info["solve_time_s"] = time.perf_counter() - t_start
+        info["prepare_time_s"] = prep.time_s
+        info["feedback_time_s"] = time.perf_counter() - t_start
+        info["solve_time_s"] = prep.time_s + info["feedback_time_s"]
         return u, info
 
     def safe_command(self, measurement: Measurement | None = None) -> np.ndarray:
@@ -246,16 +273,22 @@ class NMPC:
         return u
 
     # --- internals ------------------------------------------------------------------------------
-    def _solve(self, x0, d_hat, info) -> tuple[dict | None, str]:
+    def _solve(self, x0, d_hat, info, prep=None) -> tuple[dict | None, str]:
         cfg, ocp, warm = self.config, self.ocp, self._warm
         cold = cfg.cold_solver
+        split = prep is not None and prep.qp is not None
         if warm.empty:
             w0 = ocp.initial_guess(x0)
             lx = lg = None
             sequence = [(cold, True)]
         else:
-            w0 = ocp.shift_primal(warm.w, x0, self._age)
-            lx, lg = ocp.shift_dual(warm.lam_x, warm.lam_g, self._age)
+            if prep is not None and prep.w0 is not None:    # the prepared shift
+                w0 = prep.w0.copy()
+                w0[:NX] = np.asarray(x0, float).reshape(NX) / ocp.x_scale
+                lx, lg = prep.lam_x, prep.lam_g
+            else:
+                w0 = ocp.shift_primal(warm.w, x0, self._age)
+                lx, lg = ocp.shift_dual(warm.lam_x, warm.lam_g, self._age)
             sequence = [(cfg.solver, False)]
             if cold != cfg.solver:
                 sequence.append((cold, True))
@@ -283,7 +316,10 @@ class NMPC:
                     info["attempts"].append({"solver": solver, "status": refused,
                                              "iterations": None})
                     return None, False, refused
-            out = self._call(solver, x0, d_hat, w0, lx, lg, overrides)
+            if rti and split:       # the prepared QP with the measured initial state
+                out = self._call_feedback(x0, prep)
+            else:
+                out = self._call(solver, x0, d_hat, w0, lx, lg, overrides)
             ok, why = self._judge(out, solver, overrides)
             if rti:
                 n = 1
@@ -346,34 +382,6 @@ class NMPC:
             return ("nonfinite_guess (cost or constraints overflow at the initial guess; the "
                     "solver was not started)")
         return None
-
-    def _call(self, solver, x0, d_hat, w0, lx, lg, overrides) -> dict:
-        ocp = self.ocp
-        lx = np.zeros(ocp.nw) if lx is None else lx
-        lg = np.zeros(ocp.ng) if lg is None else lg
-        fn = self._numeric.get(solver)
-        try:
-            if fn is not None:
-                res = fn(x0, self.eta_ref, d_hat, w0, lx, lg, ocp.pose_weights)
-                out = ms.outputs_dict(res, FUNCTION_OUTPUTS)
-                out["stats"] = None
-            else:
-                # ipopt alone has a time option (one value: its nlpsol is built once); not
-                # without a plan to fall back on, where a late plan is still applied
-                limit = ({"cpu_time": self.config.time_budget}
-                         if solver == "ipopt" and self.config.deadline and self._has_plan()
-                         else {})
-                out = ocp.solve(solver, x0, self.eta_ref, d_hat, w0, lx, lg, **overrides,
-                                **limit)
-        except RuntimeError as exc:         # a solver that raises counts as a failure
-            out = {"w": np.full(ocp.nw, np.nan), "u_plan": np.full((6, ocp.N), np.nan),
-                   "cost": np.nan, "max_violation": np.nan, "kkt_inf": np.nan, "stats": None,
-                   "error": str(exc).splitlines()[0] if str(exc) else "RuntimeError"}
-        st = out.get("stats")
-        if st:
-            out["iterations"] = int(st.get("iter_count", -1))
-            out["return_status"] = str(st.get("return_status"))
-        return out
 
     def _judge(self, out, solver, overrides) -> tuple[bool, str]:
         cfg = self.config

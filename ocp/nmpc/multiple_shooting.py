@@ -185,7 +185,8 @@ class StageLayout:
     # --- warm start ---------------------------------------------------------------------------
     def shift_solution(self, w, x0, m: int, step: Callable, scaled: bool = False
                        ) -> np.ndarray:
-        """A solution ``w`` shifted by ``m`` intervals, ``z_0`` set to the new state ``x0``.
+        """A solution ``w`` shifted by ``m`` intervals, ``z_0`` set to the new state ``x0``
+        (``None``: kept, the solution's own prediction of it).
 
         The tail repeats the last command through ``step(x, u) -> x_next``: in physical units,
         or (``scaled=True``) in scaled units on ``z``, ``v`` directly.
@@ -195,9 +196,10 @@ class StageLayout:
         else:
             X, U = self.unpack(w)
         X, U = shift_stages(X, U, m, step)
-        X = X.copy()
-        x0 = np.asarray(x0, float).reshape(self.nx)
-        X[0] = x0 / self.x_scale if scaled else x0
+        if x0 is not None:
+            X = X.copy()
+            x0 = np.asarray(x0, float).reshape(self.nx)
+            X[0] = x0 / self.x_scale if scaled else x0
         return self.pack(X, U, scaled=scaled)
 
     def shift_dual(self, lam_x, lam_g, m: int = 1) -> tuple[np.ndarray, np.ndarray]:

@@ -294,5 +294,6 @@ class NMPCProblem(ProblemSolvers, ms.StageLayout):
 
     def shift_primal(self, w, x0, m: int = 1) -> np.ndarray:
         """Shift a solution by ``m`` intervals for the warm start; the tail repeats the last
-        command and propagates the model; ``z_0`` is set to the new state ``x0``."""
+        command and propagates the model; ``z_0`` is set to the new state ``x0`` (``None``:
+        the solution's own prediction of it, the real-time step's linearisation point)."""
         return self.shift_solution(w, x0, m, lambda x, u: self._F_num(x, u, np.zeros(ND)))

@@ -32,11 +32,26 @@ QP in memory (``hpipm_square_root_alg=1``) prints CasADi's dump of its inputs to
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 
-from . import multiple_shooting as ms
+from model import ND, NX
 
-__all__ = ["HPIPM_MAX_ITER", "evaluate", "is_rti", "qp_plugin", "rti_solution"]
+from . import multiple_shooting as ms
+from .layout import FUNCTION_OUTPUTS, NJ, NPW
+from .target import NREF
+
+__all__ = ["FEEDBACK_INPUTS", "HPIPM_MAX_ITER", "PREPARE_INPUTS", "PREPARE_OUTPUTS", "evaluate",
+           "feedback_function", "is_rti", "prepare_function", "qp_plugin", "qp_sizes",
+           "rti_solution"]
+
+#: Inputs and outputs of the preparation Function (:func:`prepare_function`).
+PREPARE_INPUTS = ("eta_ref", "d_hat", "w0", "lam_g0", "pose_weights")
+PREPARE_OUTPUTS = ("qp", "J_target")
+#: Inputs of the feedback Function (:func:`feedback_function`); its outputs are the OCP
+#: Function's (:data:`ocp.nmpc.layout.FUNCTION_OUTPUTS`).
+FEEDBACK_INPUTS = ("x0", "eta_ref", "d_hat", "pose_weights", "J_s", "qp", "w0", "lam_x0",
+                   "lam_g0")
 
 #: hpipm's iterations per QP (its speed_abs default of 15 is short for the approach of Task A).
 HPIPM_MAX_ITER = 50
@@ -67,6 +82,98 @@ def rti_solution(ocp, sqp, w0, par, lbw, ubw, lam_x0, lam_g0) -> dict:
     conic = ms.rti_conic(f"nmpc_rti_{plugin}", plugin, data, opts)
     w, lam_x, lam_g = ms.rti_step(conic, data, w0, lbw, ubw, ocp.lbg, ocp.ubg, lam_x0, lam_g0)
     return {"x": w, "lam_x": lam_x, "lam_g": lam_g, "f": ocp.f_fn(w, par)}
+
+
+def _qp_parts(ocp, sqp):
+    """The sparsities of the QP's Hessian and Jacobian (those of the sqpmethod's derivative
+    Functions) and the lengths of the pieces of the packed QP vector, in order: the Hessian's
+    and the Jacobian's nonzeros, the gradient, the constraint bounds, the variable bounds but
+    those of ``z_0`` (which the feedback sets from the measured state)."""
+    h_sp = sqp.get_function("nlp_hess_l").sparsity_out(0)
+    a_sp = sqp.get_function("nlp_jac_fg").sparsity_out("jac_g_x")
+    rest = ocp.nw - ocp.nx
+    return h_sp, a_sp, (h_sp.nnz(), a_sp.nnz(), ocp.nw, ocp.ng, ocp.ng, rest, rest)
+
+
+def qp_sizes(ocp) -> tuple[int, ...]:
+    """Lengths of the pieces of the packed QP vector of :func:`prepare_function`: Hessian
+    nonzeros, Jacobian nonzeros, gradient, lower and upper constraint bounds, lower and upper
+    variable bounds of ``w`` without ``z_0``."""
+    return _qp_parts(ocp, ocp.nlpsol("sqp"))[2]
+
+
+def prepare_function(ocp) -> ca.Function:
+    """The preparation phase of a real-time step: the QP of one SQP step at the guess ``w0``.
+
+    ``(eta_ref, d_hat, w0, lam_g0, pose_weights) -> (qp, J_target)``: the Lagrangian Hessian at
+    the multipliers ``lam_g0``, the constraint Jacobian, the gradient and the bounds of the
+    step ``dw`` (constraints ``lbg - g(w0) <= A dw <= ubg - g(w0)``, variables ``lbw - w0 <= dw
+    <= ubw - w0``), packed into one vector of nonzeros (:func:`qp_sizes`), and the steady-state
+    target. Nothing here depends on the measurement: the guess's own initial state ``z_0`` (the
+    shifted plan's prediction) is the linearisation point of the first stage, and the
+    measured state enters the feedback as the bound on ``dz_0`` alone (the initial-state
+    constraint). The OCP's parameter ``x0`` is not read by its cost or constraints; it is set
+    to the guess's.
+    """
+    S = ocp.nlpsol("sqp")
+    eta_ref = ca.MX.sym("eta_ref", NREF)
+    d_hat = ca.MX.sym("d_hat", ND)
+    w0 = ca.MX.sym("w0", ocp.nw)
+    lam_g0 = ca.MX.sym("lam_g0", ocp.ng)
+    pw = ca.MX.sym("pose_weights", NPW)
+    J_s = ocp.target(eta_ref, d_hat)
+    par = ca.vertcat(w0[:NX] * ca.DM(ocp.x_scale), eta_ref, d_hat, J_s, pw)
+    data = ms.rti_qp_data(S, w0, par, lam_g0)
+    lbx, ubx = ca.DM(ocp.lbw) - w0, ca.DM(ocp.ubw) - w0
+    qp = ca.vertcat(data["h"].nz[:], data["a"].nz[:], data["g"], ca.DM(ocp.lbg) - data["g0"],
+                    ca.DM(ocp.ubg) - data["g0"], lbx[NX:], ubx[NX:])
+    return ca.Function("nmpc_rti_prepare", [eta_ref, d_hat, w0, lam_g0, pw], [qp, J_s],
+                       list(PREPARE_INPUTS), list(PREPARE_OUTPUTS))
+
+
+def feedback_function(ocp) -> ca.Function:
+    """The feedback phase of a real-time step: the QP of :func:`prepare_function` with the
+    measured initial state, solved (hpipm on the OCP's stages, or qrqp: :func:`qp_plugin`).
+
+    ``(x0, eta_ref, d_hat, pose_weights, J_s, qp, w0, lam_x0, lam_g0)`` (``J_s`` the prepared
+    ``J_target``) -> the outputs of
+    the OCP Function (:data:`ocp.nmpc.layout.FUNCTION_OUTPUTS`): ``dz_0 = x0 / x_scale - z_0``
+    is the only measured input of the QP; the new point ``w0 + dw`` with the QP's
+    multipliers, the plan, the cost and the constraint violation at the new point (by which
+    the step is judged; ``kkt_inf`` NaN as in the unsplit real-time Function).
+    """
+    S = ocp.nlpsol("sqp")
+    h_sp, a_sp, sizes = _qp_parts(ocp, S)
+    x0 = ca.MX.sym("x0", NX)
+    eta_ref = ca.MX.sym("eta_ref", NREF)
+    d_hat = ca.MX.sym("d_hat", ND)
+    pw = ca.MX.sym("pose_weights", NPW)
+    J_s = ca.MX.sym("J_s", NJ)
+    qp = ca.MX.sym("qp", sum(sizes))
+    w0 = ca.MX.sym("w0", ocp.nw)
+    lam_x0 = ca.MX.sym("lam_x0", ocp.nw)
+    lam_g0 = ca.MX.sym("lam_g0", ocp.ng)
+    parts, o = [], 0
+    for n in sizes:
+        parts.append(qp[o:o + n])
+        o += n
+    h_nz, a_nz, g, lba, uba, lbx, ubx = parts
+    H, A = ca.MX(h_sp, h_nz), ca.MX(a_sp, a_nz)
+    dz0 = x0 / ca.DM(ocp.x_scale) - w0[:NX]
+    plugin = qp_plugin(ocp.config)
+    opts = (ocp.hpipm_options(ocp.config.hpipm_mode, HPIPM_MAX_ITER, error_on_fail=True)
+            if plugin == "hpipm" else dict(ms.QRQP_OPTIONS, max_iter=100))
+    conic = ms.rti_conic(f"nmpc_rti_{plugin}", plugin, {"h": H, "a": A}, opts)
+    q = conic(h=H, g=g, a=A, lba=lba, uba=uba, lbx=ca.vertcat(dz0, lbx),
+              ubx=ca.vertcat(dz0, ubx), x0=ca.DM.zeros(ocp.nw), lam_x0=lam_x0, lam_a0=lam_g0)
+    w = w0 + q["x"]
+    par = ca.vertcat(x0, eta_ref, d_hat, J_s, pw)
+    u_plan, x_plan, viol, kkt = ocp.post_rti(x0, eta_ref, d_hat, J_s, pw, w, q["lam_x"],
+                                             q["lam_a"])
+    outs = [w, q["lam_x"], q["lam_a"], u_plan, x_plan, ocp.f_fn(w, par), viol, kkt, J_s]
+    return ca.Function("nmpc_rti_feedback", [x0, eta_ref, d_hat, pw, J_s, qp, w0, lam_x0,
+                                             lam_g0], outs, list(FEEDBACK_INPUTS),
+                       list(FUNCTION_OUTPUTS))
 
 
 def evaluate(ocp, fn, x0, eta_ref, d_hat, w0, lam_x0=None, lam_g0=None,

@@ -213,7 +213,24 @@ class ProblemSolvers:
                 "horizon": self.N, "interval_s": self.h}
         return self.function(solver, **overrides), meta
 
+    def rti_split_functions(self) -> dict:
+        """The real-time step's two phases (``mode="rti"``), built on first use:
+        ``{"rti_prepare": prepare_function, "rti_feedback": feedback_function}``
+        (:func:`ocp.nmpc.rti.prepare_function`, :func:`ocp.nmpc.rti.feedback_function`)."""
+        if "rti_split" not in self._functions:
+            self._functions["rti_split"] = {"rti_prepare": nmpc_rti.prepare_function(self),
+                                            "rti_feedback": nmpc_rti.feedback_function(self)}
+        return self._functions["rti_split"]
+
     def solver_specs(self) -> dict:
         """Solver name -> :meth:`solver_function` of every solver the NMPC of this config uses
-        (:meth:`NMPCConfig.solver_plan`): what its factory generates to C."""
-        return {s: self.solver_function(s, **ov) for s, ov in self.config.solver_plan().items()}
+        (:meth:`NMPCConfig.solver_plan`), and in ``mode="rti"`` the real-time step's two phases
+        (:meth:`rti_split_functions`): what its factory generates to C."""
+        specs = {s: self.solver_function(s, **ov)
+                 for s, ov in self.config.solver_plan().items()}
+        if self.config.mode == "rti":
+            meta = {"plugin": nmpc_rti.qp_plugin(self.config), "horizon": self.N,
+                    "interval_s": self.h}
+            for name, fn in self.rti_split_functions().items():
+                specs[name] = (fn, dict(meta, phase=name))
+        return specs

@@ -77,6 +77,10 @@ def _print_metrics(result) -> None:
         ("controller time median/p99/max [ms]",
          f"{m['solve_time_median_ms']:.3f} / {m['solve_time_p99_ms']:.3f} / "
          f"{m['solve_time_max_ms']:.3f}"),
+        *([("preparation / feedback p50/p99 [ms]",
+             f"{m['prepare_time_p50_ms']:.3f}/{m['prepare_time_p99_ms']:.3f} / "
+             f"{m['feedback_time_p50_ms']:.3f}/{m['feedback_time_p99_ms']:.3f}")]
+          if m.get("feedback_time_p50_ms") is not None else []),
         ("steps longer than the period", f"{m['steps_over_period']}"
          + ("" if not (result.config.get("controller_config") or {}).get("deadline")
             else " (deadline enforced: results depend on this machine)")),

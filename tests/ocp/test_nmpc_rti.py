@@ -42,6 +42,19 @@ def controller(**settings):
     return build_nmpc(PLATFORM, TASKS["A"].problem(), NMPCConfig(**{**SMALL, **settings}))
 
 
+def through_solve(ctrl):
+    """``ctrl`` with its prepared real-time QP solved by ``ctrl.ocp.solve("sqp", ...)`` from
+    the prepared guess (its ``z_0`` the measured state), so that a spy on ``ocp.solve`` sees
+    every real-time QP of a step: the rescue logic's tests."""
+    def feedback_qp(x0, prep):
+        w0 = prep.w0.copy()
+        w0[:12] = np.asarray(x0, float) / ctrl.ocp.x_scale
+        return ctrl.ocp.solve("sqp", x0, ctrl.eta_ref, prep.d_hat, w0, prep.lam_x, prep.lam_g)
+
+    ctrl._feedback_qp = feedback_qp
+    return ctrl
+
+
 # --- settings -----------------------------------------------------------------------------------
 def test_mode_rti_sets_the_real_time_iteration_on_hpipm_with_the_converged_rescue():
     cfg = NMPCConfig(mode="rti", codegen=False)
@@ -88,7 +101,7 @@ def _recorded_steps(ctrl, t_final=12.0):
         return real(solver, x0, eta_ref, d_hat, w0, lam_x0, lam_g0, **kw)
 
     ctrl.ocp.solve = spy
-    simulate("A", ctrl, t_final=t_final, seed=0)
+    simulate("A", through_solve(ctrl), t_final=t_final, seed=0)
     return calls
 
 
@@ -135,7 +148,7 @@ def test_a_failed_qp_is_rescued_by_the_converged_solver_and_the_command_stays_in
         return real(solver, x0, *args, **kw)
 
     ctrl.ocp.solve = failing
-    res = simulate("A", ctrl, t_final=20.0, seed=0)
+    res = simulate("A", through_solve(ctrl), t_final=20.0, seed=0)
     # every other real-time step fails (measured 10 steps), each tried twice
     assert len(set(failed)) >= 5 and len(failed) == 2 * len(set(failed))
     p = PLATFORM.params
@@ -163,7 +176,7 @@ def test_a_failed_qp_is_tried_again_without_the_multipliers():
         return real(solver, x0, eta_ref, d_hat, w0, lam_x0, lam_g0, **kw)
 
     ctrl.ocp.solve = failing
-    res = simulate("A", ctrl, t_final=10.0, seed=0)
+    res = simulate("A", through_solve(ctrl), t_final=10.0, seed=0)
     # each failed step (measured 10: every warm one) was tried once more with zero
     # multipliers, and that plan applied
     assert calls.count(False) >= 5 and all(calls[i + 1] for i, c in enumerate(calls[:-1])
@@ -183,7 +196,7 @@ def test_when_the_rescue_fails_too_the_step_falls_back_to_the_shifted_plan():
         return real(solver, *args, **kw)
 
     ctrl.ocp.solve = failing
-    res = simulate("A", ctrl, t_final=8.0, seed=0)
+    res = simulate("A", through_solve(ctrl), t_final=8.0, seed=0)
     p = PLATFORM.params
     assert np.all(res.u[:, 0:3] >= p.J_min - 1e-9) and np.all(res.u[:, 0:3] <= p.J_max + 1e-9)
     assert any("exception" in r for r in res.reasons)
@@ -203,7 +216,7 @@ def test_a_violating_plan_gets_further_sqp_steps_from_the_last_then_the_rescue(i
         return out
 
     ctrl.ocp.solve = spy
-    res = simulate("A", ctrl, t_final=6.0, seed=0)
+    res = simulate("A", through_solve(ctrl), t_final=6.0, seed=0)
     kinds = [c[0] for c in calls]
     # the first step is the rescue's; then per step `iterations` SQP steps and the rescue
     assert kinds == ["rescue"] + (["sqp"] * iterations + ["rescue"]) * (len(res.t) - 1)
@@ -223,7 +236,7 @@ def test_a_plan_within_the_violation_needs_one_sqp_step():
         return real(solver, *args, **kw)
 
     ctrl.ocp.solve = spy
-    res = simulate("A", ctrl, t_final=6.0, seed=0)
+    res = simulate("A", through_solve(ctrl), t_final=6.0, seed=0)
     assert kinds == ["rescue"] + ["sqp"] * (len(res.t) - 1)
     assert set(res.reasons[1:]) == {"real_time"}
 
@@ -244,3 +257,83 @@ def test_a_second_nmpc_of_the_same_config_reuses_the_loaded_solvers(generated, m
     monkeypatch.setenv("VERENIKI_CACHE_DIR", str(tmp_path))   # another cache: built there
     controller(mode="rti", codegen=True)
     assert built == [1, 1]
+
+
+# --- preparation and feedback -----------------------------------------------------------------
+class Unprepared:
+    """``ctrl`` without its ``prepare``: the closed loop calls ``step`` alone."""
+
+    def __init__(self, ctrl):
+        self._c = ctrl
+        self.name, self.dt, self.config = ctrl.name, ctrl.dt, ctrl.config
+
+    def reset(self, t0, m):
+        self._c.reset(t0, m)
+
+    def step(self, t, m):
+        return self._c.step(t, m)
+
+    def safe_command(self, m=None):
+        return self._c.safe_command(m)
+
+
+def _split_against_unsplit(**settings):
+    prepared = simulate("A", controller(mode="rti", **settings), t_final=25.0, seed=0)
+    unsplit = controller(mode="rti", **settings)
+    calls = []
+    real = unsplit.prepare
+    unsplit.prepare = lambda: calls.append(1) or real()
+    alone = simulate("A", Unprepared(unsplit), t_final=25.0, seed=0)
+    # the loop prepared every step after the first itself; alone, each step prepared inside
+    assert len(calls) == len(alone.t)
+    np.testing.assert_array_equal(prepared.u, alone.u)
+    np.testing.assert_array_equal(prepared.x, alone.x)
+    assert prepared.reasons == alone.reasons and prepared.status == alone.status
+    assert set(prepared.reasons[1:]) <= {"real_time", "solved"}
+    ft, pt = prepared.extra["feedback_time_s"], prepared.extra["prepare_time_s"]
+    assert np.all(ft > 0) and np.all(pt >= 0)
+    np.testing.assert_allclose(prepared.solve_time_s, ft + pt)
+    assert prepared.metrics["feedback_time_p99_ms"] >= prepared.metrics["feedback_time_p50_ms"]
+    return prepared
+
+
+def test_the_split_step_gives_the_unsplit_commands_bit_for_bit_in_memory():
+    res = _split_against_unsplit(codegen=False)
+    assert "real_time" in res.reasons
+
+
+def test_the_split_step_gives_the_unsplit_commands_bit_for_bit_generated(generated):
+    res = _split_against_unsplit(codegen=True)
+    assert "real_time" in res.reasons
+
+
+def test_the_feedback_uses_the_prepared_qp_and_a_stale_preparation_is_made_again():
+    ctrl = controller(mode="rti", codegen=False)
+    m = simulate_measurements(ctrl, 4)
+    ctrl.reset(0.0, m[0])
+    ctrl.step(0.0, m[0])
+    fed = []
+    real = ctrl._feedback_qp
+    ctrl._feedback_qp = lambda x0, prep: fed.append(prep) or real(x0, prep)
+    ctrl.prepare()
+    prepared = ctrl._prepared
+    assert prepared.qp is not None and not np.any(np.isnan(prepared.qp))   # free: +-inf
+    # the guess's initial state is the plan's prediction, not a measurement
+    np.testing.assert_array_equal(prepared.w0[:12], ctrl._warm.w[18:30])
+    _, info = ctrl.step(1.0, m[1])
+    assert fed == [prepared] and info["prepare_time_s"] == prepared.time_s
+    ctrl.prepare()
+    ctrl.safe_command(m[2])           # a guard's safe command in between: stale
+    stale = ctrl._prepared
+    ctrl.step(3.0, m[3])
+    assert fed[-1] is not stale and fed[-1].token[0] == stale.token[0] + 1
+
+
+def simulate_measurements(ctrl, n):
+    """``n`` measurements of a short closed loop of another such controller."""
+    seen = []
+    other = Unprepared(controller(mode="rti", codegen=False))
+    real = other.step
+    other.step = lambda t, m: seen.append(m) or real(t, m)
+    simulate("A", other, t_final=float(n - 1), seed=0)
+    return seen
