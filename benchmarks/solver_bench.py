@@ -304,6 +304,13 @@ class _TimedStep:
     def reset(self, t0, measurement) -> None:
         self.ctrl.reset(t0, measurement)
 
+    def prepare(self) -> None:
+        """The real-time NMPC's preparation phase (the closed loop calls it after each step;
+        its time is in the next step's ``solve_time_s``, ``prepare_time_s``)."""
+        prepare = getattr(self.ctrl, "prepare", None)
+        if callable(prepare):
+            prepare()
+
     def step(self, t, m):
         before = sum(f.total_s for f in self.timed)
         c0 = time.process_time()

@@ -23,11 +23,12 @@ sys.path.insert(0, str(BENCH))
 import bench_ocp as bo  # noqa: E402
 
 
-def test_the_host_build_gives_the_wheels_iterates(tmp_path):
-    host = hostblas.find()
+@pytest.mark.parametrize("target", sorted(hostblas.TARGETS))
+def test_the_host_build_gives_the_wheels_iterates(target):
+    host = hostblas.find(target)
     if host is None or not codegen.have_compiler():
-        reason = "no host build of BLASFEO/HPIPM (benchmarks/host_blas.py)" if host is None \
-            else "no C compiler"
+        reason = (f"no host build of BLASFEO/HPIPM for {target} (benchmarks/host_blas.py)"
+                  if host is None else "no C compiler")
         print(reason)
         pytest.skip(reason)
     ocp = bo.BenchOCP(Platform(), N=4)
