@@ -40,6 +40,12 @@ TARGETS = {
     "SKYLAKE_X": ("X64_INTEL_SKYLAKE_X", "AVX512", ("avx", "avx2", "fma", "avx512f", "avx512vl",
                                                      "avx512dq", "avx512bw")),
 }
+#: further BLASFEO make settings per target: 0.1.4.2's SKYLAKE_X lacks single-precision
+#: kernels that its column-major BLAS API calls (spotrf), and hpipm needs only BLASFEO's own API
+BLASFEO_MAKE = {"SKYLAKE_X": ("BLAS_API=0",)}
+#: HPIPM archive members left out per target: the mixed-precision QP (``m_*``, unused by
+#: CasADi) calls conversions that 0.1.4.2's SKYLAKE_X build does not have
+HPIPM_DROP = {"SKYLAKE_X": "m_"}
 MANIFEST = "manifest.json"
 
 
@@ -85,6 +91,8 @@ def _key(target: str, blasfeo: Path, hpipm: Path, cc: str) -> str:
     cc_version = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout
     flags = sorted(set(TARGETS[target][2]) & cpu_flags())
     data = [target, flags, _version(blasfeo), _version(hpipm), cc_version]
+    if target in BLASFEO_MAKE:      # only then, so that the other targets keep their keys
+        data += [list(BLASFEO_MAKE[target]), HPIPM_DROP.get(target)]
     return hashlib.sha256(json.dumps(data).encode()).hexdigest()[:12]
 
 
@@ -162,10 +170,16 @@ def build(blasfeo_src, hpipm_src, target: str | None = None, cache_dir=None,
         shutil.copytree(srcs["hpipm_src"], h, ignore=ign, symlinks=True)
         log(f"building BLASFEO {_version(srcs['blasfeo_src'])} for {b_target} ...")
         _make(b, "static_library", f"-j{jobs}", f"TARGET={b_target}", "LA=HIGH_PERFORMANCE",
-              "MF=PANELMAJ", f"CC={cc}")
+              "MF=PANELMAJ", f"CC={cc}", *BLASFEO_MAKE.get(target, ()))
         log(f"building HPIPM {_version(srcs['hpipm_src'])} for {h_target} ...")
         _make(h, "static_library", f"-j{jobs}", f"TARGET={h_target}", f"BLASFEO_PATH={b}",
               f"CC={cc}")
+        if target in HPIPM_DROP:
+            members = subprocess.run(["ar", "t", str(h / "libhpipm.a")], capture_output=True,
+                                     text=True, check=True).stdout.split()
+            drop = [m for m in members if m.startswith(HPIPM_DROP[target])]
+            if drop:
+                subprocess.run(["ar", "d", str(h / "libhpipm.a"), *drop], check=True)
         stage = tmp / "out"
         (stage / "lib").mkdir(parents=True)
         (stage / "include").mkdir()
