@@ -140,8 +140,13 @@ def machine_info(options: codegen.CompileOptions) -> dict:
         compiler = f"unavailable ({exc})"
     info = _machine()
     date = info.pop("date")
+    simd = ("sse4_2", "avx", "avx2", "fma", "avx512f", "avx512dq", "avx512bw", "avx512vl")
+    host = hostblas.find()
     info.update(compiler=compiler, flags=list(options.flags),
-                link_flags=list(options.extra_link_flags), date=date)
+                link_flags=list(options.extra_link_flags),
+                simd_flags=[f for f in simd if f in hostblas.cpu_flags()],
+                host_blas=(json.loads((host / "manifest.json").read_text()) if host else None),
+                date=date)
     return info
 
 

@@ -120,6 +120,27 @@ def nmpc_entry(ctrl, variant, loop, builds, settings: dict) -> dict:
     return entry
 
 
+def _three(e, prefix) -> str:
+    return " / ".join(fmt(e.get(f"{prefix}{k}_ms"), ".3f") for k in ("median", "p99", "max"))
+
+
+def distributions(rows: dict) -> list[str]:
+    """The distributions table: solve, whole step, feedback phase; ratios to IPOPT, acados."""
+    lines = ["distributions (steps 2..N, wall ms, median / p99 / max): the solver call alone "
+             "(on the NMPC the whole control step), the whole step as a Python user calls it "
+             "(data in, solve, data out), the real-time NMPC's feedback phase alone", "",
+             "| variant | solve | step | feedback | fallbacks | × IPOPT | "
+             "× acados exact (solve / CPU / step / p99) |", "|---|---|---|---|---|---|---|"]
+    for name, e in rows.items():
+        lines.append(
+            f"| {name} | {fmt(e['median_ms'], '.3f')} / {fmt(e.get('p99_ms'), '.3f')} / "
+            f"{fmt(e['max_ms'], '.3f')} | {_three(e, 'step_')} | {_three(e, 'feedback_')} | "
+            f"{e['fallbacks']} | {fmt(e.get('ratio_to_ipopt'), '.1f')} | "
+            f"{fmt(e.get('ratio_to_acados'))} / {fmt(e.get('cpu_ratio_to_acados'))} / "
+            f"{fmt(e.get('step_ratio_to_acados'))} / {fmt(e.get('p99_ratio_to_acados'))} |")
+    return lines + [""]
+
+
 def fmt(v, spec=".2f"):
     return "–" if v is None else format(v, spec)
 
@@ -154,22 +175,8 @@ def markdown(doc: dict) -> str:
                 f"{e['fallbacks']} | {fmt(tc.get('single_solves_per_s'), '.0f')} | "
                 f"{fmt(tc.get('parallel_solves_per_s'), '.0f')} |")
         lines.append("")
-        if any("step_median_ms" in e for e in rows.values()):
-            lines += ["distributions (steps 2..N): the solver call alone, the whole step as a Python "
-                      "user calls it (data in, solve, data out)", "",
-                      "| variant | solve median / p99 / max ms | step median / p99 / max ms | "
-                      "fallbacks | × IPOPT | × acados exact (solve / CPU / step / p99) |",
-                      "|---|---|---|---|---|---|"]
-            for name, e in rows.items():
-                lines.append(
-                    f"| {name} | {fmt(e['median_ms'], '.3f')} / {fmt(e.get('p99_ms'), '.3f')} / "
-                    f"{fmt(e['max_ms'], '.3f')} | {fmt(e.get('step_median_ms'), '.3f')} / "
-                    f"{fmt(e.get('step_p99_ms'), '.3f')} / {fmt(e.get('step_max_ms'), '.3f')} | "
-                    f"{e['fallbacks']} | {fmt(e.get('ratio_to_ipopt'), '.1f')} | "
-                    f"{fmt(e.get('ratio_to_acados'))} / {fmt(e.get('cpu_ratio_to_acados'))} / "
-                    f"{fmt(e.get('step_ratio_to_acados'))} / "
-                    f"{fmt(e.get('p99_ratio_to_acados'))} |")
-            lines.append("")
+        if any("p99_ms" in e for e in rows.values()):
+            lines += distributions(rows)
     comp = {}
     for prob in PROBLEMS:
         for v, e in (doc.get(prob) or {}).items():

@@ -67,10 +67,12 @@ class AcadosBench:
         Multiply the stage weight ``W[i, i]`` by a factor (to show the equivalence check fails).
     """
 
-    def __init__(self, hessian: str, build_dir: Path, perturb=None, N: int = bo.N_DEFAULT):
+    def __init__(self, hessian: str, build_dir: Path, perturb=None, N: int = bo.N_DEFAULT,
+                 rti_options: dict | None = None):
         if hessian not in ("exact", "gauss-newton"):
             raise ValueError(f"hessian={hessian!r} is not known; exact or gauss-newton")
         self.hessian, self.N = hessian, N
+        self.rti_options = dict(rti_options or {})
         self.bench = bo.BenchOCP(Platform(), N)
         z, v = ca.SX.sym("z", NX), ca.SX.sym("v", NU)
         self.W = _hessian(self.bench.L, [z, v])
@@ -133,6 +135,9 @@ class AcadosBench:
         o.hessian_approx = "GAUSS_NEWTON" if gn else "EXACT"
         o.nlp_solver_type = "SQP_RTI" if kind == "rti" else "SQP"
         o.print_level = 0
+        if kind == "rti":               # other settings, to compare them (--set)
+            for k, val in self.rti_options.items():
+                setattr(o, k, val)
         if kind == "sqp":
             o.nlp_solver_max_iter = 100
             o.tol = 1e-10
@@ -145,7 +150,8 @@ class AcadosBench:
         key = hashlib.sha256(json.dumps([
             name, self.bench.F.serialize(), self.W.tolist(), self.W_e.tolist(),
             self.lbu.tolist(), self.ubu.tolist(), self.lg.tolist(), self.ug.tolist(),
-            repr(perturb), Path(__file__).read_text()]).encode()).hexdigest()[:16]
+            repr(perturb), sorted(self.rti_options.items()) if kind == "rti" else [],
+            Path(__file__).read_text()]).encode()).hexdigest()[:16]
         d = build_dir / f"{name}_{key}"
         ocp.code_export_directory = str(d / "c_generated_code")
         json_file = str(d / f"{name}.json")
@@ -275,13 +281,17 @@ def serve(argv=None) -> int:
     ap.add_argument("--hessian", default="exact")
     ap.add_argument("--build-dir", required=True)
     ap.add_argument("--perturb", default=None, help="i,factor: scale the stage weight W[i, i]")
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                    help="an acados solver option of the RTI solver (an int or a string)")
     args = ap.parse_args(argv)
     out = os.fdopen(os.dup(1), "w")
     os.dup2(2, 1)                      # acados' and the compiler's printout: stderr
     sys.stdout = sys.stderr
     perturb = tuple(float(s) for s in args.perturb.split(",")) if args.perturb else None
     try:
-        peer = AcadosBench(args.hessian, Path(args.build_dir), perturb)
+        opts = {k: int(v) if v.lstrip("-").isdigit() else v
+                for k, v in (a.split("=", 1) for a in args.set)}
+        peer = AcadosBench(args.hessian, Path(args.build_dir), perturb, rti_options=opts)
         answer = {"ready": True}
     except Exception as exc:          # the client prints it and skips the peer
         peer, answer = None, {"ready": False, "error": f"{type(exc).__name__}: {exc}"}

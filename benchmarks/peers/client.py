@@ -87,15 +87,20 @@ class AcadosPeer:
         Root of the project's cache (its environment and acados' builds live under it).
     perturb : tuple of (int, float), optional
         Scale the peer's stage weight ``W[i, i]`` (the equivalence check must then fail).
+    rti_options : dict, optional
+        acados solver options of the real-time solver other than the defaults (to compare).
     """
 
-    def __init__(self, hessian: str = "exact", cache_dir=None, perturb=None, log=print):
+    def __init__(self, hessian: str = "exact", cache_dir=None, perturb=None, log=print,
+                 rti_options: dict | None = None):
         py = ensure_venv(cache_dir, log)
         build = codegen.cache_root(cache_dir) / "peers" / "acados-build"
         cmd = [str(py), str(HERE / "acados_ocp.py"), "--hessian", hessian,
                "--build-dir", str(build)]
         if perturb is not None:
             cmd += ["--perturb", f"{perturb[0]},{perturb[1]}"]
+        for k, v in (rti_options or {}).items():
+            cmd += ["--set", f"{k}={v}"]
         self.errlog = open(build.parent / f"acados-{hessian}.log", "w")  # noqa: SIM115
         self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=self.errlog, text=True, env=server_env(py),
