@@ -469,6 +469,14 @@ def profile_rti(ocp: bo.BenchOCP, build: Builder, loop: dict) -> dict:
         out["rti_hpipm_total_ms"] = timeit(hrti, [x0, w0, i["lam_x0"], lg0])
     except RuntimeError as exc:
         out["rti_hpipm_total_ms"] = f"failed: {str(exc).splitlines()[0]}"
+    host = hostblas.find(cache_dir=build.cache_dir)
+    if host is not None:                 # the same two on the host-built BLASFEO/HPIPM
+        out["host_blas_target"] = host.name.split("-")[0]
+        out["qp_hpipm_host_ms"] = timeit(build(ocp.qp_parts("hpipm", mode="speed_abs")["qp"],
+                                               SQRT0, str(host)), args)
+        out["rti_hpipm_host_total_ms"] = timeit(
+            build(ocp.rti_function("hpipm", mode="speed_abs"), SQRT0, str(host)),
+            [x0, w0, i["lam_x0"], lg0])
     S = ocp.nlpsol("sqp", rti=True)
     lbw, ubw = ocp.bounds(x0)
     S(x0=w0, lbx=lbw, ubx=ubw, lbg=ocp.lbg, ubg=ocp.ubg, lam_x0=i["lam_x0"], lam_g0=lg0)
