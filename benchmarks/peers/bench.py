@@ -108,6 +108,10 @@ def phases(doc: dict) -> str:
         line += (f"; ours (profile, CPU ms): jac_fg {fmt(pr['nlp_jac_fg_ms'])}, hess_l "
                  f"{fmt(pr['nlp_hess_l_ms'])}, QP hpipm {fmt(pr.get('qp_hpipm_ms'))}, whole "
                  f"hpipm RTI {fmt(pr.get('rti_hpipm_total_ms'))}")
+        if pr.get("qp_hpipm_host_ms") is not None:
+            line += (f"; on the host-built libraries ({pr['host_blas_target']}): QP hpipm "
+                     f"{fmt(pr['qp_hpipm_host_ms'])}, whole hpipm RTI "
+                     f"{fmt(pr['rti_hpipm_host_total_ms'])}")
     return line
 
 
