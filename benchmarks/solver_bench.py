@@ -11,8 +11,10 @@ calm water, warm-started from the shifted solution (primal and multipliers).
 ``project_nmpc``: the project's NMPC (:mod:`ocp.nmpc`) on Task A, calm water, ideal sensor,
 150 s; the time is the whole control step (EKF, target, solve, checks); for the generated
 variants ``solver_call_median_ms`` is the part spent inside the generated solver calls.
+``project_nmpc_sea``: the project's NMPC as above in the realistic sea
+(:class:`sim.environment.SeaEnvironment`, seed 0).
 
-Variants (one entry each, same names under both problems)
+Variants (one entry each, same names under every problem)
 ---------------------------------------------------------
 ``ipopt_inmemory``   IPOPT in memory (defaults: exact Hessian, MUMPS, tol 1e-8) every step —
                      what a typical do-mpc user runs.
@@ -41,6 +43,13 @@ generated C by the codegen fix-up); on the NMPC its ``mode="rti"``. ``generated_
 the converged sqpmethod with hpipm as its QP solver (same hpipm settings). Both have fatrop for
 the first step and the converged SQP (qrqp; on the NMPC fatrop) as rescue. A generated hpipm
 that does not solve its QP raises; the step then falls back (counted in ``fallbacks``).
+``generated_rti_hpipm_host``: ``generated_rti_hpipm`` linked to BLASFEO/HPIPM built for this
+CPU (``benchmarks/host_blas.py``; skipped without such a build).
+
+Peers (``--peers acados``, benchmark OCP; :mod:`peers.bench`): ``acados_sqp_rti_exact`` and
+``acados_sqp_rti_gn``, acados SQP-RTI with HPIPM, exact Hessian and Gauss-Newton, in their own
+process and environment, in the same lockstep; ``acados_checks`` holds the check of their
+dynamics, costs and bounds against ours and the equivalence check of the first control.
 
 Per variant: ``median_ms``, ``p90_ms``, ``max_ms`` of the solver time per step over steps
 2..N (the cold first step is ``first_step_ms``), ``iterations_median`` (generated solvers have no
@@ -50,6 +59,9 @@ also checks that both agree, ``twin_max_abs_diff``; an RTI is 1 by construction)
 [rad]), ``ratio_to_ipopt`` (IPOPT median / this median, same run), the compile time and library
 size of what it loads, and ``two_cores`` (one closed loop alone on core 0 vs two at once, one
 per core, in separate processes: solver throughput in solves per second of solver time).
+Distributions: ``p99_ms``; ``step_median_ms``, ``step_p99_ms``, ``step_max_ms`` the whole step
+as a Python user calls it (data in, solve, data out; benchmark OCP); ``ratio_to_acados``,
+``step_ratio_to_acados``, ``p99_ratio_to_acados`` (acados SQP-RTI exact's figure / this one's).
 
 Usage::
 
@@ -58,6 +70,7 @@ Usage::
     python benchmarks/solver_bench.py --problems benchmark_ocp --variants generated_rti
     python benchmarks/solver_bench.py --profile       # also time jac / hess / QP separately
     python benchmarks/solver_bench.py --flags "-O3 -march=native"
+    python benchmarks/solver_bench.py --problems benchmark_ocp --peers acados
 
 The cache is codegen's (``$VERENIKI_CACHE_DIR`` or ``--cache-dir``). Results:
 ``benchmarks/results/solver_bench.json`` and ``.md`` (git-ignored).
@@ -81,6 +94,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_ocp as bo  # noqa: E402
+from peers import bench as peer_bench  # noqa: E402
 from solver_bench_report import (  # noqa: E402
     PROBLEMS,
     _print_row,
@@ -92,10 +106,11 @@ from solver_bench_report import (  # noqa: E402
 )
 
 import codegen  # noqa: E402
+from codegen import hostblas  # noqa: E402
 from model import Platform, PowerCurve  # noqa: E402
 from ocp.nmpc import make_nmpc  # noqa: E402
 from sim import TASKS  # noqa: E402
-from sim.environment import CalmWater  # noqa: E402
+from sim.environment import CalmWater, make_environment  # noqa: E402
 from sim.io import loadavg  # noqa: E402
 from sim.io import machine_info as _machine  # noqa: E402
 from sim.metrics import compute_metrics  # noqa: E402
@@ -105,8 +120,11 @@ from sim.simulate import closed_loop  # noqa: E402
 
 REQUIRED = ("ipopt_inmemory", "inmemory", "generated_converged", "generated_rti")
 HPIPM = ("generated_rti_hpipm", "generated_converged_hpipm")
-OCP_VARIANTS = REQUIRED + HPIPM + ("inmemory_rti", "generated_rti_onejac",
-                                   "generated_rti_hpipm_robust", "generated_fatrop")
+OCP_VARIANTS = REQUIRED + HPIPM + ("generated_rti_hpipm_host", "inmemory_rti",
+                                   "generated_rti_onejac", "generated_rti_hpipm_robust",
+                                   "generated_fatrop")
+#: the name of a build linked to the host's BLASFEO/HPIPM (codegen.hostblas)
+HOST_SUFFIX = "@host"
 #: on the NMPC the real-time iteration is one scheme, its mode="rti" (generated_rti_hpipm)
 NMPC_VARIANTS = ("ipopt_inmemory", "inmemory", "generated_converged") + HPIPM
 #: hpipm's classical Riccati recursion, set in the generated C (codegen.fixups): the exact,
@@ -122,8 +140,13 @@ def machine_info(options: codegen.CompileOptions) -> dict:
         compiler = f"unavailable ({exc})"
     info = _machine()
     date = info.pop("date")
+    simd = ("sse4_2", "avx", "avx2", "fma", "avx512f", "avx512dq", "avx512bw", "avx512vl")
+    host = hostblas.find()
     info.update(compiler=compiler, flags=list(options.flags),
-                link_flags=list(options.extra_link_flags), date=date)
+                link_flags=list(options.extra_link_flags),
+                simd_flags=[f for f in simd if f in hostblas.cpu_flags()],
+                host_blas=(json.loads((host / "manifest.json").read_text()) if host else None),
+                date=date)
     return info
 
 
@@ -134,16 +157,17 @@ class Builder:
         self.options, self.cache_dir, self.verbose = options, cache_dir, verbose
         self.built: dict = {}
 
-    def __call__(self, fn: ca.Function, hpipm_arg=()) -> ca.Function:
-        if fn.name() not in self.built:
+    def __call__(self, fn: ca.Function, hpipm_arg=(), host_blas="") -> ca.Function:
+        name = fn.name() + (HOST_SUFFIX if host_blas else "")
+        if name not in self.built:
             if self.verbose:
-                print(f"  building {fn.name()} ...", flush=True)
-            opts = dataclasses.replace(self.options, hpipm_arg=hpipm_arg)
+                print(f"  building {name} ...", flush=True)
+            opts = dataclasses.replace(self.options, hpipm_arg=hpipm_arg, host_blas=host_blas)
             res = codegen.build(fn, options=opts, cache_dir=self.cache_dir)
             if self.verbose:
                 print("  " + codegen.describe(res), flush=True)
-            self.built[fn.name()] = res
-        return self.built[fn.name()].function
+            self.built[name] = res
+        return self.built[name].function
 
     def describe(self, names) -> dict:
         return describe_builds([self.built[n] for n in names])
@@ -181,6 +205,14 @@ def ocp_controller(ocp: bo.BenchOCP, variant: str, build: Builder | None):
         return (C(ocp, build(rti, () if robust else SQRT0), cold=build(fat),
                   rescue=[build(sqp)], accept="rti"), [rti.name(), sqp.name(), fat.name()],
                 None)
+    if variant == "generated_rti_hpipm_host":    # the same, on the host-built libraries
+        host = hostblas.find(cache_dir=build.cache_dir)
+        if host is None:
+            raise RuntimeError(f"{variant}: no host build of BLASFEO/HPIPM for this CPU "
+                               "(benchmarks/host_blas.py makes one)")
+        rti = ocp.rti_function("hpipm", mode="speed_abs")
+        return (C(ocp, build(rti, SQRT0, str(host)), cold=build(fat), rescue=[build(sqp)],
+                  accept="rti"), [rti.name() + HOST_SUFFIX, sqp.name(), fat.name()], None)
     if variant == "generated_converged_hpipm":
         shp = ocp.function("sqp", qp="hpipm")
         return C(ocp, build(shp, SQRT0), cold=build(fat)), [shp.name(), fat.name()], None
@@ -192,7 +224,7 @@ def ocp_controller(ocp: bo.BenchOCP, variant: str, build: Builder | None):
 def ocp_loop(ocp, ctrl, steps, result: dict):
     """Generator: the closed loop of ``ctrl`` on the benchmark OCP, one step per ``next()``."""
     ctrl.reset()
-    return bo.closed_loop_steps(ocp, ctrl.step, steps, result)
+    return bo.closed_loop_steps(ocp, peer_bench.timed(ctrl.step), steps, result)
 
 
 def lockstep(loops: dict) -> None:
@@ -277,6 +309,13 @@ class _TimedStep:
     def reset(self, t0, measurement) -> None:
         self.ctrl.reset(t0, measurement)
 
+    def prepare(self) -> None:
+        """The real-time NMPC's preparation phase (the closed loop calls it after each step;
+        its time is in the next step's ``solve_time_s``, ``prepare_time_s``)."""
+        prepare = getattr(self.ctrl, "prepare", None)
+        if callable(prepare):
+            prepare()
+
     def step(self, t, m):
         before = sum(f.total_s for f in self.timed)
         c0 = time.process_time()
@@ -287,7 +326,7 @@ class _TimedStep:
         return u, info
 
 
-def nmpc_loop(ctrl, t_final: float, result: dict):
+def nmpc_loop(ctrl, t_final: float, result: dict, environment: str = "calm"):
     """Generator: the NMPC on Task A, calm water, ideal sensor, one control step per ``next()``.
 
     :func:`sim.simulate.closed_loop` (the loop of :func:`sim.simulate`, plant RK4 at 0.05 s)
@@ -301,7 +340,8 @@ def nmpc_loop(ctrl, t_final: float, result: dict):
     t = ctrl.dt * np.arange(n + 1)
     X, Xd, U = np.zeros((n + 1, 12)), np.zeros((n + 1, 12)), np.zeros((n + 1, 6))
     infos, states = [], []
-    for st in closed_loop(task, _TimedStep(ctrl), plant, CalmWater(), IdealSensor(plat), seed=0):
+    env = CalmWater() if environment == "calm" else make_environment(environment, task)
+    for st in closed_loop(task, _TimedStep(ctrl), plant, env, IdealSensor(plat), seed=0):
         infos.append(st.info)
         states.append(np.asarray(st.measurement.x, float))
         X[st.k], U[st.k], Xd[st.k] = st.x, st.u, st.xdot
@@ -376,7 +416,7 @@ def worker(args) -> int:
         gen = ocp_loop(ocp, ctrl, args.steps, loop)
     else:
         ctrl, _ = nmpc_controller(variant, build)
-        gen = nmpc_loop(ctrl, float(args.steps), loop)
+        gen = nmpc_loop(ctrl, float(args.steps), loop, "sea" if problem.endswith("_sea") else "calm")
     print("READY", flush=True)
     sys.stdin.readline()
     for _ in gen:
@@ -429,6 +469,14 @@ def profile_rti(ocp: bo.BenchOCP, build: Builder, loop: dict) -> dict:
         out["rti_hpipm_total_ms"] = timeit(hrti, [x0, w0, i["lam_x0"], lg0])
     except RuntimeError as exc:
         out["rti_hpipm_total_ms"] = f"failed: {str(exc).splitlines()[0]}"
+    host = hostblas.find(cache_dir=build.cache_dir)
+    if host is not None:                 # the same two on the host-built BLASFEO/HPIPM
+        out["host_blas_target"] = host.name.split("-")[0]
+        out["qp_hpipm_host_ms"] = timeit(build(ocp.qp_parts("hpipm", mode="speed_abs")["qp"],
+                                               SQRT0, str(host)), args)
+        out["rti_hpipm_host_total_ms"] = timeit(
+            build(ocp.rti_function("hpipm", mode="speed_abs"), SQRT0, str(host)),
+            [x0, w0, i["lam_x0"], lg0])
     S = ocp.nlpsol("sqp", rti=True)
     lbw, ubw = ocp.bounds(x0)
     S(x0=w0, lbx=lbw, ubx=ubw, lbg=ocp.lbg, ubg=ocp.ubg, lam_x0=i["lam_x0"], lam_g0=lg0)
@@ -458,6 +506,9 @@ def main(argv=None) -> int:
     ap.add_argument("--flags", type=shlex.split, default=list(codegen.DEFAULT_FLAGS),
                     help='compiler flags, one string (default "-O2")')
     ap.add_argument("--cache-dir", default=None)
+    ap.add_argument("--peers", default="",
+                    help="peer solvers beside ours on the benchmark OCP: 'acados' (its own "
+                         "environment under the cache, made on first use)")
     ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"))
     ap.add_argument("--worker", nargs=2, metavar=("PROBLEM", "VARIANT"), help=argparse.SUPPRESS)
     ap.add_argument("--core", type=int, default=None, help=argparse.SUPPRESS)
@@ -495,24 +546,37 @@ def main(argv=None) -> int:
         variants = [v for v in OCP_VARIANTS if not (wanted and v not in wanted)
                     and not (v.startswith("generated") and not have_cc)]
         ctrls, loops, gens = {}, {}, {}
-        for v in variants:
-            ctrls[v] = ocp_controller(ocp, v, build)
+        peers = peer_bench.start(args.cache_dir) if "acados" in args.peers.split(",") else {}
+        for v in variants + list(peers):
+            try:
+                ctrls[v] = (ocp_controller(ocp, v, build) if v not in peers else
+                            (peer_bench.client.PeerController(peers[v]), [], None))
+            except RuntimeError as exc:        # e.g. no host build: say so, run the others
+                print(f"  {v}: skipped: {exc}", flush=True)
+                continue
             loops[v] = {}
             gens[v] = ocp_loop(ocp, ctrls[v][0], steps, loops[v])
         lockstep(gens)
         rows = {}
-        for v in variants:
+        for v in ctrls:
             _, names, twin = ctrls[v]
             rows[v] = ocp_entry(ocp, v, loops[v], build, names, twin)
+            rows[v].update(peer_bench.extras(loops[v]))
             _print_row(v, rows[v])
+        peer_bench.ratios(rows)
+        if peers:
+            doc["acados_checks"] = peer_bench.checks(peers, ocp, loops)
+            print(f"acados checks: {doc['acados_checks']}", flush=True)
+            peer_bench.close(peers)
         if args.profile and "generated_rti" in loops:
             doc["profile"] = profile_rti(ocp, build, loops["generated_rti"])
         doc["benchmark_ocp"] = rows
         del loops, gens
         save()
 
-    if "project_nmpc" in problems:
-        print(f"project NMPC (Task A, calm, ideal sensor), {steps} s, variants in lockstep",
+    for prob in [p for p in problems if p.startswith("project_nmpc")]:
+        env = "sea" if prob.endswith("_sea") else "calm"
+        print(f"project NMPC (Task A, {env}, ideal sensor), {steps} s, variants in lockstep",
               flush=True)
         variants = [v for v in NMPC_VARIANTS if not (wanted and v not in wanted)
                     and not (v.startswith("generated") and not have_cc)]
@@ -520,14 +584,15 @@ def main(argv=None) -> int:
         for v in variants:
             ctrls[v] = nmpc_controller(v, build)
             loops[v] = {}
-            gens[v] = nmpc_loop(ctrls[v][0], float(steps), loops[v])
+            gens[v] = nmpc_loop(ctrls[v][0], float(steps), loops[v], env)
         lockstep(gens)
         rows = {}
         for v in variants:
             ctrl, builds = ctrls[v]
             rows[v] = nmpc_entry(ctrl, v, loops[v], builds, nmpc_settings(v))
+            rows[v].update(peer_bench.extras(loops[v]))
             _print_row(v, rows[v])
-        doc["project_nmpc"] = rows
+        doc[prob] = rows
         del loops, gens
         save()
 
@@ -551,6 +616,9 @@ def main(argv=None) -> int:
                 save()
     save()
     md = markdown(doc)
+    if peer_bench.phases(doc):
+        md += "\n" + peer_bench.phases(doc) + "\n"
+        (out / "solver_bench.md").write_text(md + "\n")
     print(md)
     print(f"written {out / 'solver_bench.json'} and {out / 'solver_bench.md'}")
     return 0

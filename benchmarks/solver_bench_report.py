@@ -9,7 +9,7 @@ from __future__ import annotations
 import bench_ocp as bo
 import numpy as np
 
-PROBLEMS = ("benchmark_ocp", "project_nmpc")
+PROBLEMS = ("benchmark_ocp", "project_nmpc", "project_nmpc_sea")
 
 
 TARGETS = {"generated_rti": 60.0, "generated_converged": 10.0,
@@ -120,6 +120,27 @@ def nmpc_entry(ctrl, variant, loop, builds, settings: dict) -> dict:
     return entry
 
 
+def _three(e, prefix) -> str:
+    return " / ".join(fmt(e.get(f"{prefix}{k}_ms"), ".3f") for k in ("median", "p99", "max"))
+
+
+def distributions(rows: dict) -> list[str]:
+    """The distributions table: solve, whole step, feedback phase; ratios to IPOPT, acados."""
+    lines = ["distributions (steps 2..N, wall ms, median / p99 / max): the solver call alone "
+             "(on the NMPC the whole control step), the whole step as a Python user calls it "
+             "(data in, solve, data out), the real-time NMPC's feedback phase alone", "",
+             "| variant | solve | step | feedback | fallbacks | × IPOPT | "
+             "× acados exact (solve / CPU / step / p99) |", "|---|---|---|---|---|---|---|"]
+    for name, e in rows.items():
+        lines.append(
+            f"| {name} | {fmt(e['median_ms'], '.3f')} / {fmt(e.get('p99_ms'), '.3f')} / "
+            f"{fmt(e['max_ms'], '.3f')} | {_three(e, 'step_')} | {_three(e, 'feedback_')} | "
+            f"{e['fallbacks']} | {fmt(e.get('ratio_to_ipopt'), '.1f')} | "
+            f"{fmt(e.get('ratio_to_acados'))} / {fmt(e.get('cpu_ratio_to_acados'))} / "
+            f"{fmt(e.get('step_ratio_to_acados'))} / {fmt(e.get('p99_ratio_to_acados'))} |")
+    return lines + [""]
+
+
 def fmt(v, spec=".2f"):
     return "–" if v is None else format(v, spec)
 
@@ -154,6 +175,8 @@ def markdown(doc: dict) -> str:
                 f"{e['fallbacks']} | {fmt(tc.get('single_solves_per_s'), '.0f')} | "
                 f"{fmt(tc.get('parallel_solves_per_s'), '.0f')} |")
         lines.append("")
+        if any("p99_ms" in e for e in rows.values()):
+            lines += distributions(rows)
     comp = {}
     for prob in PROBLEMS:
         for v, e in (doc.get(prob) or {}).items():
@@ -207,4 +230,5 @@ def _print_row(v, e) -> None:
     print(f"  {v:<20} median {fmt(e['median_ms']):>8} ms  p90 {fmt(e['p90_ms']):>8}  "
           f"max {fmt(e['max_ms']):>8}  first {e['first_step_ms']:8.1f}  it "
           f"{fmt(e['iterations_median'], 'g')}  fallbacks {e['fallbacks']}  "
-          f"err {e['final_error_m']:.3g} m  viol {e['max_bound_violation']:.1e}", flush=True)
+          f"err {e['final_error_m']:.3g} m  viol {e['max_bound_violation']:.1e}  p99 "
+          f"{fmt(e.get('p99_ms'), '.3f')}  step {fmt(e.get('step_median_ms'), '.3f')}", flush=True)
