@@ -32,7 +32,12 @@ from pathlib import Path
 
 from .cache import cache_root
 
-__all__ = ["TARGETS", "build", "cpu_flags", "find", "host_target"]
+__all__ = ["BLASFEO_TAG", "HPIPM_REVISION", "TARGETS", "build", "cpu_flags", "find", "host_target"]
+
+#: The sources CasADi 3.8.2's wheel links: BLASFEO's release tag, and the HPIPM revision whose API
+#: matches the wheel's libhpipm (the wheel records none; this one gives its iterates to 1e-10).
+BLASFEO_TAG = "0.1.4.2"
+HPIPM_REVISION = "57c5dba"
 
 #: target -> (BLASFEO's TARGET, HPIPM's TARGET, CPU flags it needs)
 TARGETS = {
