@@ -15,8 +15,9 @@ Environments here
 
   - **current**: speed from a first-order Gauss-Markov process (Fossen eq. 8.80,
     ``V_c_dot + mu V_c = w``, applied to the deviation from the mean speed) with the state held
-    in [0, 0.514] m/s (1 kn, the paper's bound), direction constant or slowly wandering (same
-    process). It enters the Morison drag of eq. (2) as the water's velocity, not as a force;
+    in [0, ``current_max``] m/s (default 0.514 m/s = 1 kn, the paper's bound), direction constant
+    or slowly wandering (same process). It enters the Morison drag of eq. (2) as the water's
+    velocity, not as a force;
   - **waves**: a long-crested irregular sea, JONSWAP or modified Pierson-Moskowitz spectrum
     (``H_s``, ``T_p``), as a sum of harmonics with random phases and random frequencies within
     equal bins (no periodic repetition); deep-water linear (Airy) kinematics at each cylinder's
@@ -160,7 +161,8 @@ class SeaEnvironment:
         }
         self.current = GaussMarkovCurrent(cfg.current_speed, cfg.current_std,
                                           cfg.current_time_constant, self.directions["current"],
-                                          cfg.current_direction_std, cfg.current_dt, cfg.frozen)
+                                          cfg.current_direction_std, cfg.current_dt, cfg.frozen,
+                                          cfg.current_max)
         self.waves = IrregularWaves(cfg, self.directions["waves"], self.params)
         self.wind = GustyWind(cfg, self.directions["wind"])
         self.wind_load = WindLoad(self.params, windage)

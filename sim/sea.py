@@ -18,6 +18,7 @@ from .harmonics import chunks, on_grid, phasors
 from .spectra import WAVE_SPECTRA, WIND_SPECTRA, bin_integrals, jonswap_spectrum
 
 CURRENT_MAX = 0.514  # m/s, 1 kn (Sec. II-A)
+CURRENT_MAX_LIMIT = 1.0  # m/s, the largest ``SeaConfig.current_max`` (DNV-ST-0111's 0.75 m/s and more)
 WIND_MAX = 7.9       # m/s, 15 kn (Sec. II-A)
 HS_MAX = 25.0        # m, above the fully developed sea of Beaufort 11 (22.8 m): capability studies
 WIND_MAX_LIMIT = 60.0  # m/s, the largest ``SeaConfig.wind_max`` (above Beaufort 12)
@@ -36,9 +37,13 @@ class SeaConfig:
     Attributes
     ----------
     current_speed : float
-        Mean current speed [m/s], in [0, 0.514].
+        Mean current speed [m/s], in [0, ``current_max``].
     current_std : float
-        Stationary standard deviation of the Gauss-Markov current speed [m/s], in [0, 0.514].
+        Stationary standard deviation of the Gauss-Markov current speed [m/s], in
+        [0, ``current_max``].
+    current_max : float
+        Largest current speed [m/s], in (0, 1]: the current is held in [0, ``current_max``];
+        default 0.514 (1 kn, the paper's bound; capability studies raise it).
     current_time_constant : float
         Correlation time ``1/mu`` of the current process [s], in (0, 1e5].
     current_direction_std : float
@@ -96,6 +101,7 @@ class SeaConfig:
 
     current_speed: float = 0.4
     current_std: float = 0.05
+    current_max: float = CURRENT_MAX
     current_time_constant: float = 300.0
     current_direction_std: float = 0.0
     current_dt: float = 1.0
@@ -117,8 +123,10 @@ class SeaConfig:
     frozen: bool = False
 
     def __post_init__(self) -> None:
-        check_range("current_speed", self.current_speed, 0.0, CURRENT_MAX, " m/s")
-        check_range("current_std", self.current_std, 0.0, CURRENT_MAX, " m/s")
+        check_range("current_max", self.current_max, 0.0, CURRENT_MAX_LIMIT, " m/s",
+                    low_open=True)
+        check_range("current_speed", self.current_speed, 0.0, self.current_max, " m/s")
+        check_range("current_std", self.current_std, 0.0, self.current_max, " m/s")
         check_range("current_time_constant", self.current_time_constant, 0.0, 1e5, " s",
                     low_open=True)
         check_range("current_direction_std", self.current_direction_std, 0.0, math.pi, " rad")
@@ -169,7 +177,7 @@ class GaussMarkovCurrent:
 
     Exact discretisation of ``V_c_dot = -mu (V_c - V_mean) + w`` on the grid ``dt``:
     ``V[k+1] - V_mean = a (V[k] - V_mean) + s sqrt(1 - a^2) n[k]``, ``a = exp(-mu dt)``, ``s`` the
-    stationary standard deviation, the state held in [0, 0.514] m/s after each step (Fossen's
+    stationary standard deviation, the state held in [0, ``vmax``] m/s after each step (Fossen's
     saturating integrator). Drawn from its own stream in fixed chunks as time advances, so that
     the series does not depend on how it is queried.
     """
@@ -177,8 +185,8 @@ class GaussMarkovCurrent:
     CHUNK = 1024
 
     def __init__(self, mean: float, std: float, time_constant: float, direction: float,
-                 direction_std: float, dt: float, frozen: bool):
-        self.mean, self.std, self.tc = mean, std, time_constant
+                 direction_std: float, dt: float, frozen: bool, vmax: float = CURRENT_MAX):
+        self.mean, self.std, self.tc, self.vmax = mean, std, time_constant, vmax
         self.direction, self.direction_std = direction, direction_std
         self.dt, self.frozen = dt, frozen
         self._a = math.exp(-dt / time_constant)
@@ -188,7 +196,7 @@ class GaussMarkovCurrent:
     def reset(self, rng: np.random.Generator) -> None:
         self._rng = rng
         n0 = rng.standard_normal(2)
-        v0 = min(max(self.mean + self.std * n0[0], 0.0), CURRENT_MAX)
+        v0 = min(max(self.mean + self.std * n0[0], 0.0), self.vmax)
         self._V = [np.array([v0])]
         self._B = [np.array([self.direction + self.direction_std * n0[1]])]
         self._n = 1
@@ -201,7 +209,7 @@ class GaussMarkovCurrent:
             v = self._V[-1][-1]
             for k in range(self.CHUNK):     # the clamp makes this a (cheap, 1 Hz) loop
                 v = self.mean + a * (v - self.mean) + self.std * q * noise[0, k]
-                v = min(max(v, 0.0), CURRENT_MAX)
+                v = min(max(v, 0.0), self.vmax)
                 V[k] = v
             b0 = self._B[-1][-1] - self.direction
             B = np.empty(self.CHUNK)

@@ -25,10 +25,10 @@ from ..study.capability import (
     directions_from_step,
     run_capability,
 )
-from ..study.capability.config import QUICK_DURATION_S, QUICK_SETTLING_TIME_S
-from ..study.capability.relation import DEFAULT_CURRENT_M_S, DEFAULT_RELATION
+from ..study.capability.config import DEFAULT_THRUST_LOSS, QUICK_DURATION_S, QUICK_SETTLING_TIME_S
+from ..study.capability.relation import DEFAULT_CURRENT_M_S, DEFAULT_RELATION_NAME, RELATIONS
 from ..study.capability.report import summary_lines
-from ..study.capability.result import PLOT_CONVENTIONS
+from ..study.capability.result import PLOT_CONVENTIONS, dnv_label
 from ..study.engine.executors import check_scheduler
 from .options import UsageError, _float, _float_list, _name_list, _nonneg_int, _positive_int
 from .outdir import prepare_out
@@ -63,15 +63,23 @@ def capability_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--quick", action="store_true",
                    help=f"{len(QUICK_DIRECTIONS)} directions (every 30 deg) and shorter dynamic "
                         f"runs ({QUICK_DURATION_S:g} s): a smoke run")
-    g.add_argument("--relation", default=None, metavar="FILE",
-                   help="wind-wave relationship CSV (beaufort,wind_speed_m_s,hs_m,tp_s; default "
-                        f"the shipped sim/data/{DEFAULT_RELATION})")
-    g.add_argument("--current", type=_float, default=DEFAULT_CURRENT_M_S, metavar="SPEED",
-                   help="constant current [m/s] in [0, 0.514] (default %(default)g: 1 kn, the "
-                        "paper's bound)")
+    g.add_argument("--relation", default=None, metavar="NAME|FILE",
+                   help=f"wind-wave-current relation: {' or '.join(RELATIONS)} (default "
+                        f"{DEFAULT_RELATION_NAME}: DNV-ST-0111 Table 2-1, sim/data/"
+                        f"{RELATIONS['dnv']}; pm: WMO Beaufort winds with a fully developed "
+                        "Pierson-Moskowitz sea, no current) or a CSV file "
+                        "(beaufort,wind_speed_m_s,hs_m,tp_s[,current_m_s])")
+    g.add_argument("--current", type=_float, default=None, metavar="SPEED",
+                   help="a constant current [m/s] in [0, 1] (default: the relation's current "
+                        f"per Beaufort number, or {DEFAULT_CURRENT_M_S:g} m/s = 1 kn, the paper's "
+                        "bound, for a relation without one)")
     g.add_argument("--utilisation", type=_float, default=DEFAULT_UTILISATION, metavar="U",
-                   help="largest thrust per jet as a fraction of J_max, in (0, 1] (default "
-                        "%(default)g: 20 %% kept for the dynamics)")
+                   help="largest thrust per jet as a fraction of its usable thrust, in (0, 1] "
+                        "(default %(default)g: 20 %% kept for the dynamics, = 1/1.25, "
+                        "DNV-ST-0111 Level 1's dynamic factor)")
+    g.add_argument("--thrust-loss", type=_float, default=DEFAULT_THRUST_LOSS, metavar="F",
+                   help="factor on each jet's thrust, in (0, 1] (default %(default)g: none; 0.9 "
+                        "is Level 1's general 10 %% loss); static analysis only")
     g.add_argument("--wave-spectrum", default="pm", metavar="NAME",
                    help="sea spectrum: pm (fully developed, default) or jonswap")
     g.add_argument("--convention", default=PLOT_CONVENTIONS[0], metavar="NAME",
@@ -123,6 +131,7 @@ def capability_config(args) -> CapabilityConfig:
     return CapabilityConfig(
         directions_deg=tuple(directions), relation_file=args.relation,
         current_speed_m_s=args.current, utilisation_limit=args.utilisation,
+        thrust_loss=args.thrust_loss,
         wave_spectrum=args.wave_spectrum, dynamic=args.dynamic, controllers=controllers,
         footprint_radius_m=args.footprint_radius, heading_tolerance_deg=args.heading_tolerance,
         settling_time_s=settling, duration_s=duration, seed0=args.seed,
@@ -138,7 +147,7 @@ def cmd_capability(args) -> int:
     """Static (and with ``--dynamic`` dynamic) capability: ``capability.md``,
     ``capability.json`` and ``figures/`` (exit 1 if the results had to go elsewhere)."""
     cfg = capability_config(args)
-    cfg.relation()                                   # a malformed file fails before any work
+    relation = cfg.relation()                        # a malformed file fails before any work
     if args.dask is not None and cfg.dynamic:         # ... and so does an unreachable scheduler
         check_scheduler(args.dask)
     out = prepare_out(Path(args.out) if args.out else Path("results") / (
@@ -146,8 +155,11 @@ def cmd_capability(args) -> int:
 
     def print_static(static, entry, reused) -> None:     # before any dynamic run starts
         print(f"static capability, {len(cfg.directions_deg)} directions, utilisation "
-              f"{cfg.utilisation_limit:g}, current {cfg.current_speed_m_s:g} m/s"
+              f"{cfg.utilisation_limit:g}, thrust loss {cfg.thrust_loss:g}, "
+              f"{relation.current_label()}"
               + (" (reused)" if reused else f" ({static.cpu_time_s:.1f} s CPU)") + ":")
+        print(f"  {dnv_label(entry['dnv_numbers'])} (A, B intact: within +-30 deg of the bow, "
+              "all round; C, D: the worst single failure)")
         for line in summary_lines(entry):
             print(" ", line.replace("**", ""))
         sys.stdout.flush()

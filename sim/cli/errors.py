@@ -140,6 +140,7 @@ FIELD_FLAGS = (
     ("direction_step_deg", "--direction-step", "direction_step"),
     ("current_speed_m_s", "--current", "current"),
     ("utilisation_limit", "--utilisation", "utilisation"),
+    ("thrust_loss", "--thrust-loss", "thrust_loss"),
     ("wave_spectrum", "--wave-spectrum", "wave_spectrum"),
     ("relation_file", "--relation", "relation"),
     ("footprint_radius_m", "--footprint-radius", "footprint_radius"),

@@ -149,7 +149,7 @@ FLAG_NAMES = ((("run", "--task", "B", "--current", "1"), "--current", "current_s
               (("run", "--task", "B", "--calm", "--current", "1"), "--current", "current="),
               (("run", "--task", "B", "--hs", "5"), "--hs", "hs="),
               (("run", "--task", "B", "--wind", "9"), "--wind", "wind_speed="),
-              (("capability", "--current", "1"), "--current", "current_speed_m_s"),
+              (("capability", "--current", "1.5"), "--current", "current_speed_m_s"),
               (("capability", "--directions", "400"), "--directions", "directions_deg"),
               (("capability", "--utilisation", "2"), "--utilisation", "utilisation_limit"),
               (("capability", "--dynamic", "--footprint-radius", "0"), "--footprint-radius",
@@ -178,7 +178,8 @@ CAPABILITY_NUMERIC = {
     "--directions": (("400", "-10", "0,0", "360"), ("--directions", "directions_deg")),
     "--direction-step": (("0", "-5", "400"), ("--direction-step", "direction_step_deg")),
     "--utilisation": (("0", "-1", "1.5"), ("--utilisation", "utilisation_limit")),
-    "--current": (("-0.1", "1", "1e300"), ("--current", "current_speed_m_s")),
+    "--current": (("-0.1", "1.5", "1e300"), ("--current", "current_speed_m_s")),
+    "--thrust-loss": (("0", "-0.5", "1.1"), ("--thrust-loss", "thrust_loss")),
     "--jobs": (("0",), ("--jobs",)),
 }
 #: ``capability --dynamic``: the footprint and timing options.

@@ -24,7 +24,7 @@ from .config import (
     CapabilityConfig,
 )
 from .loads import MeanLoads, wave_kinematics_std
-from .relation import DEFAULT_CURRENT_M_S, DEFAULT_RELATION, IntensityRelation, SeaState
+from .relation import DEFAULT_CURRENT_M_S, DEFAULT_RELATION, RELATIONS, IntensityRelation, SeaState
 from .result import (
     CASES,
     DEFAULT_DIRECTIONS,
@@ -34,7 +34,10 @@ from .result import (
     check_directions,
     curves_entry,
     directions_from_step,
+    dnv_label,
+    dnv_numbers,
     failed_jet,
+    in_bow_sector,
     worst_failure,
 )
 from .run import CapabilityResult, StaticResult, run_capability, static_capability
@@ -47,5 +50,6 @@ __all__ = [
     "CapabilityConfig", "CapabilityCurve", "IntensityRelation", "SeaState", "check_directions",
     "curves_entry", "CapabilityResult", "MeanLoads", "StaticCapability", "StaticResult",
     "run_capability", "static_capability", "wave_kinematics_std",
-    "directions_from_step", "failed_jet", "worst_failure",
+    "directions_from_step", "failed_jet", "worst_failure", "RELATIONS", "dnv_label", "dnv_numbers",
+    "in_bow_sector",
 ]

@@ -14,17 +14,19 @@ from dataclasses import dataclass
 
 from model.validation import check_choice, check_finite, check_range
 from ocp.registry import available_controllers
-from sim.sea import CURRENT_MAX
 from sim.spectra import WAVE_SPECTRA
 
-from .relation import DEFAULT_CURRENT_M_S, IntensityRelation
+from .relation import CURRENT_LIMIT_M_S, IntensityRelation
 from .result import CASES, DEFAULT_DIRECTIONS, PLOT_CONVENTIONS, check_directions
 
 #: Default thrust utilisation limit [-]: a quasi-static balance holds only the mean loads, so DP
 #: practice (IMCA M 140, DNV-ST-0111 Level 2; Smogeli's DynCap comparison) keeps a reserve of
 #: thrust for the dynamics (gusts, slowly varying wave loads, the controller's own motion).
-#: 0.8 leaves 20 % of each jet's 20 kN for them; ``--utilisation`` changes it.
+#: 0.8 leaves 20 % of each jet's 20 kN for them; ``--utilisation`` changes it. It is also
+#: DNV-ST-0111 Level 1's dynamic factor 1.25 on the environmental loads: 1/1.25 = 0.8.
 DEFAULT_UTILISATION = 0.8
+#: Default thrust loss factor [-]: 1.0, none (DNV-ST-0111 Level 1's general losses: 0.9).
+DEFAULT_THRUST_LOSS = 1.0
 #: The paper's footprint: a 5 m circle at +-10 deg heading (Sec. V, the tasks' target).
 DEFAULT_FOOTPRINT_RADIUS_M = 5.0
 DEFAULT_HEADING_TOLERANCE_DEG = 10.0
@@ -47,12 +49,20 @@ class CapabilityConfig:
         Directions the environment goes towards, relative to the heading [deg], each in
         [0, 360), at least one (:mod:`sim.study.capability.result`); default 0, 10, ..., 350.
     relation_file : str or None
-        Wind-wave relationship file (:class:`~sim.study.capability.relation.IntensityRelation`);
-        ``None``: the shipped ``sim/data/beaufort_wmo_pm.csv``.
-    current_speed_m_s : float
-        The constant current [m/s], in [0, 0.514]; default 0.514 (1 kn, the paper's bound).
+        Wind-wave(-current) relation: a shipped one's short name (``"dnv"``, ``"pm"``:
+        :data:`~sim.study.capability.relation.RELATIONS`) or a CSV file
+        (:class:`~sim.study.capability.relation.IntensityRelation`); ``None``: ``"dnv"``,
+        DNV-ST-0111 Table 2-1.
+    current_speed_m_s : float or None
+        A constant current [m/s], in [0, 1]; ``None`` (default): the relation's current column
+        per wind speed, or 0.514 m/s (1 kn, the paper's bound) for a relation without one.
     utilisation_limit : float
-        Largest thrust of a jet as a fraction of J_max = 20 kN [-], in (0, 1]; default 0.8.
+        Largest thrust of a jet as a fraction of its usable thrust [-], in (0, 1]; default 0.8
+        (= 1/1.25, DNV-ST-0111 Level 1's dynamic factor).
+    thrust_loss : float
+        Factor on each jet's thrust [-], in (0, 1]: the usable thrust is ``thrust_loss * J_max``
+        (J_max = 20 kN); default 1.0 (none; 0.9 is Level 1's general 10 % loss). Static
+        analysis only: the dynamic runs' jets keep J_max.
     wave_spectrum : str
         Spectrum of the sea at each intensity, ``"pm"`` (default: the relation's sea is fully
         developed) or ``"jonswap"`` (gamma 3.3).
@@ -86,8 +96,9 @@ class CapabilityConfig:
 
     directions_deg: tuple = DEFAULT_DIRECTIONS
     relation_file: str | None = None
-    current_speed_m_s: float = DEFAULT_CURRENT_M_S
+    current_speed_m_s: float | None = None
     utilisation_limit: float = DEFAULT_UTILISATION
+    thrust_loss: float = DEFAULT_THRUST_LOSS
     wave_spectrum: str = "pm"
     wind_tolerance_m_s: float = 0.01
     dynamic: bool = False
@@ -104,8 +115,10 @@ class CapabilityConfig:
         object.__setattr__(self, "directions_deg", check_directions(self.directions_deg))
         if self.relation_file is not None and not isinstance(self.relation_file, str):
             object.__setattr__(self, "relation_file", str(self.relation_file))
-        check_range("current_speed_m_s", self.current_speed_m_s, 0.0, CURRENT_MAX, " m/s")
+        if self.current_speed_m_s is not None:
+            check_range("current_speed_m_s", self.current_speed_m_s, 0.0, CURRENT_LIMIT_M_S, " m/s")
         check_range("utilisation_limit", self.utilisation_limit, 0.0, 1.0, low_open=True)
+        check_range("thrust_loss", self.thrust_loss, 0.0, 1.0, low_open=True)
         check_choice("wave_spectrum", self.wave_spectrum, WAVE_SPECTRA)
         check_range("wind_tolerance_m_s", self.wind_tolerance_m_s, 0.0, 1.0, " m/s", low_open=True)
         if not isinstance(self.dynamic, bool):
@@ -140,9 +153,7 @@ class CapabilityConfig:
 
     def relation(self) -> IntensityRelation:
         """The intensity relation these settings name (file read and checked)."""
-        if self.relation_file is None:
-            return IntensityRelation.default(self.current_speed_m_s)
-        return IntensityRelation.from_file(self.relation_file, self.current_speed_m_s)
+        return IntensityRelation.named(self.relation_file, self.current_speed_m_s)
 
     def footprint(self) -> dict:
         """The footprint settings for ``capability.json``."""
@@ -151,6 +162,7 @@ class CapabilityConfig:
                 "settling_time_s": self.settling_time_s, "duration_s": self.duration_s}
 
 
-__all__ = ["DEFAULT_DURATION_S", "DEFAULT_FOOTPRINT_RADIUS_M", "DEFAULT_HEADING_TOLERANCE_DEG",
+__all__ = ["DEFAULT_DURATION_S", "DEFAULT_THRUST_LOSS",
+           "DEFAULT_FOOTPRINT_RADIUS_M", "DEFAULT_HEADING_TOLERANCE_DEG",
            "DEFAULT_SETTLING_TIME_S", "DEFAULT_UTILISATION", "QUICK_DURATION_S",
            "QUICK_SETTLING_TIME_S", "CapabilityConfig"]

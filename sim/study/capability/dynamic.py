@@ -36,7 +36,7 @@ from ocp.registry import label as controller_label
 
 from ...faults import FailureUnsupported, failure_settings
 from ...progress import format_duration
-from ...sea import WIND_MAX_LIMIT
+from ...sea import CURRENT_MAX_LIMIT, WIND_MAX_LIMIT
 from ...sensors import DEFAULT_SENSOR
 from ...tasks import get_task
 from ..engine.executors import DaskTimeouts, Workers, make_workers
@@ -84,11 +84,12 @@ def sea_settings(state: SeaState, direction_deg: float, spectrum: str = "pm") ->
     """The :class:`sim.sea.SeaConfig` settings of one point of the intensity scale, all
     processes towards ``direction_deg`` (relative to the heading, which the platform holds at
     0). The gust clip is raised to :data:`sim.sea.WIND_MAX_LIMIT` (the paper's 7.9 m/s bound
-    is for its calm conditions); the current is constant, as in the static analysis."""
+    is for its calm conditions), the current's to :data:`sim.sea.CURRENT_MAX_LIMIT`; the
+    current is constant, as in the static analysis."""
     return {"wind_speed": state.wind_speed_m_s, "wind_max": WIND_MAX_LIMIT,
             "hs": state.hs_m, "tp": state.tp_s, "spectrum": spectrum,
             "current_speed": state.current_speed_m_s, "current_std": 0.0,
-            "direction": math.radians(direction_deg)}
+            "current_max": CURRENT_MAX_LIMIT, "direction": math.radians(direction_deg)}
 
 
 def capability_spec(config: CapabilityConfig, controller: str, case: str, direction_deg: float,

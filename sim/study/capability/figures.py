@@ -126,7 +126,7 @@ def setup_polar(ax, convention: str = DEFAULT_CONVENTION) -> None:
 
 def conditions(relation: IntensityRelation, utilisation_limit: float | None = None) -> str:
     """The conditions of a capability plot for its title: current, utilisation, relation."""
-    parts = [f"current {relation.current_speed_m_s:g} m/s"]
+    parts = [relation.current_label()]
     if utilisation_limit is not None:
         parts.append(f"thrust utilisation ≤ {utilisation_limit:g}")
     parts.append(f"wind-wave relation {Path(relation.path).name or 'given'}")

@@ -7,9 +7,9 @@ Everything comes from the project's own load models, none is written again here:
   speed, the platform at rest at heading 0 (so the relative wind is the wind);
 * **current and waves** — the Morison expression of eq. (2)-(3) (:attr:`model.Platform.morison`)
   with the platform at rest (``nu = 0``), fed with the water's velocity at the corners: the
-  constant current plus the waves' draft-averaged orbital velocity of the project's own sea
-  (:class:`sim.sea.IrregularWaves`: the relation's ``H_s`` and ``T_p``, its spectrum, band and
-  depth weighting).
+  relation's current (constant, or the table's at that wind speed) plus the waves'
+  draft-averaged orbital velocity of the project's own sea (:class:`sim.sea.IrregularWaves`:
+  the relation's ``H_s`` and ``T_p``, its spectrum, band and depth weighting).
 
 What first-order (linear, Airy) Morison waves contribute to the mean
 ---------------------------------------------------------------------
@@ -104,7 +104,7 @@ class MeanLoads:
     Parameters
     ----------
     relation : IntensityRelation
-        The intensity scale (wind speed -> ``H_s``, ``T_p``; the constant current).
+        The intensity scale (wind speed -> ``H_s``, ``T_p`` and the current).
     platform : model.Platform, optional
         The model whose Morison expression gives the current and wave loads.
     windage : model.wind.WindageParams, optional
@@ -121,6 +121,9 @@ class MeanLoads:
     sigma_u : casadi.Function
         ``V -> sigma_u`` [m/s]: the waves' velocity standard deviation at a cylinder (linear
         between the tabulated wind speeds).
+    current : casadi.Function
+        ``V -> U_c`` [m/s]: the current at that wind speed (the relation's, exact: every row is
+        a node of the grid).
     """
 
     def __init__(self, relation: IntensityRelation, platform: Platform | None = None,
@@ -131,21 +134,23 @@ class MeanLoads:
         self.wave_spectrum = wave_spectrum
         grid, sig = _sigma_table(relation, wave_spectrum, self.platform.params)
         self.sigma_u = ca.interpolant("sigma_u", "linear", [grid.tolist()], sig.tolist())
+        self.current = ca.interpolant("current", "linear", [grid.tolist()],
+                                      np.atleast_1d(relation.current_at(grid)).tolist())
         xi, w = np.polynomial.hermite_e.hermegauss(N_NODES)
         self._nodes, self._weights = xi, w / w.sum()
 
         V = ca.SX.sym("V")
         beta = ca.SX.sym("beta")
         tau_wind = self.wind_load.function(0.0, ca.DM.zeros(3), V, beta)[0]
-        tau_water = self._water_expr(self.sigma_u(V), beta)
+        tau_water = self._water_expr(self.sigma_u(V), self.current(V), beta)
         self.function = ca.Function("mean_load", [V, beta],
                                     [tau_wind + tau_water, tau_wind, tau_water],
                                     ["V", "beta"], ["tau", "tau_wind", "tau_water"])
 
-    def _water_expr(self, sigma, beta):
-        """Mean of the model's Morison wrench at rest over the Gaussian wave velocity."""
+    def _water_expr(self, sigma, uc, beta):
+        """Mean of the model's Morison wrench at rest over the Gaussian wave velocity about the
+        current ``uc`` [m/s]."""
         e = ca.vertcat(ca.cos(beta), ca.sin(beta))
-        uc = self.relation.current_speed_m_s
         zero_nu, zero_a = ca.DM.zeros(3), ca.DM.zeros(2, 3)
         tau = 0
         # the inertia term is linear in the acceleration, whose mean is zero: a = 0 at every node
@@ -164,10 +169,11 @@ class MeanLoads:
         ``sigma_u_m_s`` the waves' velocity standard deviation."""
         tau, tau_wind, tau_water = (np.asarray(t).reshape(3)
                                     for t in self.function(wind_speed_m_s, beta))
-        current = np.asarray(self._water_expr(ca.DM(0.0), float(beta))).reshape(3)
+        uc = self.current(wind_speed_m_s)
+        current = np.asarray(self._water_expr(ca.DM(0.0), uc, float(beta))).reshape(3)
         return {"total": tau, "wind": tau_wind, "current": current,
                 "waves": tau_water - current,
-                "sigma_u_m_s": float(self.sigma_u(wind_speed_m_s))}
+                "sigma_u_m_s": float(self.sigma_u(wind_speed_m_s)), "current_m_s": float(uc)}
 
 
 __all__ = ["N_NODES", "MeanLoads", "wave_kinematics_std"]

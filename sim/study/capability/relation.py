@@ -1,13 +1,18 @@
 """The intensity scale of the capability analysis: one number, the wind speed, sets the wind, the
 sea and the current together.
 
-A relationship file (CSV, comments ``#``) lists per Beaufort number the wind speed [m/s] and the
-significant wave height ``H_s`` [m] and peak period ``T_p`` [s] of the sea that goes with it; the
-shipped default is ``sim/data/beaufort_wmo_pm.csv`` (WMO Beaufort upper wind limits with a fully
-developed Pierson-Moskowitz sea; its header gives the source and why it is not DNV-ST-0111's
-table, which has the same shape and can replace it). Between rows ``H_s`` and ``T_p`` are
-interpolated linearly in the wind speed, so a limit may fall between Beaufort numbers. The
-current is held constant (:data:`DEFAULT_CURRENT_M_S`).
+A relationship file (CSV, comments ``#``) lists per Beaufort number the wind speed [m/s], the
+significant wave height ``H_s`` [m] and peak period ``T_p`` [s] of the sea that goes with it and,
+optionally, the current [m/s]. Two are shipped (:data:`RELATIONS`, by short name):
+
+* ``dnv`` (default), ``sim/data/dnv_st_0111_table_2_1.csv``: DNV-ST-0111 (2021) Table 2-1, the
+  standard's environment per DP capability number, with its current;
+* ``pm``, ``sim/data/beaufort_wmo_pm.csv``: WMO Beaufort upper wind limits with a fully developed
+  Pierson-Moskowitz sea, without a current.
+
+Between rows ``H_s``, ``T_p`` and the current are interpolated linearly in the wind speed, so a
+limit may fall between Beaufort numbers. The current follows the table's column; a relation
+without one, or an explicit current, holds it constant (:data:`DEFAULT_CURRENT_M_S` by default).
 """
 
 from __future__ import annotations
@@ -20,17 +25,23 @@ from pathlib import Path
 import numpy as np
 
 from model.validation import check_finite, check_range
-from sim.sea import CURRENT_MAX
+from sim.sea import CURRENT_MAX, CURRENT_MAX_LIMIT
 
-#: The shipped relationship file (in ``sim/data``).
-DEFAULT_RELATION = "beaufort_wmo_pm.csv"
+#: The shipped relationship files (in ``sim/data``) by their short names (``--relation NAME``).
+RELATIONS = {"dnv": "dnv_st_0111_table_2_1.csv", "pm": "beaufort_wmo_pm.csv"}
+#: The default relation: DNV-ST-0111's Table 2-1.
+DEFAULT_RELATION_NAME = "dnv"
+DEFAULT_RELATION = RELATIONS[DEFAULT_RELATION_NAME]
 
-#: The constant current of every case [m/s]: 0.514 m/s = 1 kn, the paper's bound (Sec. II-A) and
-#: the strongest current the project's sea models (:data:`sim.sea.CURRENT_MAX`), so that the
-#: static and the dynamic analyses see the same current.
+#: The constant current of a relation without a current column [m/s]: 0.514 m/s = 1 kn, the
+#: paper's bound (Sec. II-A, :data:`sim.sea.CURRENT_MAX`).
 DEFAULT_CURRENT_M_S = CURRENT_MAX
+#: The strongest current a capability analysis accepts [m/s] (:data:`sim.sea.CURRENT_MAX_LIMIT`).
+CURRENT_LIMIT_M_S = CURRENT_MAX_LIMIT
 
 _HEADER = ("beaufort", "wind_speed_m_s", "hs_m", "tp_s")
+#: The header of a relation with a current column.
+_HEADER_CURRENT = (*_HEADER, "current_m_s")
 
 
 @dataclass(frozen=True)
@@ -72,8 +83,11 @@ class IntensityRelation:
         Beaufort numbers of the rows (consecutive).
     wind_speed_m_s, hs_m, tp_s : tuple of float
         The rows' wind speed [m/s] (strictly increasing), ``H_s`` [m] and ``T_p`` [s].
-    current_speed_m_s : float
-        The constant current [m/s], in [0, 0.514] (the range the project's sea models).
+    current_speed_m_s : float or None
+        The constant current [m/s], in [0, 1]; ``None``: the current follows ``current_m_s``
+        (a relation without that column then holds :data:`DEFAULT_CURRENT_M_S`).
+    current_m_s : tuple of float
+        The rows' current [m/s], each in [0, 1]; empty for a relation without a current column.
     source : str
         The file's header comments (where the numbers come from).
     path : str
@@ -84,19 +98,48 @@ class IntensityRelation:
     wind_speed_m_s: tuple
     hs_m: tuple
     tp_s: tuple
-    current_speed_m_s: float = DEFAULT_CURRENT_M_S
+    current_speed_m_s: float | None = None
     source: str = ""
     path: str = ""
+    current_m_s: tuple = ()
 
     def __post_init__(self) -> None:
-        check_range("current_speed_m_s", self.current_speed_m_s, 0.0, CURRENT_MAX, " m/s")
+        object.__setattr__(self, "current_m_s", tuple(float(c) for c in self.current_m_s))
+        if self.current_speed_m_s is None and not self.current_m_s:
+            object.__setattr__(self, "current_speed_m_s", DEFAULT_CURRENT_M_S)
+        if self.current_speed_m_s is not None:
+            check_range("current_speed_m_s", self.current_speed_m_s, 0.0, CURRENT_LIMIT_M_S, " m/s")
         n = len(self.beaufort_numbers)
         if n < 2 or not all(len(getattr(self, k)) == n for k in ("wind_speed_m_s", "hs_m", "tp_s")):
             raise ValueError(f"relation={self.path!r}: at least 2 rows with 4 columns are required")
+        if self.current_m_s and len(self.current_m_s) != n:
+            raise ValueError(f"relation={self.path!r}: {len(self.current_m_s)} currents for {n} rows")
+        for c in self.current_m_s:
+            check_range("current_m_s", c, 0.0, CURRENT_LIMIT_M_S, " m/s")
 
     # --- construction ---------------------------------------------------------------------------
     @classmethod
-    def from_file(cls, path: str | Path, current_speed_m_s: float = DEFAULT_CURRENT_M_S
+    def named(cls, name_or_path: str | Path | None, current_speed_m_s: float | None = None
+              ) -> IntensityRelation:
+        """A shipped relation by its short name (:data:`RELATIONS`), or a file; ``None``: the
+        default (DNV-ST-0111 Table 2-1).
+
+        Raises
+        ------
+        ValueError
+            For a name that is neither a shipped relation nor an existing file, and as
+            :meth:`from_file`.
+        """
+        name = DEFAULT_RELATION_NAME if name_or_path is None else str(name_or_path)
+        if name in RELATIONS:
+            return cls.shipped(RELATIONS[name], current_speed_m_s)
+        if not Path(name).is_file():
+            raise ValueError(f"relation={name!r} is neither a shipped relation "
+                             f"({', '.join(RELATIONS)}) nor an existing CSV file")
+        return cls.from_file(name, current_speed_m_s)
+
+    @classmethod
+    def from_file(cls, path: str | Path, current_speed_m_s: float | None = None
                   ) -> IntensityRelation:
         """Read a relationship file.
 
@@ -119,32 +162,38 @@ class IntensityRelation:
         return cls.parse(text, str(p), current_speed_m_s)
 
     @classmethod
-    def default(cls, current_speed_m_s: float = DEFAULT_CURRENT_M_S) -> IntensityRelation:
-        """The shipped relation (``sim/data/beaufort_wmo_pm.csv``)."""
-        ref = resources.files("sim") / "data" / DEFAULT_RELATION
+    def default(cls, current_speed_m_s: float | None = None) -> IntensityRelation:
+        """The default relation (``sim/data/dnv_st_0111_table_2_1.csv``)."""
+        return cls.shipped(DEFAULT_RELATION, current_speed_m_s)
+
+    @classmethod
+    def shipped(cls, filename: str, current_speed_m_s: float | None = None) -> IntensityRelation:
+        """A relation shipped in ``sim/data`` by its file name."""
+        ref = resources.files("sim") / "data" / filename
         return cls.parse(ref.read_text(encoding="utf-8"), str(ref), current_speed_m_s)
 
     @classmethod
-    def parse(cls, text: str, where: str, current_speed_m_s: float = DEFAULT_CURRENT_M_S
+    def parse(cls, text: str, where: str, current_speed_m_s: float | None = None
               ) -> IntensityRelation:
         """The relation in ``text`` (the file's content; ``where`` names it in errors)."""
-        comments, rows, header_seen = [], [], False
+        comments, rows, header = [], [], None
         for lineno, raw in enumerate(text.splitlines(), start=1):
             line = raw.strip()
             if not line:
                 continue
             if line.startswith("#"):
-                if not header_seen:
+                if header is None:
                     comments.append(line.lstrip("#").strip())
                 continue
-            if not header_seen:
-                if tuple(c.strip() for c in line.split(",")) != _HEADER:
+            if header is None:
+                header = tuple(c.strip() for c in line.split(","))
+                if header not in (_HEADER, _HEADER_CURRENT):
                     raise ValueError(f"relation={where!r} line {lineno}: the header must be "
-                                     f"'{','.join(_HEADER)}', not {line[:60]!r}")
-                header_seen = True
+                                     f"'{','.join(_HEADER)}' or '{','.join(_HEADER_CURRENT)}', "
+                                     f"not {line[:60]!r}")
                 continue
-            rows.append((lineno, cls._row(line, where, lineno)))
-        if not header_seen:
+            rows.append((lineno, cls._row(line, where, lineno, header)))
+        if header is None:
             raise ValueError(f"relation={where!r}: no header line '{','.join(_HEADER)}'")
         if len(rows) < 2:
             raise ValueError(f"relation={where!r}: at least 2 rows are required, found {len(rows)}")
@@ -158,25 +207,30 @@ class IntensityRelation:
         data = [r for _, r in rows]
         return cls(beaufort_numbers=tuple(r[0] for r in data), wind_speed_m_s=tuple(r[1] for r in data),
                    hs_m=tuple(r[2] for r in data), tp_s=tuple(r[3] for r in data),
-                   current_speed_m_s=current_speed_m_s, source="\n".join(comments), path=where)
+                   current_speed_m_s=current_speed_m_s, source="\n".join(comments), path=where,
+                   current_m_s=tuple(r[4] for r in data) if len(header) == 5 else ())
 
     @staticmethod
-    def _row(line: str, where: str, lineno: int) -> tuple:
+    def _row(line: str, where: str, lineno: int, header: tuple = _HEADER) -> tuple:
         cells = [c.strip() for c in line.split(",")]
         try:
             values = [float(c) for c in cells]
         except ValueError:
             values = []
-        if len(cells) != 4 or len(values) != 4:
-            raise ValueError(f"relation={where!r} line {lineno}: a row must be four numbers "
-                             f"{','.join(_HEADER)}, not {line[:60]!r}")
+        n = len(header)
+        if len(cells) != n or len(values) != n:
+            raise ValueError(f"relation={where!r} line {lineno}: a row must be {n} numbers "
+                             f"{','.join(header)}, not {line[:60]!r}")
         if not all(math.isfinite(v) and v >= 0 for v in values):
             raise ValueError(f"relation={where!r} line {lineno}: every value must be finite "
                              f"and >= 0, got {line[:60]!r}")
         if values[0] != int(values[0]):
             raise ValueError(f"relation={where!r} line {lineno}: the Beaufort number "
                              f"{values[0]:g} is not an integer")
-        return int(values[0]), values[1], values[2], values[3]
+        if n == 5 and values[4] > CURRENT_LIMIT_M_S:
+            raise ValueError(f"relation={where!r} line {lineno}: the current {values[4]:g} m/s "
+                             f"is above the {CURRENT_LIMIT_M_S:g} m/s the sea models")
+        return (int(values[0]), *values[1:])
 
     # --- queries ----------------------------------------------------------------------------------
     @property
@@ -187,13 +241,32 @@ class IntensityRelation:
     def _check_speed(self, wind_speed_m_s) -> float:
         return check_range("wind_speed_m_s", wind_speed_m_s, 0.0, self.max_wind_speed_m_s, " m/s")
 
+    @property
+    def current_follows_table(self) -> bool:
+        """``True`` when the current follows the table's column (no constant current given)."""
+        return self.current_speed_m_s is None
+
+    def current_at(self, wind_speed_m_s):
+        """The current [m/s] at wind speeds in [0, max_wind_speed_m_s] (the constant, or the
+        column interpolated linearly; below the first row the first row's)."""
+        if not self.current_follows_table:
+            return np.full(np.shape(wind_speed_m_s), self.current_speed_m_s)[()]
+        return np.interp(wind_speed_m_s, self.wind_speed_m_s, self.current_m_s)
+
     def at(self, wind_speed_m_s: float) -> SeaState:
-        """The sea state at a wind speed in [0, max_wind_speed_m_s] (H_s, T_p interpolated
-        linearly; below the first row the first row's sea)."""
+        """The sea state at a wind speed in [0, max_wind_speed_m_s] (H_s, T_p and a tabulated
+        current interpolated linearly; below the first row the first row's)."""
         v = self._check_speed(wind_speed_m_s)
         w = np.asarray(self.wind_speed_m_s)
         return SeaState(v, float(np.interp(v, w, self.hs_m)), float(np.interp(v, w, self.tp_s)),
-                        self.current_speed_m_s)
+                        float(self.current_at(v)))
+
+    def current_label(self) -> str:
+        """The current in words, for reports and titles."""
+        if not self.current_follows_table:
+            return f"current {self.current_speed_m_s:g} m/s (constant)"
+        lo, hi = min(self.current_m_s), max(self.current_m_s)
+        return f"current {lo:g}-{hi:g} m/s (the table's, per Beaufort number)"
 
     def beaufort(self, wind_speed_m_s: float) -> int:
         """The highest Beaufort number whose wind speed is <= ``wind_speed_m_s`` (the DP
@@ -206,11 +279,15 @@ class IntensityRelation:
 
     def describe(self) -> dict:
         """The relation for ``capability.json``'s ``settings``."""
+        rows = [{"beaufort": b, "wind_speed_m_s": w, "hs_m": h, "tp_s": t}
+                for b, w, h, t in zip(self.beaufort_numbers, self.wind_speed_m_s, self.hs_m,
+                                      self.tp_s, strict=True)]
+        for row, c in zip(rows, self.current_m_s, strict=False):
+            row["current_m_s"] = c
         return {"path": self.path, "current_speed_m_s": self.current_speed_m_s,
-                "rows": [{"beaufort": b, "wind_speed_m_s": w, "hs_m": h, "tp_s": t}
-                         for b, w, h, t in zip(self.beaufort_numbers, self.wind_speed_m_s,
-                                               self.hs_m, self.tp_s, strict=True)],
-                "source": self.source}
+                "current": "table" if self.current_follows_table else "constant",
+                "rows": rows, "source": self.source}
 
 
-__all__ = ["DEFAULT_CURRENT_M_S", "DEFAULT_RELATION", "IntensityRelation", "SeaState"]
+__all__ = ["CURRENT_LIMIT_M_S", "DEFAULT_CURRENT_M_S", "DEFAULT_RELATION", "DEFAULT_RELATION_NAME",
+           "RELATIONS", "IntensityRelation", "SeaState"]

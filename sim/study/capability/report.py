@@ -19,7 +19,7 @@ from ...io import all_versions, jsonable
 from ..schema import schema_errors
 from ..tables import markdown_table
 from .figures import CASE_LABEL
-from .result import CASES, FAILURES, CapabilityCurve
+from .result import CASES, FAILURES, CapabilityCurve, dnv_label, dnv_numbers
 
 SCHEMA_PATH = resources.files("sim.data") / "capability.schema.json"
 SCHEMA_VERSION = 1
@@ -45,7 +45,9 @@ def settings_entry(config, relation, J_max: float) -> dict:
     """``settings``: the relationship file, current, utilisation limit, footprint, ..."""
     return {"relation_file": relation.path, "relation": relation.describe(),
             "current_speed_m_s": relation.current_speed_m_s,
-            "utilisation_limit": config.utilisation_limit, "footprint": config.footprint(),
+            "current": "table" if relation.current_follows_table else "constant",
+            "utilisation_limit": config.utilisation_limit, "thrust_loss": config.thrust_loss,
+            "footprint": config.footprint(),
             "directions_deg": list(config.directions_deg),
             "direction_convention": DIRECTION_CONVENTION, "wave_spectrum": config.wave_spectrum,
             "wind_tolerance_m_s": config.wind_tolerance_m_s, "J_max_N": J_max,
@@ -57,7 +59,8 @@ def settings_entry(config, relation, J_max: float) -> dict:
 
 def static_entry(curves: dict, worst: CapabilityCurve | None, worst_case: tuple,
                  cpu_time_s: float | None = None) -> dict:
-    """``static``: directions, the four cases and the worst single failure."""
+    """``static``: directions, the four cases, the worst single failure and DNV-ST-0111's
+    ``dnv_numbers`` (:func:`~sim.study.capability.result.dnv_numbers`)."""
     first = curves[next(iter(curves))]
     entry = {"directions_deg": list(first.directions_deg),
              "cases": {c: curves[c].to_dict() for c in CASES if c in curves},
@@ -66,12 +69,17 @@ def static_entry(curves: dict, worst: CapabilityCurve | None, worst_case: tuple,
         entry["worst_failure"] = {**worst.to_dict(), "case": list(worst_case)}
     if cpu_time_s is not None:
         entry["cpu_time_s"] = cpu_time_s
+    entry["dnv_numbers"] = dnv_numbers(entry)
     return entry
 
 
 def build_document(settings: dict, static: dict, dynamic: dict | None = None,
                    command: str = "capability", argv=None) -> dict:
-    """The whole ``capability.json`` content, validated."""
+    """The whole ``capability.json`` content, validated (each dynamic entry given its
+    ``dnv_numbers``)."""
+    for entry in (dynamic or {}).values():
+        if entry.get("cases") and "dnv_numbers" not in entry:
+            entry["dnv_numbers"] = dnv_numbers(entry)
     doc = jsonable({
         "schema_version": SCHEMA_VERSION, "command": command,
         "argv": list(argv) if argv is not None else None,
@@ -126,8 +134,9 @@ def render_markdown(doc: dict, figures: dict | None = None) -> str:
     s = doc["settings"]
     st = doc["static"]
     lines = ["# DP capability of Vereniki", "",
-             f"Relationship file `{s['relation_file']}`; current {s['current_speed_m_s']:g} m/s "
-             f"(constant); utilisation limit {s['utilisation_limit']:g} of J_max = "
+             f"Relationship file `{s['relation_file']}`; {_current_words(s)}; utilisation limit "
+             f"{s['utilisation_limit']:g} of the usable thrust, thrust loss factor "
+             f"{s.get('thrust_loss', 1.0):g} (static analysis) on J_max = "
              f"{s['J_max_N'] / 1e3:g} kN per jet; {len(st['directions_deg'])} directions "
              f"({s['direction_convention']})"
              + (f"; the figures draw them in the {s['figure_convention']} convention "
@@ -137,7 +146,7 @@ def render_markdown(doc: dict, figures: dict | None = None) -> str:
              "Cells: limiting wind speed [m/s] (DP capability number = highest Beaufort number "
              "held; -1 = none). A limit equal to the relation's top "
              f"({s['relation']['rows'][-1]['wind_speed_m_s']:g} m/s) means the whole scale is "
-             "held.", "", *summary_lines(st), ""]
+             "held.", "", *_dnv_lines(st, "L1"), *summary_lines(st), ""]
     for key in ("polar", "utilisation"):
         if figures and key in figures:
             lines += [f"![{key}]({figures[key]})", ""]
@@ -154,11 +163,30 @@ def render_markdown(doc: dict, figures: dict | None = None) -> str:
         for case, why in (entry.get("unavailable") or {}).items():
             lines.append(f"- {CASE_LABEL.get(case, case)}: not run ({why})")
         if entry.get("cases"):
-            lines += ["", *summary_lines(entry), "", capability_table(entry), ""]
+            lines += ["", *_dnv_lines(entry, None), *summary_lines(entry), "",
+                      capability_table(entry), ""]
         for key in (f"dynamic_{ctrl}", f"footprint_{ctrl}", "controllers"):
             if figures and key in figures and key in entry.get("figures", {key: None}):
                 lines += [f"![{key}]({figures[key]})", ""]
     return "\n".join(lines).rstrip() + "\n"
+
+
+def _current_words(settings: dict) -> str:
+    if settings.get("current") == "table":
+        return "current per Beaufort number from the relation's table"
+    return f"current {settings['current_speed_m_s']:g} m/s (constant)"
+
+
+def _dnv_lines(section: dict, level: str | None) -> list[str]:
+    """DNV-ST-0111's numbers of a section: ``DP capability-L1(A,B,C,D)`` for the static one;
+    the dynamic ones as Level 3 style (A,B,C,D)."""
+    n = section.get("dnv_numbers")
+    if n is None:
+        return []
+    label = dnv_label(n, level) if level else "Level 3 style (A,B,C,D) " + dnv_label(n, None)
+    return [f"**{label}**: A intact, environment from within ±30° of the bow (the +x axis, jet "
+            "A's corner: directions towards 150-210°); B intact, all round; C and D the same "
+            "for the worst single failure.", ""]
 
 
 def curves_from_document(doc: dict, section: str = "static") -> dict:

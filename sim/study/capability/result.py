@@ -33,7 +33,17 @@ envelope of the three failures (:func:`worst_failure`).
 
 with ENTRY = :meth:`CapabilityCurve.to_dict` (``limit_wind_speed_m_s``, ``dp_number``,
 ``utilisation``, lists aligned with ``directions_deg``). :func:`curves_entry` builds the
-``{"directions_deg", "cases"}`` part for either analysis.
+``{"directions_deg", "cases"}`` part for either analysis. ``static`` and each ``dynamic`` entry
+also hold ``dnv_numbers`` (:func:`dnv_numbers`).
+
+DNV-ST-0111 capability numbers
+------------------------------
+``DP capability-L1(A,B,C,D)`` (:func:`dnv_numbers`, :func:`dnv_label`): A the lowest DP number of
+the intact platform for an environment coming from within +-30 deg of the bow, B the lowest
+over all directions; C and D the same for the worst single failure. Vereniki's bow is its +x axis
+(jet A's corner). An environment *coming from* within +-30 deg of the bow goes *towards*
+180 +- 30 deg in this module's convention, so A and C are the minima over the directions in
+[150, 210] deg (both ends included; :func:`in_bow_sector`).
 """
 
 from __future__ import annotations
@@ -54,6 +64,8 @@ FAILURES = CASES[1:]
 #: ``"marine"`` (default) bow up, clockwise, where the environment comes from (towards + 180
 #: deg); ``"math"`` 0 deg to the right, counter-clockwise, where it goes towards.
 PLOT_CONVENTIONS = ("marine", "math")
+#: Half-width of DNV-ST-0111's bow sector [deg]: where the environment comes from, about the bow.
+BOW_SECTOR_DEG = 30.0
 #: Default direction step [deg] and the ``--quick`` one (12 directions).
 DEFAULT_STEP_DEG = 10.0
 QUICK_STEP_DEG = 30.0
@@ -201,7 +213,44 @@ def worst_failure(curves: dict) -> tuple[CapabilityCurve, tuple]:
             tuple(names[pick[i]] for i in rows))
 
 
-__all__ = ["CASES", "DEFAULT_DIRECTIONS", "DEFAULT_STEP_DEG", "FAILURES", "PLOT_CONVENTIONS",
+def in_bow_sector(direction_deg: float) -> bool:
+    """Whether an environment going towards ``direction_deg`` [deg] (relative to the heading)
+    comes from within +-:data:`BOW_SECTOR_DEG` of the bow (+x): towards-direction within
+    180 +- 30 deg, ends included."""
+    d = check_finite("direction_deg", direction_deg)
+    off = abs((d - 180.0 + 180.0) % 360.0 - 180.0)      # angle between d and 180 deg, in [0, 180]
+    return off <= BOW_SECTOR_DEG + 1e-9
+
+
+def dnv_numbers(section: dict) -> dict:
+    """DNV-ST-0111's ``{A, B, C, D}`` of a ``capability.json`` section (``directions_deg`` and
+    ``cases``; module docstring): per direction the worst single failure's number is the lowest
+    of the failures' there. A number is ``None`` when its case (intact, or any failure) is not
+    in the section, or, for A and C, when no direction lies in the bow sector."""
+    dirs = section["directions_deg"]
+    cases = section["cases"]
+    bow = [i for i, d in enumerate(dirs) if in_bow_sector(d)]
+    intact = cases["intact"]["dp_number"] if "intact" in cases else None
+    fails = [cases[c]["dp_number"] for c in FAILURES if c in cases]
+    worst = [min(f[i] for f in fails) for i in range(len(dirs))] if fails else None
+
+    def lowest(numbers, where):
+        return None if numbers is None or not where else int(min(numbers[i] for i in where))
+
+    every = range(len(dirs))
+    return {"A": lowest(intact, bow), "B": lowest(intact, every),
+            "C": lowest(worst, bow), "D": lowest(worst, every)}
+
+
+def dnv_label(numbers: dict, level: str | None = "L1") -> str:
+    """``DP capability-L1(A,B,C,D)`` of :func:`dnv_numbers` (``-`` for a number not computed);
+    ``level=None``: ``(A,B,C,D)`` alone."""
+    values = "(" + ",".join("-" if numbers.get(k) is None else str(numbers[k]) for k in "ABCD") + ")"
+    return values if level is None else f"DP capability-{level}{values}"
+
+
+__all__ = ["BOW_SECTOR_DEG",
+           "CASES", "DEFAULT_DIRECTIONS", "DEFAULT_STEP_DEG", "FAILURES", "PLOT_CONVENTIONS",
            "QUICK_DIRECTIONS",
            "QUICK_STEP_DEG", "CapabilityCurve", "check_directions", "curves_entry", "directions_from_step",
-           "failed_jet", "worst_failure"]
+           "dnv_label", "dnv_numbers", "failed_jet", "in_bow_sector", "worst_failure"]

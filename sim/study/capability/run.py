@@ -28,7 +28,7 @@ from .figures import DEFAULT_CONVENTION, plot_polar, plot_utilisation, series
 from .loads import MeanLoads
 from .relation import IntensityRelation
 from .report import build_document, curves_from_document, render_markdown, settings_entry, static_entry
-from .result import CASES, FAILURES, CapabilityCurve, worst_failure
+from .result import CASES, FAILURES, CapabilityCurve, dnv_label, worst_failure
 from .static import StaticCapability
 
 JSON_NAME = "capability.json"
@@ -102,7 +102,7 @@ def static_capability(config: CapabilityConfig, progress: bool = False,
     relation = config.relation()
     loads = loads if loads is not None else MeanLoads(relation, wave_spectrum=config.wave_spectrum)
     t0 = time.process_time()
-    solver = StaticCapability(loads, config.wind_tolerance_m_s)
+    solver = StaticCapability(loads, config.wind_tolerance_m_s, config.thrust_loss)
     total = len(config.directions_deg) * len(config.cases)
     with Progress(total, "capability static", "case", enabled=progress) as bar:
         curves = solver.curves(config.directions_deg, config.utilisation_limit,
@@ -124,7 +124,7 @@ def _reuse_static(path: Path, settings: dict, relation: IntensityRelation):
         doc = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
-    keys = ("relation", "current_speed_m_s", "utilisation_limit", "directions_deg",
+    keys = ("relation", "current_speed_m_s", "utilisation_limit", "thrust_loss", "directions_deg",
             "wave_spectrum", "wind_tolerance_m_s", "J_max_N")
     old = doc.get("settings", {})
     if any(json.dumps(old.get(k), sort_keys=True) != json.dumps(settings.get(k), sort_keys=True)
@@ -147,7 +147,9 @@ def write_outputs(document: dict, static: StaticResult, out: Path, utilisation_l
     atomic_write(files["json"], lambda f: json.dump(document, f, indent=1))
     items = [series(static.curves[c]) for c in CASES if c in static.curves]
     items += [series(static.worst)] if static.worst is not None else []
-    plot_polar(items, static.relation, files["polar"], convention=convention,
+    numbers = document["static"].get("dnv_numbers")
+    title = "DP capability (static)" + (f": {dnv_label(numbers)}" if numbers else "")
+    plot_polar(items, static.relation, files["polar"], title=title, convention=convention,
                utilisation_limit=utilisation_limit)
     plot_utilisation(static.curves, utilisation_limit, files["utilisation"], convention=convention)
     rel = {k: str(v.relative_to(out)) for k, v in files.items() if k in ("polar", "utilisation")}

@@ -78,14 +78,18 @@ class StaticCapability:
         CasADi Function, ``relation.max_wind_speed_m_s`` and ``platform``).
     wind_tolerance_m_s : float
         Bracket width at which the fallback bisection stops [m/s].
+    thrust_loss : float
+        Factor on each jet's thrust [-], in (0, 1]: the usable thrust ``J_max`` of the analysis
+        (bounds and utilisations) is ``thrust_loss`` times the model's.
     """
 
-    def __init__(self, loads: MeanLoads, wind_tolerance_m_s: float = 0.01):
+    def __init__(self, loads: MeanLoads, wind_tolerance_m_s: float = 0.01,
+                 thrust_loss: float = 1.0):
         self.loads = loads
         self.wind_tolerance_m_s = wind_tolerance_m_s
         self.platform: Platform = loads.platform
         p = self.platform.params
-        self.J_min, self.J_max = p.J_min, p.J_max
+        self.J_min, self.J_max = p.J_min, p.J_max * thrust_loss
         self.V_max = loads.relation.max_wind_speed_m_s
         J = ca.SX.sym("J", 3)
         phi = ca.SX.sym("phi", 3)
