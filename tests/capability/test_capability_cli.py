@@ -55,8 +55,15 @@ def test_json_follows_the_schema_and_the_contract(quick_run):
         assert len(entry["limit_wind_speed_m_s"]) == len(entry["dp_number"]) == 12
         assert all(len(row) == 3 for row in entry["utilisation"])
     s = doc["settings"]
-    assert s["relation_file"].endswith("beaufort_wmo_pm.csv")
-    assert s["current_speed_m_s"] == 0.514 and s["utilisation_limit"] == 0.8
+    assert s["relation_file"].endswith("dnv_st_0111_table_2_1.csv")
+    assert s["current_speed_m_s"] is None and s["current"] == "table"
+    assert s["utilisation_limit"] == 0.8 and s["thrust_loss"] == 1.0
+    assert [r["current_m_s"] for r in s["relation"]["rows"]][:3] == [0.25, 0.5, 0.75]
+    # A, C: the environment from within +-30 deg of the bow, i.e. going towards 150..210 deg
+    bow = [i for i, d in enumerate(st["directions_deg"]) if 150 <= d <= 210]
+    intact, worst = st["cases"]["intact"]["dp_number"], st["worst_failure"]["dp_number"]
+    assert st["dnv_numbers"] == {"A": min(intact[i] for i in bow), "B": min(intact),
+                                 "C": min(worst[i] for i in bow), "D": min(worst)}
     assert s["footprint"]["radius_m"] == 5.0 and s["footprint"]["heading_tolerance_deg"] == 10.0
     assert doc["dynamic"] == {}
 

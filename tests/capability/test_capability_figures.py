@@ -118,7 +118,7 @@ def test_title_gives_the_conditions():
     ax = plot_polar(_items(_curves(DEFAULT_DIRECTIONS)), RELATION, utilisation_limit=0.7).axes[0]
     title = ax.get_title()
     assert "current 0.3 m/s" in title and "utilisation ≤ 0.7" in title
-    assert "beaufort_wmo_pm.csv" in title
+    assert RELATION.path.rsplit("/", 1)[-1] in title
 
 
 @pytest.mark.parametrize(("convention", "bow"), [("marine", (0, 1)), ("math", (1, 0))])

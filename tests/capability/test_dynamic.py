@@ -18,7 +18,9 @@ SHORT = dict(duration_s=300.0, settling_time_s=120.0)
 
 
 def test_passes_well_below_and_fails_well_above_the_static_limit():
-    cfg = CapabilityConfig(directions_deg=(0.0,), **SHORT)
+    # the PM relation's 0.514 m/s current: with DNV's 0.75 m/s the sea starting at full strength
+    # at t = 0 carries mbpid out of the circle in the short run's first minutes even at half the limit
+    cfg = CapabilityConfig(directions_deg=(0.0,), relation_file="pm", **SHORT)
     limit = static_capability(cfg).curves["intact"].limit_wind_speed_m_s[0]
     assert limit > 2.0
     fp = Footprint.from_config(cfg)

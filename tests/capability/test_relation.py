@@ -18,7 +18,7 @@ def _write(tmp_path, text, name="rel.csv"):
 
 
 def test_shipped_relation_has_its_source_and_the_wmo_limits():
-    r = IntensityRelation.default()
+    r = IntensityRelation.named("pm")
     assert "WMO" in r.source and "Pierson-Moskowitz" in r.source and "DNV-ST-0111" in r.source
     assert r.beaufort_numbers == tuple(range(12))
     # the WMO upper limits of Beaufort 4 and 6 (15 kn = 7.9 m/s is also the paper's wind bound)
@@ -28,14 +28,14 @@ def test_shipped_relation_has_its_source_and_the_wmo_limits():
 
 
 def test_rows_are_a_fully_developed_pierson_moskowitz_sea():
-    r = IntensityRelation.default()
+    r = IntensityRelation.named("pm")
     U = np.asarray(r.wind_speed_m_s)
     np.testing.assert_allclose(r.hs_m, 0.21 * U**2 / 9.81, atol=6e-4)
     np.testing.assert_allclose(r.tp_s, 2 * np.pi * U / (0.877 * 9.81), atol=6e-3)
 
 
 def test_at_interpolates_between_rows_and_holds_below_the_first():
-    r = IntensityRelation.default()
+    r = IntensityRelation.named("pm")
     a, b = r.at(10.7), r.at(13.8)
     mid = r.at(0.5 * (10.7 + 13.8))
     assert mid.hs_m == pytest.approx(0.5 * (a.hs_m + b.hs_m))
@@ -49,7 +49,7 @@ def test_at_interpolates_between_rows_and_holds_below_the_first():
 
 
 def test_beaufort_number_is_the_highest_row_held():
-    r = IntensityRelation.default()
+    r = IntensityRelation.named("pm")
     assert r.beaufort(13.8) == 6
     assert r.beaufort(13.79) == 5
     assert r.beaufort(17.0) == 6
@@ -102,3 +102,60 @@ def test_sea_state_rejects_negative_intensities(field, value):
     kw = {"wind_speed_m_s": 1.0, "hs_m": 1.0, "tp_s": 5.0, "current_speed_m_s": 0.1, field: value}
     with pytest.raises(ValueError, match=field):
         SeaState(**kw)
+
+
+#: DNV-ST-0111 (2021) Table 2-1, Beaufort 1-11: (Bf, wind [m/s], Hs [m], Tp [s], current [m/s]),
+#: typed here from the standard's table as transcribed in DPCAP47's src/dpcap.c, independently of
+#: the shipped file.
+DNV_TABLE_2_1 = (
+    (1, 1.5, 0.1, 3.5, 0.25), (2, 3.4, 0.4, 4.5, 0.50), (3, 5.4, 0.8, 5.5, 0.75),
+    (4, 7.9, 1.3, 6.5, 0.75), (5, 10.7, 2.1, 7.5, 0.75), (6, 13.8, 3.1, 8.5, 0.75),
+    (7, 17.1, 4.2, 9.0, 0.75), (8, 20.7, 5.7, 10.0, 0.75), (9, 24.4, 7.4, 10.5, 0.75),
+    (10, 28.4, 9.5, 11.5, 0.75), (11, 32.6, 12.1, 12.0, 0.75),
+)
+
+
+def test_default_relation_is_dnv_table_2_1_with_its_current():
+    r = IntensityRelation.default()
+    assert r.path.endswith("dnv_st_0111_table_2_1.csv")
+    assert IntensityRelation.named("dnv") == r == IntensityRelation.named(None)
+    assert "DNV-ST-0111" in r.source and "Table 2-1" in r.source and "dpcap.c" in r.source
+    got = tuple(zip(r.beaufort_numbers, r.wind_speed_m_s, r.hs_m, r.tp_s, r.current_m_s,
+                    strict=True))
+    assert got == DNV_TABLE_2_1
+    assert r.current_follows_table and r.current_speed_m_s is None
+
+
+def test_current_follows_the_table_per_beaufort_number():
+    r = IntensityRelation.default()
+    for bf, wind, hs, tp, current in DNV_TABLE_2_1:
+        s = r.at(wind)
+        assert (s.hs_m, s.tp_s, s.current_speed_m_s) == pytest.approx((hs, tp, current)), bf
+        assert r.beaufort(wind) == bf
+    assert r.at(0.5 * (1.5 + 3.4)).current_speed_m_s == pytest.approx(0.375)   # interpolated
+    assert r.at(0.0).current_speed_m_s == 0.25                                  # first row's
+    assert r.describe()["current"] == "table"
+    assert [row["current_m_s"] for row in r.describe()["rows"]] == [t[4] for t in DNV_TABLE_2_1]
+
+
+def test_explicit_current_is_constant_even_with_a_current_column():
+    r = IntensityRelation.named("dnv", current_speed_m_s=0.3)
+    assert not r.current_follows_table
+    assert {r.at(w).current_speed_m_s for w in (0.0, 2.0, 20.0)} == {0.3}
+    assert r.describe()["current"] == "constant"
+    pm = IntensityRelation.named("pm")               # no column: the paper's 1 kn, constant
+    assert pm.current_speed_m_s == DEFAULT_CURRENT_M_S and not pm.current_follows_table
+    with pytest.raises(ValueError, match="current_speed_m_s"):
+        IntensityRelation.named("dnv", current_speed_m_s=1.01)
+    assert IntensityRelation.named("dnv", current_speed_m_s=1.0).at(5.0).current_speed_m_s == 1.0
+
+
+def test_unknown_relation_name_and_bad_current_column(tmp_path):
+    with pytest.raises(ValueError, match=r"relation='dvn' is neither a shipped relation \(dnv, pm\)"):
+        IntensityRelation.named("dvn")
+    p = _write(tmp_path, f"{HEADER},current_m_s\n1,1,0.1,2,0.5\n2,2,0.3,3,1.5\n")
+    with pytest.raises(ValueError, match="line 3: the current 1.5 m/s"):
+        IntensityRelation.named(str(p))
+    p = _write(tmp_path, f"{HEADER},current_m_s\n1,1,0.1,2,0.5\n2,2,0.3,3\n")
+    with pytest.raises(ValueError, match="line 3: a row must be five numbers"):
+        IntensityRelation.named(str(p))

@@ -95,7 +95,7 @@ def test_default_loads_along_x_match_a_hand_balance(default_loads):
         s = rel.at(V)
         sigma = wave_kinematics_std(s.hs_m, s.tp_s, "pm")[0]
         return wind(0.0, np.zeros(3), V, 0.0)[0] + 3 * k * mean_drag_by_hand(
-            rel.current_speed_m_s, sigma)
+            s.current_speed_m_s, sigma)
 
     expected = brentq(lambda V: X(V) - 3 * u * P.J_max, 1.0, rel.max_wind_speed_m_s, xtol=1e-6)
     lim = StaticCapability(default_loads).limit(0.0, "intact", u)
@@ -103,10 +103,12 @@ def test_default_loads_along_x_match_a_hand_balance(default_loads):
     assert lim.wind_speed_m_s == pytest.approx(expected, abs=0.02)
 
 
-@pytest.mark.parametrize("V", [3.0, 10.0, 20.0])
+@pytest.mark.parametrize("V", [3.0, 3.4, 10.0, 20.0])
 def test_mean_water_load_is_the_gaussian_mean_of_the_drag(default_loads, V):
     parts = default_loads.parts(V, 0.0)
-    k, U = drag_factor_by_hand(), default_loads.relation.current_speed_m_s
+    # the default relation's current follows DNV-ST-0111's table: 0.5 m/s at 3.4 m/s, 0.75 above
+    k, U = drag_factor_by_hand(), default_loads.relation.at(V).current_speed_m_s
+    assert parts["current_m_s"] == pytest.approx(U)
     assert parts["current"][0] == pytest.approx(3 * k * U**2, rel=1e-9)
     total_water = parts["current"][0] + parts["waves"][0]
     assert total_water == pytest.approx(3 * k * mean_drag_by_hand(U, parts["sigma_u_m_s"]),
@@ -191,6 +193,7 @@ def test_direct_problem_agrees_with_bisection_on_the_convex_problem(default_load
     direct = solver.limit(beta, case, 0.8)
     bisect = solver._bisect(beta, case, 0.8, tol=1e-4)
     assert direct.method == "nlp" and bisect.method == "bisection"
-    assert direct.wind_speed_m_s == pytest.approx(bisect.wind_speed_m_s, abs=2e-3)
+    # the convex problem frees the failed jet's 10 N and drops the others' J_min floor: a few mm/s
+    assert direct.wind_speed_m_s == pytest.approx(bisect.wind_speed_m_s, abs=3e-3)
     # r(V) is the least largest utilisation: at the limit it is the limit
     assert solver.ratio(beta, direct.wind_speed_m_s, case)[0] == pytest.approx(0.8, abs=1e-3)

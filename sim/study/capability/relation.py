@@ -219,7 +219,8 @@ class IntensityRelation:
             values = []
         n = len(header)
         if len(cells) != n or len(values) != n:
-            raise ValueError(f"relation={where!r} line {lineno}: a row must be {n} numbers "
+            raise ValueError(f"relation={where!r} line {lineno}: a row must be "
+                             f"{'four' if n == 4 else 'five'} numbers "
                              f"{','.join(header)}, not {line[:60]!r}")
         if not all(math.isfinite(v) and v >= 0 for v in values):
             raise ValueError(f"relation={where!r} line {lineno}: every value must be finite "

@@ -163,15 +163,18 @@ class StaticCapability:
         return np.r_[J, np.full(3, ang), V]
 
     def limit(self, beta: float, case: str, utilisation: float, x0=None) -> Limit:
-        """The limiting wind speed of one direction ``beta`` [rad] and case."""
-        x0 = self._start(beta, 0.5 * self.V_max, case) if x0 is None else x0
+        """The limiting wind speed of one direction ``beta`` [rad] and case (from ``x0``, then,
+        if that fails, from the cold start, then by bisection)."""
         lo, hi = self._bounds(case, utilisation * self.J_max, beta)
-        sol = self._limit(x0=x0, p=beta, lbx=np.r_[lo, 0.0], ubx=np.r_[hi, self.V_max],
-                          lbg=0.0, ubg=0.0)
-        x = np.asarray(sol["x"]).ravel()
-        V = float(np.clip(x[6], 0.0, self.V_max))
-        if self._limit.stats()["success"] and self._confirmed(beta, V, case, utilisation, x):
-            return Limit(V, x[:3], x[3:6], "nlp")
+        cold = self._start(beta, 0.5 * self.V_max, case)
+        # a warm start can stall on a kink of the piecewise-linear relation: retry cold
+        for start in ([cold] if x0 is None else [x0, cold]):
+            sol = self._limit(x0=start, p=beta, lbx=np.r_[lo, 0.0], ubx=np.r_[hi, self.V_max],
+                              lbg=0.0, ubg=0.0)
+            x = np.asarray(sol["x"]).ravel()
+            V = float(np.clip(x[6], 0.0, self.V_max))
+            if self._limit.stats()["success"] and self._confirmed(beta, V, case, utilisation, x):
+                return Limit(V, x[:3], x[3:6], "nlp")
         return self._bisect(beta, case, utilisation)
 
     def _confirmed(self, beta, V, case, utilisation, x) -> bool:
