@@ -119,6 +119,10 @@ BAD = [
     (("--dynamic", "--heading-tolerance", "181"), "--heading-tolerance"),
     (("--dynamic", "--duration", "100", "--settling-time", "200"), "--settling-time"),
     (("--jobs", "0"), "--jobs"),
+    (("--thrust-loss", "0"), "--thrust-loss"),
+    (("--thrust-loss", "1.5"), "--thrust-loss"),
+    (("--relation", "dvn"), "neither a shipped relation (dnv, pm)"),
+    (("--current", "1.2"), "--current"),
 ]
 
 
@@ -129,6 +133,21 @@ def test_bad_input_is_one_line_exit_2(tmp_path, argv, name):
     assert code == 2 and len(lines) == 1, stderr
     assert lines[0].startswith("vereniki: error: ") and name in lines[0]
     assert not (tmp_path / "o" / "capability.json").exists()
+
+
+@pytest.mark.parametrize("argv,path,current", [
+    (("--relation", "pm"), "beaufort_wmo_pm.csv", "current 0.514 m/s (constant)"),
+    (("--current", "0.3"), "dnv_st_0111_table_2_1.csv", "current 0.3 m/s (constant)"),
+])
+def test_pm_relation_and_an_explicit_constant_current(tmp_path, argv, path, current):
+    code, stdout, stderr = _cli("capability", *argv, "--directions", "180", "--cases", "intact",
+                                "--quiet", "--out", str(tmp_path / "o"))
+    assert code == 0, stderr
+    doc = json.loads((tmp_path / "o" / "capability.json").read_text())
+    assert doc["settings"]["relation_file"].endswith(path) and current in stdout
+    assert doc["settings"]["current"] == "constant"
+    assert doc["static"]["dnv_numbers"]["A"] == doc["static"]["cases"]["intact"]["dp_number"][0]
+    assert "DP capability-L1(" in stdout
 
 
 def test_malformed_relation_file_is_one_line_naming_the_line(tmp_path):

@@ -159,6 +159,18 @@ def test_current_and_wind_never_exceed_their_bounds():
     assert np.all(np.hypot(W[0], W[1]) <= CURRENT_MAX + 1e-12)
 
 
+def test_current_max_raises_the_paper_bound_and_holds_the_process():
+    with pytest.raises(ValueError, match="current_speed"):
+        SeaConfig(current_speed=0.6)                    # the paper's 1 kn stays the default bound
+    with pytest.raises(ValueError, match="current_max"):
+        SeaConfig(current_max=1.01)
+    env = sea(current_speed=0.9, current_std=0.3, current_max=1.0, current_time_constant=60.0,
+              wind_speed=0.0, hs=0.0)
+    env.reset(3)
+    Vc = env.current_speed(np.arange(0.0, 4 * 3600.0, 1.0))
+    assert Vc.max() <= 1.0 and np.isclose(Vc.max(), 1.0) and Vc.mean() > CURRENT_MAX
+
+
 def test_current_gauss_markov_statistics():
     env = sea(current_speed=0.25, current_std=0.04, current_time_constant=200.0, hs=0.0)
     env.reset(4)
@@ -232,9 +244,11 @@ def test_plan_takes_rows_of_sub_step_times():
         sea().plan(np.arange(5.0))
 
 
-def test_current_only_morison_at_rest_is_the_closed_form_drag_per_cylinder():
-    V, beta, psi = 0.45, 0.7, -0.4
-    env = sea(current_speed=V, hs=0.0, wind_speed=0.0, frozen=True, direction=beta)
+@pytest.mark.parametrize("V", [0.45, 1.0])          # 1.0: the current_max a capability study uses
+def test_current_only_morison_at_rest_is_the_closed_form_drag_per_cylinder(V):
+    beta, psi = 0.7, -0.4
+    env = sea(current_speed=V, current_max=max(V, CURRENT_MAX), hs=0.0, wind_speed=0.0,
+              frozen=True, direction=beta)
     env.reset(0)
     plat = Platform(P)
     x = plat.initial_state([3.0, -2.0, psi])

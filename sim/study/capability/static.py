@@ -178,11 +178,18 @@ class StaticCapability:
         return self._bisect(beta, case, utilisation)
 
     def _confirmed(self, beta, V, case, utilisation, x) -> bool:
-        """The direct problem's answer balances the load within the bounds."""
+        """The direct problem's answer balances the load within the bounds, and is the limit:
+        below the top of the scale the convex problem needs the whole utilisation there. (A jet
+        idling at J_min pointing the wrong way is a stationary point of the polar coordinates,
+        the one place where a local maximum need not be the global one.)"""
         J = x[:3]
         inside = (np.all(J >= self.J_min * (1 - 1e-9))
                   and np.all(J <= max(utilisation * self.J_max, self.J_min) * (1 + 1e-7)))
-        return bool(inside and np.max(np.abs(self._residual(J, x[3:6], V, beta))) < 1e-6)
+        if not (inside and np.max(np.abs(self._residual(J, x[3:6], V, beta))) < 1e-6):
+            return False
+        # r(V) omits the J_min floors, so at the limit it is a little below the utilisation
+        return bool(V >= self.V_max * (1 - 1e-9)
+                    or self.ratio(beta, V, case)[0] >= utilisation - 5e-3)
 
     def _bisect(self, beta: float, case: str, utilisation: float, tol: float | None = None
                 ) -> Limit:
