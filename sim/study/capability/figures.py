@@ -129,8 +129,7 @@ def conditions(relation: IntensityRelation, utilisation_limit: float | None = No
     parts = [relation.current_label()]
     if utilisation_limit is not None:
         parts.append(f"thrust utilisation ≤ {utilisation_limit:g}")
-    parts.append(f"wind-wave relation {Path(relation.path).name or 'given'}")
-    return ", ".join(parts)
+    return ", ".join(parts) + f"\nrelation {Path(relation.path).name or 'given'}"
 
 
 def _clearest_angle(curves: list, radii, rmax: float, avoid: float | None = None) -> float:

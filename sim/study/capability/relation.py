@@ -267,7 +267,7 @@ class IntensityRelation:
         if not self.current_follows_table:
             return f"current {self.current_speed_m_s:g} m/s (constant)"
         lo, hi = min(self.current_m_s), max(self.current_m_s)
-        return f"current {lo:g}-{hi:g} m/s (the table's, per Beaufort number)"
+        return f"current {lo:g}-{hi:g} m/s (the table's)"
 
     def beaufort(self, wind_speed_m_s: float) -> int:
         """The highest Beaufort number whose wind speed is <= ``wind_speed_m_s`` (the DP

@@ -148,7 +148,7 @@ def write_outputs(document: dict, static: StaticResult, out: Path, utilisation_l
     items = [series(static.curves[c]) for c in CASES if c in static.curves]
     items += [series(static.worst)] if static.worst is not None else []
     numbers = document["static"].get("dnv_numbers")
-    title = "DP capability (static)" + (f": {dnv_label(numbers)}" if numbers else "")
+    title = f"Static {dnv_label(numbers)}" if numbers else "DP capability (static)"
     plot_polar(items, static.relation, files["polar"], title=title, convention=convention,
                utilisation_limit=utilisation_limit)
     plot_utilisation(static.curves, utilisation_limit, files["utilisation"], convention=convention)
