@@ -12,7 +12,7 @@ from sim.study.capability import (
     in_bow_sector,
     static_capability,
 )
-from sim.study.capability.report import render_markdown
+from sim.study.capability.report import build_document, render_markdown, settings_entry, static_entry
 
 
 @pytest.mark.parametrize("towards,inside", [
@@ -79,7 +79,6 @@ def test_thrust_loss_scales_the_usable_thrust(loss_pair):
 
 
 def test_default_static_result_reports_its_dnv_numbers_in_the_markdown():
-    from sim.study.capability.report import build_document, settings_entry, static_entry
     cfg = CapabilityConfig(directions_deg=(0.0, 150.0, 180.0, 270.0))
     res = static_capability(cfg)
     entry = static_entry(res.curves, res.worst, res.worst_case)
@@ -92,3 +91,14 @@ def test_default_static_result_reports_its_dnv_numbers_in_the_markdown():
     md = render_markdown(doc)
     assert f"**{dnv_label(n)}**" in md and "within ±30° of the bow" in md
     assert "current per Beaufort number" in md
+
+
+def test_dynamic_entries_get_their_numbers_in_the_document():
+    cfg = CapabilityConfig(directions_deg=(180.0, 270.0), cases=("intact", "jet_B_failed"))
+    res = static_capability(cfg)
+    entry = static_entry(res.curves, res.worst, res.worst_case)
+    dyn = {"mbpid": {**_section([180.0, 270.0], [3, 2], {"jet_B_failed": [1, 0]}),
+                     "runs": [], "footprint": cfg.footprint()}}
+    doc = build_document(settings_entry(cfg, res.relation, 20e3), entry, dyn)   # schema-checked
+    assert doc["dynamic"]["mbpid"]["dnv_numbers"] == {"A": 3, "B": 2, "C": 1, "D": 0}
+    assert "Level 3 style (A,B,C,D) (3,2,1,0)" in render_markdown(doc)
