@@ -78,14 +78,18 @@ class StaticCapability:
         CasADi Function, ``relation.max_wind_speed_m_s`` and ``platform``).
     wind_tolerance_m_s : float
         Bracket width at which the fallback bisection stops [m/s].
+    thrust_loss : float
+        Factor on each jet's thrust [-], in (0, 1]: the usable thrust ``J_max`` of the analysis
+        (bounds and utilisations) is ``thrust_loss`` times the model's.
     """
 
-    def __init__(self, loads: MeanLoads, wind_tolerance_m_s: float = 0.01):
+    def __init__(self, loads: MeanLoads, wind_tolerance_m_s: float = 0.01,
+                 thrust_loss: float = 1.0):
         self.loads = loads
         self.wind_tolerance_m_s = wind_tolerance_m_s
         self.platform: Platform = loads.platform
         p = self.platform.params
-        self.J_min, self.J_max = p.J_min, p.J_max
+        self.J_min, self.J_max = p.J_min, p.J_max * thrust_loss
         self.V_max = loads.relation.max_wind_speed_m_s
         J = ca.SX.sym("J", 3)
         phi = ca.SX.sym("phi", 3)
@@ -159,23 +163,33 @@ class StaticCapability:
         return np.r_[J, np.full(3, ang), V]
 
     def limit(self, beta: float, case: str, utilisation: float, x0=None) -> Limit:
-        """The limiting wind speed of one direction ``beta`` [rad] and case."""
-        x0 = self._start(beta, 0.5 * self.V_max, case) if x0 is None else x0
+        """The limiting wind speed of one direction ``beta`` [rad] and case (from ``x0``, then,
+        if that fails, from the cold start, then by bisection)."""
         lo, hi = self._bounds(case, utilisation * self.J_max, beta)
-        sol = self._limit(x0=x0, p=beta, lbx=np.r_[lo, 0.0], ubx=np.r_[hi, self.V_max],
-                          lbg=0.0, ubg=0.0)
-        x = np.asarray(sol["x"]).ravel()
-        V = float(np.clip(x[6], 0.0, self.V_max))
-        if self._limit.stats()["success"] and self._confirmed(beta, V, case, utilisation, x):
-            return Limit(V, x[:3], x[3:6], "nlp")
+        cold = self._start(beta, 0.5 * self.V_max, case)
+        # a warm start can stall on a kink of the piecewise-linear relation: retry cold
+        for start in ([cold] if x0 is None else [x0, cold]):
+            sol = self._limit(x0=start, p=beta, lbx=np.r_[lo, 0.0], ubx=np.r_[hi, self.V_max],
+                              lbg=0.0, ubg=0.0)
+            x = np.asarray(sol["x"]).ravel()
+            V = float(np.clip(x[6], 0.0, self.V_max))
+            if self._limit.stats()["success"] and self._confirmed(beta, V, case, utilisation, x):
+                return Limit(V, x[:3], x[3:6], "nlp")
         return self._bisect(beta, case, utilisation)
 
     def _confirmed(self, beta, V, case, utilisation, x) -> bool:
-        """The direct problem's answer balances the load within the bounds."""
+        """The direct problem's answer balances the load within the bounds, and is the limit:
+        below the top of the scale the convex problem needs the whole utilisation there. (A jet
+        idling at J_min pointing the wrong way is a stationary point of the polar coordinates,
+        the one place where a local maximum need not be the global one.)"""
         J = x[:3]
         inside = (np.all(J >= self.J_min * (1 - 1e-9))
                   and np.all(J <= max(utilisation * self.J_max, self.J_min) * (1 + 1e-7)))
-        return bool(inside and np.max(np.abs(self._residual(J, x[3:6], V, beta))) < 1e-6)
+        if not (inside and np.max(np.abs(self._residual(J, x[3:6], V, beta))) < 1e-6):
+            return False
+        # r(V) omits the J_min floors, so at the limit it is a little below the utilisation
+        return bool(V >= self.V_max * (1 - 1e-9)
+                    or self.ratio(beta, V, case)[0] >= utilisation - 5e-3)
 
     def _bisect(self, beta: float, case: str, utilisation: float, tol: float | None = None
                 ) -> Limit:
