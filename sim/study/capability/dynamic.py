@@ -321,18 +321,17 @@ def run_dynamic(config: CapabilityConfig, static: dict, out_dir: str | Path, *,
                       time.perf_counter() - t0, cpu, workers.name, plan.spec)
 
 
-#: Simulated seconds per wall-clock second of a cost-1 controller (:func:`ocp.registry.cost_hint`)
-#: on one worker in the capability's sea (MB-PID: 38 quick runs of 600 s took 69 s of CPU, ~330 s
-#: simulated per second, less with the workers' start-up); a controller of cost ``c`` is
-#: taken ``c**3`` times slower (the NMPC, cost 3, runs ~20x real time). Only the plan's estimate
-#: uses it: the progress ETA follows the runs themselves.
+#: Simulated seconds per CPU second of a cost-1 controller (:func:`ocp.registry.cost_hint`) on
+#: one worker in the capability's sea (MB-PID: 38 quick runs of 600 s took 69 s of CPU, ~330 s
+#: simulated per second, less with the workers' start-up); a controller of cost ``c`` is taken
+#: ``c`` times slower. Only the plan's estimate uses it: the progress ETA follows the runs.
 ROUGH_SIM_SPEED = 300.0
 
 
 def plan_line(n_runs: int, n_reused: int, controllers, duration_s: float, capacity: int) -> str:
     """The dynamic plan in one line: the runs expected (an estimate: each search stops when it
     has found its limit), their length and a rough time on ``capacity`` workers."""
-    per_run = sum(duration_s * cost_hint(c) ** 3 / ROUGH_SIM_SPEED for c in controllers)
+    per_run = sum(duration_s * cost_hint(c) / ROUGH_SIM_SPEED for c in controllers)
     per_run /= max(len(controllers), 1)
     estimate = n_runs * per_run / max(capacity, 1)
     return (f"[capability dynamic] plan: about {n_runs} runs of {duration_s:g} s simulated "
