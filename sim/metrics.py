@@ -6,7 +6,8 @@
 * ``PI = (E/T)(G/T)`` (eq. 103);
 
 plus the time to enter and stay in the target, the maximum distance from the target, the peak
-thrust and the share of time the jets sit on their thrust and angle-rate bounds. Integrals use
+thrust, the share of time the jets sit on their thrust and angle-rate bounds, and the jets' wear
+(:func:`wear_metrics`: azimuth travel and reversals, thrust variation, per hour). Integrals use
 the trapezoidal rule on the recorded grid (:func:`scipy.integrate.trapezoid`).
 """
 
@@ -40,7 +41,8 @@ def time_to_target(t: np.ndarray, inside: np.ndarray) -> float | None:
 
 
 def compute_metrics(t, X, U, Xdot, power_curve: PowerCurve, eta_target, radius: float,
-                    heading_tol: float, J_max: float, phi_rate_max: float) -> dict:
+                    heading_tol: float, J_max: float, phi_rate_max: float,
+                    wear_from_s: float = 0.0) -> dict:
     """All metrics of a run.
 
     Parameters
@@ -59,6 +61,8 @@ def compute_metrics(t, X, U, Xdot, power_curve: PowerCurve, eta_target, radius: 
         Target circle radius [m] and heading tolerance [rad].
     J_max, phi_rate_max : float
         The jets' bounds [N], [rad/s].
+    wear_from_s : float
+        Start of the window of the wear metrics [s] (:func:`wear_metrics`; 0: the whole run).
     """
     t = np.asarray(t, float)
     X = np.asarray(X, float)
@@ -74,7 +78,6 @@ def compute_metrics(t, X, U, Xdot, power_curve: PowerCurve, eta_target, radius: 
     G = float(trapezoid(e, t))
     inside = inside_target(X, tgt, radius, heading_tol)
     rate = np.abs(Xdot[:, 9:12])
-    on_rate = rate >= phi_rate_max * (1.0 - 1e-6)
     on_thrust = U[:, 0:3] >= J_max
     return {
         "E_J": E,
@@ -89,12 +92,121 @@ def compute_metrics(t, X, U, Xdot, power_curve: PowerCurve, eta_target, radius: 
         "max_commanded_thrust_N": float(U[:, 0:3].max()),
         "max_angle_rate_rad_s": float(rate.max()),
         "thrust_command_on_bound_fraction": on_thrust.mean(axis=0).tolist(),
-        "angle_rate_on_bound_fraction": on_rate.mean(axis=0).tolist(),
+        "angle_rate_on_bound_fraction": rate_on_bound_fraction(Xdot, phi_rate_max),
         "mean_power_W": E / T if T > 0 else math.nan,
         "final_error_m": float(d[-1]),
         "G_units": "m s (heading error in rad added to metres)",
         **angle_error_metrics(U, X),
+        **wear_metrics(t, X, Xdot, phi_rate_max, wear_from_s),
     }
+
+
+def rate_on_bound_fraction(Xdot, phi_rate_max: float) -> list[float]:
+    """Per jet, the share of samples whose actual angle rate sits on its bound ``phi_rate_max``
+    [rad/s] (to a relative 1e-6, since the plant clips the rate there exactly)."""
+    rate = np.abs(np.asarray(Xdot, float)[:, 9:12])
+    return (rate >= phi_rate_max * (1.0 - 1e-6)).mean(axis=0).tolist()
+
+
+#: Deadband of the azimuth reversals, as a share of the rate bound ``phi_rate_max`` (5 %:
+#: 0.042 rad/s = 2.4 deg/s of the paper's 0.84 rad/s). Below the bound the jet turns at its
+#: angle error over ``tau_phi`` = 1 s, so the deadband is an angle error of 2.4 deg: a direction
+#: change is counted only between excursions the controller asked for by at least that much,
+#: never for the sensor's and the waves' dither around a rate of zero.
+REVERSAL_DEADBAND = 0.05
+
+
+def reversals(rate, deadband: float) -> np.ndarray:
+    """Per column, the sign changes of ``rate`` with hysteresis (a Schmitt trigger).
+
+    A column's sign is set when its rate passes ``+deadband`` or ``-deadband`` and kept while
+    it stays inside; a reversal is a change of that sign, so a rate going from above
+    ``+deadband`` to below ``-deadband`` counts once, however often it crosses zero between.
+
+    Parameters
+    ----------
+    rate : (N, m) array
+        Rates [any unit].
+    deadband : float
+        Half-width of the band ignored [the unit of ``rate``], >= 0.
+
+    Returns
+    -------
+    (m,) int array
+        Reversals per column.
+    """
+    rate = np.asarray(rate, float)
+    sign = np.where(rate > deadband, 1, np.where(rate < -deadband, -1, 0))
+    counts = np.zeros(rate.shape[1], int)
+    for j in range(rate.shape[1]):
+        s = sign[:, j][sign[:, j] != 0]     # the excursions beyond the band, in order
+        counts[j] = int(np.count_nonzero(s[1:] != s[:-1]))
+    return counts
+
+
+#: Per-jet wear metric -> the key of its sum over the three jets (:func:`wear_metrics`).
+WEAR_TOTALS = {"azimuth_travel_deg_per_h": "azimuth_travel_total_deg_per_h",
+               "azimuth_reversals_per_h": "azimuth_reversals_total_per_h",
+               "thrust_variation_kN_per_h": "thrust_variation_total_kN_per_h"}
+
+
+def wear_metrics(t, X, Xdot, phi_rate_max: float, from_s: float = 0.0,
+                 deadband: float = REVERSAL_DEADBAND) -> dict:
+    """What wears the jets' azimuth gear and thrust drive, per hour of run.
+
+    Parameters
+    ----------
+    t : (N,) array
+        Sample times [s].
+    X : (N, 12) array
+        Plant states (columns 6-8: thrusts J [N]; 9-11: angles phi [rad]).
+    Xdot : (N, 12) array
+        True state derivatives (columns 9-11: the actual angle rates [rad/s]).
+    phi_rate_max : float
+        The jets' angle-rate bound [rad/s], > 0.
+    from_s : float
+        The window starts at the first sample at or after this time [s] (0: the whole run).
+    deadband : float
+        Deadband of the reversals as a share of ``phi_rate_max`` (:data:`REVERSAL_DEADBAND`).
+
+    Returns
+    -------
+    dict
+        Per jet (lists of 3) and summed over the jets (``*_total_*``), over the window of
+        duration ``T_w``: ``azimuth_travel_deg_per_h``, the total variation of phi over
+        ``T_w`` [deg/h]; ``azimuth_reversals_per_h``, :func:`reversals` of the actual angle
+        rate over ``T_w`` [1/h]; ``thrust_variation_kN_per_h``, the total variation of J over
+        ``T_w`` [kN/h]; ``azimuth_range_deg``, max - min of phi [deg] (per jet only);
+        ``wear_from_s``, the window's start [s].
+    """
+    if not phi_rate_max > 0:
+        raise ValueError(f"phi_rate_max={phi_rate_max!r} is not allowed; it must be > 0 rad/s")
+    if not (deadband >= 0 and math.isfinite(deadband)):
+        raise ValueError(f"deadband={deadband!r} is not allowed; it must be a finite share >= 0")
+    t = np.asarray(t, float)
+    if not (from_s == 0 or (math.isfinite(from_s) and 0 < from_s < t[-1])):
+        raise ValueError(f"wear_from_s={from_s!r} is not allowed; it must be in [0, {t[-1]}) s, "
+                         "inside the run")
+    k = int(np.searchsorted(t, from_s - 1e-9 * max(1.0, abs(from_s))))
+    t, X, Xdot = t[k:], np.asarray(X, float)[k:], np.asarray(Xdot, float)[k:]
+    hours = float(t[-1] - t[0]) / 3600.0
+
+    def per_h(v) -> list[float]:
+        return (np.asarray(v, float) / hours).tolist() if hours > 0 else [math.nan] * 3
+
+    phi = np.unwrap(X[:, 9:12], axis=0)
+    travel = np.degrees(np.abs(np.diff(phi, axis=0)).sum(axis=0))
+    thrust = np.abs(np.diff(X[:, 6:9], axis=0)).sum(axis=0) / 1e3
+    rev = reversals(Xdot[:, 9:12], deadband * phi_rate_max)
+    per_jet = {"azimuth_travel_deg_per_h": per_h(travel),
+               "azimuth_reversals_per_h": per_h(rev),
+               "thrust_variation_kN_per_h": per_h(thrust)}
+    out = dict(per_jet)
+    for key, total in WEAR_TOTALS.items():
+        out[total] = float(sum(per_jet[key]))
+    out["azimuth_range_deg"] = np.degrees(phi.max(axis=0) - phi.min(axis=0)).tolist()
+    out["wear_from_s"] = float(from_s)
+    return out
 
 
 #: Angle error [rad] above which the share of time is counted (:func:`angle_error_metrics`).

@@ -61,6 +61,19 @@ def _failures_text(m: dict, n_steps: int) -> str:
             f"({m['failure_reason_count']}x): {m['failure_reason']}")
 
 
+def _wear_rows(m: dict) -> list[tuple[str, str]]:
+    """The jets' wear lines of the summary: per jet and summed (:func:`sim.metrics.wear_metrics`)."""
+    def jets(key: str, total: str) -> str:
+        return " / ".join(f"{v:.0f}" for v in m[key]) + f"  (sum {m[total]:.0f})"
+
+    return [("azimuth travel [deg/h]", jets("azimuth_travel_deg_per_h",
+                                            "azimuth_travel_total_deg_per_h")),
+            ("azimuth reversals [1/h]", jets("azimuth_reversals_per_h",
+                                             "azimuth_reversals_total_per_h")),
+            ("thrust variation [kN/h]", jets("thrust_variation_kN_per_h",
+                                             "thrust_variation_total_kN_per_h"))]
+
+
 def _print_metrics(result) -> None:
     m = result.metrics
     rows = [
@@ -79,6 +92,7 @@ def _print_metrics(result) -> None:
         ("max angle rate [rad/s]", f"{m['max_angle_rate_rad_s']:.3f}"),
         ("time on angle-rate bound [%]",
          " / ".join(f"{100 * v:.1f}" for v in m["angle_rate_on_bound_fraction"])),
+        *_wear_rows(m),
         ("time thrust command >= J_max [%]",
          " / ".join(f"{100 * v:.1f}" for v in m["thrust_command_on_bound_fraction"])),
         ("controller time median/p99/max [ms]",

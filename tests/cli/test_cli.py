@@ -47,6 +47,22 @@ def test_run_writes_results_and_prints_metrics(tmp_path):
         assert (tmp_path / f"{path.stem}{suffix}").stat().st_size > 0
 
 
+def test_run_prints_the_jets_wear_as_its_record_holds_it(tmp_path):
+    r = vereniki("run", "--task", "A", "--controller", "mbpid", "--t-final", "30", "--no-plots",
+                 "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    (path,) = tmp_path.glob("taskA_mbpid_s0_*.json")
+    m = json.loads(path.read_text())["metrics"]
+    lines = {ln.split("  ")[1].strip(): ln for ln in r.stdout.splitlines() if "  " in ln.strip()}
+    for label, key in (("azimuth travel [deg/h]", "azimuth_travel"),
+                       ("azimuth reversals [1/h]", "azimuth_reversals"),
+                       ("thrust variation [kN/h]", "thrust_variation")):
+        (total,) = [k for k in m if k.startswith(key) and "_total_" in k]
+        assert label in lines, r.stdout
+        assert lines[label].rstrip().endswith(f"(sum {m[total]:.0f})")
+    assert m["azimuth_travel_total_deg_per_h"] > 0 and m["wear_from_s"] == 0.0
+
+
 def test_console_script_is_installed():
     # the script sits beside the interpreter of the environment it was installed into
     exe = shutil.which("vereniki", path=str(Path(sys.executable).parent)) or shutil.which("vereniki")
