@@ -33,7 +33,9 @@ from sim.study import (
     run_campaign,
 )
 from sim.study.paper.claims import evaluate_conclusions
+from sim.study.paper.report import paper_lines, wear_table
 from sim.study.report import build_report, finalize_metrics, load_schema, schema_errors
+from sim.study.tables import num
 from sim.tasks import TASKS
 
 # -- controllers for the tests (registered in this process; the fork pool and Dask threads see them)
@@ -351,6 +353,28 @@ def test_metrics_json_follows_the_schema(reference):
     errs = "\n".join(schema_errors(broken))
     for fragment in ("performance.A.mbpid", "conclusions[0].holds", "-0.1", "'nmpc'"):
         assert fragment in errs, errs
+
+
+def test_the_wear_table_sits_beside_the_performance_and_averages_the_runs(reference):
+    res, metrics = reference
+    cell = metrics["performance"]["A"]["mbpid"]
+    runs = [res.records[k]["metrics"] for k in cell["run_keys"]]
+    for key in ("azimuth_travel_total_deg_per_h", "azimuth_reversals_total_per_h",
+                "thrust_variation_total_kN_per_h"):
+        assert cell[key] == pytest.approx(np.mean([m[key] for m in runs]), rel=1e-12)
+        assert cell["std"][key] == pytest.approx(np.std([m[key] for m in runs], ddof=1), rel=1e-9)
+    np.testing.assert_allclose(cell["azimuth_travel_deg_per_h"],
+                               np.mean([m["azimuth_travel_deg_per_h"] for m in runs], axis=0))
+    assert cell["azimuth_travel_total_deg_per_h"] > 0
+    text = "\n".join(paper_lines(metrics))
+    perf, wear = text.index("### Performance (like Table V)"), text.index("### Jet wear")
+    assert perf < wear < text.index("### Mass robustness")
+    table = wear_table(metrics, "A")
+    assert "azimuth travel [deg/h]" in table.splitlines()[0]
+    assert num(cell["azimuth_travel_total_deg_per_h"]) in table
+    broken = copy.deepcopy(metrics)
+    broken["performance"]["A"]["mbpid"]["azimuth_travel_deg_per_h"] = [1.0, -1.0, 2.0]
+    assert "performance.A.mbpid" in "\n".join(schema_errors(broken))      # negative: refused
 
 
 def test_schema_file_is_valid_json_schema_and_agrees_with_jsonschema(reference):

@@ -2,7 +2,7 @@
 (:data:`~sim.study.paper.options.PAPER_CONTROLLERS`), each controller's config, the Task B
 protocol's header, the conclusions with their measured causes (:mod:`~sim.study.paper.claims`,
 :mod:`~sim.study.paper.claim_causes`), and Tables V/XV (performance), VI/XVI (parasitic-thrust
-reduction) and VII-IX/XVII-XIX (mass robustness)."""
+reduction) and VII-IX/XVII-XIX (mass robustness), with the jets' wear beside the performance."""
 
 from __future__ import annotations
 
@@ -101,6 +101,40 @@ def performance_table(metrics: dict, task: str) -> str:
     return markdown_table(header, rows)
 
 
+def _per_jet(cell: dict, key: str) -> str:
+    v = cell.get(key)
+    return "—" if v is None else " / ".join(f"{x:.0f}" for x in v)
+
+
+def wear_table(metrics: dict, task: str) -> str:
+    """The jets' wear beside E, G and PI (:func:`sim.metrics.wear_metrics`): azimuth travel and
+    reversals and thrust variation per hour, summed over the jets and per jet, the angle range
+    and the time on the rate bound; means over the seeds."""
+    header = ["controller", "E [MJ]", "G [m s]", "PI [W m]", "azimuth travel [deg/h]",
+              "per jet [deg/h]", "azimuth range per jet [deg]", "reversals [1/h]",
+              "per jet [1/h]", "thrust variation [kN/h]", "on rate bound [%]", "note"]
+    rows = []
+    for c, cell in metrics["performance"].get(task, {}).items():
+        if not cell.get("available"):
+            rows.append([label(c)] + ["—"] * 10 + [_status_note(cell)])
+            continue
+        rows.append([
+            label(c), mean_std(cell, "E_J", 1e-6), mean_std(cell, "G"), mean_std(cell, "PI"),
+            mean_std(cell, "azimuth_travel_total_deg_per_h"),
+            _per_jet(cell, "azimuth_travel_deg_per_h"), _per_jet(cell, "azimuth_range_deg"),
+            mean_std(cell, "azimuth_reversals_total_per_h"),
+            _per_jet(cell, "azimuth_reversals_per_h"),
+            mean_std(cell, "thrust_variation_total_kN_per_h"),
+            mean_std(cell, "angle_rate_on_bound_pct", digits=3), _status_note(cell)])
+    return markdown_table(header, rows)
+
+
+WEAR_NOTE = ("What wears the jets, per hour of run over the whole run, summed over the three jets "
+             "and per jet (1 / 2 / 3): azimuth travel, the total variation of the jet angle; "
+             "reversals, the sign changes of its rate beyond a deadband of 5 % of the rate bound "
+             "(with hysteresis); thrust variation, the total variation of the thrust.")
+
+
 def parasitic_table(metrics: dict, task: str) -> str:
     """Table VI / XVI: E with and without the reduction, relative change, and G."""
     header = ["controller", "E on [MJ]", "E off [MJ]", "ΔE [%]", "G on [m s]", "G off [m s]",
@@ -187,6 +221,7 @@ def paper_lines(metrics: dict, figures: dict | None = None) -> list[str]:
                                  "search"], rows), ""]
         if task in metrics["performance"]:
             lines += [f"### Performance (like Table {tv})", "", performance_table(metrics, task), ""]
+            lines += ["### Jet wear", "", WEAR_NOTE, "", wear_table(metrics, task), ""]
         if task in metrics["parasitic"]:
             lines += [f"### Parasitic-thrust reduction on/off (like Table {tvi})", "",
                       "ΔE = (E_on − E_off)/E_off; a saving bought with accuracy shows in G.", "",
@@ -222,4 +257,4 @@ def print_summary(metrics: dict, stream=None) -> None:
 
 
 __all__ = ["conclusions_table", "finalize_paper", "paper_lines", "parasitic_table",
-           "performance_table", "print_summary", "robustness_table"]
+           "performance_table", "print_summary", "robustness_table", "wear_table"]
