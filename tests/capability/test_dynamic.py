@@ -68,6 +68,9 @@ def test_resume_does_not_rerun_finished_runs(tmp_path):
     assert first.executed == 2 and again.executed == 0 and again.reused == 2
     a, b = first.entries()["mbpid"], again.entries()["mbpid"]
     assert a["cases"] == b["cases"] and [r["key"] for r in a["runs"]] == [r["key"] for r in b["runs"]]
+    for r in a["runs"]:                 # the jets' wear of each run, summed over the jets
+        assert r["azimuth_travel_total_deg_per_h"] > 0 and r["thrust_variation_total_kN_per_h"] > 0
+        assert r["azimuth_reversals_total_per_h"] >= 0
 
 
 def test_unknown_controller_exits_2_with_one_line(tmp_path):

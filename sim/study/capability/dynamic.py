@@ -35,6 +35,7 @@ from ocp.registry import cost_hint, study_settings
 from ocp.registry import label as controller_label
 
 from ...faults import FailureUnsupported, failure_settings
+from ...metrics import WEAR_TOTALS
 from ...progress import format_duration
 from ...sea import WIND_MAX_LIMIT
 from ...sensors import DEFAULT_SENSOR
@@ -234,6 +235,8 @@ class DynamicPlan:
                "error": rec.get("error"), "failed_steps": rec.get("failed_steps"),
                "hs_m": env["hs"], "tp_s": env["tp"], "passed": False,
                "healthy": bool((rec.get("metrics") or {}).get("healthy", bool(rec.get("metrics"))))}
+        # the jets' wear over the whole run, summed over the jets (sim.metrics.wear_metrics)
+        out.update({k: (rec.get("metrics") or {}).get(k) for k in WEAR_TOTALS.values()})
         series = self.queue.store.load_series(spec) if rec.get("metrics") else None
         if series is None:
             out["error"] = out["error"] or "no time series (the run failed or was not stored)"
