@@ -130,7 +130,7 @@ def wear_table(metrics: dict, task: str) -> str:
 
 
 WEAR_NOTE = ("What wears the jets, per hour of run over the whole run, summed over the three jets "
-             "and per jet (1 / 2 / 3): azimuth travel, the total variation of the jet angle; "
+             "and per jet (A / B / C): azimuth travel, the total variation of the jet angle; "
              "reversals, the sign changes of its rate beyond a deadband of 5 % of the rate bound "
              "(with hysteresis); thrust variation, the total variation of the thrust.")
 
