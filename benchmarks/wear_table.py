@@ -5,7 +5,8 @@ sea, the GPS sensor, the shipped tunings, 600 s) of Tasks A and B with ``mbpid``
 ``lmpc`` and ``nmpc`` (its default mode and ``--set mode=rti``). From each run's time series
 (``.npz``) it computes :func:`sim.metrics.wear_metrics` over the whole run and after a settling
 time (``--settle``, 100 s), and the time on the angle-rate bound
-(:func:`sim.metrics.rate_on_bound_fraction`) over the same windows; E, G and PI are read from
+(:func:`sim.metrics.rate_on_bound_fraction`) and the reversals at other deadbands
+(:data:`DEADBANDS`) over the same windows; E, G and PI (always of the whole run) are read from
 the run's record.
 
 Not a test: it prints a table and saves it, asserting nothing.
@@ -36,9 +37,12 @@ sys.path.insert(0, str(ROOT))
 
 from model import VerenikiParams  # noqa: E402
 from sim.io import machine_info  # noqa: E402
-from sim.metrics import rate_on_bound_fraction, wear_metrics  # noqa: E402
+from sim.metrics import rate_on_bound_fraction, reversals, wear_metrics  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
+#: Deadbands (shares of the rate bound) at which the reversals are also counted: how much the
+#: count depends on :data:`sim.metrics.REVERSAL_DEADBAND`.
+DEADBANDS = (0.0, 0.01, 0.02, 0.05, 0.1, 0.2)
 #: Row name -> the ``vereniki run`` options of its controller.
 ROWS = {"mbpid": ["--controller", "mbpid"], "lmpc": ["--controller", "lmpc"],
         "nmpc": ["--controller", "nmpc"], "nmpc-rti": ["--controller", "nmpc", "--set", "mode=rti"],
@@ -76,6 +80,10 @@ def wear(series: dict, from_s: float, rate_max: float) -> dict:
     m = wear_metrics(t, series["x"], series["xdot"], rate_max, from_s)
     m["angle_rate_on_bound_pct"] = [100 * v for v in rate_on_bound_fraction(series["xdot"][k:],
                                                                              rate_max)]
+    rate = series["xdot"][k:, 9:12]
+    hours = (t[-1] - t[k]) / 3600.0
+    m["reversals_total_per_h_by_deadband"] = {
+        f"{share:g}": float(reversals(rate, share * rate_max).sum() / hours) for share in DEADBANDS}
     m["record_step_s"] = float(np.median(np.diff(t)))
     return m
 
@@ -94,6 +102,14 @@ def table(rows: list) -> str:
                 f"{jets(w['azimuth_reversals_per_h'])} | {w['azimuth_reversals_total_per_h']:.0f} | "
                 f"{w['thrust_variation_total_kN_per_h']:.0f} | "
                 + "/".join(f"{x:.1f}" for x in w["angle_rate_on_bound_pct"]) + " |")
+    lines += ["", "E, G and PI: the whole run. Reversals summed over the jets [1/h] by deadband "
+              "(share of the rate bound):", "",
+              "| task | controller | window | " + " | ".join(f"{d:g}" for d in DEADBANDS) + " |",
+              "|" + "---|" * (3 + len(DEADBANDS))]
+    for r in rows:
+        for name, w in r["windows"].items():
+            lines.append(f"| {r['task']} | {r['controller']} | {name} | " + " | ".join(
+                f"{v:.0f}" for v in w["reversals_total_per_h_by_deadband"].values()) + " |")
     return "\n".join(lines)
 
 

@@ -109,10 +109,11 @@ def rate_on_bound_fraction(Xdot, phi_rate_max: float) -> list[float]:
 
 
 #: Deadband of the azimuth reversals, as a share of the rate bound ``phi_rate_max`` (5 %:
-#: 0.042 rad/s = 2.4 deg/s of the paper's 0.84 rad/s). Below the bound the jet turns at its
-#: angle error over ``tau_phi`` = 1 s, so the deadband is an angle error of 2.4 deg: a direction
-#: change is counted only between excursions the controller asked for by at least that much,
-#: never for the sensor's and the waves' dither around a rate of zero.
+#: 0.042 rad/s = 2.4 deg/s of the paper's 0.84 rad/s). Below the bound a jet turns at its
+#: angle error over ``tau_phi`` = 1 s, so a reversal is counted only between two excursions
+#: the controller asked for by more than 2.4 deg each way; the slow creep of a jet following the
+#: filtered sensor noise stays inside the band. The count depends on this choice (a smaller band
+#: counts that creep too); ``benchmarks/wear_table.py`` records it at other deadbands.
 REVERSAL_DEADBAND = 0.05
 
 
