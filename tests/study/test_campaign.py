@@ -35,7 +35,6 @@ from sim.study import (
 from sim.study.paper.claims import evaluate_conclusions
 from sim.study.paper.report import paper_lines, wear_table
 from sim.study.report import build_report, finalize_metrics, load_schema, schema_errors
-from sim.study.tables import num
 from sim.tasks import TASKS
 
 # -- controllers for the tests (registered in this process; the fork pool and Dask threads see them)
@@ -371,7 +370,7 @@ def test_the_wear_table_sits_beside_the_performance_and_averages_the_runs(refere
     assert perf < wear < text.index("### Mass robustness")
     table = wear_table(metrics, "A")
     assert "azimuth travel [deg/h]" in table.splitlines()[0]
-    assert num(cell["azimuth_travel_total_deg_per_h"]) in table
+    assert f"| {cell['azimuth_travel_total_deg_per_h']:.0f} ± " in table
     broken = copy.deepcopy(metrics)
     broken["performance"]["A"]["mbpid"]["azimuth_travel_deg_per_h"] = [1.0, -1.0, 2.0]
     assert "performance.A.mbpid" in "\n".join(schema_errors(broken))      # negative: refused

@@ -106,6 +106,14 @@ def _per_jet(cell: dict, key: str) -> str:
     return "—" if v is None else " / ".join(f"{x:.0f}" for x in v)
 
 
+def _whole(cell: dict, key: str) -> str:
+    """``cell[key]`` to the unit, with its std over the seeds where there are several runs."""
+    v, sd = cell.get(key), (cell.get("std") or {}).get(key)
+    if v is None:
+        return "—"
+    return f"{v:.0f}" + (f" ± {sd:.0f}" if sd is not None and cell.get("n_runs", 1) > 1 else "")
+
+
 def wear_table(metrics: dict, task: str) -> str:
     """The jets' wear beside E, G and PI (:func:`sim.metrics.wear_metrics`): azimuth travel and
     reversals and thrust variation per hour, summed over the jets and per jet, the angle range
@@ -120,11 +128,11 @@ def wear_table(metrics: dict, task: str) -> str:
             continue
         rows.append([
             label(c), mean_std(cell, "E_J", 1e-6), mean_std(cell, "G"), mean_std(cell, "PI"),
-            mean_std(cell, "azimuth_travel_total_deg_per_h"),
+            _whole(cell, "azimuth_travel_total_deg_per_h"),
             _per_jet(cell, "azimuth_travel_deg_per_h"), _per_jet(cell, "azimuth_range_deg"),
-            mean_std(cell, "azimuth_reversals_total_per_h"),
+            _whole(cell, "azimuth_reversals_total_per_h"),
             _per_jet(cell, "azimuth_reversals_per_h"),
-            mean_std(cell, "thrust_variation_total_kN_per_h"),
+            _whole(cell, "thrust_variation_total_kN_per_h"),
             mean_std(cell, "angle_rate_on_bound_pct", digits=3), _status_note(cell)])
     return markdown_table(header, rows)
 
