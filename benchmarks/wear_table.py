@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -88,6 +89,12 @@ def wear(series: dict, from_s: float, rate_max: float) -> dict:
     return m
 
 
+def compact_json(doc: dict) -> str:
+    """``doc`` as indented JSON with each list of numbers on one line."""
+    return re.sub(r"\[\s+([^\[\]{}]*?)\s+\]", lambda m: "[" + " ".join(m.group(1).split()) + "]",
+                  json.dumps(doc, indent=1))
+
+
 def table(rows: list) -> str:
     jets = lambda v: "/".join(f"{x:.0f}" for x in v)          # noqa: E731
     lines = ["| task | controller | window | E [MJ] | G | PI | travel per jet [deg/h] | sum | "
@@ -138,7 +145,7 @@ def main(argv=None) -> int:
                 print(f"  {task} {row} done", file=sys.stderr)
     print(table(doc["rows"]))
     Path(a.results).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.results).write_text(json.dumps(doc, indent=1) + "\n")
+    Path(a.results).write_text(compact_json(doc) + "\n")
     print(f"\nsaved {a.results}")
     return 0
 
