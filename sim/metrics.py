@@ -155,6 +155,10 @@ def wear_metrics(t, X, Xdot, phi_rate_max: float, from_s: float = 0.0,
                  deadband: float = REVERSAL_DEADBAND) -> dict:
     """What wears the jets' azimuth gear and thrust drive, per hour of run.
 
+    On the recorded grid of control steps: within a step the command is held and a jet turns
+    monotonically towards its angle (the rate-clipped lag of :func:`model.jet_lag`), so the angle's travel and
+    reversals are those of its continuous motion; the thrust's variation is resolved to a step.
+
     Parameters
     ----------
     t : (N,) array
