@@ -106,6 +106,12 @@ def capability_options(p: argparse.ArgumentParser) -> None:
                     help=f"length of a run (default {DEFAULT_DURATION_S:g}; --quick "
                          f"{QUICK_DURATION_S:g})")
     dy.add_argument("--seed", type=_nonneg_int, default=0, help="first seed (default 0)")
+    dy.add_argument("--seeds", type=int, default=1, metavar="N",
+                    help="seas run at every probe of the search, in [1, 1000] (default 1: every "
+                         "direction in the sea of --seed; N >= 2: distinct seeds per direction)")
+    dy.add_argument("--seed-pass-fraction", type=_float, default=1.0, metavar="P",
+                    help="a probe holds when at least this fraction of its seeds hold, in (0, 1] "
+                         "(default 1: all)")
     r = p.add_argument_group("running")
     for flag, kw in RUNNING_OPTIONS:
         r.add_argument(flag, **kw)
@@ -134,7 +140,8 @@ def capability_config(args) -> CapabilityConfig:
         thrust_loss=args.thrust_loss,
         wave_spectrum=args.wave_spectrum, dynamic=args.dynamic, controllers=controllers,
         footprint_radius_m=args.footprint_radius, heading_tolerance_deg=args.heading_tolerance,
-        settling_time_s=settling, duration_s=duration, seed0=args.seed,
+        settling_time_s=settling, duration_s=duration, seed0=args.seed, seeds=args.seeds,
+        seed_pass_fraction=args.seed_pass_fraction,
         convention=args.convention,
         cases=CASES if args.cases is None else args.cases)
 

@@ -188,6 +188,8 @@ CAPABILITY_DYNAMIC = {
     "--heading-tolerance": (("0", "181"), ("--heading-tolerance", "heading_tolerance_deg")),
     "--duration": (("0", "-1", "1e300"), ("--duration", "duration_s")),
     "--settling-time": (("-1", "5000"), ("--settling-time", "settling_time_s")),
+    "--seeds": (("0", "-1", "1001", "1.5"), ("--seeds", "seeds")),
+    "--seed-pass-fraction": (("0", "-0.5", "1.5"), ("--seed-pass-fraction", "seed_pass_fraction")),
 }
 #: Relationship files of ``capability --relation``: (name, content).
 RELATIONS = (("rel_binary.csv", b"\xff\xfe\x00\x01"),

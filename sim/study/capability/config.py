@@ -18,6 +18,7 @@ from sim.spectra import WAVE_SPECTRA
 
 from .relation import CURRENT_LIMIT_M_S, IntensityRelation
 from .result import CASES, DEFAULT_DIRECTIONS, PLOT_CONVENTIONS, check_directions
+from .seeds import check_seeds
 
 #: Default thrust utilisation limit [-]: a quasi-static balance holds only the mean loads, so DP
 #: practice (IMCA M 140, DNV-ST-0111 Level 2; Smogeli's DynCap comparison) keeps a reserve of
@@ -84,6 +85,12 @@ class CapabilityConfig:
         Length of a dynamic run [s], > 0.
     seed0 : int
         First seed of the dynamic runs' seas, >= 0.
+    seeds : int
+        Seas run at every probe of the dynamic search [-], in [1, 1000]; default 1 (every
+        direction runs ``seed0``; :func:`~sim.study.capability.seeds.probe_seeds`).
+    seed_pass_fraction : float
+        A probe holds when at least this fraction of its seeds hold [-], in (0, 1]; default 1
+        (all of them).
     convention : str
         How the figures draw the directions, a plotting option that changes no number:
         ``"marine"`` (default: bow up, clockwise, where the environment comes from) or
@@ -108,6 +115,8 @@ class CapabilityConfig:
     settling_time_s: float = DEFAULT_SETTLING_TIME_S
     duration_s: float = DEFAULT_DURATION_S
     seed0: int = 0
+    seeds: int = 1
+    seed_pass_fraction: float = 1.0
     convention: str = PLOT_CONVENTIONS[0]
     cases: tuple = CASES
 
@@ -143,6 +152,9 @@ class CapabilityConfig:
                              f"[0, duration_s={self.duration_s:g}) s")
         if isinstance(self.seed0, bool) or not isinstance(self.seed0, int) or self.seed0 < 0:
             raise ValueError(f"seed0={self.seed0!r} is not allowed; it must be an integer >= 0")
+        seeds, fraction = check_seeds(self.seeds, self.seed_pass_fraction)
+        object.__setattr__(self, "seeds", seeds)
+        object.__setattr__(self, "seed_pass_fraction", fraction)
         check_choice("convention", self.convention, PLOT_CONVENTIONS)
         cases = (self.cases,) if isinstance(self.cases, str) else tuple(self.cases)
         for case in cases:

@@ -15,7 +15,8 @@ Each (case, direction) has a :class:`~.dynamic_search.LimitSearch` starting from
 limit; every search asks for its next run as soon as its last one is finished, all of them
 through one :class:`~sim.study.engine.schedule.RunQueue` (parallel, resumable, content-hashed,
 Dask-capable, with a progress bar), so both cores stay busy. A run passes when the platform stays
-inside the footprint after the settling time (:mod:`.footprint`).
+inside the footprint after the settling time (:mod:`.footprint`); a probe runs ``config.seeds``
+seas and holds when at least ``config.seed_pass_fraction`` of them pass (:mod:`.seeds`).
 """
 
 from __future__ import annotations
@@ -46,11 +47,11 @@ from ..engine.spec import RunSpec, build_controller
 from ..engine.store import RunStore
 from .config import CapabilityConfig
 from .dynamic_search import LimitSearch
-from .figures import DEFAULT_CONVENTION
-from .figures_dynamic import plot_comparison, plot_footprints, plot_static_dynamic
-from .footprint import Footprint, judge
+from .figures_dynamic import write_figures
+from .footprint import Footprint, excursions, judge
 from .relation import IntensityRelation, SeaState
 from .result import CASES, CapabilityCurve, curves_entry, failed_jet
+from .seeds import PERCENTILE_KEYS, combine, probe_seeds
 
 #: The task of every capability run: station keeping (Task B's start and target, its tunings).
 TASK = "B"
@@ -95,14 +96,15 @@ def sea_settings(state: SeaState, direction_deg: float, spectrum: str = "pm") ->
 
 def capability_spec(config: CapabilityConfig, controller: str, case: str, direction_deg: float,
                     wind_speed_m_s: float, settings: dict | None = None,
-                    relation: IntensityRelation | None = None) -> RunSpec:
+                    relation: IntensityRelation | None = None, seed: int | None = None) -> RunSpec:
     """The run of ``controller`` in ``case`` at ``direction_deg`` and ``wind_speed_m_s`` (a
-    failure case's ``settings`` from :func:`sim.faults.failure_settings`)."""
+    failure case's ``settings`` from :func:`sim.faults.failure_settings`) in the sea of
+    ``seed`` (default ``config.seed0``)."""
     jet = failed_jet(case)
     relation = relation if relation is not None else config.relation()
     state = relation.at(wind_speed_m_s)
     return RunSpec(task=TASK, controller=controller, settings=study_settings(controller, settings),
-                   seed=config.seed0, t_final=config.duration_s, environment="sea",
+                   seed=config.seed0 if seed is None else seed, t_final=config.duration_s, environment="sea",
                    environment_config=sea_settings(state, direction_deg, config.wave_spectrum),
                    sensor=DEFAULT_SENSOR, failed_jet=None if jet is None else JETS[jet])
 
@@ -143,6 +145,10 @@ class DynamicCapability:
         curves = self.curves(relation)
         out = (curves_entry(curves) if curves
                else {"directions_deg": list(self.directions_deg), "cases": {}})
+        for case, e in out["cases"].items():         # the excursion statistics at each limit
+            runs = [self.searches[(case, d)].limit_run or {} for d in self.directions_deg]
+            for k in ("held_fraction", *PERCENTILE_KEYS):
+                e[k] = [r.get(k) for r in runs]
         fp = self.footprint
         out.update({
             "controller": self.controller, "label": controller_label(self.controller),
@@ -156,8 +162,8 @@ class DynamicCapability:
                        "messages": {c: [self.searches[(c, d)].message
                                         for d in self.directions_deg]
                                     for c in self.settings}},
-            "runs": sorted(self.runs, key=lambda r: (CASES.index(r["case"]),
-                                                     r["direction_deg"], r["wind_speed_m_s"])),
+            "runs": sorted(self.runs, key=lambda r: (CASES.index(r["case"]), r["direction_deg"],
+                                                     r["wind_speed_m_s"], r.get("seed", 0))),
             "unhealthy_runs": sum(not r.get("healthy", True) for r in self.runs)})
         return out
 
@@ -207,32 +213,50 @@ class DynamicPlan:
         i = int(np.argmin(np.abs(np.asarray(curve.directions_deg) - direction)))
         return float(curve.limit_wind_speed_m_s[i])
 
-    def spec(self, controller: str, case: str, direction: float, speed: float) -> RunSpec:
-        """The run of ``controller`` in ``case`` at ``direction`` [deg] and wind ``speed``."""
+    def spec(self, controller: str, case: str, direction: float, speed: float,
+             seed: int | None = None) -> RunSpec:
+        """The run of ``controller`` in ``case`` at ``direction`` [deg] and wind ``speed`` in
+        the sea of ``seed`` (default the direction's first, :func:`~.seeds.probe_seeds`)."""
+        if seed is None:
+            seed = probe_seeds(self.cfg.seed0, self.cfg.seeds, direction)[0]
         return capability_spec(self.cfg, controller, case, direction, speed,
-                               self.results[controller].settings[case], self.relation)
+                               self.results[controller].settings[case], self.relation, seed)
 
     def _ask(self, res: DynamicCapability, case: str, direction: float,
              search: LimitSearch) -> None:
+        """Request the next probe: one run per seed, judged together once all are in."""
         speed = search.next_speed
-        spec = self.spec(res.controller, case, direction, speed)
-        self.queue.request(spec, 1.0 / cost_hint(res.controller),
-                           lambda rec: self._judged(res, case, direction, search, speed, spec,
-                                                    rec))
+        seeds = probe_seeds(self.cfg.seed0, self.cfg.seeds, direction)
+        done: list = [None] * len(seeds)
+        for k, seed in enumerate(seeds):
+            spec = self.spec(res.controller, case, direction, speed, seed)
+            self.queue.request(spec, 1.0 / cost_hint(res.controller),
+                               lambda rec, k=k, spec=spec: self._judged(
+                                   res, case, direction, search, speed, spec, rec, done, k))
 
-    def _judged(self, res, case, direction, search, speed, spec, rec) -> None:
-        summary = self.summarise(spec, rec)
+    def _judged(self, res, case, direction, search, speed, spec, rec, done, k) -> None:
+        summary, samples = self._summarise(spec, rec)
         summary.update(case=case, direction_deg=direction, wind_speed_m_s=speed,
                        beaufort=self.relation.beaufort(speed))
         res.runs.append(summary)
-        search.update(speed, summary["passed"], summary)
+        done[k] = (summary, samples)
+        if any(d is None for d in done):
+            return
+        probe = combine([d[0] for d in done], self.cfg.seed_pass_fraction,
+                        [d[1] for d in done])
+        search.update(speed, probe["passed"], probe)
         if not search.done:
             self._ask(res, case, direction, search)
 
     def summarise(self, spec: RunSpec, rec: dict) -> dict:
         """The footprint judgement of one finished run (its time series from the store)."""
+        return self._summarise(spec, rec)[0]
+
+    def _summarise(self, spec: RunSpec, rec: dict) -> tuple:
+        """:meth:`summarise` and the judged ``(radius, heading error)`` samples (``None``
+        without a time series)."""
         env = dict(spec.environment_config)
-        out = {"key": spec.key, "stem": spec.stem, "status": rec.get("status"),
+        out = {"key": spec.key, "stem": spec.stem, "seed": spec.seed, "status": rec.get("status"),
                "error": rec.get("error"), "failed_steps": rec.get("failed_steps"),
                "hs_m": env["hs"], "tp_s": env["tp"], "passed": False,
                "healthy": bool((rec.get("metrics") or {}).get("healthy", bool(rec.get("metrics"))))}
@@ -241,9 +265,11 @@ class DynamicPlan:
         series = self.queue.store.load_series(spec) if rec.get("metrics") else None
         if series is None:
             out["error"] = out["error"] or "no time series (the run failed or was not stored)"
-            return out
+            return out, None
         out.update(judge(series["t"], series["x"], self.task.eta_target, self.footprint))
-        return out
+        radius, heading, _ = excursions(series["t"], series["x"], self.task.eta_target,
+                                        self.footprint)
+        return out, (radius, heading)
 
     def expected_searches(self) -> int:
         """Runs the searches in progress will still ask for, beyond those queued."""
@@ -340,49 +366,6 @@ def plan_line(n_runs: int, n_reused: int, controllers, duration_s: float, capaci
     return (f"[capability dynamic] plan: about {n_runs} runs of {duration_s:g} s simulated "
             f"({', '.join(controllers)}; {n_reused} found on disk) on {capacity} worker(s), "
             f"roughly {format_duration(estimate)} (from the controllers' cost hints)")
-
-
-def limit_series(run: DynamicRun, result: DynamicCapability, case: str = "intact") -> dict:
-    """Direction -> ``(t, x)`` of the run at that direction's limit (``None`` where none)."""
-    out = {}
-    for d in result.directions_deg:
-        search = result.searches.get((case, d))
-        limit = search.limit_run if search is not None else None
-        series = (run.store.load_series(run.spec(result.controller, case, d, search.limit))
-                  if limit is not None else None)
-        out[d] = (series["t"], series["x"]) if series is not None else None
-    return out
-
-
-def write_figures(run: DynamicRun, static: dict, out_dir: str | Path, *,
-                  convention: str = DEFAULT_CONVENTION, utilisation_limit: float | None = None
-                  ) -> dict:
-    """The dynamic figures under ``out_dir/figures``, their angles drawn as ``convention``
-    (:mod:`sim.study.capability.figures`); controller -> {name: relative path}."""
-    style = {"convention": convention}
-    out = Path(out_dir)
-    figs = out / "figures"
-    figs.mkdir(parents=True, exist_ok=True)
-    curves = {c: r.curves(run.relation) for c, r in run.results.items()}
-    paths: dict = {}
-    for name, res in run.results.items():
-        safe = "".join(ch if ch.isalnum() else "_" for ch in name)
-        p_polar = figs / f"capability_dynamic_{safe}.png"
-        p_fp = figs / f"capability_footprint_{safe}.png"
-        plot_static_dynamic(static, curves[name], run.relation, name, p_polar, **style,
-                            utilisation_limit=utilisation_limit)
-        files = {f"dynamic_{name}": str(p_polar.relative_to(out))}
-        if "intact" in res.settings:
-            plot_footprints(limit_series(run, res), res.footprint, name, "intact", p_fp, **style)
-            files[f"footprint_{name}"] = str(p_fp.relative_to(out))
-        paths[name] = files
-    if run.results:
-        p_cmp = figs / "capability_controllers.png"
-        plot_comparison(static, curves, run.relation, "intact", p_cmp, **style,
-                        utilisation_limit=utilisation_limit)
-        first = next(iter(paths))
-        paths[first]["controllers"] = str(p_cmp.relative_to(out))
-    return paths
 
 
 def capability_runner(config: CapabilityConfig, static, out_dir, *, jobs=None, dask=None,

@@ -10,6 +10,7 @@ colour bar).
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib import colormaps
@@ -33,6 +34,9 @@ from .figures import (
 )
 from .relation import IntensityRelation
 from .result import CASES
+
+if TYPE_CHECKING:
+    from .dynamic import DynamicCapability, DynamicRun
 
 
 def plot_static_dynamic(static: dict, dynamic: dict, relation: IntensityRelation,
@@ -161,3 +165,47 @@ def plot_footprints(limit_series: dict, footprint, controller: str, case: str = 
 
 def _cmap():
     return colormaps["hsv"]         # cyclic, like the directions
+
+
+def limit_series(run: DynamicRun, result: DynamicCapability, case: str = "intact") -> dict:
+    """Direction -> ``(t, x)`` of the run at that direction's limit in its first seed's sea
+    (``None`` where none)."""
+    out = {}
+    for d in result.directions_deg:
+        search = result.searches.get((case, d))
+        limit = search.limit_run if search is not None else None
+        series = (run.store.load_series(run.spec(result.controller, case, d, search.limit))
+                  if limit is not None else None)
+        out[d] = (series["t"], series["x"]) if series is not None else None
+    return out
+
+
+def write_figures(run: DynamicRun, static: dict, out_dir: str | Path, *,
+                  convention: str = DEFAULT_CONVENTION, utilisation_limit: float | None = None
+                  ) -> dict:
+    """The dynamic figures under ``out_dir/figures``, their angles drawn as ``convention``
+    (:mod:`sim.study.capability.figures`); controller -> {name: relative path}."""
+    style = {"convention": convention}
+    out = Path(out_dir)
+    figs = out / "figures"
+    figs.mkdir(parents=True, exist_ok=True)
+    curves = {c: r.curves(run.relation) for c, r in run.results.items()}
+    paths: dict = {}
+    for name, res in run.results.items():
+        safe = "".join(ch if ch.isalnum() else "_" for ch in name)
+        p_polar = figs / f"capability_dynamic_{safe}.png"
+        p_fp = figs / f"capability_footprint_{safe}.png"
+        plot_static_dynamic(static, curves[name], run.relation, name, p_polar, **style,
+                            utilisation_limit=utilisation_limit)
+        files = {f"dynamic_{name}": str(p_polar.relative_to(out))}
+        if "intact" in res.settings:
+            plot_footprints(limit_series(run, res), res.footprint, name, "intact", p_fp, **style)
+            files[f"footprint_{name}"] = str(p_fp.relative_to(out))
+        paths[name] = files
+    if run.results:
+        p_cmp = figs / "capability_controllers.png"
+        plot_comparison(static, curves, run.relation, "intact", p_cmp, **style,
+                        utilisation_limit=utilisation_limit)
+        first = next(iter(paths))
+        paths[first]["controllers"] = str(p_cmp.relative_to(out))
+    return paths

@@ -18,6 +18,7 @@ from model import VerenikiParams, wrap_to_pi
 from model.validation import check_finite, check_range
 
 from .config import CapabilityConfig
+from .seeds import percentiles
 
 
 @dataclass(frozen=True)
@@ -56,6 +57,22 @@ class Footprint:
                    config.settling_time_s)
 
 
+def excursions(t, x, eta_target, footprint: Footprint) -> tuple:
+    """The radius [m] and heading error [deg] of every sample after the settling time, and the
+    judged states (see :func:`judge` for the arguments)."""
+    t = np.asarray(t, float)
+    x = np.asarray(x, float)
+    window = t >= footprint.settling_time_s
+    if not np.any(window):
+        raise ValueError(f"settling_time_s={footprint.settling_time_s:g} s leaves nothing to "
+                         f"judge in a run of {t[-1]:g} s; it must be shorter than the run")
+    xs = x[window]
+    target = np.asarray(eta_target, float)
+    radius = np.hypot(xs[:, 0] - target[0], xs[:, 1] - target[1])
+    heading = np.degrees(np.abs(wrap_to_pi(xs[:, 2] - target[2])))
+    return radius, heading, xs
+
+
 def judge(t, x, eta_target, footprint: Footprint) -> dict:
     """Judge one run's true trajectory against ``footprint``.
 
@@ -74,19 +91,12 @@ def judge(t, x, eta_target, footprint: Footprint) -> dict:
     dict
         ``passed``, ``max_radius_m``, ``max_heading_error_deg``, ``excursion_ratio`` (the larger
         of radius / radius_m and heading error / tolerance), ``mean_utilisation`` and
-        ``max_utilisation`` (per jet, thrust / J_max over the judged window) and
-        ``judged_from_s``.
+        ``max_utilisation`` (per jet, thrust / J_max over the judged window),
+        ``judged_from_s`` and the P50, P90 and P99 of the radius and heading error over the
+        judged window (:data:`~.seeds.PERCENTILE_KEYS`).
     """
-    t = np.asarray(t, float)
-    x = np.asarray(x, float)
-    window = t >= footprint.settling_time_s
-    if not np.any(window):
-        raise ValueError(f"settling_time_s={footprint.settling_time_s:g} s leaves nothing to "
-                         f"judge in a run of {t[-1]:g} s; it must be shorter than the run")
-    xs = x[window]
-    target = np.asarray(eta_target, float)
-    radius = float(np.max(np.hypot(xs[:, 0] - target[0], xs[:, 1] - target[1])))
-    heading = float(np.degrees(np.max(np.abs(wrap_to_pi(xs[:, 2] - target[2])))))
+    r, h, xs = excursions(t, x, eta_target, footprint)
+    radius, heading = float(np.max(r)), float(np.max(h))
     ratio = max(radius / footprint.radius_m, heading / footprint.heading_tolerance_deg)
     J_max = VerenikiParams().J_max
     return {"passed": bool(ratio <= 1.0 and np.all(np.isfinite(xs[:, :3]))),
@@ -94,4 +104,4 @@ def judge(t, x, eta_target, footprint: Footprint) -> dict:
             "excursion_ratio": float(ratio),
             "mean_utilisation": (np.mean(xs[:, 6:9], axis=0) / J_max).tolist(),
             "max_utilisation": (np.max(xs[:, 6:9], axis=0) / J_max).tolist(),
-            "judged_from_s": float(footprint.settling_time_s)}
+            "judged_from_s": float(footprint.settling_time_s), **percentiles(r, h)}

@@ -20,6 +20,7 @@ from ..schema import schema_errors
 from ..tables import markdown_table
 from .figures import CASE_LABEL
 from .result import CASES, FAILURES, CapabilityCurve, dnv_label, dnv_numbers
+from .seeds import PERCENTILES
 
 SCHEMA_PATH = resources.files("sim.data") / "capability.schema.json"
 SCHEMA_VERSION = 1
@@ -52,7 +53,9 @@ def settings_entry(config, relation, J_max: float) -> dict:
             "direction_convention": DIRECTION_CONVENTION, "wave_spectrum": config.wave_spectrum,
             "wind_tolerance_m_s": config.wind_tolerance_m_s, "J_max_N": J_max,
             "dynamic": config.dynamic, "controllers": list(config.controllers),
-            "seed0": config.seed0, "figure_convention": config.convention,
+            "seed0": config.seed0, "seeds": config.seeds,
+            "seed_pass_fraction": config.seed_pass_fraction,
+            "figure_convention": config.convention,
             # only a selection is recorded: a document of every case keeps its shape
             **({"cases": list(config.cases)} if tuple(config.cases) != CASES else {})}
 
@@ -112,6 +115,27 @@ def capability_table(section: dict) -> str:
     return markdown_table(head, rows)
 
 
+def _excursion_cell(e: dict, i: int) -> str:
+    r = [(e.get(f"radius_p{q}_m") or [None] * (i + 1))[i] for q in PERCENTILES]
+    h = [(e.get(f"heading_error_p{q}_deg") or [None] * (i + 1))[i] for q in PERCENTILES]
+    if any(v is None for v in r + h):
+        return "-"
+    held = (e.get("held_fraction") or [None] * (i + 1))[i]
+    return ("/".join(f"{v:.1f}" for v in r) + " m, " + "/".join(f"{v:.1f}" for v in h) + "°"
+            + (f" ({held:.0%} held)" if held is not None and held < 1 else ""))
+
+
+def excursion_table(section: dict) -> str | None:
+    """Per direction and case, the P50/P90/P99 of the radius and heading error after settling
+    at the limit (``None`` for a section without them: the static one)."""
+    cases = [c for c in CASES if "radius_p50_m" in section["cases"].get(c, {})]
+    if not cases:
+        return None
+    rows = [[f"{d:g}"] + [_excursion_cell(section["cases"][c], i) for c in cases]
+            for i, d in enumerate(section["directions_deg"])]
+    return markdown_table(["direction [deg]"] + [CASE_LABEL[c] for c in cases], rows)
+
+
 def summary_lines(section: dict) -> list[str]:
     """One line per case: the weakest direction, its limit and DP number."""
     out = []
@@ -165,6 +189,14 @@ def render_markdown(doc: dict, figures: dict | None = None) -> str:
         if entry.get("cases"):
             lines += ["", *_dnv_lines(entry, None), *summary_lines(entry), "",
                       capability_table(entry), ""]
+            table = excursion_table(entry)
+            if table is not None:
+                seeds = s.get("seeds", 1)
+                lines += ["Excursions at the limit: P50/P90/P99 of the radius and of the heading "
+                          "error after the settling time, over the limit's "
+                          + (f"{seeds} seeds (a probe holds when at least "
+                             f"{s.get('seed_pass_fraction', 1.0):g} of them hold)"
+                             if seeds > 1 else "run") + ".", "", table, ""]
         for key in (f"dynamic_{ctrl}", f"footprint_{ctrl}", "controllers"):
             if figures and key in figures and key in entry.get("figures", {key: None}):
                 lines += [f"![{key}]({figures[key]})", ""]
@@ -198,5 +230,5 @@ def curves_from_document(doc: dict, section: str = "static") -> dict:
 
 
 __all__ = ["DIRECTION_CONVENTION", "FAILURES", "SCHEMA_PATH", "build_document",
-           "capability_table", "curves_from_document", "load_schema", "render_markdown",
-           "settings_entry", "static_entry", "summary_lines", "validate"]
+           "capability_table", "curves_from_document", "excursion_table", "load_schema",
+           "render_markdown", "settings_entry", "static_entry", "summary_lines", "validate"]
