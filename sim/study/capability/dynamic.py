@@ -272,9 +272,10 @@ class DynamicPlan:
         return out, (radius, heading)
 
     def expected_searches(self) -> int:
-        """Runs the searches in progress will still ask for, beyond those queued."""
-        return sum(max(s.expected_remaining() - 1, 0)
-                   for res in self.results.values() for s in res.searches.values())
+        """Runs the searches in progress will still ask for, beyond those queued (each probe
+        one run per seed)."""
+        return self.cfg.seeds * sum(max(s.expected_remaining() - 1, 0)
+                                    for res in self.results.values() for s in res.searches.values())
 
     def expected_total(self) -> int:
         return len(self.queue.records) + self.queue.n_queued + self.expected_searches()
