@@ -48,6 +48,7 @@ def test_combine_counts_the_fraction_holding_and_orders_the_ratios():
     three = combine(runs, 0.75)
     assert not three["passed"] and three["excursion_ratio"] == 1.3
     assert half["seeds"] == [1, 2, 3, 4] and half["max_radius_m"] == pytest.approx(6.5)
+    assert half["held_seeds"] == [1, 2]
     # a run that did not hold with a ratio <= 1 (non-finite states) counts as not held
     odd = combine([_run(0.5), _run(0.5, passed=False)], 0.5)
     assert odd["passed"] and odd["held"] == 1 and odd["excursion_ratio"] == 0.5
@@ -143,6 +144,7 @@ def test_two_seeds_per_probe_run_distinct_seas_and_report_the_limit_statistics(t
         assert ok == probe["passed"] == (probe["held"] >= 1)
     if search.limit_run is not None:
         assert case["held_fraction"][0] >= 0.5 and case["radius_p99_m"][0] is not None
+        assert search.limit_run["held_seeds"][0] in probe_seeds(0, 2, 90.0)
     doc = build_document(settings_entry(cfg, cfg.relation(), 20e3),
                          {"directions_deg": [90.0], "cases": {"intact": static["intact"].to_dict()}},
                          {"mbpid": {

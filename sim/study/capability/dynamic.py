@@ -294,7 +294,7 @@ class DynamicRun:
     wall_time_s: float
     runs_cpu_time_s: float
     backend: str
-    spec: Callable        # (controller, case, direction, speed) -> RunSpec
+    spec: Callable        # (controller, case, direction, speed[, seed]) -> RunSpec
 
     def entries(self) -> dict:
         """``capability.json``'s ``dynamic``: controller -> entry."""

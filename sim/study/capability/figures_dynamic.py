@@ -168,13 +168,14 @@ def _cmap():
 
 
 def limit_series(run: DynamicRun, result: DynamicCapability, case: str = "intact") -> dict:
-    """Direction -> ``(t, x)`` of the run at that direction's limit in its first seed's sea
-    (``None`` where none)."""
+    """Direction -> ``(t, x)`` of the run at that direction's limit in the sea of its first seed
+    that held (``None`` where none)."""
     out = {}
     for d in result.directions_deg:
         search = result.searches.get((case, d))
         limit = search.limit_run if search is not None else None
-        series = (run.store.load_series(run.spec(result.controller, case, d, search.limit))
+        seed = (limit.get("held_seeds") or [None])[0] if limit is not None else None
+        series = (run.store.load_series(run.spec(result.controller, case, d, search.limit, seed))
                   if limit is not None else None)
         out[d] = (series["t"], series["x"]) if series is not None else None
     return out

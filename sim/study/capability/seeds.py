@@ -7,19 +7,19 @@ says little about how often a wind speed is held. With ``seeds = N`` each probe 
 (:class:`~.dynamic_search.LimitSearch`) runs ``N`` seas and passes when at least a fraction
 ``p`` of them hold (``seed_pass_fraction``, default 1: all of them).
 
-Seeds (:func:`probe_seeds`): with ``N = 1`` every direction runs ``seed0``, the single-history
-analysis as it always was. With ``N >= 2`` seed ``k < N`` of direction ``d`` [deg] is
-``seed0 + N * round(100 d) + k``: the directions never share a gust history (at the 0.01 deg
-resolution of any direction list), a direction's seeds do not depend on which other directions
-are analysed (so ``--resume`` with another list reuses its runs), and direction 0's first seed
-is ``seed0``.
+Seeds (:func:`probe_seeds`): with ``N = 1`` every direction runs ``seed0``: one gust history
+for every direction, the runs of a single-seed analysis. With ``N >= 2`` seed ``k < N`` of
+direction ``d`` [deg] is ``seed0 + N * round(100 d) + k``: the directions never share a gust
+history (at the 0.01 deg resolution of any direction list), a direction's seeds do not depend
+on which other directions are analysed (so ``--resume`` with another list reuses its runs), and
+direction 0's first seed is ``seed0``.
 
-Combining (:func:`combine`): the runs' excursion ratios (a run that failed or did not hold
-counts as not held, its ratio at least just above 1) sorted, the ``m``-th smallest with
-``m = ceil(p N)`` is the probe's ratio: the probe holds exactly when that ratio is ``<= 1``,
-i.e. when ``m`` runs held, and the search predicts its next probe from it as from one run's.
-The radius and heading error after settling are summarised by their P50, P90 and P99 over the
-judged samples of all the probe's runs (:func:`percentiles`).
+Combining (:func:`combine`): the runs' excursion ratios sorted (a run that did not hold with a
+ratio <= 1, e.g. non-finite states, or has none, e.g. it failed, counts as infinite), the
+``m``-th smallest with ``m = ceil(p N)`` is the probe's ratio: the probe holds exactly when that
+ratio is ``<= 1``, i.e. when ``m`` runs held, and the search predicts its next probe from it as
+from one run's. The radius and heading error after settling are summarised by their P50, P90
+and P99 over the judged samples of all the probe's runs (:func:`percentiles`).
 """
 
 from __future__ import annotations
@@ -107,7 +107,7 @@ def combine(summaries: list, seed_pass_fraction: float = 1.0, samples: list | No
     dict
         With one summary, that summary with the percentiles added. Else ``passed``,
         ``excursion_ratio`` (the ``ceil(p N)``-th smallest run's; ``None`` when not finite),
-        ``seeds``, ``held``, ``held_fraction``, the largest ``max_radius_m`` and
+        ``seeds``, ``held``, ``held_seeds``, ``held_fraction``, the largest ``max_radius_m`` and
         ``max_heading_error_deg``, the mean and largest utilisation per jet and the
         percentiles.
     """
@@ -140,6 +140,7 @@ def combine(summaries: list, seed_pass_fraction: float = 1.0, samples: list | No
 
     out = {"passed": held >= m, "excursion_ratio": q if math.isfinite(q) else None,
            "seeds": [s.get("seed") for s in summaries], "held": held,
+           "held_seeds": [s.get("seed") for s in summaries if s.get("passed")],
            "held_fraction": held / len(summaries), "needed": m,
            "max_radius_m": most("max_radius_m"),
            "max_heading_error_deg": most("max_heading_error_deg"),
