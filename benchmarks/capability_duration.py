@@ -42,18 +42,6 @@ def row_width(relation, speed: float) -> float:
     return w[-1] - w[-2]
 
 
-def cpu_flags() -> list:
-    """The SIMD flags of the CPU (Linux), for the machine record."""
-    try:
-        text = Path("/proc/cpuinfo").read_text()
-    except OSError:
-        return []
-    for line in text.splitlines():
-        if line.startswith("flags"):
-            return sorted(f for f in line.split(":", 1)[1].split()
-                          if f.startswith(("sse", "avx", "fma")))
-    return []
-
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -71,7 +59,7 @@ def main() -> None:
     directions = tuple(float(d) for d in a.directions.split(","))
     seeds = [int(s) for s in a.seeds.split(",")]
     durations = (a.duration, a.duration * a.factor)
-    machine = {**machine_info(), "simd": cpu_flags()}
+    machine = machine_info()
     scratch = OUT / a.name
     if scratch.exists():
         shutil.rmtree(scratch)

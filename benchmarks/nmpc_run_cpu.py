@@ -46,16 +46,6 @@ STEP_KEYS = ("solve_time_median_ms", "solve_time_p99_ms", "solve_time_max_ms",
              "feedback_time_p99_ms", "feedback_time_max_ms", "controller_failures")
 
 
-def simd_flags() -> list:
-    """The CPU's SIMD flags (``/proc/cpuinfo``), the ones a BLAS or a compiler may use."""
-    try:
-        with open("/proc/cpuinfo") as f:
-            flags = next(ln.split(":", 1)[1].split() for ln in f if ln.startswith("flags"))
-    except (OSError, StopIteration):
-        return []
-    keep = ("sse", "avx", "fma", "neon", "asimd")
-    return sorted(f for f in flags if f.startswith(keep))
-
 
 def run_cpu(t_final: float, seed: int, settings: list, out_dir: str) -> tuple[float, dict]:
     """User + sys CPU [s] of one ``vereniki run`` child process, and its run's step times."""
@@ -113,7 +103,7 @@ def main(argv=None) -> dict:
                          + " --t-final 600 (minus --t-final 1)",
               "runs": rows, "beyond_startup_median_s": statistics.median(beyond),
               "beyond_startup_max_s": max(beyond), "busy": args.busy,
-              "machine": {**machine_info(), "simd": simd_flags()}}
+              "machine": machine_info()}
     print(f"{'seed':>4} {'600 s run':>10} {'1 s run':>9} {'beyond':>8}   [CPU s, user+sys]  "
           "step p50/p99 | prepare p50/p99 | feedback p50/p99/max [ms], failures")
     for r in rows:

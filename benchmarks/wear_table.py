@@ -50,15 +50,6 @@ ROWS = {"mbpid": ["--controller", "mbpid"], "lmpc": ["--controller", "lmpc"],
         "bs": ["--controller", "bs"]}
 
 
-def simd_flags() -> list:
-    """The CPU's SIMD flags (``/proc/cpuinfo``)."""
-    try:
-        with open("/proc/cpuinfo") as f:
-            flags = next(ln.split(":", 1)[1].split() for ln in f if ln.startswith("flags"))
-    except (OSError, StopIteration):
-        return []
-    return sorted(f for f in flags if f.startswith(("sse", "avx", "fma", "neon", "asimd")))
-
 
 def run(task: str, row: str, seed: int, out: Path) -> tuple[dict, dict]:
     """One ``vereniki run``: its record's metrics and its time series."""
@@ -130,7 +121,7 @@ def main(argv=None) -> int:
     ap.add_argument("--results", default=str(RESULTS / "wear_table.json"))
     a = ap.parse_args(argv)
     rate_max = VerenikiParams().phi_rate_max
-    doc = {"machine": {**machine_info(), "simd": simd_flags()}, "seed": a.seed,
+    doc = {"machine": machine_info(), "seed": a.seed,
            "settle_s": a.settle, "rate_max_rad_s": rate_max, "rows": []}
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(a.out or tmp)

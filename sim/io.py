@@ -177,11 +177,22 @@ def loadavg() -> list | None:
         return None
 
 
+def simd_flags() -> list[str]:
+    """The CPU's SIMD flags (``/proc/cpuinfo``: the ones a BLAS or a compiler may use), sorted;
+    empty where the file or its flags line is missing."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            flags = next(ln.split(":", 1)[1].split() for ln in f if ln.startswith(("flags", "Features")))
+    except (OSError, StopIteration):
+        return []
+    return sorted(f for f in flags if f.startswith(("sse", "avx", "fma", "neon", "asimd")))
+
+
 def machine_info() -> dict:
-    """What a benchmark table says of the machine it was measured on (no compiler: the caller
-    adds the codegen toolchain it used)."""
+    """What a benchmark table says of the machine it was measured on, SIMD flags included (no
+    compiler: the caller adds the codegen toolchain it used)."""
     return {
-        "cpu": cpu_model(), "cores": os.cpu_count(),
+        "cpu": cpu_model(), "cores": os.cpu_count(), "simd": simd_flags(),
         "cores_available": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
         else None,
         "casadi": ca.__version__, "numpy": np.__version__, "python": _pyplatform.python_version(),

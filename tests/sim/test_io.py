@@ -43,3 +43,19 @@ def test_save_figure_writes_the_format_of_its_suffix(tmp_path, umask, suffix, ma
     assert stat.S_IMODE(p.stat().st_mode) == 0o644
     assert not [q for q in tmp_path.iterdir() if q.name.startswith(".")]   # no temporary left
     assert save_figure(fig, None) is fig
+
+
+def test_machine_info_names_the_simd_flags(tmp_path, monkeypatch):
+    import builtins
+
+    from sim import io as sio
+
+    cpuinfo = tmp_path / "cpuinfo"
+    cpuinfo.write_text("processor\t: 0\nflags\t\t: fpu avx2 sse4_2 fma ht avx512f\n")
+    real_open = builtins.open
+    monkeypatch.setattr(builtins, "open", lambda f, *a, **k: real_open(
+        cpuinfo if f == "/proc/cpuinfo" else f, *a, **k))
+    assert sio.simd_flags() == ["avx2", "avx512f", "fma", "sse4_2"]
+    assert sio.machine_info()["simd"] == ["avx2", "avx512f", "fma", "sse4_2"]
+    cpuinfo.write_text("processor\t: 0\n")
+    assert sio.simd_flags() == []
