@@ -1,10 +1,12 @@
 """Single jet failures in the closed loop, on both sides of the loop.
 
-* **Plant side** — :class:`JetFailure`: the failed jet's thrust command is held at ``J_min`` from
-  ``t = 0`` between the command guard and the plant (:func:`sim.simulate.closed_loop`'s
-  ``fault``). The plant starts with every jet idling at ``J_min`` (``Platform.initial_state``),
-  so the failed jet's thrust is ``J_min`` throughout; its angle still follows its command (an
-  idle jet's angle moves the wrench by only ``J_min``, i.e. nothing).
+* **Plant side** — :class:`JetFailure`: the failed jet's thrust command is held at ``J_min``
+  from ``at`` (default ``t = 0``) between the command guard and the plant
+  (:func:`sim.simulate.closed_loop`'s ``fault``). From ``t = 0`` the plant starts with every
+  jet idling at ``J_min`` (``Platform.initial_state``), so the failed jet's thrust is ``J_min``
+  throughout; from ``at > 0`` (a failure transient) its thrust decays from what it was to
+  ``J_min`` through the plant's own first-order thrust lag. Its angle still follows its command
+  (an idle jet's angle moves the wrench by only ``J_min``, i.e. nothing).
 * **Controller side** — the controller is told, so that it re-allocates to the other two jets:
   the NMPC through its bounds (``NMPCConfig.jets_available``: the jet's thrust bound is
   ``J_min`` over the horizon and the steady-state target leaves it out), an allocation-based
@@ -12,7 +14,12 @@
   ``J_min``: :meth:`ocp.allocation.QPAllocator.fail_jet`). A controller with neither (the
   pseudo-inverse allocation knows no bounds) cannot run a failure case:
   :func:`failure_settings` raises :class:`FailureUnsupported` and the capability study reports
-  it instead of running it.
+  it instead of running it. With ``at = 0`` the caller builds the controller so from the start
+  (:func:`failed_controller`); with ``at > 0`` the closed loop tells the running controller
+  ``detected_after`` seconds after the failure (:func:`reconfigure`): an allocation-based
+  controller gets its QP bound in place, the NMPC (whose bounds are part of its built
+  solvers) is replaced by one built with the jet unavailable, which keeps the running one's
+  disturbance estimate (its EKF) and starts its solver cold.
 """
 
 from __future__ import annotations
@@ -23,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from model import JETS, Platform, VerenikiParams
-from model.validation import check_choice, check_positive, setting_fields
+from model.validation import check_choice, check_nonnegative, check_positive, setting_fields
 from ocp.registry import make_controller
 
 
@@ -38,7 +45,7 @@ class FailureUnsupported(ValueError):
 
 @dataclass(frozen=True)
 class JetFailure:
-    """One jet out of service from ``t = 0``: its thrust command held at ``J_min``.
+    """One jet out of service from ``at``: its thrust command held at ``J_min``.
 
     Attributes
     ----------
@@ -46,14 +53,38 @@ class JetFailure:
         ``"A"``, ``"B"`` or ``"C"``.
     J_min : float
         The plant's idle thrust [N] (the least a jet can be told; default the paper's).
+    at : float
+        Time of the failure [s]; ``0`` fails the jet from the start (the controller is then
+        configured by the caller, :func:`failed_controller`).
+    detected_after : float
+        Delay [s] from the failure to the controller being told (only for ``at > 0``).
     """
 
     jet: str
     J_min: float = VerenikiParams().J_min
+    at: float = 0.0
+    detected_after: float = 1.0
 
     def __post_init__(self) -> None:
         jet_index(self.jet)
         check_positive("J_min", self.J_min, " N")
+        check_nonnegative("at", self.at, " s")
+        check_nonnegative("detected_after", self.detected_after, " s")
+
+    @property
+    def transient(self) -> bool:
+        """Whether the jet fails during the run (``at > 0``) rather than from the start."""
+        return self.at > 0
+
+    @property
+    def detected_at(self) -> float | None:
+        """Time [s] at which the controller is told (``None`` for a failure from the start)."""
+        return self.at + self.detected_after if self.transient else None
+
+    def active(self, t: float) -> bool:
+        """Whether the jet has failed at time ``t`` [s] (half a microsecond of slack for the
+        control grid's rounding)."""
+        return t >= self.at - 5e-7
 
     @property
     def index(self) -> int:
@@ -135,8 +166,51 @@ def failure_settings(controller: str, settings: dict | None, jet: str, problem) 
     return settings
 
 
+def failure_run(controller: str, settings: dict | None, jet: str, problem, at: float = 0.0,
+                detected_after: float = 1.0) -> tuple[dict, JetFailure]:
+    """The settings and the fault of a run of ``controller`` in which ``jet`` fails at ``at``.
+
+    From the start (``at = 0``) the settings of :func:`failure_settings` (the built controller
+    still needs :func:`prepare_failed`); during the run the same, but the NMPC keeps the jet in
+    service until the closed loop tells it (:func:`reconfigure`).
+    """
+    fault = JetFailure(jet, at=at, detected_after=detected_after)
+    failed = failure_settings(controller, settings, jet, problem)
+    if fault.transient and "jets_available" in failed:
+        failed["jets_available"] = dict(settings or {}).get("jets_available", (True,) * len(JETS))
+    return failed, fault
+
+
 def failed_controller(controller: str, settings: dict | None, jet: str, problem):
     """``controller`` built with ``settings`` for ``problem`` and told that ``jet`` failed."""
     return prepare_failed(make_controller(controller, Platform.shared(), problem,
                                           **(settings or {})),
                           jet)
+
+
+def reconfigure(ctrl, jet: str, t: float, measurement):
+    """The running (unguarded) controller ``ctrl`` told at ``t`` [s] that ``jet`` failed.
+
+    An allocation-based controller with the QP allocation gets the jet's bound in place
+    (:func:`prepare_failed`) and is returned. A controller with ``jets_available`` in its
+    config (the NMPC, whose bounds and steady-state target are part of its built solvers) is
+    rebuilt with the jet unavailable, reset with ``measurement`` and handed the running one's
+    disturbance observer, so that its estimate carries over; the replacement is returned.
+
+    Raises
+    ------
+    FailureUnsupported
+        When the controller has neither (e.g. the pseudo-inverse allocation).
+    """
+    i = jet_index(jet)
+    cfg = getattr(ctrl, "config", None)
+    available = getattr(cfg, "jets_available", None)
+    if available is None or not available[i]:
+        return prepare_failed(ctrl, jet)
+    settings = cfg.to_dict() if callable(getattr(cfg, "to_dict", None)) else dataclasses.asdict(cfg)
+    settings["jets_available"] = tuple(a and k != i for k, a in enumerate(available))
+    new = make_controller(ctrl.name, ctrl.platform, ctrl.problem, **settings)
+    new.reset(t, measurement)
+    if getattr(ctrl, "observer", None) is not None:
+        new.observer = ctrl.observer
+    return new

@@ -24,6 +24,7 @@ from ocp.interface import Preparable, Status, is_failure
 from ocp.registry import make_controller
 
 from .environment import CalmWater
+from .faults import reconfigure
 from .io import jsonable, software_versions
 from .limits import MASS_FACTOR_RANGE
 from .metrics import compute_metrics
@@ -31,6 +32,7 @@ from .plant import Plant
 from .run_record import failure_summary, health, save_run, settings_far_outside
 from .sensors import IdealSensor
 from .tasks import Task, get_task
+from .transient import transient_metrics
 
 
 @dataclass
@@ -141,7 +143,9 @@ def closed_loop(task: Task, ctrl, plant: Plant, environment, sensor, seed: int |
     A controller that is not yet behind the command guard (:mod:`ocp.guard`: a user's own
     object) is wrapped here, so that no command of any controller reaches the plant unbounded.
     A ``fault`` (:class:`sim.faults.JetFailure`) acts on the command between the guard and
-    the plant (``Step.applied`` is what it leaves).
+    the plant from its time ``at`` on (``Step.applied`` is what it leaves); a failure during
+    the run (``at > 0``) is told to the controller at the first step at or after
+    ``fault.detected_at`` (:func:`sim.faults.reconfigure`, before that step's command).
     """
     ctrl = guard(ctrl, plant.platform.params, task.eta_target)
     n = int(round(task.t_final / ctrl.dt))
@@ -159,16 +163,22 @@ def closed_loop(task: Task, ctrl, plant: Plant, environment, sensor, seed: int |
     ctrl.reset(0.0, sensor.measure(0.0, x, xdot))
     uses_xdot = getattr(sensor, "uses_xdot", True)     # the GPS sensor differences its pose
     prepare = ctrl.prepare if isinstance(ctrl, Preparable) else None
+    detect = getattr(fault, "detected_at", None)
+    active = getattr(fault, "active", lambda t: True)   # a fault with apply() alone: always
+    dt = ctrl.dt
     for k in range(n + 1):
-        tk = ctrl.dt * k
+        tk = dt * k
         if k > 0:
             W = environment.sample(grid[k], x)
             # the body acceleration does not depend on the command, only on x and w
             xdot = plant.xdot(x, u_prev, W[:, 0]) if uses_xdot else None
         m = sensor.measure(tk, x, xdot)
+        if detect is not None and tk >= detect - 5e-7:
+            detect, ctrl = None, _told(ctrl, fault, tk, m, plant.platform.params, task)
+            prepare = ctrl.prepare if isinstance(ctrl, Preparable) else None
         u, info = ctrl.step(tk, m)
         u = np.asarray(u, float).reshape(6)
-        if fault is not None:
+        if fault is not None and active(tk):
             u = fault.apply(u)
         asked = np.asarray(info.get("command_requested", u), float)
         xdot_u, x_next = plant.period(x, u, W)          # xdot under u and the period's end
@@ -178,6 +188,13 @@ def closed_loop(task: Task, ctrl, plant: Plant, environment, sensor, seed: int |
             if prepare is not None:     # the next step's work that needs no measurement
                 prepare()
         u_prev = u
+
+
+def _told(ctrl, fault, t: float, m, params, task):
+    """The guarded controller once told of ``fault`` at ``t`` (:func:`sim.faults.reconfigure`);
+    a replaced controller gets a guard of its own."""
+    new = reconfigure(ctrl.inner, fault.jet, t, m)
+    return ctrl if new is ctrl.inner else guard(new, params, task.eta_target)
 
 
 def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict | None = None,
@@ -217,7 +234,10 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
         Called as ``progress(k, n, failures)`` every 10 steps and at the last: step ``k`` of
         ``n``, the controller's failed steps so far (e.g. :meth:`sim.progress.Progress.set`).
     fault : sim.faults.JetFailure, optional
-        A jet out of service on the plant side (see :func:`closed_loop`).
+        A jet out of service on the plant side (see :func:`closed_loop`); one that fails during
+        the run (``at > 0``, before its end) adds the transient's metrics
+        (:func:`sim.transient.transient_metrics` on the task's target circle and heading
+        tolerance).
 
     Raises
     ------
@@ -237,6 +257,9 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
                         "sim.faults.JetFailure")
     if t_final is not None:
         task = task.with_duration(t_final)
+    if getattr(fault, "transient", False) and fault.at >= task.t_final:
+        raise ValueError(f"fault.at={fault.at:g} s is not allowed; the jet must fail before "
+                         f"the run's end ({task.t_final:g} s)")
     params = params if params is not None else VerenikiParams()
     nominal = Platform.shared(params)
     plant_platform = (nominal if mass_factor == 1.0
@@ -283,6 +306,9 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
     wall = time.perf_counter() - wall0
     metrics = compute_metrics(t, X, U, Xd, power_curve, task.eta_target, task.target_radius,
                               task.heading_tolerance, params.J_max, params.phi_rate_max)
+    if getattr(fault, "transient", False):
+        metrics.update(transient_metrics(t, X, task.eta_target, task.target_radius,
+                                         task.heading_tolerance, fault.at, fault.detected_at))
     finite_st = ST[np.isfinite(ST)]
     metrics.update({
         "solve_time_median_ms": float(np.median(finite_st) * 1e3) if finite_st.size else None,

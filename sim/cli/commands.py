@@ -9,13 +9,14 @@ import warnings
 from pathlib import Path
 
 import codegen
-from model import Platform, PowerCurve
+from model import JETS, Platform, PowerCurve
 from model.validation import check_range
 from ocp.nmpc import make_nmpc
 from ocp.nmpc.codegen import build_solvers
 from ocp.registry import available_controllers, controller_info, get_factory
 
 from ..environment import SeaConfig, make_environment
+from ..faults import failure_run, prepare_failed
 from ..io import atomic_write, fallback_dir, save_figure
 from ..progress import Progress
 from ..run_record import config_dict, run_stem
@@ -29,6 +30,7 @@ from ..study.report import build_report, print_summary
 from ..study.run_figures import plot_jets, plot_paths
 from ..tasks import T_FINAL_MAX, TASKS, get_task
 from .campaign import CODEGEN_ERRORS, campaign_config, check_controller_names
+from .errors import did_you_mean
 from .options import UsageError, dask_timeouts, environment_choice, run_settings
 from .outdir import prepare_out
 from .settings_doc import settings_table
@@ -74,6 +76,20 @@ def _wear_rows(m: dict) -> list[tuple[str, str]]:
                                              "thrust_variation_total_kN_per_h"))]
 
 
+def _transient_rows(m: dict) -> list[tuple[str, str]]:
+    """The failure transient's rows (:mod:`sim.transient`), where the run had one."""
+    if m.get("failure_at_s") is None:
+        return []
+    back = m["time_to_recover_s"]
+    return [("jet failure at / told at [s]",
+             f"{m['failure_at_s']:.1f} / {m['failure_detected_at_s']:.1f}"),
+            ("after it: peak radius [m] / heading error [deg]",
+             f"{m['peak_radius_after_failure_m']:.2f} / "
+             f"{m['peak_heading_error_after_failure_deg']:.2f}"),
+            ("time to recover [s]", "never" if back is None else f"{back:.1f}"),
+            ("target held after the failure", str(m["footprint_held_after_failure"]))]
+
+
 def _print_metrics(result) -> None:
     m = result.metrics
     rows = [
@@ -93,6 +109,7 @@ def _print_metrics(result) -> None:
         ("time on angle-rate bound [%]",
          " / ".join(f"{100 * v:.1f}" for v in m["angle_rate_on_bound_fraction"])),
         *_wear_rows(m),
+        *_transient_rows(m),
         ("time thrust command >= J_max [%]",
          " / ".join(f"{100 * v:.1f}" for v in m["thrust_command_on_bound_fraction"])),
         ("controller time median/p99/max [ms]",
@@ -153,7 +170,7 @@ def _save_run(result, out: Path, stem: str, plots: bool, formats=("json", "npz")
     return code
 
 
-def _stem(args, task, ctrl, env_choice) -> str:
+def _stem(args, task, ctrl, env_choice, fault=None) -> str:
     """``--name``, else :func:`sim.run_record.run_stem` of the choices that change the result."""
     if args.name is not None:
         if not args.name.strip() or any(c in args.name for c in "/\\\0") or args.name[0] == ".":
@@ -165,7 +182,28 @@ def _stem(args, task, ctrl, env_choice) -> str:
                "mass_factor": args.mass_factor,
                "t_final_s": args.t_final if args.t_final is not None else task.t_final,
                "power_curve": args.power_curve}
+    if fault is not None:
+        choices["fault"] = fault.describe()
     return run_stem(task.name, args.controller, args.seed, choices)
+
+
+def _run_fault(args, task, settings: dict) -> tuple[dict, object]:
+    """``--fail-jet``/``--fail-at``/``--detect-after``: the run's settings and its fault (or
+    ``None``), checked before any work."""
+    if args.fail_jet is None:
+        if args.fail_at or args.detect_after != 1.0:
+            raise UsageError("--fail-at and --detect-after need --fail-jet A, B or C")
+        return settings, None
+    jet = args.fail_jet.upper()
+    if jet not in JETS:
+        raise UsageError(f"--fail-jet {args.fail_jet!r} is not a jet; choose one of "
+                         f"{', '.join(JETS)}{did_you_mean(args.fail_jet, JETS)}")
+    t_end = args.t_final if args.t_final is not None else task.t_final
+    if args.fail_at >= t_end:
+        raise UsageError(f"--fail-at {args.fail_at:g} s is not before the run's end "
+                         f"({t_end:g} s); give a smaller --fail-at or a longer --t-final")
+    return failure_run(args.controller, settings, jet, task.problem(), args.fail_at,
+                       args.detect_after)
 
 
 def cmd_run(args) -> int:
@@ -178,14 +216,16 @@ def cmd_run(args) -> int:
     its range: :mod:`sim.run_record`) or results that went to a fallback directory."""
     task = get_task(args.task)
     get_factory(args.controller)          # unknown controller -> ValueError before any work
-    settings = run_settings(args)
+    settings, fault = _run_fault(args, task, run_settings(args))
     kind, env_settings = environment_choice(args, default="sea")
     env = make_environment(kind, task=task, **env_settings)
     sensor = make_sensor(args.sensor, Platform())      # simulate() seeds it with --seed
     curve = PowerCurve(args.power_curve) if args.power_curve else None
     out = prepare_out(args.out or "results", "--out")
     ctrl = build_controller(args.controller, task, settings)    # settings, compile: now
-    stem = _stem(args, task, ctrl, {"kind": kind, **env_settings})
+    if fault is not None and not fault.transient:
+        prepare_failed(ctrl, fault.jet)
+    stem = _stem(args, task, ctrl, {"kind": kind, **env_settings}, fault)
     plots = not args.no_plots
     existing = [n for n in _run_files(stem, args.format, args.figure_format, plots)
                 if (out / n).exists()]
@@ -203,7 +243,7 @@ def cmd_run(args) -> int:
     try:
         result = simulate(task, ctrl, mass_factor=args.mass_factor, environment=env,
                           sensor=sensor, t_final=args.t_final, seed=args.seed,
-                          power_curve=curve, progress=progress)
+                          power_curve=curve, progress=progress, fault=fault)
     finally:
         for b in bar:
             b.close()

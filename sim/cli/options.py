@@ -180,6 +180,16 @@ def run_options(p: argparse.ArgumentParser) -> None:
                    help="simulated duration, at most a day (default the task's 600 s)")
     p.add_argument("--power-curve", default=None, metavar="CSV",
                    help="thrust->power curve for the energy E (default the shipped one)")
+    p.add_argument("--fail-jet", default=None, metavar="JET",
+                   help="jet A, B or C fails (its thrust held at J_min); the controller "
+                        "re-allocates (the NMPC, or allocation=qp)")
+    p.add_argument("--fail-at", type=_float_in(0.0, T_FINAL_MAX, " s"), default=0.0,
+                   metavar="SECONDS",
+                   help="time of the --fail-jet failure (default 0: failed from the start; "
+                        "later: the transient's metrics)")
+    p.add_argument("--detect-after", type=_float_in(0.0, 3600.0, " s"), default=1.0,
+                   metavar="SECONDS",
+                   help="delay from the failure to the controller being told (default 1 s)")
     p.add_argument("--out", default=None, metavar="DIR", help="output directory")
     p.add_argument("--controller", default="mbpid",
                    help=lambda: "controller: "

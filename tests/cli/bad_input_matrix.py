@@ -73,6 +73,8 @@ RUN_NUMERIC = {
     "--tp": (("-1", "0"), ("--tp", "tp")),
     "--wind": (("-1", "8", "1e300"), ("--wind", "wind_speed")),
     "--seed": (("-1", "1.5"), ("--seed",)),
+    "--fail-at": (("-1", "1e300", "86401"), ("--fail-at",)),
+    "--detect-after": (("-1", "1e300"), ("--detect-after",)),
 }
 
 #: Per numeric option of the study commands.
@@ -122,7 +124,13 @@ CONTRADICTIONS = ((("run", "--calm", "--hs", "1"), "--hs"),
                   (("frobnicate",), "frobnicate"), ((), "command"),
                   (("run", "--bogus-option"), "--bogus-option"),
                   (("compare", "--env-set", "bogus=1"), "bogus"),
-                  (("compare", "--env-set", "hs=abc"), "hs"))
+                  (("compare", "--env-set", "hs=abc"), "hs"),
+                  (("run", "--task", "B", "--fail-jet", "D"), "--fail-jet"),
+                  (("run", "--task", "B", "--fail-jet", "A", "--fail-at", "600"), "--fail-at"),
+                  (("run", "--task", "B", "--fail-jet", "A", "--t-final", "10", "--fail-at",
+                    "20"), "--fail-at"),
+                  (("run", "--task", "B", "--fail-at", "5"), "--fail-jet"),
+                  (("run", "--task", "B", "--detect-after", "2"), "--fail-jet"))
 
 #: Mistyped names: (argv, the suggestion the line must make).
 SUGGESTIONS = ((("runn",), "did you mean run?"),
