@@ -106,6 +106,9 @@ def capability_options(p: argparse.ArgumentParser) -> None:
                     help=f"length of a run (default {DEFAULT_DURATION_S:g}; --quick "
                          f"{QUICK_DURATION_S:g})")
     dy.add_argument("--seed", type=_nonneg_int, default=0, help="first seed (default 0)")
+    dy.add_argument("--failure", default="from-start", metavar="MODE",
+                    help="when a failure case's jet fails: from-start (default) or transient "
+                         "(at the settling time, the controller told 1 s later)")
     r = p.add_argument_group("running")
     for flag, kw in RUNNING_OPTIONS:
         r.add_argument(flag, **kw)
@@ -136,7 +139,7 @@ def capability_config(args) -> CapabilityConfig:
         footprint_radius_m=args.footprint_radius, heading_tolerance_deg=args.heading_tolerance,
         settling_time_s=settling, duration_s=duration, seed0=args.seed,
         convention=args.convention,
-        cases=CASES if args.cases is None else args.cases)
+        cases=CASES if args.cases is None else args.cases, failure_mode=args.failure)
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:

@@ -147,7 +147,7 @@ FIELD_FLAGS = (
     ("heading_tolerance_deg", "--heading-tolerance", "heading_tolerance"),
     ("settling_time_s", "--settling-time", "settling_time"),
     ("duration_s", "--duration", "duration"), ("seed0", "--seed", "seed"),
-    ("cases", "--cases", "cases"),
+    ("cases", "--cases", "cases"), ("failure_mode", "--failure", "failure"),
 )
 
 

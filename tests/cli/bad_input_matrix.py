@@ -130,7 +130,10 @@ CONTRADICTIONS = ((("run", "--calm", "--hs", "1"), "--hs"),
                   (("run", "--task", "B", "--fail-jet", "A", "--t-final", "10", "--fail-at",
                     "20"), "--fail-at"),
                   (("run", "--task", "B", "--fail-at", "5"), "--fail-jet"),
-                  (("run", "--task", "B", "--detect-after", "2"), "--fail-jet"))
+                  (("run", "--task", "B", "--detect-after", "2"), "--fail-jet"),
+                  (("capability", "--dynamic", "--failure", "later"), "--failure"),
+                  (("capability", "--dynamic", "--failure", "transient", "--settling-time", "0"),
+                   "--settling-time"))
 
 #: Mistyped names: (argv, the suggestion the line must make).
 SUGGESTIONS = ((("runn",), "did you mean run?"),

@@ -142,3 +142,28 @@ def test_a_failure_after_the_end_is_refused_before_the_run():
         simulate(TASK, "mbpid", t_final=5.0, fault=JetFailure("A", at=5.0))
     with pytest.raises(ValueError, match="t_fail"):
         transient_metrics(np.arange(3.0), np.zeros((3, 3)), (0, 0, 0), 1.0, 0.1, 7.0)
+
+
+def test_the_capability_fails_the_jet_at_the_settling_time_in_transient_mode():
+    from sim.study.capability import CapabilityConfig
+    from sim.study.capability.dynamic import capability_spec
+    from sim.study.engine.spec import RunSpec, execute
+
+    kw = dict(directions_deg=(90.0,), duration_s=30.0, settling_time_s=10.0)
+    start = capability_spec(CapabilityConfig(**kw), "lmpc", "jet_A_failed", 90.0, 5.0,
+                            {"allocation": "qp"})
+    tr_cfg = CapabilityConfig(**kw, failure_mode="transient")
+    tr = capability_spec(tr_cfg, "lmpc", "jet_A_failed", 90.0, 5.0, {"allocation": "qp"})
+    intact = capability_spec(tr_cfg, "lmpc", "intact", 90.0, 5.0)
+    assert start.fail_at == 0.0 and "fail_at" not in start.to_dict()
+    assert tr.fail_at == 10.0 and tr.to_dict()["fail_at"] == 10.0 and tr.key != start.key
+    assert intact.fail_at == 0.0 and intact.failed_jet is None
+    rec, _ = execute(tr)
+    assert rec["status"] == "ok", rec["error"]
+    assert rec["metrics"]["failure_at_s"] == 10.0
+    assert rec["metrics"]["failure_detected_at_s"] == pytest.approx(11.0)
+    with pytest.raises(ValueError, match="fail_at"):
+        RunSpec("B", "lmpc", fail_at=5.0)
+    from sim.study.capability.report import settings_entry
+    assert settings_entry(tr_cfg, tr_cfg.relation(), P.J_max)["failure_mode"] == "transient"
+    assert CapabilityConfig(**kw).failure_mode == "from-start"

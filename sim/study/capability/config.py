@@ -30,6 +30,8 @@ DEFAULT_THRUST_LOSS = 1.0
 #: The paper's footprint: a 5 m circle at +-10 deg heading (Sec. V, the tasks' target).
 DEFAULT_FOOTPRINT_RADIUS_M = 5.0
 DEFAULT_HEADING_TOLERANCE_DEG = 10.0
+#: When a failure case's jet fails: from the start, or at the settling time (the transient).
+FAILURE_MODES = ("from-start", "transient")
 #: Dynamic runs: the platform starts on station; what happens before ``settling_time_s`` is not
 #: judged; a run lasts ``duration_s``.
 DEFAULT_SETTLING_TIME_S = 300.0
@@ -88,6 +90,12 @@ class CapabilityConfig:
         How the figures draw the directions, a plotting option that changes no number:
         ``"marine"`` (default: bow up, clockwise, where the environment comes from) or
         ``"math"`` (0 deg right, counter-clockwise, where it goes towards).
+    failure_mode : str
+        When a failure case's jet fails in the dynamic runs: ``"from-start"`` (default: out of
+        service from ``t = 0``, the controller configured so) or ``"transient"`` (intact until
+        ``settling_time_s``, then it fails and the controller is told after the detection delay
+        of :class:`sim.faults.JetFailure`: the run judges the transient; needs a settling time
+        > 0).
     cases : tuple of str
         The cases analysed, of :data:`~sim.study.capability.result.CASES` (default all: intact
         and each single jet failure); the worst single failure is the envelope of the failures
@@ -110,6 +118,7 @@ class CapabilityConfig:
     seed0: int = 0
     convention: str = PLOT_CONVENTIONS[0]
     cases: tuple = CASES
+    failure_mode: str = "from-start"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "directions_deg", check_directions(self.directions_deg))
@@ -144,6 +153,10 @@ class CapabilityConfig:
         if isinstance(self.seed0, bool) or not isinstance(self.seed0, int) or self.seed0 < 0:
             raise ValueError(f"seed0={self.seed0!r} is not allowed; it must be an integer >= 0")
         check_choice("convention", self.convention, PLOT_CONVENTIONS)
+        check_choice("failure_mode", self.failure_mode, FAILURE_MODES)
+        if self.failure_mode == "transient" and settle <= 0.0:
+            raise ValueError("settling_time_s=0 s is not allowed with failure_mode='transient'; "
+                             "the jet fails at the settling time, which must be > 0 s")
         cases = (self.cases,) if isinstance(self.cases, str) else tuple(self.cases)
         for case in cases:
             check_choice("cases", case, CASES)
@@ -162,7 +175,7 @@ class CapabilityConfig:
                 "settling_time_s": self.settling_time_s, "duration_s": self.duration_s}
 
 
-__all__ = ["DEFAULT_DURATION_S", "DEFAULT_THRUST_LOSS",
+__all__ = ["FAILURE_MODES", "DEFAULT_DURATION_S", "DEFAULT_THRUST_LOSS",
            "DEFAULT_FOOTPRINT_RADIUS_M", "DEFAULT_HEADING_TOLERANCE_DEG",
            "DEFAULT_SETTLING_TIME_S", "DEFAULT_UTILISATION", "QUICK_DURATION_S",
            "QUICK_SETTLING_TIME_S", "CapabilityConfig"]

@@ -9,7 +9,10 @@ wander, as in the static analysis), all towards one direction relative to the he
 convention of :mod:`~sim.study.capability.result`). A failure case adds ``failed_jet``
 (:mod:`sim.faults`): the jet held at ``J_min`` on the plant side, the controller told (the NMPC
 through its bounds, an allocation-based controller through the QP allocation); a controller
-that cannot be told is reported in ``unavailable``, not run.
+that cannot be told is reported in ``unavailable``, not run. With
+``CapabilityConfig.failure_mode="transient"`` the jet fails at the settling time instead of
+from the start, and the controller is told after the detection delay
+(:func:`sim.faults.failure_run`): the judged window is then the failure's transient.
 
 Each (case, direction) has a :class:`~.dynamic_search.LimitSearch` starting from the static
 limit; every search asks for its next run as soon as its last one is finished, all of them
@@ -34,7 +37,7 @@ from model.validation import check_int, check_range
 from ocp.registry import cost_hint, study_settings
 from ocp.registry import label as controller_label
 
-from ...faults import FailureUnsupported, failure_settings
+from ...faults import FailureUnsupported, failure_run
 from ...metrics import WEAR_TOTALS
 from ...progress import format_duration
 from ...sea import CURRENT_MAX_LIMIT, WIND_MAX_LIMIT
@@ -97,14 +100,18 @@ def capability_spec(config: CapabilityConfig, controller: str, case: str, direct
                     wind_speed_m_s: float, settings: dict | None = None,
                     relation: IntensityRelation | None = None) -> RunSpec:
     """The run of ``controller`` in ``case`` at ``direction_deg`` and ``wind_speed_m_s`` (a
-    failure case's ``settings`` from :func:`sim.faults.failure_settings`)."""
+    failure case's ``settings`` from :func:`sim.faults.failure_run`; in ``failure_mode``
+    ``"transient"`` the jet fails at the settling time)."""
     jet = failed_jet(case)
+    fail_at = (config.settling_time_s if jet is not None and config.failure_mode == "transient"
+               else 0.0)
     relation = relation if relation is not None else config.relation()
     state = relation.at(wind_speed_m_s)
     return RunSpec(task=TASK, controller=controller, settings=study_settings(controller, settings),
                    seed=config.seed0, t_final=config.duration_s, environment="sea",
                    environment_config=sea_settings(state, direction_deg, config.wave_spectrum),
-                   sensor=DEFAULT_SENSOR, failed_jet=None if jet is None else JETS[jet])
+                   sensor=DEFAULT_SENSOR, failed_jet=None if jet is None else JETS[jet],
+                   fail_at=fail_at)
 
 
 @dataclass
@@ -187,8 +194,9 @@ class DynamicPlan:
                 res.settings[case] = {}
             else:
                 try:
-                    res.settings[case] = failure_settings(controller, {}, JETS[jet],
-                                                          self.task.problem())
+                    at = cfg.settling_time_s if cfg.failure_mode == "transient" else 0.0
+                    res.settings[case] = failure_run(controller, {}, JETS[jet],
+                                                     self.task.problem(), at)[0]
                 except FailureUnsupported as exc:
                     res.unavailable[case] = str(exc)
                     continue

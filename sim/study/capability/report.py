@@ -52,6 +52,7 @@ def settings_entry(config, relation, J_max: float) -> dict:
             "direction_convention": DIRECTION_CONVENTION, "wave_spectrum": config.wave_spectrum,
             "wind_tolerance_m_s": config.wind_tolerance_m_s, "J_max_N": J_max,
             "dynamic": config.dynamic, "controllers": list(config.controllers),
+            "failure_mode": config.failure_mode,
             "seed0": config.seed0, "figure_convention": config.convention,
             # only a selection is recorded: a document of every case keeps its shape
             **({"cases": list(config.cases)} if tuple(config.cases) != CASES else {})}
@@ -157,7 +158,9 @@ def render_markdown(doc: dict, figures: dict | None = None) -> str:
                   f"Footprint {fp.get('radius_m', '?')} m, heading "
                   f"+-{fp.get('heading_tolerance_deg', '?')} deg after "
                   f"{fp.get('settling_time_s', '?')} s of {fp.get('duration_s', '?')} s; "
-                  f"{len(entry.get('runs', []))} runs"
+                  + ("a failure case's jet fails at the settling time (the transient); "
+                     if s.get("failure_mode") == "transient" else "")
+                  + f"{len(entry.get('runs', []))} runs"
                   + (f", {entry['unhealthy_runs']} of them unhealthy (too many failed steps)"
                      if entry.get("unhealthy_runs") else "") + ".", ""]
         for case, why in (entry.get("unavailable") or {}).items():

@@ -28,7 +28,7 @@ from ocp.interface import is_failure
 from ocp.registry import make_controller
 
 from ...environment import make_environment
-from ...faults import JetFailure, failed_controller, jet_index
+from ...faults import JetFailure, failed_controller, failure_run, jet_index
 from ...io import git_commit, jsonable
 from ...sensors import make_sensor
 from ...simulate import simulate
@@ -120,6 +120,12 @@ class RunSpec:
         re-allocate: :func:`sim.faults.failure_settings`). ``None`` (default): intact, and the
         field is left out of :meth:`to_dict`, so the runs that existed before it keep their
         hashes.
+    fail_at : float
+        With ``failed_jet``: the time [s] the jet fails (``0``, default: from the start; later:
+        the run is intact until then, :class:`sim.faults.JetFailure`). Left out of
+        :meth:`to_dict` when 0.
+    detect_after : float
+        With ``fail_at > 0``: the delay [s] before the controller is told (default 1 s).
     """
 
     task: str
@@ -135,6 +141,8 @@ class RunSpec:
     sensor_config: tuple = ()
     plant_dt: float = 0.05
     failed_jet: str | None = None
+    fail_at: float = 0.0
+    detect_after: float = 1.0
 
     def __post_init__(self) -> None:
         check_choice("task", self.task, TASKS)
@@ -154,6 +162,11 @@ class RunSpec:
         object.__setattr__(self, "plant_dt", float(check_positive("plant_dt", self.plant_dt, " s")))
         if self.failed_jet is not None:
             jet_index(self.failed_jet)
+        JetFailure(self.failed_jet or "A", at=self.fail_at, detected_after=self.detect_after)
+        if self.fail_at > 0 and self.failed_jet is None:
+            raise ValueError(f"fail_at={self.fail_at:g} s needs a failed_jet (A, B or C)")
+        object.__setattr__(self, "fail_at", float(self.fail_at))
+        object.__setattr__(self, "detect_after", float(self.detect_after))
 
     # -- identity ------------------------------------------------------------------------------
     def to_dict(self) -> dict:
@@ -167,6 +180,8 @@ class RunSpec:
                 "plant_dt": self.plant_dt}
         if self.failed_jet is not None:      # absent when intact: older runs keep their keys
             out["failed_jet"] = self.failed_jet
+        if self.fail_at > 0:                 # absent from the start: those runs keep their keys
+            out.update(fail_at=self.fail_at, detect_after=self.detect_after)
         return out
 
     @classmethod
@@ -185,6 +200,7 @@ class RunSpec:
     def stem(self) -> str:
         """Readable file stem: task, controller, mass factor, seed and the hash."""
         failed = f"_f{self.failed_jet}" if self.failed_jet is not None else ""
+        failed += f"t{self.fail_at:g}" if self.fail_at > 0 else ""
         return (f"{self.task}_{_safe(self.controller)}_m{self.mass_factor:g}_s{self.seed}"
                 f"{failed}_{self.key}")
 
@@ -257,7 +273,10 @@ def execute(spec: RunSpec) -> tuple[dict, dict | None]:
         environment, sensor = make_models(spec.environment, spec.environment_config,
                                           spec.sensor, spec.sensor_config, task)
         controller, settings, fault = spec.controller, spec.controller_settings(), None
-        if spec.failed_jet is not None:      # the controller told, the plant's jet held at J_min
+        if spec.failed_jet is not None and spec.fail_at > 0:     # told during the run
+            settings, fault = failure_run(controller, settings, spec.failed_jet, task.problem(),
+                                          spec.fail_at, spec.detect_after)
+        elif spec.failed_jet is not None:    # the controller told, the plant's jet held at J_min
             controller = failed_controller(controller, settings, spec.failed_jet, task.problem())
             settings, fault = None, JetFailure(spec.failed_jet)
         result = simulate(task, controller, controller_settings=settings,
