@@ -28,6 +28,7 @@ from ..study.engine.executors import check_scheduler
 from ..study.engine.spec import build_controller
 from ..study.report import build_report, print_summary
 from ..study.run_figures import plot_jets, plot_paths
+from ..study.transient_figure import plot_transient
 from ..tasks import T_FINAL_MAX, TASKS, get_task
 from .campaign import CODEGEN_ERRORS, campaign_config, check_controller_names
 from .errors import did_you_mean
@@ -146,27 +147,34 @@ def _write_or_fallback(write, out: Path) -> tuple[Path, int]:
         return fallback, 1
 
 
-def _run_files(stem: str, formats, figure_formats, plots: bool) -> list[str]:
-    """The names of the files a run writes."""
+def _run_files(stem: str, formats, figure_formats, plots: bool,
+               transient: bool = False) -> list[str]:
+    """The names of the files a run writes (``transient``: a jet fails during it)."""
     names = [f"{stem}.{f}" for f in ("json", "npz", "csv") if f in ("json", "npz") or f in formats]
     if plots:
-        names += [f"{stem}_{fig}.{ext}" for fig in ("path", "jets") for ext in figure_formats]
+        figs = ("path", "jets", "transient") if transient else ("path", "jets")
+        names += [f"{stem}_{fig}.{ext}" for fig in figs for ext in figure_formats]
     return names
 
 
 def _save_run(result, out: Path, stem: str, plots: bool, formats=("json", "npz"),
               figure_formats=("png",)) -> int:
     """Write the run's files (:func:`_write_or_fallback`)."""
+    transient = result.metrics.get("failure_at_s") is not None
+
     def write(where: Path) -> None:
         result.save(where, stem, formats)
         if plots:
-            for name, fig in (("path", plot_paths(result)), ("jets", plot_jets(result))):
+            figs = [("path", plot_paths(result)), ("jets", plot_jets(result))]
+            if transient:
+                figs.append(("transient", plot_transient(result)))
+            for name, fig in figs:
                 for ext in figure_formats:
                     save_figure(fig, where / f"{stem}_{name}.{ext}")
 
     out, code = _write_or_fallback(write, out)
     print(f"  results written to {out}/: "
-          + ", ".join(_run_files(stem, formats, figure_formats, plots)))
+          + ", ".join(_run_files(stem, formats, figure_formats, plots, transient)))
     return code
 
 
@@ -227,7 +235,8 @@ def cmd_run(args) -> int:
         prepare_failed(ctrl, fault.jet)
     stem = _stem(args, task, ctrl, {"kind": kind, **env_settings}, fault)
     plots = not args.no_plots
-    existing = [n for n in _run_files(stem, args.format, args.figure_format, plots)
+    existing = [n for n in _run_files(stem, args.format, args.figure_format, plots,
+                                      fault is not None and fault.transient)
                 if (out / n).exists()]
     if existing and not args.overwrite:
         raise UsageError(f"{out / existing[0]} exists; give --name STEM for another stem or "
