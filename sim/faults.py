@@ -18,8 +18,9 @@
   (:func:`failed_controller`); with ``at > 0`` the closed loop tells the running controller
   ``detected_after`` seconds after the failure (:func:`reconfigure`): an allocation-based
   controller gets its QP bound in place, the NMPC (whose bounds are part of its built
-  solvers) is replaced by one built with the jet unavailable, which keeps the running one's
-  disturbance estimate (its EKF) and starts its solver cold.
+  solvers) is replaced by one built before the run with the jet unavailable
+  (:func:`replacement`), which keeps the running one's disturbance estimate (its EKF) and
+  starts its solver cold.
 """
 
 from __future__ import annotations
@@ -188,28 +189,48 @@ def failed_controller(controller: str, settings: dict | None, jet: str, problem)
                           jet)
 
 
-def reconfigure(ctrl, jet: str, t: float, measurement):
+def replacement(ctrl, jet: str):
+    """The controller that takes over from the (unguarded) ``ctrl`` once it is told that
+    ``jet`` failed, built ahead so that no build or compile falls inside the run's loop.
+
+    ``None`` for a controller told in place (the QP allocation's bound); a controller with
+    ``jets_available`` in its config (the NMPC, whose bounds and steady-state target are part
+    of its built solvers) is rebuilt with the jet unavailable.
+
+    Raises
+    ------
+    FailureUnsupported
+        When the controller can be told neither way (e.g. the pseudo-inverse allocation).
+    """
+    i = jet_index(jet)
+    cfg = getattr(ctrl, "config", None)
+    available = getattr(cfg, "jets_available", None)
+    if available is None or not available[i]:
+        allocator = getattr(ctrl, "allocator", None)
+        if available is None and not callable(getattr(allocator, "fail_jet", None)):
+            prepare_failed(ctrl, jet)          # raises FailureUnsupported, saying why
+        return None
+    settings = cfg.to_dict() if callable(getattr(cfg, "to_dict", None)) else dataclasses.asdict(cfg)
+    settings["jets_available"] = tuple(a and k != i for k, a in enumerate(available))
+    return make_controller(ctrl.name, ctrl.platform, ctrl.problem, **settings)
+
+
+def reconfigure(ctrl, jet: str, t: float, measurement, spare=None):
     """The running (unguarded) controller ``ctrl`` told at ``t`` [s] that ``jet`` failed.
 
-    An allocation-based controller with the QP allocation gets the jet's bound in place
-    (:func:`prepare_failed`) and is returned. A controller with ``jets_available`` in its
-    config (the NMPC, whose bounds and steady-state target are part of its built solvers) is
-    rebuilt with the jet unavailable, reset with ``measurement`` and handed the running one's
-    disturbance observer, so that its estimate carries over; the replacement is returned.
+    With a ``spare`` (:func:`replacement`, built if not given): the spare, reset with
+    ``measurement`` and handed the running controller's disturbance observer, so that its
+    estimate carries over (its solver starts cold). Without: ``ctrl`` with the jet's bound
+    set in place (:func:`prepare_failed`).
 
     Raises
     ------
     FailureUnsupported
         When the controller has neither (e.g. the pseudo-inverse allocation).
     """
-    i = jet_index(jet)
-    cfg = getattr(ctrl, "config", None)
-    available = getattr(cfg, "jets_available", None)
-    if available is None or not available[i]:
+    new = spare if spare is not None else replacement(ctrl, jet)
+    if new is None:
         return prepare_failed(ctrl, jet)
-    settings = cfg.to_dict() if callable(getattr(cfg, "to_dict", None)) else dataclasses.asdict(cfg)
-    settings["jets_available"] = tuple(a and k != i for k, a in enumerate(available))
-    new = make_controller(ctrl.name, ctrl.platform, ctrl.problem, **settings)
     new.reset(t, measurement)
     if getattr(ctrl, "observer", None) is not None:
         new.observer = ctrl.observer

@@ -24,7 +24,7 @@ from ocp.interface import Preparable, Status, is_failure
 from ocp.registry import make_controller
 
 from .environment import CalmWater
-from .faults import reconfigure
+from .faults import reconfigure, replacement
 from .io import jsonable, software_versions
 from .limits import MASS_FACTOR_RANGE
 from .metrics import compute_metrics
@@ -145,7 +145,8 @@ def closed_loop(task: Task, ctrl, plant: Plant, environment, sensor, seed: int |
     A ``fault`` (:class:`sim.faults.JetFailure`) acts on the command between the guard and
     the plant from its time ``at`` on (``Step.applied`` is what it leaves); a failure during
     the run (``at > 0``) is told to the controller at the first step at or after
-    ``fault.detected_at`` (:func:`sim.faults.reconfigure`, before that step's command).
+    ``fault.detected_at`` (:func:`sim.faults.reconfigure`, before that step's command; a
+    controller replaced then is built before the first step, :func:`sim.faults.replacement`).
     """
     ctrl = guard(ctrl, plant.platform.params, task.eta_target)
     n = int(round(task.t_final / ctrl.dt))
@@ -164,6 +165,7 @@ def closed_loop(task: Task, ctrl, plant: Plant, environment, sensor, seed: int |
     uses_xdot = getattr(sensor, "uses_xdot", True)     # the GPS sensor differences its pose
     prepare = ctrl.prepare if isinstance(ctrl, Preparable) else None
     detect = getattr(fault, "detected_at", None)
+    spare = None if detect is None else replacement(ctrl.inner, fault.jet)    # built now
     active = getattr(fault, "active", lambda t: True)   # a fault with apply() alone: always
     dt = ctrl.dt
     for k in range(n + 1):
@@ -174,7 +176,7 @@ def closed_loop(task: Task, ctrl, plant: Plant, environment, sensor, seed: int |
             xdot = plant.xdot(x, u_prev, W[:, 0]) if uses_xdot else None
         m = sensor.measure(tk, x, xdot)
         if detect is not None and tk >= detect - 5e-7:
-            detect, ctrl = None, _told(ctrl, fault, tk, m, plant.platform.params, task)
+            detect, ctrl = None, _told(ctrl, fault, tk, m, plant.platform.params, task, spare)
             prepare = ctrl.prepare if isinstance(ctrl, Preparable) else None
         u, info = ctrl.step(tk, m)
         u = np.asarray(u, float).reshape(6)
@@ -190,10 +192,10 @@ def closed_loop(task: Task, ctrl, plant: Plant, environment, sensor, seed: int |
         u_prev = u
 
 
-def _told(ctrl, fault, t: float, m, params, task):
-    """The guarded controller once told of ``fault`` at ``t`` (:func:`sim.faults.reconfigure`);
-    a replaced controller gets a guard of its own."""
-    new = reconfigure(ctrl.inner, fault.jet, t, m)
+def _told(ctrl, fault, t: float, m, params, task, spare):
+    """The guarded controller once told of ``fault`` at ``t`` (:func:`sim.faults.reconfigure`
+    with the ``spare`` built before the run); a replaced controller gets a guard of its own."""
+    new = reconfigure(ctrl.inner, fault.jet, t, m, spare)
     return ctrl if new is ctrl.inner else guard(new, params, task.eta_target)
 
 

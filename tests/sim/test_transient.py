@@ -9,7 +9,15 @@ import pytest
 from model import Platform, VerenikiParams
 from ocp.registry import make_controller
 from sim.environment import CalmWater, make_environment
-from sim.faults import JetFailure, failed_controller, failure_run, failure_settings, reconfigure
+from sim.faults import (
+    FailureUnsupported,
+    JetFailure,
+    failed_controller,
+    failure_run,
+    failure_settings,
+    reconfigure,
+    replacement,
+)
 from sim.plant import Plant
 from sim.sensors import IdealSensor
 from sim.simulate import closed_loop, simulate
@@ -101,8 +109,9 @@ def test_before_the_failure_the_run_is_the_intact_one_and_after_it_the_jet_decay
 
 def test_the_nmpc_is_rebuilt_without_the_jet_and_keeps_its_estimate():
     ctrl = make_controller("nmpc", Platform.shared(), TASK.problem(), codegen=False)
-    new = reconfigure(ctrl, "C", 3.0, None)
-    assert new is not ctrl and new.config.jets_available == (True, True, False)
+    spare = replacement(ctrl, "C")
+    new = reconfigure(ctrl, "C", 3.0, None, spare)
+    assert new is spare and new.config.jets_available == (True, True, False)
     assert new.ocp.u_upper[2] == P.J_min and new.observer is ctrl.observer
     assert new.config.horizon == ctrl.config.horizon
 
@@ -135,6 +144,12 @@ def test_transient_metrics_on_a_hand_made_radius():
 def test_bad_failures_are_refused(kwargs, name):
     with pytest.raises(ValueError, match=name):
         JetFailure(**{"jet": "A", **kwargs})
+
+
+def test_a_controller_that_cannot_be_told_is_refused_before_the_first_step():
+    pinv = make_controller("mbpid", Platform.shared(), TASK.problem())
+    with pytest.raises(FailureUnsupported, match="pinv"):
+        next(iter(_loop(pinv, JetFailure("A", at=5.0))))
 
 
 def test_a_failure_after_the_end_is_refused_before_the_run():
