@@ -43,6 +43,7 @@ from ...progress import format_duration
 from ...sea import CURRENT_MAX_LIMIT, WIND_MAX_LIMIT
 from ...sensors import DEFAULT_SENSOR
 from ...tasks import get_task
+from ...transient import TRANSIENT_KEYS
 from ..engine.executors import DaskTimeouts, Workers, make_workers
 from ..engine.schedule import RunQueue
 from ..engine.spec import RunSpec, build_controller
@@ -246,6 +247,8 @@ class DynamicPlan:
                "healthy": bool((rec.get("metrics") or {}).get("healthy", bool(rec.get("metrics"))))}
         # the jets' wear over the whole run, summed over the jets (sim.metrics.wear_metrics)
         out.update({k: (rec.get("metrics") or {}).get(k) for k in WEAR_TOTALS.values()})
+        if spec.fail_at > 0:        # the failure's transient (sim.transient), for the report
+            out.update({k: (rec.get("metrics") or {}).get(k) for k in TRANSIENT_KEYS})
         series = self.queue.store.load_series(spec) if rec.get("metrics") else None
         if series is None:
             out["error"] = out["error"] or "no time series (the run failed or was not stored)"
