@@ -112,6 +112,9 @@ def capability_options(p: argparse.ArgumentParser) -> None:
     dy.add_argument("--seed-pass-fraction", type=_float, default=1.0, metavar="P",
                     help="a probe holds when at least this fraction of its seeds hold, in (0, 1] "
                          "(default 1: all)")
+    dy.add_argument("--failure", default="from-start", metavar="MODE",
+                    help="when a failure case's jet fails: from-start (default) or transient "
+                         "(at the settling time, the controller told 1 s later)")
     r = p.add_argument_group("running")
     for flag, kw in RUNNING_OPTIONS:
         r.add_argument(flag, **kw)
@@ -143,7 +146,7 @@ def capability_config(args) -> CapabilityConfig:
         settling_time_s=settling, duration_s=duration, seed0=args.seed, seeds=args.seeds,
         seed_pass_fraction=args.seed_pass_fraction,
         convention=args.convention,
-        cases=CASES if args.cases is None else args.cases)
+        cases=CASES if args.cases is None else args.cases, failure_mode=args.failure)
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
