@@ -24,10 +24,16 @@ METRIC_KEYS = ("E_J", "G", "PI", "d_max_m", "time_to_target_s", "in_target_at_en
                "final_position_m", "final_heading_deg", "max_thrust_N", "max_angle_rate_rad_s")
 
 
+def pose_errors(X: np.ndarray, eta_target) -> tuple[np.ndarray, np.ndarray]:
+    """Per sample, the distance from the target [m] and the heading error wrapped to
+    (-pi, pi] [rad] of the poses in the first three columns of ``X``."""
+    d = np.hypot(X[:, 0] - eta_target[0], X[:, 1] - eta_target[1])
+    return d, wrap_to_pi(X[:, 2] - eta_target[2])
+
+
 def inside_target(X: np.ndarray, eta_target, radius: float, heading_tol: float) -> np.ndarray:
     """Boolean per sample: inside the circle and within the heading tolerance."""
-    d = np.hypot(X[:, 0] - eta_target[0], X[:, 1] - eta_target[1])
-    psi_e = wrap_to_pi(X[:, 2] - eta_target[2])
+    d, psi_e = pose_errors(X, eta_target)
     return (d <= radius) & (np.abs(psi_e) <= heading_tol)
 
 
@@ -72,8 +78,7 @@ def compute_metrics(t, X, U, Xdot, power_curve: PowerCurve, eta_target, radius: 
     tgt = np.asarray(eta_target, float)
     P = power_curve.power(X[:, 6:9]).sum(axis=1)
     E = float(trapezoid(P, t))
-    psi_e = wrap_to_pi(X[:, 2] - tgt[2])
-    d = np.hypot(X[:, 0] - tgt[0], X[:, 1] - tgt[1])
+    d, psi_e = pose_errors(X, tgt)
     e = np.sqrt(d**2 + psi_e**2)
     G = float(trapezoid(e, t))
     inside = inside_target(X, tgt, radius, heading_tol)

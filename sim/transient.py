@@ -18,9 +18,7 @@ import math
 
 import numpy as np
 
-from model import wrap_to_pi
-
-from .metrics import inside_target, time_to_target
+from .metrics import inside_target, pose_errors, time_to_target
 
 TRANSIENT_KEYS = ("failure_at_s", "failure_detected_at_s", "inside_at_failure",
                   "peak_radius_after_failure_m", "peak_heading_error_after_failure_deg",
@@ -60,8 +58,8 @@ def transient_metrics(t, X, eta_target, radius: float, heading_tol: float, t_fai
     after = t >= t_fail - 5e-7
     ta, Xa = t[after], X[after]
     inside = inside_target(Xa, tgt, radius, heading_tol)
-    d = np.hypot(Xa[:, 0] - tgt[0], Xa[:, 1] - tgt[1])
-    psi_e = np.abs(wrap_to_pi(Xa[:, 2] - tgt[2]))
+    d, psi_e = pose_errors(Xa, tgt)
+    psi_e = np.abs(psi_e)
     back = time_to_target(ta, inside)
     return {
         "failure_at_s": float(t_fail),

@@ -10,9 +10,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from model import wrap_to_pi
-
 from ..io import save_figure
+from ..metrics import pose_errors
 from .run_figures import _named, _style, _task_of
 
 #: The failure (solid) and the detection (dotted) lines: the same for every controller.
@@ -77,9 +76,9 @@ def plot_transient(results, path: str | Path | None = None, labels=None,
         t = np.asarray(r.t, float)
         keep = t >= t0
         x = np.asarray(r.x, float)[keep]
-        ax_r.plot(t[keep], np.hypot(x[:, 0] - tgt[0], x[:, 1] - tgt[1]), color=c, lw=1.4,
-                  label=lab)
-        ax_h.plot(t[keep], np.degrees(wrap_to_pi(x[:, 2] - tgt[2])), color=c, lw=1.4, label=lab)
+        d, psi_e = pose_errors(x, tgt)
+        ax_r.plot(t[keep], d, color=c, lw=1.4, label=lab)
+        ax_h.plot(t[keep], np.degrees(psi_e), color=c, lw=1.4, label=lab)
     for tf, td in sorted(set(times.values())):
         for ax in (ax_r, ax_h):
             ax.axvline(tf, label=f"jet fails, {tf:g} s" if ax is ax_r else None, **FAILURE_STYLE)

@@ -14,9 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from model import VerenikiParams, wrap_to_pi
+from model import VerenikiParams
 from model.validation import check_finite, check_range
 
+from ...metrics import pose_errors
 from .config import CapabilityConfig
 from .seeds import percentiles
 
@@ -68,8 +69,8 @@ def excursions(t, x, eta_target, footprint: Footprint) -> tuple:
                          f"judge in a run of {t[-1]:g} s; it must be shorter than the run")
     xs = x[window]
     target = np.asarray(eta_target, float)
-    radius = np.hypot(xs[:, 0] - target[0], xs[:, 1] - target[1])
-    heading = np.degrees(np.abs(wrap_to_pi(xs[:, 2] - target[2])))
+    radius, psi_e = pose_errors(xs, target)
+    heading = np.degrees(np.abs(psi_e))
     return radius, heading, xs
 
 
