@@ -28,6 +28,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 RESULTS = HERE / "results" / "cli_startup.json"
+sys.path.insert(0, str(ROOT))
+from sim.io import machine_info  # noqa: E402  (the timed trees run in their own processes)
 
 #: What is timed: label -> the command's arguments.
 CASES = {
@@ -39,8 +41,6 @@ CASES = {
 #: The exit code each case should give (a tree without the option gives another: noted).
 EXPECTED_EXIT = {"vereniki run --t-final abc (error)": 2}
 IMPORT = "import time; t = time.perf_counter(); import sim.cli; print(time.perf_counter() - t)"
-#: CPU flags worth naming (the SIMD extensions).
-SIMD = ("sse4_2", "avx", "avx2", "fma", "avx512f", "neon", "asimd")
 
 
 def _env(tree: Path) -> dict:
@@ -90,27 +90,6 @@ def heavy_modules(tree: Path, cwd: str) -> list[str]:
     return sorted(m for m in ("casadi", "scipy", "matplotlib", "sim.study", "numpy") if m in names)
 
 
-def machine() -> dict:
-    """CPU model, SIMD flags, core count and the versions of python, numpy and casadi."""
-    info = {"python": sys.version.split()[0], "cores": os.cpu_count()}
-    try:
-        cpuinfo = Path("/proc/cpuinfo").read_text()
-    except OSError:
-        cpuinfo = ""
-    for ln in cpuinfo.splitlines():
-        key, _, value = ln.partition(":")
-        if key.strip() in ("model name", "Model") and "cpu" not in info:
-            info["cpu"] = value.strip()
-        if key.strip() in ("flags", "Features") and "simd" not in info:
-            info["simd"] = [f for f in SIMD if f in value.split()]
-    for mod in ("numpy", "casadi"):
-        r = subprocess.run([sys.executable, "-c", f"import {mod}; print({mod}.__version__)"],
-                           capture_output=True, text=True)
-        info[mod] = r.stdout.strip() or None
-    info["loadavg"] = os.getloadavg() if hasattr(os, "getloadavg") else None
-    return info
-
-
 def _commit(tree: Path) -> str:
     """The tree's git commit (short), or "" outside git: what the tree's row measured."""
     r = subprocess.run(["git", "-C", str(tree), "rev-parse", "--short", "HEAD"],
@@ -154,7 +133,7 @@ def main(argv=None) -> int:
     doc = {"benchmark": "cli_startup", "runs": a.runs, "trees": [str(t) for t in trees],
            "tree_commits": {str(t): _commit(t) for t in trees},
            "targets_s": {"vereniki --help": 0.5, "vereniki run --help": 1.0},
-           "results": results, "machine": machine(),
+           "results": results, "machine": machine_info(),
            "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(doc, indent=1) + "\n")
