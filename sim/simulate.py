@@ -312,11 +312,11 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
         metrics.update(transient_metrics(t, X, task.eta_target, task.target_radius,
                                          task.heading_tolerance, fault.at, fault.detected_at))
     finite_st = ST[np.isfinite(ST)]
+    st_median, st_p99, st_max = _ms_stats(ST)
     metrics.update({
-        "solve_time_median_ms": float(np.median(finite_st) * 1e3) if finite_st.size else None,
-        "solve_time_max_ms": float(np.max(finite_st) * 1e3) if finite_st.size else None,
-        "solve_time_p99_ms": (float(np.percentile(finite_st, 99) * 1e3) if finite_st.size
-                              else None),
+        "solve_time_median_ms": st_median,
+        "solve_time_max_ms": st_max,
+        "solve_time_p99_ms": st_p99,
         # real-time capability, measured and not acted on (unless the controller's deadline is)
         "steps_over_period": int(np.sum(finite_st > ctrl.dt)),
         "wall_time_s": wall,
@@ -352,14 +352,23 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
                             extra=extra)
 
 
+def _ms_stats(seconds: np.ndarray) -> tuple:
+    """Median, p99 and largest of the finite times in ``seconds``, in ms (``None`` each when
+    there is none)."""
+    v = seconds[np.isfinite(seconds)]
+    if not v.size:
+        return None, None, None
+    return (float(np.median(v) * 1e3), float(np.percentile(v, 99) * 1e3),
+            float(np.max(v) * 1e3))
+
+
 def _phase_metrics(prepare_s: np.ndarray, feedback_s: np.ndarray) -> dict:
     """Median, p99 and largest time [ms] of the preparation and the feedback phase."""
     out = {}
     for name, v in (("prepare", prepare_s), ("feedback", feedback_s)):
-        v = v[np.isfinite(v)] * 1e3
-        out[f"{name}_time_p50_ms"] = float(np.median(v)) if v.size else None
-        out[f"{name}_time_p99_ms"] = float(np.percentile(v, 99)) if v.size else None
-        out[f"{name}_time_max_ms"] = float(np.max(v)) if v.size else None
+        p50, p99, largest = _ms_stats(v)
+        out.update({f"{name}_time_p50_ms": p50, f"{name}_time_p99_ms": p99,
+                    f"{name}_time_max_ms": largest})
     return out
 
 
