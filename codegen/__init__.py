@@ -16,7 +16,9 @@ Public API
 ``CompileOptions``, ``build``, ``BuildResult``, ``cache_key``, ``is_cached``, ``lookup`` (the
 cached build, loaded, or ``None``: nothing compiled), ``describe``, ``have_compiler``,
 ``compiler_info`` (path and ``--version`` of the compiler), ``cache_root``, ``clear_cache``,
-``casadi_lib_dir`` and the errors ``CodegenUnsupportedError``, ``CompilationError``,
+``casadi_lib_dir``, ``generate_source`` (the C of a Function as ``build`` writes it, not
+compiled), ``wheel_libraries`` (the wheel's libraries a generated C links), ``cached_tree`` (a
+directory built once per key, the same protocol) and the errors ``CodegenUnsupportedError``, ``CompilationError``,
 ``CompilerNotFoundError``, ``CodegenFixupError`` (all ``RuntimeError``). Nothing outside this
 package uses its private modules' functions.
 
@@ -81,8 +83,8 @@ Findings (CasADi 3.8.2, gcc 12.2, 2-core x86-64, checked while writing this pack
 
 from __future__ import annotations
 
-from .builder import BuildResult, build, cache_key, describe, is_cached, lookup
-from .cache import cache_root, clear_cache
+from .builder import BuildResult, build, cache_key, describe, generate_source, is_cached, lookup
+from .cache import cache_root, cached_tree, clear_cache
 from .errors import (
     CodegenFixupError,
     CodegenUnsupportedError,
@@ -90,7 +92,7 @@ from .errors import (
     CompilerNotFoundError,
 )
 from .options import DEFAULT_FLAGS, DEFAULT_LINK_FLAGS, CompileOptions
-from .toolchain import CompilerInfo, casadi_lib_dir, compiler_info, have_compiler
+from .toolchain import CompilerInfo, casadi_lib_dir, compiler_info, have_compiler, wheel_libraries
 
 __all__ = [
     "BuildResult",
@@ -105,11 +107,14 @@ __all__ = [
     "build",
     "cache_key",
     "cache_root",
+    "cached_tree",
     "casadi_lib_dir",
     "clear_cache",
     "compiler_info",
     "describe",
+    "generate_source",
     "have_compiler",
     "is_cached",
     "lookup",
+    "wheel_libraries",
 ]

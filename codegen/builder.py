@@ -29,7 +29,7 @@ from .keys import sha256 as _sha256
 from .keys import try_serialize as _try_serialize
 from .options import CompileOptions
 
-__all__ = ["BuildResult", "build", "cache_key", "describe"]
+__all__ = ["BuildResult", "build", "cache_key", "describe", "generate_source"]
 
 _UNSUPPORTED_RE = re.compile(r"#error\s+Code generation not supported for\s+(\w+)")
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -111,6 +111,21 @@ def _generate(fn: ca.Function, directory: Path, options: CompileOptions) -> Path
             "sqpmethod+qrqp, fatrop or ipopt)"
         )
     return c_path
+
+
+def generate_source(fn: ca.Function, directory: str | os.PathLike,
+                    options: CompileOptions | None = None) -> Path:
+    """The C of ``fn`` written into ``directory`` as :func:`build` generates it (the same
+    CodeGenerator options and fix-ups, so the same text), without compiling it.
+
+    Returns the path of ``<directory>/<fn.name()>.c``. Raises as :func:`build` does before
+    it compiles (``ValueError``, :class:`CodegenUnsupportedError`, :class:`CodegenFixupError`).
+    """
+    options = options if options is not None else CompileOptions()
+    _check_inputs(fn, options)
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    return _generate(fn, directory, options)
 
 
 def cache_key(

@@ -37,7 +37,7 @@ try:
 except ImportError:  # pragma: no cover - not POSIX: no lock, the rename protocol alone
     fcntl = None
 
-__all__ = ["cache_root", "clear_cache", "entries_dir", "key_lock"]
+__all__ = ["cache_root", "cached_tree", "clear_cache", "entries_dir", "key_lock"]
 
 MANIFEST = "manifest.json"
 _KEY_DIR_LEN = 16
@@ -236,3 +236,34 @@ def install(tmp: Path, entry: Path, key: str) -> tuple[dict, bool]:
         # The existing entry is corrupt (or a foreign key prefix): move it aside and retry.
         discard(entry)
     raise RuntimeError(f"could not install cache entry {entry} after 5 attempts")
+
+
+def cached_tree(key: str, make, cache_dir: str | os.PathLike | None = None) -> Path:
+    """A directory built once per ``key`` under the cache root, by the protocol of the
+    compiled Functions (private build directory, the key's lock, atomic rename).
+
+    ``make(directory)`` builds the tree inside the empty ``directory`` and returns the path,
+    relative to it, of its main file (a library), whose sha256 the manifest records and
+    every later lookup checks. Returns the entry's directory.
+    """
+    entries = entries_dir(cache_dir)
+    entry = entry_dir(entries, key)
+    if read_valid_manifest(entry, key) is not None:
+        return entry
+    with key_lock(entries, key):
+        if read_valid_manifest(entry, key) is not None:
+            return entry
+        if entry.exists():
+            discard(entry)
+        sweep_stale(entries)
+        tmp = new_tmp_dir(entries, key)
+        try:
+            main = str(make(tmp))
+            manifest = {"key": key, "kind": "tree", "so_file": main,
+                        "so_sha256": sha256_file(tmp / main)}
+            (tmp / MANIFEST).write_text(json.dumps(manifest, indent=1, sort_keys=True))
+            install(tmp, entry, key)
+        finally:
+            if tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
+    return entry

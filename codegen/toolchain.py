@@ -24,6 +24,7 @@ __all__ = [
     "compiler_info",
     "have_compiler",
     "link_flags_for",
+    "wheel_libraries",
 ]
 
 # Header prefix (as it appears in ``#include <...>`` of CasADi-generated C) -> (extra include
@@ -192,6 +193,18 @@ def wheel_headers(c_source: str) -> tuple[list[str], list[str]]:
         is_known = any(header.startswith(prefix) for prefix, _, _ in _WHEEL_LIBS)
         (known if is_known else unknown).append(header)
     return known, unknown
+
+
+def wheel_libraries(c_source: str) -> list[str]:
+    """The libraries of the CasADi wheel that ``c_source`` links (``["hpipm", "blasfeo"]``),
+    in link order, from the headers it includes."""
+    known, _ = wheel_headers(c_source)
+    libs: list[str] = []
+    for header in known:
+        for prefix, _, names in _WHEEL_LIBS:
+            if header.startswith(prefix):
+                libs += [n for n in names if n not in libs]
+    return libs
 
 
 def link_flags_for(c_source: str, options: CompileOptions) -> tuple[list[str], list[str]]:

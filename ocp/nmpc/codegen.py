@@ -38,9 +38,9 @@ from dataclasses import dataclass
 
 import codegen
 
-__all__ = ["Generated", "build_functions", "build_solvers", "cache_root", "compile_options",
-           "compiler_available", "describe", "generate", "missing_solvers",
-           "solver_compile_options"]
+__all__ = ["Generated", "build_functions", "build_solvers", "cache_root", "cached_tree",
+           "compile_options", "compiler_available", "describe", "generate", "generate_sources",
+           "missing_solvers", "solver_compile_options", "wheel_lib_dir", "wheel_libraries"]
 
 
 @dataclass(frozen=True)
@@ -225,3 +225,34 @@ def generate(ocp, notify=_to_stderr) -> Generated:
                          f"in-memory: {reason}")
     return Generated(config, {n: r.function for n, r in built.items()}, built,
                      "generated: " + ", ".join(f"{n} {r.key[:16]}" for n, r in built.items()))
+
+
+# --- for the exported controller (ocp.nmpc.export): codegen reached through this module -------
+def generate_sources(config, functions: dict, directory) -> dict:
+    """The C of ``functions`` (name -> Function) written into ``directory``, each as
+    :func:`build_functions` would generate it for the solver of that name (its compile
+    options' fix-ups: :func:`solver_compile_options`), so the same text as the cached solvers
+    the Python NMPC loads. Returns name -> path of the ``.c`` file."""
+    base = compile_options(config)
+    return {name: codegen.generate_source(fn, directory, solver_compile_options(config, name, base))
+            for name, fn in functions.items()}
+
+
+def wheel_libraries(c_source: str) -> list:
+    """The CasADi wheel's solver libraries a generated C links (:func:`codegen.wheel_libraries`)."""
+    return codegen.wheel_libraries(c_source)
+
+
+def wheel_lib_dir():
+    """The CasADi wheel's library directory (its solver libraries, headers and licences)."""
+    return codegen.casadi_lib_dir()
+
+
+def compiler_argv(config) -> tuple:
+    """The C compiler command of ``config`` split into words (``$CC`` or gcc)."""
+    return compile_options(config).compiler_argv
+
+
+def cached_tree(key: str, make, cache_dir=None):
+    """A directory built once per content ``key`` in the codegen cache (:func:`codegen.cached_tree`)."""
+    return codegen.cached_tree(key, make, cache_dir)

@@ -1,0 +1,105 @@
+"""The CasADi Functions the exported NMPC is made of, and the constants its driver reads.
+
+The solvers are the ones the Python NMPC loads (:meth:`ocp.nmpc.NMPCProblem.solver_specs` in
+``mode="rti"``: the real-time step's preparation and feedback, the unsplit real-time step the
+feedback falls back on, the converged rescue); around them the pieces the Python controller
+evaluates in memory: the steady-state target, the cost and constraints of the guess check,
+the model's interval (the warm start's tail), the EKF's prediction, and its measurement update
+written once more as a Function (the Python EKF does it in NumPy: the same formulas,
+:meth:`ocp.nmpc.observer.DisturbanceEKF.update`).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from model import ND, NX
+from model.validation import check_choice
+
+from ..observer import ANGLE_INDEX, DisturbanceEKF
+
+__all__ = ["EXPORTED_MODES", "check_exportable", "ekf_update_function", "export_functions"]
+
+#: The NMPC modes an export supports: the real-time iteration (the deployable one).
+EXPORTED_MODES = ("rti",)
+
+
+def check_exportable(config) -> None:
+    """``ValueError`` naming the setting when ``config`` is not one the export reproduces."""
+    check_choice("mode", config.mode, EXPORTED_MODES)
+    if config.deadline:
+        raise ValueError("deadline=True is not allowed in an export; the exported controller "
+                         "is bounded by its iteration limits (measure its time with the replay)")
+    if not config.codegen:
+        raise ValueError("codegen=False is not allowed in an export; its solvers are the "
+                         "generated C")
+
+
+def ekf_update_function(ekf: DisturbanceEKF) -> ca.Function:
+    """``(z, P, y) -> (z, P)``: :meth:`DisturbanceEKF.update` (innovation with wrapped angles,
+    Kalman gain, the disturbance clamped, Joseph form) as one SX Function."""
+    nz = ekf.nz
+    z = ca.SX.sym("z", nz)
+    P = ca.SX.sym("P", nz, nz)
+    y = ca.SX.sym("y", NX)
+    innov = [y[i] - z[i] for i in range(NX)]
+    for i in ANGLE_INDEX:
+        innov[i] = ca.atan2(ca.sin(innov[i]), ca.cos(innov[i]))
+    innov = ca.vertcat(*innov)
+    R = ca.DM(ekf.R)
+    S = P[:NX, :NX] + R
+    K = ca.solve(S, P[:NX, :]).T
+    zn = z + K @ innov
+    dmax = ca.DM(ekf.d_max)
+    zn = ca.vertcat(zn[:NX], ca.fmin(ca.fmax(zn[NX:], -dmax), dmax))
+    IKH = ca.DM.eye(nz) - K @ ca.DM(ekf.H)
+    Pn = IKH @ P @ IKH.T + K @ R @ K.T
+    return ca.Function("vn_ekf_update", [z, P, y], [zn, Pn], ["z", "P", "y"], ["z_next", "P_next"])
+
+
+def export_functions(ocp, ekf: DisturbanceEKF | None) -> dict:
+    """Role -> (solver name for its compile options, Function), in the driver's order
+    (``vn_generated.h``'s ``VN_FUNCTIONS``). Every input and output is dense."""
+    specs = ocp.solver_specs()
+    cfg = ocp.config
+    rescue = cfg.cold_solver
+    z = ca.SX.sym("z", NX + ND)
+    P = ca.SX.sym("P", NX + ND, NX + ND)
+    u = ca.SX.sym("u", 6)
+    # without an EKF the driver never calls these two; they keep the library's shape
+    predict = ekf.predict_fn if ekf is not None else ca.Function(
+        "ekf_predict", [z, P, u], [z, P], ["z", "P", "u"], ["z_next", "P_next"])
+    update = ekf_update_function(ekf) if ekf is not None else ca.Function(
+        "vn_ekf_update", [z, P, ca.SX.sym("y", NX)], [z, P], ["z", "P", "y"],
+        ["z_next", "P_next"])
+    roles = {
+        "prepare": ("rti_prepare", specs["rti_prepare"][0]),
+        "feedback": ("rti_feedback", specs["rti_feedback"][0]),
+        "rti": ("sqp", specs["sqp"][0]),
+        "rescue": (rescue, specs[rescue][0]),
+        "target": ("target", ocp.target),
+        "f": ("f", ocp.f_fn),
+        "g": ("g", ocp.g_fn),
+        "rk4": ("rk4", ocp.F),
+        "ekf_predict": ("ekf_predict", predict),
+        "ekf_update": ("ekf_update", update),
+    }
+    for role, (_, fn) in roles.items():
+        for i in range(fn.n_in()):
+            if not fn.sparsity_in(i).is_dense():
+                raise ValueError(f"{role}: input {fn.name_in(i)} of {fn.name()} is sparse; the "
+                                 "driver passes dense arrays")
+        for i in range(fn.n_out()):
+            if not fn.sparsity_out(i).is_dense():
+                raise ValueError(f"{role}: output {fn.name_out(i)} of {fn.name()} is sparse")
+    return roles
+
+
+def c_array(values) -> str:
+    """A C initialiser of doubles that reads back to the same numbers (``repr``; inf as
+    INFINITY)."""
+    out = []
+    for v in np.asarray(values, float).reshape(-1):
+        out.append("INFINITY" if v == np.inf else "-INFINITY" if v == -np.inf else repr(float(v)))
+    return "{" + ", ".join(out) + "}"
