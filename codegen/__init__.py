@@ -18,9 +18,10 @@ cached build, loaded, or ``None``: nothing compiled), ``describe``, ``have_compi
 ``compiler_info`` (path and ``--version`` of the compiler), ``cache_root``, ``clear_cache``,
 ``casadi_lib_dir``, ``generate_source`` (the C of a Function as ``build`` writes it, not
 compiled), ``wheel_libraries`` (the wheel's libraries a generated C links), ``cached_tree`` (a
-directory built once per key, the same protocol) and the errors ``CodegenUnsupportedError``, ``CompilationError``,
-``CompilerNotFoundError``, ``CodegenFixupError`` (all ``RuntimeError``). Nothing outside this
-package uses its private modules' functions.
+directory built once per key, the same protocol) and the errors
+``CodegenUnsupportedError``, ``CompilationError``, ``CompilerNotFoundError``,
+``CodegenFixupError`` (all ``RuntimeError``). Nothing outside this package uses its private
+modules' functions.
 
 Cache
 -----

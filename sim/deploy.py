@@ -197,6 +197,10 @@ def replay(project, rec: Recording, workdir, env: dict | None = None) -> Replay:
             summary[m[1]] = {"p50_ms": float(m[2]), "p99_ms": float(m[3]), "max_ms": float(m[4])}
         elif line.startswith("peak memory [kB]:"):
             summary["peak_memory_kB"] = int(line.split(":")[1])
+        elif line.startswith("peak memory after vn_create [kB]:"):
+            summary["memory_after_create_kB"] = int(line.split(":")[1])
+        elif line.startswith("controller memory allocated by vn_create:"):
+            summary["allocated_bytes"] = int(line.split(":")[1].split()[0])
         elif line.startswith("allocations in vn_prepare and vn_feedback:"):
             summary["allocations"] = int(line.split(":")[1])
         elif line.startswith("heap fallbacks"):

@@ -7,7 +7,8 @@ control period, with ``d`` entering through the wind slot ``w[12:15]`` turned in
 (:func:`model.disturbance_w`); its Jacobian comes from CasADi's AD of that same
 expression. The measurement is the whole state ``[eta, nu, J, phi]`` (pose from GPS/compass,
 velocities estimated by the sensor, thrusts and angles reported by the jets), so the update is
-the linear Kalman update.
+the linear Kalman update, one SX Function as well (:attr:`DisturbanceEKF.update_fn`), so that
+the exported C library (:mod:`ocp.nmpc.export`) runs the same operations.
 
 Why {I}: what the controller cannot model — current, mean wind, wave drift — has a direction
 fixed in {I} while the platform turns; a random walk in {I} therefore stays (nearly) constant
@@ -64,6 +65,8 @@ class DisturbanceEKF:
         Its covariance.
     predict_fn : casadi.Function
         ``(z, P, u) -> (z_next, P_next)``.
+    update_fn : casadi.Function
+        ``(z, P, y) -> (z_next, P_next)``: the measurement update (:meth:`update`).
     """
 
     def __init__(self, platform: Platform, dt: float, config: NMPCConfig):
@@ -88,8 +91,31 @@ class DisturbanceEKF:
         self.R = np.diag(self._measurement_std() ** 2)
         self.H = np.hstack([np.eye(NX), np.zeros((NX, ND))])
         self.d_max = np.asarray(config.ekf_disturbance_max, float)
+        self.update_fn = self._update_function()
+        self._update = NumericFunction(self.update_fn)
         self.z = np.zeros(nz)
         self.P = np.eye(nz)
+
+    def _update_function(self) -> ca.Function:
+        """``(z, P, y) -> (z, P)``: the innovation with wrapped angles, the Kalman gain
+        ``P H^T S^-1`` (``H = [I 0]``), the disturbance clamped to ``d_max``, the Joseph form
+        (stays symmetric positive semidefinite)."""
+        z = ca.SX.sym("z", self.nz)
+        P = ca.SX.sym("P", self.nz, self.nz)
+        y = ca.SX.sym("y", NX)
+        innov = [y[i] - z[i] for i in range(NX)]
+        for i in ANGLE_INDEX:
+            innov[i] = wrap_to_pi(innov[i])
+        innov = ca.vertcat(*innov)
+        R = ca.DM(self.R)
+        K = ca.solve(P[:NX, :NX] + R, P[:NX, :]).T
+        zn = z + K @ innov
+        dmax = ca.DM(self.d_max)
+        zn = ca.vertcat(zn[:NX], ca.fmin(ca.fmax(zn[NX:], -dmax), dmax))
+        IKH = ca.DM.eye(self.nz) - K @ ca.DM(self.H)
+        Pn = IKH @ P @ IKH.T + K @ R @ K.T
+        return ca.Function("ekf_update", [z, P, y], [zn, Pn], ["z", "P", "y"],
+                           ["z_next", "P_next"])
 
     def _process_noise(self) -> np.ndarray:
         """Discrete process covariance for one period: intensities times dt."""
@@ -127,12 +153,8 @@ class DisturbanceEKF:
         innov = y - self.z[:NX]
         for i in ANGLE_INDEX:
             innov[i] = wrap_to_pi(innov[i])
-        S = self.P[:NX, :NX] + self.R
-        K = np.linalg.solve(S, self.P[:NX, :]).T          # P H^T S^-1, H = [I 0]
-        self.z = self.z + K @ innov
-        self.z[NX:] = np.clip(self.z[NX:], -self.d_max, self.d_max)
-        IKH = np.eye(self.nz) - K @ self.H
-        self.P = IKH @ self.P @ IKH.T + K @ self.R @ K.T   # Joseph form: stays symmetric PSD
+        z, P = self._update(self.z, self.P, y)              # update_fn
+        self.z, self.P = z.reshape(self.nz), P
         return innov
 
     def predict(self, u) -> None:

@@ -6,9 +6,16 @@ builds it into the codegen cache by content and runs it through ``ctypes`` as th
 controller ``nmpc-c``.
 """
 
-from .functions import EXPORTED_MODES, check_exportable, ekf_update_function, export_functions
-from .project import DEFAULT_SETTINGS, ExportInfo, config_summary, export_config, project_key, write_project
+from .functions import EXPORTED_MODES, check_exportable, export_functions
+from .project import (
+    DEFAULT_SETTINGS,
+    ExportInfo,
+    config_summary,
+    export_config,
+    project_key,
+    write_project,
+)
 
 __all__ = ["DEFAULT_SETTINGS", "EXPORTED_MODES", "ExportInfo", "check_exportable",
-           "config_summary", "ekf_update_function", "export_config", "export_functions",
+           "config_summary", "export_config", "export_functions",
            "project_key", "write_project"]

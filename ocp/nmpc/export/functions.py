@@ -4,9 +4,8 @@ The solvers are the ones the Python NMPC loads (:meth:`ocp.nmpc.NMPCProblem.solv
 ``mode="rti"``: the real-time step's preparation and feedback, the unsplit real-time step the
 feedback falls back on, the converged rescue); around them the pieces the Python controller
 evaluates in memory: the steady-state target, the cost and constraints of the guess check,
-the model's interval (the warm start's tail), the EKF's prediction, and its measurement update
-written once more as a Function (the Python EKF does it in NumPy: the same formulas,
-:meth:`ocp.nmpc.observer.DisturbanceEKF.update`).
+the model's interval (the warm start's tail), the EKF's prediction and measurement update
+(:attr:`ocp.nmpc.observer.DisturbanceEKF.predict_fn`, ``update_fn``).
 """
 
 from __future__ import annotations
@@ -17,9 +16,9 @@ import numpy as np
 from model import ND, NX
 from model.validation import check_choice
 
-from ..observer import ANGLE_INDEX, DisturbanceEKF
+from ..observer import DisturbanceEKF
 
-__all__ = ["EXPORTED_MODES", "check_exportable", "ekf_update_function", "export_functions"]
+__all__ = ["EXPORTED_MODES", "c_array", "check_exportable", "export_functions"]
 
 #: The NMPC modes an export supports: the real-time iteration (the deployable one).
 EXPORTED_MODES = ("rti",)
@@ -36,28 +35,6 @@ def check_exportable(config) -> None:
                          "generated C")
 
 
-def ekf_update_function(ekf: DisturbanceEKF) -> ca.Function:
-    """``(z, P, y) -> (z, P)``: :meth:`DisturbanceEKF.update` (innovation with wrapped angles,
-    Kalman gain, the disturbance clamped, Joseph form) as one SX Function."""
-    nz = ekf.nz
-    z = ca.SX.sym("z", nz)
-    P = ca.SX.sym("P", nz, nz)
-    y = ca.SX.sym("y", NX)
-    innov = [y[i] - z[i] for i in range(NX)]
-    for i in ANGLE_INDEX:
-        innov[i] = ca.atan2(ca.sin(innov[i]), ca.cos(innov[i]))
-    innov = ca.vertcat(*innov)
-    R = ca.DM(ekf.R)
-    S = P[:NX, :NX] + R
-    K = ca.solve(S, P[:NX, :]).T
-    zn = z + K @ innov
-    dmax = ca.DM(ekf.d_max)
-    zn = ca.vertcat(zn[:NX], ca.fmin(ca.fmax(zn[NX:], -dmax), dmax))
-    IKH = ca.DM.eye(nz) - K @ ca.DM(ekf.H)
-    Pn = IKH @ P @ IKH.T + K @ R @ K.T
-    return ca.Function("vn_ekf_update", [z, P, y], [zn, Pn], ["z", "P", "y"], ["z_next", "P_next"])
-
-
 def export_functions(ocp, ekf: DisturbanceEKF | None) -> dict:
     """Role -> (solver name for its compile options, Function), in the driver's order
     (``vn_generated.h``'s ``VN_FUNCTIONS``). Every input and output is dense."""
@@ -70,8 +47,8 @@ def export_functions(ocp, ekf: DisturbanceEKF | None) -> dict:
     # without an EKF the driver never calls these two; they keep the library's shape
     predict = ekf.predict_fn if ekf is not None else ca.Function(
         "ekf_predict", [z, P, u], [z, P], ["z", "P", "u"], ["z_next", "P_next"])
-    update = ekf_update_function(ekf) if ekf is not None else ca.Function(
-        "vn_ekf_update", [z, P, ca.SX.sym("y", NX)], [z, P], ["z", "P", "y"],
+    update = ekf.update_fn if ekf is not None else ca.Function(
+        "ekf_update", [z, P, ca.SX.sym("y", NX)], [z, P], ["z", "P", "y"],
         ["z_next", "P_next"])
     roles = {
         "prepare": ("rti_prepare", specs["rti_prepare"][0]),

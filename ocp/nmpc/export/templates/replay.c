@@ -10,7 +10,7 @@
  * COMMANDS.csv: k,t,u0..u5,status,prepare_s,feedback_s,iterations,rescued,reason
  * (commands with 17 significant digits: they read back to the same doubles).
  * On stdout: the p50, p99 and max of vn_prepare and vn_feedback and of the whole step [ms],
- * and the peak resident memory (getrusage). */
+ * and the peak resident memory (VmHWM on Linux, else getrusage), also right after vn_create. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -25,6 +25,23 @@ static double now_s(void) {
   struct timespec ts;
   clock_gettime(CLOCK_MONOTONIC, &ts);
   return (double) ts.tv_sec + 1e-9 * (double) ts.tv_nsec;
+}
+
+/* peak resident memory [kB]: the process's own high-water mark (Linux: VmHWM, which exec
+ * resets, unlike getrusage's maximum, which a child keeps from its parent), else getrusage */
+static long peak_kB(void) {
+  struct rusage ru;
+  FILE* f = fopen("/proc/self/status", "r");
+  if (f != NULL) {
+    char buf[256];
+    long v = -1;
+    while (fgets(buf, sizeof buf, f) != NULL)
+      if (sscanf(buf, "VmHWM: %ld", &v) == 1) break;
+    fclose(f);
+    if (v >= 0) return v;
+  }
+  getrusage(RUSAGE_SELF, &ru);
+  return ru.ru_maxrss;
 }
 
 static int cmp(const void* a, const void* b) {
@@ -51,7 +68,7 @@ int main(int argc, char** argv) {
   double *tp, *tf, *ts;
   int n = 0, cap = 1024, k = 0, fresh = 1;
   long (*count)(int) = NULL;
-  struct rusage ru;
+  long rss_created;
   if (argc < 3) {
     fprintf(stderr, "usage: %s MEASUREMENTS.csv COMMANDS.csv [eta_ref_x eta_ref_y eta_ref_psi]\n", argv[0]);
     return 2;
@@ -65,6 +82,7 @@ int main(int argc, char** argv) {
   }
   c = vn_create(&cfg);
   if (c == NULL) { fprintf(stderr, "replay: vn_create failed\n"); return 1; }
+  rss_created = peak_kB();
 #if defined(__linux__) || defined(__APPLE__)
   /* a test's allocation counter (LD_PRELOAD), where one is loaded: it counts the heap
    * requests made between count(1) and count(0), i.e. inside vn_prepare and vn_feedback */
@@ -125,7 +143,6 @@ int main(int argc, char** argv) {
   vn_free(c);
   fclose(in);
   fclose(out);
-  getrusage(RUSAGE_SELF, &ru);
   printf("steps: %d\n", n);
   printf("vn_prepare  [ms]: p50 %.4f p99 %.4f max %.4f\n", 1e3 * quantile(tp, n, 0.5),
          1e3 * quantile(tp, n, 0.99), 1e3 * quantile(tp, n, 1.0));
@@ -133,7 +150,8 @@ int main(int argc, char** argv) {
          1e3 * quantile(tf, n, 0.99), 1e3 * quantile(tf, n, 1.0));
   printf("step        [ms]: p50 %.4f p99 %.4f max %.4f\n", 1e3 * quantile(ts, n, 0.5),
          1e3 * quantile(ts, n, 0.99), 1e3 * quantile(ts, n, 1.0));
-  printf("peak memory [kB]: %ld\n", ru.ru_maxrss);
+  printf("peak memory [kB]: %ld\n", peak_kB());
+  printf("peak memory after vn_create [kB]: %ld\n", rss_created);
   free(tp); free(tf); free(ts);
   return 0;
 }

@@ -662,6 +662,18 @@ static void* tracked(vn_controller* c, size_t n) {
   return calloc(n ? n : 1, 1);
 }
 
+/* One solve of the rescue solver from rest at the target: its library (fatrop) creates its
+ * solver object on the first solve, so that happens here and no step allocates. Its result
+ * is dropped; vn_reset follows. */
+static void warm_up(vn_controller* c) {
+  double x0[VN_NX], d[VN_ND] = {0.0, 0.0, 0.0};
+  memset(x0, 0, sizeof x0);
+  x0[0] = c->cfg.eta_ref[0]; x0[1] = c->cfg.eta_ref[1]; x0[2] = c->cfg.eta_ref[2];
+  x0[6] = x0[7] = x0[8] = VN_J_MIN;
+  initial_guess(x0, c->w0);
+  call_ocp(c, VN_F_rescue, x0, d, c->w0, NULL, NULL, &c->out[0]);
+}
+
 #define VN_BIND(tag, sym) \
   c->fn[VN_F_##tag].eval = sym; c->fn[VN_F_##tag].work = sym##_work; \
   c->fn[VN_F_##tag].checkout = sym##_checkout; c->fn[VN_F_##tag].release = sym##_release; \
@@ -695,6 +707,7 @@ vn_controller* vn_create(const vn_config* cfg) {
   if (pool == NULL) { vn_free(c); return NULL; }
   vn_pool_init(&c->pool, pool, VN_POOL_BYTES);
   set_limits(c);
+  warm_up(c);
   vn_reset(c, 0.0, NULL);
   return c;
 }
