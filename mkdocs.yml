@@ -70,6 +70,7 @@ nav:
       - Laguerre MPC: controllers/lmpc.md
       - NMPC: controllers/nmpc.md
       - NMPC settings and tuning: nmpc.md
+      - Deploying the NMPC: guide/deploying.md
   - Studies:
       - "reproduce and its report": studies/reproduce.md
       - Parasitic-thrust study: studies/parasitic.md

@@ -145,6 +145,12 @@ _BUILTIN: dict[str, ControllerInfo] = {c.name: c for c in (
                    aggressiveness="its bandwidth: pose weights s^4, velocity weights s^2, the "
                                   "disturbance estimate's rate s^2 below 1 (NMPCConfig.scaled)",
                    study_settings=(("mode", "rti"),)),
+    ControllerInfo("nmpc-c", "ocp.nmpc.export.library:make_nmpc_c",
+                   "the NMPC exported as a C library (vereniki export), run through ctypes",
+                   config="ocp.nmpc.config:NMPCConfig",
+                   label="NMPC (C export)", color="tab:brown", allocates=False, cost_hint=2.0,
+                   aggressiveness="as for nmpc (NMPCConfig.scaled)",
+                   study_settings=(("mode", "rti"),)),
 )}
 _REGISTERED: dict[str, ControllerInfo] = {}
 

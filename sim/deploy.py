@@ -162,7 +162,8 @@ def write_measurements(rec: Recording, path) -> None:
 
 @dataclass
 class Replay:
-    """What ``examples/replay`` wrote: commands, statuses, reasons, phase times, summary."""
+    """What ``examples/replay`` wrote: commands, statuses, reasons, phase times [s], SQP steps,
+    whether the rescue solver gave the plan, and the printed summary."""
 
     u: np.ndarray
     status: list
@@ -170,6 +171,7 @@ class Replay:
     prepare_s: np.ndarray
     feedback_s: np.ndarray
     iterations: np.ndarray
+    rescued: np.ndarray
     summary: dict
     stdout: str
 
@@ -183,7 +185,8 @@ def replay(project, rec: Recording, workdir, env: dict | None = None) -> Replay:
     workdir.mkdir(parents=True, exist_ok=True)
     meas, cmds = workdir / f"measurements_{rec.task}.csv", workdir / f"commands_{rec.task}.csv"
     write_measurements(rec, meas)
-    exe = Path(project) / "examples" / "replay"
+    faulty = any(fail for *_, fail in rec.rows)     # the solver faults need the test hook
+    exe = Path(project) / "examples" / ("replay_hooks" if faulty else "replay")
     proc = subprocess.run([str(exe), str(meas), str(cmds), *[repr(float(v)) for v in rec.eta_ref]],
                           capture_output=True, text=True, env=env)
     if proc.returncode != 0:
@@ -209,7 +212,8 @@ def replay(project, rec: Recording, workdir, env: dict | None = None) -> Replay:
                   [r["status"] for r in rows], [r["reason"] for r in rows],
                   np.array([float(r["prepare_s"]) for r in rows]),
                   np.array([float(r["feedback_s"]) for r in rows]),
-                  np.array([int(r["iterations"]) for r in rows]), summary, proc.stdout)
+                  np.array([int(r["iterations"]) for r in rows]),
+                  np.array([r["rescued"] == "1" for r in rows]), summary, proc.stdout)
 
 
 def compare(rec: Recording, rep: Replay, rtol: float = RTOL) -> dict:

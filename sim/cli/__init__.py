@@ -58,6 +58,8 @@ COMMANDS: dict[str, Command] = {
                             Lazy("sim.cli.commands:cmd_disturbances")),
     "codegen": Command("generate, compile and cache the NMPC's solver (C)",
                        Lazy("sim.cli.options:codegen_options"), Lazy("sim.cli.commands:cmd_codegen")),
+    "export": Command("write the NMPC as a standalone C library (--verify: against Python)",
+                      Lazy("sim.cli.options:export_options"), Lazy("sim.cli.export:cmd_export")),
     "compare": Command("all controllers on the same seeded sea (Tables V/XV)",
                        partial(_CAMPAIGN_OPTIONS, studies="performance"), _CAMPAIGN),
     "parasitic": Command("parasitic-thrust reduction on/off (Tables VI/XVI)",

@@ -246,6 +246,22 @@ def codegen_options(p: argparse.ArgumentParser) -> None:
                    help="override a field of the NMPC's config (repeatable)")
 
 
+def export_options(p: argparse.ArgumentParser) -> None:
+    """``vereniki export``: --set configures the NMPC as ``run --controller nmpc --set ...``
+    does, ``mode=rti`` unless given (the exported mode)."""
+    p.add_argument("--controller", default="nmpc", choices=("nmpc",),
+                   help="the controller to export (default nmpc, in mode=rti)")
+    p.add_argument("--out", required=True, metavar="DIR", help="the C project's directory")
+    p.add_argument("--set", type=_setting, action="append", default=[], metavar="KEY=VALUE",
+                   help="override a field of the NMPC's config (repeatable)")
+    p.add_argument("--verify", action="store_true",
+                   help="build it, replay a recorded Python run of Tasks A and B (sea, GPS, "
+                        "faults injected) and require the same commands and statuses")
+    p.add_argument("--t-final", type=_t_final, default=600.0, metavar="SECONDS",
+                   help="with --verify: the recorded runs' duration (default 600 s)")
+    p.add_argument("--seed", type=_nonneg_int, default=0, help="with --verify: the sea's seed")
+
+
 def campaign_options(p: argparse.ArgumentParser, studies: str) -> None:
     """The study commands (``compare``, ``parasitic``, ``robustness``, ``reproduce``)."""
     p.add_argument("--task", default="all", help="task: A, B or all (default all)")
@@ -372,6 +388,7 @@ def dask_timeouts(args):
 
 
 __all__ = ["Parser", "UsageError", "campaign_options", "codegen_options", "dask_timeouts",
-           "disturbances_options", "environment_choice", "error_line", "list_options",
+           "disturbances_options", "environment_choice", "error_line", "export_options",
+           "list_options",
            "run_options",
            "run_settings", "sea_options"]

@@ -60,12 +60,12 @@ def compiler_identity(config) -> str:
 
 
 def run_make(project, hooks: bool = False, jobs: int = 2, compiler: str | None = None) -> None:
-    """``make`` in the project (``VN_TEST_HOOKS=1`` with ``hooks``; ``CC=compiler``, default
-    the codegen's: the compiler of the Python NMPC's solvers); ``RuntimeError`` with the
-    compiler's last lines when it fails."""
+    """``make`` in the project (and ``make hooks``, the tests' build with the fault hook, with
+    ``hooks``; ``CC=compiler``, default the codegen's: the compiler of the Python NMPC's
+    solvers); ``RuntimeError`` with the compiler's last lines when it fails."""
     cc = compiler or " ".join(nmpc_codegen.compiler_argv(export_config()))
-    cmd = ["make", "-C", str(project), f"-j{jobs}", f"CC={cc}"] + (
-        ["VN_TEST_HOOKS=1"] if hooks else [])
+    cmd = ["make", "-C", str(project), f"-j{jobs}", f"CC={cc}", "all"] + (
+        ["hooks"] if hooks else [])
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         tail = "\n".join((proc.stdout + proc.stderr).strip().splitlines()[-15:])
@@ -73,25 +73,25 @@ def run_make(project, hooks: bool = False, jobs: int = 2, compiler: str | None =
 
 
 def build_library(settings: dict | None = None, params=None, power_curve=None, *,
-                  hooks: bool = False, cache_dir=None, notify=None) -> Path:
+                  cache_dir=None, notify=None) -> Path:
     """The built export of ``settings`` (a project directory with ``lib/libvereniki_nmpc.so``
-    and ``examples/replay``), from the cache when the same content was built before.
-
-    ``hooks`` builds with the tests' fault hook (``VN_TEST_HOOKS``); ``notify`` is called
-    with one line before a build (not for a cached one).
+    and ``examples/replay``, and the tests' build with the fault hook,
+    ``lib/libvereniki_nmpc_hooks.so`` and ``examples/replay_hooks``: one compile of the
+    generated C serves both), from the cache when the same content was built before.
+    ``notify`` is called with one line before a build (not for a cached one).
     """
     cfg = export_config(settings)
     with tempfile.TemporaryDirectory(prefix="vereniki-export-") as tmp:
         project = Path(tmp) / "project"
         write_project(project, settings, params, power_curve)
-        key = project_key(project, compiler_identity(cfg) + ("hooks" if hooks else ""))
+        key = project_key(project, compiler_identity(cfg))
 
         def make(directory: Path) -> str:
             if notify is not None:
                 notify("NMPC export: building the C library (first use of this content, a few "
                        "minutes; cached for later runs) ...")
             shutil.copytree(project, directory, symlinks=True, dirs_exist_ok=True)
-            run_make(directory, hooks, compiler=" ".join(nmpc_codegen.compiler_argv(cfg)))
+            run_make(directory, True, compiler=" ".join(nmpc_codegen.compiler_argv(cfg)))
             return LIBRARY
 
         return Path(nmpc_codegen.cached_tree("export-" + key, make, cache_dir))

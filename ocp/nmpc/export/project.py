@@ -128,7 +128,10 @@ def _copy_libraries(out: Path, names: list) -> None:
         real = files[-1]
         shutil.copy2(real, out / "lib" / real.name)
         for f in files[:-1]:        # the soname and the link name point at the one copy
-            (out / "lib" / f.name).symlink_to(real.name)
+            link = out / "lib" / f.name
+            if link.is_symlink() or link.exists():
+                link.unlink()
+            link.symlink_to(real.name)
         for pattern in HEADERS.get(name, ()):
             for h in (wheel / "include").glob(pattern):
                 dest = out / "third_party" / "include" / h.name
@@ -202,11 +205,13 @@ def project_key(out, compiler: str = "") -> str:
     the ``compiler``'s identity: what a build of it is a function of."""
     out = Path(out)
     h = hashlib.sha256(compiler.encode())
+    built = {"lib/libvereniki_nmpc.so", "lib/libvereniki_nmpc_hooks.so", "examples/replay",
+             "examples/replay_hooks", "README.md"}
     files = sorted(p for p in out.rglob("*") if p.is_file() and not p.is_symlink()
-                   and p.suffix not in (".o",) and p.name != "replay")
+                   and p.suffix != ".o")
     for f in files:
         rel = f.relative_to(out).as_posix()
-        if rel in ("lib/libvereniki_nmpc.so", "README.md"):
+        if rel in built:
             continue
         h.update(rel.encode() + b"\0" + f.read_bytes() + b"\0")
     return h.hexdigest()

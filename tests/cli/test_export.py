@@ -1,0 +1,56 @@
+"""``vereniki export``: bad input is one line and exit 2 with nothing written; an export
+writes the whole C project (the build and the check against Python: tests/sim/test_deploy.py)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+
+def vereniki(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "sim.cli", *args], capture_output=True, text=True,
+                          cwd=cwd, timeout=300)
+
+
+@pytest.mark.parametrize("args,fragment", [
+    (["--set", "nonsense=1"], "nonsense"),
+    (["--set", "mode=converged"], "mode"),
+    (["--set", "deadline=true"], "deadline"),
+    (["--controller", "mbpid"], "--controller"),
+    (["--t-final", "-5"], "--t-final"),
+])
+def test_bad_input_gives_exit_2_one_line_and_no_files(tmp_path, args, fragment):
+    out = tmp_path / "exported"
+    r = vereniki("export", "--out", str(out), *args)
+    assert r.returncode == 2, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("vereniki: error:"), r.stderr
+    assert fragment in lines[0]
+    assert not out.exists()
+
+
+def test_export_writes_the_project(tmp_path):
+    out = tmp_path / "exported"
+    r = vereniki("export", "--out", str(out), "--set", "jets_available=1,1,0")
+    assert r.returncode == 0, r.stderr
+    assert "mode=rti" in r.stdout and "make -C" in r.stdout
+    for rel in ("include/vereniki_nmpc.h", "src/vereniki_nmpc.c", "src/vn_generated.h",
+                "src/nmpc_rti_prepare.c", "src/nmpc_rti_feedback.c", "src/nmpc_ocp_sqp.c",
+                "src/nmpc_ocp_fatrop.c", "src/ekf_predict.c", "src/ekf_update.c",
+                "src/nmpc_target_thrust.c", "examples/replay.c", "Makefile", "CMakeLists.txt",
+                "README.md", "licenses/hpipm", "licenses/blasfeo", "licenses/fatrop"):
+        assert (out / rel).exists(), rel
+    header = (out / "include" / "vereniki_nmpc.h").read_text()
+    for name in ("vn_create", "vn_reset", "vn_prepare", "vn_feedback", "vn_free", "VN_FALLBACK",
+                 "VN_SOLVER_FAILED", "VN_NONFINITE_MEASUREMENT", "VN_IMPLAUSIBLE_MEASUREMENT"):
+        assert name in header
+    assert {p.name for p in (out / "lib").iterdir()} >= {"libhpipm.so", "libblasfeo.so",
+                                                         "libfatrop.so"}
+    # the jet out of service is the export's: its thrust bound is J_min
+    generated = (out / "src" / "vn_generated.h").read_text()
+    upper = next(ln for ln in generated.splitlines() if "VN_U_UPPER" in ln)
+    assert upper.count("20000.0") == 2
+    readme = (out / "README.md").read_text()
+    assert "vn_feedback" in readme and "make" in readme and "Licences" in readme
