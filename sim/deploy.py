@@ -129,9 +129,10 @@ class _RecordingSensor:
 
 def record(task: str = "A", settings: dict | None = None, t_final: float = 600.0, seed: int = 0,
            faults: Faults = Faults(), environment: str = "sea", sensor: str = "gps") -> Recording:
-    """A closed-loop run of the Python NMPC (``mode="rti"`` unless ``settings`` say otherwise)
-    with its inputs and answers recorded (see the module docstring)."""
-    settings = {"mode": "rti", **(settings or {})}
+    """A closed-loop run of the Python NMPC (``mode="rti"`` on its generated solvers, as the
+    export, unless ``settings`` say otherwise) with its inputs and answers recorded (see the
+    module docstring)."""
+    settings = {"mode": "rti", "codegen": True, **(settings or {})}
     t = get_task(task)
     platform = Platform.shared(VerenikiParams())
     ctrl = make_controller("nmpc", platform, t.problem(), **settings)

@@ -181,7 +181,8 @@ def test_nmpc_c_runs_the_closed_loop_as_the_python_nmpc(project):
     platform = Platform()
 
     def run(name):
-        return simulate("B", name, controller_settings={"mode": "rti"}, t_final=300.0, seed=1,
+        return simulate("B", name, controller_settings={"mode": "rti", "codegen": True},
+                        t_final=300.0, seed=1,
                         environment=make_environment("sea", "B"),
                         sensor=make_sensor("gps", platform))
 

@@ -33,8 +33,9 @@ from .readme import readme_text
 __all__ = ["DEFAULT_SETTINGS", "ExportInfo", "config_summary", "export_config", "project_key",
            "write_project"]
 
-#: What an export sets unless told otherwise: the real-time iteration.
-DEFAULT_SETTINGS = {"mode": "rti"}
+#: What an export sets unless told otherwise: the real-time iteration, on generated solvers
+#: (whatever ``VERENIKI_NMPC_CODEGEN`` says: the export is generated C).
+DEFAULT_SETTINGS = {"mode": "rti", "codegen": True}
 #: The project's own files: template -> path in the project.
 TEMPLATES = {"vereniki_nmpc.h": "include/vereniki_nmpc.h", "vereniki_nmpc.c": "src/vereniki_nmpc.c",
              "vn_pool.c": "src/vn_pool.c", "vn_pool.h": "src/vn_pool.h",
