@@ -14,6 +14,7 @@ import ctypes
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
@@ -183,5 +184,5 @@ def make_nmpc_c(platform, problem: ControlProblem, **settings) -> ExportedNMPC:
         pc = PowerCurve(pc)
     cfg = export_config(settings)
     project = build_library(settings, platform.params, pc,
-                            notify=lambda msg: print(msg, flush=True, file=__import__("sys").stderr))
+                            notify=lambda msg: print(msg, flush=True, file=sys.stderr))
     return ExportedNMPC(project, problem, cfg.control_dt)
