@@ -149,8 +149,7 @@ _BUILTIN: dict[str, ControllerInfo] = {c.name: c for c in (
                    "the NMPC exported as a C library (vereniki export), run through ctypes",
                    config="ocp.nmpc.config:NMPCConfig",
                    label="NMPC (C export)", color="tab:brown", allocates=False, cost_hint=2.0,
-                   aggressiveness="as for nmpc (NMPCConfig.scaled)",
-                   study_settings=(("mode", "rti"),)),
+                   aggressiveness="as for nmpc (NMPCConfig.scaled; a library per config)"),
 )}
 _REGISTERED: dict[str, ControllerInfo] = {}
 

@@ -43,7 +43,7 @@ PROBLEM = TASKS["B"].problem()
 #: The package's own controllers without the NMPC (its cases are in test_guard_properties.py,
 #: with a short horizon).
 FAST = sorted(n for n in available_controllers()
-              if isinstance(controller_info(n).factory, str) and n != "nmpc")
+              if isinstance(controller_info(n).factory, str) and n not in ("nmpc", "nmpc-c"))
 
 
 def measurement(t: float = 0.0, **entries) -> Measurement:

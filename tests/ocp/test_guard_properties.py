@@ -39,8 +39,9 @@ ABSURD = st.sampled_from([1e300, -1e300, 1e20, -1e20, 1e6, -1e6, 5e4, -5e4])
 NONFINITE = st.sampled_from([np.nan, np.inf, -np.inf])
 #: Small settings that keep the NMPC's steps short (the guard, not the NMPC, is under test).
 FAST_SETTINGS = {"nmpc": {"horizon": 8, "max_iter": 15}}
+#: (nmpc-c, the NMPC's C export with the same guard in C: tests/sim/test_deploy.py)
 CONTROLLERS = sorted(n for n in available_controllers()
-                     if isinstance(controller_info(n).factory, str))
+                     if isinstance(controller_info(n).factory, str) and n != "nmpc-c")
 
 
 @functools.cache

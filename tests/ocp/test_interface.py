@@ -28,7 +28,9 @@ PLATFORM = Platform()
 PROBLEM = TASKS["B"].problem()
 #: The package's own controllers (registered as "module:function"; other test modules register
 #: callables of their own, whose metadata is theirs to keep).
-PACKAGE = sorted(n for n in available_controllers() if isinstance(controller_info(n).factory, str))
+#: (nmpc-c, the NMPC's C export, builds a library per config: tests/sim/test_deploy.py)
+PACKAGE = sorted(n for n in available_controllers()
+                 if isinstance(controller_info(n).factory, str) and n != "nmpc-c")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -78,8 +78,9 @@ def run(ctrl, seed: int = 1):
 
 def cases():
     # the package's own controllers (other test modules register callables of their own)
+    # (nmpc-c, the NMPC's C export, builds a library per config: tests/sim/test_deploy.py)
     for name in sorted(n for n in available_controllers()
-                       if isinstance(controller_info(n).factory, str)):
+                       if isinstance(controller_info(n).factory, str) and n != "nmpc-c"):
         # the NMPC as the studies run it (generated real-time iteration), and in memory
         base = STUDY_NMPC if name == "nmpc" else {}
         yield pytest.param(name, base, id=name)

@@ -19,6 +19,7 @@ from ocp.nmpc.codegen import compiler_available, wheel_lib_dir
 from ocp.nmpc.export import export_config
 from ocp.nmpc.export.library import build_library
 from sim import deploy
+from sim.cli import main
 from sim.environment import make_environment
 from sim.sensors import make_sensor
 from sim.simulate import simulate
@@ -192,3 +193,11 @@ def test_nmpc_c_runs_the_closed_loop_as_the_python_nmpc(project):
     assert rel.max() <= deploy.RTOL
     assert c.metrics["G"] == pytest.approx(py.metrics["G"], rel=1e-9)
     assert np.all(np.isfinite(c.extra["feedback_time_s"]))
+
+
+def test_vereniki_run_runs_nmpc_c(project, tmp_path, capsys):
+    rc = main(["run", "--task", "A", "--controller", "nmpc-c", "--t-final", "30", "--no-plots",
+               "--quiet", "--out", str(tmp_path)])
+    assert rc == 0, capsys.readouterr().err
+    summary = next(tmp_path.glob("*.json")).read_text()
+    assert '"nmpc-c"' in summary

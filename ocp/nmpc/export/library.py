@@ -111,11 +111,15 @@ class ExportedNMPC:
         The control period [s] of the export.
     name : str
         The controller's name.
+    config : NMPCConfig, optional
+        The exported NMPC's settings (kept for the caller: the library has them built in).
     """
 
-    def __init__(self, project, problem: ControlProblem, dt: float, name: str = "nmpc-c"):
+    def __init__(self, project, problem: ControlProblem, dt: float, name: str = "nmpc-c",
+                 config=None):
         self.name = name
         self.dt = float(dt)
+        self.config = config
         self.project = Path(project)
         self.library = self.project / LIBRARY
         self._lib = lib = ctypes.CDLL(os.fspath(self.library))
@@ -185,4 +189,4 @@ def make_nmpc_c(platform, problem: ControlProblem, **settings) -> ExportedNMPC:
     cfg = export_config(settings)
     project = build_library(settings, platform.params, pc,
                             notify=lambda msg: print(msg, flush=True, file=sys.stderr))
-    return ExportedNMPC(project, problem, cfg.control_dt)
+    return ExportedNMPC(project, problem, cfg.control_dt, config=cfg)
