@@ -186,6 +186,25 @@ def cli_startup(doc: dict) -> str:
             "trees taking turns run by run. Heavy modules `--help` imports: " + "; ".join(heavy) + ".")
 
 
+def nmpc_export(doc: dict) -> str:
+    """The exported NMPC in C beside the Python NMPC, per task and phase, and the sizes."""
+    rows = []
+    for task, r in doc["tasks"].items():
+        for phase in ("prepare", "feedback", "step"):
+            py, c = r["python"][phase], r["c"][phase]
+            rows.append((task, phase, py["p50_ms"], py["p99_ms"], py["max_ms"], c["p50_ms"],
+                         c["p99_ms"], c["max_ms"]))
+    head = ("task", "phase", "Python p50 [ms]", "p99", "max", "C p50 [ms]", "p99", "max")
+    sz = doc["sizes"]
+    agree = "; ".join(f"Task {t}: {r['bitwise_equal_steps']}/{r['steps']} steps bit for bit, "
+                      f"peak memory {r['peak_memory_kB'] / 1024:.1f} MB"
+                      for t, r in doc["tasks"].items())
+    return (table(head, rows) + f"\n\n{agree}. Exported source {sz['source_bytes'] / 1e6:.2f} MB "
+            f"(generated C {sz['generated_c_bytes'] / 1e6:.2f} MB), library "
+            f"{sz['library_bytes'] / 1e6:.2f} MB, solver libraries "
+            f"{sz['solver_libraries_bytes'] / 1e6:.2f} MB.")
+
+
 class Benchmark(NamedTuple):
     """A known benchmark: what it measures, the command that writes its file, its table."""
 
@@ -216,6 +235,10 @@ KNOWN: dict[str, Benchmark] = {
     "solver_bench": Benchmark(
         "NMPC solvers", "Generated C against in-memory CasADi and IPOPT on the benchmark OCP "
         "and the project's NMPC, per control step.", "python benchmarks/solver_bench.py"),
+    "nmpc_export": Benchmark(
+        "The NMPC exported to C", "The same 600 s sea runs (GPS, seed 0, mode=rti) through the "
+        "Python NMPC and through the exported C library's replay: preparation, feedback and "
+        "whole step.", "python benchmarks/nmpc_export.py", nmpc_export),
     "cli_startup": Benchmark(
         "Command start-up", "Time from starting `vereniki` to its first output.",
         "python benchmarks/cli_startup.py", cli_startup),
