@@ -39,7 +39,8 @@ from dataclasses import dataclass
 import codegen
 
 __all__ = ["Generated", "build_functions", "build_solvers", "cache_root", "cached_tree",
-           "compile_options", "compiler_available", "describe", "generate", "generate_sources",
+           "compile_options", "compiler_argv", "compiler_available", "describe", "generate",
+           "generate_sources",
            "missing_solvers", "solver_compile_options", "wheel_lib_dir", "wheel_libraries"]
 
 

@@ -11,6 +11,9 @@
  * (commands with 17 significant digits: they read back to the same doubles).
  * On stdout: the p50, p99 and max of vn_prepare and vn_feedback and of the whole step [ms],
  * and the peak resident memory (VmHWM on Linux, else getrusage), also right after vn_create. */
+#ifndef _GNU_SOURCE
+#define _GNU_SOURCE      /* RTLD_DEFAULT */
+#endif
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>

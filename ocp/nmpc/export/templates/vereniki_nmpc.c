@@ -549,7 +549,7 @@ static void safe_command(vn_controller* c, const vn_measurement* m, double* u) {
 /* --- the interface ------------------------------------------------------------------------ */
 int vn_feedback(vn_controller* c, const vn_measurement* m, vn_command* cmd) {
   double t0 = now_s(), y[VN_NX], x0[VN_NX], d[VN_ND], u[VN_NU], prep_time = 0.0, t_own;
-  int status, i, internal = 0;
+  int status, i;
   vn_out* o;
   memset(cmd, 0, sizeof *cmd);
   cmd->cost = cmd->max_violation = NAN;
@@ -567,7 +567,6 @@ int vn_feedback(vn_controller* c, const vn_measurement* m, vn_command* cmd) {
   if (!c->prep.valid || c->prep.age != c->age || c->prep.sol != c->sol) {
     double tp = now_s();
     vn_prepare(c);
-    internal = 1;
     t0 += now_s() - tp;          /* the feedback's own time leaves its preparation out */
   }
   prep_time = c->prep.time_s;
@@ -624,7 +623,6 @@ int vn_feedback(vn_controller* c, const vn_measurement* m, vn_command* cmd) {
   t_own = now_s() - t0;
   cmd->prepare_time_s = prep_time;
   cmd->feedback_time_s = t_own;
-  (void) internal;
   c->fail_solvers = 0;
   return status;
 }

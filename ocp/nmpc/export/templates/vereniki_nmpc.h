@@ -13,8 +13,8 @@
  * vn_feedback prepares by itself when no preparation is at hand (the first step, or after
  * vn_reset), so calling vn_prepare is optional; it moves work off the measurement's path.
  *
- * Units SI, angles in radians. Frames: inertial {I} (x north, y east, psi from x towards
- * y) and body {B} (u surge, v sway, r yaw rate). Jets A, B, C in that order.
+ * Units SI, angles in radians. Frames: inertial {I} (pose x, y, psi) and body {B} (u surge,
+ * v sway, r yaw rate), as in the Python test bench. Jets A, B, C in that order.
  */
 #ifndef VERENIKI_NMPC_H
 #define VERENIKI_NMPC_H
