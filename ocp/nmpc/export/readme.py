@@ -31,7 +31,7 @@ def readme_text(info, cflags: str) -> str:
 Written by `vereniki export`. The constrained NMPC of the Vereniki DP test bench in its
 real-time mode (`mode={cfg.mode}`: one SQP step per control period on hpipm's structured QP,
 further steps while the plan violates the constraints by more than
-{cfg.rti_accept_violation:g}, up to {cfg.real_time_iterations}; the converged
+{cfg.rti_accept_violation:g} (scaled units), up to {cfg.real_time_iterations} steps; the converged
 `{cfg.cold_solver}` solver for the first step and as the rescue), with its disturbance EKF,
 its steady-state target, the warm-start shift, the fallback to the shifted plan and the
 command guard. No Python and no CasADi are needed to build or run it.
