@@ -78,7 +78,7 @@ def build_library(settings: dict | None = None, params=None, power_curve=None, *
     """The built export of ``settings`` (a project directory with ``lib/libvereniki_nmpc.so``
     and ``examples/replay``, and the tests' build with the fault hook,
     ``lib/libvereniki_nmpc_hooks.so`` and ``examples/replay_hooks``: one compile of the
-    generated C serves both), from the cache when the same content was built before.
+    generated C serves both), from the cache when it holds a build of the same content.
     ``notify`` is called with one line before a build (not for a cached one).
     """
     cfg = export_config(settings)

@@ -156,7 +156,7 @@ def write_project(out, settings: dict | None = None, params: VerenikiParams | No
     Parameters
     ----------
     out : path-like
-        The project's directory (created; files of an earlier export are replaced).
+        The project's directory (created; the files of an export already there are replaced).
     settings : dict, optional
         NMPC settings as for ``vereniki run --set`` (:data:`DEFAULT_SETTINGS` under them).
     params : model.VerenikiParams, optional
