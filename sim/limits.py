@@ -14,4 +14,8 @@ MASS_FACTOR_RANGE = (0.1, 10.0)
 #: Longest accepted Dask timeout [s] (a day: anything longer is a typo, not a wait).
 DASK_TIMEOUT_MAX = 86400.0
 
-__all__ = ["DASK_TIMEOUT_MAX", "MASS_FACTOR_RANGE", "T_FINAL_MAX"]
+#: Most seeds of a study (a campaign's seeds per scenario, the capability's per probe) [-]:
+#: beyond it, a typo rather than a wish.
+MAX_SEEDS = 1000
+
+__all__ = ["DASK_TIMEOUT_MAX", "MASS_FACTOR_RANGE", "MAX_SEEDS", "T_FINAL_MAX"]

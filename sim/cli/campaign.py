@@ -9,7 +9,7 @@ import codegen
 from ocp.registry import available_controllers
 
 from ..study import FULL as FULL_PRESET
-from ..study import PAPER_CONTROLLERS, PAPER_DMAX_B, QUICK, STUDIES, CampaignConfig
+from ..study import PAPER_CONTROLLERS, PAPER_DMAX_B, QUICK, SINGLE, STUDIES, CampaignConfig
 from ..study.engine.store import RunStore
 from ..tasks import PAPER_TASKS
 from .errors import UsageError, did_you_mean
@@ -43,7 +43,8 @@ def campaign_config(args, command: str) -> CampaignConfig:
     settings: dict = {}
     for ctrl, field, value in args.ctrl_set:
         settings.setdefault(ctrl, {})[field] = value
-    preset = QUICK if getattr(args, "quick", False) else FULL_PRESET
+    preset = (QUICK if getattr(args, "quick", False) else
+              FULL_PRESET if command == "reproduce" else SINGLE)
     regimes = getattr(args, "regimes", None)
     study = (None if regimes is None
              else dataclasses.replace(preset.parasitic_study, regimes=regimes))

@@ -30,7 +30,15 @@ from ..study.capability.relation import DEFAULT_CURRENT_M_S, DEFAULT_RELATION_NA
 from ..study.capability.report import summary_lines
 from ..study.capability.result import PLOT_CONVENTIONS, dnv_label
 from ..study.engine.executors import check_scheduler
-from .options import UsageError, _float, _float_list, _name_list, _nonneg_int, _positive_int
+from .options import (
+    UsageError,
+    _float,
+    _float_list,
+    _name_list,
+    _nonneg_int,
+    _positive_int,
+    seed_count,
+)
 from .outdir import prepare_out
 
 #: The controller of ``--dynamic`` without ``--controller``: the allocation-based Laguerre MPC.
@@ -106,7 +114,7 @@ def capability_options(p: argparse.ArgumentParser) -> None:
                     help=f"length of a run (default {DEFAULT_DURATION_S:g}; --quick "
                          f"{QUICK_DURATION_S:g})")
     dy.add_argument("--seed", type=_nonneg_int, default=0, help="first seed (default 0)")
-    dy.add_argument("--seeds", type=int, default=1, metavar="N",
+    dy.add_argument("--seeds", type=seed_count, default=1, metavar="N",
                     help="seas run at every probe of the search, in [1, 1000] (default 1: every "
                          "direction in the sea of --seed; N >= 2: distinct seeds per direction)")
     dy.add_argument("--seed-pass-fraction", type=_float, default=1.0, metavar="P",

@@ -18,7 +18,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from ..limits import DASK_TIMEOUT_MAX, MASS_FACTOR_RANGE, T_FINAL_MAX
+from ..limits import DASK_TIMEOUT_MAX, MASS_FACTOR_RANGE, MAX_SEEDS, T_FINAL_MAX
 from .errors import Parser, UsageError, error_line
 from .lazy import load
 
@@ -77,22 +77,25 @@ def _ctrl_setting(text: str):
     return ctrl, field, value
 
 
-def _int_at_least(low: int):
-    """An argparse type: an integer >= ``low``."""
+def _int_at_least(low: int, high: int | None = None):
+    """An argparse type: an integer >= ``low`` (and <= ``high``)."""
     def parse(text: str) -> int:
         try:
             v = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-        if v < low:
+        if v < low or (high is not None and v > high):
+            allowed = f">= {low}" if high is None else f"in [{low}, {high}]"
             raise argparse.ArgumentTypeError(f"{v} is not allowed; it must be an integer "
-                                             f">= {low}")
+                                             f"{allowed}")
         return v
     return parse
 
 
 _positive_int = _int_at_least(1)
 _nonneg_int = _int_at_least(0)
+#: ``--seeds`` of every command that takes it (the studies, ``capability --dynamic``).
+seed_count = _int_at_least(1, MAX_SEEDS)
 
 
 def _name_list(text: str) -> tuple:
@@ -254,8 +257,12 @@ def campaign_options(p: argparse.ArgumentParser, studies: str) -> None:
                                 f"{_names('sim.study:PAPER_CONTROLLERS').replace(', ', ',')})")
     p.add_argument("--extra-controllers", type=_name_list, default=(), metavar="LIST",
                    help="further rows, e.g. lmpc+qp,lmpc-constrained")
-    p.add_argument("--seeds", type=_positive_int, default=None, metavar="N",
-                   help="disturbance seeds per scenario: mean ± std and share ending in target")
+    p.add_argument("--seeds", type=seed_count, default=None, metavar="N",
+                   help=lambda: "disturbance seeds per scenario, in [1, "
+                                f"{MAX_SEEDS}]: mean ± std, the share ending in the target and "
+                                "each conclusion judged per seed (default "
+                                f"{load('sim.study:FULL').seeds} for reproduce, 1 for the "
+                                "others and --quick)")
     p.add_argument("--seed", type=_nonneg_int, default=0, help="first seed (default 0)")
     p.add_argument("--t-final", type=_t_final, default=None, metavar="SECONDS",
                    help="duration of every run, at most a day (default the tasks' 600 s)")

@@ -54,7 +54,7 @@ from .paper import (
     unavailable_entry,
 )
 from .parasitic import ParasiticStudy
-from .presets import FULL, QUICK, Preset
+from .presets import FULL, QUICK, SINGLE, Preset
 
 # the composition root: the studies a campaign can select, in the order of their sections
 register_study(PaperStudy())
@@ -65,7 +65,8 @@ register_study(CapabilityStudy())
 STUDIES = default_sections()
 
 __all__ = ["DEFAULT_ENVIRONMENT", "DEFAULT_SENSOR", "FULL", "MASS_INCREASES",
-           "PAPER_CONTROLLERS", "PAPER_DMAX_B", "QUICK", "RUN_FORMAT", "STUDIES", "TIMING_KEYS",
+           "PAPER_CONTROLLERS", "PAPER_DMAX_B", "QUICK", "RUN_FORMAT", "SINGLE", "STUDIES",
+           "TIMING_KEYS",
            "CampaignConfig", "CampaignResult", "CapabilityStudy", "DaskTimeouts", "DmaxSearch",
            "InProcessExecutor", "PaperStudy", "ParasiticStudy", "Preset", "RunQueue", "RunSpec",
            "RunStore", "Scenario", "Study", "Workers", "aggregate_records", "default_sections",

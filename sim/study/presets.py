@@ -1,5 +1,6 @@
-"""Named sets of campaign defaults: what ``vereniki reproduce`` runs (the paper's protocol) and
-its ``--quick`` smoke run. An option the user gives wins over the preset."""
+"""Named sets of campaign defaults: what ``vereniki reproduce`` runs (the paper's protocol over
+five seeds), what the single-study commands (``compare``, ``parasitic``, ``robustness``) run,
+and the ``--quick`` smoke run. An option the user gives wins over the preset."""
 
 from __future__ import annotations
 
@@ -50,8 +51,13 @@ class Preset:
         return out
 
 
-#: The paper's evaluation: 600 s runs, one seed, every mass increase.
-FULL = Preset("full")
+#: Seeds of ``vereniki reproduce``: enough for each conclusion's count of seeds and its
+#: bootstrap interval, within minutes on two cores.
+REPRODUCE_SEEDS = 5
+#: The paper's evaluation (``reproduce``): 600 s runs, five seeds, every mass increase.
+FULL = Preset("full", seeds=REPRODUCE_SEEDS)
+#: A single study (``compare``, ``parasitic``, ``robustness``): as :data:`FULL` on one seed.
+SINGLE = Preset("single")
 #: A smoke run: shorter runs (T = 300 s), one seed, mass +0/50/90 %, a looser d_max match, the
 #: parasitic study reduced to three regimes of 60 s runs.
 QUICK = Preset("quick", t_final=300.0, seeds=1, mass_increases=(0.0, 0.5, 0.9),

@@ -80,7 +80,7 @@ RUN_NUMERIC = {
 #: Per numeric option of the study commands.
 CAMPAIGN_NUMERIC = {
     "--t-final": (("0", "1e10", "1e300"), ("--t-final", "t_final")),
-    "--seeds": (("0", "-1", "1.5"), ("--seeds",)),
+    "--seeds": (("0", "-1", "1001", "1.5"), ("--seeds",)),
     "--seed": (("-1",), ("--seed",)),
     "--jobs": (("0", "-2"), ("--jobs",)),
     "--match-dmax": (("0", "-1"), ("--match-dmax", "match_dmax")),

@@ -6,6 +6,7 @@ import pytest
 from sim.cli import COMMANDS, build_parser, campaign_config
 from sim.cli.options import UsageError, environment_choice, run_settings
 from sim.study import FULL, QUICK, CampaignConfig
+from sim.study.presets import REPRODUCE_SEEDS
 
 
 def _args(*argv):
@@ -67,10 +68,12 @@ def test_quick_preset_and_explicit_options():
         50.0, 3, (0.0, 0.2), None)
     full = campaign_config(_args("reproduce"), "reproduce")
     default = CampaignConfig()
-    assert (full.t_final, full.seeds, full.mass_increases, full.match_tolerance,
-            full.match_max_evals) == (default.t_final, default.seeds, default.mass_increases,
+    assert (full.t_final, full.mass_increases, full.match_tolerance,
+            full.match_max_evals) == (default.t_final, default.mass_increases,
                                       default.match_tolerance, default.match_max_evals)
-    assert FULL.settings() == {"t_final": None, "seeds": 1,
+    assert full.seeds == REPRODUCE_SEEDS >= 5 and default.seeds == 1    # reproduce: over seeds
+    assert campaign_config(_args("compare"), "compare").seeds == 1      # a single study: one
+    assert FULL.settings() == {"t_final": None, "seeds": REPRODUCE_SEEDS,
                                "mass_increases": default.mass_increases,
                                "match_tolerance": 0.25, "match_max_evals": 8,
                                "parasitic_study": default.parasitic_study}

@@ -28,22 +28,22 @@ import math
 
 import numpy as np
 
+from model.validation import check_int
+
+from ...limits import MAX_SEEDS
+
 #: The percentiles reported of the radius and the heading error after settling [%].
 PERCENTILES = (50, 90, 99)
 #: Keys of those percentiles in a run's summary and, per direction, at a case's limit.
 PERCENTILE_KEYS = tuple(f"radius_p{q}_m" for q in PERCENTILES) + tuple(
     f"heading_error_p{q}_deg" for q in PERCENTILES)
-#: Largest number of seeds per probe.
-MAX_SEEDS = 1000
 
 
 def check_seeds(seeds, seed_pass_fraction) -> tuple[int, float]:
-    """``(seeds, seed_pass_fraction)`` checked: an integer in [1, 1000] and a fraction in
-    (0, 1]; ``ValueError`` naming the parameter otherwise."""
-    if isinstance(seeds, bool) or not isinstance(seeds, (int, np.integer)) or not (
-            1 <= seeds <= MAX_SEEDS):
-        raise ValueError(f"seeds={seeds!r} is not allowed; it must be an integer in "
-                         f"[1, {MAX_SEEDS}]")
+    """``(seeds, seed_pass_fraction)`` checked: an integer in [1,
+    :data:`~sim.limits.MAX_SEEDS`] and a fraction in (0, 1]; ``ValueError`` naming the
+    parameter otherwise."""
+    seeds = check_int("seeds", seeds, 1, MAX_SEEDS)      # the campaign's check too
     p = seed_pass_fraction
     if isinstance(p, bool) or not isinstance(p, (int, float)) or not (
             math.isfinite(p) and 0.0 < p <= 1.0):

@@ -22,6 +22,7 @@ from ocp.registry import available_controllers, controller_info, study_settings
 
 from ...environment import DEFAULT_ENVIRONMENT, ENVIRONMENTS
 from ...io import git_commit, jsonable
+from ...limits import MAX_SEEDS
 from ...sensors import DEFAULT_SENSOR, SENSORS
 from ...tasks import PAPER_TASKS, T_FINAL_MAX, get_task
 from .executors import DaskTimeouts, Workers, make_workers
@@ -54,7 +55,8 @@ class CampaignConfig:
     extra_controllers : tuple of str
         Further rows (e.g. the OSQP variants ``lmpc+qp``, ``lmpc-constrained``).
     seeds : int
-        Disturbance seeds per scenario (>= 1): ``seed0, seed0 + 1, ...``.
+        Disturbance seeds per scenario, in [1, :data:`sim.limits.MAX_SEEDS`]:
+        ``seed0, seed0 + 1, ...``.
     seed0 : int
         First seed (>= 0).
     t_final : float or None
@@ -146,7 +148,7 @@ class CampaignConfig:
         object.__setattr__(self, "extra_controllers", tuple(self.extra_controllers))
         if not self.row_names:
             raise ValueError("controllers=() is not allowed; name at least one controller")
-        check_int("seeds", self.seeds)
+        check_int("seeds", self.seeds, 1, MAX_SEEDS)
         check_int("seed0", self.seed0, low=0)
         if self.t_final is not None:
             check_range("t_final", self.t_final, 0.0, T_FINAL_MAX, " s", low_open=True)

@@ -10,6 +10,11 @@
   the saturated ``bs-paper`` pair, where the factor cannot act (ΔE ≈ 0).
 * The Task B tuning of a controller that did not reach the wanted d_max: the search's own
   account.
+* A conclusion that holds in some seeds and not in others (:mod:`~sim.study.paper.seeds`),
+  whatever its judgement on the means: what differs between those seeds (:func:`seed_cause`):
+  the quantity it compares in each group, the controller and mass that decide it, for a PI
+  ordering the E and G behind the ratio, and whether the interval over the seeds straddles the
+  threshold.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ from model import VerenikiParams
 from ocp.registry import label
 
 from ..parasitic.study import PAPER_THREE, saturation_text
+from .seeds import fmt_quantity, is_mixed, split
 
 #: What each conclusion compares: (kind, task, metric, target, among).
 CLAIMS = {
@@ -196,14 +202,98 @@ def cause_of(metrics: dict, claim: dict) -> tuple[str, list]:
     return text, keys
 
 
-def add_causes(metrics: dict) -> None:
-    """Give every conclusion with ``holds: false`` its ``cause`` and ``cause_runs``, and every
-    Task B tuning that was not matched its ``cause`` (in place)."""
+def _group_span(per: dict, seeds: list, q: dict) -> str:
+    vals = [per[s]["value"] for s in seeds if per[s]["value"] is not None]
+    if not vals:
+        return "—"
+    lo, hi = min(vals), max(vals)
+    return fmt_quantity(q, lo) if lo == hi else f"{fmt_quantity(q, lo)} to {fmt_quantity(q, hi)}"
+
+
+def _deciders(per: dict, seeds: list) -> str:
+    """The controllers (and masses) compared with in ``seeds``, most frequent first."""
+    names: dict = {}
+    for s in seeds:
+        p = per[s]
+        if p.get("against"):
+            name = label(p["against"]) + (f" at +{float(p['at']) * 100:g} %" if p.get("at")
+                                          else "")
+            names[name] = names.get(name, 0) + 1
+    return ", ".join(sorted(names, key=lambda n: -names[n]))
+
+
+def _e_and_g(views: dict, c: dict, seeds: list, per: dict) -> tuple[str, list]:
+    """For a PI ordering: the mean change of E and of G of the conclusion's controller against
+    the one it is compared with, over ``seeds``, and the runs of those cells."""
+    spec = CLAIMS.get(c.get("id"))
+    if spec is None or spec[2] != "PI" or spec[0] == "parasitic":
+        return "", []
+    _, task, _, target, _ = spec
+    dE, dG, keys = [], [], []
+    for s in seeds:
+        p = per[s]
+        if not p.get("against") or s not in views:
+            continue
+        a, b = _cell(views[s], task, target, p.get("at")), _cell(views[s], task, p["against"],
+                                                                 p.get("at"))
+        if a is None or b is None:
+            continue
+        e, g = _pct(a.get("E_J"), b.get("E_J")), _pct(a.get("G"), b.get("G"))
+        if e is not None and g is not None:
+            dE.append(e)
+            dG.append(g)
+        keys += list(a.get("run_keys", [])) + list(b.get("run_keys", []))
+    if not dE:
+        return "", keys
+    return (f"{label(target)}'s E {sum(dE) / len(dE):+.1f} %, G {sum(dG) / len(dG):+.1f} %",
+            keys)
+
+
+def seed_cause(c: dict, views: dict | None = None) -> tuple[str, list]:
+    """What differs between the seeds in which ``c`` holds and those in which it does not: the
+    quantity it compares in each group and what decides it there (for a PI ordering, the mean
+    change of E and G behind the ratio, from the seeds' metrics ``views``), and whether the
+    interval over the seeds straddles the threshold; with the runs of the seeds in which it
+    does not hold. ``("", [])`` unless it holds in some seeds and not in others."""
+    if not is_mixed(c):
+        return "", []
+    held, not_held, _ = split(c)
+    per = {p["seed"]: p for p in c["per_seed"]}
+    q = c.get("quantity") or {"name": "quantity", "unit": ""}
+    views = views or {}
+    parts = []
+    for word, seeds in (("holds", held), ("does not hold", not_held)):
+        deciders = _deciders(per, seeds)
+        eg, _ = _e_and_g(views, c, seeds, per)
+        extra = "; ".join(x for x in (f"against {deciders}" if deciders else "", eg) if x)
+        parts.append(f"{word} in seed{'s' if len(seeds) > 1 else ''} "
+                     f"{', '.join(map(str, seeds))} ({q['name']} {_group_span(per, seeds, q)}"
+                     + (f"; {extra}" if extra else "") + ")")
+    text = " and ".join(parts)
+    ci, threshold = q.get("ci95"), q.get("threshold")
+    if ci and threshold is not None and ci[0] <= threshold <= ci[1]:
+        text += (f"; the mean's 95 % interval [{fmt_quantity(q, ci[0])}, "
+                 f"{fmt_quantity(q, ci[1])}] contains {fmt_quantity(q, threshold)}: the margin "
+                 "is within the seed-to-seed spread")
+    _, keys = _e_and_g(views, c, not_held, per)
+    return text, keys
+
+
+def add_causes(metrics: dict, views: dict | None = None) -> None:
+    """Give every conclusion with ``holds: false`` its ``cause`` and ``cause_runs``, every one
+    that holds in some seeds and not in others (the seeds' metrics ``views``, seed -> metrics)
+    what differs between those seeds, and every Task B tuning that was not matched its
+    ``cause`` (in place)."""
     for c in metrics.get("conclusions", []):
+        seeds_text, seeds_keys = seed_cause(c, views)
         if c.get("holds") is False:
             text, keys = cause_of(metrics, c)
+            text = "; ".join(t for t in (seeds_text, text) if t)
             c["cause"] = text or "no measured cause: the numbers of this campaign give none"
-            c["cause_runs"] = list(dict.fromkeys(keys))
+            c["cause_runs"] = list(dict.fromkeys(seeds_keys + keys))
+        elif seeds_text:
+            c["cause"] = seeds_text
+            c["cause_runs"] = list(dict.fromkeys(seeds_keys))
     for rows in (metrics.get("tuning") or {}).values():
         for ctrl, t in rows.items():
             if not t.get("matched"):
@@ -214,4 +304,4 @@ def add_causes(metrics: dict) -> None:
                               f"{t.get('message', '')} (aggressiveness -> d_max: {evals})")
 
 
-__all__ = ["CLAIMS", "add_causes", "cause_of"]
+__all__ = ["CLAIMS", "add_causes", "cause_of", "seed_cause"]

@@ -57,6 +57,25 @@ def _claim(cid, text, source, kind="paper"):
     return {"id": cid, "claim": text, "source": source, "kind": kind, "holds": None, "evidence": ""}
 
 
+def _ratio(a: float, b: float) -> float | None:
+    return a / b if b else None
+
+
+def _quantity(c: dict, name: str, value: float | None, below: bool, threshold: float,
+              unit: str = "", against: str | None = None, at: str | None = None,
+              also: str = "") -> None:
+    """Record in ``c`` the number the conclusion compares (``value``; the conclusion holds when
+    it is below ``threshold``, or above where ``below`` is false, and ``also``), the controller
+    it is compared with and the mass increase that decides (a sweep's worst): what
+    :mod:`~sim.study.paper.seeds` summarises over the seeds. Not recorded where ``value`` is
+    not finite (a zero in a ratio's denominator)."""
+    if value is None or not math.isfinite(value):
+        return
+    c["quantity"] = {"name": name, "value": float(value), "unit": unit,
+                     "holds_if": f"{'<' if below else '>'} {threshold:g}{also}",
+                     "threshold": float(threshold), "against": against, "at": at}
+
+
 def _gather(c: dict, among, value, show) -> tuple[dict | None, str]:
     """``value(ctrl) -> (v, why)`` per controller of ``among`` and their listing (``show(v)``
     after each label); ``None`` (and ``c["evidence"]`` saying what is missing) when one is
@@ -82,8 +101,12 @@ def _extreme(metrics, cid, text, source, task, key, target, among, lowest=True, 
                             lambda v: _fmt_metric(key, v))
     if vals is None:
         return c
-    others = [v for k, v in vals.items() if k != target]
-    c["holds"] = bool(vals[target] < min(others)) if lowest else bool(vals[target] > max(others))
+    others = {k: v for k, v in vals.items() if k != target}
+    rival = (min if lowest else max)(others, key=others.get)
+    c["holds"] = (bool(vals[target] < others[rival]) if lowest
+                  else bool(vals[target] > others[rival]))
+    _quantity(c, f"{_UNITS.get(key, (key,))[0]} ratio", _ratio(vals[target], others[rival]),
+              lowest, 1.0, against=rival)
     order = sorted(vals, key=vals.get, reverse=not lowest)
     c["evidence"] = (f"Task {task} {_UNITS.get(key, (key,))[0]}: {listing}; "
                      f"{'lowest' if lowest else 'highest'} is {label(order[0])}")
@@ -108,7 +131,7 @@ def _sweep_lowest(metrics, cid, text, source, task, key, target, among, kind="pa
     if not masses:
         c["evidence"] = "cannot be judged: no mass increase common to all controllers"
         return c
-    fails, missing = [], []
+    fails, missing, worst = [], [], None
     for m in masses:
         vals = {}
         for ctrl in among:
@@ -120,6 +143,10 @@ def _sweep_lowest(metrics, cid, text, source, task, key, target, among, kind="pa
         if len(vals) < len(among):
             continue
         best = min(vals, key=vals.get)
+        rival = min((k for k in vals if k != target), key=vals.get)
+        ratio = _ratio(vals[target], vals[rival])
+        if ratio is not None and (worst is None or ratio > worst[0]):
+            worst = (ratio, rival, m)
         if best != target:
             fails.append(f"+{float(m) * 100:g} %: {label(best)} {_fmt_metric(key, vals[best])} "
                          f"< {label(target)} {_fmt_metric(key, vals[target])}")
@@ -127,6 +154,9 @@ def _sweep_lowest(metrics, cid, text, source, task, key, target, among, kind="pa
         c["evidence"] = "cannot be judged: " + "; ".join(missing[:3])
         return c
     c["holds"] = not fails
+    if worst is not None:
+        _quantity(c, f"worst {_UNITS.get(key, (key,))[0]} ratio over the masses", worst[0], True,
+                  1.0, against=worst[1], at=worst[2])
     span = ", ".join(f"+{float(m) * 100:g}" for m in masses)
     c["evidence"] = (f"Task {task}, mass {span} %: " + ("lowest PI at every mass" if not fails
                      else "not lowest at " + "; ".join(fails)))
@@ -157,6 +187,8 @@ def _parasitic_lowers(metrics, cid, text, source, task, among):
     if rels is None:
         return c
     c["holds"] = all(r < 0 for r in rels.values())
+    least = max(rels, key=rels.get)
+    _quantity(c, "largest ΔE", 100.0 * rels[least], True, 0.0, "%", against=least)
     c["evidence"] = f"Task {task}, change of E with the reduction on: {listing}"
     return c
 
@@ -168,6 +200,10 @@ def _parasitic_most(metrics, cid, text, source, task, target, among):
         return c
     most = min(rels, key=rels.get)           # most negative change = largest saving
     c["holds"] = bool(most == target and rels[target] < 0)
+    rival = min((k for k in rels if k != target), key=rels.get)
+    _quantity(c, f"{label(target)}'s ΔE minus the lowest other's",
+              100.0 * (rels[target] - rels[rival]), True, 0.0, "pp", against=rival,
+              also=f" and {label(target)}'s ΔE < 0")
     c["evidence"] = f"Task {task}, change of E: {listing}; largest saving: {label(most)}"
     return c
 
@@ -180,6 +216,7 @@ def _pair(metrics, cid, text, source, task, key, better, worse, kind="extra"):
         c["evidence"] = "cannot be judged: " + "; ".join(w for w in (why_a, why_b) if w)
         return c
     c["holds"] = bool(a < b)
+    _quantity(c, f"{_UNITS.get(key, (key,))[0]} ratio", _ratio(a, b), True, 1.0, against=worse)
     c["evidence"] = (f"Task {task}: {label(better)} {_fmt_metric(key, a)} vs "
                      f"{label(worse)} {_fmt_metric(key, b)} ({100 * (a - b) / b:+.1f} %)")
     return c

@@ -15,6 +15,7 @@ from .aggregate import unavailable_entry
 from .claim_causes import add_causes
 from .claims import evaluate_conclusions
 from .options import PAPER_CONTROLLERS
+from .seeds import add_seed_statistics, seed_settings, seed_views, seeds_text
 
 
 def _first_record(result, cell: dict) -> dict | None:
@@ -61,7 +62,15 @@ def finalize_paper(metrics: dict, result) -> None:
     metrics["campaign"]["mass_increases"] = list(cfg.mass_increases)
     metrics["campaign"]["match_dmax_m"] = cfg.match_dmax
     metrics["conclusions"] = evaluate_conclusions(metrics)
-    add_causes(metrics)
+    plan = (getattr(result, "plans", None) or {}).get("paper")
+    views = None
+    if plan is not None:
+        rows_run = [c for c in cfg.row_names if c not in result.unavailable]
+        views = seed_views(cfg, plan.scenarios, result.records, result.unavailable,
+                           plan.searches, rows_run)
+        add_seed_statistics(metrics["conclusions"], views)
+        metrics["seed_statistics"] = seed_settings()
+    add_causes(metrics, views)
 
 
 def _status_note(cell: dict) -> str:
@@ -191,14 +200,25 @@ def _cause(c: dict) -> str:
 
 
 def conclusions_table(conclusions: list) -> str:
-    """The paper's conclusions against ours, with the measured cause of each that does not
-    hold and the runs it cites (their keys name the files in ``runs/``)."""
+    """The paper's conclusions against ours (on the means over the seeds, and seed by seed
+    with the mean and interval of the quantity compared), with the measured cause of each that
+    does not hold, or holds in some seeds only, and the runs it cites (their keys name the
+    files in ``runs/``)."""
     mark = {True: "holds", False: "does not hold", None: "—"}
     rows = [[c["claim"] + ("" if c.get("kind") == "paper" else " *(extra)*"),
-             c.get("source", ""), f"**{mark[c['holds']]}**", c["evidence"].replace("|", "/"),
-             _cause(c)]
+             c.get("source", ""), f"**{mark[c['holds']]}**", seeds_text(c) or "—",
+             c["evidence"].replace("|", "/"), _cause(c)]
             for c in conclusions]
-    return markdown_table(["claim", "source", "ours", "evidence", "cause (measured)"], rows)
+    return markdown_table(["claim", "source", "ours (seed means)", "seed by seed", "evidence",
+                           "cause (measured)"], rows)
+
+
+SEEDS_NOTE = ("*ours* judges each conclusion on the means over the seeds; *seed by seed* judges "
+              "it again on each seed's runs alone and gives the mean over the seeds of the "
+              "quantity it compares (a ratio below or above 1, or a change of E in % or "
+              "percentage points, below 0) with its 95 % bootstrap interval ({resamples} "
+              "resamples of the seeds, generator seed {rng_seed}; none with one seed). The "
+              "Task B tuning is searched on the first seed and shared by all.")
 
 
 _TABLE_NAMES = {"A": ("V", "VI", "VII-IX"), "B": ("XV", "XVI", "XVII-XIX")}
@@ -210,8 +230,10 @@ def paper_lines(metrics: dict, figures: dict | None = None) -> list[str]:
     camp = metrics["campaign"]
     figures = figures or {}
     lines: list[str] = []
-    lines += ["## The paper's conclusions against ours", "",
-              conclusions_table(metrics["conclusions"]), ""]
+    lines += ["## The paper's conclusions against ours", ""]
+    if metrics.get("seed_statistics"):
+        lines += [SEEDS_NOTE.format(**metrics["seed_statistics"]), ""]
+    lines += [conclusions_table(metrics["conclusions"]), ""]
     for task in camp["tasks"]:
         tv, tvi, trob = _TABLE_NAMES[task]
         lines += [f"## Task {task}", ""]
@@ -261,7 +283,9 @@ def print_summary(metrics: dict, stream=None) -> None:
         stream.write(f"  Task {task} PI [W m]: {', '.join(cells) or '—'}\n")
     mark = {True: "holds", False: "does not hold", None: "n/a"}
     for c in metrics["conclusions"]:
-        stream.write(f"  [{mark[c['holds']]:>13}] {c['claim']}\n")
+        seeds = seeds_text(c)
+        stream.write(f"  [{mark[c['holds']]:>13}] {c['claim']}" + (f"; {seeds}" if seeds else "")
+                     + "\n")
 
 
 __all__ = ["conclusions_table", "finalize_paper", "paper_lines", "parasitic_table",
