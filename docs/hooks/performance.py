@@ -216,6 +216,11 @@ KNOWN: dict[str, Benchmark] = {
     "solver_bench": Benchmark(
         "NMPC solvers", "Generated C against in-memory CasADi and IPOPT on the benchmark OCP "
         "and the project's NMPC, per control step.", "python benchmarks/solver_bench.py"),
+    "reproduce_timing": Benchmark(
+        "`vereniki reproduce` over seeds", "Wall and CPU time of the whole `reproduce` with 1 "
+        "and 5 seeds on 2 jobs, cache warm, with the machine's load; the runs' CPU by part "
+        "(the shared Task B search and parasitic-thrust study, each seed's cells) and what two "
+        "idle cores would take.", "python benchmarks/reproduce_timing.py"),
     "cli_startup": Benchmark(
         "Command start-up", "Time from starting `vereniki` to its first output.",
         "python benchmarks/cli_startup.py", cli_startup),
