@@ -157,12 +157,12 @@ def test_a_conclusion_that_holds_in_some_seeds_says_what_differs(judged):
     cons, views, records = judged
     c = cons["mpc_lowest_pi_A"]
     assert "holds in seeds 0, 1" in c["cause"] and "does not hold in seed 2" in c["cause"]
-    assert "PI ratio 0.5" in c["cause"] and "PI ratio 1.5" in c["cause"]
+    assert "(PI ratio 0.50;" in c["cause"] and "(PI ratio 1.50;" in c["cause"]
     assert "against MB-PID" in c["cause"]
     # the E and G behind the ratio: equal E, G -50 % where it holds and +50 % where it does not
     assert "E +0.0 %, G -50.0 %" in c["cause"] and "E +0.0 %, G +50.0 %" in c["cause"]
     # the mean 0.83 has the interval [0.5, 1.5], which holds 1: within the spread of the seeds
-    assert "contains 1" in c["cause"]
+    assert "[0.50, 1.50] contains 1: " in c["cause"]
     assert c["cause_runs"] and {records[k]["spec"]["seed"] for k in c["cause_runs"]} == {2}
     assert "cause" not in cons["bs_highest_e_A"]                      # holds in every seed
 

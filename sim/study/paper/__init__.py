@@ -8,6 +8,8 @@ conclusions judged on the numbers.
 * :mod:`~sim.study.paper.aggregate` -- mean and std over the seeds into ``metrics.json``;
 * :mod:`~sim.study.paper.claims`, :mod:`~sim.study.paper.claim_causes` -- the conclusions and
   the measured cause of each that does not hold;
+* :mod:`~sim.study.paper.seeds` -- each conclusion judged seed by seed, with the mean over the
+  seeds of the quantity it compares and its bootstrap interval;
 * :mod:`~sim.study.paper.report`, :mod:`~sim.study.paper.figures` -- its tables, report section
   and figures;
 * :mod:`~sim.study.paper.plugin` -- :class:`PaperStudy`, the study as the campaign engine runs

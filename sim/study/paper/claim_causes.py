@@ -206,8 +206,8 @@ def _group_span(per: dict, seeds: list, q: dict) -> str:
     vals = [per[s]["value"] for s in seeds if per[s]["value"] is not None]
     if not vals:
         return "—"
-    lo, hi = min(vals), max(vals)
-    return fmt_quantity(q, lo) if lo == hi else f"{fmt_quantity(q, lo)} to {fmt_quantity(q, hi)}"
+    lo, hi = fmt_quantity(q, min(vals)), fmt_quantity(q, max(vals))
+    return lo if lo == hi else f"{lo} to {hi}"
 
 
 def _deciders(per: dict, seeds: list) -> str:
@@ -273,8 +273,9 @@ def seed_cause(c: dict, views: dict | None = None) -> tuple[str, list]:
     ci, threshold = q.get("ci95"), q.get("threshold")
     if ci and threshold is not None and ci[0] <= threshold <= ci[1]:
         text += (f"; the mean's 95 % interval [{fmt_quantity(q, ci[0])}, "
-                 f"{fmt_quantity(q, ci[1])}] contains {fmt_quantity(q, threshold)}: the margin "
-                 "is within the seed-to-seed spread")
+                 f"{fmt_quantity(q, ci[1])}] contains {threshold:g}"
+                 + (f" {q['unit']}" if q.get("unit") else "")
+                 + ": the margin is within the seed-to-seed spread")
     _, keys = _e_and_g(views, c, not_held, per)
     return text, keys
 

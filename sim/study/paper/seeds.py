@@ -141,12 +141,14 @@ def is_mixed(c: dict) -> bool:
 
 
 def fmt_quantity(q: dict, v: float | None) -> str:
-    """A value of the quantity ``q`` as the report prints it: ratios to three digits, changes
-    in % or percentage points with their sign."""
+    """A value of the quantity ``q`` as the report prints it: ratios to two decimals (three
+    digits below 0.1), changes in % or percentage points to two decimals with their sign."""
     if v is None or not math.isfinite(v):
         return "—"
     unit = q.get("unit") or ""
-    return f"{v:.3g}" if not unit else f"{v:+.2f} {unit}"
+    if unit:
+        return f"{v:+.2f} {unit}"
+    return f"{v:.2f}" if abs(v) >= 0.1 else f"{v:.3g}"
 
 
 def seeds_text(c: dict) -> str:
