@@ -12,6 +12,7 @@ import sys
 import warnings
 from pathlib import Path
 
+from ..limits import MAX_SEEDS
 from ..study.capability import (
     CASES,
     DEFAULT_DIRECTIONS,
@@ -115,8 +116,9 @@ def capability_options(p: argparse.ArgumentParser) -> None:
                          f"{QUICK_DURATION_S:g})")
     dy.add_argument("--seed", type=_nonneg_int, default=0, help="first seed (default 0)")
     dy.add_argument("--seeds", type=seed_count, default=1, metavar="N",
-                    help="seas run at every probe of the search, in [1, 1000] (default 1: every "
-                         "direction in the sea of --seed; N >= 2: distinct seeds per direction)")
+                    help=f"seas run at every probe of the search, in [1, {MAX_SEEDS}] (default 1: "
+                         "every direction in the sea of --seed; N >= 2: distinct seeds per "
+                         "direction)")
     dy.add_argument("--seed-pass-fraction", type=_float, default=1.0, metavar="P",
                     help="a probe holds when at least this fraction of its seeds hold, in (0, 1] "
                          "(default 1: all)")
