@@ -43,15 +43,15 @@ class LoadSampler(threading.Thread):
 
     def __init__(self, every: float = 5.0):
         super().__init__(daemon=True)
-        self.every, self.samples, self._stop = every, [], threading.Event()
+        self.every, self.samples, self._done = every, [], threading.Event()
 
     def run(self) -> None:
-        while not self._stop.is_set():
+        while not self._done.is_set():
             self.samples.append(os.getloadavg()[0])
-            self._stop.wait(self.every)
+            self._done.wait(self.every)
 
     def stop(self) -> dict:
-        self._stop.set()
+        self._done.set()
         self.join()
         s = self.samples or [os.getloadavg()[0]]
         return {"load_mean": sum(s) / len(s), "load_max": max(s), "load_samples": len(s)}
