@@ -186,6 +186,22 @@ def cli_startup(doc: dict) -> str:
             "trees taking turns run by run. Heavy modules `--help` imports: " + "; ".join(heavy) + ".")
 
 
+def reproduce_timing(doc: dict) -> str:
+    """``benchmarks/reproduce_timing.py``: wall and CPU time per seed count, and the runs' CPU
+    by part."""
+    head = ("seeds", "runs", "wall [s]", "CPU [s]", "runs' CPU [s]", "idle 2 cores [s]",
+            "load mean / max")
+    rows = [(r["seeds"], r["runs"], r["wall_s"], r["cpu_s"], r["runs_cpu_s"],
+             r["idle_estimate_s"], f"{r['load_mean']:.1f} / {r['load_max']:.1f}")
+            for r in doc["rows"]]
+    parts = [(d["seeds"], part, v["runs"], v["cpu_s"]) for d in doc["details"]
+             for part, v in d["parts"].items()]
+    return (table(head, rows) + "\n\nThe runs' CPU by part:\n\n"
+            + table(("seeds", "part", "runs", "CPU [s]"), parts)
+            + "\n\n*idle 2 cores*: the runs' CPU shared by the jobs plus every other CPU second "
+            "counted as serial. On a shared machine the wall time measures the load.")
+
+
 class Benchmark(NamedTuple):
     """A known benchmark: what it measures, the command that writes its file, its table."""
 
@@ -220,7 +236,7 @@ KNOWN: dict[str, Benchmark] = {
         "`vereniki reproduce` over seeds", "Wall and CPU time of the whole `reproduce` with 1 "
         "and 5 seeds on 2 jobs, cache warm, with the machine's load; the runs' CPU by part "
         "(the shared Task B search and parasitic-thrust study, each seed's cells) and what two "
-        "idle cores would take.", "python benchmarks/reproduce_timing.py"),
+        "idle cores would take.", "python benchmarks/reproduce_timing.py", reproduce_timing),
     "cli_startup": Benchmark(
         "Command start-up", "Time from starting `vereniki` to its first output.",
         "python benchmarks/cli_startup.py", cli_startup),
