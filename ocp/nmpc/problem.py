@@ -106,6 +106,12 @@ from .solvers import ProblemSolvers
 from .target import NREF, build_target
 
 
+def travel_term(dphi, smoothing: float):
+    """``sum_i sqrt(dphi_i^2 + eps^2) - eps`` [rad]: the angle changes' absolute values,
+    smoothed within ``eps = smoothing`` of zero (convex, twice differentiable, 0 at 0)."""
+    return ca.sum1(ca.sqrt(dphi ** 2 + smoothing ** 2) - smoothing)
+
+
 class NMPCProblem(ProblemSolvers, ms.StageLayout):
     """The OCP of the NMPC (see the module docstring); its solvers come from
     :class:`ocp.nmpc.solvers.ProblemSolvers`.
@@ -148,7 +154,7 @@ class NMPCProblem(ProblemSolvers, ms.StageLayout):
         # Runtime inputs, not constants of the generated C: one compiled solver serves every
         # aggressiveness (which scales the pose and velocity weights, NMPCConfig.scaled).
         self.pose_weights = np.concatenate([cfg.q_eta, cfg.terminal_eta, cfg.q_nu,
-                                            cfg.terminal_nu]).astype(float)
+                                            cfg.terminal_nu, [cfg.w_travel]]).astype(float)
         self._sx, self._su = ca.DM(X_SCALE), ca.DM(U_SCALE)
         self._build_stage_functions()
         self._build_target()
@@ -196,9 +202,16 @@ class NMPCProblem(ProblemSolvers, ms.StageLayout):
         excess = [P(uv[i]) - P(Js[i]) - ca.jacobian(P(Js[i]), Js[i]) * (uv[i] - Js[i])
                   for i in range(3)]
         power_kw = sum(excess) / 1e3
-        l_stage = self.h * (ca.sumsqr(r_stage) + cfg.w_power * power_kw)
-        self.stage_cost = ca.Function("nmpc_stage_cost", [z, v, ref, Js, q_eta, q_nu], [l_stage],
-                                      ["z", "v", "eta_ref", "J_s", "q_eta", "q_nu"], ["l"])
+        # Azimuth travel: a smoothed |phi_des - phi| (tau_phi times the angle rate), an L1
+        # penalty that, unlike the quadratic r_angle, charges small slews as much per radian as
+        # large ones, so the plan holds an angle rather than follow the waves.
+        w_travel = ca.SX.sym("w_travel")
+        self.travel = travel_term(uv[3:6] - xz[9:12], cfg.travel_smoothing)
+        l_stage = self.h * (ca.sumsqr(r_stage) + cfg.w_power * power_kw + w_travel * self.travel)
+        self.stage_cost = ca.Function("nmpc_stage_cost", [z, v, ref, Js, q_eta, q_nu, w_travel],
+                                      [l_stage],
+                                      ["z", "v", "eta_ref", "J_s", "q_eta", "q_nu", "w_travel"],
+                                      ["l"])
         self.terminal_cost = ca.Function("nmpc_terminal_cost", [z, ref, q_term, q_term_nu],
                                          [ca.sumsqr(r_term)],
                                          ["z", "eta_ref", "terminal_eta", "terminal_nu"], ["l"])
@@ -207,8 +220,11 @@ class NMPCProblem(ProblemSolvers, ms.StageLayout):
         Jr = ca.jacobian(r_stage, zv)
         d2P = ca.vertcat(*[ca.fmax(ca.hessian(P(uv[i]), v[i])[0], 0) for i in range(3)]) / 1e3
         H_power = ca.diag(ca.vertcat(ca.DM.zeros(NX), d2P, ca.DM.zeros(3)))
-        H_stage = 2 * self.h * ca.mtimes(Jr.T, Jr) + self.h * cfg.w_power * H_power
-        self.gn_stage = ca.Function("nmpc_gn_stage", [z, v, ref, q_eta, q_nu], [H_stage])
+        H_travel = ca.hessian(self.travel, zv)[0]          # convex: its exact curvature
+        H_stage = (2 * self.h * ca.mtimes(Jr.T, Jr) + self.h * cfg.w_power * H_power
+                   + self.h * w_travel * H_travel)
+        self.gn_stage = ca.Function("nmpc_gn_stage", [z, v, ref, q_eta, q_nu, w_travel],
+                                    [H_stage])
         Jt = ca.jacobian(r_term, z)
         self.gn_terminal = ca.Function("nmpc_gn_terminal", [z, ref, q_term, q_term_nu],
                                        [2 * ca.mtimes(Jt.T, Jt)])
@@ -241,13 +257,13 @@ class NMPCProblem(ProblemSolvers, ms.StageLayout):
         N, w, par = self.N, ca.MX.sym("w", self.nw), ca.MX.sym("p", self.np)
         self.stage_functions = self._stage_view()
         f, g = stagewise.nlp(self, self.stage_functions, w, par)
-        ref, _, _, (q_eta, q_term, q_nu, q_term_nu) = self._parameter_parts(par)
+        ref, _, _, (q_eta, q_term, q_nu, q_term_nu, w_travel) = self._parameter_parts(par)
         Z, V = self.split(w)
         self.nlp = {"x": w, "p": par, "f": f, "g": g}
         self.g_fn = ca.Function("nmpc_g", [w, par], [g], ["w", "p"], ["g"])
         self.f_fn = ca.Function("nmpc_f", [w, par], [f], ["w", "p"], ["f"])
         # Gauss-Newton Hessian, block diagonal stage by stage.
-        blocks = [self.gn_stage(Z[k], V[k], ref, q_eta, q_nu) for k in range(N)]
+        blocks = [self.gn_stage(Z[k], V[k], ref, q_eta, q_nu, w_travel) for k in range(N)]
         blocks.append(self.gn_terminal(Z[N], ref, q_term, q_term_nu))
         self._gn_hessian = ca.diagcat(*blocks)
         self._w, self._p = w, par
@@ -256,11 +272,12 @@ class NMPCProblem(ProblemSolvers, ms.StageLayout):
         self.post_rti = self._build_post(kkt=False)
 
     def _parameter_parts(self, p) -> tuple:
-        """``(eta_ref, d, J_s, [q_eta, terminal_eta, q_nu, terminal_nu])`` of the NLP's
-        parameter vector ``p`` (SX or MX; the layout of :meth:`parameters`)."""
+        """``(eta_ref, d, J_s, [q_eta, terminal_eta, q_nu, terminal_nu, w_travel])`` of the
+        NLP's parameter vector ``p`` (SX or MX; the layout of :meth:`parameters`)."""
         o = NX + NREF + ND
+        pw = self.np - NPW
         return (p[NX:NX + NREF], p[NX + NREF:o], p[o:o + NJ],
-                [p[self.np - NPW + 3 * i:self.np - NPW + 3 * i + 3] for i in range(4)])
+                [p[pw + 3 * i:pw + 3 * i + 3] for i in range(4)] + [p[pw + 12]])
 
     def _stage_view(self) -> stagewise.StageFunctions:
         """The OCP interval by interval (:class:`ocp.nmpc.stagewise.StageFunctions`)."""
@@ -270,7 +287,8 @@ class NMPCProblem(ProblemSolvers, ms.StageLayout):
             ca.Function("nmpc_dynamics", [z, v, p], [self.stage(z, v, d)]),
             ca.Function("nmpc_path", [z, v, p], [ca.vertcat(v[3:6] - z[9:12], *(
                 [v[0:3] - z[6:9]] if self.with_thrust_rate else []))]),
-            ca.Function("nmpc_cost", [z, v, p], [self.stage_cost(z, v, ref, Js, q[0], q[2])]),
+            ca.Function("nmpc_cost", [z, v, p],
+                        [self.stage_cost(z, v, ref, Js, q[0], q[2], q[4])]),
             ca.Function("nmpc_terminal", [z, p], [self.terminal_cost(z, ref, q[1], q[3])]))
 
     # --- helpers ---------------------------------------------------------------------------------

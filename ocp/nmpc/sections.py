@@ -93,6 +93,10 @@ class CostWeights:
         Weights on each jet's thrust change ``(J_des - J) / 1 kN`` [1/s].
     r_angle : tuple of 3 float
         Weights on each jet's angle change ``phi_des - phi`` [1/(rad^2 s)].
+    w_travel : float
+        Weight on the jets' azimuth travel, the smoothed ``|phi_des - phi|`` summed over them [1/(rad s)].
+    travel_smoothing : float
+        Half-width of the rounding of that absolute value at zero [rad], > 0.
     terminal_eta : tuple of 3 float
         Terminal weights on the pose error [1/m^2, 1/m^2, 1/rad^2].
     terminal_nu : tuple of 3 float
@@ -104,6 +108,8 @@ class CostWeights:
     w_power: float = 0.3
     r_thrust: tuple = (0.05, 0.05, 0.05)
     r_angle: tuple = (3.0, 3.0, 3.0)
+    w_travel: float = 0.0
+    travel_smoothing: float = 0.01
     terminal_eta: tuple = (20.0, 20.0, 8000.0)
     terminal_nu: tuple = (2000.0, 2000.0, 8.0e5)
 
@@ -111,6 +117,9 @@ class CostWeights:
         for name in ("q_eta", "q_nu", "r_thrust", "r_angle", "terminal_eta", "terminal_nu"):
             _set(self, name, check_weights(name, getattr(self, name), 3))
         _set(self, "w_power", check_nonnegative("w_power", self.w_power, " 1/(kW s)"))
+        _set(self, "w_travel", check_nonnegative("w_travel", self.w_travel, " 1/(rad s)"))
+        _set(self, "travel_smoothing",
+             check_positive("travel_smoothing", self.travel_smoothing, " rad"))
 
 
 @dataclass(frozen=True)

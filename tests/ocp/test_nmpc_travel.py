@@ -1,0 +1,120 @@
+"""The NMPC's azimuth-travel cost ``w_travel``: its value, derivatives, effect and checks."""
+
+import subprocess
+import sys
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from model import Platform
+from ocp.nmpc import NMPCConfig
+from ocp.nmpc.layout import NPW, U_SCALE, X_SCALE
+from ocp.nmpc.problem import NMPCProblem, travel_term
+from ocp.registry import make_controller
+from sim import TASKS
+
+PLATFORM = Platform()
+
+
+def _stage_cost_inputs(ocp, rng, same_angles: bool):
+    z = rng.uniform(-1, 1, 12)
+    z[6:9] = rng.uniform(1, 10, 3)                 # thrusts [kN]
+    v = np.concatenate([rng.uniform(1, 10, 3), rng.uniform(-1, 1, 3)])
+    if same_angles:
+        v[3:6] = z[9:12]                           # commands at the jets' angles
+    return (z, v, rng.uniform(-1, 1, 3), rng.uniform(1e3, 1e4, 3), ocp.config.q_eta,
+            ocp.config.q_nu)
+
+
+def test_travel_term_is_the_smoothed_absolute_change():
+    x = ca.SX.sym("x", 3)
+    f = ca.Function("t", [x], [travel_term(x, 0.01)])
+    assert float(f([0.0, 0.0, 0.0])) == 0.0
+    # far from zero: |x| less the smoothing width, to second order in eps/|x|
+    assert float(f([0.5, -1.0, 2.0])) == pytest.approx(3.5 - 3 * 0.01, abs=1e-3)
+    assert float(f([0.3, 0.0, 0.0])) == pytest.approx(float(f([-0.3, 0.0, 0.0])))
+
+
+def test_travel_cost_vanishes_for_commands_at_the_jets_angles():
+    ocp = NMPCProblem(PLATFORM, NMPCConfig(horizon=5))
+    rng = np.random.default_rng(0)
+    for same, changes in ((True, False), (False, True)):
+        z, v, ref, Js, q_eta, q_nu = _stage_cost_inputs(ocp, rng, same)
+        l0 = float(ocp.stage_cost(z, v, ref, Js, q_eta, q_nu, 0.0))
+        l5 = float(ocp.stage_cost(z, v, ref, Js, q_eta, q_nu, 5.0))
+        assert (abs(l5 - l0) > 1e-3) == changes
+        if changes:                                # h w_travel sum |dphi| to the smoothing
+            dphi = U_SCALE[3:6] * v[3:6] - X_SCALE[9:12] * z[9:12]
+            assert l5 - l0 == pytest.approx(ocp.h * 5.0 * np.abs(dphi).sum(), rel=0.05)
+
+
+def test_travel_cost_gradient_and_curvature_match_finite_differences():
+    ocp = NMPCProblem(PLATFORM, NMPCConfig(horizon=5, hessian="gauss-newton", solver="sqp"))
+    z, v, ref, Js, q_eta, q_nu = _stage_cost_inputs(ocp, np.random.default_rng(1), False)
+    zs, vs, w = ca.SX.sym("z", 12), ca.SX.sym("v", 6), ca.SX.sym("w")
+    zv = ca.vertcat(zs, vs)
+    travel = ca.Function("t", [zs, vs, w], [ocp.stage_cost(zs, vs, ref, Js, q_eta, q_nu, w)
+                                            - ocp.stage_cost(zs, vs, ref, Js, q_eta, q_nu, 0)])
+    grad = ca.Function("g", [zs, vs, w], [ca.gradient(travel(zs, vs, w), zv)])
+    x, eps = np.concatenate([z, v]), 1e-6
+    g = np.asarray(grad(z, v, 2.0)).ravel()
+    for i in range(18):
+        e = np.zeros(18)
+        e[i] = eps
+        fd = (float(travel(*np.split(x + e, [12]), 2.0))
+              - float(travel(*np.split(x - e, [12]), 2.0))) / (2 * eps)
+        assert g[i] == pytest.approx(fd, rel=1e-6, abs=1e-8)
+    # its curvature enters the Gauss-Newton Hessian exactly (the term is convex)
+    H1 = np.asarray(ocp.gn_stage(z, v, ref, q_eta, q_nu, 2.0))
+    H0 = np.asarray(ocp.gn_stage(z, v, ref, q_eta, q_nu, 0.0))
+    gp = lambda xx: np.asarray(grad(*np.split(xx, [12]), 2.0)).ravel()    # noqa: E731
+    for i in (9, 10, 11, 15, 16, 17):
+        e = np.zeros(18)
+        e[i] = eps
+        np.testing.assert_allclose((H1 - H0)[:, i], (gp(x + e) - gp(x - e)) / (2 * eps),
+                                   rtol=1e-5, atol=1e-6)
+    assert np.linalg.eigvalsh(H1 - H0).min() > -1e-9
+
+
+def _plan_travel(ocp, x0, pose_weights):
+    out = ocp.solve("fatrop", x0, np.zeros(3), np.zeros(3), ocp.initial_guess(x0),
+                    max_iter=500, pose_weights=pose_weights)
+    phi = np.vstack([x0[9:12], out["u_plan"][3:6].T])
+    return np.abs(np.diff(phi, axis=0)).sum(), out
+
+
+def test_a_higher_travel_weight_gives_a_plan_with_less_azimuth_travel():
+    ocp = NMPCProblem(PLATFORM, NMPCConfig(horizon=20))
+    x0 = PLATFORM.initial_state(TASKS["A"].eta_start)
+    base = ocp.pose_weights.copy()
+    travel = []
+    for w in (0.0, 3.0, 30.0):
+        pw = base.copy()
+        pw[NPW - 1] = w
+        t, out = _plan_travel(ocp, x0, pw)
+        assert out["max_violation"] < 1e-6
+        travel.append(t)
+    assert travel[0] > travel[1] > travel[2]
+    # the run-time weight acts as the config's does
+    ocp3 = NMPCProblem(PLATFORM, NMPCConfig(horizon=20, w_travel=3.0))
+    assert ocp3.pose_weights[NPW - 1] == 3.0
+    assert _plan_travel(ocp3, x0, None)[0] == pytest.approx(travel[1], rel=1e-6)
+
+
+@pytest.mark.parametrize("settings, name", [
+    ({"w_travel": -1.0}, "w_travel"), ({"w_travel": float("nan")}, "w_travel"),
+    ({"travel_smoothing": 0.0}, "travel_smoothing"), ({"travel_smoothing": -0.1},
+                                                      "travel_smoothing"),
+])
+def test_bad_travel_settings_raise_value_error_naming_the_field(settings, name):
+    with pytest.raises(ValueError, match=name):
+        make_controller("nmpc", PLATFORM, TASKS["A"].problem(), **settings)
+
+
+def test_cli_rejects_a_negative_travel_weight_in_one_line():
+    r = subprocess.run([sys.executable, "-m", "sim.cli", "run", "--task", "A", "--controller",
+                        "nmpc", "--calm", "--sensor", "ideal", "--set", "w_travel=-2",
+                        "--no-plots"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2
+    assert "w_travel" in r.stderr and len(r.stderr.strip().splitlines()) == 1
