@@ -125,6 +125,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=3, help="seeds 0..n-1 (default 3)")
     ap.add_argument("--t-final", type=float, default=None, help="run length [s] (default 600)")
     ap.add_argument("--settle", type=float, default=100.0, help="settling time [s] (default 100)")
+    ap.add_argument("--smoothing", type=float, default=None,
+                    help="travel_smoothing [rad] of every NMPC run (default the config's)")
     ap.add_argument("--jobs", type=int, default=2, help="parallel runs (default 2)")
     ap.add_argument("--quick", action="store_true", help="1 seed, weights 0,1,3")
     ap.add_argument("--results", default=str(RESULTS / "nmpc_wear_tradeoff.json"))
@@ -137,7 +139,8 @@ def main(argv=None) -> int:
     modes, tasks = a.modes.split(","), a.tasks.split(",")
     doc = {"machine": machine_info(), "t_final_s": a.t_final or 600.0, "settle_s": a.settle,
            "environment": DEFAULT_ENVIRONMENT, "sensor": DEFAULT_SENSOR, "seeds": a.seeds,
-           "tasks": tasks, "modes": modes, "weights": weights, "runs": []}
+           "tasks": tasks, "modes": modes, "travel_smoothing_rad": a.smoothing, "weights": weights,
+           "runs": []}
     doc["machine"]["loadavg_start"] = loadavg()
     jobs = [dict(task=t, controller="lmpc", mode="", w_travel=None, seed=s)
             for t in tasks for s in range(a.seeds)]
@@ -149,6 +152,8 @@ def main(argv=None) -> int:
     def args(j):
         settings = {} if j["controller"] == "lmpc" else {"mode": j["mode"],
                                                          "w_travel": j["w_travel"]}
+        if a.smoothing is not None and j["controller"] == "nmpc":
+            settings["travel_smoothing"] = a.smoothing
         return j["task"], j["controller"], settings, j["seed"], a.t_final, a.settle
 
     ctx = mp.get_context("fork")
@@ -163,6 +168,8 @@ def main(argv=None) -> int:
                                     r["seed"]))
     doc["machine"]["loadavg_end"] = loadavg()
     doc["summary"] = summarise(doc)
+    doc = {k: doc[k] for k in ("machine", "summary", *[k for k in doc if k not in
+                                                         ("machine", "summary")])}
     print(table(doc["summary"], a.settle))
     Path(a.results).parent.mkdir(parents=True, exist_ok=True)
     Path(a.results).write_text(json.dumps(doc, indent=1) + "\n")

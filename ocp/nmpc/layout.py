@@ -11,7 +11,7 @@ X_SCALE = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.01, 1e3, 1e3, 1e3, 1.0, 1.0, 1.0]
 #: Scale of the command: ``v = u / U_SCALE``.
 U_SCALE = np.array([1e3, 1e3, 1e3, 1.0, 1.0, 1.0])
 NJ = 3          # steady-state thrust target of the jets [N]
-NPW = 13        # runtime weights: q_eta, terminal_eta, q_nu, terminal_nu (3 each), w_travel
+NPW = 14        # runtime: q_eta, terminal_eta, q_nu, terminal_nu (3 each), w_travel, travel_smoothing
 
 #: Names of the OCP Function's inputs and outputs (the controller and the generated code use them).
 FUNCTION_INPUTS = ("x0", "eta_ref", "d_hat", "w0", "lam_x0", "lam_g0", "pose_weights")

@@ -27,8 +27,9 @@ angle rate inside 0.84 rad/s on every interval; the jet then never reaches the p
 
 Cost
 ----
-``sum_k h (|r_k|^2 + w_power sum_i D_P(J_des,k,i; J_s,i)/kW) + |r_N|^2`` with the weighted
-residuals
+``sum_k h (|r_k|^2 + w_power sum_i D_P(J_des,k,i; J_s,i)/kW + w_travel sum_i A(phi_des,k,i -
+phi_k,i)) + |r_N|^2``, ``A(e) = sqrt(e^2 + eps^2) - eps`` (``eps = travel_smoothing``), with the
+weighted residuals
 
 * pose ``[x - x_r, y - y_r, 2 sin((psi - psi_r)/2)]``: the heading term ``4 sin^2(e/2)
   = 2 (1 - cos e)`` is wrap-safe (same value for psi and psi + 2 pi) and is e^2 for small e;
@@ -46,6 +47,12 @@ residuals
   of letting a jet run below what holding station needs. With the plain power term the plan
   "holds now, saves later" (drifts towards the end of every horizon) and the closed loop
   settles 0.7 m up-stream against a 0.5 m/s current in Task B, whatever the terminal weights.
+
+The travel term charges the jets' azimuth travel per radian, small slews as much as large
+ones: the quadratic angle term alone lets the plan follow the waves with many small slews
+(about three times the Laguerre MPC's travel in the sea). It is stage-wise like the angle term;
+a penalty on ``phi_des,k - phi_des,k-1`` would couple neighbouring stages. ``w_travel`` and
+``eps`` are runtime inputs, as the pose weights are (one compiled solver for every value).
 
 The energy term allocates thrust at least power. ``J_s`` (:func:`ocp.nmpc.target.build_target`,
 in the same Function): the power-optimal jet forces holding the reference against the estimate.
@@ -154,7 +161,8 @@ class NMPCProblem(ProblemSolvers, ms.StageLayout):
         # Runtime inputs, not constants of the generated C: one compiled solver serves every
         # aggressiveness (which scales the pose and velocity weights, NMPCConfig.scaled).
         self.pose_weights = np.concatenate([cfg.q_eta, cfg.terminal_eta, cfg.q_nu,
-                                            cfg.terminal_nu, [cfg.w_travel]]).astype(float)
+                                            cfg.terminal_nu, [cfg.w_travel, cfg.travel_smoothing]]
+                                           ).astype(float)
         self._sx, self._su = ca.DM(X_SCALE), ca.DM(U_SCALE)
         self._build_stage_functions()
         self._build_target()
@@ -205,13 +213,12 @@ class NMPCProblem(ProblemSolvers, ms.StageLayout):
         # Azimuth travel: a smoothed |phi_des - phi| (tau_phi times the angle rate), an L1
         # penalty that, unlike the quadratic r_angle, charges small slews as much per radian as
         # large ones, so the plan holds an angle rather than follow the waves.
-        w_travel = ca.SX.sym("w_travel")
-        self.travel = travel_term(uv[3:6] - xz[9:12], cfg.travel_smoothing)
+        w_travel, eps = ca.SX.sym("w_travel"), ca.SX.sym("travel_smoothing")
+        self.travel = travel_term(uv[3:6] - xz[9:12], eps)
         l_stage = self.h * (ca.sumsqr(r_stage) + cfg.w_power * power_kw + w_travel * self.travel)
-        self.stage_cost = ca.Function("nmpc_stage_cost", [z, v, ref, Js, q_eta, q_nu, w_travel],
-                                      [l_stage],
-                                      ["z", "v", "eta_ref", "J_s", "q_eta", "q_nu", "w_travel"],
-                                      ["l"])
+        self.stage_cost = ca.Function(
+            "nmpc_stage_cost", [z, v, ref, Js, q_eta, q_nu, w_travel, eps], [l_stage],
+            ["z", "v", "eta_ref", "J_s", "q_eta", "q_nu", "w_travel", "travel_smoothing"], ["l"])
         self.terminal_cost = ca.Function("nmpc_terminal_cost", [z, ref, q_term, q_term_nu],
                                          [ca.sumsqr(r_term)],
                                          ["z", "eta_ref", "terminal_eta", "terminal_nu"], ["l"])
@@ -223,7 +230,7 @@ class NMPCProblem(ProblemSolvers, ms.StageLayout):
         H_travel = ca.hessian(self.travel, zv)[0]          # convex: its exact curvature
         H_stage = (2 * self.h * ca.mtimes(Jr.T, Jr) + self.h * cfg.w_power * H_power
                    + self.h * w_travel * H_travel)
-        self.gn_stage = ca.Function("nmpc_gn_stage", [z, v, ref, q_eta, q_nu, w_travel],
+        self.gn_stage = ca.Function("nmpc_gn_stage", [z, v, ref, q_eta, q_nu, w_travel, eps],
                                     [H_stage])
         Jt = ca.jacobian(r_term, z)
         self.gn_terminal = ca.Function("nmpc_gn_terminal", [z, ref, q_term, q_term_nu],
@@ -257,13 +264,13 @@ class NMPCProblem(ProblemSolvers, ms.StageLayout):
         N, w, par = self.N, ca.MX.sym("w", self.nw), ca.MX.sym("p", self.np)
         self.stage_functions = self._stage_view()
         f, g = stagewise.nlp(self, self.stage_functions, w, par)
-        ref, _, _, (q_eta, q_term, q_nu, q_term_nu, w_travel) = self._parameter_parts(par)
+        ref, _, _, (q_eta, q_term, q_nu, q_term_nu, w_travel, eps) = self._parameter_parts(par)
         Z, V = self.split(w)
         self.nlp = {"x": w, "p": par, "f": f, "g": g}
         self.g_fn = ca.Function("nmpc_g", [w, par], [g], ["w", "p"], ["g"])
         self.f_fn = ca.Function("nmpc_f", [w, par], [f], ["w", "p"], ["f"])
         # Gauss-Newton Hessian, block diagonal stage by stage.
-        blocks = [self.gn_stage(Z[k], V[k], ref, q_eta, q_nu, w_travel) for k in range(N)]
+        blocks = [self.gn_stage(Z[k], V[k], ref, q_eta, q_nu, w_travel, eps) for k in range(N)]
         blocks.append(self.gn_terminal(Z[N], ref, q_term, q_term_nu))
         self._gn_hessian = ca.diagcat(*blocks)
         self._w, self._p = w, par
@@ -272,12 +279,13 @@ class NMPCProblem(ProblemSolvers, ms.StageLayout):
         self.post_rti = self._build_post(kkt=False)
 
     def _parameter_parts(self, p) -> tuple:
-        """``(eta_ref, d, J_s, [q_eta, terminal_eta, q_nu, terminal_nu, w_travel])`` of the
-        NLP's parameter vector ``p`` (SX or MX; the layout of :meth:`parameters`)."""
+        """``(eta_ref, d, J_s, [q_eta, terminal_eta, q_nu, terminal_nu, w_travel,
+        travel_smoothing])`` of the NLP's parameter vector ``p`` (SX or MX; the layout of
+        :meth:`parameters`)."""
         o = NX + NREF + ND
         pw = self.np - NPW
         return (p[NX:NX + NREF], p[NX + NREF:o], p[o:o + NJ],
-                [p[pw + 3 * i:pw + 3 * i + 3] for i in range(4)] + [p[pw + 12]])
+                [p[pw + 3 * i:pw + 3 * i + 3] for i in range(4)] + [p[pw + 12], p[pw + 13]])
 
     def _stage_view(self) -> stagewise.StageFunctions:
         """The OCP interval by interval (:class:`ocp.nmpc.stagewise.StageFunctions`)."""
@@ -288,7 +296,7 @@ class NMPCProblem(ProblemSolvers, ms.StageLayout):
             ca.Function("nmpc_path", [z, v, p], [ca.vertcat(v[3:6] - z[9:12], *(
                 [v[0:3] - z[6:9]] if self.with_thrust_rate else []))]),
             ca.Function("nmpc_cost", [z, v, p],
-                        [self.stage_cost(z, v, ref, Js, q[0], q[2], q[4])]),
+                        [self.stage_cost(z, v, ref, Js, q[0], q[2], q[4], q[5])]),
             ca.Function("nmpc_terminal", [z, p], [self.terminal_cost(z, ref, q[1], q[3])]))
 
     # --- helpers ---------------------------------------------------------------------------------

@@ -116,11 +116,11 @@ class ProblemSolvers:
         """The OCP as one CasADi Function — exactly what the codegen issue generates to C.
 
         Inputs ``(x0 (12), eta_ref (3), d_hat (3), w0 (nw), lam_x0 (nw), lam_g0 (ng),
-        pose_weights (13))``: the measured or estimated state [SI], the reference pose [m, m,
+        pose_weights (14))``: the measured or estimated state [SI], the reference pose [m, m,
         rad], the disturbance wrench estimate in {I} [N, N, N m], the warm start (primal, and
         the bound and constraint multipliers; fatrop ignores the latter) in scaled units, and
-        the weights ``q_eta``, ``terminal_eta``, ``q_nu``, ``terminal_nu`` then ``w_travel``
-        (:attr:`pose_weights` holds the config's). These weights are inputs so that the
+        the weights ``q_eta``, ``terminal_eta``, ``q_nu``, ``terminal_nu``, ``w_travel`` then
+        ``travel_smoothing`` (:attr:`pose_weights` holds the config's). These weights are inputs so that the
         generated C does not depend on them: every ``aggressiveness`` (which scales them and
         the EKF, :meth:`ocp.nmpc.config.NMPCConfig.scaled`) reuses one compiled solver.
 

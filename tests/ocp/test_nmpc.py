@@ -162,7 +162,7 @@ def test_pose_weights_are_inputs_so_every_aggressiveness_shares_one_generated_so
     np.testing.assert_allclose(ocp2.pose_weights,
                                np.concatenate([16.0 * np.asarray(base.q_eta + base.terminal_eta),
                                                4.0 * np.asarray(base.q_nu + base.terminal_nu),
-                                               [base.w_travel]]))
+                                               [base.w_travel, base.travel_smoothing]]))
     for solver in ("sqp", "fatrop"):          # same Function, hence the same compiled library
         assert codegen.cache_key(ocp1.function(solver)) == codegen.cache_key(ocp2.function(solver))
     # the weights given at run time act as the config's would

@@ -41,8 +41,8 @@ def test_travel_cost_vanishes_for_commands_at_the_jets_angles():
     rng = np.random.default_rng(0)
     for same, changes in ((True, False), (False, True)):
         z, v, ref, Js, q_eta, q_nu = _stage_cost_inputs(ocp, rng, same)
-        l0 = float(ocp.stage_cost(z, v, ref, Js, q_eta, q_nu, 0.0))
-        l5 = float(ocp.stage_cost(z, v, ref, Js, q_eta, q_nu, 5.0))
+        l0 = float(ocp.stage_cost(z, v, ref, Js, q_eta, q_nu, 0.0, 0.01))
+        l5 = float(ocp.stage_cost(z, v, ref, Js, q_eta, q_nu, 5.0, 0.01))
         assert (abs(l5 - l0) > 1e-3) == changes
         if changes:                                # h w_travel sum |dphi| to the smoothing
             dphi = U_SCALE[3:6] * v[3:6] - X_SCALE[9:12] * z[9:12]
@@ -54,8 +54,8 @@ def test_travel_cost_gradient_and_curvature_match_finite_differences():
     z, v, ref, Js, q_eta, q_nu = _stage_cost_inputs(ocp, np.random.default_rng(1), False)
     zs, vs, w = ca.SX.sym("z", 12), ca.SX.sym("v", 6), ca.SX.sym("w")
     zv = ca.vertcat(zs, vs)
-    travel = ca.Function("t", [zs, vs, w], [ocp.stage_cost(zs, vs, ref, Js, q_eta, q_nu, w)
-                                            - ocp.stage_cost(zs, vs, ref, Js, q_eta, q_nu, 0)])
+    travel = ca.Function("t", [zs, vs, w], [ocp.stage_cost(zs, vs, ref, Js, q_eta, q_nu, w, 0.01)
+                                            - ocp.stage_cost(zs, vs, ref, Js, q_eta, q_nu, 0, 0.01)])
     grad = ca.Function("g", [zs, vs, w], [ca.gradient(travel(zs, vs, w), zv)])
     x, eps = np.concatenate([z, v]), 1e-6
     g = np.asarray(grad(z, v, 2.0)).ravel()
@@ -66,8 +66,8 @@ def test_travel_cost_gradient_and_curvature_match_finite_differences():
               - float(travel(*np.split(x - e, [12]), 2.0))) / (2 * eps)
         assert g[i] == pytest.approx(fd, rel=1e-6, abs=1e-8)
     # its curvature enters the Gauss-Newton Hessian exactly (the term is convex)
-    H1 = np.asarray(ocp.gn_stage(z, v, ref, q_eta, q_nu, 2.0))
-    H0 = np.asarray(ocp.gn_stage(z, v, ref, q_eta, q_nu, 0.0))
+    H1 = np.asarray(ocp.gn_stage(z, v, ref, q_eta, q_nu, 2.0, 0.01))
+    H0 = np.asarray(ocp.gn_stage(z, v, ref, q_eta, q_nu, 0.0, 0.01))
     gp = lambda xx: np.asarray(grad(*np.split(xx, [12]), 2.0)).ravel()    # noqa: E731
     for i in (9, 10, 11, 15, 16, 17):
         e = np.zeros(18)
@@ -91,14 +91,14 @@ def test_a_higher_travel_weight_gives_a_plan_with_less_azimuth_travel():
     travel = []
     for w in (0.0, 3.0, 30.0):
         pw = base.copy()
-        pw[NPW - 1] = w
+        pw[NPW - 2] = w
         t, out = _plan_travel(ocp, x0, pw)
         assert out["max_violation"] < 1e-6
         travel.append(t)
     assert travel[0] > travel[1] > travel[2]
     # the run-time weight acts as the config's does
     ocp3 = NMPCProblem(PLATFORM, NMPCConfig(horizon=20, w_travel=3.0))
-    assert ocp3.pose_weights[NPW - 1] == 3.0
+    assert ocp3.pose_weights[NPW - 2] == 3.0
     assert _plan_travel(ocp3, x0, None)[0] == pytest.approx(travel[1], rel=1e-6)
 
 
