@@ -166,7 +166,10 @@ class NMPCConfig:
         """Copy detuned (``scale < 1``) or sharpened (``scale > 1``) as a PID's bandwidth is:
         the pose weights (stage and terminal) times ``scale**4``, the velocity weights times
         ``scale**2`` and, for ``scale < 1``, the disturbance estimate's random-walk intensity
-        ``ekf_disturbance_rate`` times ``scale**2``.
+        ``ekf_disturbance_rate`` times ``scale**2`` and the travel weight ``w_travel`` times
+        ``scale**4`` (as the pose weights: the detuned plan trades travel against its pose
+        error as the shipped one does; unscaled, at Task B's d_max-matched 0.2 the travel term
+        outweighed the pose by 600 times and the NMPC's PI rose by half).
 
         Why. For a mass ``m`` under a quadratic cost ``q x^2 + p v^2 + r u^2`` the optimal
         feedback is ``u = -k1 x - k2 v`` with ``k1 = sqrt(q/r)`` and
@@ -195,7 +198,8 @@ class NMPCConfig:
         return dataclasses.replace(
             self, q_eta=times(self.q_eta, s**4), terminal_eta=times(self.terminal_eta, s**4),
             q_nu=times(self.q_nu, s**2), terminal_nu=times(self.terminal_nu, s**2),
-            ekf_disturbance_rate=times(self.ekf_disturbance_rate, slow))
+            ekf_disturbance_rate=times(self.ekf_disturbance_rate, slow),
+            w_travel=self.w_travel * slow**2)
 
 
 def _values(section) -> dict:

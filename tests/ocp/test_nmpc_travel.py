@@ -118,3 +118,11 @@ def test_cli_rejects_a_negative_travel_weight_in_one_line():
                         "--no-plots"], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2
     assert "w_travel" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_detuning_scales_the_travel_weight_as_the_pose_weights():
+    base = NMPCConfig(w_travel=6.0)
+    slow, sharp = base.scaled(0.5), base.scaled(2.0)
+    assert slow.w_travel == pytest.approx(6.0 * 0.5**4)
+    assert slow.q_eta[0] / base.q_eta[0] == pytest.approx(slow.w_travel / base.w_travel)
+    assert sharp.w_travel == 6.0                  # a sharper NMPC keeps the shipped weight
