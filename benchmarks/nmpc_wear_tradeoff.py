@@ -14,8 +14,11 @@ Not a test: it prints a table and saves it, asserting nothing.
 
 Usage::
 
-    python benchmarks/nmpc_wear_tradeoff.py                         # rti, weights 0,0.3,1,3,10
-    python benchmarks/nmpc_wear_tradeoff.py --modes rti,converged --weights 0,1
+    python benchmarks/nmpc_wear_tradeoff.py                         # rti, weights 0,2,4,6
+    python benchmarks/nmpc_wear_tradeoff.py --modes converged --weights 0,6 --jobs 1 \
+        --results benchmarks/results/nmpc_wear_tradeoff_converged.json
+    python benchmarks/nmpc_wear_tradeoff.py --weights 0,0.3,1,3,10 --smoothing 0.01 \
+        --results benchmarks/results/nmpc_wear_tradeoff_smoothing_0.01.json
     python benchmarks/nmpc_wear_tradeoff.py --quick                 # 1 seed, weights 0,1,3
 
 Results: ``benchmarks/results/nmpc_wear_tradeoff.json``.
@@ -119,7 +122,7 @@ def table(summary: list, settle: float) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tasks", default="A,B")
-    ap.add_argument("--weights", default="0,0.3,1,3,10", help="w_travel values [1/(rad s)]")
+    ap.add_argument("--weights", default="0,2,4,6", help="w_travel values [1/(rad s)]")
     ap.add_argument("--modes", default="rti", help="NMPC modes: rti (the studies'), converged "
                     "(vereniki run's default)")
     ap.add_argument("--seeds", type=int, default=3, help="seeds 0..n-1 (default 3)")

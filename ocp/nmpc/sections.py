@@ -108,7 +108,7 @@ class CostWeights:
     w_power: float = 0.3
     r_thrust: tuple = (0.05, 0.05, 0.05)
     r_angle: tuple = (3.0, 3.0, 3.0)
-    w_travel: float = 6.0
+    w_travel: float = 0.0
     travel_smoothing: float = 0.03
     terminal_eta: tuple = (20.0, 20.0, 8000.0)
     terminal_nu: tuple = (2000.0, 2000.0, 8.0e5)
