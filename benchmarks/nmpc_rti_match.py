@@ -15,6 +15,7 @@ Usage::
 
     python benchmarks/nmpc_rti_match.py                      # A and B, seeds 0-2, 600 s
     python benchmarks/nmpc_rti_match.py --seeds 1 --t-final 120   # a quick look
+    python benchmarks/nmpc_rti_match.py --w-travel 6              # at a travel weight
 
 Results: ``benchmarks/results/nmpc_rti_match.json`` and ``.md`` (git-ignored), written after
 every run (an interrupted run keeps what finished).
@@ -45,10 +46,10 @@ B_AGGRESSIVENESS = 0.19
 
 
 def spec(task: str, mode: str, seed: int, t_final: float | None,
-         b_aggressiveness: float = B_AGGRESSIVENESS) -> RunSpec:
+         b_aggressiveness: float = B_AGGRESSIVENESS, extra: dict | None = None) -> RunSpec:
     """The campaign's run of the NMPC in ``mode`` (the campaigns' sea and sensor; Task B at
-    the campaign's tuning)."""
-    settings = {"mode": mode}
+    the campaign's tuning; ``extra``: further NMPC settings)."""
+    settings = {"mode": mode, **(extra or {})}
     if task == "B" and b_aggressiveness != 1.0:
         settings["aggressiveness"] = b_aggressiveness
     return RunSpec(task=task, controller="nmpc", settings=pairs(settings), seed=seed,
@@ -57,9 +58,9 @@ def spec(task: str, mode: str, seed: int, t_final: float | None,
 
 
 def run(task: str, mode: str, seed: int, t_final: float | None,
-        b_aggressiveness: float = B_AGGRESSIVENESS) -> dict:
+        b_aggressiveness: float = B_AGGRESSIVENESS, extra: dict | None = None) -> dict:
     """One run: its metrics, CPU time [s] and failed steps."""
-    record, _ = execute(spec(task, mode, seed, t_final, b_aggressiveness))
+    record, _ = execute(spec(task, mode, seed, t_final, b_aggressiveness, extra))
     if record["status"] == "failed":
         return {"status": "failed", "error": record["error"]}
     m = record["metrics"]
@@ -132,7 +133,12 @@ def main(argv=None) -> int:
     ap.add_argument("--b-aggressiveness", type=float, default=B_AGGRESSIVENESS,
                     help="Task B's NMPC aggressiveness (default %(default)s, the campaign's "
                          "d_max-matched tuning; 1 for the shipped one)")
+    ap.add_argument("--w-travel", type=float, default=None,
+                    help="the NMPC's w_travel (default the config's; written to "
+                         "nmpc_rti_match_w_travel_<value>.json)")
     args = ap.parse_args(argv)
+    extra = {} if args.w_travel is None else {"w_travel": args.w_travel}
+    stem = "nmpc_rti_match" + ("" if args.w_travel is None else f"_w_travel_{args.w_travel:g}")
     if not args.b_aggressiveness > 0:
         raise SystemExit("nmpc_rti_match: error: --b-aggressiveness must be > 0")
     modes = [m for m in args.modes.split(",") if m]
@@ -145,9 +151,10 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     doc = {"machine": machine_info(), "t_final_s": args.t_final or 600.0,
            "environment": DEFAULT_ENVIRONMENT, "sensor": DEFAULT_SENSOR,
-           "tolerance": TOLERANCE, "b_aggressiveness": args.b_aggressiveness, "runs": {}}
+           "tolerance": TOLERANCE, "b_aggressiveness": args.b_aggressiveness,
+           "settings": extra, "runs": {}}
     doc["machine"]["loadavg_start"] = loadavg()
-    saved = out / "nmpc_rti_match.json"
+    saved = out / f"{stem}.json"
     if args.keep and saved.is_file():
         old = json.loads(saved.read_text())
         if (old.get("t_final_s"), old.get("b_aggressiveness")) == (doc["t_final_s"],
@@ -159,16 +166,16 @@ def main(argv=None) -> int:
     jobs = [(t, s, m) for t in tasks for s in range(args.seeds) for m in modes]
     for task, seed, mode in tqdm(jobs, desc="nmpc runs", file=sys.stderr):
         doc["runs"].setdefault(f"{task}/{seed}", {})[mode] = run(task, mode, seed, args.t_final,
-                                                                 args.b_aggressiveness)
+                                                                 args.b_aggressiveness, extra)
         doc["comparison"] = compare(doc["runs"])
         cpu = {m: [r[m]["cpu_s"] for r in doc["runs"].values() if "cpu_s" in r.get(m, {})]
                for m in MODES}
         doc["cpu_per_run_s"] = {m: sum(v) / len(v) for m, v in cpu.items() if v}
         doc["machine"]["loadavg_end"] = loadavg()
-        (out / "nmpc_rti_match.json").write_text(json.dumps(doc, indent=2))
-        (out / "nmpc_rti_match.md").write_text(markdown(doc) + "\n")
+        saved.write_text(json.dumps(doc, indent=2))
+        (out / f"{stem}.md").write_text(markdown(doc) + "\n")
     print(markdown(doc))
-    print(f"written {out / 'nmpc_rti_match.json'} and {out / 'nmpc_rti_match.md'}")
+    print(f"written {saved} and {out / (stem + '.md')}")
     return 0
 
 
