@@ -13,6 +13,18 @@ which always does); the NMPC then tries the same step once more without the mult
 cost's convex Hessian), and after that runs the converged ``cold_start_solver`` (fatrop) as the
 rescue, which also solves the first step.
 
+The QP's Hessian carries ``rti_angle_regularisation`` (default 0.3 per rad^2 in the scaled
+cost) on its diagonal at the jets' commanded angles (:func:`qp_data`): a proximal term that
+shortens the angle steps where the exact Hessian is indefinite and leaves the SQP's fixed
+points where they are (the gradient and the constraints are the NLP's). Why: without it, after
+a swing of the disturbance estimate in the sea, one full step turned an idling jet's planned
+angles by up to 15 rad, the linearisation failed there (shooting gaps of up to 0.3 in scaled
+velocity, mid-horizon, against ``rti_accept_violation`` 0.01), the further steps diverged or
+hpipm failed, and fatrop rescued 2-8 steps of 600 in the sea and 5-6 in the approach (Task
+A, sea, GPS, seeds 0-2). With it the same QPs end within 0.005 after one step, no rescue is
+left in the sea and 4 remain in the approach (jets turning round at full thrust), which 5 SQP
+steps or 200 hpipm iterations do not remove.
+
 The Hessian is indefinite where a jet idles (see :mod:`ocp.nmpc.problem`). hpipm's speed modes
 factorise it with the classical Riccati recursion (``square_root_alg=0``, set in the generated
 C by the codegen fix-up, :mod:`codegen.fixups`) but not with the square-root one, CasADi's
@@ -42,7 +54,7 @@ from .layout import FUNCTION_OUTPUTS, NJ, NPW
 from .target import NREF
 
 __all__ = ["FEEDBACK_INPUTS", "HPIPM_MAX_ITER", "PREPARE_INPUTS", "PREPARE_OUTPUTS", "evaluate",
-           "feedback_function", "is_rti", "prepare_function", "qp_plugin", "qp_sizes",
+           "feedback_function", "is_rti", "prepare_function", "qp_data", "qp_plugin", "qp_sizes",
            "rti_solution"]
 
 #: Inputs and outputs of the preparation Function (:func:`prepare_function`).
@@ -72,10 +84,25 @@ def is_rti(config, solver: str, overrides: dict) -> bool:
     return solver == "sqp" and config.mode == "rti" and not overrides
 
 
+def qp_data(ocp, sqp, w0, par, lam_g0) -> dict:
+    """The QP of one real-time SQP step (:func:`ocp.nmpc.multiple_shooting.rti_qp_data`), its
+    Hessian with ``rti_angle_regularisation`` added on the diagonal at the jets' commanded
+    angles (the module docstring); the sparsity stays the sqpmethod's."""
+    data = ms.rti_qp_data(sqp, w0, par, lam_g0)
+    mu = ocp.config.rti_angle_regularisation
+    if mu == 0:
+        return data
+    stage = ocp.nx + ocp.nu
+    idx = [ocp.nx + k * stage + 3 + j for k in range(ocp.N) for j in range(3)]
+    H = data["h"] + ca.DM(ca.Sparsity.triplet(ocp.nw, ocp.nw, idx, idx), mu)
+    assert H.sparsity() == data["h"].sparsity()     # the angles' diagonal is in the Hessian's
+    return dict(data, h=H)
+
+
 def rti_solution(ocp, sqp, w0, par, lbw, ubw, lam_x0, lam_g0) -> dict:
     """One full SQP step of ``ocp`` (an :class:`ocp.nmpc.problem.NMPCProblem`) on hpipm, symbolic:
     ``{"x", "lam_x", "lam_g", "f"}`` like an nlpsol's outputs."""
-    data = ms.rti_qp_data(sqp, w0, par, lam_g0)
+    data = qp_data(ocp, sqp, w0, par, lam_g0)
     plugin = qp_plugin(ocp.config)
     opts = (ocp.hpipm_options(ocp.config.hpipm_mode, HPIPM_MAX_ITER, error_on_fail=True)
             if plugin == "hpipm" else dict(ms.QRQP_OPTIONS, max_iter=100))
@@ -149,7 +176,7 @@ def prepare_function(ocp) -> ca.Function:
     pw = ca.MX.sym("pose_weights", NPW)
     J_s = ca.MX.sym("J_s", NJ)
     par = ca.vertcat(w0[:NX] * ca.DM(ocp.x_scale), eta_ref, d_hat, J_s, pw)
-    data = ms.rti_qp_data(S, w0, par, lam_g0)
+    data = qp_data(ocp, S, w0, par, lam_g0)
     lbx, ubx = ca.DM(ocp.lbw) - w0, ca.DM(ocp.ubw) - w0
     qp = ca.vertcat(data["h"].nz[:], data["a"].nz[:], data["g"], ca.DM(ocp.lbg) - data["g0"],
                     ca.DM(ocp.ubg) - data["g0"], lbx[NX:], ubx[NX:],

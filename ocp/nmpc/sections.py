@@ -228,6 +228,9 @@ class RealTime:
         In ``mode="rti"``: at most this many SQP steps per control step (0: 3; at most 10) [-].
     rti_accept_violation : float
         Largest constraint violation of a real-time plan before a further step [scaled units].
+    rti_angle_regularisation : float
+        Added to the real-time QP's Hessian at the jets' commanded angles: shorter angle steps
+        where the exact Hessian is indefinite, the SQP's fixed point unchanged [1/rad^2].
     deadline : bool
         Act on the CPU-time budget (results then depend on the machine) [-].
     time_budget_s : float or None
@@ -238,12 +241,14 @@ class RealTime:
     mode: str = "converged"
     real_time_iterations: int = 0
     rti_accept_violation: float = 0.01
+    rti_angle_regularisation: float = 0.3
     deadline: bool = False
     time_budget_s: float | None = None
 
     def __post_init__(self) -> None:
         check_choice("mode", self.mode, MODES)
         check_positive("rti_accept_violation", self.rti_accept_violation)
+        check_nonnegative("rti_angle_regularisation", self.rti_angle_regularisation)
         _set(self, "real_time_iterations",
              check_int("real_time_iterations", self.real_time_iterations, 0, 100))
         if not isinstance(self.deadline, (bool, np.bool_)):
