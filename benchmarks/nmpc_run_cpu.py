@@ -51,7 +51,8 @@ def run_cpu(t_final: float, seed: int, settings: list, out_dir: str) -> tuple[fl
     """User + sys CPU [s] of one ``vereniki run`` child process, and its run's step times."""
     cmd = [sys.executable, "-m", "sim.cli", "run", "--task", "A", "--controller", "nmpc",
            "--set", "mode=rti", *[a for s in settings for a in ("--set", s)],
-           "--t-final", f"{t_final:g}", "--seed", str(seed), "--out", out_dir]
+           "--t-final", f"{t_final:g}", "--seed", str(seed), "--out", out_dir, "--name", "run",
+           "--overwrite"]
     env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
     proc = subprocess.Popen(cmd, cwd=out_dir, env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE)
@@ -61,7 +62,7 @@ def run_cpu(t_final: float, seed: int, settings: list, out_dir: str) -> tuple[fl
     proc.returncode = os.waitstatus_to_exitcode(status)
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}):\n{err}")
-    metrics = json.loads((Path(out_dir) / "taskA_nmpc.json").read_text())["metrics"]
+    metrics = json.loads((Path(out_dir) / "run.json").read_text())["metrics"]
     return usage.ru_utime + usage.ru_stime, {k: metrics.get(k) for k in STEP_KEYS}
 
 
