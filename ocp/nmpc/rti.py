@@ -14,7 +14,9 @@ cost's convex Hessian), and after that runs the converged ``cold_start_solver`` 
 rescue, which also solves the first step.
 
 The QP's Hessian carries ``rti_angle_regularisation`` (default 0.3 per rad^2 in the scaled
-cost) on its diagonal at the jets' commanded angles (:func:`qp_data`): a proximal term that
+cost, times the velocity weights relative to the shipped ones, so ``aggressiveness`` s
+scales it by s^2 as it does them) on its diagonal at the jets' commanded angles
+(:func:`qp_data`): a proximal term that
 shortens the angle steps where the exact Hessian is indefinite and leaves the SQP's fixed
 points where they are (the gradient and the constraints are the NLP's). Why: without it, after
 a swing of the disturbance estimate in the sea, one full step turned an idling jet's planned
@@ -51,6 +53,7 @@ from model import ND, NX
 
 from . import multiple_shooting as ms
 from .layout import FUNCTION_OUTPUTS, NJ, NPW
+from .sections import CostWeights
 from .target import NREF
 
 __all__ = ["FEEDBACK_INPUTS", "HPIPM_MAX_ITER", "PREPARE_INPUTS", "PREPARE_OUTPUTS", "evaluate",
@@ -87,14 +90,18 @@ def is_rti(config, solver: str, overrides: dict) -> bool:
 def qp_data(ocp, sqp, w0, par, lam_g0) -> dict:
     """The QP of one real-time SQP step (:func:`ocp.nmpc.multiple_shooting.rti_qp_data`), its
     Hessian with ``rti_angle_regularisation`` added on the diagonal at the jets' commanded
-    angles (the module docstring); the sparsity stays the sqpmethod's."""
+    angles, times the velocity weights ``q_nu`` of ``par`` relative to the shipped ones (the
+    module docstring); the sparsity stays the sqpmethod's."""
     data = ms.rti_qp_data(sqp, w0, par, lam_g0)
     mu = ocp.config.rti_angle_regularisation
     if mu == 0:
         return data
+    q_nu = par[ocp.np - NPW + 6:ocp.np - NPW + 9]       # runtime input: every scale, one C
+    mu = mu * ca.sum1(q_nu) / float(np.sum(CostWeights().q_nu))
     stage = ocp.nx + ocp.nu
     idx = [ocp.nx + k * stage + 3 + j for k in range(ocp.N) for j in range(3)]
-    H = data["h"] + ca.DM(ca.Sparsity.triplet(ocp.nw, ocp.nw, idx, idx), mu)
+    H = data["h"] + ca.MX(ca.Sparsity.triplet(ocp.nw, ocp.nw, idx, idx),
+                          ca.repmat(mu, len(idx), 1))
     assert H.sparsity() == data["h"].sparsity()     # the angles' diagonal is in the Hessian's
     return dict(data, h=H)
 

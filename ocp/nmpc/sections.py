@@ -229,8 +229,8 @@ class RealTime:
     rti_accept_violation : float
         Largest constraint violation of a real-time plan before a further step [scaled units].
     rti_angle_regularisation : float
-        Added to the real-time QP's Hessian at the jets' commanded angles: shorter angle steps
-        where the exact Hessian is indefinite, the SQP's fixed point unchanged [1/rad^2].
+        Added to the real-time QP's Hessian at the jets' commanded angles, times ``sum(q_nu)``
+        over the shipped one: shorter angle steps, the SQP's fixed point unchanged [1/rad^2].
     deadline : bool
         Act on the CPU-time budget (results then depend on the machine) [-].
     time_budget_s : float or None

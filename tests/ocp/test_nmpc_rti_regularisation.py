@@ -47,6 +47,12 @@ def test_the_regularisation_is_added_on_the_hessian_diagonal_at_the_angles_only(
     assert on.sum() == 3 * N
     np.testing.assert_allclose(q1[:h_nnz][on] - q0[:h_nnz][on], 0.7, rtol=1e-12)
     np.testing.assert_array_equal(q1[:h_nnz][~on], q0[:h_nnz][~on])
+    # with the velocity weights (a runtime input) times 0.25, a quarter of it
+    pw = plain.pose_weights.copy()
+    pw[6:9] *= 0.25
+    q2 = np.asarray(reg.rti_split_functions()["rti_prepare"](*args[:-1], pw)).ravel()
+    q3 = np.asarray(plain.rti_split_functions()["rti_prepare"](*args[:-1], pw)).ravel()
+    np.testing.assert_allclose(q2[:h_nnz][on] - q3[:h_nnz][on], 0.7 * 0.25, rtol=1e-12)
 
 
 @pytest.mark.parametrize("mu", [0.0, 1.0])
