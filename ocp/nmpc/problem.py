@@ -113,10 +113,11 @@ from .solvers import ProblemSolvers
 from .target import NREF, build_target
 
 
-def travel_term(dphi, smoothing: float):
-    """``sum_i sqrt(dphi_i^2 + eps^2) - eps`` [rad]: the angle changes' absolute values,
-    smoothed within ``eps = smoothing`` of zero (convex, twice differentiable, 0 at 0)."""
-    return ca.sum1(ca.sqrt(dphi ** 2 + smoothing ** 2) - smoothing)
+def travel_term(dphi, smoothing: float, load=1.0):
+    """``sum_i load_i (sqrt(dphi_i^2 + eps^2) - eps)`` [rad]: the angle changes' absolute
+    values, smoothed within ``eps = smoothing`` of zero (convex in ``dphi``, twice
+    differentiable, 0 at 0), each weighted by its jet's ``load`` (1: unweighted)."""
+    return ca.sum1(load * (ca.sqrt(dphi ** 2 + smoothing ** 2) - smoothing))
 
 
 class NMPCProblem(ProblemSolvers, ms.StageLayout):
@@ -212,9 +213,15 @@ class NMPCProblem(ProblemSolvers, ms.StageLayout):
         power_kw = sum(excess) / 1e3
         # Azimuth travel: a smoothed |phi_des - phi| (tau_phi times the angle rate), an L1
         # penalty that, unlike the quadratic r_angle, charges small slews as much per radian as
-        # large ones, so the plan holds an angle rather than follow the waves.
+        # large ones, so the plan holds an angle rather than follow the waves. Each jet's share
+        # is weighted by its steady-state load J_s / (J_s + travel_load): a loaded gear is what
+        # wears, and in calm water (J_s = J_min) the jets turn freely, as without the term
+        # (else it holds idle jets where they point, off the calm optimum). J_s is a parameter
+        # of the OCP, so the term stays convex and its curvature exact.
         w_travel, eps = ca.SX.sym("w_travel"), ca.SX.sym("travel_smoothing")
-        self.travel = travel_term(uv[3:6] - xz[9:12], eps)
+        dphi = uv[3:6] - xz[9:12]
+        load = Js / (Js + cfg.travel_load)
+        self.travel = travel_term(dphi, eps, load)
         l_stage = self.h * (ca.sumsqr(r_stage) + cfg.w_power * power_kw + w_travel * self.travel)
         self.stage_cost = ca.Function(
             "nmpc_stage_cost", [z, v, ref, Js, q_eta, q_nu, w_travel, eps], [l_stage],
@@ -230,7 +237,7 @@ class NMPCProblem(ProblemSolvers, ms.StageLayout):
         H_travel = ca.hessian(self.travel, zv)[0]          # convex: its exact curvature
         H_stage = (2 * self.h * ca.mtimes(Jr.T, Jr) + self.h * cfg.w_power * H_power
                    + self.h * w_travel * H_travel)
-        self.gn_stage = ca.Function("nmpc_gn_stage", [z, v, ref, q_eta, q_nu, w_travel, eps],
+        self.gn_stage = ca.Function("nmpc_gn_stage", [z, v, ref, Js, q_eta, q_nu, w_travel, eps],
                                     [H_stage])
         Jt = ca.jacobian(r_term, z)
         self.gn_terminal = ca.Function("nmpc_gn_terminal", [z, ref, q_term, q_term_nu],
@@ -264,13 +271,13 @@ class NMPCProblem(ProblemSolvers, ms.StageLayout):
         N, w, par = self.N, ca.MX.sym("w", self.nw), ca.MX.sym("p", self.np)
         self.stage_functions = self._stage_view()
         f, g = stagewise.nlp(self, self.stage_functions, w, par)
-        ref, _, _, (q_eta, q_term, q_nu, q_term_nu, w_travel, eps) = self._parameter_parts(par)
+        ref, _, Js, (q_eta, q_term, q_nu, q_term_nu, w_travel, eps) = self._parameter_parts(par)
         Z, V = self.split(w)
         self.nlp = {"x": w, "p": par, "f": f, "g": g}
         self.g_fn = ca.Function("nmpc_g", [w, par], [g], ["w", "p"], ["g"])
         self.f_fn = ca.Function("nmpc_f", [w, par], [f], ["w", "p"], ["f"])
         # Gauss-Newton Hessian, block diagonal stage by stage.
-        blocks = [self.gn_stage(Z[k], V[k], ref, q_eta, q_nu, w_travel, eps) for k in range(N)]
+        blocks = [self.gn_stage(Z[k], V[k], ref, Js, q_eta, q_nu, w_travel, eps) for k in range(N)]
         blocks.append(self.gn_terminal(Z[N], ref, q_term, q_term_nu))
         self._gn_hessian = ca.diagcat(*blocks)
         self._w, self._p = w, par

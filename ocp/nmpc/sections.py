@@ -97,6 +97,8 @@ class CostWeights:
         Weight on the jets' azimuth travel, the smoothed ``|phi_des - phi|`` summed over them [1/(rad s)].
     travel_smoothing : float
         Half-width of the rounding of that absolute value at zero [rad], > 0.
+    travel_load : float
+        Thrust at which a jet's travel weighs half [N], > 0: each jet's share is J / (J + travel_load).
     terminal_eta : tuple of 3 float
         Terminal weights on the pose error [1/m^2, 1/m^2, 1/rad^2].
     terminal_nu : tuple of 3 float
@@ -108,8 +110,9 @@ class CostWeights:
     w_power: float = 0.3
     r_thrust: tuple = (0.05, 0.05, 0.05)
     r_angle: tuple = (3.0, 3.0, 3.0)
-    w_travel: float = 0.0
+    w_travel: float = 6.0
     travel_smoothing: float = 0.03
+    travel_load: float = 2000.0
     terminal_eta: tuple = (20.0, 20.0, 8000.0)
     terminal_nu: tuple = (2000.0, 2000.0, 8.0e5)
 
@@ -120,6 +123,7 @@ class CostWeights:
         _set(self, "w_travel", check_nonnegative("w_travel", self.w_travel, " 1/(rad s)"))
         _set(self, "travel_smoothing",
              check_positive("travel_smoothing", self.travel_smoothing, " rad"))
+        _set(self, "travel_load", check_positive("travel_load", self.travel_load, " N"))
 
 
 @dataclass(frozen=True)

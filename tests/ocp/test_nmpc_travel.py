@@ -44,9 +44,34 @@ def test_travel_cost_vanishes_for_commands_at_the_jets_angles():
         l0 = float(ocp.stage_cost(z, v, ref, Js, q_eta, q_nu, 0.0, 0.01))
         l5 = float(ocp.stage_cost(z, v, ref, Js, q_eta, q_nu, 5.0, 0.01))
         assert (abs(l5 - l0) > 1e-3) == changes
-        if changes:                                # h w_travel sum |dphi| to the smoothing
+        if changes:              # h w_travel sum J_s/(J_s + travel_load) |dphi| to the smoothing
             dphi = U_SCALE[3:6] * v[3:6] - X_SCALE[9:12] * z[9:12]
-            assert l5 - l0 == pytest.approx(ocp.h * 5.0 * np.abs(dphi).sum(), rel=0.05)
+            load = Js / (Js + ocp.config.travel_load)
+            assert l5 - l0 == pytest.approx(ocp.h * 5.0 * (load * np.abs(dphi)).sum(), rel=0.05)
+
+
+def _travel_cost(ocp, load, dphi, w=5.0):
+    """The travel part of the stage cost [-] of jets whose steady-state target is ``load`` [N],
+    commanded by ``dphi`` [rad]."""
+    rng = np.random.default_rng(3)
+    z, v, ref, _, q_eta, q_nu = _stage_cost_inputs(ocp, rng, True)
+    Js = np.asarray(load, float)
+    v[3:6] = z[9:12] + np.asarray(dphi, float) / U_SCALE[3:6]
+    return (float(ocp.stage_cost(z, v, ref, Js, q_eta, q_nu, w, 0.03))
+            - float(ocp.stage_cost(z, v, ref, Js, q_eta, q_nu, 0.0, 0.03)))
+
+
+def test_travel_is_weighted_by_the_jets_load_so_an_idle_jet_turns_almost_freely():
+    ocp = NMPCProblem(PLATFORM, NMPCConfig(horizon=5))
+    p, J_half = PLATFORM.params, ocp.config.travel_load
+    slew = [0.5, 0.0, 0.0]
+    full, half, idle = (_travel_cost(ocp, [J, 5e3, 5e3], slew) for J in (p.J_max, J_half, p.J_min))
+    share = lambda J: J / (J + J_half)                              # noqa: E731
+    assert full > 0 and half == pytest.approx(full * 0.5 / share(p.J_max), rel=1e-9)
+    assert idle == pytest.approx(full * share(p.J_min) / share(p.J_max), rel=1e-9)
+    assert idle < 0.01 * full                   # calm water (J_s = J_min): the slew is free
+    # the same slew of another jet at the same load costs the same
+    assert _travel_cost(ocp, [5e3, p.J_max, 5e3], [0.0, 0.5, 0.0]) == pytest.approx(full)
 
 
 def test_travel_cost_gradient_and_curvature_match_finite_differences():
@@ -65,9 +90,10 @@ def test_travel_cost_gradient_and_curvature_match_finite_differences():
         fd = (float(travel(*np.split(x + e, [12]), 2.0))
               - float(travel(*np.split(x - e, [12]), 2.0))) / (2 * eps)
         assert g[i] == pytest.approx(fd, rel=1e-6, abs=1e-8)
-    # its curvature enters the Gauss-Newton Hessian exactly (the term is convex)
-    H1 = np.asarray(ocp.gn_stage(z, v, ref, q_eta, q_nu, 2.0, 0.01))
-    H0 = np.asarray(ocp.gn_stage(z, v, ref, q_eta, q_nu, 0.0, 0.01))
+    # its curvature enters the Gauss-Newton Hessian exactly (the term is convex: its load
+    # weights are parameters of the OCP)
+    H1 = np.asarray(ocp.gn_stage(z, v, ref, Js, q_eta, q_nu, 2.0, 0.01))
+    H0 = np.asarray(ocp.gn_stage(z, v, ref, Js, q_eta, q_nu, 0.0, 0.01))
     gp = lambda xx: np.asarray(grad(*np.split(xx, [12]), 2.0)).ravel()    # noqa: E731
     for i in (9, 10, 11, 15, 16, 17):
         e = np.zeros(18)
@@ -77,14 +103,18 @@ def test_travel_cost_gradient_and_curvature_match_finite_differences():
     assert np.linalg.eigvalsh(H1 - H0).min() > -1e-9
 
 
-def _plan_travel(ocp, x0, pose_weights):
-    out = ocp.solve("fatrop", x0, np.zeros(3), np.zeros(3), ocp.initial_guess(x0),
+def _plan_travel(ocp, x0, pose_weights, d_hat=(0.0, 0.0, 0.0)):
+    out = ocp.solve("fatrop", x0, np.zeros(3), np.asarray(d_hat, float), ocp.initial_guess(x0),
                     max_iter=500, pose_weights=pose_weights)
     phi = np.vstack([x0[9:12], out["u_plan"][3:6].T])
     return np.abs(np.diff(phi, axis=0)).sum(), out
 
 
-def test_a_higher_travel_weight_gives_a_plan_with_less_azimuth_travel():
+#: a steady push [N, N, N m] in {I}: it loads the jets (their steady-state target J_s)
+PUSH = (6e3, 3e3, 0.0)
+
+
+def test_a_higher_travel_weight_gives_a_plan_with_less_azimuth_travel_under_load():
     ocp = NMPCProblem(PLATFORM, NMPCConfig(horizon=20))
     x0 = PLATFORM.initial_state(TASKS["A"].eta_start)
     base = ocp.pose_weights.copy()
@@ -92,14 +122,30 @@ def test_a_higher_travel_weight_gives_a_plan_with_less_azimuth_travel():
     for w in (0.0, 3.0, 30.0):
         pw = base.copy()
         pw[NPW - 2] = w
-        t, out = _plan_travel(ocp, x0, pw)
+        t, out = _plan_travel(ocp, x0, pw, PUSH)
         assert out["max_violation"] < 1e-6
         travel.append(t)
     assert travel[0] > travel[1] > travel[2]
     # the run-time weight acts as the config's does
     ocp3 = NMPCProblem(PLATFORM, NMPCConfig(horizon=20, w_travel=3.0))
     assert ocp3.pose_weights[NPW - 2] == 3.0
-    assert _plan_travel(ocp3, x0, None)[0] == pytest.approx(travel[1], rel=1e-6)
+    assert _plan_travel(ocp3, x0, None, PUSH)[0] == pytest.approx(travel[1], rel=1e-6)
+
+
+def test_the_travel_weight_holds_loaded_jets_and_lets_idle_ones_turn():
+    # no disturbance: every jet's target is J_min, its travel weighs J_min / (J_min + travel_load)
+    ocp = NMPCProblem(PLATFORM, NMPCConfig(horizon=20))
+    x0 = PLATFORM.initial_state(TASKS["A"].eta_start)
+    t0, t30 = [], []
+    for w, out in ((0.0, t0), (30.0, t30)):
+        pw = ocp.pose_weights.copy()
+        pw[NPW - 2] = w
+        out.append(_plan_travel(ocp, x0, pw)[0])
+        out.append(_plan_travel(ocp, x0, pw, PUSH)[0])
+    # loaded, the plan all but stops turning its jets (measured 0.2 % of its travel at 0);
+    # idle, it still turns them (the cold start's slews to the approach, measured 67 %)
+    assert t30[1] < 0.05 * t0[1]
+    assert t30[0] > 0.5 * t0[0]
 
 
 @pytest.mark.parametrize("settings, name", [
