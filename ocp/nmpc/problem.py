@@ -27,9 +27,9 @@ angle rate inside 0.84 rad/s on every interval; the jet then never reaches the p
 
 Cost
 ----
-``sum_k h (|r_k|^2 + w_power sum_i D_P(J_des,k,i; J_s,i)/kW + w_travel sum_i A(phi_des,k,i -
-phi_k,i)) + |r_N|^2``, ``A(e) = sqrt(e^2 + eps^2) - eps`` (``eps = travel_smoothing``), with the
-weighted residuals
+``sum_k h (|r_k|^2 + w_power sum_i D_P(J_des,k,i; J_s,i)/kW + w_travel sum_i L_i A(phi_des,k,i -
+phi_k,i)) + |r_N|^2``, ``A(e) = sqrt(e^2 + eps^2) - eps`` (``eps = travel_smoothing``), ``L_i =
+J_s,i / (J_s,i + travel_load)``, with the weighted residuals
 
 * pose ``[x - x_r, y - y_r, 2 sin((psi - psi_r)/2)]``: the heading term ``4 sin^2(e/2)
   = 2 (1 - cos e)`` is wrap-safe (same value for psi and psi + 2 pi) and is e^2 for small e;
@@ -50,7 +50,9 @@ weighted residuals
 
 The travel term charges the jets' azimuth travel per radian, small slews as much as large
 ones: the quadratic angle term alone lets the plan follow the waves with many small slews
-(about three times the Laguerre MPC's travel in the sea). It is stage-wise like the angle term;
+(about three times the Laguerre MPC's travel in the sea). Each jet's share is weighted by its
+steady-state load ``L_i``: in calm water (``J_s = J_min``) the jets turn almost freely. It is
+stage-wise like the angle term;
 a penalty on ``phi_des,k - phi_des,k-1`` would couple neighbouring stages. ``w_travel`` and
 ``eps`` are runtime inputs, as the pose weights are (one compiled solver for every value).
 

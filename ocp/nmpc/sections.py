@@ -94,7 +94,8 @@ class CostWeights:
     r_angle : tuple of 3 float
         Weights on each jet's angle change ``phi_des - phi`` [1/(rad^2 s)].
     w_travel : float
-        Weight on the jets' azimuth travel, the smoothed ``|phi_des - phi|`` summed over them [1/(rad s)].
+        Weight on the jets' azimuth travel, the smoothed ``|phi_des - phi|`` summed over them, each
+        weighted by its steady-state load [1/(rad s)].
     travel_smoothing : float
         Half-width of the rounding of that absolute value at zero [rad], > 0.
     travel_load : float
