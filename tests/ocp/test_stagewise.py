@@ -70,11 +70,12 @@ def test_stagewise_nlp_is_the_ocps_nlp_written_out(platform):
     w, par = ocp.nlp["x"], ocp.nlp["p"]
     ref, d, Js = par[12:15], par[15:18], par[18:21]
     q_eta, q_term, q_nu, q_term_nu = (par[21 + 3 * i:24 + 3 * i] for i in range(4))
+    w_travel, eps = par[33], par[34]
     Z, V = ocp.split(w)
     g, f = [], 0
     for k in range(ocp.N):
         g += [Z[k + 1] - ocp.stage(Z[k], V[k], d), V[k][3:6] - Z[k][9:12]]
-        f += ocp.stage_cost(Z[k], V[k], ref, Js, q_eta, q_nu)
+        f += ocp.stage_cost(Z[k], V[k], ref, Js, q_eta, q_nu, w_travel, eps)
     f += ocp.terminal_cost(Z[ocp.N], ref, q_term, q_term_nu)
     written = ca.Function("written", [w, par], [f, ca.vertcat(*g)])
     wv, pv, _ = _point(ocp, 7)
