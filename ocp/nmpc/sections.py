@@ -99,7 +99,8 @@ class CostWeights:
     travel_smoothing : float
         Half-width of the rounding of that absolute value at zero [rad], > 0.
     travel_load : float
-        Thrust at which a jet's travel weighs half [N], > 0: each jet's share is J / (J + travel_load).
+        Steady-state thrust at which a jet's travel weighs half [N], > 0: its share is
+        ``J_s / (J_s + travel_load)``.
     terminal_eta : tuple of 3 float
         Terminal weights on the pose error [1/m^2, 1/m^2, 1/rad^2].
     terminal_nu : tuple of 3 float
