@@ -339,8 +339,11 @@ def simulate_measurements(ctrl, n):
     return seen
 
 
-def test_the_feedback_moves_the_prepared_qp_with_the_updated_disturbance_to_first_order():
-    ctrl = controller(mode="rti", codegen=False)
+def _moved_plans(scale: float, **settings):
+    """The first plans of a feedback prepared at the predicted disturbance ``d0`` and updated to
+    ``d1 = d0 + scale [8 N, -5 N, 200 N m]`` (a measurement update's size at scale 1): prepared
+    at ``d1`` (exact), at ``d0`` and not moved (stale), at ``d0`` and moved to ``d1``."""
+    ctrl = controller(mode="rti", codegen=False, **settings)
     m = simulate_measurements(ctrl, 3)
     ctrl.reset(0.0, m[0])
     ctrl.step(0.0, m[0])
@@ -351,7 +354,7 @@ def test_the_feedback_moves_the_prepared_qp_with_the_updated_disturbance_to_firs
     p = ctrl._prepared
     x0 = np.asarray(m[2].x, float)
     d0 = p.d_hat
-    d1 = d0 + np.array([8.0, -5.0, 200.0])            # a measurement update's size
+    d1 = d0 + scale * np.array([8.0, -5.0, 200.0])
 
     def plan(d_prep, d_new):
         J = ocp._target_num(ctrl.eta_ref, d_prep)
@@ -361,7 +364,23 @@ def test_the_feedback_moves_the_prepared_qp_with_the_updated_disturbance_to_firs
         return np.asarray(out[3])                       # u_plan
 
     exact, stale, moved = plan(d1, d1), plan(d0, d0), plan(d0, d1)
-    # prepared at the prediction and moved to the update: far closer to the QP prepared at
-    # the update than the unmoved one (measured 2.5 orders of magnitude; first order: the
-    # error shrinks with the square of the change, until the active set changes)
-    assert np.max(np.abs(moved - exact)) < 0.05 * np.max(np.abs(stale - exact))
+    return np.max(np.abs(moved - exact)), np.max(np.abs(stale - exact))
+
+
+def test_the_feedback_moves_the_prepared_qp_with_the_updated_disturbance_to_first_order():
+    # without the travel term the plan moves with the disturbance at first order, and the move
+    # takes that part: far closer to the QP prepared at the update than the unmoved one
+    # (measured 2.5 orders of magnitude)
+    moved, stale = _moved_plans(1.0, w_travel=0.0)
+    assert moved < 0.05 * stale
+
+
+def test_the_moved_feedback_errs_at_second_order_with_the_travel_term():
+    # the default's travel term holds the loaded angles (its rounded kink), so the plan hardly
+    # moves at first order and the unmoved plan's error is mostly second order; the moved plan
+    # is still the closer one and its error shrinks with the square of the change (measured
+    # 96 times smaller at a tenth of it; a first-order error would shrink 10 times)
+    moved, stale = _moved_plans(1.0)
+    moved_small, _ = _moved_plans(0.1)
+    assert moved < 0.5 * stale
+    assert moved_small < moved / 30.0
