@@ -25,6 +25,7 @@ from ..study.capability import (
     directions_from_step,
     run_capability,
 )
+from ..study.capability.compare import stored_comparison, write_comparison
 from ..study.capability.config import DEFAULT_THRUST_LOSS, QUICK_DURATION_S, QUICK_SETTLING_TIME_S
 from ..study.capability.relation import DEFAULT_CURRENT_M_S, DEFAULT_RELATION_NAME, RELATIONS
 from ..study.capability.report import summary_lines
@@ -115,6 +116,11 @@ def capability_options(p: argparse.ArgumentParser) -> None:
     dy.add_argument("--failure", default="from-start", metavar="MODE",
                     help="when a failure case's jet fails: from-start (default) or transient "
                          "(at the settling time, the controller told 1 s later)")
+    dy.add_argument("--compare", nargs="+", default=None, metavar="DIR",
+                    help="run nothing: draw the controllers of these finished dynamic analyses "
+                         "(directories or capability.json files, made under the same settings) "
+                         "on one polar plot, intact and worst failure, into --out (default "
+                         "results/capability-compare)")
     r = p.add_argument_group("running")
     for flag, kw in RUNNING_OPTIONS:
         r.add_argument(flag, **kw)
@@ -153,9 +159,29 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
     print(f"vereniki: warning: {message}", file=sys.stderr)
 
 
+def cmd_compare(args) -> int:
+    """``--compare``: the stored analyses' controllers on one polar plot; nothing runs."""
+    given = [f for f in ("--dynamic", "--controller", "--resume", "--quick") if getattr(
+        args, f[2:].replace("-", "_"))]
+    if given:
+        raise UsageError(f"--compare draws finished analyses and runs nothing; drop {given[0]}")
+    comparison = stored_comparison(args.compare)    # every file is read before --out is made
+    out = prepare_out(Path(args.out) if args.out else Path("results") / "capability-compare",
+                      "--out")
+    files = write_comparison(comparison, out, convention=args.convention)
+    for name, numbers in comparison.dnv_numbers.items():
+        print(f"{name}: {dnv_label(numbers, level=None)} (dynamic; A, B intact, C, D worst single "
+              f"failure) from {comparison.sources[name]}")
+    print("  figures: " + ", ".join(str(p) for p in files.values()))
+    return 0
+
+
 def cmd_capability(args) -> int:
     """Static (and with ``--dynamic`` dynamic) capability: ``capability.md``,
-    ``capability.json`` and ``figures/`` (exit 1 if the results had to go elsewhere)."""
+    ``capability.json`` and ``figures/`` (exit 1 if the results had to go elsewhere); with
+    ``--compare`` only the comparison of stored analyses (:func:`cmd_compare`)."""
+    if args.compare is not None:
+        return cmd_compare(args)
     cfg = capability_config(args)
     relation = cfg.relation()                        # a malformed file fails before any work
     if args.dask is not None and cfg.dynamic:         # ... and so does an unreachable scheduler
@@ -196,4 +222,4 @@ def cmd_capability(args) -> int:
 
 
 __all__ = ["DEFAULT_DYNAMIC_CONTROLLER", "capability_config", "capability_options",
-           "cmd_capability"]
+           "cmd_capability", "cmd_compare"]

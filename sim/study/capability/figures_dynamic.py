@@ -70,11 +70,12 @@ def plot_comparison(static: dict, dynamic: dict, relation: IntensityRelation,
     items = []
     if case in static:
         items.append(series(static[case], f"static ({CASE_LABEL[case]})", color="black",
-                            linestyle="--", linewidth=1.2))
+                            linestyle="--", linewidth=1.2, alpha=1.0))
     for name, curves in dynamic.items():
         if case in curves:
             items.append(series(curves[case], controller_label(name),
-                                color=controller_color(name), linestyle="-", linewidth=2.0))
+                                color=controller_color(name), linestyle="-", linewidth=2.0,
+                                alpha=1.0))
     shown = [n for n, curves in dynamic.items() if case in curves]
     title = (f"Which controller holds the most weather ({CASE_LABEL[case]})" if len(shown) > 1
              else f"DP capability of {controller_label(shown[0])} against static ({CASE_LABEL[case]})"
