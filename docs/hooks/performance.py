@@ -186,6 +186,76 @@ def cli_startup(doc: dict) -> str:
             "trees taking turns run by run. Heavy modules `--help` imports: " + "; ".join(heavy) + ".")
 
 
+def _minutes(v):
+    return None if v is None else v / 60.0
+
+
+def _abcd(numbers) -> str:
+    if not isinstance(numbers, dict):
+        return "–"
+    return "(" + ",".join("-" if numbers.get(k) is None else str(numbers[k]) for k in "ABCD") + ")"
+
+
+def _timing_rows(doc: dict) -> list:
+    """One row per timed command of a capability benchmark (entries holding ``command``)."""
+    rows = []
+    for key, e in doc.items():
+        if not isinstance(e, dict) or "command" not in e:
+            continue
+        ctrls = e.get("controllers") or {}
+        runs = sum(c.get("runs") or 0 for c in ctrls.values()) or e.get("runs_in_store")
+        searches = sum(c.get("searches") or 0 for c in ctrls.values())
+        rate = searches / (e["wall_s"] / 60.0) if searches and e.get("wall_s") else None
+        load = e.get("loadavg_before") or [None]
+        after = e.get("loadavg_after") or [None]
+        rows.append((key, f"`{e['command']}`", e.get("finished"), _minutes(e.get("wall_s")),
+                     _minutes(e.get("cpu_process_tree_s")),
+                     _minutes(sum(c.get("runs_cpu_s") or 0.0 for c in ctrls.values())
+                              or e.get("runs_cpu_s")),
+                     runs, searches or None, rate,
+                     f"{fmt(load[0])} / {fmt(after[0])} / {fmt(e.get('load_1min_mean_during'))}",
+                     "; ".join(f"{n} {_abcd(c.get('dnv_numbers'))}" for n, c in ctrls.items())))
+    return rows
+
+
+_TIMING_HEAD = ("part", "command", "finished", "wall [min]", "CPU, process tree [min]",
+                "CPU in the runs [min]", "runs", "cases", "cases per wall minute",
+                "load before / after / mean", "(A,B,C,D)")
+
+
+def capability_nmpc(doc: dict) -> str:
+    """``benchmarks/capability_nmpc.py``: the timed analyses and, for the full one, the limit
+    [m/s] (DP number) per direction and case."""
+    out = table(_TIMING_HEAD, _timing_rows(doc))
+    full = (doc.get("full") or {}).get("controllers", {}).get("nmpc")
+    if full:
+        cases = list(full["limit_wind_speed_m_s"])
+        rows = [(fmt(d), *(f"{fmt(full['limit_wind_speed_m_s'][c][i])} "
+                           f"({full['dp_number'][c][i]})" for c in cases))
+                for i, d in enumerate(full["directions_deg"])]
+        out += ("\n\nThe NMPC's limiting wind speed [m/s] (DP number) per direction (towards, "
+                "relative to the heading):\n\n" + table(("direction [deg]", *cases), rows))
+    return out
+
+
+def capability_transient(doc: dict) -> str:
+    """``benchmarks/capability_nmpc.py transient``: per direction each controller's limits
+    [m/s] with jet A / B / C failed, and the timing."""
+    entries = {k: e for k, e in doc.items() if isinstance(e, dict) and e.get("controllers")}
+    cols, dirs, cells = [], None, {}
+    for key, e in entries.items():          # one controller and failure mode per entry
+        c = next(iter(e["controllers"].values()))
+        cols.append(key)
+        dirs = dirs or c["directions_deg"]
+        lim = c["limit_wind_speed_m_s"]
+        cells[key] = [" / ".join(fmt(lim[f][i]) if f in lim else "–"
+                                 for f in ("jet_A_failed", "jet_B_failed", "jet_C_failed"))
+                      for i in range(len(c["directions_deg"]))]
+    rows = [(fmt(d), *(cells[k][i] for k in cols)) for i, d in enumerate(dirs or [])]
+    return (table(("direction [deg]", *(f"{k}: jet A / B / C failed [m/s]" for k in cols)), rows)
+            + "\n\n" + table(_TIMING_HEAD, _timing_rows(doc)))
+
+
 class Benchmark(NamedTuple):
     """A known benchmark: what it measures, the command that writes its file, its table."""
 
@@ -219,6 +289,15 @@ KNOWN: dict[str, Benchmark] = {
     "cli_startup": Benchmark(
         "Command start-up", "Time from starting `vereniki` to its first output.",
         "python benchmarks/cli_startup.py", cli_startup),
+    "capability_nmpc": Benchmark(
+        "The NMPC's dynamic capability", "`vereniki capability --dynamic --controller nmpc` "
+        "(36 directions x 4 cases, the real-time NMPC, 2 workers) with its wall time, the CPU "
+        "time of its process tree and the machine's load; `warm` compiles the solvers first.",
+        "python benchmarks/capability_nmpc.py", capability_nmpc),
+    "capability_transient": Benchmark(
+        "Failure-transient limits", "The jet fails at the settling time and the controller is "
+        "told 1 s later (`--failure transient`, `--quick` runs), at 4 directions, per "
+        "controller.", "python benchmarks/capability_nmpc.py", capability_transient),
 }
 
 

@@ -112,3 +112,41 @@ def test_cli_startup_gets_a_column_per_tree_with_the_targets(hook, tmp_path):
     assert ["case", "this checkout abc1234 [s]", "compared def5678 [s]", "target [s]"] in rows
     assert ["vereniki --help", "0.062", "1.381", "0.5"] in rows
     assert "`def5678`: casadi, scipy" in text and "`abc1234`: none" in text
+
+
+def _timed(command, controllers, wall_s=600.0):
+    return {"command": command, "finished": True, "exit_code": 0, "wall_s": wall_s,
+            "cpu_process_tree_s": 1080.0, "loadavg_before": [1.5, 1.0, 1.0],
+            "loadavg_after": [2.5, 2.0, 2.0], "load_1min_mean_during": 2.25,
+            "controllers": controllers, "machine": MACHINE}
+
+
+def test_capability_nmpc_gets_its_timing_and_limits_per_direction(hook, tmp_path):
+    nmpc = {"dnv_numbers": {"A": 6, "B": 5, "C": 3, "D": None}, "directions_deg": [0.0, 90.0],
+            "limit_wind_speed_m_s": {"intact": [14.25, 12.5], "jet_A_failed": [9.0, 7.75]},
+            "dp_number": {"intact": [6, 5], "jet_A_failed": [4, 3]},
+            "searches": 4, "runs": 18, "runs_cpu_s": 540.0}
+    doc = {"full": _timed("vereniki capability --dynamic --controller nmpc", {"nmpc": nmpc}),
+           "machine": MACHINE}
+    (tmp_path / "capability_nmpc.json").write_text(json.dumps(doc))
+    rows = _table_rows(hook.render_results(tmp_path, root=tmp_path))
+    assert ["full", "`vereniki capability --dynamic --controller nmpc`", "yes", "10", "18", "9",
+            "18", "4", "0.4", "1.5 / 2.5 / 2.25", "nmpc (6,5,3,-)"] in rows
+    assert ["direction [deg]", "intact", "jet_A_failed"] in rows
+    assert ["90", "12.5 (5)", "7.75 (3)"] in rows
+
+
+def test_capability_transient_puts_the_controllers_side_by_side(hook, tmp_path):
+    def entry(name, k):
+        lim = {f"jet_{j}_failed": [k * (i + 1) + n for i in range(2)]
+               for n, j in enumerate("ABC")}
+        return _timed(f"vereniki capability --controller {name}", {name: {
+            "dnv_numbers": {}, "directions_deg": [0.0, 180.0], "limit_wind_speed_m_s": lim,
+            "searches": 6, "runs": 30}})
+
+    doc = {"nmpc/transient": entry("nmpc", 10.0), "lmpc/transient": entry("lmpc", 20.0)}
+    (tmp_path / "capability_transient.json").write_text(json.dumps(doc))
+    rows = _table_rows(hook.render_results(tmp_path, root=tmp_path))
+    assert ["direction [deg]", "nmpc/transient: jet A / B / C failed [m/s]",
+            "lmpc/transient: jet A / B / C failed [m/s]"] in rows
+    assert ["180", "20 / 21 / 22", "40 / 41 / 42"] in rows

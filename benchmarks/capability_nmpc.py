@@ -1,0 +1,203 @@
+"""The NMPC's dynamic capability as a user runs it, timed: the full analysis (36 directions x 4
+cases, its real-time mode) and the failure-transient limits at 4 directions next to the Laguerre
+MPC's.
+
+Usage::
+
+    python benchmarks/capability_nmpc.py warm        # compile the NMPC's solvers of every case
+    python benchmarks/capability_nmpc.py full        # vereniki capability --dynamic --controller nmpc
+    python benchmarks/capability_nmpc.py transient   # 4 directions, --quick, nmpc and lmpc
+    python benchmarks/capability_nmpc.py full --directions 0,90,180,270   # a feasibility run
+
+Each part runs the command line (``python -m sim.cli capability ...``) in a child process with
+``--jobs 2`` (default) into ``--out`` (default ``results/capability-nmpc-bench/<part>``,
+never committed) and records: the exact command, its wall time, the CPU time of the whole
+process tree (the command and its workers, ``RUSAGE_CHILDREN``), the runs' own CPU time as
+``capability.json`` gives it, the load average before and after and its mean over the run
+(sampled every 15 s: the machine may be shared), and per case and direction the limits with the
+DP numbers. ``warm`` is a 1-direction analysis of 100 s runs: it compiles (or finds in the
+cache) every solver the analysis needs, so that ``full`` measures the analysis, not the C
+compiler. ``--timeout MIN`` ends a run that takes longer and records what it finished (the runs
+in its store and their rate) instead of limits.
+
+Results: ``benchmarks/results/capability_nmpc.json`` (``warm`` and ``full``) and
+``benchmarks/results/capability_transient.json`` (``transient``), with the machine's info; each
+part replaces its own entry. Not a test: nothing is asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+from sim.io import loadavg, machine_info
+
+RESULTS = Path("benchmarks/results")
+DIRECTIONS_4 = "0,90,180,270"
+FAILURES = "jet_A_failed,jet_B_failed,jet_C_failed"
+
+
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def timed(args: list, timeout_s: float | None = None) -> dict:
+    """Run ``python -m sim.cli capability ARGS``: wall, process-tree CPU, load, exit code."""
+    cmd = [sys.executable, "-m", "sim.cli", "capability", *args]
+    samples, stop = [], threading.Event()
+
+    def sample() -> None:
+        while not stop.wait(15.0):
+            samples.append(os.getloadavg()[0])
+
+    load0, cpu0, t0 = loadavg(), _children_cpu(), time.perf_counter()
+    watcher = threading.Thread(target=sample, daemon=True)
+    watcher.start()
+    proc = subprocess.Popen(cmd, start_new_session=True)
+    try:
+        code, finished = proc.wait(timeout=timeout_s), True
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGINT)     # the command's own Ctrl-C: it stops its workers
+        try:
+            code = proc.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            code = proc.wait()
+        finished = False
+    wall = time.perf_counter() - t0
+    stop.set()
+    return {"command": "vereniki capability " + " ".join(args), "exit_code": code,
+            "finished": finished, "wall_s": wall, "cpu_process_tree_s": _children_cpu() - cpu0,
+            "loadavg_before": load0, "loadavg_after": loadavg(),
+            "load_1min_mean_during": sum(samples) / len(samples) if samples else None}
+
+
+def summary(out: Path) -> dict:
+    """Limits, DP numbers and the analysis' own counts from ``out/capability.json``."""
+    doc = json.loads((out / "capability.json").read_text())
+    res = {"static_dnv_numbers": doc["static"]["dnv_numbers"], "controllers": {}}
+    for name, e in doc["dynamic"].items():
+        searches = sum(len(c["limit_wind_speed_m_s"]) for c in e["cases"].values())
+        res["controllers"][name] = {
+            "dnv_numbers": e.get("dnv_numbers"), "directions_deg": e["directions_deg"],
+            "limit_wind_speed_m_s": {c: v["limit_wind_speed_m_s"] for c, v in e["cases"].items()},
+            "dp_number": {c: v["dp_number"] for c, v in e["cases"].items()},
+            "unavailable": e.get("unavailable", {}), "searches": searches,
+            "runs": len(e["runs"]), "executed_runs": e.get("executed_runs"),
+            "unhealthy_runs": e.get("unhealthy_runs"), "runs_cpu_s": e.get("runs_cpu_time_s"),
+            "dynamic_wall_s": e.get("wall_time_s"),
+            "transient_peak_radius_m": _peaks(e)}
+    return res
+
+
+def _peaks(entry: dict) -> dict | None:
+    """Case -> per direction the peak radius after the failure of the limit's run, where the
+    runs carry the transient's metrics."""
+    runs = [r for r in entry["runs"] if r.get("peak_radius_m") is not None]
+    if not runs:
+        return None
+    out = {}
+    for case, c in entry["cases"].items():
+        at = []
+        for d, v in zip(entry["directions_deg"], c["limit_wind_speed_m_s"], strict=True):
+            hit = [r["peak_radius_m"] for r in runs if r["case"] == case
+                   and r["direction_deg"] == d and abs(r["wind_speed_m_s"] - v) < 1e-9]
+            at.append(max(hit) if hit else None)
+        out[case] = at
+    return out
+
+
+def store_count(out: Path) -> dict:
+    """Finished runs in a store (for a run that was stopped)."""
+    recs = [json.loads(p.read_text()) for p in (out / "runs").glob("*.json")] if (
+        out / "runs").is_dir() else []
+    return {"runs_in_store": len(recs), "runs_ok": sum(r.get("status") == "ok" for r in recs),
+            "runs_cpu_s": sum(float(r.get("run_cpu_time_s") or 0.0) for r in recs)}
+
+
+def part(args: list, out: Path, timeout_s: float | None) -> dict:
+    row = timed([*args, "--out", str(out)], timeout_s)
+    row.update(summary(out) if row["finished"] and row["exit_code"] in (0, 1) else store_count(out))
+    return row
+
+
+def save(name: str, key: str, row: dict) -> Path:
+    """Replace ``key`` in ``benchmarks/results/<name>.json``, with the machine's info."""
+    path = RESULTS / f"{name}.json"
+    doc = json.loads(path.read_text()) if path.is_file() else {}
+    doc[key] = row
+    doc["machine"] = {**row["machine"], "loadavg_end": row["loadavg_after"]}
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(doc, indent=1) + "\n")
+    return path
+
+
+def report(key: str, row: dict) -> None:
+    print(f"\n{key}: {row['command']}")
+    print(f"  exit {row['exit_code']}{'' if row['finished'] else ' (stopped at the timeout)'}, "
+          f"wall {row['wall_s'] / 60:.1f} min, CPU of the process tree "
+          f"{row['cpu_process_tree_s'] / 60:.1f} min, load {row['loadavg_before'][0]:.2f} -> "
+          f"{row['loadavg_after'][0]:.2f} (mean {row['load_1min_mean_during'] or 0:.2f})")
+    for name, c in row.get("controllers", {}).items():
+        n = c["dnv_numbers"]
+        print(f"  {name}: (A,B,C,D) = ({n['A']},{n['B']},{n['C']},{n['D']}); {c['searches']} "
+              f"searches, {c['runs']} runs, {c['runs_cpu_s']:.0f} s CPU in the runs, "
+              f"{c['searches'] / (row['wall_s'] / 60):.2f} cases per minute")
+        for case, v in c["limit_wind_speed_m_s"].items():
+            print(f"    {case:>13}: " + " ".join(f"{x:5.2f}" for x in v))
+    if "runs_in_store" in row:
+        print(f"  {row['runs_in_store']} runs finished ({row['runs_in_store'] / (row['wall_s'] / 60):.1f}"
+              " per minute)")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("part", choices=("warm", "full", "transient"))
+    ap.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    ap.add_argument("--directions", default=None, help="full: a direction list instead of all 36")
+    ap.add_argument("--controllers", default="nmpc,lmpc", help="transient: the controllers")
+    ap.add_argument("--modes", default="transient", help="transient: failure modes (comma list)")
+    ap.add_argument("--out", default=None, help="output root (default results/capability-nmpc-bench)")
+    ap.add_argument("--timeout", type=float, default=None, metavar="MIN",
+                    help="stop a run after MIN minutes and record what it finished")
+    ap.add_argument("--key", default=None, help="the entry's name in the results file")
+    a = ap.parse_args()
+    root = Path(a.out) if a.out else Path("results/capability-nmpc-bench")
+    timeout_s = a.timeout * 60 if a.timeout else None
+    common = ["--dynamic", "--jobs", str(a.jobs), "--quiet"]
+    machine = machine_info()
+    if a.part in ("warm", "full"):
+        args = ["--controller", "nmpc", *common]
+        if a.part == "warm":
+            args += ["--directions", "0", "--duration", "100", "--settling-time", "50"]
+        elif a.directions:
+            args += ["--directions", a.directions]
+        key = a.key or a.part
+        row = {"machine": machine, **part(args, root / key, timeout_s)}
+        report(key, row)
+        path = save("capability_nmpc", key, row)
+    else:
+        rows = {}
+        for mode in a.modes.split(","):
+            for ctrl in a.controllers.split(","):
+                args = ["--controller", ctrl, *common, "--quick", "--directions", DIRECTIONS_4,
+                        "--cases", FAILURES, "--failure", mode]
+                rows[f"{ctrl}/{mode}"] = row = {"machine": machine,
+                                                **part(args, root / f"{ctrl}_{mode}", timeout_s)}
+                report(f"{ctrl}/{mode}", row)
+        for key, row in rows.items():
+            path = save("capability_transient", key, row)
+    print(f"\nwritten to {path}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
