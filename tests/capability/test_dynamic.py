@@ -8,10 +8,12 @@ import numpy as np
 
 from ocp.registry import register_controller, unregister_controller
 from sim.study.capability import CapabilityConfig
-from sim.study.capability.dynamic import SearchSettings, capability_spec, run_dynamic
+from sim.study.capability.dynamic import DynamicPlan, SearchSettings, capability_spec, run_dynamic
 from sim.study.capability.footprint import Footprint, judge
 from sim.study.capability.run import static_capability
+from sim.study.engine.schedule import RunQueue
 from sim.study.engine.spec import execute
+from sim.study.engine.store import RunStore
 from sim.tasks import get_task
 
 SHORT = dict(duration_s=300.0, settling_time_s=120.0)
@@ -83,3 +85,19 @@ def test_unknown_controller_exits_2_with_one_line(tmp_path):
     assert r.returncode == 2 and len(lines) == 1, r.stderr
     assert lines[0].startswith("vereniki: error:") and "nosuch" in lines[0]
     assert not (tmp_path / "capability.json").exists()
+
+
+def test_searches_run_costliest_controller_first_then_direction_by_direction(tmp_path):
+    # what the workers take next is the queue's heap order: LPT across controllers, then the
+    # directions in turn, each with its cases, so an interrupted analysis has whole directions
+    cfg = CapabilityConfig(directions_deg=(0.0, 90.0, 180.0), **SHORT)
+    queue = RunQueue(RunStore(tmp_path))
+    plan = DynamicPlan(cfg, {}, queue, SearchSettings())
+    for name in ("mbpid", "lmpc"):
+        plan.add(name, ("intact", "jet_A_failed"))
+    order = [queue.specs[k] for _, _, k in sorted(queue._ready)]
+    got = [(s.controller, dict(s.environment_config)["direction"], s.failed_jet) for s in order]
+    want = [(c, np.radians(d), jet) for c in ("lmpc", "mbpid") for d in cfg.directions_deg
+            for jet in (None, "A")]
+    assert [(c, j) for c, _, j in got] == [(c, j) for c, _, j in want]
+    np.testing.assert_allclose([d for _, d, _ in got], [d for _, d, _ in want])

@@ -59,6 +59,9 @@ from .seeds import PERCENTILE_KEYS, combine, probe_seeds
 
 #: The task of every capability run: station keeping (Task B's start and target, its tunings).
 TASK = "B"
+#: Priority step between two searches of one controller (direction-major, then case): small
+#: enough that 360 directions x 4 cases stay below the gap between two controllers' cost hints.
+ORDER_STEP = 1e-6
 
 
 @dataclass(frozen=True)
@@ -238,9 +241,13 @@ class DynamicPlan:
         speed = search.next_speed
         seeds = probe_seeds(self.cfg.seed0, self.cfg.seeds, direction)
         done: list = [None] * len(seeds)
+        # the costliest controller first (LPT), then direction by direction and case by case:
+        # the searches finish in turn, so an interrupted analysis leaves whole directions done
+        rank = self.cfg.directions_deg.index(direction) * len(CASES) + CASES.index(case)
+        priority = 1.0 / cost_hint(res.controller) + ORDER_STEP * rank
         for k, seed in enumerate(seeds):
             spec = self.spec(res.controller, case, direction, speed, seed)
-            self.queue.request(spec, 1.0 / cost_hint(res.controller),
+            self.queue.request(spec, priority,
                                lambda rec, k=k, spec=spec: self._judged(
                                    res, case, direction, search, speed, spec, rec, done, k))
 
