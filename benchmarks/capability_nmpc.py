@@ -17,8 +17,10 @@ process tree (the command and its workers, ``RUSAGE_CHILDREN``), the runs' own C
 (sampled every 15 s: the machine may be shared), and per case and direction the limits with the
 DP numbers. ``warm`` is a 1-direction analysis of 100 s runs: it compiles (or finds in the
 cache) every solver the analysis needs, so that ``full`` measures the analysis, not the C
-compiler. ``--timeout MIN`` ends a run that takes longer and records what it finished (the runs
-in its store and their rate) instead of limits.
+compiler. ``--timeout MIN`` stops a run that takes longer (its own Ctrl-C) and records what it
+finished instead: the runs in its store and, replaying its plan on that store, the limit of
+every search that finished (the analysis queues the searches direction by direction, so these
+are whole directions) and their rate.
 
 Results: ``benchmarks/results/capability_nmpc.json`` (``warm`` and ``full``) and
 ``benchmarks/results/capability_transient.json`` (``transient``), with the machine's info; each
@@ -38,7 +40,12 @@ import threading
 import time
 from pathlib import Path
 
+from sim.cli.capability import capability_config, capability_options
 from sim.io import loadavg, machine_info
+from sim.study.capability.dynamic import DynamicPlan, SearchSettings
+from sim.study.capability.run import static_capability
+from sim.study.engine.schedule import RunQueue
+from sim.study.engine.store import RunStore
 
 RESULTS = Path("benchmarks/results")
 DIRECTIONS_4 = "0,90,180,270"
@@ -124,9 +131,35 @@ def store_count(out: Path) -> dict:
             "runs_cpu_s": sum(float(r.get("run_cpu_time_s") or 0.0) for r in recs)}
 
 
+def finished_searches(args: list, out: Path) -> dict:
+    """The searches a stopped analysis finished: its plan replayed on its store (nothing runs;
+    each search advances as far as its stored runs take it). Per controller and case the limit
+    per direction, ``None`` where the search did not finish."""
+    p = argparse.ArgumentParser()
+    capability_options(p)
+    cfg = capability_config(p.parse_args(args))
+    queue = RunQueue(RunStore(out), resume=True)
+    plan = DynamicPlan(cfg, static_capability(cfg).curves, queue, SearchSettings())
+    for name in cfg.controllers:
+        plan.add(name, cfg.cases)
+    queue.deliver()
+    res = {}
+    for name, r in plan.results.items():
+        lim = {c: [r.searches[(c, d)].limit if r.searches[(c, d)].done else None
+                   for d in cfg.directions_deg] for c in r.settings}
+        res[name] = {"directions_deg": list(cfg.directions_deg), "limit_wind_speed_m_s": lim,
+                     "searches_finished": sum(v is not None for x in lim.values() for v in x),
+                     "searches": len(r.searches)}
+    return {"partial": res}
+
+
 def part(args: list, out: Path, timeout_s: float | None) -> dict:
     row = timed([*args, "--out", str(out)], timeout_s)
-    row.update(summary(out) if row["finished"] and row["exit_code"] in (0, 1) else store_count(out))
+    if row["finished"] and row["exit_code"] in (0, 1):
+        row.update(summary(out))
+    else:
+        row.update(store_count(out))
+        row.update(finished_searches(args, out))
     return row
 
 
@@ -157,6 +190,9 @@ def report(key: str, row: dict) -> None:
     if "runs_in_store" in row:
         print(f"  {row['runs_in_store']} runs finished ({row['runs_in_store'] / (row['wall_s'] / 60):.1f}"
               " per minute)")
+    for name, c in row.get("partial", {}).items():
+        print(f"  {name}: {c['searches_finished']} of {c['searches']} searches finished "
+              f"({c['searches_finished'] / (row['wall_s'] / 60):.2f} cases per minute)")
 
 
 def main() -> None:
