@@ -30,6 +30,7 @@ part replaces its own entry. Not a test: nothing is asserted.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import resource
@@ -40,10 +41,12 @@ import threading
 import time
 from pathlib import Path
 
+from model import VerenikiParams
 from sim.cli.capability import capability_config, capability_options
 from sim.io import loadavg, machine_info
 from sim.study.capability.dynamic import DynamicPlan, SearchSettings
-from sim.study.capability.run import static_capability
+from sim.study.capability.report import build_document, settings_entry, static_entry
+from sim.study.capability.run import static_capability, write_outputs
 from sim.study.engine.schedule import RunQueue
 from sim.study.engine.store import RunStore
 
@@ -150,7 +153,30 @@ def finished_searches(args: list, out: Path) -> dict:
         res[name] = {"directions_deg": list(cfg.directions_deg), "limit_wind_speed_m_s": lim,
                      "searches_finished": sum(v is not None for x in lim.values() for v in x),
                      "searches": len(r.searches)}
+    done = tuple(d for d in cfg.directions_deg
+                 if all(r.searches[(c, d)].done for r in plan.results.values() for c in r.settings))
+    if done:
+        res["finished_analysis"] = str(write_finished(cfg, plan, done, out / "finished"))
     return {"partial": res}
+
+
+def write_finished(cfg, plan: DynamicPlan, done: tuple, out: Path) -> Path:
+    """The directions whose every search finished as an analysis of its own (``capability.json``,
+    ``capability.md``, the static polar plot), so that ``--compare`` can draw them. Its static
+    section is solved again on those directions (the same limits to the solver's tolerance)."""
+    sub = dataclasses.replace(cfg, directions_deg=done)
+    static = static_capability(sub)
+    dynamic = {}
+    for name, r in plan.results.items():
+        r.directions_deg = done
+        r.runs = [x for x in r.runs if x["direction_deg"] in done]
+        dynamic[name] = {**r.entry(plan.relation, plan.search), "footprint": cfg.footprint()}
+    doc = build_document(settings_entry(sub, plan.relation, VerenikiParams().J_max),
+                         static_entry(static.curves, static.worst, static.worst_case,
+                                      static.cpu_time_s), dynamic, "capability (finished part)")
+    out.mkdir(parents=True, exist_ok=True)
+    write_outputs(doc, static, out, cfg.utilisation_limit, cfg.convention)
+    return out
 
 
 def part(args: list, out: Path, timeout_s: float | None) -> dict:
@@ -191,6 +217,9 @@ def report(key: str, row: dict) -> None:
         print(f"  {row['runs_in_store']} runs finished ({row['runs_in_store'] / (row['wall_s'] / 60):.1f}"
               " per minute)")
     for name, c in row.get("partial", {}).items():
+        if name == "finished_analysis":
+            print(f"  the finished directions as an analysis: {c}")
+            continue
         print(f"  {name}: {c['searches_finished']} of {c['searches']} searches finished "
               f"({c['searches_finished'] / (row['wall_s'] / 60):.2f} cases per minute)")
 
