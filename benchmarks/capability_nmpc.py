@@ -8,6 +8,7 @@ Usage::
     python benchmarks/capability_nmpc.py full        # vereniki capability --dynamic --controller nmpc
     python benchmarks/capability_nmpc.py transient   # 4 directions, --quick, nmpc and lmpc
     python benchmarks/capability_nmpc.py full --directions 0,90,180,270   # a feasibility run
+    python benchmarks/capability_nmpc.py rti --directions 0,90   # real-time against converged
 
 Each part runs the command line (``python -m sim.cli capability ...``) in a child process with
 ``--jobs 2`` (default) into ``--out`` (default ``results/capability-nmpc-bench/<part>``,
@@ -17,12 +18,14 @@ process tree (the command and its workers, ``RUSAGE_CHILDREN``), the runs' own C
 (sampled every 15 s: the machine may be shared), and per case and direction the limits with the
 DP numbers. ``warm`` is a 1-direction analysis of 100 s runs: it compiles (or finds in the
 cache) every solver the analysis needs, so that ``full`` measures the analysis, not the C
-compiler. ``--timeout MIN`` stops a run that takes longer (its own Ctrl-C) and records what it
-finished instead: the runs in its store and, replaying its plan on that store, the limit of
-every search that finished (the analysis queues the searches direction by direction, so these
-are whole directions) and their rate.
+compiler. ``rti`` runs the limit's run and the failing probe above it again with the converged
+NMPC: does the real-time mode give the same verdict at the limit? ``--timeout MIN`` stops a
+run that takes longer (its own Ctrl-C) and records what it finished instead: the runs in its
+store and, replaying its plan on that store, the limit of every search that finished (the
+analysis queues the searches direction by direction, so these are whole directions) and their
+rate.
 
-Results: ``benchmarks/results/capability_nmpc.json`` (``warm`` and ``full``) and
+Results: ``benchmarks/results/capability_nmpc.json`` (``warm``, ``full``, ``rti_check``) and
 ``benchmarks/results/capability_transient.json`` (``transient``), with the machine's info; each
 part replaces its own entry. Not a test: nothing is asserted.
 """
@@ -42,17 +45,27 @@ import time
 from pathlib import Path
 
 from model import VerenikiParams
+from ocp.nmpc.config import NMPCConfig
 from sim.cli.capability import capability_config, capability_options
 from sim.io import loadavg, machine_info
-from sim.study.capability.dynamic import DynamicPlan, SearchSettings
+from sim.study.capability import CapabilityConfig
+from sim.study.capability.dynamic import TASK, DynamicPlan, SearchSettings, capability_spec
+from sim.study.capability.footprint import Footprint, judge
 from sim.study.capability.report import build_document, settings_entry, static_entry
 from sim.study.capability.run import static_capability, write_outputs
 from sim.study.engine.schedule import RunQueue
+from sim.study.engine.spec import execute
 from sim.study.engine.store import RunStore
+from sim.tasks import get_task
 
 RESULTS = Path("benchmarks/results")
 DIRECTIONS_4 = "0,90,180,270"
 FAILURES = "jet_A_failed,jet_B_failed,jet_C_failed"
+
+
+def nmpc_cost() -> dict:
+    """The NMPC's default cost weights (which NMPC the numbers are of)."""
+    return dataclasses.asdict(NMPCConfig().cost)
 
 
 def _children_cpu() -> float:
@@ -190,10 +203,11 @@ def part(args: list, out: Path, timeout_s: float | None) -> dict:
 
 
 def save(name: str, key: str, row: dict) -> Path:
-    """Replace ``key`` in ``benchmarks/results/<name>.json``, with the machine's info."""
+    """Replace ``key`` in ``benchmarks/results/<name>.json``, with the machine's info and the
+    NMPC's cost weights."""
     path = RESULTS / f"{name}.json"
     doc = json.loads(path.read_text()) if path.is_file() else {}
-    doc[key] = row
+    doc[key] = {**row, "nmpc_cost": nmpc_cost()}
     doc["machine"] = {**row["machine"], "loadavg_end": row["loadavg_after"]}
     RESULTS.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(doc, indent=1) + "\n")
@@ -224,9 +238,44 @@ def report(key: str, row: dict) -> None:
               f"({c['searches_finished'] / (row['wall_s'] / 60):.2f} cases per minute)")
 
 
+def rti_check(analysis: Path, directions) -> dict:
+    """The real-time mode's verdicts at the limit against the converged NMPC's: per direction
+    (intact) the limit's run and the nearest failing probe above it, run again with
+    ``mode="converged"`` in the same sea (the default settings of ``vereniki capability``)."""
+    doc = json.loads((analysis / "capability.json").read_text())
+    entry = doc["dynamic"]["nmpc"]
+    cfg = CapabilityConfig(dynamic=True, controllers=("nmpc",))
+    fp = Footprint.from_config(cfg)
+    target = get_task(TASK).eta_target
+    rows = []
+    for d in directions:
+        runs = [r for r in entry["runs"] if r["case"] == "intact" and r["direction_deg"] == d]
+        held = [r for r in runs if r["passed"]]
+        above = [r for r in runs if not r["passed"] and held
+                 and r["wind_speed_m_s"] > max(h["wind_speed_m_s"] for h in held)]
+        picks = ([max(held, key=lambda r: r["wind_speed_m_s"])] if held else []) + (
+            [min(above, key=lambda r: r["wind_speed_m_s"])] if above else [])
+        for r in picks:
+            spec = capability_spec(cfg, "nmpc", "intact", d, r["wind_speed_m_s"],
+                                   {"mode": "converged"})
+            rec, series = execute(spec)
+            conv = judge(series["t"], series["x"], target, fp) if series is not None else {}
+            rows.append({"direction_deg": d, "wind_speed_m_s": r["wind_speed_m_s"],
+                         "rti_passed": r["passed"], "rti_excursion_ratio": r["excursion_ratio"],
+                         "converged_passed": conv.get("passed"),
+                         "converged_excursion_ratio": conv.get("excursion_ratio"),
+                         "converged_status": rec["status"],
+                         "converged_cpu_s": rec.get("run_cpu_time_s")})
+            print(f"  {d:5.0f} deg {r['wind_speed_m_s']:6.2f} m/s: rti "
+                  f"{r['excursion_ratio']:.3f} ({'held' if r['passed'] else 'left'}), converged "
+                  f"{conv.get('excursion_ratio', float('nan')):.3f} "
+                  f"({'held' if conv.get('passed') else 'left'})")
+    return {"analysis": str(analysis), "rows": rows, "loadavg_after": loadavg()}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("part", choices=("warm", "full", "transient"))
+    ap.add_argument("part", choices=("warm", "full", "transient", "rti"))
     ap.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     ap.add_argument("--directions", default=None, help="full: a direction list instead of all 36")
     ap.add_argument("--controllers", default="nmpc,lmpc", help="transient: the controllers")
@@ -235,12 +284,20 @@ def main() -> None:
     ap.add_argument("--timeout", type=float, default=None, metavar="MIN",
                     help="stop a run after MIN minutes and record what it finished")
     ap.add_argument("--key", default=None, help="the entry's name in the results file")
+    ap.add_argument("--analysis", default=None,
+                    help="rti: the finished analysis (default the full part's output)")
     a = ap.parse_args()
     root = Path(a.out) if a.out else Path("results/capability-nmpc-bench")
     timeout_s = a.timeout * 60 if a.timeout else None
     common = ["--dynamic", "--jobs", str(a.jobs), "--quiet"]
     machine = machine_info()
-    if a.part in ("warm", "full"):
+    if a.part == "rti":
+        key = a.key or "rti_check"
+        dirs = [float(x) for x in (a.directions or "0,90").split(",")]
+        row = {"machine": machine, **rti_check(Path(a.analysis) if a.analysis else root / "full",
+                                               dirs)}
+        path = save("capability_nmpc", key, row)
+    elif a.part in ("warm", "full"):
         args = ["--controller", "nmpc", *common]
         if a.part == "warm":
             args += ["--directions", "0", "--duration", "100", "--settling-time", "50"]
