@@ -308,16 +308,13 @@ def main() -> None:
         report(key, row)
         path = save("capability_nmpc", key, row)
     else:
-        rows = {}
         for mode in a.modes.split(","):
             for ctrl in a.controllers.split(","):
                 args = ["--controller", ctrl, *common, "--quick", "--directions", DIRECTIONS_4,
                         "--cases", FAILURES, "--failure", mode]
-                rows[f"{ctrl}/{mode}"] = row = {"machine": machine,
-                                                **part(args, root / f"{ctrl}_{mode}", timeout_s)}
+                row = {"machine": machine, **part(args, root / f"{ctrl}_{mode}", timeout_s)}
                 report(f"{ctrl}/{mode}", row)
-        for key, row in rows.items():
-            path = save("capability_transient", key, row)
+                path = save("capability_transient", f"{ctrl}/{mode}", row)   # each as it ends
     print(f"\nwritten to {path}", file=sys.stderr)
 
 
