@@ -61,6 +61,8 @@ from sim.tasks import get_task
 RESULTS = Path("benchmarks/results")
 DIRECTIONS_4 = "0,90,180,270"
 FAILURES = "jet_A_failed,jet_B_failed,jet_C_failed"
+#: The transient's peak radius after the failure in a run's record (sim.transient).
+PEAK = "peak_radius_after_failure_m"
 
 
 def nmpc_cost() -> dict:
@@ -125,14 +127,14 @@ def summary(out: Path) -> dict:
 def _peaks(entry: dict) -> dict | None:
     """Case -> per direction the peak radius after the failure of the limit's run, where the
     runs carry the transient's metrics."""
-    runs = [r for r in entry["runs"] if r.get("peak_radius_m") is not None]
+    runs = [r for r in entry["runs"] if r.get(PEAK) is not None]
     if not runs:
         return None
     out = {}
     for case, c in entry["cases"].items():
         at = []
         for d, v in zip(entry["directions_deg"], c["limit_wind_speed_m_s"], strict=True):
-            hit = [r["peak_radius_m"] for r in runs if r["case"] == case
+            hit = [r[PEAK] for r in runs if r["case"] == case
                    and r["direction_deg"] == d and abs(r["wind_speed_m_s"] - v) < 1e-9]
             at.append(max(hit) if hit else None)
         out[case] = at
