@@ -100,8 +100,17 @@ def relation_of(settings: dict) -> IntensityRelation:
         current_m_s=tuple(r["current_m_s"] for r in rows) if "current_m_s" in rows[0] else ())
 
 
-def _differs(a, b) -> bool:
-    return json.dumps(a, sort_keys=True) != json.dumps(b, sort_keys=True)
+def _comparable(key: str, value):
+    """A setting as compared: a relation without where its file was read from (the same table
+    read from another checkout is the same relation)."""
+    if key == "relation" and isinstance(value, dict):
+        return {k: v for k, v in value.items() if k != "path"}
+    return value
+
+
+def _differs(key: str, a, b) -> bool:
+    return (json.dumps(_comparable(key, a), sort_keys=True)
+            != json.dumps(_comparable(key, b), sort_keys=True))
 
 
 def stored_comparison(paths) -> StoredComparison:
@@ -124,10 +133,11 @@ def stored_comparison(paths) -> StoredComparison:
     for path, doc in docs:
         other = doc.get("settings", {})
         for key in COMPARED_SETTINGS:
-            if _differs(other.get(key), settings.get(key)):
-                raise ValueError(f"compare: {path} has settings.{key}={other.get(key)!r}, "
-                                 f"{first_path} {settings.get(key)!r}; compare analyses made "
-                                 "under the same conditions")
+            if _differs(key, other.get(key), settings.get(key)):
+                shown = (f"={other.get(key)!r}, {first_path} {settings.get(key)!r}"
+                         if key != "relation" else f" differs from {first_path}'s")
+                raise ValueError(f"compare: {path} has settings.{key}{shown}; compare analyses "
+                                 "made under the same conditions")
         for name, entry in doc["dynamic"].items():
             if name in sources:
                 raise ValueError(f"compare: controller {name!r} is in {sources[name]} and {path}; "
