@@ -151,3 +151,13 @@ def test_an_analysis_without_a_dynamic_part_is_refused(tmp_path):
     static_only.write_text(json.dumps({"settings": {}, "static": {}, "dynamic": {}}))
     with pytest.raises(ValueError, match="holds no dynamic analysis"):
         stored_comparison([static_only])
+
+
+def test_the_same_table_read_from_another_checkout_is_the_same_relation(analyses, tmp_path):
+    root, docs = analyses
+    moved = {**docs["nmpc"]["settings"]["relation"], "path": "/elsewhere/table.csv"}
+    comp = stored_comparison([root / "two", _mutated(root, tmp_path, "relation", moved)])
+    assert list(comp.dynamic) == ["mbpid", "lmpc", "nmpc"]
+    other = {**moved, "rows": moved["rows"][:-1]}
+    with pytest.raises(ValueError, match="settings.relation differs"):
+        stored_comparison([root / "two", _mutated(root, tmp_path, "relation", other)])
