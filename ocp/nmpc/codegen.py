@@ -254,6 +254,12 @@ def compiler_argv(config) -> tuple:
     return compile_options(config).compiler_argv
 
 
+def compiler_info(config):
+    """The resolved compiler of ``config`` with its ``--version`` (:func:`codegen.compiler_info`,
+    read once per compiler in a process); ``codegen.CompilerNotFoundError`` without one."""
+    return codegen.compiler_info(compile_options(config))
+
+
 def cached_tree(key: str, make, cache_dir=None):
     """A directory built once per content ``key`` in the codegen cache (:func:`codegen.cached_tree`)."""
     return codegen.cached_tree(key, make, cache_dir)

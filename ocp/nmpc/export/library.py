@@ -51,13 +51,10 @@ class _Command(ctypes.Structure):
 
 
 def compiler_identity(config) -> str:
-    """The compiler's command and ``--version`` (part of a build's key)."""
-    argv = list(nmpc_codegen.compiler_argv(config))
-    try:
-        out = subprocess.run([*argv, "--version"], capture_output=True, text=True).stdout
-    except OSError:
-        out = ""
-    return " ".join(argv) + "\n" + out
+    """The compiler's command and ``--version`` (part of a build's key), as the generated
+    solvers' keys resolve them (:func:`ocp.nmpc.codegen.compiler_info`)."""
+    info = nmpc_codegen.compiler_info(config)
+    return " ".join(info.argv) + "\n" + info.version
 
 
 def run_make(project, hooks: bool = False, jobs: int = 2, compiler: str | None = None) -> None:
