@@ -36,11 +36,9 @@ import argparse
 import dataclasses
 import json
 import os
-import resource
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -58,6 +56,9 @@ from sim.study.engine.spec import execute
 from sim.study.engine.store import RunStore
 from sim.tasks import get_task
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from process_timing import LoadSampler, children_cpu  # noqa: E402
+
 RESULTS = Path("benchmarks/results")
 DIRECTIONS_4 = "0,90,180,270"
 FAILURES = "jet_A_failed,jet_B_failed,jet_C_failed"
@@ -70,23 +71,12 @@ def nmpc_cost() -> dict:
     return dataclasses.asdict(NMPCConfig().cost)
 
 
-def _children_cpu() -> float:
-    r = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return r.ru_utime + r.ru_stime
-
-
 def timed(args: list, timeout_s: float | None = None) -> dict:
     """Run ``python -m sim.cli capability ARGS``: wall, process-tree CPU, load, exit code."""
     cmd = [sys.executable, "-m", "sim.cli", "capability", *args]
-    samples, stop = [], threading.Event()
-
-    def sample() -> None:
-        while not stop.wait(15.0):
-            samples.append(os.getloadavg()[0])
-
-    load0, cpu0, t0 = loadavg(), _children_cpu(), time.perf_counter()
-    watcher = threading.Thread(target=sample, daemon=True)
-    watcher.start()
+    load0, cpu0, t0 = loadavg(), children_cpu(), time.perf_counter()
+    sampler = LoadSampler(every=15.0)
+    sampler.start()
     proc = subprocess.Popen(cmd, start_new_session=True)
     try:
         code, finished = proc.wait(timeout=timeout_s), True
@@ -99,11 +89,11 @@ def timed(args: list, timeout_s: float | None = None) -> dict:
             code = proc.wait()
         finished = False
     wall = time.perf_counter() - t0
-    stop.set()
+    load = sampler.stop()
     return {"command": "vereniki capability " + " ".join(args), "exit_code": code,
-            "finished": finished, "wall_s": wall, "cpu_process_tree_s": _children_cpu() - cpu0,
+            "finished": finished, "wall_s": wall, "cpu_process_tree_s": children_cpu() - cpu0,
             "loadavg_before": load0, "loadavg_after": loadavg(),
-            "load_1min_mean_during": sum(samples) / len(samples) if samples else None}
+            "load_1min_mean_during": load["load_mean"], "load_1min_max_during": load["load_max"]}
 
 
 def summary(out: Path) -> dict:

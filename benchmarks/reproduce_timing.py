@@ -20,41 +20,18 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import shutil
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
 from sim.io import machine_info
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from process_timing import LoadSampler, children_cpu  # noqa: E402
+
 OUT = Path("benchmarks/results")
-
-
-def _children_cpu() -> float:
-    r = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return r.ru_utime + r.ru_stime
-
-
-class LoadSampler(threading.Thread):
-    """The 1-minute load average every ``every`` seconds while a run lasts."""
-
-    def __init__(self, every: float = 5.0):
-        super().__init__(daemon=True)
-        self.every, self.samples, self._done = every, [], threading.Event()
-
-    def run(self) -> None:
-        while not self._done.is_set():
-            self.samples.append(os.getloadavg()[0])
-            self._done.wait(self.every)
-
-    def stop(self) -> dict:
-        self._done.set()
-        self.join()
-        s = self.samples or [os.getloadavg()[0]]
-        return {"load_mean": sum(s) / len(s), "load_max": max(s), "load_samples": len(s)}
 
 
 def _parts(out: Path) -> dict:
@@ -109,13 +86,13 @@ def measure(seeds: int, jobs: int, scratch: Path, extra: list) -> dict:
         shutil.rmtree(out)
     argv = ["reproduce", "--seeds", str(seeds), "--jobs", str(jobs), "--out", str(out),
             "--quiet", *extra]
-    load0, cpu0, sampler = os.getloadavg(), _children_cpu(), LoadSampler()
+    load0, cpu0, sampler = os.getloadavg(), children_cpu(), LoadSampler()
     sampler.start()
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "sim.cli", *argv], check=True)
     wall = time.perf_counter() - t0
     load = sampler.stop()
-    cpu = _children_cpu() - cpu0
+    cpu = children_cpu() - cpu0
     parts = _parts(out)
     other_cpu = max(cpu - parts["runs_cpu_s"], 0.0)
     return {"seeds": seeds, "jobs": jobs, "argv": argv, "wall_s": wall, "cpu_s": cpu,
