@@ -117,7 +117,7 @@ DNV_TABLE_2_1 = (
 
 def test_default_relation_is_dnv_table_2_1_with_its_current():
     r = IntensityRelation.default()
-    assert r.path.endswith("dnv_st_0111_table_2_1.csv")
+    assert r.path == "sim/data/dnv_st_0111_table_2_1.csv"     # not the install's path
     assert IntensityRelation.named("dnv") == r == IntensityRelation.named(None)
     assert "DNV-ST-0111" in r.source and "Table 2-1" in r.source and "dpcap.c" in r.source
     got = tuple(zip(r.beaufort_numbers, r.wind_speed_m_s, r.hs_m, r.tp_s, r.current_m_s,

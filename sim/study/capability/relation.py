@@ -168,9 +168,12 @@ class IntensityRelation:
 
     @classmethod
     def shipped(cls, filename: str, current_speed_m_s: float | None = None) -> IntensityRelation:
-        """A relation shipped in ``sim/data`` by its file name."""
+        """A relation shipped in ``sim/data`` by its file name (named ``sim/data/<file>``, the
+        same wherever the package is installed, so that a result does not carry the install's
+        path)."""
         ref = resources.files("sim") / "data" / filename
-        return cls.parse(ref.read_text(encoding="utf-8"), str(ref), current_speed_m_s)
+        return cls.parse(ref.read_text(encoding="utf-8"), f"sim/data/{filename}",
+                         current_speed_m_s)
 
     @classmethod
     def parse(cls, text: str, where: str, current_speed_m_s: float | None = None
