@@ -117,6 +117,8 @@ def summary(out: Path) -> dict:
             "limit_wind_speed_m_s": {c: v["limit_wind_speed_m_s"] for c, v in e["cases"].items()},
             "dp_number": {c: v["dp_number"] for c, v in e["cases"].items()},
             "unavailable": e.get("unavailable", {}), "searches": searches,
+            "search_start": e["search"].get("start", "static"),
+            "runs_per_search": len(e["runs"]) / searches if searches else None,
             "runs": len(e["runs"]), "executed_runs": e.get("executed_runs"),
             "unhealthy_runs": e.get("unhealthy_runs"), "runs_cpu_s": e.get("runs_cpu_time_s"),
             "dynamic_wall_s": e.get("wall_time_s"),
@@ -163,13 +165,15 @@ def finished_searches(args: list, out: Path) -> dict:
     queue.deliver()
     res = {}
     for name, r in plan.results.items():
-        lim = {c: [r.searches[(c, d)].limit if r.searches[(c, d)].done else None
-                   for d in cfg.directions_deg] for c in r.settings}
+        # a neighbour start has not begun the directions after the last one finished
+        lim = {c: [r.searches[(c, d)].limit if (c, d) in r.searches and r.searches[(c, d)].done
+                   else None for d in cfg.directions_deg] for c in r.settings}
         res[name] = {"directions_deg": list(cfg.directions_deg), "limit_wind_speed_m_s": lim,
                      "searches_finished": sum(v is not None for x in lim.values() for v in x),
-                     "searches": len(r.searches)}
+                     "searches": len(cfg.directions_deg) * len(r.settings)}
     done = tuple(d for d in cfg.directions_deg
-                 if all(r.searches[(c, d)].done for r in plan.results.values() for c in r.settings))
+                 if all((c, d) in r.searches and r.searches[(c, d)].done
+                        for r in plan.results.values() for c in r.settings))
     if done:
         res["finished_analysis"] = str(write_finished(cfg, plan, done, out / "finished"))
     return {"partial": res}
@@ -286,12 +290,16 @@ def main() -> None:
     ap.add_argument("--timeout", type=float, default=None, metavar="MIN",
                     help="stop a run after MIN minutes and record what it finished")
     ap.add_argument("--key", default=None, help="the entry's name in the results file")
+    ap.add_argument("--search-start", default=None, choices=("neighbour", "static"),
+                    help="full, transient: the searches' start (default the command's)")
     ap.add_argument("--analysis", default=None,
                     help="rti: the finished analysis (default the full part's output)")
     a = ap.parse_args()
     root = Path(a.out) if a.out else Path("results/capability-nmpc-bench")
     timeout_s = a.timeout * 60 if a.timeout else None
     common = ["--dynamic", "--jobs", str(a.jobs), "--quiet"]
+    if a.search_start:
+        common += ["--search-start", a.search_start]
     machine = machine_info()
     if a.part == "rti":
         key = a.key or "rti_check"

@@ -126,6 +126,10 @@ def capability_options(p: argparse.ArgumentParser) -> None:
     dy.add_argument("--failure", default="from-start", metavar="MODE",
                     help="when a failure case's jet fails: from-start (default) or transient "
                          "(at the settling time, the controller told 1 s later)")
+    dy.add_argument("--search-start", default="neighbour", metavar="FROM",
+                    help="where each direction's search starts: neighbour (default: from the "
+                         "direction before it, the directions in turn) or static (from the "
+                         "static limit, every search at once: for many workers)")
     dy.add_argument("--compare", nargs="+", default=None, metavar="DIR",
                     help="run nothing: draw the controllers of these finished dynamic analyses "
                          "(directories or capability.json files, made under the same settings) "
@@ -162,7 +166,8 @@ def capability_config(args) -> CapabilityConfig:
         settling_time_s=settling, duration_s=duration, seed0=args.seed, seeds=args.seeds,
         seed_pass_fraction=args.seed_pass_fraction,
         convention=args.convention,
-        cases=CASES if args.cases is None else args.cases, failure_mode=args.failure)
+        cases=CASES if args.cases is None else args.cases, failure_mode=args.failure,
+        search_start=args.search_start)
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:

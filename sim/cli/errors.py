@@ -148,6 +148,7 @@ FIELD_FLAGS = (
     ("settling_time_s", "--settling-time", "settling_time"),
     ("duration_s", "--duration", "duration"), ("seed0", "--seed", "seed"),
     ("cases", "--cases", "cases"), ("failure_mode", "--failure", "failure"),
+    ("search_start", "--search-start", "search_start"),
 )
 
 

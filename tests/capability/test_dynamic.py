@@ -1,6 +1,7 @@
 """The dynamic (time-domain) capability: pass well below the static limit, fail well above it;
 unsupported failure cases are reported, not run; resume runs nothing twice; bad input."""
 
+import dataclasses
 import subprocess
 import sys
 
@@ -90,7 +91,7 @@ def test_unknown_controller_exits_2_with_one_line(tmp_path):
 def test_searches_run_costliest_controller_first_then_direction_by_direction(tmp_path):
     # what the workers take next is the queue's heap order: LPT across controllers, then the
     # directions in turn, each with its cases, so an interrupted analysis has whole directions
-    cfg = CapabilityConfig(directions_deg=(0.0, 90.0, 180.0), **SHORT)
+    cfg = CapabilityConfig(directions_deg=(0.0, 90.0, 180.0), search_start="static", **SHORT)
     queue = RunQueue(RunStore(tmp_path))
     plan = DynamicPlan(cfg, {}, queue, SearchSettings())
     for name in ("mbpid", "lmpc"):
@@ -101,3 +102,41 @@ def test_searches_run_costliest_controller_first_then_direction_by_direction(tmp
             for jet in (None, "A")]
     assert [(c, j) for c, _, j in got] == [(c, j) for c, _, j in want]
     np.testing.assert_allclose([d for _, d, _ in got], [d for _, d, _ in want])
+
+
+def test_neighbour_start_queues_the_first_direction_of_each_case_only(tmp_path):
+    cfg = CapabilityConfig(directions_deg=(0.0, 90.0, 180.0), **SHORT)
+    assert cfg.search_start == "neighbour"
+    queue = RunQueue(RunStore(tmp_path))
+    plan = DynamicPlan(cfg, {}, queue, SearchSettings())
+    plan.add("mbpid", ("intact", "jet_A_failed"))
+    got = [(dict(queue.specs[k].environment_config)["direction"], queue.specs[k].failed_jet)
+           for _, _, k in sorted(queue._ready)]
+    assert got == [(0.0, None), (0.0, "A")]
+    # the progress counts the searches not begun yet
+    assert plan.expected_searches() > 2 * 4
+
+
+def test_neighbour_start_scales_the_limit_before_it_by_the_static_ratio(tmp_path):
+    cfg = CapabilityConfig(directions_deg=(60.0, 90.0), relation_file="pm", **SHORT)
+    static = static_capability(cfg).curves
+    run = run_dynamic(cfg, static, tmp_path, controllers=("mbpid",), cases=("intact",),
+                      search=SearchSettings(max_evals=4), jobs=1, progress=False)
+    first, second = (run.results["mbpid"].searches[("intact", d)] for d in cfg.directions_deg)
+    s60, s90 = static["intact"].limit_wind_speed_m_s
+    assert first.evals[0][0] == s60 and first.limit > 0
+    assert second.evals[0][0] == s90 * first.limit / s60 != s90
+    assert run.entries()["mbpid"]["search"]["start"] == "neighbour"
+    static_run = run_dynamic(dataclasses.replace(cfg, search_start="static"), static,
+                             tmp_path / "static", controllers=("mbpid",), cases=("intact",),
+                             search=SearchSettings(max_evals=1), jobs=1, progress=False)
+    assert static_run.results["mbpid"].searches[("intact", 90.0)].evals[0][0] == s90
+
+
+def test_unknown_search_start_is_one_line_exit_2(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "sim.cli", "capability", "--quick", "--dynamic",
+                        "--search-start", "sideways", "--out", str(tmp_path)],
+                       capture_output=True, text=True, timeout=300)
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 2 and len(lines) == 1, r.stderr
+    assert "--search-start" in lines[0] and "sideways" in lines[0] and "neighbour" in lines[0]

@@ -33,6 +33,9 @@ DEFAULT_FOOTPRINT_RADIUS_M = 5.0
 DEFAULT_HEADING_TOLERANCE_DEG = 10.0
 #: When a failure case's jet fails: from the start, or at the settling time (the transient).
 FAILURE_MODES = ("from-start", "transient")
+#: Where each direction's dynamic search starts: from the direction before it (in turn, per
+#: case), or every one at once from its static limit.
+SEARCH_STARTS = ("neighbour", "static")
 #: Dynamic runs: the platform starts on station; what happens before ``settling_time_s`` is not
 #: judged; a run lasts ``duration_s``.
 DEFAULT_SETTLING_TIME_S = 300.0
@@ -107,6 +110,13 @@ class CapabilityConfig:
         The cases analysed, of :data:`~sim.study.capability.result.CASES` (default all: intact
         and each single jet failure); the worst single failure is the envelope of the failures
         among them (none without a failure).
+    search_start : str
+        Where each direction's dynamic search starts: ``"neighbour"`` (default) from the
+        direction before it, its dynamic limit scaled by the ratio of the two directions'
+        static limits (the first direction from its static limit; the directions of a case are
+        searched in turn, so a case runs one search at a time), or ``"static"`` from its static
+        limit, every search at once (as parallel as the workers allow: for a cluster). A
+        neighbour's start is closer: about 40 % fewer runs (:mod:`.dynamic_search`).
     """
 
     directions_deg: tuple = DEFAULT_DIRECTIONS
@@ -128,6 +138,7 @@ class CapabilityConfig:
     convention: str = PLOT_CONVENTIONS[0]
     cases: tuple = CASES
     failure_mode: str = "from-start"
+    search_start: str = SEARCH_STARTS[0]
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "directions_deg", check_directions(self.directions_deg))
@@ -166,6 +177,7 @@ class CapabilityConfig:
         object.__setattr__(self, "seed_pass_fraction", fraction)
         check_choice("convention", self.convention, PLOT_CONVENTIONS)
         check_choice("failure_mode", self.failure_mode, FAILURE_MODES)
+        check_choice("search_start", self.search_start, SEARCH_STARTS)
         if self.failure_mode == "transient" and settle <= 0.0:
             raise ValueError("settling_time_s=0 s is not allowed with failure_mode='transient'; "
                              "the jet fails at the settling time, which must be > 0 s")
@@ -190,4 +202,4 @@ class CapabilityConfig:
 __all__ = ["FAILURE_MODES", "DEFAULT_DURATION_S", "DEFAULT_THRUST_LOSS",
            "DEFAULT_FOOTPRINT_RADIUS_M", "DEFAULT_HEADING_TOLERANCE_DEG",
            "DEFAULT_SETTLING_TIME_S", "DEFAULT_UTILISATION", "QUICK_DURATION_S",
-           "QUICK_SETTLING_TIME_S", "CapabilityConfig"]
+           "QUICK_SETTLING_TIME_S", "SEARCH_STARTS", "CapabilityConfig"]

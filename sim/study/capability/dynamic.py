@@ -14,12 +14,18 @@ that cannot be told is reported in ``unavailable``, not run. With
 from the start, and the controller is told after the detection delay
 (:func:`sim.faults.failure_run`): the judged window is then the failure's transient.
 
-Each (case, direction) has a :class:`~.dynamic_search.LimitSearch` starting from the static
-limit; every search asks for its next run as soon as its last one is finished, all of them
-through one :class:`~sim.study.engine.schedule.RunQueue` (parallel, resumable, content-hashed,
-Dask-capable, with a progress bar), so both cores stay busy. A run passes when the platform stays
-inside the footprint after the settling time (:mod:`.footprint`); a probe runs ``config.seeds``
-seas and holds when at least ``config.seed_pass_fraction`` of them pass (:mod:`.seeds`).
+Each (case, direction) has a :class:`~.dynamic_search.LimitSearch`. With
+``CapabilityConfig.search_start="neighbour"`` (default) a case's directions are searched in
+turn, each starting from the one before it (its limit times the ratio of the two static
+limits: the dynamic allowance changes slowly with the direction), the first from its static
+limit; the cases and controllers run side by side. With ``"static"`` every search starts from
+its static limit at once. Every search asks for its next run as soon as its last one is
+finished, all of them through one :class:`~sim.study.engine.schedule.RunQueue` (parallel,
+resumable, content-hashed, Dask-capable, with a progress bar), so both cores stay busy (four
+cases of one controller keep four runs in flight; ``"static"`` as many as the workers take).
+A run passes when the platform stays inside the footprint after the settling time
+(:mod:`.footprint`); a probe runs ``config.seeds`` seas and holds when at least
+``config.seed_pass_fraction`` of them pass (:mod:`.seeds`).
 """
 
 from __future__ import annotations
@@ -59,6 +65,8 @@ from .seeds import PERCENTILE_KEYS, combine, probe_seeds
 
 #: The task of every capability run: station keeping (Task B's start and target, its tunings).
 TASK = "B"
+#: About how many probes a search started from its neighbour's limit takes (for the progress).
+NEIGHBOUR_PROBES = 3
 #: Priority step between two searches of one controller (direction-major, then case): small
 #: enough that 360 directions x 4 cases stay below the gap between two controllers' cost hints.
 ORDER_STEP = 1e-6
@@ -128,6 +136,7 @@ class DynamicCapability:
     controller: str
     directions_deg: tuple
     footprint: Footprint
+    search_start: str = "neighbour"                       # CapabilityConfig.search_start
     settings: dict = field(default_factory=dict)          # case -> controller settings
     unavailable: dict = field(default_factory=dict)       # case -> why it cannot run
     searches: dict = field(default_factory=dict)          # (case, direction) -> LimitSearch
@@ -170,7 +179,7 @@ class DynamicCapability:
                           "settling_time_s": fp.settling_time_s},
             "controller_settings": {c: dict(s) for c, s in self.settings.items()},
             "search": {"tolerance_m_s": search.tolerance_m_s, "grow": search.grow,
-                       "max_evals": search.max_evals,
+                       "max_evals": search.max_evals, "start": self.search_start,
                        "messages": {c: [self.searches[(c, d)].message
                                         for d in self.directions_deg]
                                     for c in self.settings}},
@@ -196,7 +205,8 @@ class DynamicPlan:
     def add(self, controller: str, cases=CASES) -> DynamicCapability:
         """Plan ``controller``'s cases (a failure it cannot run is recorded as unavailable)."""
         cfg = self.cfg
-        res = DynamicCapability(controller, cfg.directions_deg, self.footprint)
+        res = DynamicCapability(controller, cfg.directions_deg, self.footprint,
+                                search_start=cfg.search_start)
         self.results[controller] = res
         build_controller(controller, self.task, {})          # bad names, compile errors: now
         for case in cases:
@@ -211,13 +221,33 @@ class DynamicPlan:
                 except FailureUnsupported as exc:
                     res.unavailable[case] = str(exc)
                     continue
-            for d in cfg.directions_deg:
-                s = LimitSearch(self._static_limit(case, d), self.relation.wind_speed_m_s[0],
-                                self.relation.max_wind_speed_m_s, self.search.tolerance_m_s,
-                                self.search.grow, self.search.max_evals)
-                res.searches[(case, d)] = s
-                self._ask(res, case, d, s)
+            if cfg.search_start == "static":
+                for d in cfg.directions_deg:
+                    self._start(res, case, d, self._static_limit(case, d))
+            else:                   # in turn: the next starts once this one has its limit
+                d = cfg.directions_deg[0]
+                self._start(res, case, d, self._static_limit(case, d))
         return res
+
+    def _start(self, res: DynamicCapability, case: str, direction: float, speed: float) -> None:
+        s = LimitSearch(speed, self.relation.wind_speed_m_s[0],
+                        self.relation.max_wind_speed_m_s, self.search.tolerance_m_s,
+                        self.search.grow, self.search.max_evals)
+        res.searches[(case, direction)] = s
+        self._ask(res, case, direction, s)
+
+    def _start_next(self, res: DynamicCapability, case: str, direction: float) -> None:
+        """``search_start="neighbour"``: start the search of the direction after ``direction``
+        (if any) from ``direction``'s limit times the ratio of their static limits (its own
+        static limit where ``direction`` held nothing)."""
+        dirs = self.cfg.directions_deg
+        i = dirs.index(direction) + 1
+        if i == len(dirs):
+            return
+        nxt, limit = dirs[i], res.searches[(case, direction)].limit
+        static_here, static_next = self._static_limit(case, direction), self._static_limit(case, nxt)
+        start = static_next * limit / static_here if limit > 0 and static_here > 0 else static_next
+        self._start(res, case, nxt, start)
 
     def _static_limit(self, case: str, direction: float) -> float:
         curve = self.static.get(case) or self.static.get("intact")
@@ -264,6 +294,8 @@ class DynamicPlan:
         search.update(speed, probe["passed"], probe)
         if not search.done:
             self._ask(res, case, direction, search)
+        elif self.cfg.search_start == "neighbour":
+            self._start_next(res, case, direction)
 
     def summarise(self, spec: RunSpec, rec: dict) -> dict:
         """The footprint judgement of one finished run (its time series from the store)."""
@@ -293,8 +325,12 @@ class DynamicPlan:
     def expected_searches(self) -> int:
         """Runs the searches in progress will still ask for, beyond those queued (each probe
         one run per seed)."""
-        return self.cfg.seeds * sum(max(s.expected_remaining() - 1, 0)
-                                    for res in self.results.values() for s in res.searches.values())
+        started = sum(max(s.expected_remaining() - 1, 0)
+                      for res in self.results.values() for s in res.searches.values())
+        # the searches a neighbour start has not begun yet: about three probes each
+        waiting = sum(len(self.cfg.directions_deg) * len(res.settings) - len(res.searches)
+                      for res in self.results.values())
+        return self.cfg.seeds * (started + NEIGHBOUR_PROBES * waiting)
 
     def expected_total(self) -> int:
         return len(self.queue.records) + self.queue.n_queued + self.expected_searches()

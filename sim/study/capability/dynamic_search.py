@@ -8,7 +8,9 @@ follows the load, which grows as the wind speed squared (the wind load is quadra
 current is constant; measured with MB-PID at 0 deg: 2.5, 3.6, 4.3 and 4.7 m at 10, 12, 13.2 and
 13.5 m/s, i.e. ``q`` ~ ``U^2``), so ``q(U)`` is close to a straight line in ``U^2``:
 
-1. the first probe is the static limit of the same case and direction (clamped to the scale);
+1. the first probe is given (clamped to the scale): the static limit of the same case and
+   direction, or the neighbouring direction's dynamic limit scaled by the ratio of the two
+   static limits (:class:`~.config.CapabilityConfig`'s ``search_start``);
 2. until a pass lies below a fail, the next probe is where that line through the origin reaches
    ``q = 1``, ``U sqrt(1/q)``, kept within a factor ``grow`` (1.5) of the last probe (a
    saturated run's ``q`` is far above the line, and is capped at 2);
@@ -19,8 +21,9 @@ current is constant; measured with MB-PID at 0 deg: 2.5, 3.6, 4.3 and 4.7 m at 1
    ``tolerance`` wide (default 0.5 m/s: a sixth of the ~3 m/s between the Beaufort rows around
    the limits).
 
-Typically four to five runs per case and direction (bisection from a fixed bracket needs five or
-six at the same tolerance).
+Typically four to five runs per case and direction from the static limit (bisection from a
+fixed bracket needs five or six at the same tolerance), about three from the neighbour's limit
+(``benchmarks/capability_nmpc.py`` measures both on the NMPC's full analysis).
 """
 
 from __future__ import annotations
@@ -38,7 +41,7 @@ class LimitSearch:
     Attributes
     ----------
     start : float
-        First probe [m/s] (the static limit), clamped to ``[floor, top]``.
+        First probe [m/s] (the static limit, or the neighbour's), clamped to ``[floor, top]``.
     floor, top : float
         The scale's lowest and highest wind speed [m/s].
     tolerance : float
