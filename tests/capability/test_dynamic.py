@@ -4,6 +4,7 @@ unsupported failure cases are reported, not run; resume runs nothing twice; bad 
 import dataclasses
 import subprocess
 import sys
+import warnings
 
 import numpy as np
 
@@ -140,3 +141,16 @@ def test_unknown_search_start_is_one_line_exit_2(tmp_path):
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert r.returncode == 2 and len(lines) == 1, r.stderr
     assert "--search-start" in lines[0] and "sideways" in lines[0] and "neighbour" in lines[0]
+
+
+def test_failure_cases_alone_draw_no_empty_comparison(tmp_path):
+    from sim.study.capability.figures_dynamic import write_figures
+    cfg = CapabilityConfig(directions_deg=(0.0,), duration_s=90.0, settling_time_s=45.0)
+    static = static_capability(cfg).curves
+    run = run_dynamic(cfg, static, tmp_path, controllers=("mbpid",), cases=("jet_A_failed",),
+                      search=SearchSettings(max_evals=1), jobs=1, progress=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")          # matplotlib's "no artists with labels"
+        paths = write_figures(run, static, tmp_path)
+    assert set(paths["mbpid"]) == {"dynamic_mbpid"}
+    assert not (tmp_path / "figures" / "capability_controllers.png").exists()

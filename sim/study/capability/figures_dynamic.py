@@ -204,7 +204,7 @@ def write_figures(run: DynamicRun, static: dict, out_dir: str | Path, *,
             plot_footprints(limit_series(run, res), res.footprint, name, "intact", p_fp, **style)
             files[f"footprint_{name}"] = str(p_fp.relative_to(out))
         paths[name] = files
-    if run.results:
+    if any("intact" in c for c in curves.values()):      # nothing to compare without it
         p_cmp = figs / "capability_controllers.png"
         plot_comparison(static, curves, run.relation, "intact", p_cmp, **style,
                         utilisation_limit=utilisation_limit)
