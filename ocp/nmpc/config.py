@@ -85,7 +85,8 @@ class NMPCConfig:
                      real_time=real_time, estimation=estimation)
         # the real-time mode's solvers first, so that the sections check what it sets
         rt = {**_values(given["real_time"]), **by_section.get("real_time", {})}
-        if rt.get("mode", "converged") == "rti":
+        if rt.get("mode", RealTime.mode) == "rti":
+            _refuse_converged_only(by_section.get("solving", {}))
             solving_in = {**_values(given["solving"]), **by_section.get("solving", {})}
             _expand_rti(solving_in, rt)
             by_section["solving"], by_section["real_time"] = solving_in, rt
@@ -207,6 +208,16 @@ def _values(section) -> dict:
     if section is None or not dataclasses.is_dataclass(section):
         return {}
     return {f.name: getattr(section, f.name) for f in dataclasses.fields(section)}
+
+
+def _refuse_converged_only(flat: dict) -> None:
+    """A solver given by keyword that the real-time mode would replace (``mode="rti"`` runs
+    sqp on hpipm): an error, not a silent change of solver."""
+    for key, rti_value in (("solver", "sqp"), ("qp_solver", "hpipm")):
+        value = flat.get(key)
+        if value is not None and value != rti_value:
+            raise ValueError(f"{key}={value!r} applies to mode='converged'; the real-time mode "
+                             f"(the default) runs {key}={rti_value!r}: set mode=converged as well")
 
 
 def _expand_rti(solving: dict, real_time: dict) -> None:

@@ -238,7 +238,8 @@ class RealTime:
     Attributes
     ----------
     mode : str
-        ``"converged"`` (each solve to ``tol``) or ``"rti"`` (real-time iteration on hpipm) [-].
+        ``"rti"`` (default: the real-time iteration on hpipm) or ``"converged"`` (each solve
+        to ``tol``) [-].
     real_time_iterations : int
         In ``mode="rti"``: at most this many SQP steps per control step (0: 3; at most 10) [-].
     rti_accept_violation : float
@@ -253,7 +254,7 @@ class RealTime:
         control period.
     """
 
-    mode: str = "converged"
+    mode: str = "rti"
     real_time_iterations: int = 0
     rti_accept_violation: float = 0.01
     rti_angle_regularisation: float = 0.3
