@@ -36,11 +36,9 @@ import argparse
 import dataclasses
 import json
 import os
-import resource
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -58,6 +56,9 @@ from sim.study.engine.spec import execute
 from sim.study.engine.store import RunStore
 from sim.tasks import get_task
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from process_timing import LoadSampler, children_cpu  # noqa: E402
+
 RESULTS = Path("benchmarks/results")
 DIRECTIONS_4 = "0,90,180,270"
 FAILURES = "jet_A_failed,jet_B_failed,jet_C_failed"
@@ -70,23 +71,12 @@ def nmpc_cost() -> dict:
     return dataclasses.asdict(NMPCConfig().cost)
 
 
-def _children_cpu() -> float:
-    r = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return r.ru_utime + r.ru_stime
-
-
 def timed(args: list, timeout_s: float | None = None) -> dict:
     """Run ``python -m sim.cli capability ARGS``: wall, process-tree CPU, load, exit code."""
     cmd = [sys.executable, "-m", "sim.cli", "capability", *args]
-    samples, stop = [], threading.Event()
-
-    def sample() -> None:
-        while not stop.wait(15.0):
-            samples.append(os.getloadavg()[0])
-
-    load0, cpu0, t0 = loadavg(), _children_cpu(), time.perf_counter()
-    watcher = threading.Thread(target=sample, daemon=True)
-    watcher.start()
+    load0, cpu0, t0 = loadavg(), children_cpu(), time.perf_counter()
+    sampler = LoadSampler(every=15.0)
+    sampler.start()
     proc = subprocess.Popen(cmd, start_new_session=True)
     try:
         code, finished = proc.wait(timeout=timeout_s), True
@@ -99,11 +89,11 @@ def timed(args: list, timeout_s: float | None = None) -> dict:
             code = proc.wait()
         finished = False
     wall = time.perf_counter() - t0
-    stop.set()
+    load = sampler.stop()
     return {"command": "vereniki capability " + " ".join(args), "exit_code": code,
-            "finished": finished, "wall_s": wall, "cpu_process_tree_s": _children_cpu() - cpu0,
+            "finished": finished, "wall_s": wall, "cpu_process_tree_s": children_cpu() - cpu0,
             "loadavg_before": load0, "loadavg_after": loadavg(),
-            "load_1min_mean_during": sum(samples) / len(samples) if samples else None}
+            "load_1min_mean_during": load["load_mean"], "load_1min_max_during": load["load_max"]}
 
 
 def summary(out: Path) -> dict:
@@ -117,6 +107,8 @@ def summary(out: Path) -> dict:
             "limit_wind_speed_m_s": {c: v["limit_wind_speed_m_s"] for c, v in e["cases"].items()},
             "dp_number": {c: v["dp_number"] for c, v in e["cases"].items()},
             "unavailable": e.get("unavailable", {}), "searches": searches,
+            "search_start": e["search"].get("start", "static"),
+            "runs_per_search": len(e["runs"]) / searches if searches else None,
             "runs": len(e["runs"]), "executed_runs": e.get("executed_runs"),
             "unhealthy_runs": e.get("unhealthy_runs"), "runs_cpu_s": e.get("runs_cpu_time_s"),
             "dynamic_wall_s": e.get("wall_time_s"),
@@ -163,13 +155,15 @@ def finished_searches(args: list, out: Path) -> dict:
     queue.deliver()
     res = {}
     for name, r in plan.results.items():
-        lim = {c: [r.searches[(c, d)].limit if r.searches[(c, d)].done else None
-                   for d in cfg.directions_deg] for c in r.settings}
+        # a neighbour start has not begun the directions after the last one finished
+        lim = {c: [r.searches[(c, d)].limit if (c, d) in r.searches and r.searches[(c, d)].done
+                   else None for d in cfg.directions_deg] for c in r.settings}
         res[name] = {"directions_deg": list(cfg.directions_deg), "limit_wind_speed_m_s": lim,
                      "searches_finished": sum(v is not None for x in lim.values() for v in x),
-                     "searches": len(r.searches)}
+                     "searches": len(cfg.directions_deg) * len(r.settings)}
     done = tuple(d for d in cfg.directions_deg
-                 if all(r.searches[(c, d)].done for r in plan.results.values() for c in r.settings))
+                 if all((c, d) in r.searches and r.searches[(c, d)].done
+                        for r in plan.results.values() for c in r.settings))
     if done:
         res["finished_analysis"] = str(write_finished(cfg, plan, done, out / "finished"))
     return {"partial": res}
@@ -286,12 +280,16 @@ def main() -> None:
     ap.add_argument("--timeout", type=float, default=None, metavar="MIN",
                     help="stop a run after MIN minutes and record what it finished")
     ap.add_argument("--key", default=None, help="the entry's name in the results file")
+    ap.add_argument("--search-start", default=None, choices=("neighbour", "static"),
+                    help="full, transient: the searches' start (default the command's)")
     ap.add_argument("--analysis", default=None,
                     help="rti: the finished analysis (default the full part's output)")
     a = ap.parse_args()
     root = Path(a.out) if a.out else Path("results/capability-nmpc-bench")
     timeout_s = a.timeout * 60 if a.timeout else None
     common = ["--dynamic", "--jobs", str(a.jobs), "--quiet"]
+    if a.search_start:
+        common += ["--search-start", a.search_start]
     machine = machine_info()
     if a.part == "rti":
         key = a.key or "rti_check"
