@@ -38,6 +38,8 @@ from dataclasses import dataclass
 
 import codegen
 
+from . import rti as nmpc_rti
+
 __all__ = ["Generated", "build_functions", "build_solvers", "cache_root", "cached_tree",
            "compile_options", "compiler_argv", "compiler_available", "describe", "generate",
            "generate_sources",
@@ -80,7 +82,8 @@ def solver_compile_options(config, solver: str,
     CasADi's (1), which the codegen fix-up sets in the generated C
     (:attr:`NMPCConfig.hpipm_square_root_alg`)."""
     options = options if options is not None else compile_options(config)
-    if (solver in ("sqp", "rti_feedback") and config.qp_solver == "hpipm"
+    # where the QP is hpipm's (rti.qp_plugin: in memory the real-time QP is qrqp's)
+    if (solver in ("sqp", "rti_feedback") and nmpc_rti.qp_plugin(config) == "hpipm"
             and config.hpipm_square_root_alg != 1):
         return dataclasses.replace(
             options, hpipm_arg={"square_root_alg": config.hpipm_square_root_alg})

@@ -234,7 +234,8 @@ def test_ekf_estimates_a_constant_inertial_wrench():
 #: The NMPC as the studies run it (the generated real-time iteration on hpipm, see
 #: ocp.registry.study_settings) and the in-memory converged NMPC: one design, two solvers (not
 #: one bit for bit, ocp/nmpc/rti.py says why); every limit below holds for both.
-NMPC_VARIANTS = {"generated-rti": {"mode": "rti", "codegen": True}, "in-memory": {"codegen": False}}
+NMPC_VARIANTS = {"generated-rti": {"mode": "rti", "codegen": True},
+                 "in-memory": {"mode": "converged", "codegen": False}}
 variants = pytest.mark.parametrize("variant", list(NMPC_VARIANTS))
 
 
@@ -304,7 +305,8 @@ def test_task_a_in_the_realistic_sea_with_gps_ends_in_the_target_circle(variant)
 def test_the_real_time_iteration_is_one_scheme():
     # real_time_iterations caps mode="rti"'s SQP steps; the converged mode solves to tol
     with pytest.raises(ValueError, match="applies to mode='rti' only"):
-        NMPCConfig(solver="sqp", cold_start_solver="fatrop", real_time_iterations=1)
+        NMPCConfig(mode="converged", solver="sqp", cold_start_solver="fatrop",
+                   real_time_iterations=1)
     assert NMPCConfig(mode="rti", real_time_iterations=1).real_time_iterations == 1
 
 
@@ -346,7 +348,9 @@ def test_iteration_limit_zero_gives_a_safe_command_and_reports_failure():
 
 
 def test_nan_measurement_and_solver_failure_then_recovery(monkeypatch):
-    ctrl = NMPC(PLATFORM, TASKS["A"].problem())
+    # the converged mode: every solve goes through ocp.solve (the real-time feedback does not;
+    # tests/sim/test_deploy.py injects its failures)
+    ctrl = NMPC(PLATFORM, TASKS["A"].problem(), NMPCConfig(mode="converged"))
     plant = Plant(PLATFORM, control_dt=ctrl.dt, plant_dt=0.05)
     x = task_a_start()
     ctrl.reset(0.0, _measurement(x))

@@ -21,7 +21,7 @@ from sim import TASKS
 PLATFORM = Platform()
 P = PLATFORM.params
 DPHI = P.phi_rate_max * P.tau_phi
-SMALL = {"horizon": 10, "codegen": False}
+SMALL = {"mode": "converged", "horizon": 10, "codegen": False}
 HANG_GUARD_S = 60.0      # far above any legitimate step of this configuration (< 5 s loaded)
 
 

@@ -25,7 +25,7 @@ from sim import TASKS, simulate
 
 PLATFORM = Platform()
 FLAGS = ("-O0",)
-SMALL = {"horizon": 10, "compile_flags": FLAGS}
+SMALL = {"mode": "converged", "horizon": 10, "compile_flags": FLAGS}
 OUTPUTS_EXACT = ("w", "lam_x", "lam_g", "u_plan", "x_plan", "max_violation", "kkt_inf",
                  "J_target")
 
@@ -141,7 +141,7 @@ def _vereniki(*args, env=None):
 
 
 def test_cli_codegen_prints_key_path_size_time_and_reuses(compiler, cache_dir):
-    args = ["codegen", "--set", "horizon=10", "--flags=-O0"]
+    args = ["codegen", "--set", "mode=converged", "--set", "horizon=10", "--flags=-O0"]
     first = _vereniki(*args)
     assert first.returncode == 0, first.stderr
     second = _vereniki(*args)
@@ -165,7 +165,7 @@ def test_cli_codegen_prints_key_path_size_time_and_reuses(compiler, cache_dir):
 
 
 def test_cli_codegen_bad_flag_is_one_line_with_the_compilers_message(compiler, cache_dir):
-    r = _vereniki("codegen", "--solver", "sqp", "--set", "horizon=10",
+    r = _vereniki("codegen", "--solver", "sqp", "--set", "mode=converged", "--set", "horizon=10",
                   "--flags=-O0 -fvereniki-no-such-flag")
     assert r.returncode == 2, r.stdout + r.stderr
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]

@@ -66,11 +66,25 @@ def test_mode_rti_sets_the_real_time_iteration_on_hpipm_with_the_converged_rescu
     assert qp_plugin(cfg) == "qrqp"
     assert qp_plugin(NMPCConfig(mode="rti", codegen=True)) == "hpipm"
     assert qp_plugin(NMPCConfig(mode="rti", codegen=False, hpipm_square_root_alg=1)) == "hpipm"
-    assert NMPCConfig().mode == "converged" and NMPCConfig().qp_solver == "qrqp"
+    default = NMPCConfig()
+    assert (default.mode, default.solver, default.qp_solver) == ("rti", "sqp", "hpipm")
+    conv = NMPCConfig(mode="converged")
+    assert (conv.solver, conv.qp_solver, conv.real_time_iterations) == ("fatrop", "qrqp", 0)
+
+
+@pytest.mark.parametrize("kwargs", [{"solver": "ipopt"}, {"solver": "fatrop"},
+                                    {"qp_solver": "qrqp"}])
+def test_a_converged_only_solver_in_the_real_time_mode_is_refused_not_replaced(kwargs):
+    (key, value), = kwargs.items()
+    with pytest.raises(ValueError, match=f"{key}='{value}'.*mode=converged"):
+        NMPCConfig(**kwargs)
+    assert getattr(NMPCConfig(mode="converged", **kwargs), key) == value
+    # what the real-time mode sets itself may be named
+    assert NMPCConfig(solver="sqp", qp_solver="hpipm").mode == "rti"
 
 
 @pytest.mark.parametrize("kwargs,field", [
-    ({"mode": "fast"}, "mode"), ({"qp_solver": "osqp"}, "qp_solver"),
+    ({"mode": "fast"}, "mode"), ({"mode": "converged", "qp_solver": "osqp"}, "qp_solver"),
     ({"hpipm_mode": "fastest"}, "hpipm_mode"), ({"hpipm_square_root_alg": 2},
                                                 "hpipm_square_root_alg"),
     ({"mode": "rti", "cold_start_solver": "sqp"}, "cold_start_solver"),
@@ -82,10 +96,12 @@ def test_bad_settings_name_the_field(kwargs, field):
 
 
 def test_hpipm_arg_goes_only_to_the_sqp_solver_on_hpipm():
-    cfg = NMPCConfig(mode="rti", codegen=False)
+    cfg = NMPCConfig(mode="rti", codegen=True)
     assert dict(solver_compile_options(cfg, "sqp").hpipm_arg) == {"square_root_alg": 0}
     assert solver_compile_options(cfg, "fatrop").hpipm_arg == ()
-    assert solver_compile_options(NMPCConfig(codegen=False), "sqp").hpipm_arg == ()
+    # the in-memory real-time QP is qrqp's (rti.qp_plugin): its Functions have no hpipm to fix
+    assert solver_compile_options(NMPCConfig(mode="rti", codegen=False), "sqp").hpipm_arg == ()
+    assert solver_compile_options(NMPCConfig(mode="converged", codegen=False), "sqp").hpipm_arg == ()
 
 
 # --- generated against in-memory ------------------------------------------------------------
