@@ -26,16 +26,17 @@ from sim.io import machine_info
 
 VARIANTS = {
     # sqpmethod + qrqp (exact Hessian) warm-started, fatrop for the first step and as rescue
-    "sqp": {"solver": "sqp", "cold_start_solver": "fatrop"},
-    # fatrop every step (primal warm start; it ignores multipliers): the NMPC's default
-    "fatrop": {},
+    "sqp": {"mode": "converged", "solver": "sqp", "cold_start_solver": "fatrop"},
+    # fatrop every step (primal warm start; it ignores multipliers): the converged mode's default
+    "fatrop": {"mode": "converged"},
     # IPOPT every step, what a typical user would run
-    "ipopt": {"solver": "ipopt", "cold_start_solver": ""},
+    "ipopt": {"mode": "converged", "solver": "ipopt", "cold_start_solver": ""},
     # the real-time iteration (SQP steps on hpipm's structured QP; in memory its QP is qrqp,
     # ocp/nmpc/rti.py says why), fatrop first step and rescue
     "rti": {"mode": "rti"},
     # sqpmethod with the Gauss-Newton Hessian (convex QPs), fatrop rescue
-    "sqp_gn": {"solver": "sqp", "cold_start_solver": "fatrop", "hessian": "gauss-newton"},
+    "sqp_gn": {"mode": "converged", "solver": "sqp", "cold_start_solver": "fatrop",
+               "hessian": "gauss-newton"},
 }
 
 

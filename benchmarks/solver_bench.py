@@ -251,15 +251,16 @@ def lockstep(loops: dict) -> None:
 def nmpc_settings(variant: str) -> dict:
     if variant == "ipopt_inmemory":
         # IPOPT every step, allowed to converge (the NMPC's max_iter=10 is tuned for the SQP)
-        return {"solver": "ipopt", "cold_start_solver": "", "max_iter": 200}
+        return {"mode": "converged", "solver": "ipopt", "cold_start_solver": "", "max_iter": 200}
     # as on the benchmark OCP: sqpmethod + qrqp warm, fatrop for the first step and the rescue
-    # (the NMPC's default is fatrop alone; benchmarks/nmpc_inmemory.py compares the two)
+    # (the converged mode's default is fatrop alone; benchmarks/nmpc_inmemory.py compares them)
     if variant in ("inmemory", "generated_converged"):
-        return {"solver": "sqp", "cold_start_solver": "fatrop"}
+        return {"mode": "converged", "solver": "sqp", "cold_start_solver": "fatrop"}
     if variant == "generated_rti_hpipm":          # the NMPC's real-time mode, its one scheme
         return {"mode": "rti"}
     if variant == "generated_converged_hpipm":
-        return {"solver": "sqp", "cold_start_solver": "fatrop", "qp_solver": "hpipm"}
+        return {"mode": "converged", "solver": "sqp", "cold_start_solver": "fatrop",
+                "qp_solver": "hpipm"}
     raise ValueError(f"variant={variant!r} is not known; one of {NMPC_VARIANTS}")
 
 

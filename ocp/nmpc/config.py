@@ -86,7 +86,7 @@ class NMPCConfig:
         # the real-time mode's solvers first, so that the sections check what it sets
         rt = {**_values(given["real_time"]), **by_section.get("real_time", {})}
         if rt.get("mode", RealTime.mode) == "rti":
-            _refuse_converged_only(by_section.get("solving", {}))
+            _refuse_converged_only(by_section.get("solving", {}), "mode" in rt)
             solving_in = {**_values(given["solving"]), **by_section.get("solving", {})}
             _expand_rti(solving_in, rt)
             by_section["solving"], by_section["real_time"] = solving_in, rt
@@ -210,14 +210,16 @@ def _values(section) -> dict:
     return {f.name: getattr(section, f.name) for f in dataclasses.fields(section)}
 
 
-def _refuse_converged_only(flat: dict) -> None:
-    """A solver given by keyword that the real-time mode would replace (``mode="rti"`` runs
-    sqp on hpipm): an error, not a silent change of solver."""
+def _refuse_converged_only(flat: dict, mode_given: bool) -> None:
+    """A solver given by keyword in the real-time mode, which sets its own (sqp on hpipm): an
+    error, not a silent change of solver. Without ``mode`` given even the real-time values are
+    refused: ``solver="sqp"`` alone most likely means the converged SQP."""
     for key, rti_value in (("solver", "sqp"), ("qp_solver", "hpipm")):
         value = flat.get(key)
-        if value is not None and value != rti_value:
-            raise ValueError(f"{key}={value!r} applies to mode='converged'; the real-time mode "
-                             f"(the default) runs {key}={rti_value!r}: set mode=converged as well")
+        if value is not None and (value != rti_value or not mode_given):
+            raise ValueError(f"{key}={value!r} is a setting of mode='converged'; the real-time "
+                             f"mode (the default) runs {key}={rti_value!r} by itself: set "
+                             "mode=converged as well (or mode=rti)")
 
 
 def _expand_rti(solving: dict, real_time: dict) -> None:

@@ -73,14 +73,19 @@ def test_mode_rti_sets_the_real_time_iteration_on_hpipm_with_the_converged_rescu
 
 
 @pytest.mark.parametrize("kwargs", [{"solver": "ipopt"}, {"solver": "fatrop"},
-                                    {"qp_solver": "qrqp"}])
-def test_a_converged_only_solver_in_the_real_time_mode_is_refused_not_replaced(kwargs):
+                                    {"solver": "sqp"}, {"qp_solver": "qrqp"}])
+def test_a_converged_solver_without_the_mode_is_refused_not_replaced(kwargs):
     (key, value), = kwargs.items()
     with pytest.raises(ValueError, match=f"{key}='{value}'.*mode=converged"):
         NMPCConfig(**kwargs)
     assert getattr(NMPCConfig(mode="converged", **kwargs), key) == value
-    # what the real-time mode sets itself may be named
-    assert NMPCConfig(solver="sqp", qp_solver="hpipm").mode == "rti"
+    if value != "sqp":
+        with pytest.raises(ValueError, match=f"{key}='{value}'"):
+            NMPCConfig(mode="rti", **kwargs)
+    # with the mode named, the real-time mode's own solvers may be named too
+    assert NMPCConfig(mode="rti", solver="sqp", qp_solver="hpipm").qp_solver == "hpipm"
+    cfg = NMPCConfig(mode="rti")
+    assert NMPCConfig(**cfg.to_dict()) == cfg                # a run record's settings rebuild
 
 
 @pytest.mark.parametrize("kwargs,field", [

@@ -75,7 +75,8 @@ def test_travel_is_weighted_by_the_jets_load_so_an_idle_jet_turns_almost_freely(
 
 
 def test_travel_cost_gradient_and_curvature_match_finite_differences():
-    ocp = NMPCProblem(PLATFORM, NMPCConfig(horizon=5, hessian="gauss-newton", solver="sqp"))
+    ocp = NMPCProblem(PLATFORM, NMPCConfig(mode="converged", horizon=5, hessian="gauss-newton",
+                                           solver="sqp"))
     z, v, ref, Js, q_eta, q_nu = _stage_cost_inputs(ocp, np.random.default_rng(1), False)
     zs, vs, w = ca.SX.sym("z", 12), ca.SX.sym("v", 6), ca.SX.sym("w")
     zv = ca.vertcat(zs, vs)

@@ -25,6 +25,8 @@ import numpy as np
 from model import Platform, VerenikiParams
 from model.validation import check_int
 from ocp.nmpc import codegen as nmpc_codegen
+from ocp.interface import config_from_settings
+from ocp.nmpc import NMPC
 from ocp.nmpc.config import NMPCConfig
 from ocp.registry import make_controller
 from sim.tasks import get_task
@@ -69,6 +71,14 @@ def make_nmpc(task: str = "A", **settings):
                            **settings)
 
 
+def generated_probe(**settings):
+    """The NMPC with ``settings`` and ``codegen=True`` built without compiling anything (the
+    factory compiles, the NMPC does not): its Functions are the ones a generated controller
+    loads (in memory the real-time QP is another plugin, so a ``codegen=False`` NMPC is not)."""
+    cfg = config_from_settings(NMPCConfig, {**settings, "codegen": True})
+    return NMPC(Platform(VerenikiParams()), get_task("A").problem(), cfg)
+
+
 def missing_solvers(controller) -> list[str]:
     """The solvers of ``controller`` (an NMPC) whose generated library is not in the codegen
     cache (nothing is compiled)."""
@@ -83,7 +93,7 @@ def run_settings(quick: bool = False) -> tuple[dict, list]:
     Quick mode: the default too if its generated solvers are already in the cache; otherwise
     ``codegen=False`` (in memory: the same solutions, slower, no compile).
     """
-    probe = make_nmpc(codegen=False)
+    probe = generated_probe()
     default_generated = NMPCConfig().codegen
     if not default_generated:
         return {}, ["The NMPC solves in memory (VERENIKI_NMPC_CODEGEN=0 turns its generated "
@@ -166,7 +176,7 @@ def solver_variants(quick: bool = False) -> tuple[dict, list]:
                 ["No C compiler: only the in-memory solver is timed."])
     base: dict = {}
     notes = ["Both variants: the project's NMPC configuration."]
-    if quick and missing_solvers(make_nmpc(codegen=False)):
+    if quick and missing_solvers(generated_probe()):
         base = dict(QUICK_CODEGEN)
         notes = [f"Quick mode: the project's generated solvers are not compiled in this cache, so "
                  f"both variants use a small configuration ({base['horizon']} intervals, compiled "
@@ -263,20 +273,23 @@ class CodegenDemo:
 
 
 def codegen_demo(quick: bool = False) -> CodegenDemo:
-    """The NMPC whose solvers the codegen notebook generates: the project's configuration, or
-    in quick mode — unless that is already compiled — :data:`QUICK_CODEGEN`."""
-    off = {"codegen": False}
+    """The NMPC whose solvers the codegen notebook generates: the project's configuration in
+    its converged mode (whose in-memory solvers are the generated ones' own; in memory the
+    real-time QP is another plugin, :mod:`ocp.nmpc.rti`), or in quick mode — unless that is
+    already compiled — :data:`QUICK_CODEGEN`."""
+    base = {"mode": "converged"}
+    off = {**base, "codegen": False}
     ctrl = make_nmpc(**off)
     N = ctrl.config.horizon
-    desc = f"{N} intervals of {ctrl.config.interval:g} s"
+    desc = f"{N} intervals of {ctrl.config.interval:g} s, converged mode"
     if not quick:
-        return CodegenDemo(ctrl, {}, ctrl.solver_specs(),
+        return CodegenDemo(ctrl, dict(base), ctrl.solver_specs(),
                            f"The project's NMPC ({desc}), solvers {', '.join(ctrl.solver_specs())}.")
     if not missing_solvers(ctrl):
-        return CodegenDemo(ctrl, {}, ctrl.solver_specs(), f"Quick mode: the project's NMPC "
+        return CodegenDemo(ctrl, dict(base), ctrl.solver_specs(), f"Quick mode: the project's NMPC "
                            f"({desc}), whose solvers are already compiled in the cache.")
-    small_settings = dict(QUICK_CODEGEN)
-    small = make_nmpc(**off, **small_settings)
+    small_settings = {**base, **QUICK_CODEGEN}
+    small = make_nmpc(**{**off, **small_settings})
     return CodegenDemo(small, small_settings, small.solver_specs(),
                        f"Quick mode: the project's solvers are not compiled in this cache and "
                        f"compiling them takes minutes; this run generates the NMPC with "
