@@ -9,6 +9,7 @@ Usage::
     python benchmarks/capability_nmpc.py transient   # 4 directions, --quick, nmpc and lmpc
     python benchmarks/capability_nmpc.py full --directions 0,90,180,270   # a feasibility run
     python benchmarks/capability_nmpc.py rti --directions 0,90   # real-time against converged
+    python benchmarks/capability_nmpc.py starts      # the searches' two starts, lmpc --quick
 
 Each part runs the command line (``python -m sim.cli capability ...``) in a child process with
 ``--jobs 2`` (default) into ``--out`` (default ``results/capability-nmpc-bench/<part>``,
@@ -18,8 +19,11 @@ process tree (the command and its workers, ``RUSAGE_CHILDREN``), the runs' own C
 (sampled every 15 s: the machine may be shared), and per case and direction the limits with the
 DP numbers. ``warm`` is a 1-direction analysis of 100 s runs: it compiles (or finds in the
 cache) every solver the analysis needs, so that ``full`` measures the analysis, not the C
-compiler. ``rti`` runs the limit's run and the failing probe above it again with the converged
-NMPC: does the real-time mode give the same verdict at the limit? ``--timeout MIN`` stops a
+compiler. ``starts`` runs one analysis (``--starts-controller``, default the Laguerre MPC,
+36 directions, the quick runs) with ``--search-start neighbour`` and then ``static``: runs per
+search, time, and the largest difference of a limit. ``rti`` runs the limit's run and the
+failing probe above it again with the converged NMPC: does the real-time mode give the same
+verdict at the limit? ``--timeout MIN`` stops a
 run that takes longer (its own Ctrl-C) and records what it finished instead: the runs in its
 store and, replaying its plan on that store, the limit of every search that finished (the
 analysis queues the searches direction by direction, so these are whole directions) and their
@@ -36,6 +40,7 @@ import argparse
 import dataclasses
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -269,9 +274,39 @@ def rti_check(analysis: Path, directions) -> dict:
     return {"analysis": str(analysis), "rows": rows, "loadavg_after": loadavg()}
 
 
+def starts(controller: str, common: list, root: Path, timeout_s: float | None) -> dict:
+    """The two search starts side by side: the same analysis (``controller``, 36 directions,
+    every case, the quick runs) from the neighbour's limit and from the static limit, one after
+    the other; their runs per search, wall and CPU time and how far their limits differ."""
+    rows, limits = {}, {}
+    for start in ("neighbour", "static"):
+        args = ["--controller", controller, *common, "--duration", "600", "--settling-time",
+                "200", "--search-start", start]
+        out = root / start
+        if out.exists():
+            shutil.rmtree(out)
+        row = timed([*args, "--out", str(out)], timeout_s)
+        if row["finished"] and row["exit_code"] in (0, 1):
+            row.update(summary(out))
+            c = row["controllers"][controller]
+            limits[start] = c["limit_wind_speed_m_s"]
+            print(f"  {start:>9}: {c['runs']} runs for {c['searches']} searches "
+                  f"({c['runs_per_search']:.2f} per search), wall {row['wall_s'] / 60:.1f} min, "
+                  f"CPU {row['cpu_process_tree_s'] / 60:.1f} min, (A,B,C,D) = "
+                  f"{tuple(c['dnv_numbers'].values())}")
+        rows[start] = row
+    diff = None
+    if len(limits) == 2:
+        diff = max(abs(x - y) for case in limits["static"]
+                   for x, y in zip(limits["neighbour"][case], limits["static"][case], strict=True))
+        print(f"  largest difference of a limit between the two: {diff:.2f} m/s")
+    return {"controller": controller, "runs": rows, "largest_limit_difference_m_s": diff,
+            "loadavg_after": loadavg()}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("part", choices=("warm", "full", "transient", "rti"))
+    ap.add_argument("part", choices=("warm", "full", "transient", "rti", "starts"))
     ap.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     ap.add_argument("--directions", default=None, help="full: a direction list instead of all 36")
     ap.add_argument("--controllers", default="nmpc,lmpc", help="transient: the controllers")
@@ -282,6 +317,8 @@ def main() -> None:
     ap.add_argument("--key", default=None, help="the entry's name in the results file")
     ap.add_argument("--search-start", default=None, choices=("neighbour", "static"),
                     help="full, transient: the searches' start (default the command's)")
+    ap.add_argument("--starts-controller", default="lmpc",
+                    help="starts: the controller of the two analyses (default lmpc)")
     ap.add_argument("--analysis", default=None,
                     help="rti: the finished analysis (default the full part's output)")
     a = ap.parse_args()
@@ -291,7 +328,11 @@ def main() -> None:
     if a.search_start:
         common += ["--search-start", a.search_start]
     machine = machine_info()
-    if a.part == "rti":
+    if a.part == "starts":
+        row = {"machine": machine, **starts(a.starts_controller, common, root / "starts",
+                                            timeout_s)}
+        path = save("capability_nmpc", a.key or "search_starts", row)
+    elif a.part == "rti":
         key = a.key or "rti_check"
         dirs = [float(x) for x in (a.directions or "0,90").split(",")]
         row = {"machine": machine, **rti_check(Path(a.analysis) if a.analysis else root / "full",

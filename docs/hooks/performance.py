@@ -235,6 +235,21 @@ def capability_nmpc(doc: dict) -> str:
                 for i, d in enumerate(full["directions_deg"])]
         out += ("\n\nThe NMPC's limiting wind speed [m/s] (DP number) per direction (towards, "
                 "relative to the heading):\n\n" + table(("direction [deg]", *cases), rows))
+    starts = doc.get("search_starts")
+    if starts:
+        rows = []
+        for start, e in starts["runs"].items():
+            c = (e.get("controllers") or {}).get(starts["controller"], {})
+            rows.append((start, f"`{e['command']}`", c.get("runs"), c.get("searches"),
+                         c.get("runs_per_search"), _minutes(e.get("wall_s")),
+                         _minutes(c.get("runs_cpu_s")), _abcd(c.get("dnv_numbers"))))
+        out += ("\n\nThe searches' two starts side by side (`python benchmarks/capability_nmpc.py "
+                f"starts`; largest difference of a limit between them: "
+                f"{fmt(starts.get('largest_limit_difference_m_s'))} m/s):\n\n"
+                + table(("search start", "command", "runs", "cases", "runs per case",
+                         "wall [min]", "CPU in the runs [min]", "(A,B,C,D)"), rows)
+                + ("\n\n" + starts["load_note"].capitalize() + "." if starts.get("load_note")
+                   else ""))
     return out
 
 
