@@ -131,7 +131,8 @@ def test_walkthrough_uses_the_projects_nmpc_when_it_is_compiled(compiler, tmp_pa
     monkeypatch.setenv("VERENIKI_CACHE_DIR", str(tmp_path))
     full = ns.codegen_demo(quick=False)
     assert full.controller.config.horizon == ns.make_nmpc(codegen=False).config.horizon
-    assert full.settings == {}
+    # the converged mode: its in-memory solvers are the generated ones' own
+    assert full.settings == {"mode": "converged"} and full.controller.config.mode == "converged"
 
 
 # --- the benchmark's results --------------------------------------------------------------------
