@@ -7,6 +7,7 @@ import sys
 import warnings
 
 import numpy as np
+import pytest
 
 from ocp.registry import register_controller, unregister_controller
 from sim.study.capability import CapabilityConfig
@@ -79,13 +80,16 @@ def test_resume_does_not_rerun_finished_runs(tmp_path):
         assert r["azimuth_reversals_total_per_h"] >= 0
 
 
-def test_unknown_controller_exits_2_with_one_line(tmp_path):
+@pytest.mark.parametrize("args,named", [
+    (["--controller", "nosuch"], ("nosuch",)),
+    (["--search-start", "sideways"], ("--search-start", "sideways", "neighbour"))])
+def test_a_bad_option_exits_2_with_one_line(tmp_path, args, named):
     r = subprocess.run([sys.executable, "-m", "sim.cli", "capability", "--quick", "--dynamic",
-                        "--controller", "nosuch", "--out", str(tmp_path)],
+                        *args, "--out", str(tmp_path)],
                        capture_output=True, text=True, timeout=300)
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert r.returncode == 2 and len(lines) == 1, r.stderr
-    assert lines[0].startswith("vereniki: error:") and "nosuch" in lines[0]
+    assert lines[0].startswith("vereniki: error:") and all(w in lines[0] for w in named)
     assert not (tmp_path / "capability.json").exists()
 
 
@@ -132,15 +136,6 @@ def test_neighbour_start_scales_the_limit_before_it_by_the_static_ratio(tmp_path
                              tmp_path / "static", controllers=("mbpid",), cases=("intact",),
                              search=SearchSettings(max_evals=1), jobs=1, progress=False)
     assert static_run.results["mbpid"].searches[("intact", 90.0)].evals[0][0] == s90
-
-
-def test_unknown_search_start_is_one_line_exit_2(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "sim.cli", "capability", "--quick", "--dynamic",
-                        "--search-start", "sideways", "--out", str(tmp_path)],
-                       capture_output=True, text=True, timeout=300)
-    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
-    assert r.returncode == 2 and len(lines) == 1, r.stderr
-    assert "--search-start" in lines[0] and "sideways" in lines[0] and "neighbour" in lines[0]
 
 
 def test_failure_cases_alone_draw_no_empty_comparison(tmp_path):
