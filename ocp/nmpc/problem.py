@@ -273,7 +273,7 @@ class NMPCProblem(ProblemSolvers, ms.StageLayout):
         N, w, par = self.N, ca.MX.sym("w", self.nw), ca.MX.sym("p", self.np)
         self.stage_functions = self._stage_view()
         f, g = stagewise.nlp(self, self.stage_functions, w, par)
-        ref, _, Js, (q_eta, q_term, q_nu, q_term_nu, w_travel, eps) = self._parameter_parts(par)
+        ref, _, Js, (q_eta, q_term, q_nu, q_term_nu, w_travel, eps) = self.parameter_parts(par)
         Z, V = self.split(w)
         self.nlp = {"x": w, "p": par, "f": f, "g": g}
         self.g_fn = ca.Function("nmpc_g", [w, par], [g], ["w", "p"], ["g"])
@@ -287,7 +287,7 @@ class NMPCProblem(ProblemSolvers, ms.StageLayout):
         self.post = self._build_post()
         self.post_rti = self._build_post(kkt=False)
 
-    def _parameter_parts(self, p) -> tuple:
+    def parameter_parts(self, p) -> tuple:
         """``(eta_ref, d, J_s, [q_eta, terminal_eta, q_nu, terminal_nu, w_travel,
         travel_smoothing])`` of the NLP's parameter vector ``p`` (SX or MX; the layout of
         :meth:`parameters`)."""
@@ -299,7 +299,7 @@ class NMPCProblem(ProblemSolvers, ms.StageLayout):
     def _stage_view(self) -> stagewise.StageFunctions:
         """The OCP interval by interval (:class:`ocp.nmpc.stagewise.StageFunctions`)."""
         z, v, p = ca.SX.sym("z", NX), ca.SX.sym("v", NU), ca.SX.sym("p", self.np)
-        ref, d, Js, q = self._parameter_parts(p)
+        ref, d, Js, q = self.parameter_parts(p)
         return stagewise.StageFunctions(
             ca.Function("nmpc_dynamics", [z, v, p], [self.stage(z, v, d)]),
             ca.Function("nmpc_path", [z, v, p], [ca.vertcat(v[3:6] - z[9:12], *(

@@ -96,7 +96,7 @@ def qp_data(ocp, sqp, w0, par, lam_g0) -> dict:
     mu = ocp.config.rti_angle_regularisation
     if mu == 0:
         return data
-    q_nu = par[ocp.np - NPW + 6:ocp.np - NPW + 9]       # runtime input: every scale, one C
+    q_nu = ocp.parameter_parts(par)[3][2]          # runtime input: every scale, one C
     mu = mu * ca.sum1(q_nu) / float(np.sum(CostWeights().q_nu))
     stage = ocp.nx + ocp.nu
     idx = [ocp.nx + k * stage + 3 + j for k in range(ocp.N) for j in range(3)]
