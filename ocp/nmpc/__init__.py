@@ -15,7 +15,8 @@
 """
 
 from .config import NMPCConfig
-from .controller import NMPC, STATE_RANGE, build_nmpc, make_nmpc
+from .controller import NMPC, STATE_RANGE, build_nmpc, make_nmpc, unbuilt_nmpc
 from .problem import NMPCProblem
 
-__all__ = ["NMPC", "NMPCConfig", "NMPCProblem", "STATE_RANGE", "build_nmpc", "make_nmpc"]
+__all__ = ["NMPC", "NMPCConfig", "NMPCProblem", "STATE_RANGE", "build_nmpc", "make_nmpc",
+           "unbuilt_nmpc"]

@@ -478,6 +478,14 @@ def make_nmpc(platform: Platform, problem: ControlProblem, **settings) -> NMPC:
     return build_nmpc(platform, problem, config_from_settings(NMPCConfig, settings), pc)
 
 
+def unbuilt_nmpc(platform: Platform, problem: ControlProblem, **settings) -> NMPC:
+    """The NMPC of ``settings`` with ``codegen=True`` and no solver built or loaded: the
+    Functions a generated controller loads (:meth:`NMPC.solver_specs`; in memory the real-time
+    QP is another plugin), for a cache check or a build with other options. The NMPC never
+    compiles by itself; :func:`build_nmpc` does."""
+    return NMPC(platform, problem, config_from_settings(NMPCConfig, {**settings, "codegen": True}))
+
+
 def build_nmpc(platform: Platform, problem: ControlProblem, config: NMPCConfig,
                power_curve: PowerCurve | None = None) -> NMPC:
     """The NMPC of ``config``, with its generated solvers when ``config.codegen`` (see

@@ -11,8 +11,7 @@ from pathlib import Path
 import codegen
 from model import JETS, Platform, PowerCurve
 from model.validation import check_range
-from ocp.interface import config_from_settings
-from ocp.nmpc import NMPC, NMPCConfig
+from ocp.nmpc import unbuilt_nmpc
 from ocp.nmpc.codegen import build_solvers
 from ocp.registry import available_controllers, controller_info, get_factory
 
@@ -311,12 +310,10 @@ def cmd_codegen(args) -> int:
     cache key, the C size, the compile time and the entry's path. A compiler failure is one line
     with the compiler's message and exit 2 (:func:`sim.cli.main`)."""
     settings = dict(args.set)
-    # the solvers a generated controller loads (in memory the real-time QP is another plugin),
-    # built below with these options: the NMPC itself never compiles, its factory would
-    settings["codegen"] = True
     if args.flags is not None:
         settings["compile_flags"] = args.flags
-    ctrl = NMPC(Platform(), get_task("A").problem(), config_from_settings(NMPCConfig, settings))
+    # the solvers a generated controller loads, built below with these options
+    ctrl = unbuilt_nmpc(Platform(), get_task("A").problem(), **settings)
     built = build_solvers(ctrl, None if args.solver is None else [args.solver], force=args.force)
     for name, res in built.items():
         print(f"  {name}: {codegen.describe(res)}")

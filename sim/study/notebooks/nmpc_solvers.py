@@ -25,8 +25,7 @@ import numpy as np
 from model import Platform, VerenikiParams
 from model.validation import check_int
 from ocp.nmpc import codegen as nmpc_codegen
-from ocp.interface import config_from_settings
-from ocp.nmpc import NMPC
+from ocp.nmpc import unbuilt_nmpc
 from ocp.nmpc.config import NMPCConfig
 from ocp.registry import make_controller
 from sim.tasks import get_task
@@ -71,12 +70,10 @@ def make_nmpc(task: str = "A", **settings):
                            **settings)
 
 
-def generated_probe(**settings):
-    """The NMPC with ``settings`` and ``codegen=True`` built without compiling anything (the
-    factory compiles, the NMPC does not): its Functions are the ones a generated controller
-    loads (in memory the real-time QP is another plugin, so a ``codegen=False`` NMPC is not)."""
-    cfg = config_from_settings(NMPCConfig, {**settings, "codegen": True})
-    return NMPC(Platform(VerenikiParams()), get_task("A").problem(), cfg)
+def generated_probe(task: str = "A", **settings):
+    """The generated NMPC's Functions for ``task``, nothing built (:func:`ocp.nmpc.unbuilt_nmpc`):
+    what a cache check asks about (in memory the real-time QP is another plugin)."""
+    return unbuilt_nmpc(Platform(VerenikiParams()), get_task(task).problem(), **settings)
 
 
 def missing_solvers(controller) -> list[str]:
