@@ -285,9 +285,8 @@ def starts(controller: str, common: list, root: Path, timeout_s: float | None) -
         out = root / start
         if out.exists():
             shutil.rmtree(out)
-        row = timed([*args, "--out", str(out)], timeout_s)
-        if row["finished"] and row["exit_code"] in (0, 1):
-            row.update(summary(out))
+        row = part(args, out, timeout_s)
+        if "controllers" in row:                      # finished (else what it finished)
             c = row["controllers"][controller]
             limits[start] = c["limit_wind_speed_m_s"]
             print(f"  {start:>9}: {c['runs']} runs for {c['searches']} searches "
