@@ -1,5 +1,6 @@
 """The intensity relation: the shipped file, interpolation, Beaufort numbers, malformed files."""
 
+import json
 import math
 
 import numpy as np
@@ -159,3 +160,10 @@ def test_unknown_relation_name_and_bad_current_column(tmp_path):
     p = _write(tmp_path, f"{HEADER},current_m_s\n1,1,0.1,2,0.5\n2,2,0.3,3\n")
     with pytest.raises(ValueError, match="line 3: a row must be five numbers"):
         IntensityRelation.named(str(p))
+
+
+@pytest.mark.parametrize("name,current", [("dnv", None), ("pm", None), ("pm", 0.3)])
+def test_a_described_relation_reads_back_the_same(name, current):
+    r = IntensityRelation.named(name, current)
+    assert IntensityRelation.from_description(r.describe()) == r
+    assert IntensityRelation.from_description(json.loads(json.dumps(r.describe()))) == r

@@ -90,14 +90,7 @@ def read_document(path: str | Path) -> dict:
 
 def relation_of(settings: dict) -> IntensityRelation:
     """The intensity scale recorded in a document's ``settings.relation``."""
-    rel = settings["relation"]
-    rows = rel["rows"]
-    return IntensityRelation(
-        tuple(r["beaufort"] for r in rows), tuple(r["wind_speed_m_s"] for r in rows),
-        tuple(r["hs_m"] for r in rows), tuple(r["tp_s"] for r in rows),
-        current_speed_m_s=rel.get("current_speed_m_s"), source=rel.get("source", ""),
-        path=rel.get("path", ""),
-        current_m_s=tuple(r["current_m_s"] for r in rows) if "current_m_s" in rows[0] else ())
+    return IntensityRelation.from_description(settings["relation"])
 
 
 def _comparable(key: str, value):

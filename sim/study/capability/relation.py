@@ -281,8 +281,21 @@ class IntensityRelation:
                 if w <= v * (1 + 1e-9)]
         return held[-1] if held else self.beaufort_numbers[0] - 1
 
+    @classmethod
+    def from_description(cls, described: dict) -> IntensityRelation:
+        """The relation :meth:`describe` wrote (a stored ``capability.json``'s
+        ``settings.relation``)."""
+        rows = described["rows"]
+        return cls(tuple(r["beaufort"] for r in rows), tuple(r["wind_speed_m_s"] for r in rows),
+                   tuple(r["hs_m"] for r in rows), tuple(r["tp_s"] for r in rows),
+                   current_speed_m_s=described.get("current_speed_m_s"),
+                   source=described.get("source", ""), path=described.get("path", ""),
+                   current_m_s=(tuple(r["current_m_s"] for r in rows)
+                                if "current_m_s" in rows[0] else ()))
+
     def describe(self) -> dict:
-        """The relation for ``capability.json``'s ``settings``."""
+        """The relation for ``capability.json``'s ``settings`` (read back by
+        :meth:`from_description`)."""
         rows = [{"beaufort": b, "wind_speed_m_s": w, "hs_m": h, "tp_s": t}
                 for b, w, h, t in zip(self.beaufort_numbers, self.wind_speed_m_s, self.hs_m,
                                       self.tp_s, strict=True)]
