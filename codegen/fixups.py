@@ -1,4 +1,4 @@
-"""Post-processing of generated C for known CasADi code-generation bugs.
+"""Post-processing of generated C: known CasADi code-generation bugs fixed, and the speed-ups.
 
 A fix-up is selected by the generated source (a ``trigger`` pattern: the plugin's code is in the
 C) and by the CasADi version (only the versions known to need it); it rewrites the C before it is
@@ -32,45 +32,16 @@ assignment of each such field is replaced, or one is added after the last assign
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from collections.abc import Mapping
 from pathlib import Path
 
 import casadi as ca
 
 from .errors import CodegenFixupError
+from .rewrite import Fixup
+from .speedups import SPEEDUPS
 
 __all__ = ["FIXUPS", "Fixup", "active", "apply_fixups", "identity"]
-
-
-@dataclass(frozen=True)
-class Fixup:
-    """One known code-generation bug and its fix.
-
-    Parameters
-    ----------
-    name : str
-        Identifier (part of the cache key with ``revision``).
-    revision : int
-        Bumped whenever ``apply`` changes what it writes.
-    casadi_versions : tuple of str
-        The CasADi versions that generate the bug (``casadi.__version__``).
-    trigger : str
-        Regular expression: the fix-up applies to generated C that contains it.
-    apply : callable
-        ``apply(text, path, settings) -> text``; raises :class:`CodegenFixupError` when its
-        pattern is absent.
-    """
-
-    name: str
-    revision: int
-    casadi_versions: tuple[str, ...]
-    trigger: str
-    apply: Callable[[str, Path, Mapping], str]
-
-    def needed(self, version: str | None = None) -> bool:
-        """Whether CasADi ``version`` (default the running one) has the bug."""
-        return (version or ca.__version__) in self.casadi_versions
 
 
 # --- hpipm: d_ocp_qp_ipm_arg left partly uninitialised -------------------------------------------
@@ -126,8 +97,9 @@ HPIPM_IPM_ARG_DEFAULTS = Fixup(
     name="hpipm-ipm-arg-defaults", revision=1, casadi_versions=("3.8.2",),
     trigger=r"#include <hpipm_d_ocp_qp_ipm\.h>", apply=_hpipm_arg_defaults)
 
-#: Every known fix-up, in the order they are applied.
-FIXUPS: tuple[Fixup, ...] = (HPIPM_IPM_ARG_DEFAULTS,)
+#: Every known fix-up, in the order they are applied: the bug fixes, then the rewrites that
+#: make the generated code faster with the same results (:mod:`codegen.speedups`).
+FIXUPS: tuple[Fixup, ...] = (HPIPM_IPM_ARG_DEFAULTS, *SPEEDUPS)
 
 
 def active(version: str | None = None) -> tuple[Fixup, ...]:
