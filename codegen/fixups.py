@@ -125,7 +125,8 @@ def apply_fixups(text: str, path: Path, settings: Mapping | None = None,
     path : pathlib.Path
         Its file (named in errors).
     settings : mapping, optional
-        Settings of the fix-ups (``hpipm_arg``: fields of ``d_ocp_qp_ipm_arg`` to set).
+        Settings of the fix-ups (``hpipm_arg``: fields of ``d_ocp_qp_ipm_arg`` to set;
+        ``speedups=False``: the bug fixes alone, without :mod:`codegen.speedups`).
     version : str, optional
         CasADi version (default the running one).
 
@@ -146,8 +147,9 @@ def apply_fixups(text: str, path: Path, settings: Mapping | None = None,
     """
     settings = dict(settings or {})
     applied = []
+    skip = () if settings.get("speedups", True) else SPEEDUPS
     for f in active(version):
-        if re.search(f.trigger, text):
+        if f not in skip and re.search(f.trigger, text):
             text = f.apply(text, path, settings)
             applied.append(f"{f.name}@{f.revision}")
     if settings.get("hpipm_arg") and f"{HPIPM_IPM_ARG_DEFAULTS.name}@" \

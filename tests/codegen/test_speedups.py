@@ -80,28 +80,33 @@ def test_a_rewrite_fails_loudly_when_the_glue_is_not_what_it_expects(tmp_path, r
     assert rewrite.name in str(exc.value) and "/tmp/solver.c" in str(exc.value)
 
 
-def test_the_rewrites_are_part_of_the_cache_key(monkeypatch):
+def test_the_rewrites_are_part_of_the_cache_key_and_can_be_left_out(monkeypatch):
     if not codegen.have_compiler():
         print("no C compiler: the cache key needs its version")
         pytest.skip("no C compiler (the cache key includes its version)")
     fn = _qp_call()
     with_them = codegen.cache_key(fn)
+    without = codegen.cache_key(fn, options=codegen.CompileOptions(speedups=False))
     monkeypatch.setattr(fixups, "FIXUPS", (fixups.HPIPM_IPM_ARG_DEFAULTS,))
-    assert codegen.cache_key(fn) != with_them
+    assert len({with_them, without, codegen.cache_key(fn)}) == 3
 
 
-def test_generated_hpipm_gives_the_same_results_bit_for_bit_with_the_rewrites(monkeypatch):
+@pytest.mark.parametrize("bad", ["yes", 1, None])
+def test_compile_options_check_speedups(bad):
+    with pytest.raises(ValueError, match="speedups"):
+        codegen.CompileOptions(speedups=bad)
+
+
+def test_generated_hpipm_gives_the_same_results_bit_for_bit_with_the_rewrites():
     if not codegen.have_compiler():
         reason = f"no C compiler (CC={os.environ.get('CC', '<unset>')!r})"
         print(reason)
         pytest.skip(reason)
     fn = _qp_call()
-    opts = codegen.CompileOptions(flags=("-O1",))
-    fast = codegen.build(fn, options=opts)
-    assert "casadi_project_map_of" in fast.c_path.read_text() \
-        or not speedups.HPIPM_GATHER_MAPS.needed()
-    monkeypatch.setattr(fixups, "FIXUPS", (fixups.HPIPM_IPM_ARG_DEFAULTS,))
-    plain = codegen.build(fn, options=opts)
+    fast = codegen.build(fn, options=codegen.CompileOptions(flags=("-O1",)))
+    plain = codegen.build(fn, options=codegen.CompileOptions(flags=("-O1",), speedups=False))
+    needed = speedups.HPIPM_GATHER_MAPS.needed()
+    assert ("casadi_project_map_of" in fast.c_path.read_text()) == needed
     assert "casadi_project_map_of" not in plain.c_path.read_text()
     rng = np.random.default_rng(3)
     # one loaded Function called again and again: the kept workspace and maps are reused
