@@ -19,13 +19,16 @@ is in the C:
     QP memory: every call sets all the QP's data (``d_ocp_qp_set_all``), and hpipm's solver
     resets its own state when it starts.
 
-The results are bit for bit those of the code they replace (tested on a small QP and measured
-on the benchmark OCP's closed loop: 150 steps, the same states and commands), and the
-benchmark's generated real-time iteration is 10-15 % faster with them (0.99 against 0.87 ms per
-call, one recorded step, back to back). Both keep their memory for the life of the thread (a
-few hundred kB per QP). A compiler without C11's ``_Thread_local`` compiles the original code;
-C without CasADi's hpipm glue is left alone, and C with the glue but not the code a rewrite
-expects raises :class:`codegen.CodegenFixupError`.
+The results are bit for bit those of the code they replace (tested on a small QP and measured on
+the benchmark OCP's closed loop: 150 steps, the same states and commands), and the benchmark's
+generated real-time iteration is 10-15 % faster with them (0.99 against 0.87 ms per call, one
+recorded step, back to back). Both keep their memory for the life of the thread (a few hundred
+kB per QP), from the C library's heap: ``(malloc)`` is called by name, so that a ``malloc``
+macro around the generated code (the exported controller's per-call pool,
+``ocp/nmpc/export/templates/vn_pool.h``) never holds memory that outlives a call. A compiler
+without C11's ``_Thread_local`` compiles the original code; C without CasADi's hpipm glue is
+left alone, and C with the glue but not the code a rewrite expects raises
+:class:`codegen.CodegenFixupError`.
 """
 
 from __future__ import annotations
@@ -66,7 +69,7 @@ static const casadi_int* casadi_project_map_of(const casadi_int* sp_x, const cas
   ncol = sp_x[1];
   colind_x = sp_x+2; row_x = sp_x + 2 + ncol+1;
   colind_y = sp_y+2; row_y = sp_y + 2 + sp_y[1]+1;
-  map = (casadi_int*) malloc((colind_y[sp_y[1]] + 1)*sizeof(casadi_int));
+  map = (casadi_int*) (malloc)((colind_y[sp_y[1]] + 1)*sizeof(casadi_int));
   if (!map) return 0;
   for (i=0; i<ncol; ++i) {
     el_x = colind_x[i];
@@ -157,20 +160,20 @@ static struct casadi_hpipm_mem* casadi_hpipm_mem_of(const struct casadi_hpipm_pr
   }
   if (casadi_hpipm_nmem==CASADI_HPIPM_CACHE) return 0;
   m = casadi_hpipm_mems + casadi_hpipm_nmem;
-  dim_mem = malloc(d_ocp_qp_dim_memsize(p->N));
+  dim_mem = (malloc)(d_ocp_qp_dim_memsize(p->N));
   if (!dim_mem) return 0;
   d_ocp_qp_dim_create(p->N, &m->dim, dim_mem);
   d_ocp_qp_dim_set_all((int*) (p->nx), (int*) (p->nu), (int*) (p->nbx), (int*) (p->nbu),
     (int*) (p->ng), (int*) (p->ns), &m->dim);
-  qp_mem = malloc(d_ocp_qp_memsize(&m->dim));
-  sol_mem = malloc(d_ocp_qp_sol_memsize(&m->dim));
-  arg_mem = malloc(d_ocp_qp_ipm_arg_memsize(&m->dim));
+  qp_mem = (malloc)(d_ocp_qp_memsize(&m->dim));
+  sol_mem = (malloc)(d_ocp_qp_sol_memsize(&m->dim));
+  arg_mem = (malloc)(d_ocp_qp_ipm_arg_memsize(&m->dim));
   if (!qp_mem || !sol_mem || !arg_mem) return 0;
   d_ocp_qp_create(&m->dim, &m->qp, qp_mem);
   d_ocp_qp_sol_create(&m->dim, &m->qp_sol, sol_mem);
   d_ocp_qp_ipm_arg_create(&m->dim, &m->myarg, arg_mem);
   memcpy(&m->myarg, &p->hpipm_options, sizeof(struct d_ocp_qp_ipm_arg));
-  ws_mem = malloc(d_ocp_qp_ipm_ws_memsize(&m->dim, &m->myarg));
+  ws_mem = (malloc)(d_ocp_qp_ipm_ws_memsize(&m->dim, &m->myarg));
   if (!ws_mem) return 0;
   d_ocp_qp_ipm_ws_create(&m->dim, &m->myarg, &m->workspace, ws_mem);
   m->key = p->nx;
@@ -246,11 +249,11 @@ def _persistent_workspace(text: str, path: Path, settings: Mapping) -> str:
 
 
 HPIPM_GATHER_MAPS = Fixup(
-    name="hpipm-gather-maps", revision=1, casadi_versions=("3.8.2",),
+    name="hpipm-gather-maps", revision=2, casadi_versions=("3.8.2",),
     trigger=_HPIPM_TRIGGER, apply=_gather_maps)
 
 HPIPM_PERSISTENT_WORKSPACE = Fixup(
-    name="hpipm-persistent-workspace", revision=1, casadi_versions=("3.8.2",),
+    name="hpipm-persistent-workspace", revision=2, casadi_versions=("3.8.2",),
     trigger=_HPIPM_TRIGGER, apply=_persistent_workspace)
 
 #: The rewrites, in the order they are applied (after the bug fix-ups).
