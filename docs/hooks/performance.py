@@ -306,6 +306,23 @@ def reproduce_timing(doc: dict) -> str:
             "counted as serial. On a shared machine the wall time measures the load.")
 
 
+def acados_ratio(doc: dict) -> str:
+    """``benchmarks/acados_ratio.py``: ours against acados SQP-RTI per variant, the spread of
+    the repeated lockstep runs."""
+    head = ("variant", "median [ms] min / median / max", "x acados min / median / max",
+            "p99 x acados (median)", "fallbacks")
+    rows = []
+    for v, s in doc["summary"].items():
+        m, q = s["median_ms"], s["ratio_to_acados"]
+        rows.append((v, f"{m['min']:.3f} / {m['median']:.3f} / {m['max']:.3f}",
+                     f"{q['min']:.2f} / {q['median']:.2f} / {q['max']:.2f}",
+                     s["p99_ratio_to_acados"]["median"], s["fallbacks"]))
+    return (table(head, rows) + f"\n\n{doc['repeats']} lockstep runs of {doc['steps']} steps; "
+            "*x acados*: acados' median solve time over the variant's in the same run (above 1: "
+            "ours is faster). `_host`: BLASFEO/HPIPM built for this CPU; `_plain`: without the "
+            "rewrites of `codegen/speedups.py`.")
+
+
 class Benchmark(NamedTuple):
     """A known benchmark: what it measures, the command that writes its file, its table."""
 
@@ -353,6 +370,11 @@ KNOWN: dict[str, Benchmark] = {
         "(36 directions x 4 cases, the real-time NMPC, 2 workers) with its wall time, the CPU "
         "time of its process tree and the machine's load; `warm` compiles the solvers first.",
         "python benchmarks/capability_nmpc.py", capability_nmpc),
+    "acados_ratio": Benchmark(
+        "The real-time iteration against acados, repeated", "The benchmark OCP's lockstep "
+        "(ours on the wheel's and the host-built libraries, with and without the hpipm glue "
+        "rewrites, and acados SQP-RTI exact) run several times: the spread of the ratios.",
+        "python benchmarks/acados_ratio.py", acados_ratio),
     "capability_transient": Benchmark(
         "Failure-transient limits", "The jet fails at the settling time and the controller is "
         "told 1 s later (`--failure transient`, `--quick` runs), at 4 directions, per "

@@ -150,3 +150,16 @@ def test_capability_transient_puts_the_controllers_side_by_side(hook, tmp_path):
     assert ["direction [deg]", "nmpc/transient: jet A / B / C failed [m/s]",
             "lmpc/transient: jet A / B / C failed [m/s]"] in rows
     assert ["180", "20 / 21 / 22", "40 / 41 / 42"] in rows
+
+
+def test_acados_ratio_gets_the_spread_of_its_repeats(hook, tmp_path):
+    spread = lambda a, b, c: {"min": a, "median": b, "max": c}  # noqa: E731
+    doc = {"steps": 150, "repeats": 3, "machine": MACHINE, "runs": [],
+           "summary": {"generated_rti_hpipm_host": {
+               "ratio_to_acados": spread(1.41, 1.52, 1.60), "median_ms": spread(1.2, 1.25, 1.3),
+               "p99_ratio_to_acados": spread(1.0, 1.7, 2.0), "fallbacks": 0}}}
+    (tmp_path / "acados_ratio.json").write_text(json.dumps(doc))
+    text = hook.render_results(tmp_path, root=tmp_path)
+    row = next(r for r in _table_rows(text) if r[0] == "generated_rti_hpipm_host")
+    assert row[1:] == ["1.200 / 1.250 / 1.300", "1.41 / 1.52 / 1.60", "1.7", "0"]
+    assert "3 lockstep runs of 150 steps" in text
