@@ -44,10 +44,7 @@ the converged sqpmethod with hpipm as its QP solver (same hpipm settings). Both 
 the first step and the converged SQP (qrqp; on the NMPC fatrop) as rescue. A generated hpipm
 that does not solve its QP raises; the step then falls back (counted in ``fallbacks``).
 ``generated_rti_hpipm_host``: ``generated_rti_hpipm`` linked to BLASFEO/HPIPM built for this
-CPU (``benchmarks/host_blas.py``; skipped without such a build). ``generated_rti_hpipm_plain``
-and ``generated_rti_hpipm_host_plain``: the two compiled without :mod:`codegen.speedups`'
-rewrites of CasADi's hpipm glue (``CompileOptions.speedups=False``), to measure them side by
-side.
+CPU (``benchmarks/host_blas.py``; skipped without such a build).
 
 Peers (``--peers acados``, benchmark OCP; :mod:`peers.bench`): ``acados_sqp_rti_exact`` and
 ``acados_sqp_rti_gn``, acados SQP-RTI with HPIPM, exact Hessian and Gauss-Newton, in their own
@@ -125,12 +122,9 @@ REQUIRED = ("ipopt_inmemory", "inmemory", "generated_converged", "generated_rti"
 HPIPM = ("generated_rti_hpipm", "generated_converged_hpipm")
 OCP_VARIANTS = REQUIRED + HPIPM + ("generated_rti_hpipm_host", "inmemory_rti",
                                    "generated_rti_onejac", "generated_rti_hpipm_robust",
-                                   "generated_fatrop", "generated_rti_hpipm_plain",
-                                   "generated_rti_hpipm_host_plain")
+                                   "generated_fatrop")
 #: the name of a build linked to the host's BLASFEO/HPIPM (codegen.hostblas)
 HOST_SUFFIX = "@host"
-#: the name of a build without codegen.speedups' rewrites (CompileOptions.speedups=False)
-PLAIN_SUFFIX = "@plain"
 #: on the NMPC the real-time iteration is one scheme, its mode="rti" (generated_rti_hpipm)
 NMPC_VARIANTS = ("ipopt_inmemory", "inmemory", "generated_converged") + HPIPM
 #: hpipm's classical Riccati recursion, set in the generated C (codegen.fixups): the exact,
@@ -163,14 +157,12 @@ class Builder:
         self.options, self.cache_dir, self.verbose = options, cache_dir, verbose
         self.built: dict = {}
 
-    def __call__(self, fn: ca.Function, hpipm_arg=(), host_blas="",
-                 speedups=True) -> ca.Function:
-        name = fn.name() + (HOST_SUFFIX if host_blas else "") + ("" if speedups else PLAIN_SUFFIX)
+    def __call__(self, fn: ca.Function, hpipm_arg=(), host_blas="") -> ca.Function:
+        name = fn.name() + (HOST_SUFFIX if host_blas else "")
         if name not in self.built:
             if self.verbose:
                 print(f"  building {name} ...", flush=True)
-            opts = dataclasses.replace(self.options, hpipm_arg=hpipm_arg, host_blas=host_blas,
-                                       speedups=speedups)
+            opts = dataclasses.replace(self.options, hpipm_arg=hpipm_arg, host_blas=host_blas)
             res = codegen.build(fn, options=opts, cache_dir=self.cache_dir)
             if self.verbose:
                 print("  " + codegen.describe(res), flush=True)
@@ -213,20 +205,14 @@ def ocp_controller(ocp: bo.BenchOCP, variant: str, build: Builder | None):
         return (C(ocp, build(rti, () if robust else SQRT0), cold=build(fat),
                   rescue=[build(sqp)], accept="rti"), [rti.name(), sqp.name(), fat.name()],
                 None)
-    if variant in ("generated_rti_hpipm_host", "generated_rti_hpipm_plain",
-                   "generated_rti_hpipm_host_plain"):
-        # the same on the host-built libraries, and either without codegen.speedups
-        host = ""
-        if "host" in variant:
-            host = hostblas.find(cache_dir=build.cache_dir)
-            if host is None:
-                raise RuntimeError(f"{variant}: no host build of BLASFEO/HPIPM for this CPU "
-                                   "(benchmarks/host_blas.py makes one)")
-        plain = variant.endswith("plain")
+    if variant == "generated_rti_hpipm_host":    # the same, on the host-built libraries
+        host = hostblas.find(cache_dir=build.cache_dir)
+        if host is None:
+            raise RuntimeError(f"{variant}: no host build of BLASFEO/HPIPM for this CPU "
+                               "(benchmarks/host_blas.py makes one)")
         rti = ocp.rti_function("hpipm", mode="speed_abs")
-        name = rti.name() + (HOST_SUFFIX if host else "") + (PLAIN_SUFFIX if plain else "")
-        return (C(ocp, build(rti, SQRT0, str(host or ""), speedups=not plain), cold=build(fat),
-                  rescue=[build(sqp)], accept="rti"), [name, sqp.name(), fat.name()], None)
+        return (C(ocp, build(rti, SQRT0, str(host)), cold=build(fat), rescue=[build(sqp)],
+                  accept="rti"), [rti.name() + HOST_SUFFIX, sqp.name(), fat.name()], None)
     if variant == "generated_converged_hpipm":
         shp = ocp.function("sqp", qp="hpipm")
         return C(ocp, build(shp, SQRT0), cold=build(fat)), [shp.name(), fat.name()], None

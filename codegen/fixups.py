@@ -1,4 +1,4 @@
-"""Post-processing of generated C: known CasADi code-generation bugs fixed, and the speed-ups.
+"""Post-processing of generated C for known CasADi code-generation bugs.
 
 A fix-up is selected by the generated source (a ``trigger`` pattern: the plugin's code is in the
 C) and by the CasADi version (only the versions known to need it); it rewrites the C before it is
@@ -32,16 +32,45 @@ assignment of each such field is replaced, or one is added after the last assign
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
 
 from .errors import CodegenFixupError
-from .rewrite import Fixup
-from .speedups import SPEEDUPS
 
 __all__ = ["FIXUPS", "Fixup", "active", "apply_fixups", "identity"]
+
+
+@dataclass(frozen=True)
+class Fixup:
+    """One known code-generation bug and its fix.
+
+    Parameters
+    ----------
+    name : str
+        Identifier (part of the cache key with ``revision``).
+    revision : int
+        Bumped whenever ``apply`` changes what it writes.
+    casadi_versions : tuple of str
+        The CasADi versions that generate the bug (``casadi.__version__``).
+    trigger : str
+        Regular expression: the fix-up applies to generated C that contains it.
+    apply : callable
+        ``apply(text, path, settings) -> text``; raises :class:`CodegenFixupError` when its
+        pattern is absent.
+    """
+
+    name: str
+    revision: int
+    casadi_versions: tuple[str, ...]
+    trigger: str
+    apply: Callable[[str, Path, Mapping], str]
+
+    def needed(self, version: str | None = None) -> bool:
+        """Whether CasADi ``version`` (default the running one) has the bug."""
+        return (version or ca.__version__) in self.casadi_versions
 
 
 # --- hpipm: d_ocp_qp_ipm_arg left partly uninitialised -------------------------------------------
@@ -97,9 +126,8 @@ HPIPM_IPM_ARG_DEFAULTS = Fixup(
     name="hpipm-ipm-arg-defaults", revision=1, casadi_versions=("3.8.2",),
     trigger=r"#include <hpipm_d_ocp_qp_ipm\.h>", apply=_hpipm_arg_defaults)
 
-#: Every known fix-up, in the order they are applied: the bug fixes, then the rewrites that
-#: make the generated code faster with the same results (:mod:`codegen.speedups`).
-FIXUPS: tuple[Fixup, ...] = (HPIPM_IPM_ARG_DEFAULTS, *SPEEDUPS)
+#: Every known fix-up, in the order they are applied.
+FIXUPS: tuple[Fixup, ...] = (HPIPM_IPM_ARG_DEFAULTS,)
 
 
 def active(version: str | None = None) -> tuple[Fixup, ...]:
@@ -125,8 +153,7 @@ def apply_fixups(text: str, path: Path, settings: Mapping | None = None,
     path : pathlib.Path
         Its file (named in errors).
     settings : mapping, optional
-        Settings of the fix-ups (``hpipm_arg``: fields of ``d_ocp_qp_ipm_arg`` to set;
-        ``speedups=False``: the bug fixes alone, without :mod:`codegen.speedups`).
+        Settings of the fix-ups (``hpipm_arg``: fields of ``d_ocp_qp_ipm_arg`` to set).
     version : str, optional
         CasADi version (default the running one).
 
@@ -147,9 +174,8 @@ def apply_fixups(text: str, path: Path, settings: Mapping | None = None,
     """
     settings = dict(settings or {})
     applied = []
-    skip = () if settings.get("speedups", True) else SPEEDUPS
     for f in active(version):
-        if f not in skip and re.search(f.trigger, text):
+        if re.search(f.trigger, text):
             text = f.apply(text, path, settings)
             applied.append(f"{f.name}@{f.revision}")
     if settings.get("hpipm_arg") and f"{HPIPM_IPM_ARG_DEFAULTS.name}@" \

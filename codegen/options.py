@@ -85,10 +85,6 @@ class CompileOptions:
         (default) links the wheel's. When set, C that calls hpipm or blasfeo is compiled with
         that build's headers and linked to its ``libhpipm_vereniki_<target>.so`` and
         ``libblasfeo_vereniki_<target>.so`` (fatrop keeps the wheel's libraries).
-    speedups : bool
-        If true (default), the rewrites of :mod:`codegen.speedups` are applied to the generated
-        C (the same results, bit for bit, faster); false compiles CasADi's C with the bug
-        fix-ups alone (to measure the rewrites, or to rule them out).
 
     Raises
     ------
@@ -102,7 +98,6 @@ class CompileOptions:
     link_casadi_libs: bool = True
     hpipm_arg: tuple = ()
     host_blas: str = ""
-    speedups: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.compiler, str) or not self.compiler.strip():
@@ -139,17 +134,15 @@ class CompileOptions:
                 self.host_blas and not os.path.isfile(os.path.join(self.host_blas, "manifest.json"))):
             raise ValueError(f"host_blas={self.host_blas!r} is not allowed; empty or the "
                              "directory of a host build (codegen.hostblas.build)")
-        for name in ("link_casadi_libs", "speedups"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"{name}={getattr(self, name)!r} is not allowed; True or False")
+        if not isinstance(self.link_casadi_libs, bool):
+            raise ValueError(
+                f"link_casadi_libs={self.link_casadi_libs!r} is not allowed; True or False"
+            )
 
     @property
     def fixup_settings(self) -> dict:
-        """The settings of :func:`codegen.fixups.apply_fixups` (empty at the defaults)."""
-        settings = {"hpipm_arg": dict(self.hpipm_arg)} if self.hpipm_arg else {}
-        if not self.speedups:
-            settings["speedups"] = False
-        return settings
+        """The settings of :func:`codegen.fixups.apply_fixups` (empty without any)."""
+        return {"hpipm_arg": dict(self.hpipm_arg)} if self.hpipm_arg else {}
 
     @property
     def compiler_argv(self) -> tuple[str, ...]:

@@ -1,5 +1,4 @@
-"""Tests of codegen.fixups: the post-processing of generated C for known CasADi bugs
-(the speed-up rewrites it also applies: tests/codegen/test_speedups.py).
+"""Tests of codegen.fixups: the post-processing of generated C for known CasADi bugs.
 
 The text-level tests need no compiler; the hpipm test compiles one tiny structured QP (N = 2)
 and skips, printing why, only when no C compiler is available.
@@ -53,7 +52,7 @@ def test_the_fixup_is_applied_only_for_the_casadi_versions_that_need_it():
     text, applied = fixups.apply_fixups(GENERATED, Path("x.c"), version="3.6.7")
     assert (text, applied) == (GENERATED, [])
     assert fixups.identity(version="3.6.7") == []
-    assert fixups.identity(version=NEEDS) == [f"{f.name}@{f.revision}" for f in fixups.FIXUPS]
+    assert fixups.identity(version=NEEDS) == ["hpipm-ipm-arg-defaults@1"]
     # no trigger (no hpipm in the C): untouched
     plain = "int g(void) { return 0; }\n"
     assert fixups.apply_fixups(plain, Path("y.c"), version=NEEDS) == (plain, [])

@@ -1,7 +1,5 @@
 /* The solvers' heap requests served from the controller's own pool (included before every
- * generated source: the CasADi-generated hpipm interface allocates its workspace on each QP
- * where codegen.speedups does not keep it per thread; what that keeps comes from the C
- * library's heap, once). */
+ * generated source: the CasADi-generated hpipm interface allocates its workspace on each QP). */
 #ifndef VN_POOL_H
 #define VN_POOL_H
 #include <stddef.h>
