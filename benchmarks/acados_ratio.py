@@ -6,8 +6,8 @@ same lockstep (``solver_bench.ocp_controller``, ``solver_bench.lockstep``: the v
 loops interleaved step by step, every loop from the same start) runs ``--repeats`` times, and
 each repeat gives its own ratios: acados SQP-RTI exact's median solve time over ours, ours on the
 wheel's libraries and on the host-built ones (``benchmarks/host_blas.py``; left out without
-such a build), each with and without :mod:`codegen.speedups` (``*_plain``). Also the p99
-ratios and the fallbacks (a variant with fallbacks has no ratio that counts).
+such a build). Also the p99 ratios and the fallbacks (a variant with fallbacks has no ratio
+that counts).
 
     python benchmarks/acados_ratio.py [--repeats 5] [--steps 150] [--cache-dir DIR]
 
@@ -37,8 +37,7 @@ from peers import bench as peer_bench  # noqa: E402
 import codegen  # noqa: E402
 from model import Platform  # noqa: E402
 
-OURS = ("generated_rti_hpipm", "generated_rti_hpipm_plain", "generated_rti_hpipm_host",
-        "generated_rti_hpipm_host_plain")
+OURS = ("generated_rti_hpipm", "generated_rti_hpipm_host")
 PEER = "acados_sqp_rti_exact"
 
 

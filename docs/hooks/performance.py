@@ -319,8 +319,22 @@ def acados_ratio(doc: dict) -> str:
                      s["p99_ratio_to_acados"]["median"], s["fallbacks"]))
     return (table(head, rows) + f"\n\n{doc['repeats']} lockstep runs of {doc['steps']} steps; "
             "*x acados*: acados' median solve time over the variant's in the same run (above 1: "
-            "ours is faster). `_host`: BLASFEO/HPIPM built for this CPU; `_plain`: without the "
-            "rewrites of `codegen/speedups.py`.")
+            "ours is faster). `_host`: BLASFEO/HPIPM built for this CPU.")
+
+
+def nmpc_step_kinds(doc: dict) -> str:
+    """``benchmarks/nmpc_step_kinds.py``: a real-time run's feedback CPU by what each step took,
+    per seed, and where its slowest steps were."""
+    rows = [(r["seed"], k, v["steps"], v["cpu_s"], v["cpu_per_step_ms"])
+            for r in doc["runs"] for k, v in r["kinds"].items()]
+    def slowest(r):
+        return ", ".join(format(s["t"], "g") for s in r["slowest"][:5])
+
+    runs = "; ".join(f"seed {r['seed']}: {r['run_cpu_s']:.2f} s for the run, "
+                     f"{r['feedback_cpu_s']:.2f} s in the feedback phases, the slowest steps at "
+                     f"t = {slowest(r)} s" for r in doc["runs"])
+    return (table(("seed", "the step took", "steps", "CPU [s]", "CPU per step [ms]"), rows)
+            + f"\n\n`{doc['command']}`, thread CPU. {runs}.")
 
 
 class Benchmark(NamedTuple):
@@ -372,9 +386,13 @@ KNOWN: dict[str, Benchmark] = {
         "python benchmarks/capability_nmpc.py", capability_nmpc),
     "acados_ratio": Benchmark(
         "The real-time iteration against acados, repeated", "The benchmark OCP's lockstep "
-        "(ours on the wheel's and the host-built libraries, with and without the hpipm glue "
-        "rewrites, and acados SQP-RTI exact) run several times: the spread of the ratios.",
+        "(ours on the wheel's and the host-built libraries, and acados SQP-RTI exact) run "
+        "several times: the spread of the ratios.",
         "python benchmarks/acados_ratio.py", acados_ratio),
+    "nmpc_step_kinds": Benchmark(
+        "The real-time NMPC's steps by kind", "A 600 s Task A sea run of the default NMPC: the "
+        "feedback phases' CPU split into ordinary steps (one SQP step), further SQP steps and "
+        "the converged rescues.", "python benchmarks/nmpc_step_kinds.py", nmpc_step_kinds),
     "capability_transient": Benchmark(
         "Failure-transient limits", "The jet fails at the settling time and the controller is "
         "told 1 s later (`--failure transient`, `--quick` runs), at 4 directions, per "

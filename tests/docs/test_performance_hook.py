@@ -163,3 +163,16 @@ def test_acados_ratio_gets_the_spread_of_its_repeats(hook, tmp_path):
     row = next(r for r in _table_rows(text) if r[0] == "generated_rti_hpipm_host")
     assert row[1:] == ["1.200 / 1.250 / 1.300", "1.41 / 1.52 / 1.60", "1.7", "0"]
     assert "3 lockstep runs of 150 steps" in text
+
+
+def test_nmpc_step_kinds_gets_a_row_per_kind_and_seed(hook, tmp_path):
+    kinds = {"1 SQP step": {"steps": 580, "cpu_s": 0.7, "cpu_per_step_ms": 1.2},
+             "rescue after a violation": {"steps": 8, "cpu_s": 0.8, "cpu_per_step_ms": 100.0}}
+    doc = {"command": "vereniki run --task A", "machine": MACHINE, "settings": {},
+           "runs": [{"seed": 1, "status": "ok", "run_cpu_s": 3.0, "feedback_cpu_s": 1.8,
+                     "kinds": kinds, "slowest": [{"t": 53.0, "cpu_ms": 304, "kind": "r"}]}]}
+    (tmp_path / "nmpc_step_kinds.json").write_text(json.dumps(doc))
+    text = hook.render_results(tmp_path, root=tmp_path)
+    rows = _table_rows(text)
+    assert ["1", "rescue after a violation", "8", "0.8", "100"] in rows
+    assert "slowest steps at t = 53 s" in text

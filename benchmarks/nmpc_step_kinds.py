@@ -1,0 +1,116 @@
+"""Where a real-time NMPC run's CPU goes, step by step: ordinary steps, further SQP steps, rescues.
+
+One 600 s run as ``vereniki run --task A --controller nmpc`` makes it (the sea, GPS sensor,
+generated solvers, the default ``mode="rti"``), after a 1 s run that compiles and loads them.
+Every feedback phase is timed in thread CPU and sorted by what it took: one SQP step (the
+prepared QP), two or three (the plan still violated the constraints), or the converged rescue
+(``cold_start_solver``) after a violation or an hpipm failure.
+
+    python benchmarks/nmpc_step_kinds.py [--seeds 0,1,2] [--t-final 600]
+        [--set name=value ...] [--out benchmarks/results/nmpc_step_kinds.json]
+
+Prints a table per run; writes the JSON (machine info; per run the whole run's thread CPU, the
+feedback phases' CPU by kind, the ten slowest steps). Not a test: nothing is asserted about time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+
+from ocp.nmpc.controller import NMPC  # noqa: E402
+from sim.io import loadavg, machine_info  # noqa: E402
+from sim.study.engine.spec import RunSpec, execute  # noqa: E402
+
+
+def kind(attempts: list) -> str:
+    """What a feedback phase took, from its ``info["attempts"]``."""
+    if not attempts:
+        return "none"
+    first = attempts[0]
+    if len(attempts) > 1:
+        cause = "an hpipm failure" if first["status"] == "exception" else "a violation"
+        return f"rescue after {cause}"
+    n = first["iterations"] or 1
+    return f"{n} SQP step" + ("s" if n > 1 else "")
+
+
+def one_run(seed: int, t_final: float, settings: dict) -> dict:
+    """The run of ``seed``: thread CPU, the feedback phases by kind, the slowest steps."""
+    steps, original = [], NMPC.feedback
+
+    def feedback(self, t, m):
+        c0 = time.thread_time()
+        u, info = original(self, t, m)
+        steps.append({"t": float(t), "cpu_s": time.thread_time() - c0,
+                      "kind": kind(info["attempts"])})
+        return u, info
+
+    spec = RunSpec(task="A", controller="nmpc", settings=tuple(sorted(settings.items())),
+                   environment="sea", sensor="gps", seed=seed, t_final=t_final)
+    NMPC.feedback = feedback
+    try:
+        execute(spec.replace(t_final=1.0))            # compiles and loads the solvers
+        steps.clear()
+        c0 = time.thread_time()
+        record, _ = execute(spec)
+        cpu = time.thread_time() - c0
+    finally:
+        NMPC.feedback = original
+    later = steps[1:]                                  # the first step is the cold solve
+    kinds = collections.defaultdict(lambda: {"steps": 0, "cpu_s": 0.0})
+    for s in later:
+        kinds[s["kind"]]["steps"] += 1
+        kinds[s["kind"]]["cpu_s"] += s["cpu_s"]
+    for k in kinds.values():
+        k["cpu_per_step_ms"] = 1e3 * k["cpu_s"] / k["steps"]
+    slow = sorted(later, key=lambda s: -s["cpu_s"])[:10]
+    return {"seed": seed, "status": record["status"], "run_cpu_s": cpu,
+            "feedback_cpu_s": sum(s["cpu_s"] for s in later), "kinds": dict(sorted(kinds.items())),
+            "slowest": [{"t": s["t"], "cpu_ms": 1e3 * s["cpu_s"], "kind": s["kind"]}
+                        for s in slow]}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", default="0")
+    ap.add_argument("--t-final", type=float, default=600.0)
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    ap.add_argument("--out", default=str(HERE / "results" / "nmpc_step_kinds.json"))
+    args = ap.parse_args(argv)
+    try:
+        seeds = [int(s) for s in args.seeds.split(",")]
+        settings = dict(item.split("=", 1) for item in args.set)
+    except ValueError:
+        print(f"--seeds {args.seeds!r} / --set {args.set!r}: integers, and NAME=VALUE pairs")
+        return 2
+    if args.t_final < 2:
+        print(f"--t-final {args.t_final:g}: at least 2 s")
+        return 2
+    doc = {"machine": machine_info(), "command": "vereniki run --task A --controller nmpc "
+           f"--t-final {args.t_final:g} (sea, GPS)", "settings": settings, "runs": []}
+    for seed in seeds:
+        run = one_run(seed, args.t_final, settings)
+        doc["runs"].append(run)
+        print(f"seed {seed}: {run['status']}, run {run['run_cpu_s']:.3f} s of thread CPU, "
+              f"feedback {run['feedback_cpu_s']:.3f} s", flush=True)
+        for k, v in run["kinds"].items():
+            print(f"  {k:28s} {v['steps']:4d} steps {v['cpu_s']:7.3f} s "
+                  f"({v['cpu_per_step_ms']:.2f} ms each)", flush=True)
+    doc["machine"]["loadavg_end"] = loadavg()
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(doc, indent=2) + "\n")
+    print(f"written {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
