@@ -20,7 +20,6 @@ is missing). Not a test: nothing is asserted about time.
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import sys
 from pathlib import Path
@@ -36,6 +35,7 @@ from peers import bench as peer_bench  # noqa: E402
 
 import codegen  # noqa: E402
 from model import Platform  # noqa: E402
+from sim.io import write_json  # noqa: E402
 
 OURS = ("generated_rti_hpipm", "generated_rti_hpipm_host")
 PEER = "acados_sqp_rti_exact"
@@ -118,10 +118,7 @@ def main(argv=None) -> int:
         print(f"| {v} | {m['min']:.3f} / {m['median']:.3f} / {m['max']:.3f} | {q['min']:.2f} / "
               f"{q['median']:.2f} / {q['max']:.2f} | {s['p99_ratio_to_acados']['median']:.2f} | "
               f"{s['fallbacks']} |")
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(doc, indent=2) + "\n")
-    print(f"written {out}")
+    print(f"written {write_json(doc, args.out)}")
     return 0
 
 

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import collections
-import json
 import sys
 import time
 from pathlib import Path
@@ -26,7 +25,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
 from ocp.nmpc.controller import NMPC  # noqa: E402
-from sim.io import loadavg, machine_info  # noqa: E402
+from sim.io import loadavg, machine_info, write_json  # noqa: E402
 from sim.study.engine.spec import RunSpec, execute  # noqa: E402
 
 
@@ -105,10 +104,7 @@ def main(argv=None) -> int:
             print(f"  {k:28s} {v['steps']:4d} steps {v['cpu_s']:7.3f} s "
                   f"({v['cpu_per_step_ms']:.2f} ms each)", flush=True)
     doc["machine"]["loadavg_end"] = loadavg()
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(doc, indent=2) + "\n")
-    print(f"written {out}")
+    print(f"written {write_json(doc, args.out)}")
     return 0
 
 

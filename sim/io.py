@@ -10,6 +10,7 @@ from __future__ import annotations
 import datetime as _dt
 import functools
 import importlib.metadata
+import json
 import math
 import os
 import platform as _pyplatform
@@ -55,6 +56,16 @@ def atomic_write(path: str | Path, writer, binary: bool = False) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def write_json(doc, path: str | Path) -> Path:
+    """``doc`` as indented JSON at ``path``, its directory made, written atomically
+    (:func:`atomic_write`: a run that stops leaves the old file or the new one). Returns the
+    path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write(path, lambda f: f.write(json.dumps(doc, indent=2) + "\n"))
+    return path
 
 
 def save_figure(fig, path: str | Path | None, dpi: int = 110):

@@ -3,13 +3,14 @@ same atomic write."""
 
 from __future__ import annotations
 
+import json
 import os
 import stat
 
 import pytest
 from matplotlib.figure import Figure
 
-from sim.io import atomic_write, save_figure
+from sim.io import atomic_write, save_figure, write_json
 
 
 @pytest.fixture
@@ -59,3 +60,12 @@ def test_machine_info_names_the_simd_flags(tmp_path, monkeypatch):
     assert sio.machine_info()["simd"] == ["avx2", "avx512f", "fma", "sse4_2"]
     cpuinfo.write_text("processor\t: 0\n")
     assert sio.simd_flags() == []
+
+
+def test_write_json_makes_the_directory_and_keeps_the_old_file_on_failure(tmp_path):
+    path = write_json({"a": 1.5, "b": [1, 2]}, tmp_path / "new" / "r.json")
+    assert json.loads(path.read_text()) == {"a": 1.5, "b": [1, 2]}
+    with pytest.raises(TypeError):                  # not JSON: nothing half-written
+        write_json({"a": object()}, path)
+    assert json.loads(path.read_text()) == {"a": 1.5, "b": [1, 2]}
+    assert [p.name for p in path.parent.iterdir()] == ["r.json"]
