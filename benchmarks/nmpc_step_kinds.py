@@ -24,6 +24,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
+from ocp.interface import parse_setting_value  # noqa: E402
 from ocp.nmpc.controller import NMPC  # noqa: E402
 from sim.io import loadavg, machine_info, write_json  # noqa: E402
 from sim.study.engine.spec import RunSpec, execute  # noqa: E402
@@ -71,7 +72,8 @@ def one_run(seed: int, t_final: float, settings: dict) -> dict:
     for k in kinds.values():
         k["cpu_per_step_ms"] = 1e3 * k["cpu_s"] / k["steps"]
     slow = sorted(later, key=lambda s: -s["cpu_s"])[:10]
-    return {"seed": seed, "status": record["status"], "run_cpu_s": cpu,
+    return {"seed": seed, "status": record["status"], "error": record.get("error"),
+            "run_cpu_s": cpu,
             "feedback_cpu_s": sum(s["cpu_s"] for s in later), "kinds": dict(sorted(kinds.items())),
             "slowest": [{"t": s["t"], "cpu_ms": 1e3 * s["cpu_s"], "kind": s["kind"]}
                         for s in slow]}
@@ -86,9 +88,11 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     try:
         seeds = [int(s) for s in args.seeds.split(",")]
-        settings = dict(item.split("=", 1) for item in args.set)
+        settings = {k.strip(): parse_setting_value(v)
+                    for k, v in (item.split("=", 1) for item in args.set)}
     except ValueError:
-        print(f"--seeds {args.seeds!r} / --set {args.set!r}: integers, and NAME=VALUE pairs")
+        print(f"--seeds {args.seeds!r} / --set {args.set!r}: comma-separated integers, and "
+              "NAME=VALUE pairs whose value is a number, a comma list, a boolean or a word")
         return 2
     if args.t_final < 2:
         print(f"--t-final {args.t_final:g}: at least 2 s")
@@ -99,7 +103,8 @@ def main(argv=None) -> int:
         run = one_run(seed, args.t_final, settings)
         doc["runs"].append(run)
         print(f"seed {seed}: {run['status']}, run {run['run_cpu_s']:.3f} s of thread CPU, "
-              f"feedback {run['feedback_cpu_s']:.3f} s", flush=True)
+              f"feedback {run['feedback_cpu_s']:.3f} s"
+              + (f" ({run['error']})" if run["error"] else ""), flush=True)
         for k, v in run["kinds"].items():
             print(f"  {k:28s} {v['steps']:4d} steps {v['cpu_s']:7.3f} s "
                   f"({v['cpu_per_step_ms']:.2f} ms each)", flush=True)
