@@ -103,11 +103,8 @@ def main(argv=None) -> int:
     finally:
         peer_bench.close(peers)
     doc["machine"]["loadavg_end"] = sb.loadavg()
-    doc["summary"] = {v: {"ratio_to_acados": spread([run[v]["ratio_to_acados"]
-                                                     for run in doc["runs"]]),
-                          "p99_ratio_to_acados": spread([run[v]["p99_ratio_to_acados"]
-                                                         for run in doc["runs"]]),
-                          "median_ms": spread([run[v]["median_ms"] for run in doc["runs"]]),
+    doc["summary"] = {v: {**{k: spread([run[v][k] for run in doc["runs"]])
+                             for k in ("ratio_to_acados", "p99_ratio_to_acados", "median_ms")},
                           "fallbacks": sum(run[v]["fallbacks"] for run in doc["runs"])}
                       for v in ctrls}
     print("\n| variant | median ms (min / median / max) | x acados (min / median / max) | "
