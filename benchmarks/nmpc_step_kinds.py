@@ -94,7 +94,7 @@ def main(argv=None) -> int:
         print(f"--seeds {args.seeds!r} / --set {args.set!r}: comma-separated integers, and "
               "NAME=VALUE pairs whose value is a number, a comma list, a boolean or a word")
         return 2
-    if args.t_final < 2:
+    if not args.t_final >= 2:                 # NaN too
         print(f"--t-final {args.t_final:g}: at least 2 s")
         return 2
     doc = {"machine": machine_info(), "command": "vereniki run --task A --controller nmpc "
