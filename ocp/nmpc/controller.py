@@ -78,7 +78,7 @@ STATE_RANGE = 1e4
 
 
 #: The real-time step's phase Functions (:meth:`ocp.nmpc.NMPCProblem.rti_split_functions`).
-PHASES = ("rti_prepare", "rti_feedback")
+PHASES = ("rti_prepare", "rti_feedback", "rti_gain")
 
 
 class NMPC(RealTimePhases):
@@ -229,10 +229,14 @@ class NMPC(RealTimePhases):
                 d_hat = np.zeros(3)
                 x0 = y
             info["d_hat"] = d_hat
-            out, reason = self._solve(x0, d_hat, info, prep)
+            if prep.predicted is not None:      # solved at the predicted state
+                out, reason, d_solved = self._predicted_step(prep, x0, d_hat, info)
+            else:
+                out, reason = self._solve(x0, d_hat, info, prep)
+                d_solved = d_hat
             info["reason"] = reason
             if out is not None:
-                self._last_target = (d_hat, np.asarray(out["J_target"], float).reshape(-1))
+                self._last_target = (d_solved, np.asarray(out["J_target"], float).reshape(-1))
                 info["status"] = Status.OK
                 self._accept(out)
                 u = out["u_plan"][:, 0].copy()

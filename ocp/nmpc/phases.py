@@ -15,6 +15,13 @@ step splits in two:
   :func:`ocp.nmpc.rti.feedback_function`), its judgement, any further SQP step or the rescue,
   the bounds of the command and the command.
 
+With ``rti_feedback="predictor"`` the preparation also solves the step at the EKF's predicted
+state (the QP, its judgement, any further step or the rescue) and takes the QP's sensitivity
+gain (:mod:`ocp.nmpc.sensitivity`); the feedback then corrects the planned first command by the
+gain times the measured state's and the updated estimate's difference from the prediction
+(:meth:`RealTimePhases._predicted_step`), and solves at the measured state only where the
+predicted solve or its gain failed.
+
 The disturbance estimate enters the linearisation (the dynamics and the steady-state target
 depend on it), so the preparation takes the EKF's prediction of it (its value after the time
 update with the previous command, before this step's measurement update) and also returns
@@ -39,9 +46,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from model import NX
 from model.numeric import NumericFunction
 
 from . import multiple_shooting as ms
+from . import sensitivity as nmpc_sensitivity
 from .layout import FUNCTION_OUTPUTS
 
 __all__ = ["Prepared", "RealTimePhases"]
@@ -65,6 +74,12 @@ class Prepared:
     qp, J_target : array or None
         The packed QP at ``w0`` and the steady-state target; ``None`` where the step has no
         prepared QP (converged mode, no solution yet, or the preparation failed).
+    predicted : dict or None
+        With ``rti_feedback="predictor"``: the step solved at the predicted state, ``{"out",
+        "reason", "info", "x", "gain"}`` (the accepted solution, why it was accepted, the
+        step's solver fields of ``info``, the predicted state [SI] and the gain ``G`` of
+        :func:`ocp.nmpc.sensitivity.gain_function`); ``None`` otherwise or where that solve
+        or its gain failed (the feedback then solves at the measured state).
     time_s : float
         Wall time of the preparation [s].
     """
@@ -77,6 +92,7 @@ class Prepared:
     lam_g: np.ndarray | None = None
     qp: np.ndarray | None = None
     J_target: np.ndarray | None = None
+    predicted: dict | None = None
     time_s: float = 0.0
 
 
@@ -127,8 +143,59 @@ class RealTimePhases:
                         self.eta_ref, d, prep.J_target, prep.w0, prep.lam_g, ocp.pose_weights)
                 except RuntimeError:        # the feedback then runs the unsplit step
                     prep.qp = prep.J_target = None
+            if prep.qp is not None and cfg.rti_feedback == "predictor":
+                prep.predicted = self._solve_predicted(prep)
         prep.time_s = time.perf_counter() - t0
         self._prepared = prep
+
+    def _solve_predicted(self, prep: Prepared) -> dict | None:
+        """The step solved at the predicted state, with the sensitivity gain of its QP
+        (``rti_feedback="predictor"``), or ``None`` where either fails. The predicted state is
+        the EKF's (its time update is done), without an EKF the shifted plan's own."""
+        ocp = self.ocp
+        if self.observer is not None:
+            x_pred = np.asarray(self.observer.x, float).copy()
+        else:
+            x_pred = prep.w0[:NX] * ocp.x_scale
+        info = {"attempts": [], "budget_exceeded": False}
+        out, reason = self._solve(x_pred, prep.d_hat, info, prep)
+        if out is None:
+            return None
+        w, lam_x, lam_g = (np.asarray(out[k], float).reshape(-1)
+                           for k in ("w", "lam_x", "lam_g"))
+        if out.get("iterations") == 1 and info["attempts"][0]["solver"] == "sqp":
+            qp, dw = prep.qp, w - prep.w0           # the prepared QP's own step
+        else:   # a further step or the rescue: the QP at the accepted point
+            try:
+                qp = self._phase_function("rti_prepare")(
+                    self.eta_ref, prep.d_hat, prep.J_target, w, lam_g, ocp.pose_weights)
+            except RuntimeError:
+                return None
+            dw = np.zeros(ocp.nw)
+        try:
+            gain = self._phase_function("rti_gain")(qp, dw, lam_x, lam_g, self.eta_ref,
+                                                    prep.d_hat)
+        except RuntimeError:
+            return None
+        if not np.all(np.isfinite(gain)):
+            return None
+        return {"out": out, "reason": reason, "info": info, "x": x_pred, "gain": gain}
+
+    def _predicted_step(self, prep, x0, d_hat, info) -> tuple[dict, str, np.ndarray]:
+        """The step prepared at the predicted state (``rti_feedback="predictor"``), its first
+        command moved by the QP's sensitivity to the measured state and the updated estimate
+        (:func:`ocp.nmpc.sensitivity.predicted_command`): ``(out, reason, d_hat it was solved
+        at)``."""
+        pred = prep.predicted
+        info.update(pred["info"])
+        out = dict(pred["out"])
+        u_plan = np.array(out["u_plan"], float)
+        dx = np.asarray(x0, float).reshape(NX) - pred["x"]
+        u_plan[:, 0] = nmpc_sensitivity.predicted_command(u_plan[:, 0], pred["gain"], dx,
+                                                          np.asarray(d_hat) - prep.d_hat)
+        out["u_plan"] = u_plan
+        info["predictor_correction"] = u_plan[:, 0] - np.asarray(pred["out"]["u_plan"])[:, 0]
+        return out, pred["reason"], prep.d_hat
 
     def _target_of(self, d) -> np.ndarray:
         """The steady-state target of the estimate ``d``: the last step's (every solve returns

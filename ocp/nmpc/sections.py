@@ -28,6 +28,8 @@ from .fields import check_compile_flags, check_flag_vector, check_weights, codeg
 SOLVERS = ("sqp", "fatrop", "ipopt")
 HESSIANS = ("exact", "gauss-newton")
 MODES = ("converged", "rti")
+#: How a real-time step's feedback computes the command (:class:`RealTime`).
+RTI_FEEDBACKS = ("qp", "predictor")
 QP_SOLVERS = ("qrqp", "hpipm")
 HPIPM_MODES = ("speed_abs", "speed", "balance", "robust")
 OBSERVERS = ("ekf", "none")
@@ -247,6 +249,10 @@ class RealTime:
     rti_angle_regularisation : float
         Added to the real-time QP's Hessian at the jets' commanded angles, times ``sum(q_nu)``
         over the shipped one: shorter angle steps, the SQP's fixed point unchanged [1/rad^2].
+    rti_feedback : str
+        ``"qp"`` (default: the feedback solves the prepared QP at the measured state) or
+        ``"predictor"`` (the preparation solves it at the predicted state, the feedback adds
+        its first-order sensitivity, :mod:`ocp.nmpc.sensitivity`) [-].
     deadline : bool
         Act on the CPU-time budget (results then depend on the machine) [-].
     time_budget_s : float or None
@@ -258,11 +264,16 @@ class RealTime:
     real_time_iterations: int = 0
     rti_accept_violation: float = 0.01
     rti_angle_regularisation: float = 0.3
+    rti_feedback: str = "qp"
     deadline: bool = False
     time_budget_s: float | None = None
 
     def __post_init__(self) -> None:
         check_choice("mode", self.mode, MODES)
+        check_choice("rti_feedback", self.rti_feedback, RTI_FEEDBACKS)
+        if self.rti_feedback != "qp" and self.mode != "rti":
+            raise ValueError(f"rti_feedback={self.rti_feedback!r} applies to mode='rti' only "
+                             "(the converged mode has no preparation); set mode=rti")
         check_positive("rti_accept_violation", self.rti_accept_violation)
         check_nonnegative("rti_angle_regularisation", self.rti_angle_regularisation)
         _set(self, "real_time_iterations",

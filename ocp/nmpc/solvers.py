@@ -19,6 +19,7 @@ from model import ND, NX
 
 from . import multiple_shooting as ms
 from . import rti as nmpc_rti
+from . import sensitivity as nmpc_sensitivity
 from . import stagewise
 from .layout import FUNCTION_INPUTS, FUNCTION_OUTPUTS, NJ, NPW
 from .target import NREF
@@ -216,10 +217,15 @@ class ProblemSolvers:
     def rti_split_functions(self) -> dict:
         """The real-time step's two phases (``mode="rti"``), built on first use:
         ``{"rti_prepare": prepare_function, "rti_feedback": feedback_function}``
-        (:func:`ocp.nmpc.rti.prepare_function`, :func:`ocp.nmpc.rti.feedback_function`)."""
+        (:func:`ocp.nmpc.rti.prepare_function`, :func:`ocp.nmpc.rti.feedback_function`), and
+        with ``rti_feedback="predictor"`` the QP's sensitivity gain ``"rti_gain"``
+        (:func:`ocp.nmpc.sensitivity.gain_function`)."""
         if "rti_split" not in self._functions:
-            self._functions["rti_split"] = {"rti_prepare": nmpc_rti.prepare_function(self),
-                                            "rti_feedback": nmpc_rti.feedback_function(self)}
+            fns = {"rti_prepare": nmpc_rti.prepare_function(self),
+                   "rti_feedback": nmpc_rti.feedback_function(self)}
+            if self.config.rti_feedback == "predictor":
+                fns["rti_gain"] = nmpc_sensitivity.gain_function(self)
+            self._functions["rti_split"] = fns
         return self._functions["rti_split"]
 
     def solver_specs(self) -> dict:
