@@ -337,6 +337,28 @@ def nmpc_step_kinds(doc: dict) -> str:
             + f"\n\n`{doc['command']}`, thread CPU. {runs}.")
 
 
+def nmpc_feedback_latency(doc: dict) -> str:
+    """``benchmarks/nmpc_feedback_latency.py``: the feedback phase against the whole step per
+    feedback and seed, and the ratio's spread against its target."""
+    head = ("feedback", "seed", "step median / p99 [ms]", "preparation p50 / p99 [ms]",
+            "feedback p50 / p99 [ms]", "feedback p99 / step median", "E [MJ]", "G", "PI",
+            "thread CPU [s]")
+    rows = [(r["feedback"], r["seed"],
+             f"{r['solve_time_median_ms']:.2f} / {r['solve_time_p99_ms']:.1f}",
+             f"{r['prepare_time_p50_ms']:.2f} / {r['prepare_time_p99_ms']:.1f}",
+             f"{r['feedback_time_p50_ms']:.2f} / {r['feedback_time_p99_ms']:.2f}",
+             f"{r['ratio']:.3f}", f"{r['E_J'] / 1e6:.2f}", f"{r['G']:.0f}", f"{r['PI']:.4g}",
+             f"{r['run_cpu_s']:.2f}") for r in doc["runs"] if "ratio" in r]
+    spread = "; ".join(
+        f"`{fb}`: {s['ratio_min']:.3f} / {s['ratio_median']:.3f} / {s['ratio_max']:.3f} "
+        f"(min / median / max over {s['runs']} runs), "
+        f"{'every run within' if s['meets_target'] else 'not every run within'} the target"
+        for fb, s in doc["summary"].items())
+    return (table(head, rows) + f"\n\n`{doc['command']}`, wall clock per step; the target: "
+            f"the feedback's p99 at most {doc['target_ratio']:.3g} of the step's median. "
+            f"{spread}.")
+
+
 class Benchmark(NamedTuple):
     """A known benchmark: what it measures, the command that writes its file, its table."""
 
@@ -393,6 +415,12 @@ KNOWN: dict[str, Benchmark] = {
         "The real-time NMPC's steps by kind", "A 600 s Task A sea run of the default NMPC: the "
         "feedback phases' CPU split into ordinary steps (one SQP step), further SQP steps and "
         "the converged rescues.", "python benchmarks/nmpc_step_kinds.py", nmpc_step_kinds),
+    "nmpc_feedback_latency": Benchmark(
+        "The real-time NMPC's feedback latency", "600 s Task A sea runs of the NMPC with "
+        "`rti_feedback=qp` (the default: the QP solved at the measurement) and `predictor` (the "
+        "QP solved at the predicted state in the preparation, the feedback its sensitivity), "
+        "interleaved: the feedback phase against the whole step.",
+        "python benchmarks/nmpc_feedback_latency.py", nmpc_feedback_latency),
     "capability_transient": Benchmark(
         "Failure-transient limits", "The jet fails at the settling time and the controller is "
         "told 1 s later (`--failure transient`, `--quick` runs), at 4 directions, per "

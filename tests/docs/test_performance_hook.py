@@ -176,3 +176,19 @@ def test_nmpc_step_kinds_gets_a_row_per_kind_and_seed(hook, tmp_path):
     rows = _table_rows(text)
     assert ["1", "rescue after a violation", "8", "0.8", "100"] in rows
     assert "slowest steps at t = 53 s" in text
+
+
+def test_nmpc_feedback_latency_gets_a_row_per_run_and_the_ratio_spread(hook, tmp_path):
+    run = {"feedback": "predictor", "seed": 2, "status": "ok", "solve_time_median_ms": 2.5,
+           "solve_time_p99_ms": 90.0, "prepare_time_p50_ms": 2.3, "prepare_time_p99_ms": 89.0,
+           "feedback_time_p50_ms": 0.17, "feedback_time_p99_ms": 0.39, "ratio": 0.156,
+           "E_J": 78.2e6, "G": 1095.0, "PI": 2.379e5, "run_cpu_s": 4.1}
+    doc = {"command": "vereniki run --task A", "machine": MACHINE, "target_ratio": 1 / 3,
+           "runs": [run], "summary": {"predictor": {"ratio_min": 0.15, "ratio_median": 0.156,
+                                                    "ratio_max": 0.2, "runs": 3,
+                                                    "meets_target": True}}}
+    (tmp_path / "nmpc_feedback_latency.json").write_text(json.dumps(doc))
+    text = hook.render_results(tmp_path, root=tmp_path)
+    row = next(r for r in _table_rows(text) if r[0] == "predictor")
+    assert row[1:6] == ["2", "2.50 / 90.0", "2.30 / 89.0", "0.17 / 0.39", "0.156"]
+    assert "0.150 / 0.156 / 0.200 (min / median / max over 3 runs), every run within" in text
