@@ -16,6 +16,7 @@ Usage::
     python benchmarks/nmpc_rti_match.py                      # A and B, seeds 0-2, 600 s
     python benchmarks/nmpc_rti_match.py --seeds 1 --t-final 120   # a quick look
     python benchmarks/nmpc_rti_match.py --w-travel 6              # at a travel weight
+    python benchmarks/nmpc_rti_match.py --rti-feedback predictor  # the sensitivity feedback
 
 Results: ``benchmarks/results/nmpc_rti_match.json`` and ``.md`` (git-ignored), written after
 every run (an interrupted run keeps what finished).
@@ -136,9 +137,14 @@ def main(argv=None) -> int:
     ap.add_argument("--w-travel", type=float, default=None,
                     help="the NMPC's w_travel (default the config's; written to "
                          "nmpc_rti_match_w_travel_<value>.json)")
+    ap.add_argument("--rti-feedback", choices=("qp", "predictor"), default=None,
+                    help="the real-time mode's rti_feedback (default the config's; written to "
+                         "nmpc_rti_match_rti_feedback_<value>.json)")
     args = ap.parse_args(argv)
     extra = {} if args.w_travel is None else {"w_travel": args.w_travel}
-    stem = "nmpc_rti_match" + ("" if args.w_travel is None else f"_w_travel_{args.w_travel:g}")
+    rti_extra = {} if args.rti_feedback is None else {"rti_feedback": args.rti_feedback}
+    stem = ("nmpc_rti_match" + ("" if args.w_travel is None else f"_w_travel_{args.w_travel:g}")
+            + ("" if args.rti_feedback is None else f"_rti_feedback_{args.rti_feedback}"))
     if not args.b_aggressiveness > 0:
         raise SystemExit("nmpc_rti_match: error: --b-aggressiveness must be > 0")
     modes = [m for m in args.modes.split(",") if m]
@@ -152,7 +158,7 @@ def main(argv=None) -> int:
     doc = {"machine": machine_info(), "t_final_s": args.t_final or 600.0,
            "environment": DEFAULT_ENVIRONMENT, "sensor": DEFAULT_SENSOR,
            "tolerance": TOLERANCE, "b_aggressiveness": args.b_aggressiveness,
-           "settings": extra, "runs": {}}
+           "settings": extra, "rti_settings": rti_extra, "runs": {}}
     doc["machine"]["loadavg_start"] = loadavg()
     saved = out / f"{stem}.json"
     if args.keep and saved.is_file():
@@ -165,8 +171,9 @@ def main(argv=None) -> int:
                            "from": old["machine"].get("date")}
     jobs = [(t, s, m) for t in tasks for s in range(args.seeds) for m in modes]
     for task, seed, mode in tqdm(jobs, desc="nmpc runs", file=sys.stderr):
+        settings = {**extra, **(rti_extra if mode == "rti" else {})}
         doc["runs"].setdefault(f"{task}/{seed}", {})[mode] = run(task, mode, seed, args.t_final,
-                                                                 args.b_aggressiveness, extra)
+                                                                 args.b_aggressiveness, settings)
         doc["comparison"] = compare(doc["runs"])
         cpu = {m: [r[m]["cpu_s"] for r in doc["runs"].values() if "cpu_s" in r.get(m, {})]
                for m in MODES}
