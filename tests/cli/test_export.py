@@ -18,6 +18,7 @@ def vereniki(*args, cwd=None):
     (["--set", "nonsense=1"], "nonsense"),
     (["--set", "mode=converged"], "mode"),
     (["--set", "deadline=true"], "deadline"),
+    (["--set", "rti_feedback=predictor"], "rti_feedback"),
     (["--controller", "mbpid"], "--controller"),
     (["--t-final", "-5"], "--t-final"),
 ])

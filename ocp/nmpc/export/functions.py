@@ -30,6 +30,10 @@ def check_exportable(config) -> None:
     if config.deadline:
         raise ValueError("deadline=True is not allowed in an export; the exported controller "
                          "is bounded by its iteration limits (measure its time with the replay)")
+    if config.rti_feedback != "qp":
+        raise ValueError(f"rti_feedback={config.rti_feedback!r} is not allowed in an export; "
+                         "the exported driver's feedback solves the QP at the measured state "
+                         "(rti_feedback=qp)")
     if not config.codegen:
         raise ValueError("codegen=False is not allowed in an export; its solvers are the "
                          "generated C")
