@@ -120,6 +120,7 @@ class BenchOCP(ms.StageLayout):
         J, g = stagewise.nlp(self, self.stage_functions, w, ca.MX(0, 1))
         self.nlp = {"x": w, "f": J, "g": g}
         self.jac_fg, self.hess_l = stagewise.derivatives(self, self.stage_functions, "bench")
+        self.linearisation = stagewise.linearisation(self, self.stage_functions, "bench")
         self.lbg = np.tile(np.r_[np.zeros(NX), -self.dphi_max * np.ones(3)], N)
         self.ubg = np.tile(np.r_[np.zeros(NX), self.dphi_max * np.ones(3)], N)
         self.lbw, self.ubw = self.command_bounds(
@@ -249,8 +250,9 @@ class BenchOCP(ms.StageLayout):
                            list(FN_INPUTS), list(FN_OUTPUTS))
 
     def _rti_qp(self, qp: str = "qrqp", **kw) -> tuple:
-        """The QP of one real-time iteration at ``w0``, built from the sqpmethod's
-        derivative Functions (the stage-wise ones it is given, :mod:`ocp.nmpc.stagewise`):
+        """The QP of one real-time iteration at ``w0``, built from the stage-wise
+        linearisation (:func:`ocp.nmpc.stagewise.linearisation`, the values of the
+        sqpmethod's derivative Functions ``jac_fg`` and ``hess_l`` in one call):
         ``(jac_fg, hess_l, x0, w0, lam_g0, the QP's data
         (:func:`ocp.nmpc.multiple_shooting.rti_qp_data`), lbw, ubw, conic)`` (shared by
         :meth:`rti_function` and :meth:`qp_parts`); ``qp`` the conic, ``"qrqp"`` or
@@ -260,7 +262,7 @@ class BenchOCP(ms.StageLayout):
         x0 = ca.MX.sym("x0", NX)
         w0 = ca.MX.sym("w0", self.nw)
         lg0 = ca.MX.sym("lam_g0", self.ng)
-        data = ms.rti_qp_data(S, w0, ca.MX(0, 1), lg0)
+        data = ms.rti_qp_data(self.linearisation, w0, ca.MX(0, 1), lg0)
         lbw, ubw = self._bounds_mx(x0)
         qopts = self.qp_options(kw) if qp == "hpipm" else dict(QRQP_OPTIONS)
         conic = ms.rti_conic(f"bench_rti_{qp}", qp, data, qopts)

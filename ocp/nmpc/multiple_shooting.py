@@ -242,18 +242,18 @@ def lagrangian_gradient(name: str, w, p, f, g, names: bool = True) -> ca.Functio
 
 
 # --- one real-time iteration -----------------------------------------------------------------
-def rti_qp_data(sqp: ca.Function, w0, p, lam_g0) -> dict:
-    """The QP of one SQP step at ``w0`` from a sqpmethod's derivative Functions (symbolic;
-    those it was given as its ``jac_fg`` and ``hess_lag`` options, :mod:`ocp.nmpc.stagewise`).
+def rti_qp_data(linearisation: ca.Function, w0, p, lam_g0) -> dict:
+    """The QP of one SQP step at ``w0`` (symbolic) from the NLP's ``linearisation``
+    (:func:`ocp.nmpc.stagewise.linearisation`: the values and sparsities of the sqpmethod's
+    ``nlp_jac_fg`` and ``nlp_hess_l``, in one call).
 
     ``{"h", "g", "a", "g0"}``: the exact Lagrangian Hessian at the multipliers ``lam_g0``, the
-    objective's gradient, the constraint Jacobian and the constraints at ``w0`` — one
-    evaluation of ``nlp_jac_fg``, where sqpmethod with ``max_iter=1`` evaluates it again at the
-    new point to test convergence.
+    objective's gradient, the constraint Jacobian and the constraints at ``w0``; where
+    sqpmethod with ``max_iter=1`` evaluates the Jacobian again at the new point to test
+    convergence, this does not.
     """
-    jo = sqp.get_function("nlp_jac_fg")(x=w0, p=p)
-    H = sqp.get_function("nlp_hess_l")(x=w0, p=p, lam_f=1.0, lam_g=lam_g0)["hess_gamma_x_x"]
-    return {"h": H, "g": jo["grad_f_x"], "a": jo["jac_g_x"], "g0": jo["g"]}
+    o = linearisation(x=w0, p=p, lam_f=1.0, lam_g=lam_g0)
+    return {"h": o["hess_gamma_x_x"], "g": o["grad_f_x"], "a": o["jac_g_x"], "g0": o["g"]}
 
 
 def rti_conic(name: str, qp: str, data: dict, options: dict) -> ca.Function:

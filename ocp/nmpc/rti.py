@@ -1,9 +1,10 @@
 """The NMPC's real-time iteration on the structured QP (``NMPCConfig.mode="rti"``).
 
 Per control step a full SQP step from the shifted previous solution: the exact Lagrangian
-Hessian and the constraint Jacobian at the guess (one evaluation of the sqpmethod's
-``nlp_jac_fg`` and ``nlp_hess_l``, the stage-wise ones of :mod:`ocp.nmpc.stagewise`: a generated step
-takes 1.4 instead of 2.6 ms at the median on Task A's sea run with them), one QP solved by hpipm
+Hessian and the constraint Jacobian at the guess (one evaluation of the stage-wise
+linearisation, :func:`ocp.nmpc.stagewise.linearisation`: the values of the sqpmethod's
+``nlp_jac_fg`` and ``nlp_hess_l`` in one call; stage by stage a generated step takes 1.4
+instead of 2.6 ms at the median on Task A's sea run), one QP solved by hpipm
 on the OCP's stage structure (:meth:`ocp.nmpc.multiple_shooting.StageLayout.hpipm_options`), the QP's
 multipliers as the next ones (:func:`ocp.nmpc.multiple_shooting.rti_step`). The NMPC
 (:meth:`ocp.nmpc.NMPC.step`) accepts the plan when it violates the constraints by at most
@@ -87,12 +88,13 @@ def is_rti(config, solver: str, overrides: dict) -> bool:
     return solver == "sqp" and config.mode == "rti" and not overrides
 
 
-def qp_data(ocp, sqp, w0, par, lam_g0) -> dict:
-    """The QP of one real-time SQP step (:func:`ocp.nmpc.multiple_shooting.rti_qp_data`), its
+def qp_data(ocp, w0, par, lam_g0) -> dict:
+    """The QP of one real-time SQP step (:func:`ocp.nmpc.multiple_shooting.rti_qp_data` on the
+    OCP's ``rti_linearisation``), its
     Hessian with ``rti_angle_regularisation`` added on the diagonal at the jets' commanded
     angles, times the velocity weights ``q_nu`` of ``par`` relative to the shipped ones (the
     module docstring); the sparsity stays the sqpmethod's."""
-    data = ms.rti_qp_data(sqp, w0, par, lam_g0)
+    data = ms.rti_qp_data(ocp.rti_linearisation, w0, par, lam_g0)
     mu = ocp.config.rti_angle_regularisation
     if mu == 0:
         return data
@@ -106,10 +108,10 @@ def qp_data(ocp, sqp, w0, par, lam_g0) -> dict:
     return dict(data, h=H)
 
 
-def rti_solution(ocp, sqp, w0, par, lbw, ubw, lam_x0, lam_g0) -> dict:
+def rti_solution(ocp, w0, par, lbw, ubw, lam_x0, lam_g0) -> dict:
     """One full SQP step of ``ocp`` (an :class:`ocp.nmpc.problem.NMPCProblem`) on hpipm, symbolic:
     ``{"x", "lam_x", "lam_g", "f"}`` like an nlpsol's outputs."""
-    data = qp_data(ocp, sqp, w0, par, lam_g0)
+    data = qp_data(ocp, w0, par, lam_g0)
     plugin = qp_plugin(ocp.config)
     opts = (ocp.hpipm_options(ocp.config.hpipm_mode, HPIPM_MAX_ITER, error_on_fail=True)
             if plugin == "hpipm" else dict(ms.QRQP_OPTIONS, max_iter=100))
@@ -175,7 +177,6 @@ def prepare_function(ocp) -> ca.Function:
     (the initial-state constraint), the measurement-updated estimate through ``dg/dd``. The
     OCP's parameter ``x0`` is not read by its cost or constraints; it is set to the guess's.
     """
-    S = ocp.nlpsol("sqp")
     eta_ref = ca.MX.sym("eta_ref", NREF)
     d_hat = ca.MX.sym("d_hat", ND)
     w0 = ca.MX.sym("w0", ocp.nw)
@@ -183,7 +184,7 @@ def prepare_function(ocp) -> ca.Function:
     pw = ca.MX.sym("pose_weights", NPW)
     J_s = ca.MX.sym("J_s", NJ)
     par = ca.vertcat(w0[:NX] * ca.DM(ocp.x_scale), eta_ref, d_hat, J_s, pw)
-    data = qp_data(ocp, S, w0, par, lam_g0)
+    data = qp_data(ocp, w0, par, lam_g0)
     lbx, ubx = ca.DM(ocp.lbw) - w0, ca.DM(ocp.ubw) - w0
     qp = ca.vertcat(data["h"].nz[:], data["a"].nz[:], data["g"], ca.DM(ocp.lbg) - data["g0"],
                     ca.DM(ocp.ubg) - data["g0"], lbx[NX:], ubx[NX:],

@@ -34,6 +34,25 @@ class ProblemSolvers:
         (:func:`ocp.nmpc.stagewise.derivatives`), built on first use: only sqpmethod takes them."""
         return stagewise.derivatives(self, self.stage_functions, "nmpc")
 
+    @functools.cached_property
+    def rti_linearisation(self) -> ca.Function:
+        """The real-time step's linearisation ``(x, p, lam_f, lam_g) -> (f, grad_f_x, g,
+        jac_g_x, hess_gamma_x_x)``, built on first use: with the exact Hessian both
+        derivatives from one stage call per interval (:func:`ocp.nmpc.stagewise.linearisation`);
+        with ``hessian="gauss-newton"`` the sqpmethod's own ``nlp_jac_fg`` and its Hessian
+        approximation."""
+        if self.config.hessian == "exact":
+            return stagewise.linearisation(self, self.stage_functions, "nmpc")
+        S = self.nlpsol("sqp")
+        x, p = ca.MX.sym("x", self.nw), ca.MX.sym("p", self.np)
+        lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", self.ng)
+        jo = S.get_function("nlp_jac_fg")(x=x, p=p)
+        H = S.get_function("nlp_hess_l")(x=x, p=p, lam_f=lam_f, lam_g=lam_g)["hess_gamma_x_x"]
+        return ca.Function("nmpc_nlp_lin_gn", [x, p, lam_f, lam_g],
+                           [jo["f"], jo["grad_f_x"], jo["g"], jo["jac_g_x"], H],
+                           ["x", "p", "lam_f", "lam_g"],
+                           ["f", "grad_f_x", "g", "jac_g_x", "hess_gamma_x_x"])
+
     def solver_options(self, solver: str | None = None, **overrides) -> tuple[str, dict]:
         """The nlpsol plugin and options for ``solver`` (``"sqp"``, ``"fatrop"``, ``"ipopt"``).
 
@@ -151,7 +170,7 @@ class ProblemSolvers:
         lbw, ubw = self._bounds_mx(x0)
         rti = nmpc_rti.is_rti(self.config, solver, overrides)
         if rti:
-            sol = nmpc_rti.rti_solution(self, S, w0, par, lbw, ubw, lam_x0, lam_g0)
+            sol = nmpc_rti.rti_solution(self, w0, par, lbw, ubw, lam_x0, lam_g0)
         else:
             sol = S(x0=w0, p=par, lbx=lbw, ubx=ubw, lbg=ca.DM(self.lbg), ubg=ca.DM(self.ubg),
                     lam_x0=lam_x0, lam_g0=lam_g0)

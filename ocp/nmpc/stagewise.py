@@ -12,9 +12,10 @@ small) take 0.26 ms for the Hessian: same sparsity, same values to rounding (1.4
 up to 1.6e4).
 
 :class:`StageFunctions` describes the OCP once, interval by interval; :func:`nlp` builds the
-NLP's ``f`` and ``g`` from it and :func:`derivatives` its ``nlp_jac_fg`` and ``nlp_hess_l`` in
-sqpmethod's signatures (so that they can be its ``jac_fg`` and ``hess_lag`` options, and feed
-the real-time step, :func:`ocp.nmpc.multiple_shooting.rti_qp_data`). Derivatives still come from
+NLP's ``f`` and ``g`` from it, :func:`derivatives` its ``nlp_jac_fg`` and ``nlp_hess_l`` in
+sqpmethod's signatures (so that they can be its ``jac_fg`` and ``hess_lag`` options) and
+:func:`linearisation` both at one point in one Function, which feeds the real-time step
+(:func:`ocp.nmpc.multiple_shooting.rti_qp_data`). Derivatives still come from
 CasADi's automatic differentiation; only the graph they are taken on is smaller. The tests check
 them against CasADi's whole-graph derivatives and against finite differences.
 """
@@ -25,7 +26,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-__all__ = ["StageFunctions", "derivatives", "hess_lag_approximation", "nlp"]
+__all__ = ["StageFunctions", "derivatives", "hess_lag_approximation", "linearisation", "nlp"]
 
 
 @dataclass(frozen=True)
@@ -98,25 +99,73 @@ def nlp(layout, stages: StageFunctions, w, p) -> tuple:
     return f, ca.vertcat(*g)
 
 
-def _stage_sx(stages: StageFunctions, name: str) -> tuple[ca.Function, ...]:
-    """One interval's first and second derivatives, then the terminal's, in SX (the first and
-    second apart: an MX call's outputs all depend on all its inputs)."""
+def _stage_sx(stages: StageFunctions, name: str) -> dict:
+    """One interval's first and second derivatives and the terminal's, in SX, as Functions:
+    ``first``/``second`` (the first and second apart: an MX call's outputs all depend on all
+    its inputs, so sqpmethod's Jacobian would otherwise pay for the Hessian), ``both`` (all of
+    them from one shared forward sweep, for a step that needs both at one point) and the
+    terminal's ``last``, ``last2`` and ``last_both``."""
     nx, nu, npath = stages.nx, stages.nu, stages.n_path
     z, v = ca.SX.sym("z", nx), ca.SX.sym("v", nu)
     p = ca.SX.sym("p", stages.n_p)
     zv = ca.vertcat(z, v)
     F, c, l = stages.dynamics(z, v, p), stages.path(z, v, p), stages.cost(z, v, p)
-    first = ca.Function(f"{name}_stage_jac", [z, v, p],
-                        [l, ca.gradient(l, zv), F, ca.jacobian(F, zv), c, ca.jacobian(c, zv)])
+    jac = [l, ca.gradient(l, zv), F, ca.jacobian(F, zv), c, ca.jacobian(c, zv)]
     lam_f = ca.SX.sym("lam_f")
     lam = ca.SX.sym("lam", nx + npath)
     # the gap is z_{k+1} - F: linear in z_{k+1}, so the interval's curvature is in (z_k, v_k)
     L = lam_f * l - ca.dot(lam[:nx], F) + ca.dot(lam[nx:], c)
-    second = ca.Function(f"{name}_stage_hess", [z, v, p, lam_f, lam], [ca.hessian(L, zv)[0]])
+    hess = ca.hessian(L, zv)[0]
     lN = stages.terminal(z, p)
-    last = ca.Function(f"{name}_terminal_jac", [z, p], [lN, ca.gradient(lN, z)])
-    last2 = ca.Function(f"{name}_terminal_hess", [z, p, lam_f], [ca.hessian(lam_f * lN, z)[0]])
-    return first, second, last, last2
+    jac_N, hess_N = [lN, ca.gradient(lN, z)], ca.hessian(lam_f * lN, z)[0]
+    return {
+        "first": ca.Function(f"{name}_stage_jac", [z, v, p], jac),
+        "second": ca.Function(f"{name}_stage_hess", [z, v, p, lam_f, lam], [hess]),
+        "both": ca.Function(f"{name}_stage_lin", [z, v, p, lam_f, lam], [*jac, hess]),
+        "last": ca.Function(f"{name}_terminal_jac", [z, p], jac_N),
+        "last2": ca.Function(f"{name}_terminal_hess", [z, p, lam_f], [hess_N]),
+        "last_both": ca.Function(f"{name}_terminal_lin", [z, p, lam_f], [*jac_N, hess_N]),
+    }
+
+
+def _stage_terms(layout, stages: StageFunctions, name: str, combined: bool) -> tuple:
+    """The symbols ``(x, p, lam_f, lam_g)`` and the NLP's ``f``, gradient, ``g``, Jacobian
+    and Lagrangian Hessian (MX) assembled from one stage call per interval: ``first`` and
+    ``second`` apart, or ``both`` (``combined``)."""
+    _check(layout, stages)
+    N, nx, nu, npath = layout.N, layout.nx, layout.nu, layout.n_path
+    sx = _stage_sx(stages, name)
+    x = ca.MX.sym("x", layout.nw)
+    p = ca.MX.sym("p", stages.n_p)
+    lam_f = ca.MX.sym("lam_f")
+    lam_g = ca.MX.sym("lam_g", layout.ng)
+    Z, V = layout.split(x)
+    nr, ns = nx + npath, nx + nu
+    f, grad, g, rows, hess = 0, [], [], [], []
+    gap_next = ca.vertcat(ca.MX.eye(nx), ca.MX(npath, nx))
+    for k in range(N):
+        lam_k = lam_g[k * nr:(k + 1) * nr]
+        if combined:
+            l, gl, F, JF, c, Jc, H = sx["both"](Z[k], V[k], p, lam_f, lam_k)
+        else:
+            l, gl, F, JF, c, Jc = sx["first"](Z[k], V[k], p)
+            H = sx["second"](Z[k], V[k], p, lam_f, lam_k)
+        f += l
+        grad.append(gl)
+        g += [Z[k + 1] - F, c]
+        after = layout.nw - (k + 1) * ns - nx
+        rows.append(ca.horzcat(ca.MX(nr, k * ns), ca.vertcat(-JF, Jc), gap_next,
+                               ca.MX(nr, after)))
+        hess.append(H)
+    if combined:
+        lN, glN, HN = sx["last_both"](Z[N], p, lam_f)
+    else:
+        (lN, glN), HN = sx["last"](Z[N], p), sx["last2"](Z[N], p, lam_f)
+    f += lN
+    grad.append(glN)
+    hess.append(HN)
+    return ((x, p, lam_f, lam_g),
+            (f, ca.vertcat(*grad), ca.vertcat(*g), ca.vertcat(*rows), ca.diagcat(*hess)))
 
 
 def derivatives(layout, stages: StageFunctions, name: str = "ocp") -> tuple[ca.Function,
@@ -127,36 +176,27 @@ def derivatives(layout, stages: StageFunctions, name: str = "ocp") -> tuple[ca.F
     lam_g) -> hess_gamma_x_x`` (the whole symmetric matrix), sqpmethod's signatures: its
     ``jac_fg`` and ``hess_lag`` options. ``name`` prefixes the Functions' names.
     """
-    _check(layout, stages)
-    N, nx, nu, npath = layout.N, layout.nx, layout.nu, layout.n_path
-    first, second, last, last2 = _stage_sx(stages, name)
-    x = ca.MX.sym("x", layout.nw)
-    p = ca.MX.sym("p", stages.n_p)
-    lam_f = ca.MX.sym("lam_f")
-    lam_g = ca.MX.sym("lam_g", layout.ng)
-    Z, V = layout.split(x)
-    nr, ns = nx + npath, nx + nu
-    f, grad, g, rows, hess = 0, [], [], [], []
-    gap_next = ca.vertcat(ca.MX.eye(nx), ca.MX(npath, nx))
-    for k in range(N):
-        l, gl, F, JF, c, Jc = first(Z[k], V[k], p)
-        f += l
-        grad.append(gl)
-        g += [Z[k + 1] - F, c]
-        after = layout.nw - (k + 1) * ns - nx
-        rows.append(ca.horzcat(ca.MX(nr, k * ns), ca.vertcat(-JF, Jc), gap_next,
-                               ca.MX(nr, after)))
-        hess.append(second(Z[k], V[k], p, lam_f, lam_g[k * nr:(k + 1) * nr]))
-    lN, glN = last(Z[N], p)
-    f += lN
-    grad.append(glN)
-    hess.append(last2(Z[N], p, lam_f))
-    jac_fg = ca.Function(f"{name}_nlp_jac_fg", [x, p],
-                         [f, ca.vertcat(*grad), ca.vertcat(*g), ca.vertcat(*rows)],
+    (x, p, lam_f, lam_g), (f, grad, g, jac, hess) = _stage_terms(layout, stages, name, False)
+    jac_fg = ca.Function(f"{name}_nlp_jac_fg", [x, p], [f, grad, g, jac],
                          ["x", "p"], ["f", "grad_f_x", "g", "jac_g_x"])
-    hess_l = ca.Function(f"{name}_nlp_hess_l", [x, p, lam_f, lam_g], [ca.diagcat(*hess)],
+    hess_l = ca.Function(f"{name}_nlp_hess_l", [x, p, lam_f, lam_g], [hess],
                          ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
     return jac_fg, hess_l
+
+
+def linearisation(layout, stages: StageFunctions, name: str = "ocp") -> ca.Function:
+    """The NLP's linearisation at one point, for a real-time step: ``(x, p, lam_f, lam_g) ->
+    (f, grad_f_x, g, jac_g_x, hess_gamma_x_x)``, the outputs of :func:`derivatives`' two
+    Functions (the same values, bit for bit, and sparsities), with one stage call per
+    interval that shares the dynamics' forward sweep between the Jacobian and the Hessian.
+    Measured on the benchmark OCP's generated real-time step (host-built hpipm, 40 recorded
+    steps called again and again, interleaved): 4-6 % less time per step than the two
+    Functions.
+    """
+    ins, outs = _stage_terms(layout, stages, name, True)
+    return ca.Function(f"{name}_nlp_lin", list(ins), list(outs),
+                       ["x", "p", "lam_f", "lam_g"],
+                       ["f", "grad_f_x", "g", "jac_g_x", "hess_gamma_x_x"])
 
 
 def hess_lag_approximation(plugin: str, nlp: dict, H) -> ca.Function:

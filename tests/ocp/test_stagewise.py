@@ -64,6 +64,39 @@ def test_stagewise_derivatives_equal_the_whole_graph_ones(platform, thrust_rate)
     np.testing.assert_array_equal(gap, np.eye(ocp.nx))
 
 
+@pytest.mark.parametrize("thrust_rate", [np.inf, 5e3])
+def test_the_one_call_linearisation_is_the_two_derivative_functions_bit_for_bit(platform,
+                                                                                thrust_rate):
+    ocp = NMPCProblem(platform, NMPCConfig(horizon=6, thrust_rate_max=thrust_rate,
+                                           codegen=False))
+    jac_fg, hess_l = stagewise.derivatives(ocp, ocp.stage_functions, "t")
+    lin = stagewise.linearisation(ocp, ocp.stage_functions, "t")
+    assert lin is not None and ocp.rti_linearisation.name() == "nmpc_nlp_lin"
+    for i, name in enumerate(("f", "grad_f_x", "g", "jac_g_x")):
+        assert lin.sparsity_out(name) == jac_fg.sparsity_out(i)
+    assert lin.sparsity_out("hess_gamma_x_x") == hess_l.sparsity_out(0)
+    for seed in range(2):
+        w, par, lam = _point(ocp, seed)
+        out = lin(x=w, p=par, lam_f=1.0, lam_g=lam)
+        ref = jac_fg(x=w, p=par)
+        ref["hess_gamma_x_x"] = hess_l(x=w, p=par, lam_f=1.0, lam_g=lam)["hess_gamma_x_x"]
+        for name, value in ref.items():
+            np.testing.assert_array_equal(np.array(out[name].nonzeros()),
+                                          np.array(value.nonzeros()), err_msg=name)
+
+
+def test_a_gauss_newton_real_time_step_keeps_the_sqpmethods_hessian(platform):
+    ocp = NMPCProblem(platform, NMPCConfig(horizon=4, hessian="gauss-newton", codegen=False))
+    w, par, lam = _point(ocp, 0)
+    H = ocp.rti_linearisation(x=w, p=par, lam_f=1.0, lam_g=lam)["hess_gamma_x_x"]
+    ref = ocp.nlpsol("sqp").get_function("nlp_hess_l")(x=w, p=par, lam_f=1.0, lam_g=lam)
+    np.testing.assert_array_equal(np.array(ca.densify(H)),
+                                  np.array(ca.densify(ref["hess_gamma_x_x"])))
+    exact = stagewise.linearisation(ocp, ocp.stage_functions, "t")(
+        x=w, p=par, lam_f=1.0, lam_g=lam)["hess_gamma_x_x"]
+    assert np.max(np.abs(np.array(ca.densify(exact - H)))) > 1e-6   # not the exact one
+
+
 def test_stagewise_nlp_is_the_ocps_nlp_written_out(platform):
     # the NLP written out by hand, interval by interval: the same values, bit for bit
     ocp = NMPCProblem(platform, NMPCConfig(horizon=5, codegen=False))
