@@ -59,7 +59,7 @@ from .target import NREF
 
 __all__ = ["FEEDBACK_INPUTS", "HPIPM_MAX_ITER", "PREPARE_INPUTS", "PREPARE_OUTPUTS", "evaluate",
            "feedback_function", "is_rti", "prepare_function", "qp_data", "qp_plugin", "qp_sizes",
-           "rti_solution"]
+           "rti_solution", "unpack_qp"]
 
 #: Inputs and outputs of the preparation Function (:func:`prepare_function`).
 PREPARE_INPUTS = ("eta_ref", "d_hat", "J_s", "w0", "lam_g0", "pose_weights")
@@ -162,6 +162,22 @@ def qp_sizes(ocp) -> tuple[int, ...]:
     return _qp_parts(ocp, ocp.nlpsol("sqp"))[2]
 
 
+def unpack_qp(ocp, qp) -> dict:
+    """The pieces of the packed QP vector ``qp`` of :func:`prepare_function` (symbolic):
+    ``h`` and ``a`` (the Hessian and the Jacobian, sparse), ``g``, ``lba``, ``uba``, ``lbx``,
+    ``ubx`` (``lbx``/``ubx`` of ``w`` but ``z_0``), ``gd`` (``dg/dd_hat``, ``ng x 3``) and
+    ``gj`` (``d(grad f)/dJ_s``, ``nw x 3``)."""
+    h_sp, a_sp, sizes = _qp_parts(ocp, ocp.nlpsol("sqp"))
+    parts, o = [], 0
+    for n in sizes:
+        parts.append(qp[o:o + n])
+        o += n
+    h_nz, a_nz, g, lba, uba, lbx, ubx, gd, gj = parts
+    return {"h": ca.MX(h_sp, h_nz), "a": ca.MX(a_sp, a_nz), "g": g, "lba": lba, "uba": uba,
+            "lbx": lbx, "ubx": ubx, "gd": ca.reshape(gd, ocp.ng, ND),
+            "gj": ca.reshape(gj, ocp.nw, NJ)}
+
+
 def prepare_function(ocp) -> ca.Function:
     """The preparation phase of a real-time step: the QP of one SQP step at the guess ``w0``.
 
@@ -209,28 +225,22 @@ def feedback_function(ocp) -> ca.Function:
     and the constraint violation at the new point with ``d_hat`` (by which the step is
     judged; ``kkt_inf`` NaN as in the unsplit real-time Function).
     """
-    S = ocp.nlpsol("sqp")
-    h_sp, a_sp, sizes = _qp_parts(ocp, S)
     x0 = ca.MX.sym("x0", NX)
     d_prep = ca.MX.sym("d_prepared", ND)
     d_hat = ca.MX.sym("d_hat", ND)
     eta_ref = ca.MX.sym("eta_ref", NREF)
     pw = ca.MX.sym("pose_weights", NPW)
     J_s = ca.MX.sym("J_s", NJ)
-    qp = ca.MX.sym("qp", sum(sizes))
+    qp = ca.MX.sym("qp", sum(qp_sizes(ocp)))
     w0 = ca.MX.sym("w0", ocp.nw)
     lam_x0 = ca.MX.sym("lam_x0", ocp.nw)
     lam_g0 = ca.MX.sym("lam_g0", ocp.ng)
-    parts, o = [], 0
-    for n in sizes:
-        parts.append(qp[o:o + n])
-        o += n
-    h_nz, a_nz, g, lba, uba, lbx, ubx, gd, gj = parts
-    H, A = ca.MX(h_sp, h_nz), ca.MX(a_sp, a_nz)
-    shift = ca.mtimes(ca.reshape(gd, ocp.ng, ND), d_hat - d_prep)
-    lba, uba = lba - shift, uba - shift
+    q = unpack_qp(ocp, qp)
+    H, A, lbx, ubx = q["h"], q["a"], q["lbx"], q["ubx"]
+    shift = ca.mtimes(q["gd"], d_hat - d_prep)
+    lba, uba = q["lba"] - shift, q["uba"] - shift
     J_new = ocp.target(eta_ref, d_hat)        # the target of the updated estimate
-    g = g + ca.mtimes(ca.reshape(gj, ocp.nw, NJ), J_new - J_s)
+    g = q["g"] + ca.mtimes(q["gj"], J_new - J_s)
     dz0 = x0 / ca.DM(ocp.x_scale) - w0[:NX]
     plugin = qp_plugin(ocp.config)
     opts = (ocp.hpipm_options(ocp.config.hpipm_mode, HPIPM_MAX_ITER, error_on_fail=True)

@@ -91,24 +91,19 @@ def gain_function(ocp) -> ca.Function:
     N, nx, nu = ocp.N, ocp.nx, ocp.nu
     ns, n_path = nx + nu, ocp.n_path
     n_row = nx + n_path
-    h_sp, a_sp, sizes = nmpc_rti._qp_parts(ocp, ocp.nlpsol("sqp"))
-    qp = ca.MX.sym("qp", sum(sizes))
+    qp = ca.MX.sym("qp", sum(nmpc_rti.qp_sizes(ocp)))
     dw = ca.MX.sym("dw", ocp.nw)
     lam_x = ca.MX.sym("lam_x", ocp.nw)
     lam_g = ca.MX.sym("lam_g", ocp.ng)
     eta_ref = ca.MX.sym("eta_ref", NREF)
     d_hat = ca.MX.sym("d_hat", ND)
-    parts, o = [], 0
-    for n in sizes:
-        parts.append(qp[o:o + n])
-        o += n
-    h_nz, a_nz, _, lba, uba, lbx, ubx, gd, gj = parts
-    H, A = ca.MX(h_sp, h_nz), ca.MX(a_sp, a_nz)
+    pieces = nmpc_rti.unpack_qp(ocp, qp)
+    H, A, gd = pieces["h"], pieces["a"], pieces["gd"]
+    lba, uba, lbx, ubx = (pieces[k] for k in ("lba", "uba", "lbx", "ubx"))
     d_sym = ca.MX.sym("d", ND)
     dJ_dd = ca.Function("dJ_dd", [eta_ref, d_sym],
                         [ca.jacobian(ocp.target(eta_ref, d_sym), d_sym)])(eta_ref, d_hat)
-    q = ca.mtimes(ca.reshape(gj, ocp.nw, 3), dJ_dd)      # d(gradient)/dd, nw x 3
-    gd = ca.reshape(gd, ocp.ng, ND)
+    q = ca.mtimes(pieces["gj"], dJ_dd)      # d(gradient)/dd, nw x 3
     # active where the multiplier is at least the slack (infinite bounds: never)
     x_rest = dw[nx:]
     slack_x = ca.fmin(x_rest - lbx, ubx - x_rest)
