@@ -421,6 +421,11 @@ KNOWN: dict[str, Benchmark] = {
         "QP solved at the predicted state in the preparation, the feedback its sensitivity), "
         "interleaved: the feedback phase against the whole step.",
         "python benchmarks/nmpc_feedback_latency.py", nmpc_feedback_latency),
+    "linearisation": Benchmark(
+        "The real-time step's linearisation", "The NLP's derivatives at one point from one "
+        "stage call per interval against sqpmethod's two Functions, generated C, timed "
+        "alternately, on the benchmark OCP and the project NMPC (one / two: below 1 the one "
+        "call is faster).", "python benchmarks/linearisation.py"),
     "capability_transient": Benchmark(
         "Failure-transient limits", "The jet fails at the settling time and the controller is "
         "told 1 s later (`--failure transient`, `--quick` runs), at 4 directions, per "

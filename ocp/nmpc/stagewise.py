@@ -189,9 +189,9 @@ def linearisation(layout, stages: StageFunctions, name: str = "ocp") -> ca.Funct
     (f, grad_f_x, g, jac_g_x, hess_gamma_x_x)``, the outputs of :func:`derivatives`' two
     Functions (the same values, bit for bit, and sparsities), with one stage call per
     interval that shares the dynamics' forward sweep between the Jacobian and the Hessian.
-    Measured on the benchmark OCP's generated real-time step (host-built hpipm, 40 recorded
-    steps called again and again, interleaved): 4-6 % less time per step than the two
-    Functions.
+    Measured (``python benchmarks/linearisation.py``: generated C at -O2, the two builds timed
+    alternately): 4-5 % less time per call than the two Functions on the benchmark OCP, the
+    same within 1 % on the project NMPC's.
     """
     ins, outs = _stage_terms(layout, stages, name, True)
     return ca.Function(f"{name}_nlp_lin", list(ins), list(outs),
