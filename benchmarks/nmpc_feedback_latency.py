@@ -12,14 +12,14 @@ CPU and its failed steps.
     python benchmarks/nmpc_feedback_latency.py [--seeds 0,1,2] [--t-final 600]
         [--out benchmarks/results/nmpc_feedback_latency.json]
 
-Prints a table; writes the JSON (machine info, the runs, per feedback the ratio's spread). Not
-a test: nothing is asserted about time.
+Prints a table; writes the JSON (machine info, the runs, per feedback the ratio's spread).
+Exits 1 when a run failed (its error is in the JSON), 2 on bad input. Not a test: nothing is
+asserted about time.
 """
 
 from __future__ import annotations
 
 import argparse
-import math
 import statistics
 import sys
 import time
@@ -28,7 +28,9 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
+from model.validation import check_range  # noqa: E402
 from sim.io import loadavg, machine_info, write_json  # noqa: E402
+from sim.limits import T_FINAL_MAX  # noqa: E402
 from sim.study.engine.spec import RunSpec, execute  # noqa: E402
 
 FEEDBACKS = ("qp", "predictor")
@@ -105,8 +107,10 @@ def main(argv=None) -> int:
     except ValueError:
         print(f"--seeds {args.seeds!r}: comma-separated integers")
         return 2
-    if not (args.t_final >= 2 and math.isfinite(args.t_final)):
-        print(f"--t-final {args.t_final:g}: at least 2 s")
+    try:       # a run's own range, at least 2 s (the 1 s run loads the solvers)
+        check_range("--t-final", args.t_final, 2.0, T_FINAL_MAX, " s")
+    except ValueError as exc:
+        print(exc)
         return 2
     doc = {"machine": machine_info(), "command": "vereniki run --task A --controller nmpc "
            f"[--set rti_feedback=predictor] --t-final {args.t_final:g} (sea, GPS)",
@@ -128,7 +132,7 @@ def main(argv=None) -> int:
               f" / {s['ratio_max']:.3f} (min / median / max), target <= 1/3: "
               f"{'met' if s['meets_target'] else 'missed'}")
     print(f"written {write_json(doc, args.out)}")
-    return 0
+    return 1 if any(r["status"] == "failed" for r in doc["runs"]) else 0
 
 
 if __name__ == "__main__":

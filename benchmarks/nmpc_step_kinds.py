@@ -10,7 +10,8 @@ prepared QP), two or three (the plan still violated the constraints), or the con
         [--set name=value ...] [--out benchmarks/results/nmpc_step_kinds.json]
 
 Prints a table per run; writes the JSON (machine info; per run the whole run's thread CPU, the
-feedback phases' CPU by kind, the ten slowest steps). Not a test: nothing is asserted about time.
+feedback phases' CPU by kind, the ten slowest steps). Exits 1 when a run failed (its error is
+in the JSON), 2 on bad input. Not a test: nothing is asserted about time.
 """
 
 from __future__ import annotations
@@ -24,9 +25,12 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
-from ocp.interface import parse_setting_value  # noqa: E402
+from model.validation import check_range  # noqa: E402
+from ocp.interface import config_from_settings, parse_setting_value  # noqa: E402
+from ocp.nmpc import NMPCConfig  # noqa: E402
 from ocp.nmpc.controller import NMPC  # noqa: E402
 from sim.io import loadavg, machine_info, write_json  # noqa: E402
+from sim.limits import T_FINAL_MAX  # noqa: E402
 from sim.study.engine.spec import RunSpec, execute  # noqa: E402
 
 
@@ -94,8 +98,15 @@ def main(argv=None) -> int:
         print(f"--seeds {args.seeds!r} / --set {args.set!r}: comma-separated integers, and "
               "NAME=VALUE pairs whose value is a number, a comma list, a boolean or a word")
         return 2
-    if not args.t_final >= 2:                 # NaN too
-        print(f"--t-final {args.t_final:g}: at least 2 s")
+    try:                              # the NMPC's own check of its settings, before any run
+        config_from_settings(NMPCConfig, settings)
+    except ValueError as exc:
+        print(f"--set: {exc}")
+        return 2
+    try:       # a run's own range, at least 2 s (the 1 s run loads the solvers)
+        check_range("--t-final", args.t_final, 2.0, T_FINAL_MAX, " s")
+    except ValueError as exc:
+        print(exc)
         return 2
     doc = {"machine": machine_info(), "command": "vereniki run --task A --controller nmpc "
            f"--t-final {args.t_final:g} (sea, GPS)", "settings": settings, "runs": []}
@@ -110,7 +121,7 @@ def main(argv=None) -> int:
                   f"({v['cpu_per_step_ms']:.2f} ms each)", flush=True)
     doc["machine"]["loadavg_end"] = loadavg()
     print(f"written {write_json(doc, args.out)}")
-    return 0
+    return 1 if any(r["status"] == "failed" for r in doc["runs"]) else 0
 
 
 if __name__ == "__main__":

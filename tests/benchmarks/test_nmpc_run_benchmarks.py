@@ -1,0 +1,33 @@
+"""The NMPC run benchmarks refuse bad input before any run, in one line with exit 2, and leave
+no results file (``benchmarks/nmpc_step_kinds.py``, ``benchmarks/nmpc_feedback_latency.py``)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[2] / "benchmarks"
+sys.path.insert(0, str(BENCH))
+
+import nmpc_feedback_latency  # noqa: E402
+import nmpc_step_kinds  # noqa: E402
+
+
+@pytest.mark.parametrize("module,args,fragment", [
+    (nmpc_step_kinds, ["--t-final", "inf"], "--t-final=inf is not finite"),
+    (nmpc_step_kinds, ["--t-final", "1e9"], "outside the allowed range [2, 86400] s"),
+    (nmpc_step_kinds, ["--set", "nonsense=1"], "'nonsense' is not known"),
+    (nmpc_step_kinds, ["--set", "mode=converged", "--set", "rti_feedback=predictor"],
+     "applies to mode='rti' only"),
+    (nmpc_feedback_latency, ["--t-final", "nan"], "--t-final=nan is not finite"),
+    (nmpc_feedback_latency, ["--t-final", "1"], "outside the allowed range [2, 86400] s"),
+    (nmpc_feedback_latency, ["--seeds", "a,b"], "comma-separated integers"),
+])
+def test_bad_input_gives_exit_2_one_line_and_no_file(module, args, fragment, tmp_path, capsys):
+    out = tmp_path / "result.json"
+    assert module.main([*args, "--out", str(out)]) == 2
+    lines = [ln for ln in capsys.readouterr().out.splitlines() if ln.strip()]
+    assert len(lines) == 1 and fragment in lines[0], lines
+    assert not out.exists()
