@@ -22,6 +22,7 @@ them against CasADi's whole-graph derivatives and against finite differences.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import casadi as ca
@@ -99,6 +100,9 @@ def nlp(layout, stages: StageFunctions, w, p) -> tuple:
     return f, ca.vertcat(*g)
 
 
+# an OCP takes both derivatives (sqpmethod) and the linearisation (the real-time step) of
+# the same stages: their SX derivatives are built once (a few tens of ms at start-up)
+@functools.lru_cache(maxsize=4)
 def _stage_sx(stages: StageFunctions, name: str) -> dict:
     """One interval's first and second derivatives and the terminal's, in SX, as Functions:
     ``first``/``second`` (the first and second apart: an MX call's outputs all depend on all
