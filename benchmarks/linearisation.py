@@ -102,6 +102,9 @@ def main(argv=None) -> int:
     if args.rounds < 1 or args.calls < 1:
         print(f"--rounds {args.rounds} / --calls {args.calls}: at least 1")
         return 2
+    if not codegen.have_compiler():
+        print("no working C compiler: the two builds cannot be generated")
+        return 1
     doc = {"machine": machine_info(), "rounds": args.rounds, "calls": args.calls, "ocps": []}
     platform = Platform()
     for name, layout in (("bench", bo.BenchOCP(platform)),
