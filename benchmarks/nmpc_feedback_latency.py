@@ -26,11 +26,11 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))
+sys.path[:0] = [str(HERE.parent), str(HERE)]
 
-from model.validation import check_range  # noqa: E402
+from nmpc_step_kinds import t_final_problem  # noqa: E402
+
 from sim.io import loadavg, machine_info, write_json  # noqa: E402
-from sim.limits import T_FINAL_MAX  # noqa: E402
 from sim.study.engine.spec import RunSpec, execute  # noqa: E402
 
 FEEDBACKS = ("qp", "predictor")
@@ -107,10 +107,9 @@ def main(argv=None) -> int:
     except ValueError:
         print(f"--seeds {args.seeds!r}: comma-separated integers")
         return 2
-    try:       # a run's own range, at least 2 s (the 1 s run loads the solvers)
-        check_range("--t-final", args.t_final, 2.0, T_FINAL_MAX, " s")
-    except ValueError as exc:
-        print(exc)
+    why = t_final_problem(args.t_final)
+    if why:
+        print(why)
         return 2
     doc = {"machine": machine_info(), "command": "vereniki run --task A --controller nmpc "
            f"[--set rti_feedback=predictor] --t-final {args.t_final:g} (sea, GPS)",

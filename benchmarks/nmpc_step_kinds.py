@@ -46,6 +46,16 @@ def kind(attempts: list) -> str:
     return f"{n} SQP step" + ("s" if n > 1 else "")
 
 
+def t_final_problem(t_final: float) -> str | None:
+    """Why ``--t-final`` cannot be a run of these benchmarks, or ``None``: a run's own range,
+    at least 2 s (a 1 s run loads the solvers first)."""
+    try:
+        check_range("--t-final", t_final, 2.0, T_FINAL_MAX, " s")
+    except ValueError as exc:
+        return str(exc)
+    return None
+
+
 def one_run(seed: int, t_final: float, settings: dict) -> dict:
     """The run of ``seed``: thread CPU, the feedback phases by kind, the slowest steps."""
     steps, original = [], NMPC.feedback
@@ -103,10 +113,9 @@ def main(argv=None) -> int:
     except ValueError as exc:
         print(f"--set: {exc}")
         return 2
-    try:       # a run's own range, at least 2 s (the 1 s run loads the solvers)
-        check_range("--t-final", args.t_final, 2.0, T_FINAL_MAX, " s")
-    except ValueError as exc:
-        print(exc)
+    why = t_final_problem(args.t_final)
+    if why:
+        print(why)
         return 2
     doc = {"machine": machine_info(), "command": "vereniki run --task A --controller nmpc "
            f"--t-final {args.t_final:g} (sea, GPS)", "settings": settings, "runs": []}
