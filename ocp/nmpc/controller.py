@@ -16,10 +16,10 @@ Robustness
   ``solver="sqp", cold_start_solver="fatrop"``: sqpmethod + qrqp warm, fastest at the median
   step but with a long tail of slow QPs in a sea; the numbers are in ``docs/nmpc.md``).
 * Generated C by default (``NMPCConfig.codegen``): the registry's factory
-  :func:`make_nmpc` builds the OCP, has its solvers' Functions generated, compiled, cached by
-  content and loaded by ``casadi.external`` (:mod:`ocp.nmpc.codegen`) and hands them to
-  :class:`NMPC`, which only calls them (it never builds anything itself); without a C compiler
-  one warning and the in-memory solvers; ``info["codegen"]`` says which.
+  :func:`ocp.nmpc.factory.make_nmpc` builds the OCP, has its solvers' Functions generated,
+  compiled, cached by content and loaded by ``casadi.external`` (:mod:`ocp.nmpc.codegen`) and
+  hands them to :class:`NMPC`, which only calls them (it never builds anything itself);
+  without a C compiler one warning and the in-memory solvers; ``info["codegen"]`` says which.
 * A returned plan is accepted when it is finite and (solver statistics where available, else
   the Function's own indicators) converged, or — in the real-time mode — when its constraint
   violation is below ``rti_accept_violation`` (after up to ``real_time_iterations`` SQP steps,
@@ -59,8 +59,7 @@ import numpy as np
 from model import NX, Platform, PowerCurve
 from model.numeric import NumericFunction
 
-from ..interface import ControlProblem, Measurement, Status, config_from_settings
-from . import codegen as nmpc_codegen
+from ..interface import ControlProblem, Measurement, Status
 from . import multiple_shooting as ms
 from . import rti as nmpc_rti
 from .config import NMPCConfig
@@ -69,7 +68,7 @@ from .observer import DisturbanceEKF, unwrap_like
 from .phases import RealTimePhases
 from .problem import NMPCProblem
 
-__all__ = ["NMPC", "NMPCConfig", "NMPCProblem", "STATE_RANGE", "build_nmpc", "make_nmpc"]
+__all__ = ["NMPC", "NMPCConfig", "NMPCProblem", "STATE_RANGE"]
 
 #: Largest |x0 / X_SCALE| the solver is started from: 10 km, 1 km/s, 1e7 N, 1e4 rad (unwrapped
 #: angles: 1600 turns), far outside any operation, yet where double precision still resolves
@@ -103,7 +102,7 @@ class NMPC(RealTimePhases):
     functions : dict, optional
         Solver name -> a loaded generated solver (:meth:`use_function`). Without any, the NMPC
         solves in memory and its ``config.codegen`` is ``False``: this class never generates
-        code; :func:`make_nmpc` does.
+        code; :func:`ocp.nmpc.factory.make_nmpc` does.
     codegen_status : str, optional
         One line on which solvers it has and why (``info["codegen"]`` of every step).
     codegen_builds : dict, optional
@@ -176,7 +175,7 @@ class NMPC(RealTimePhases):
 
     def solver_specs(self) -> dict:
         """Solver name -> ``(function, solver_options)`` for every solver this controller uses
-        (:meth:`NMPCProblem.solver_specs`): what :func:`make_nmpc` generates to C."""
+        (:meth:`NMPCProblem.solver_specs`): what :func:`ocp.nmpc.factory.make_nmpc` generates to C."""
         return self.ocp.solver_specs()
 
     def reset(self, t0: float, measurement: Measurement | None) -> None:
@@ -459,42 +458,3 @@ class NMPC(RealTimePhases):
 def _no_clock() -> float:
     """The solvers' CPU clock without a deadline: not read (no budget acts on it)."""
     return 0.0
-
-
-def make_nmpc(platform: Platform, problem: ControlProblem, **settings) -> NMPC:
-    """Registry factory: :class:`NMPCConfig` with ``settings`` overriding its fields.
-
-    ``aggressiveness`` scales its bandwidth (:meth:`NMPCConfig.scaled`); ``parasitic`` is
-    accepted and ignored (the NMPC has no allocation step: its power term replaces the
-    parasitic-thrust reduction of eq. (11)); ``power_curve`` (a path or a
-    :class:`model.PowerCurve`) sets the curve of the energy term.
-
-    This is where the generated solvers come from: with ``config.codegen`` (default on, off
-    with ``VERENIKI_NMPC_CODEGEN=0``) it builds the OCP, builds or loads its solvers' C through
-    :func:`ocp.nmpc.codegen.generate` (one stderr line before a compile; without a C compiler
-    one warning and ``codegen=False``) and hands the loaded Functions to :class:`NMPC`.
-    """
-    settings = dict(settings)
-    settings.pop("parasitic", None)
-    pc = settings.pop("power_curve", None)
-    if pc is not None and not isinstance(pc, PowerCurve):
-        pc = PowerCurve(pc)
-    return build_nmpc(platform, problem, config_from_settings(NMPCConfig, settings), pc)
-
-
-def unbuilt_nmpc(platform: Platform, problem: ControlProblem, **settings) -> NMPC:
-    """The NMPC of ``settings`` with ``codegen=True`` and no solver built or loaded: the
-    Functions a generated controller loads (:meth:`NMPC.solver_specs`; in memory the real-time
-    QP is another plugin), for a cache check or a build with other options. The NMPC never
-    compiles by itself; :func:`build_nmpc` does."""
-    return NMPC(platform, problem, config_from_settings(NMPCConfig, {**settings, "codegen": True}))
-
-
-def build_nmpc(platform: Platform, problem: ControlProblem, config: NMPCConfig,
-               power_curve: PowerCurve | None = None) -> NMPC:
-    """The NMPC of ``config``, with its generated solvers when ``config.codegen`` (see
-    :func:`make_nmpc`)."""
-    ocp = NMPCProblem(platform, config, power_curve)
-    gen = nmpc_codegen.generate(ocp)
-    return NMPC(platform, problem, gen.config, ocp=ocp, functions=gen.functions,
-                codegen_status=gen.status, codegen_builds=gen.builds)
