@@ -70,6 +70,11 @@ from .problem import NMPCProblem
 
 __all__ = ["NMPC", "NMPCConfig", "NMPCProblem", "STATE_RANGE"]
 
+#: A solver candidate's start (``(solver, COLD_GUESS)``): the cold guess of the state
+#: (:meth:`NMPCProblem.initial_guess`) with the cold solver's settings, instead of the shifted
+#: solution (``(solver, False)`` with the warm settings, ``(solver, True)`` with the cold ones).
+COLD_GUESS = "cold guess"
+
 #: Largest |x0 / X_SCALE| the solver is started from: 10 km, 1 km/s, 1e7 N, 1e4 rad (unwrapped
 #: angles: 1600 turns), far outside any operation, yet where double precision still resolves
 #: a plan's O(1) steps against the state.
@@ -297,6 +302,10 @@ class NMPC(RealTimePhases):
             sequence = [(cfg.solver, False)]
             if cold != cfg.solver:
                 sequence.append((cold, True))
+            # a converged solver that fails from the shifted guess once more from the cold
+            # one: the shifted guess of a jet turning round can leave fatrop at its
+            # iteration limit where the cold guess takes a quarter of them
+            sequence.append((cold, COLD_GUESS))
 
         # the real-time step needs no finite guess (its outputs are checked); a converged solver
         # does (fatrop iterates for minutes), so its check waits for it
@@ -311,15 +320,19 @@ class NMPC(RealTimePhases):
 
         def attempt(candidate):
             solver, is_cold = candidate
-            overrides = self.solver_overrides(solver, is_cold)
+            start, lam_x, lam_g = ((ocp.initial_guess(x0), None, None) if is_cold == COLD_GUESS
+                                   else (w0, lx, lg))
+            overrides = self.solver_overrides(solver, bool(is_cold))
             spent = clock() - cpu0
             if info["attempts"] and spent > budget:        # no rescue once the budget is gone
+                if is_cold == COLD_GUESS:       # the retry of a rescue: not even that
+                    return None, False, None
                 info["attempts"].append({"solver": solver, "status": "skipped",
                                          "iterations": None})
                 return None, False, "time_budget_exceeded"
             rti = nmpc_rti.is_rti(cfg, solver, overrides)
             if first_rti and not rti:
-                refused = self._check_guess(x0, d_hat, w0)
+                refused = self._check_guess(x0, d_hat, start)
                 if refused is not None:
                     info["attempts"].append({"solver": solver, "status": refused,
                                              "iterations": None})
@@ -327,7 +340,7 @@ class NMPC(RealTimePhases):
             if rti and split:       # the prepared QP with the measured initial state
                 out = self._call_feedback(x0, d_hat, prep)
             else:
-                out = self._call(solver, x0, d_hat, w0, lx, lg, overrides)
+                out = self._call(solver, x0, d_hat, start, lam_x, lam_g, overrides)
             ok, why = self._judge(out, solver, overrides)
             if rti:
                 n = 1
@@ -353,13 +366,14 @@ class NMPC(RealTimePhases):
                 if ok and self._has_plan():     # late: the shifted plan is what runs now
                     ok, why = False, "time_budget_exceeded"
             info["attempts"].append({"solver": solver, "status": why,
-                                     "iterations": out.get("iterations")})
+                                     "iterations": out.get("iterations"),
+                                     **({"start": COLD_GUESS} if is_cold == COLD_GUESS else {})})
             info.update(solver=solver, iterations=out.get("iterations"), cost=out["cost"],
                         max_violation=out["max_violation"], kkt_inf=out["kkt_inf"],
                         return_status=out.get("return_status"))
             return out, ok, why
 
-        tried = ms.solve_in_order(sequence, attempt)
+        tried = [t for t in ms.solve_in_order(sequence, attempt) if t[3] is not None]
         if tried and tried[-1][2]:
             info["converged"] = tried[-1][3] == "solved"
             return tried[-1][1], tried[-1][3]

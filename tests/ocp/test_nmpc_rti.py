@@ -223,6 +223,40 @@ def test_when_the_rescue_fails_too_the_step_falls_back_to_the_shifted_plan():
     assert any("exception" in r for r in res.reasons)
 
 
+def test_a_rescue_that_fails_from_the_shifted_guess_is_tried_again_from_the_cold_one():
+    ctrl = controller(mode="rti", codegen=False)
+    real = ctrl.ocp.solve
+    starts = []
+
+    def failing(solver, x0, eta_ref, d_hat, w0, *args, **kw):
+        if solver == "sqp" and not kw:                  # every real-time QP fails
+            raise RuntimeError("Evaluation failed")
+        if solver == "fatrop":
+            starts.append(np.array_equal(w0, ctrl.ocp.initial_guess(x0)))
+            if not starts[-1]:                          # and the rescue from the shifted guess
+                raise RuntimeError("Evaluation failed")
+        return real(solver, x0, eta_ref, d_hat, w0, *args, **kw)
+
+    ctrl.ocp.solve = failing
+    feedback, infos = ctrl.feedback, []
+
+    def recorded(t, m):
+        u, info = feedback(t, m)
+        infos.append(info)
+        return u, info
+
+    ctrl.feedback = recorded
+    res = simulate("A", through_solve(ctrl), t_final=5.0, seed=0)
+    # the first step from the cold guess, then per step the shifted guess and the cold one
+    assert starts[0] and len(starts) == 1 + 2 * (len(res.reasons) - 1), starts
+    assert starts[1::2] == [False] * (len(starts) // 2) and all(starts[2::2])
+    assert set(res.reasons) == {"solved"}
+    last = infos[-1]["attempts"]
+    assert [a["solver"] for a in last] == ["sqp", "fatrop", "fatrop"]
+    assert last[1]["status"] == "exception" and "start" not in last[1]
+    assert last[2]["status"] == "solved" and last[2]["start"] == "cold guess"
+
+
 # --- further iterations while the plan violates the constraints ---------------------------------
 @pytest.mark.parametrize("iterations", [1, 3])
 def test_a_violating_plan_gets_further_sqp_steps_from_the_last_then_the_rescue(iterations):
