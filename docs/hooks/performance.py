@@ -426,6 +426,12 @@ KNOWN: dict[str, Benchmark] = {
         "stage call per interval against sqpmethod's two Functions, generated C, timed "
         "alternately, on the benchmark OCP and the project NMPC (one / two: below 1 the one "
         "call is faster).", "python benchmarks/linearisation.py"),
+    "fatrop_derivatives": Benchmark(
+        "fatrop's derivatives stage by stage", "The NMPC's fatrop (the real-time mode's first "
+        "step and rescue, the converged mode's solver) with its Jacobian and Lagrangian Hessian "
+        "taken stage by stage against CasADi's whole-graph ones, generated C, timed alternately "
+        "on every fatrop call of Task A sea runs (stagewise / whole: below 1 the stagewise "
+        "build is faster).", "python benchmarks/fatrop_derivatives.py"),
     "capability_transient": Benchmark(
         "Failure-transient limits", "The jet fails at the settling time and the controller is "
         "told 1 s later (`--failure transient`, `--quick` runs), at 4 directions, per "

@@ -216,7 +216,8 @@ class SolverSettings:
         check_choice("hessian", self.hessian, HESSIANS)
         if self.hessian == "gauss-newton" and self.solver == "fatrop":
             raise ValueError("hessian='gauss-newton' is not available with solver='fatrop' "
-                             "(its CasADi interface takes no custom Hessian); use 'exact'")
+                             "(fatrop is given the exact Hessian, stage by stage); use 'exact' "
+                             "or solver='sqp' or 'ipopt'")
         if self.max_iter is not None:
             _set(self, "max_iter", check_int("max_iter", self.max_iter, 0, 100000))
         check_positive("tol", self.tol)

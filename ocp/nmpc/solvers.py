@@ -31,8 +31,15 @@ class ProblemSolvers:
     @functools.cached_property
     def stage_derivatives(self) -> tuple[ca.Function, ca.Function]:
         """sqpmethod's ``(nlp_jac_fg, nlp_hess_l)`` taken stage by stage
-        (:func:`ocp.nmpc.stagewise.derivatives`), built on first use: only sqpmethod takes them."""
+        (:func:`ocp.nmpc.stagewise.derivatives`), built on first use."""
         return stagewise.derivatives(self, self.stage_functions, "nmpc")
+
+    @functools.cached_property
+    def fatrop_derivatives(self) -> dict:
+        """fatrop's ``nlp_jac_g`` and ``nlp_hess_l`` taken stage by stage
+        (:func:`ocp.nmpc.stagewise.fatrop_functions`; always the exact Hessian, as fatrop's
+        own), built on first use."""
+        return stagewise.fatrop_functions(self, self.stage_functions, "nmpc")
 
     @functools.cached_property
     def rti_linearisation(self) -> ca.Function:
@@ -93,6 +100,8 @@ class ProblemSolvers:
             if solver == "sqp":         # its derivatives stage by stage (ocp.nmpc.stagewise)
                 jac_fg, hess_l = self.stage_derivatives
                 opts = dict(opts, jac_fg=jac_fg, hess_lag=hess_l)
+            if solver == "fatrop":      # the same, through the Function cache it reads
+                opts = dict(opts, cache=self.fatrop_derivatives)
             if hessian == "gauss-newton" and solver != "fatrop":     # fatrop: always exact
                 opts = dict(opts, hess_lag=stagewise.hess_lag_approximation(
                     plugin, self.nlp, self._gn_hessian))

@@ -9,7 +9,8 @@ real-time steps): sqpmethod's own ``nlp_hess_l`` 1.32 ms and ``nlp_jac_fg`` 0.42
 i.e. two thirds of a real-time step. The same derivatives from one SX Function per stage (the
 stage's Lagrangian differentiated twice in SX, where the expression graph of one interval is
 small) take 0.26 ms for the Hessian: same sparsity, same values to rounding (1.4e-14 on entries
-up to 1.6e4).
+up to 1.6e4). fatrop, the NMPC's converged solver and real-time rescue, takes the same
+derivatives (:func:`fatrop_functions`).
 
 :class:`StageFunctions` describes the OCP once, interval by interval; :func:`nlp` builds the
 NLP's ``f`` and ``g`` from it, :func:`derivatives` its ``nlp_jac_fg`` and ``nlp_hess_l`` in
@@ -27,7 +28,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-__all__ = ["StageFunctions", "derivatives", "hess_lag_approximation", "linearisation", "nlp"]
+__all__ = ["StageFunctions", "derivatives", "fatrop_functions", "hess_lag_approximation",
+           "linearisation", "nlp"]
 
 
 @dataclass(frozen=True)
@@ -201,6 +203,33 @@ def linearisation(layout, stages: StageFunctions, name: str = "ocp") -> ca.Funct
     return ca.Function(f"{name}_nlp_lin", list(ins), list(outs),
                        ["x", "p", "lam_f", "lam_g"],
                        ["f", "grad_f_x", "g", "jac_g_x", "hess_gamma_x_x"])
+
+
+def fatrop_functions(layout, stages: StageFunctions, name: str = "ocp") -> dict:
+    """fatrop's constraint Jacobian and Lagrangian Hessian, stage by stage, for nlpsol's
+    ``cache`` option: ``{"nlp_jac_g": (x, p) -> (g, jac_g_x), "nlp_hess_l": (x, p, lam_f,
+    lam_g) -> (grad_gamma_x, hess_gamma_x_x)}``, the signatures fatrop's CasADi interface asks
+    for. It has no option for its derivatives (sqpmethod's ``jac_fg``/``hess_lag``); it takes
+    a Function of the name it would build from the cache instead, so these replace the
+    whole-graph derivatives (the objective's gradient stays CasADi's own: one reverse sweep).
+    The Hessian and the Lagrangian's gradient come from one stage call per interval
+    (:func:`linearisation`), the Jacobian from :func:`derivatives`' ``nlp_jac_fg``.
+    """
+    jac_fg, _ = derivatives(layout, stages, name)
+    lin = linearisation(layout, stages, name)
+    x, p = ca.MX.sym("x", layout.nw), ca.MX.sym("p", stages.n_p)
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", layout.ng)
+    jo = jac_fg(x=x, p=p)
+    lo = lin(x=x, p=p, lam_f=lam_f, lam_g=lam_g)
+    grad_gamma = lam_f * lo["grad_f_x"] + ca.mtimes(lo["jac_g_x"].T, lam_g)
+    return {
+        "nlp_jac_g": ca.Function("nlp_jac_g", [x, p], [jo["g"], jo["jac_g_x"]],
+                                 ["x", "p"], ["g", "jac_g_x"]),
+        "nlp_hess_l": ca.Function("nlp_hess_l", [x, p, lam_f, lam_g],
+                                  [grad_gamma, lo["hess_gamma_x_x"]],
+                                  ["x", "p", "lam_f", "lam_g"],
+                                  ["grad_gamma_x", "hess_gamma_x_x"]),
+    }
 
 
 def hess_lag_approximation(plugin: str, nlp: dict, H) -> ca.Function:

@@ -1,5 +1,6 @@
 """The NMPC run benchmarks refuse bad input before any run, in one line with exit 2, and leave
-no results file (``benchmarks/nmpc_step_kinds.py``, ``benchmarks/nmpc_feedback_latency.py``)."""
+no results file (``benchmarks/nmpc_step_kinds.py``, ``benchmarks/nmpc_feedback_latency.py``,
+``benchmarks/fatrop_derivatives.py``)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import pytest
 BENCH = Path(__file__).resolve().parents[2] / "benchmarks"
 sys.path.insert(0, str(BENCH))
 
+import fatrop_derivatives  # noqa: E402
 import nmpc_feedback_latency  # noqa: E402
 import nmpc_step_kinds  # noqa: E402
 
@@ -24,6 +26,9 @@ import nmpc_step_kinds  # noqa: E402
     (nmpc_feedback_latency, ["--t-final", "nan"], "--t-final=nan is not finite"),
     (nmpc_feedback_latency, ["--t-final", "1"], "outside the allowed range [2, 86400] s"),
     (nmpc_feedback_latency, ["--seeds", "a,b"], "comma-separated integers"),
+    (fatrop_derivatives, ["--seeds", "0,x"], "comma-separated list of integers"),
+    (fatrop_derivatives, ["--t-final", "inf"], "--t-final=inf is not finite"),
+    (fatrop_derivatives, ["--rounds", "0"], "--rounds 0: at least 1"),
 ])
 def test_bad_input_gives_exit_2_one_line_and_no_file(module, args, fragment, tmp_path, capsys):
     out = tmp_path / "result.json"

@@ -198,3 +198,51 @@ def test_hess_lag_approximation_has_each_plugins_signature():
     _, gf, _, A = (np.array(ca.densify(a)) for a in jac_fg(w, par))
     np.testing.assert_allclose(np.array(fat(w, par, 1.0, lam)[0]).ravel(),
                                gf.ravel() + A.T @ lam, rtol=1e-12, atol=1e-12)
+
+
+def _fatrop_whole_graph(ocp):
+    """fatrop's own derivatives of the NLP as one graph (no cache)."""
+    plugin, opts = ocp.solver_options("fatrop")
+    S = ca.nlpsol("whole_fatrop", plugin, ocp.nlp, opts)
+    return S.get_function("nlp_jac_g"), S.get_function("nlp_hess_l")
+
+
+@pytest.mark.parametrize("thrust_rate", [np.inf, 5e3])
+def test_fatrops_stagewise_derivatives_equal_its_whole_graph_ones(platform, thrust_rate):
+    ocp = NMPCProblem(platform, NMPCConfig(horizon=6, thrust_rate_max=thrust_rate,
+                                           codegen=False))
+    mine = stagewise.fatrop_functions(ocp, ocp.stage_functions, "t")
+    ref_jac, ref_hess = _fatrop_whole_graph(ocp)
+    for name, ref in (("nlp_jac_g", ref_jac), ("nlp_hess_l", ref_hess)):
+        fn = mine[name]
+        assert fn.name() == name            # the cache takes a Function by its own name
+        assert fn.name_in() == ref.name_in() and fn.name_out() == ref.name_out()
+    for seed in range(3):
+        w, par, lam = _point(ocp, seed)
+        for name, args, ref in (("nlp_jac_g", (w, par), ref_jac),
+                                ("nlp_hess_l", (w, par, 1.0, lam), ref_hess)):
+            for out, a, b in zip(ref.name_out(), mine[name](*args), ref(*args), strict=True):
+                a, b = np.array(ca.densify(a)), np.array(ca.densify(b))
+                assert np.abs(b).max() > 0
+                np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-11 * np.abs(b).max(),
+                                           err_msg=f"{name}:{out}")
+
+
+def test_the_nmpcs_fatrop_takes_the_stagewise_derivatives_and_solves_the_same(platform):
+    ocp = NMPCProblem(platform, NMPCConfig(horizon=8, codegen=False))
+    S = ocp.nlpsol("fatrop", max_iter=300)       # the cold start's iterations
+    for name, inner in (("nlp_hess_l", "t_nlp_lin"), ("nlp_jac_g", "t_nlp_jac_fg")):
+        called = {f.name() for f in S.get_function(name).find_functions()}
+        assert inner.replace("t_", "nmpc_") in called, (name, called)
+    plugin, opts = ocp.solver_options("fatrop", max_iter=300)
+    whole = ca.nlpsol("whole_fatrop", plugin, ocp.nlp, opts)
+    x0 = np.array([3.0, -2.0, 0.3, 0.5, -0.2, 0.01, 5e3, 8e3, 1e3, 0.4, -1.0, 2.0])
+    par = ocp.parameters(x0, [1.0, 2.0, 0.1], [2e3, -1e3, 5e4])[0]
+    lbw, ubw = ocp.bounds(x0)
+    sols = []
+    for solver in (S, whole):
+        sol = solver(x0=ocp.initial_guess(x0), p=par, lbx=lbw, ubx=ubw, lbg=ocp.lbg, ubg=ocp.ubg)
+        assert solver.stats()["success"]
+        sols.append((np.array(sol["x"]).ravel(), solver.stats()["iter_count"]))
+    assert sols[0][1] == sols[1][1]
+    np.testing.assert_allclose(sols[0][0], sols[1][0], rtol=0, atol=1e-8)
