@@ -32,7 +32,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path[:0] = [str(HERE.parent), str(HERE)]
 
-from nmpc_step_kinds import t_final_problem  # noqa: E402
+from nmpc_step_kinds import seeds_problem, t_final_problem  # noqa: E402
 
 import codegen  # noqa: E402
 from model import Platform  # noqa: E402
@@ -117,14 +117,10 @@ def main(argv=None) -> int:
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--out", default=str(HERE / "results" / "fatrop_derivatives.json"))
     args = ap.parse_args(argv)
-    try:
-        seeds = [int(s) for s in args.seeds.split(",")]
-    except ValueError:
-        print(f"--seeds {args.seeds!r}: a comma-separated list of integers")
-        return 2
-    problem = t_final_problem(args.t_final)
-    if problem:
-        print(problem)
+    seeds, why = seeds_problem(args.seeds)
+    why = why or t_final_problem(args.t_final)
+    if why:
+        print(why)
         return 2
     if args.rounds < 1:
         print(f"--rounds {args.rounds}: at least 1")

@@ -46,6 +46,15 @@ def kind(attempts: list) -> str:
     return f"{n} SQP step" + ("s" if n > 1 else "")
 
 
+def seeds_problem(seeds: str) -> tuple[list, str | None]:
+    """The seeds that ``--seeds`` names (comma-separated integers) and ``None``, or no seeds and
+    why not."""
+    try:
+        return [int(s) for s in seeds.split(",")], None
+    except ValueError:
+        return [], f"--seeds {seeds!r}: comma-separated integers"
+
+
 def t_final_problem(t_final: float) -> str | None:
     """Why ``--t-final`` cannot be a run of these benchmarks, or ``None``: a run's own range,
     at least 2 s (a 1 s run loads the solvers first)."""

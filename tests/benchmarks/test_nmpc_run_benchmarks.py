@@ -26,7 +26,7 @@ import nmpc_step_kinds  # noqa: E402
     (nmpc_feedback_latency, ["--t-final", "nan"], "--t-final=nan is not finite"),
     (nmpc_feedback_latency, ["--t-final", "1"], "outside the allowed range [2, 86400] s"),
     (nmpc_feedback_latency, ["--seeds", "a,b"], "comma-separated integers"),
-    (fatrop_derivatives, ["--seeds", "0,x"], "comma-separated list of integers"),
+    (fatrop_derivatives, ["--seeds", "0,x"], "comma-separated integers"),
     (fatrop_derivatives, ["--t-final", "inf"], "--t-final=inf is not finite"),
     (fatrop_derivatives, ["--rounds", "0"], "--rounds 0: at least 1"),
 ])
