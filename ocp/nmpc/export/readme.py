@@ -32,7 +32,8 @@ Written by `vereniki export`. The constrained NMPC of the Vereniki DP test bench
 real-time mode (`mode={cfg.mode}`: one SQP step per control period on hpipm's structured QP,
 further steps while the plan violates the constraints by more than
 {cfg.rti_accept_violation:g} (scaled units), up to {cfg.real_time_iterations} steps; the converged
-`{cfg.cold_solver}` solver for the first step and as the rescue), with its disturbance EKF,
+`{cfg.cold_solver}` solver for the first step and as the rescue, once more from the cold
+guess when it fails from the shifted one), with its disturbance EKF,
 its steady-state target, the warm-start shift, the fallback to the shifted plan and the
 command guard. No Python and no CasADi are needed to build or run it.
 

@@ -346,14 +346,17 @@ static const char* check_guess(vn_controller* c, const double* x0, const double*
   return NULL;
 }
 
+/* a rescue from the cold guess (NMPC._solve's COLD_GUESS candidate), not a Function index */
+#define VN_COLD_GUESS (-1)
+
 /* NMPC._solve in the real-time mode: the prepared QP (or the unsplit step), a further SQP
- * step while the plan violates the constraints, the rescue. Returns the accepted output or
- * NULL; reason says why. */
+ * step while the plan violates the constraints, the rescue, once more from the cold guess.
+ * Returns the accepted output or NULL; reason says why. */
 static vn_out* solve(vn_controller* c, const double* x0, const double* d, char* reason,
                      int* iterations, int* rescued) {
   const vn_prepared* p = &c->prep;
   int split = p->has_qp, n_seq, s, ok = 0, cur = 0, i;
-  int seq[2];
+  int seq[3];
   const char* why = "no solver ran";
   const double *lx = NULL, *lg = NULL;
   double* w0 = c->w0;
@@ -367,7 +370,7 @@ static vn_out* solve(vn_controller* c, const double* x0, const double* d, char* 
     memcpy(w0, p->w0, sizeof(double) * VN_NW);
     for (i = 0; i < VN_NX; ++i) w0[i] = x0[i] / VN_X_SCALE[i];
     lx = p->lam_x; lg = p->lam_g;
-    seq[0] = VN_F_rti; seq[1] = VN_F_rescue; n_seq = 2;
+    seq[0] = VN_F_rti; seq[1] = VN_F_rescue; seq[2] = VN_COLD_GUESS; n_seq = 3;
   }
   {
     int first_rti = seq[0] == VN_F_rti;
@@ -397,12 +400,17 @@ static vn_out* solve(vn_controller* c, const double* x0, const double* d, char* 
         }
         *iterations = n;
       } else {
+        int refused_now = 0;
         o = NULL;
+        if (seq[s] == VN_COLD_GUESS) {     /* the shifted guess is not needed any more */
+          initial_guess(x0, w0);
+          lx = lg = NULL;
+        }
         if (first_rti) {
           const char* r2 = check_guess(c, x0, d, w0, 1, refused, sizeof refused);
-          if (r2 != NULL) { ok = 0; why = r2; }
+          if (r2 != NULL) { ok = 0; why = r2; refused_now = 1; }
         }
-        if (why != refused) {
+        if (!refused_now) {
           o = &c->out[1 - cur];
           call_ocp(c, VN_F_rescue, x0, d, w0, lx, lg, o);
           ok = judge(o, 0, &why);
