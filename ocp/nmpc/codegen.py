@@ -37,6 +37,7 @@ import warnings
 from dataclasses import dataclass
 
 import codegen
+from codegen import hostblas
 
 from . import rti as nmpc_rti
 
@@ -80,14 +81,28 @@ def solver_compile_options(config, solver: str,
     """The compile options of one solver: those of the config (or ``options``), plus, for the
     sqp solver and the real-time feedback on hpipm, hpipm's ``square_root_alg`` when it is not
     CasADi's (1), which the codegen fix-up sets in the generated C
-    (:attr:`NMPCConfig.hpipm_square_root_alg`)."""
+    (:attr:`NMPCConfig.hpipm_square_root_alg`), and the host-built BLASFEO/HPIPM of
+    :attr:`NMPCConfig.host_blas` (:func:`host_blas_dir`)."""
     options = options if options is not None else compile_options(config)
     # where the QP is hpipm's (rti.qp_plugin: in memory the real-time QP is qrqp's)
-    if (solver in ("sqp", "rti_feedback") and nmpc_rti.qp_plugin(config) == "hpipm"
-            and config.hpipm_square_root_alg != 1):
-        return dataclasses.replace(
-            options, hpipm_arg={"square_root_alg": config.hpipm_square_root_alg})
+    if solver in ("sqp", "rti_feedback") and nmpc_rti.qp_plugin(config) == "hpipm":
+        if config.hpipm_square_root_alg != 1:
+            options = dataclasses.replace(
+                options, hpipm_arg={"square_root_alg": config.hpipm_square_root_alg})
+        host = host_blas_dir(config)
+        if host:
+            options = dataclasses.replace(options, host_blas=host)
     return options
+
+
+def host_blas_dir(config) -> str:
+    """The host build that :attr:`NMPCConfig.host_blas` names: ``""`` (the wheel's
+    libraries), its directory, or for ``"auto"`` this CPU's build in the codegen cache
+    (:func:`codegen.hostblas.find`; ``""`` when there is none)."""
+    if config.host_blas != "auto":
+        return config.host_blas
+    found = hostblas.find()
+    return str(found) if found is not None else ""
 
 
 def compiler_available(config) -> bool:

@@ -1,6 +1,6 @@
 """Value checks of the NMPC's settings (:class:`ocp.nmpc.config.NMPCConfig`) that the generic
-ones of :mod:`model.validation` do not cover: weight and flag vectors, compiler flags, and the
-default of ``codegen`` from the environment."""
+ones of :mod:`model.validation` do not cover: weight and flag vectors, compiler flags, the
+host-built libraries' directory, and the default of ``codegen`` from the environment."""
 
 from __future__ import annotations
 
@@ -57,3 +57,15 @@ def check_compile_flags(value) -> tuple:
             raise ValueError(f"compile_flags={value!r} contains {f!r}; only non-empty strings "
                              "are allowed")
     return flags
+
+
+def check_host_blas(value) -> str:
+    """``""``, ``"auto"`` or the directory of a host build of BLASFEO/HPIPM (one with its
+    ``manifest.json``, as ``benchmarks/host_blas.py`` writes it)."""
+    if not isinstance(value, str):
+        raise ValueError(f"host_blas={value!r} is not allowed; '', 'auto' or a directory")
+    if value in ("", "auto") or os.path.isfile(os.path.join(value, "manifest.json")):
+        return value
+    raise ValueError(f"host_blas={value!r} is not allowed; '' (the CasADi wheel's libraries), "
+                     "'auto' (this CPU's host build in the codegen cache) or the directory of a "
+                     "host build (with its manifest.json, from benchmarks/host_blas.py)")

@@ -23,7 +23,13 @@ from model.validation import (
 )
 
 from ..interface import check_dt
-from .fields import check_compile_flags, check_flag_vector, check_weights, codegen_default
+from .fields import (
+    check_compile_flags,
+    check_flag_vector,
+    check_host_blas,
+    check_weights,
+    codegen_default,
+)
 
 SOLVERS = ("sqp", "fatrop", "ipopt")
 HESSIANS = ("exact", "gauss-newton")
@@ -190,6 +196,9 @@ class SolverSettings:
         hpipm's mode: ``"speed_abs"``, ``"speed"``, ``"balance"``, ``"robust"`` [-].
     hpipm_square_root_alg : int
         hpipm's Riccati recursion: 0 classical, 1 square root [-].
+    host_blas : str
+        BLASFEO/HPIPM of the generated hpipm solvers: ``""`` the CasADi wheel's, ``"auto"`` this
+        CPU's host build in the codegen cache when there is one, or a host build's directory [-].
     """
 
     solver: str = "fatrop"
@@ -206,6 +215,7 @@ class SolverSettings:
     qp_solver: str = "qrqp"
     hpipm_mode: str = "speed_abs"
     hpipm_square_root_alg: int = 0
+    host_blas: str = ""
 
     def __post_init__(self) -> None:
         check_choice("qp_solver", self.qp_solver, QP_SOLVERS)
@@ -232,6 +242,7 @@ class SolverSettings:
             raise ValueError(f"codegen={self.codegen!r} is not allowed; True or False")
         _set(self, "codegen", bool(self.codegen))
         _set(self, "compile_flags", check_compile_flags(self.compile_flags))
+        _set(self, "host_blas", check_host_blas(self.host_blas))
 
 
 @dataclass(frozen=True)

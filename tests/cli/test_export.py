@@ -19,6 +19,7 @@ def vereniki(*args, cwd=None):
     (["--set", "mode=converged"], "mode"),
     (["--set", "deadline=true"], "deadline"),
     (["--set", "rti_feedback=predictor"], "rti_feedback"),
+    (["--set", "host_blas=auto"], "host_blas"),
     (["--controller", "mbpid"], "--controller"),
     (["--t-final", "-5"], "--t-final"),
 ])

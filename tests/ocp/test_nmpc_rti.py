@@ -109,6 +109,49 @@ def test_hpipm_arg_goes_only_to_the_sqp_solver_on_hpipm():
     assert solver_compile_options(NMPCConfig(mode="converged", codegen=False), "sqp").hpipm_arg == ()
 
 
+def test_host_blas_goes_only_to_the_hpipm_solvers_and_auto_finds_this_cpus_build(tmp_path,
+                                                                                  monkeypatch):
+    (tmp_path / "manifest.json").write_text('{"target": "HASWELL", "libraries": []}')
+    cfg = NMPCConfig(mode="rti", codegen=True, host_blas=str(tmp_path))
+    assert solver_compile_options(cfg, "sqp").host_blas == str(tmp_path)
+    assert solver_compile_options(cfg, "rti_feedback").host_blas == str(tmp_path)
+    for other in ("fatrop", "rti_prepare"):
+        assert solver_compile_options(cfg, other).host_blas == ""
+    assert solver_compile_options(NMPCConfig(mode="rti", codegen=True), "sqp").host_blas == ""
+    auto = NMPCConfig(mode="rti", codegen=True, host_blas="auto")
+    monkeypatch.setattr(nc.hostblas, "find", lambda: None)
+    assert solver_compile_options(auto, "sqp").host_blas == ""          # none: the wheel's
+    monkeypatch.setattr(nc.hostblas, "find", lambda: tmp_path)
+    assert solver_compile_options(auto, "sqp").host_blas == str(tmp_path)
+
+
+@pytest.mark.parametrize("value", ["/no/such/build", 3, None])
+def test_host_blas_must_name_a_host_build(value, tmp_path):
+    with pytest.raises(ValueError, match="host_blas=.*is not allowed"):
+        NMPCConfig(host_blas=value)
+    with pytest.raises(ValueError, match="host_blas=.*is not allowed"):
+        NMPCConfig(host_blas=str(tmp_path))              # a directory without a manifest
+
+
+def test_host_blas_auto_links_the_host_build_and_keeps_the_closed_loop(generated):
+    if nc.hostblas.find() is None:
+        reason = "no host build of BLASFEO/HPIPM for this CPU (benchmarks/host_blas.py)"
+        print(f"SKIP: {reason}")
+        pytest.skip(reason)
+    wheel = controller(mode="rti", codegen=True)
+    host = controller(mode="rti", codegen=True, host_blas="auto")
+    for name in ("sqp", "rti_feedback"):
+        assert b"libhpipm_vereniki_" in host.codegen_builds[name].so_path.read_bytes()
+        assert b"libhpipm_vereniki_" not in wheel.codegen_builds[name].so_path.read_bytes()
+    a = simulate("A", wheel, t_final=20.0, seed=0)
+    b = simulate("A", host, t_final=20.0, seed=0)
+    # the same QPs to hpipm's rounding: the closed loops stay together (measured: thrust
+    # commands within 1e-9 N, positions within 1e-12 m over 20 s)
+    assert set(b.reasons) <= {"real_time", "solved"}
+    np.testing.assert_allclose(b.u[:, 0:3], a.u[:, 0:3], rtol=0, atol=1e-3)
+    np.testing.assert_allclose(b.x[:, 0:3], a.x[:, 0:3], rtol=0, atol=1e-6)
+
+
 # --- generated against in-memory ------------------------------------------------------------
 def _recorded_steps(ctrl, t_final=12.0):
     """The inputs of the real-time steps of a short closed loop (in memory)."""

@@ -37,6 +37,9 @@ def check_exportable(config) -> None:
     if not config.codegen:
         raise ValueError("codegen=False is not allowed in an export; its solvers are the "
                          "generated C")
+    if config.host_blas:
+        raise ValueError(f"host_blas={config.host_blas!r} is not allowed in an export; the "
+                         "exported project ships the CasADi wheel's libraries (host_blas='')")
 
 
 def export_functions(ocp, ekf: DisturbanceEKF | None) -> dict:
