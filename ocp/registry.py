@@ -64,7 +64,7 @@ class ControllerInfo:
         Settings every study run of the controller (``sim.study``: campaigns, ``reproduce``,
         the capability analysis) gets unless the study's own settings say otherwise. The
         NMPC's is its real-time mode (``mode="rti"``): within 2 % of the converged NMPC's E, G
-        and PI in the sea, at a third of its CPU (``benchmarks/nmpc_rti_match.py``).
+        and PI in the sea, at under a third of its CPU (``benchmarks/nmpc_rti_match.py``).
     config : str or None
         ``"module:Class"`` of the frozen dataclass the factory builds from the settings (what
         ``--set KEY=VALUE`` may name, each field documented in its docstring; ``vereniki list
