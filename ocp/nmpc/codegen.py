@@ -32,6 +32,7 @@ Fallbacks and errors
 from __future__ import annotations
 
 import dataclasses
+import os
 import sys
 import warnings
 from dataclasses import dataclass
@@ -202,11 +203,12 @@ _LOADED: dict = {}
 
 def _memo_key(ocp, options) -> tuple:
     """What an OCP's generated solvers are a function of, in this process: its config, the
-    platform's parameters, the power curve's table, the compile options and the cache root
-    (the source code does not change within a process)."""
+    platform's parameters, the power curve's table, the compile options, the cache root and
+    the host build ``host_blas="auto"`` finds there (the source code does not change within a
+    process)."""
     pc = ocp.power_curve
     return (ocp.config, ocp.params, pc.thrust_N.tobytes(), pc.power_W.tobytes(), options,
-            str(codegen.cache_root()))
+            str(codegen.cache_root()), host_blas_dir(ocp.config))
 
 
 def _to_stderr(msg: str) -> None:
@@ -242,8 +244,13 @@ def generate(ocp, notify=_to_stderr) -> Generated:
                       "or set codegen=False to silence this.", RuntimeWarning, stacklevel=4)
         return Generated(dataclasses.replace(config, codegen=False), {}, {},
                          f"in-memory: {reason}")
-    return Generated(config, {n: r.function for n, r in built.items()}, built,
-                     "generated: " + ", ".join(f"{n} {r.key[:16]}" for n, r in built.items()))
+    status = "generated: " + ", ".join(f"{n} {r.key[:16]}" for n, r in built.items())
+    if config.host_blas:        # which BLASFEO/HPIPM the hpipm solvers run on, in every info
+        host = host_blas_dir(config)
+        status += (f"; hpipm on the host build {os.path.basename(host)}" if host else
+                   "; hpipm on the wheel's libraries (host_blas=auto: no host build for this "
+                   "CPU in the cache)")
+    return Generated(config, {n: r.function for n, r in built.items()}, built, status)
 
 
 # --- for the exported controller (ocp.nmpc.export): codegen reached through this module -------

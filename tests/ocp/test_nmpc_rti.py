@@ -133,6 +133,14 @@ def test_host_blas_must_name_a_host_build(value, tmp_path):
         NMPCConfig(host_blas=str(tmp_path))              # a directory without a manifest
 
 
+def test_host_blas_auto_without_a_build_runs_on_the_wheels_libraries_and_says_so(generated,
+                                                                                   monkeypatch):
+    monkeypatch.setattr(nc.hostblas, "find", lambda: None)
+    ctrl = controller(mode="rti", codegen=True, host_blas="auto")
+    assert "no host build for this CPU" in ctrl.codegen_status
+    assert b"libhpipm_vereniki_" not in ctrl.codegen_builds["rti_feedback"].so_path.read_bytes()
+
+
 def test_host_blas_auto_links_the_host_build_and_keeps_the_closed_loop(generated):
     if nc.hostblas.find() is None:
         reason = "no host build of BLASFEO/HPIPM for this CPU (benchmarks/host_blas.py)"
@@ -143,6 +151,8 @@ def test_host_blas_auto_links_the_host_build_and_keeps_the_closed_loop(generated
     for name in ("sqp", "rti_feedback"):
         assert b"libhpipm_vereniki_" in host.codegen_builds[name].so_path.read_bytes()
         assert b"libhpipm_vereniki_" not in wheel.codegen_builds[name].so_path.read_bytes()
+    assert "hpipm on the host build" in host.codegen_status
+    assert "host build" not in wheel.codegen_status
     a = simulate("A", wheel, t_final=20.0, seed=0)
     b = simulate("A", host, t_final=20.0, seed=0)
     # the same QPs to hpipm's rounding: the closed loops stay together (measured: thrust
