@@ -15,7 +15,8 @@ over the whole-graph one's, measured side by side.
         [--out benchmarks/results/fatrop_derivatives.json]
 
 Prints a table; writes the JSON (machine info; per seed the calls, each build's time per call
-and in all, and the largest difference of the two builds' solutions). Exits 1 when a run
+and in all, the largest difference of the two builds' solutions, and per call fatrop's
+iterations from the call's guess and from the cold guess, in memory). Exits 1 when a run
 failed or the builds disagree, 2 on bad input. Not a test: nothing is asserted about time.
 """
 
@@ -110,6 +111,23 @@ def measure(fns: dict, calls: list, rounds: int) -> dict:
             "ratio_min": min(ratios), "ratio_max": max(ratios)}
 
 
+def iterations(calls: list, overrides: dict) -> dict:
+    """Per call fatrop's iterations from the call's own guess and from the cold guess
+    (:meth:`NMPCProblem.initial_guess`), solved in memory with a limit of 1000 (negative: not
+    converged): how far the shifted guess of a rescue is from the cold start's."""
+    ocp = NMPCProblem(Platform.shared(), NMPCConfig(codegen=False))
+    S = ocp.nlpsol("fatrop", **{**overrides, "max_iter": 1000})
+    out = {"from_guess": [], "from_cold_guess": []}
+    for x0, eta_ref, d_hat, w0, _, _, pw in calls:
+        par = ocp.parameters(x0, eta_ref, d_hat, pw)[0]
+        lbw, ubw = ocp.bounds(x0)
+        for key, start in (("from_guess", w0), ("from_cold_guess", ocp.initial_guess(x0))):
+            S(x0=start, p=par, lbx=lbw, ubx=ubw, lbg=ocp.lbg, ubg=ocp.ubg)
+            st = S.stats()
+            out[key].append(int(st["iter_count"]) * (1 if st["success"] else -1))
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="0,1,2")
@@ -136,22 +154,26 @@ def main(argv=None) -> int:
         calls, overrides, status = recorded_calls(seed, args.t_final)
         fns = fns or builds(overrides)
         res = measure(fns, calls, args.rounds) if calls else {"calls": 0}
+        res["fatrop_iterations"] = iterations(calls, overrides) if calls else {}
         res.update(seed=seed, run_status=status)
         doc["runs"].append(res)
         if status != "ok" or res.get("max_primal_difference", 0.0) > SAME_SOLUTION:
             failed = True
     doc["machine"]["loadavg_end"] = loadavg()
     print("| seed | fatrop calls | whole graph [ms] | stagewise [ms] | stagewise / whole "
-          "(min / median / max) | max primal difference |")
-    print("|---|---|---|---|---|---|")
+          "(min / median / max) | max primal difference | iterations from the guess / the "
+          "cold guess |")
+    print("|---|---|---|---|---|---|---|")
     for r in doc["runs"]:
         if not r["calls"]:
-            print(f"| {r['seed']} | 0 | – | – | – | – |")
+            print(f"| {r['seed']} | 0 | – | – | – | – | – |")
             continue
+        it = r["fatrop_iterations"]
         print(f"| {r['seed']} | {r['calls']} | {r['whole_graph_total_ms']:.1f} | "
               f"{r['stagewise_total_ms']:.1f} | {r['ratio_min']:.3f} / "
               f"{r['ratio_stagewise_over_whole']:.3f} / {r['ratio_max']:.3f} | "
-              f"{r['max_primal_difference']:.1e} |")
+              f"{r['max_primal_difference']:.1e} | {it['from_guess']} / "
+              f"{it['from_cold_guess']} |")
     if failed:
         print("a run failed or the two builds disagree: the results file is not written")
         return 1
