@@ -37,19 +37,25 @@ class ProblemSolvers:
     @functools.cached_property
     def fatrop_derivatives(self) -> dict:
         """fatrop's ``nlp_jac_g`` and ``nlp_hess_l`` taken stage by stage
-        (:func:`ocp.nmpc.stagewise.fatrop_functions`; always the exact Hessian, as fatrop's
-        own), built on first use."""
-        return stagewise.fatrop_functions(self, self.stage_functions, "nmpc")
+        (:func:`ocp.nmpc.stagewise.fatrop_functions` of :attr:`stage_derivatives` and
+        :attr:`exact_linearisation`; always the exact Hessian, as fatrop's own), built on first
+        use."""
+        return stagewise.fatrop_functions(self.stage_derivatives[0], self.exact_linearisation)
+
+    @functools.cached_property
+    def exact_linearisation(self) -> ca.Function:
+        """The NLP's linearisation with the exact Hessian, from one stage call per interval
+        (:func:`ocp.nmpc.stagewise.linearisation`), built on first use."""
+        return stagewise.linearisation(self, self.stage_functions, "nmpc")
 
     @functools.cached_property
     def rti_linearisation(self) -> ca.Function:
         """The real-time step's linearisation ``(x, p, lam_f, lam_g) -> (f, grad_f_x, g,
-        jac_g_x, hess_gamma_x_x)``, built on first use: with the exact Hessian both
-        derivatives from one stage call per interval (:func:`ocp.nmpc.stagewise.linearisation`);
-        with ``hessian="gauss-newton"`` the sqpmethod's own ``nlp_jac_fg`` and its Hessian
-        approximation."""
+        jac_g_x, hess_gamma_x_x)``, built on first use: with the exact Hessian
+        :attr:`exact_linearisation`; with ``hessian="gauss-newton"`` the sqpmethod's own
+        ``nlp_jac_fg`` and its Hessian approximation."""
         if self.config.hessian == "exact":
-            return stagewise.linearisation(self, self.stage_functions, "nmpc")
+            return self.exact_linearisation
         S = self.nlpsol("sqp")
         x, p = ca.MX.sym("x", self.nw), ca.MX.sym("p", self.np)
         lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", self.ng)

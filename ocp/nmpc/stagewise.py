@@ -205,20 +205,20 @@ def linearisation(layout, stages: StageFunctions, name: str = "ocp") -> ca.Funct
                        ["f", "grad_f_x", "g", "jac_g_x", "hess_gamma_x_x"])
 
 
-def fatrop_functions(layout, stages: StageFunctions, name: str = "ocp") -> dict:
+def fatrop_functions(jac_fg: ca.Function, lin: ca.Function) -> dict:
     """fatrop's constraint Jacobian and Lagrangian Hessian, stage by stage, for nlpsol's
     ``cache`` option: ``{"nlp_jac_g": (x, p) -> (g, jac_g_x), "nlp_hess_l": (x, p, lam_f,
     lam_g) -> (grad_gamma_x, hess_gamma_x_x)}``, the signatures fatrop's CasADi interface asks
     for. It has no option for its derivatives (sqpmethod's ``jac_fg``/``hess_lag``); it takes
     a Function of the name it would build from the cache instead, so these replace the
     whole-graph derivatives (the objective's gradient stays CasADi's own: one reverse sweep).
-    The Hessian and the Lagrangian's gradient come from one stage call per interval
-    (:func:`linearisation`), the Jacobian from :func:`derivatives`' ``nlp_jac_fg``.
+    The Hessian and the Lagrangian's gradient come from ``lin`` (:func:`linearisation`: one
+    stage call per interval), the Jacobian from ``jac_fg`` (:func:`derivatives`' first), both
+    of the same OCP, as its other solvers already have them.
     """
-    jac_fg, _ = derivatives(layout, stages, name)
-    lin = linearisation(layout, stages, name)
-    x, p = ca.MX.sym("x", layout.nw), ca.MX.sym("p", stages.n_p)
-    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", layout.ng)
+    x, p = ca.MX.sym("x", jac_fg.sparsity_in("x")), ca.MX.sym("p", jac_fg.sparsity_in("p"))
+    lam_f = ca.MX.sym("lam_f")
+    lam_g = ca.MX.sym("lam_g", lin.sparsity_in("lam_g"))
     jo = jac_fg(x=x, p=p)
     lo = lin(x=x, p=p, lam_f=lam_f, lam_g=lam_g)
     grad_gamma = lam_f * lo["grad_f_x"] + ca.mtimes(lo["jac_g_x"].T, lam_g)

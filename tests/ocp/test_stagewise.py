@@ -211,7 +211,8 @@ def _fatrop_whole_graph(ocp):
 def test_fatrops_stagewise_derivatives_equal_its_whole_graph_ones(platform, thrust_rate):
     ocp = NMPCProblem(platform, NMPCConfig(horizon=6, thrust_rate_max=thrust_rate,
                                            codegen=False))
-    mine = stagewise.fatrop_functions(ocp, ocp.stage_functions, "t")
+    mine = stagewise.fatrop_functions(stagewise.derivatives(ocp, ocp.stage_functions, "t")[0],
+                                      stagewise.linearisation(ocp, ocp.stage_functions, "t"))
     ref_jac, ref_hess = _fatrop_whole_graph(ocp)
     for name, ref in (("nlp_jac_g", ref_jac), ("nlp_hess_l", ref_hess)):
         fn = mine[name]
