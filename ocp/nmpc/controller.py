@@ -320,12 +320,12 @@ class NMPC(RealTimePhases):
 
         def attempt(candidate):
             solver, is_cold = candidate
-            start, lam_x, lam_g = ((ocp.initial_guess(x0), None, None) if is_cold == COLD_GUESS
-                                   else (w0, lx, lg))
+            fresh = is_cold == COLD_GUESS
+            start, lam_x, lam_g = (ocp.initial_guess(x0), None, None) if fresh else (w0, lx, lg)
             overrides = self.solver_overrides(solver, bool(is_cold))
             spent = clock() - cpu0
             if info["attempts"] and spent > budget:        # no rescue once the budget is gone
-                if is_cold == COLD_GUESS:       # the retry of a rescue: not even that
+                if fresh:                       # the retry of a rescue: not even that
                     return None, False, None
                 info["attempts"].append({"solver": solver, "status": "skipped",
                                          "iterations": None})
@@ -367,7 +367,7 @@ class NMPC(RealTimePhases):
                     ok, why = False, "time_budget_exceeded"
             info["attempts"].append({"solver": solver, "status": why,
                                      "iterations": out.get("iterations"),
-                                     **({"start": COLD_GUESS} if is_cold == COLD_GUESS else {})})
+                                     **({"start": COLD_GUESS} if fresh else {})})
             info.update(solver=solver, iterations=out.get("iterations"), cost=out["cost"],
                         max_violation=out["max_violation"], kkt_inf=out["kkt_inf"],
                         return_status=out.get("return_status"))
