@@ -33,7 +33,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path[:0] = [str(HERE.parent), str(HERE)]
 
-from nmpc_step_kinds import seeds_problem, t_final_problem  # noqa: E402
+from nmpc_step_kinds import runs_problem  # noqa: E402
 
 import codegen  # noqa: E402
 from model import Platform  # noqa: E402
@@ -135,8 +135,7 @@ def main(argv=None) -> int:
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--out", default=str(HERE / "results" / "fatrop_derivatives.json"))
     args = ap.parse_args(argv)
-    seeds, why = seeds_problem(args.seeds)
-    why = why or t_final_problem(args.t_final)
+    seeds, why = runs_problem(args.seeds, args.t_final)
     if why:
         print(why)
         return 2

@@ -28,7 +28,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path[:0] = [str(HERE.parent), str(HERE)]
 
-from nmpc_step_kinds import seeds_problem, t_final_problem  # noqa: E402
+from nmpc_step_kinds import runs_problem  # noqa: E402
 
 from sim.io import loadavg, machine_info, write_json  # noqa: E402
 from sim.study.engine.spec import RunSpec, execute  # noqa: E402
@@ -102,8 +102,7 @@ def main(argv=None) -> int:
     ap.add_argument("--t-final", type=float, default=600.0)
     ap.add_argument("--out", default=str(HERE / "results" / "nmpc_feedback_latency.json"))
     args = ap.parse_args(argv)
-    seeds, why = seeds_problem(args.seeds)
-    why = why or t_final_problem(args.t_final)
+    seeds, why = runs_problem(args.seeds, args.t_final)
     if why:
         print(why)
         return 2

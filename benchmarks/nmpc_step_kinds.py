@@ -46,11 +46,12 @@ def kind(attempts: list) -> str:
     return f"{n} SQP step" + ("s" if n > 1 else "")
 
 
-def seeds_problem(seeds: str) -> tuple[list, str | None]:
-    """The seeds that ``--seeds`` names (comma-separated integers) and ``None``, or no seeds and
-    why not."""
+def runs_problem(seeds: str, t_final: float) -> tuple[list, str | None]:
+    """The seeds that ``--seeds`` names (comma-separated integers) and why ``--seeds`` or
+    ``--t-final`` (:func:`t_final_problem`) cannot be these runs, ``None`` where both can (no
+    seeds where ``--seeds`` is bad)."""
     try:
-        return [int(s) for s in seeds.split(",")], None
+        return [int(s) for s in seeds.split(",")], t_final_problem(t_final)
     except ValueError:
         return [], f"--seeds {seeds!r}: comma-separated integers"
 
