@@ -51,7 +51,7 @@ from model.validation import check_choice, check_finite, check_range
 from model.wind import WindageParams, WindLoad
 from ocp.interface import config_from_settings
 
-from .sea import CURRENT_MAX, WIND_MAX, GaussMarkovCurrent, GustyWind, IrregularWaves, SeaConfig
+from .sea import CURRENT_MAX, WIND_MAX, GaussMarkovCurrent, GustyWind, IrregularWaves, SeaConfig, TimeFactors
 from .streams import STREAM_CURRENT, STREAM_WAVES, STREAM_WIND, random_stream, seed_entropy
 from .tasks import get_task
 
@@ -212,9 +212,10 @@ class SeaEnvironment:
             block = plan.blocks[b] = self._block(plan.times[b * PLAN_BLOCK:(b + 1) * PLAN_BLOCK])
         return block[0][i], block[1][i], None if block[2] is None else block[2][i].T
 
-    def _block(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    def _block(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, TimeFactors | None]:
         """Current rows (n, 6, n_sub), wind speeds (n, n_sub) and the waves' time factors
-        (transposed: n, 2 n_sub, 2 n_waves) of the periods ``times``."""
+        (:class:`sim.sea.TimeFactors`: ``[i]`` transposed, 2 n_sub x 2 n_waves, computed per
+        period when asked for) of the periods ``times``."""
         n, n_sub = times.shape
         Vc, bc = self.current.at(times.reshape(-1))
         cur = np.zeros((6, n * n_sub))

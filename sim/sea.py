@@ -14,7 +14,7 @@ import numpy as np
 from model import VerenikiParams
 from model.validation import check_choice, check_finite, check_int, check_range
 
-from .harmonics import chunks, on_grid, phasors
+from .harmonics import Phasors, chunks, on_grid
 from .spectra import WAVE_SPECTRA, WIND_SPECTRA, bin_integrals, jonswap_spectrum
 
 CURRENT_MAX = 0.514  # m/s, 1 kn (Sec. II-A)
@@ -331,22 +331,13 @@ class IrregularWaves:
         return np.ascontiguousarray(
             self.time_factors_periods(np.asarray(t, float).reshape(1, -1))[0].T)
 
-    def time_factors_periods(self, times) -> np.ndarray:
-        """:meth:`time_factors` of each row of ``times`` (n, m), computed for all rows at once,
-        transposed: (n, 2 m, 2 n_waves), each ``[i].T`` the numbers of ``time_factors(times[i])``
-        (this layout is written contiguously, four times faster than the other)."""
+    def time_factors_periods(self, times) -> TimeFactors:
+        """:meth:`time_factors` of each row of ``times`` (n, m), from one :class:`Phasors` of
+        all rows: ``[i]`` is the transposed (2 m, 2 n_waves) array, the numbers of
+        ``time_factors(times[i]).T``, computed when asked for (:class:`TimeFactors`)."""
         if self.omega is None:
             raise RuntimeError("call reset(seed) before sampling the environment")
-        times = np.asarray(times, float)
-        n, m = times.shape
-        N = self.cfg.n_waves
-        cA, sA = phasors(self.omega, self.eps, times)                  # (n, m, N)
-        out = np.empty((n, 2 * m, 2 * N))
-        np.multiply(cA, self._av, out=out[:, :m, :N])        # velocity: times cos B
-        np.multiply(sA, self._av, out=out[:, :m, N:])        # velocity: times sin B
-        np.multiply(sA, -self._aa, out=out[:, m:, :N])       # acceleration: times cos B
-        np.multiply(cA, self._aa, out=out[:, m:, N:])        # acceleration: times sin B
-        return out
+        return TimeFactors(Phasors(self.omega, self.eps, times), self._av, self._aa)
 
     def space_factors(self, xy) -> np.ndarray:
         """``[cos B, sin B]`` (P, 2 n_waves), ``B = k e.p``, at positions ``xy`` (P, 2) in {I}."""
@@ -381,6 +372,29 @@ class IrregularWaves:
         if len(vs) == 1:
             return vs[0], accs[0]
         return np.concatenate(vs, axis=1), np.concatenate(accs, axis=1)
+
+
+class TimeFactors:
+    """The waves' time factors (:meth:`IrregularWaves.time_factors`) of a plan's periods, one
+    period at a time: ``[i]`` (2 m, 2 n_waves) from row ``i`` of ``phasors`` and the
+    velocity and acceleration amplitudes ``av``, ``aa`` (n_waves,). This layout (rows
+    velocity | acceleration per time, columns cos B | sin B) is written contiguously."""
+
+    def __init__(self, phasors: Phasors, av: np.ndarray, aa: np.ndarray):
+        self.phasors, self.av, self.aa = phasors, av, aa
+
+    def __len__(self) -> int:
+        return len(self.phasors)
+
+    def __getitem__(self, i: int) -> np.ndarray:
+        cA, sA = self.phasors.row(i)                                   # (m, N)
+        m, N = cA.shape
+        out = np.empty((2 * m, 2 * N))
+        np.multiply(cA, self.av, out=out[:m, :N])          # velocity: times cos B
+        np.multiply(sA, self.av, out=out[:m, N:])          # velocity: times sin B
+        np.multiply(sA, -self.aa, out=out[m:, :N])         # acceleration: times cos B
+        np.multiply(cA, self.aa, out=out[m:, N:])          # acceleration: times sin B
+        return out
 
 
 class GustyWind:
@@ -439,9 +453,10 @@ class GustyWind:
             return np.clip(self.mean + np.zeros(times.shape), 0.0, self.cfg.wind_max)
         if self.freq is None:
             raise RuntimeError("call reset(seed) before sampling the environment")
-        if on_grid(times):
-            cos, _ = phasors(2.0 * math.pi * self.freq, self.eps, times)  # (n, m, n_wind)
-            return np.clip(self.mean + cos @ self.amp, 0.0, self.cfg.wind_max)
+        if on_grid(times):                  # row by row: no (n, m, n_wind) array is held
+            rows = Phasors(2.0 * math.pi * self.freq, self.eps, times)
+            gust = np.array([rows.cos_row(i) @ self.amp for i in range(len(rows))])
+            return np.clip(self.mean + gust, 0.0, self.cfg.wind_max)
         n, m = times.shape
         cos = np.cos(2.0 * math.pi * self.freq[:, None] * times.reshape(1, -1)
                      + self.eps[:, None])

@@ -16,7 +16,7 @@ from model import Platform, VerenikiParams
 from model.numeric import NumericFunction
 from ocp.guard import PlausibilityEnvelope, _first_bad_entry, check_measurement
 from ocp.interface import Measurement
-from sim.harmonics import FINE, on_grid, phasors
+from sim.harmonics import FINE, Phasors, on_grid, phasors
 from sim.plant import Plant
 from sim.sea import GustyWind, IrregularWaves, SeaConfig
 from sim.sensors import ButterworthFilter, FiniteDifference
@@ -147,6 +147,13 @@ def test_phasors_by_angle_addition_equal_the_direct_ones_on_the_loops_grid():
         np.testing.assert_allclose(c, np.cos(A), rtol=0, atol=5e-12 * max(1.0, times.max() / 600))
         np.testing.assert_allclose(s, np.sin(A), rtol=0, atol=5e-12 * max(1.0, times.max() / 600))
         assert not np.array_equal(c, np.cos(A))                 # the angles were added
+        # a row at a time (as a planned sea takes them): the very numbers of the whole block
+        rows = Phasors(omega, eps, times)
+        for i in (0, 1, FINE - 1, FINE, n - 1):
+            c_i, s_i = rows.row(i)
+            np.testing.assert_array_equal(c_i, c[i])
+            np.testing.assert_array_equal(s_i, s[i])
+            np.testing.assert_array_equal(rows.cos_row(i), c[i])
     # irregular or too few periods: the direct numbers, bit for bit
     jittered = times + RNG.uniform(0.0, 1e-6, times.shape)
     short = times[:2 * FINE - 1]
@@ -156,6 +163,7 @@ def test_phasors_by_angle_addition_equal_the_direct_ones_on_the_loops_grid():
         c, s = phasors(omega, eps, t)
         np.testing.assert_array_equal(c, np.cos(A))
         np.testing.assert_array_equal(s, np.sin(A))
+        np.testing.assert_array_equal(Phasors(omega, eps, t).row(3)[1], s[3])
 
 
 def test_measurement_from_values_is_the_measurement_of_its_entries():
