@@ -337,6 +337,18 @@ def nmpc_step_kinds(doc: dict) -> str:
             + f"\n\n`{doc['command']}`, thread CPU. {runs}.")
 
 
+def sea_plan(doc: dict) -> str:
+    """``benchmarks/sea_plan.py``: a planned sea's time-only parts row by row against whole
+    blocks, inside a real-time NMPC run, each in a fresh process."""
+    rows = [(v, f"{s['run_cpu_least_s']:.3f} / {s['run_cpu_median_s']:.3f}",
+             f"{s['sea_cpu_least_s']:.3f} / {s['sea_cpu_median_s']:.3f}", s["page_faults_median"])
+            for v, s in doc["summary"].items()]
+    return (table(("variant", "run CPU least / median [s]", "sea CPU least / median [s]",
+                   "page faults (median)"), rows)
+            + f"\n\n`{doc['command']}`, process CPU after a 1 s run that loads the solvers; "
+            f"{doc['repeats']} fresh processes per variant, alternately.")
+
+
 def nmpc_feedback_latency(doc: dict) -> str:
     """``benchmarks/nmpc_feedback_latency.py``: the feedback phase against the whole step per
     feedback and seed, and the ratio's spread against its target."""
@@ -432,6 +444,10 @@ KNOWN: dict[str, Benchmark] = {
         "taken stage by stage against CasADi's whole-graph ones, generated C, timed alternately "
         "on every fatrop call of Task A sea runs (stagewise / whole: below 1 the stagewise "
         "build is faster).", "python benchmarks/fatrop_derivatives.py"),
+    "sea_plan": Benchmark(
+        "The planned sea", "A 600 s real-time NMPC run in the realistic sea with the sea's "
+        "time-only parts combined period by period (shipped) and held as whole blocks of 512 "
+        "periods, each in a fresh process.", "python benchmarks/sea_plan.py", sea_plan),
     "capability_transient": Benchmark(
         "Failure-transient limits", "The jet fails at the settling time and the controller is "
         "told 1 s later (`--failure transient`, `--quick` runs), at 4 directions, per "
