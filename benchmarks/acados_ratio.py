@@ -6,13 +6,16 @@ same lockstep (``solver_bench.ocp_controller``, ``solver_bench.lockstep``: the v
 loops interleaved step by step, every loop from the same start) runs ``--repeats`` times, and
 each repeat gives its own ratios: acados SQP-RTI exact's median solve time over ours, ours on the
 wheel's libraries and on the host-built ones (``benchmarks/host_blas.py``; left out without
-such a build). Also the p99 ratios and the fallbacks (a variant with fallbacks has no ratio
-that counts).
+such a build), each with the exact Hessian and with the dynamics' curvature in the jets'
+variables alone (``_jets``, :data:`bench_ocp.JET_CURVATURE`). Also the p99 ratios, the
+fallbacks (a variant with fallbacks has no ratio that counts) and each closed loop's final
+error (ours solve the same OCP, so their loops end within 1e-4 m of each other).
 
     python benchmarks/acados_ratio.py [--repeats 5] [--steps 150] [--cache-dir DIR]
 
 Prints a table; writes ``benchmarks/results/acados_ratio.json`` (machine info, per repeat
-the medians, p99 and ratios, and their least, median and greatest over the repeats). Needs a C
+the medians, p99, ratios and final errors, and their least, median and greatest over the
+repeats). Needs a C
 compiler and the acados peer (``benchmarks/peers``; the run stops with the reason when either
 is missing). Not a test: nothing is asserted about time.
 """
@@ -37,7 +40,8 @@ import codegen  # noqa: E402
 from model import Platform  # noqa: E402
 from sim.io import write_json  # noqa: E402
 
-OURS = ("generated_rti_hpipm", "generated_rti_hpipm_host")
+OURS = ("generated_rti_hpipm", "generated_rti_hpipm_host", "generated_rti_hpipm_jets",
+        "generated_rti_hpipm_jets_host")
 PEER = "acados_sqp_rti_exact"
 
 
@@ -52,7 +56,8 @@ def one_repeat(ocp, ctrls: dict, steps: int) -> dict:
     for v, loop in loops.items():
         ms = np.asarray(loop["times_s"][1:]) * 1e3
         out[v] = {"median_ms": float(np.median(ms)), "p99_ms": float(np.percentile(ms, 99)),
-                  "fallbacks": int(sum(i["attempts"] > 1 for i in loop["infos"][1:]))}
+                  "fallbacks": int(sum(i["attempts"] > 1 for i in loop["infos"][1:])),
+                  "final_error_m": float(np.hypot(*np.asarray(loop["x"][-1])[:2]))}
     ref = out[PEER]
     for v in out:
         out[v]["ratio_to_acados"] = ref["median_ms"] / out[v]["median_ms"]

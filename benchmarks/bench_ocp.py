@@ -31,6 +31,12 @@ exact-Hessian SQP needs 3): the curvature of the bilinear jet forces ``J sin phi
 dynamics' multipliers dominates the tiny command weights (1e-2 per kN^2 and per rad^2). Every
 SQP variant therefore uses the exact Lagrangian Hessian.
 
+A real-time variant keeps the dynamics' curvature in the jets' variables alone
+(:data:`JET_CURVATURE`, ``hessian="jets"``; :func:`ocp.nmpc.stagewise.linearisation`): the
+bilinear forces' curvature is there, and the platform's own (the rotation ``R(psi) nu``, the
+drag) is small against the state weights. On the 150-step closed loop it gives the exact
+variant's trajectory to 1e-3 m with zero fallbacks, for a cheaper linearisation.
+
 Derivatives: every sqpmethod variant (converged and real-time) takes the Jacobian and the
 Lagrangian Hessian stage by stage (:mod:`ocp.nmpc.stagewise`, given as its ``jac_fg`` and
 ``hess_lag``); IPOPT and fatrop differentiate the NLP graph as a whole, as CasADi does for a user
@@ -58,6 +64,11 @@ U_SCALE = np.array([1e3] * 3 + [1.0] * 3)
 Q_STATE = np.array([1e-1, 1e-1, 1e2, 1e2, 1e2, 1e5])        # x, y, psi, u, v, r
 R_THRUST = 1.0 / 1e4**2                                        # (J_des / 1e4)^2, J in N
 R_ANGLE = 1e-2
+#: The stage variables whose dynamics' curvature ``hessian="jets"`` keeps: the jets' thrusts
+#: and angles, as states (``z[6:12]``) and as commands (``v``).
+JET_CURVATURE = tuple(range(6, NX + NU))
+#: Hessians of the real-time variants (:meth:`BenchOCP.rti_function`).
+RTI_HESSIANS = ("exact", "jets")
 TERMINAL_FACTOR = 10.0
 START_ETA = (-20.0, -20.0, math.radians(-20.0))
 START_J = 1000.0
@@ -121,6 +132,8 @@ class BenchOCP(ms.StageLayout):
         self.nlp = {"x": w, "f": J, "g": g}
         self.jac_fg, self.hess_l = stagewise.derivatives(self, self.stage_functions, "bench")
         self.linearisation = stagewise.linearisation(self, self.stage_functions, "bench")
+        self.jets_linearisation = stagewise.linearisation(
+            self, self.stage_functions, "bench_jets", curvature=JET_CURVATURE)
         self.lbg = np.tile(np.r_[np.zeros(NX), -self.dphi_max * np.ones(3)], N)
         self.ubg = np.tile(np.r_[np.zeros(NX), self.dphi_max * np.ones(3)], N)
         self.lbw, self.ubw = self.command_bounds(
@@ -249,30 +262,35 @@ class BenchOCP(ms.StageLayout):
                            [sol["x"], sol["lam_x"], sol["lam_g"], cost, viol, kkt],
                            list(FN_INPUTS), list(FN_OUTPUTS))
 
-    def _rti_qp(self, qp: str = "qrqp", **kw) -> tuple:
+    def _rti_qp(self, qp: str = "qrqp", hessian: str = "exact", **kw) -> tuple:
         """The QP of one real-time iteration at ``w0``, built from the stage-wise
         linearisation (:func:`ocp.nmpc.stagewise.linearisation`, the values of the
-        sqpmethod's derivative Functions ``jac_fg`` and ``hess_l`` in one call):
+        sqpmethod's derivative Functions ``jac_fg`` and ``hess_l`` in one call; with
+        ``hessian="jets"`` its Hessian keeps the dynamics' curvature in :data:`JET_CURVATURE`):
         ``(jac_fg, hess_l, x0, w0, lam_g0, the QP's data
         (:func:`ocp.nmpc.multiple_shooting.rti_qp_data`), lbw, ubw, conic)`` (shared by
         :meth:`rti_function` and :meth:`qp_parts`); ``qp`` the conic, ``"qrqp"`` or
         ``"hpipm"`` (structured, its ``mode`` in ``kw``)."""
+        if hessian not in RTI_HESSIANS:
+            raise ValueError(f"hessian={hessian!r} is not known; choose one of {RTI_HESSIANS}")
         S = self.nlpsol("sqp", rti=True)
         jac_fg, hess_l = S.get_function("nlp_jac_fg"), S.get_function("nlp_hess_l")
         x0 = ca.MX.sym("x0", NX)
         w0 = ca.MX.sym("w0", self.nw)
         lg0 = ca.MX.sym("lam_g0", self.ng)
-        data = ms.rti_qp_data(self.linearisation, w0, ca.MX(0, 1), lg0)
+        lin = self.linearisation if hessian == "exact" else self.jets_linearisation
+        data = ms.rti_qp_data(lin, w0, ca.MX(0, 1), lg0)
         lbw, ubw = self._bounds_mx(x0)
         qopts = self.qp_options(kw) if qp == "hpipm" else dict(QRQP_OPTIONS)
         conic = ms.rti_conic(f"bench_rti_{qp}", qp, data, qopts)
         return jac_fg, hess_l, x0, w0, lg0, data, lbw, ubw, conic
 
-    def rti_function(self, qp: str = "qrqp", **kw) -> ca.Function:
+    def rti_function(self, qp: str = "qrqp", hessian: str = "exact", **kw) -> ca.Function:
         """One real-time SQP iteration as one Function (same signature as :meth:`function`).
 
         ``qp``: ``"qrqp"`` (dense sparse-QR active set) or ``"hpipm"`` (the structured
-        interior point; ``mode`` in ``kw``).
+        interior point; ``mode`` in ``kw``). ``hessian``: ``"exact"`` (the Lagrangian's) or
+        ``"jets"`` (the dynamics' curvature in the jets' variables only, :data:`JET_CURVATURE`).
 
         The step ``sqpmethod`` takes with ``max_iter=1, max_iter_ls=0`` (exact Lagrangian
         Hessian, qrqp, full step, multipliers from the QP) — identical results — without the
@@ -282,11 +300,13 @@ class BenchOCP(ms.StageLayout):
         values only, no Jacobian); ``kkt_inf`` is NaN (not computed: a real-time iteration is
         not converged by design).
         """
-        x0, w0, lg0, data, lbw, ubw, conic = self._rti_qp(qp, **kw)[2:]
+        x0, w0, lg0, data, lbw, ubw, conic = self._rti_qp(qp, hessian, **kw)[2:]
         lx0 = ca.MX.sym("lam_x0", self.nw)
         w, lam_x, lam_g = ms.rti_step(conic, data, w0, lbw, ubw, self.lbg, self.ubg, lx0, lg0)
         cost = ca.Function("bench_f", [self._w], [self.nlp["f"]])(w)
         name = "bench_rti_fn" if qp == "qrqp" else f"bench_rti_{qp}_{kw.get('mode', 'speed_abs')}_fn"
+        if hessian != "exact":
+            name = name.replace("_fn", f"_{hessian}_fn")
         return ca.Function(name, [x0, w0, lx0, lg0],
                            [w, lam_x, lam_g, cost, self._violation_mx(w, lbw, ubw),
                             ca.DM.nan(1, 1)],

@@ -45,6 +45,9 @@ the first step and the converged SQP (qrqp; on the NMPC fatrop) as rescue. A gen
 that does not solve its QP raises; the step then falls back (counted in ``fallbacks``).
 ``generated_rti_hpipm_host``: ``generated_rti_hpipm`` linked to BLASFEO/HPIPM built for this
 CPU (``benchmarks/host_blas.py``; skipped without such a build).
+``generated_rti_hpipm_jets`` and ``generated_rti_hpipm_jets_host``: the same two with the
+QP's Hessian keeping the dynamics' curvature in the jets' variables alone
+(:data:`bench_ocp.JET_CURVATURE`, ``BenchOCP.rti_function(hessian="jets")``).
 
 Peers (``--peers acados``, benchmark OCP; :mod:`peers.bench`): ``acados_sqp_rti_exact`` and
 ``acados_sqp_rti_gn``, acados SQP-RTI with HPIPM, exact Hessian and Gauss-Newton, in their own
@@ -120,7 +123,9 @@ from sim.simulate import closed_loop  # noqa: E402
 
 REQUIRED = ("ipopt_inmemory", "inmemory", "generated_converged", "generated_rti")
 HPIPM = ("generated_rti_hpipm", "generated_converged_hpipm")
-OCP_VARIANTS = REQUIRED + HPIPM + ("generated_rti_hpipm_host", "inmemory_rti",
+#: the hpipm RTI with the Hessian's dynamics curvature in the jets' variables alone
+JETS = ("generated_rti_hpipm_jets", "generated_rti_hpipm_jets_host")
+OCP_VARIANTS = REQUIRED + HPIPM + ("generated_rti_hpipm_host", *JETS, "inmemory_rti",
                                    "generated_rti_onejac", "generated_rti_hpipm_robust",
                                    "generated_fatrop")
 #: the name of a build linked to the host's BLASFEO/HPIPM (codegen.hostblas)
@@ -205,14 +210,18 @@ def ocp_controller(ocp: bo.BenchOCP, variant: str, build: Builder | None):
         return (C(ocp, build(rti, () if robust else SQRT0), cold=build(fat),
                   rescue=[build(sqp)], accept="rti"), [rti.name(), sqp.name(), fat.name()],
                 None)
-    if variant == "generated_rti_hpipm_host":    # the same, on the host-built libraries
-        host = hostblas.find(cache_dir=build.cache_dir)
-        if host is None:
-            raise RuntimeError(f"{variant}: no host build of BLASFEO/HPIPM for this CPU "
-                               "(benchmarks/host_blas.py makes one)")
-        rti = ocp.rti_function("hpipm", mode="speed_abs")
-        return (C(ocp, build(rti, SQRT0, str(host)), cold=build(fat), rescue=[build(sqp)],
-                  accept="rti"), [rti.name() + HOST_SUFFIX, sqp.name(), fat.name()], None)
+    if variant in ("generated_rti_hpipm_host", *JETS):   # host: on the host-built libraries
+        host = None
+        if variant.endswith("_host"):
+            host = hostblas.find(cache_dir=build.cache_dir)
+            if host is None:
+                raise RuntimeError(f"{variant}: no host build of BLASFEO/HPIPM for this CPU "
+                                   "(benchmarks/host_blas.py makes one)")
+        hessian = "jets" if variant in JETS else "exact"
+        rti = ocp.rti_function("hpipm", hessian=hessian, mode="speed_abs")
+        rti_name = rti.name() + (HOST_SUFFIX if host else "")
+        return (C(ocp, build(rti, SQRT0, str(host) if host else ""), cold=build(fat),
+                  rescue=[build(sqp)], accept="rti"), [rti_name, sqp.name(), fat.name()], None)
     if variant == "generated_converged_hpipm":
         shp = ocp.function("sqp", qp="hpipm")
         return C(ocp, build(shp, SQRT0), cold=build(fat)), [shp.name(), fat.name()], None

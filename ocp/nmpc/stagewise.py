@@ -104,13 +104,15 @@ def nlp(layout, stages: StageFunctions, w, p) -> tuple:
 
 # an OCP takes both derivatives (sqpmethod) and the linearisation (the real-time step) of
 # the same stages: their SX derivatives are built once (a few tens of ms at start-up)
-@functools.lru_cache(maxsize=4)
-def _stage_sx(stages: StageFunctions, name: str) -> dict:
+@functools.lru_cache(maxsize=8)
+def _stage_sx(stages: StageFunctions, name: str, curvature: tuple | None = None) -> dict:
     """One interval's first and second derivatives and the terminal's, in SX, as Functions:
     ``first``/``second`` (the first and second apart: an MX call's outputs all depend on all
     its inputs, so sqpmethod's Jacobian would otherwise pay for the Hessian), ``both`` (all of
     them from one shared forward sweep, for a step that needs both at one point) and the
-    terminal's ``last``, ``last2`` and ``last_both``."""
+    terminal's ``last``, ``last2`` and ``last_both``. ``curvature``: the indices of
+    ``(z, v)`` in which the Hessian keeps the dynamics' curvature (:func:`linearisation`);
+    ``None``: all."""
     nx, nu, npath = stages.nx, stages.nu, stages.n_path
     z, v = ca.SX.sym("z", nx), ca.SX.sym("v", nu)
     p = ca.SX.sym("p", stages.n_p)
@@ -120,8 +122,14 @@ def _stage_sx(stages: StageFunctions, name: str) -> dict:
     lam_f = ca.SX.sym("lam_f")
     lam = ca.SX.sym("lam", nx + npath)
     # the gap is z_{k+1} - F: linear in z_{k+1}, so the interval's curvature is in (z_k, v_k)
-    L = lam_f * l - ca.dot(lam[:nx], F) + ca.dot(lam[nx:], c)
-    hess = ca.hessian(L, zv)[0]
+    if curvature is None:
+        hess = ca.hessian(lam_f * l - ca.dot(lam[:nx], F) + ca.dot(lam[nx:], c), zv)[0]
+    else:   # the cost's and the path's whole, the dynamics' in the variables `curvature`
+        kept = ca.vertcat(*[zv[i] for i in curvature])
+        select = ca.SX(ca.Sparsity.triplet(nx + nu, len(curvature), list(curvature),
+                                           list(range(len(curvature)))), 1.0)
+        hess = (ca.hessian(lam_f * l + ca.dot(lam[nx:], c), zv)[0]
+                + ca.mtimes([select, ca.hessian(-ca.dot(lam[:nx], F), kept)[0], select.T]))
     lN = stages.terminal(z, p)
     jac_N, hess_N = [lN, ca.gradient(lN, z)], ca.hessian(lam_f * lN, z)[0]
     return {
@@ -134,13 +142,14 @@ def _stage_sx(stages: StageFunctions, name: str) -> dict:
     }
 
 
-def _stage_terms(layout, stages: StageFunctions, name: str, combined: bool) -> tuple:
+def _stage_terms(layout, stages: StageFunctions, name: str, combined: bool,
+                 curvature: tuple | None = None) -> tuple:
     """The symbols ``(x, p, lam_f, lam_g)`` and the NLP's ``f``, gradient, ``g``, Jacobian
     and Lagrangian Hessian (MX) assembled from one stage call per interval: ``first`` and
-    ``second`` apart, or ``both`` (``combined``)."""
+    ``second`` apart, or ``both`` (``combined``); ``curvature`` as :func:`linearisation`'s."""
     _check(layout, stages)
     N, nx, nu, npath = layout.N, layout.nx, layout.nu, layout.n_path
-    sx = _stage_sx(stages, name)
+    sx = _stage_sx(stages, name, curvature)
     x = ca.MX.sym("x", layout.nw)
     p = ca.MX.sym("p", stages.n_p)
     lam_f = ca.MX.sym("lam_f")
@@ -190,7 +199,21 @@ def derivatives(layout, stages: StageFunctions, name: str = "ocp") -> tuple[ca.F
     return jac_fg, hess_l
 
 
-def linearisation(layout, stages: StageFunctions, name: str = "ocp") -> ca.Function:
+def _curvature(layout, curvature) -> tuple:
+    """``curvature`` as a sorted tuple of distinct stage-variable indices, checked."""
+    n = layout.nx + layout.nu
+    try:
+        idx = tuple(sorted({int(i) for i in curvature}))
+    except (TypeError, ValueError):
+        idx = None
+    if not idx or idx[0] < 0 or idx[-1] >= n:
+        raise ValueError(f"curvature={curvature!r} is not allowed; it must name stage variables "
+                         f"by index, 0 to {n - 1} (z then v), or be None for all")
+    return idx
+
+
+def linearisation(layout, stages: StageFunctions, name: str = "ocp",
+                  curvature=None) -> ca.Function:
     """The NLP's linearisation at one point, for a real-time step: ``(x, p, lam_f, lam_g) ->
     (f, grad_f_x, g, jac_g_x, hess_gamma_x_x)``, the outputs of :func:`derivatives`' two
     Functions (the same values, bit for bit, and sparsities), with one stage call per
@@ -198,8 +221,17 @@ def linearisation(layout, stages: StageFunctions, name: str = "ocp") -> ca.Funct
     Measured (``python benchmarks/linearisation.py``: generated C at -O2, the two builds timed
     alternately): 4-5 % less time per call than the two Functions on the benchmark OCP, the
     same within 1 % on the project NMPC's.
+
+    ``curvature`` (indices into one stage's ``(z, v)``, or ``None`` for all): a Hessian that
+    keeps the dynamics' curvature in those variables only (the cost's and the path
+    constraints' stay whole). Their block is the exact Hessian's to rounding; the dynamics'
+    second derivatives in the other variables, and across, are dropped. On the benchmark
+    OCP (``benchmarks/bench_ocp.py``) the jets' variables, thrusts and angles as states and
+    commands, carry the curvature that its real-time step needs.
     """
-    ins, outs = _stage_terms(layout, stages, name, True)
+    if curvature is not None:
+        curvature = _curvature(layout, curvature)
+    ins, outs = _stage_terms(layout, stages, name, True, curvature)
     return ca.Function(f"{name}_nlp_lin", list(ins), list(outs),
                        ["x", "p", "lam_f", "lam_g"],
                        ["f", "grad_f_x", "g", "jac_g_x", "hess_gamma_x_x"])

@@ -85,6 +85,39 @@ def test_the_one_call_linearisation_is_the_two_derivative_functions_bit_for_bit(
                                           np.array(value.nonzeros()), err_msg=name)
 
 
+def test_a_linearisation_with_the_curvature_of_some_variables_keeps_their_block(platform):
+    ocp = NMPCProblem(platform, NMPCConfig(horizon=4, codegen=False))
+    st, n = ocp.stage_functions, ocp.nx + ocp.nu
+    kept = tuple(range(6, n))                                      # the jets' thrusts and angles
+    lin = {c: stagewise.linearisation(ocp, st, f"c{len(c) if c else 0}", curvature=c)
+           for c in (None, tuple(range(n)), kept)}
+    cost_only = stagewise.hess_lag_approximation(
+        "sqpmethod", ocp.nlp, ca.hessian(ocp.nlp["f"], ocp.nlp["x"])[0])
+    for seed in range(2):
+        w, par, lam = _point(ocp, seed)
+        out = {c: lin[c](x=w, p=par, lam_f=1.0, lam_g=lam) for c in lin}
+        H = {c: np.array(ca.densify(o["hess_gamma_x_x"])) for c, o in out.items()}
+        ref = out[None]
+        for c in lin:                               # only the Hessian differs
+            for name in ("f", "grad_f_x", "g", "jac_g_x"):
+                np.testing.assert_array_equal(np.array(ca.densify(out[c][name])),
+                                              np.array(ca.densify(ref[name])))
+        scale = np.abs(H[None]).max()
+        np.testing.assert_allclose(H[tuple(range(n))], H[None], rtol=0, atol=1e-12 * scale)
+        # stage by stage: the kept variables' block is the exact one, the rest the cost's
+        Hc = np.array(ca.densify(cost_only(w, par, 1.0, lam)))
+        mask = np.zeros(ocp.nw, bool)
+        for k in range(ocp.N):
+            mask[k * n + np.array(kept)] = True
+        block = np.outer(mask, mask)
+        np.testing.assert_allclose(H[kept][block], H[None][block], rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(H[kept][~block], Hc[~block], rtol=0, atol=1e-12 * scale)
+        assert np.abs(H[None][~block] - Hc[~block]).max() > 1e-6 * scale   # the check can fail
+    for bad in ((), (n,), (-1, 3), "jets"):
+        with pytest.raises(ValueError, match="curvature=.*stage variables by index"):
+            stagewise.linearisation(ocp, st, "bad", curvature=bad)
+
+
 def test_a_gauss_newton_real_time_step_keeps_the_sqpmethods_hessian(platform):
     ocp = NMPCProblem(platform, NMPCConfig(horizon=4, hessian="gauss-newton", codegen=False))
     w, par, lam = _point(ocp, 0)
