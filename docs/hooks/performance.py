@@ -319,7 +319,8 @@ def acados_ratio(doc: dict) -> str:
                      s["p99_ratio_to_acados"]["median"], s["fallbacks"]))
     return (table(head, rows) + f"\n\n{doc['repeats']} lockstep runs of {doc['steps']} steps; "
             "*x acados*: acados' median solve time over the variant's in the same run (above 1: "
-            "ours is faster). `_host`: BLASFEO/HPIPM built for this CPU.")
+            "ours is faster). `_host`: BLASFEO/HPIPM built for this CPU; `_jets`: the QP's Hessian "
+            "keeps the dynamics' curvature in the jets' variables alone.")
 
 
 def nmpc_step_kinds(doc: dict) -> str:
