@@ -170,8 +170,13 @@ def build_functions(ocp, solvers=None, *, force: bool = False, cache_dir=None,
     for name in names:
         fn, _meta = specs[name] if name in specs else ocp.solver_function(name)
         options = solver_compile_options(ocp.config, name, base)
-        if notify is not None and (force or not codegen.is_cached(fn, options=options,
-                                                                  cache_dir=cache_dir)):
+        # the cached build, found with one content hash (a Function's serialisation for its
+        # key is most of what a run's start-up spends here)
+        found = None if force else codegen.lookup(fn, options=options, cache_dir=cache_dir)
+        if found is not None:
+            out[name] = found
+            continue
+        if notify is not None:
             notify(f"NMPC: compiling the {name!r} solver to C (first use of this "
                    f"configuration, about a minute at -O2; cached for later runs) ...")
         # the plugin options are part of the key (the serialised Function, and its C where

@@ -164,6 +164,23 @@ def test_cli_codegen_prints_key_path_size_time_and_reuses(compiler, cache_dir):
     assert ctrl_keys == set(keys)
 
 
+def test_a_cached_configuration_is_found_with_one_content_key_per_solver(compiler, cache_dir,
+                                                                         monkeypatch):
+    ocp = controller(codegen=False).ocp
+    build_functions(ocp)                        # built once (or by the tests above)
+    keys, said = [], []
+    real = codegen.builder._try_serialize          # the content key's costly part
+
+    def counted(fn):
+        keys.append(fn.name())
+        return real(fn)
+
+    monkeypatch.setattr(codegen.builder, "_try_serialize", counted)
+    out = build_functions(ocp, notify=said.append)
+    assert said == [] and out and all(r.reused for r in out.values())
+    assert sorted(keys) == sorted(r.function.name() for r in out.values())   # once each
+
+
 def test_cli_codegen_bad_flag_is_one_line_with_the_compilers_message(compiler, cache_dir):
     r = _vereniki("codegen", "--solver", "sqp", "--set", "mode=converged", "--set", "horizon=10",
                   "--flags=-O0 -fvereniki-no-such-flag")
