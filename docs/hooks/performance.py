@@ -421,8 +421,9 @@ KNOWN: dict[str, Benchmark] = {
         "python benchmarks/capability_nmpc.py", capability_nmpc),
     "acados_ratio": Benchmark(
         "The real-time iteration against acados, repeated", "The benchmark OCP's lockstep "
-        "(ours on the wheel's and the host-built libraries, and acados SQP-RTI exact) run "
-        "several times: the spread of the ratios.",
+        "(ours on the wheel's and the host-built libraries, each with the exact Hessian and "
+        "with the jets' curvature alone, and acados SQP-RTI exact) run several times: the "
+        "spread of the ratios.",
         "python benchmarks/acados_ratio.py", acados_ratio),
     "nmpc_step_kinds": Benchmark(
         "The real-time NMPC's steps by kind", "A 600 s Task A sea run of the default NMPC: the "
