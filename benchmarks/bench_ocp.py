@@ -45,6 +45,7 @@ who passes the NLP alone (neither plugin takes both Functions as options in CasA
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 
@@ -132,8 +133,6 @@ class BenchOCP(ms.StageLayout):
         self.nlp = {"x": w, "f": J, "g": g}
         self.jac_fg, self.hess_l = stagewise.derivatives(self, self.stage_functions, "bench")
         self.linearisation = stagewise.linearisation(self, self.stage_functions, "bench")
-        self.jets_linearisation = stagewise.linearisation(
-            self, self.stage_functions, "bench_jets", curvature=JET_CURVATURE)
         self.lbg = np.tile(np.r_[np.zeros(NX), -self.dphi_max * np.ones(3)], N)
         self.ubg = np.tile(np.r_[np.zeros(NX), self.dphi_max * np.ones(3)], N)
         self.lbw, self.ubw = self.command_bounds(
@@ -143,6 +142,13 @@ class BenchOCP(ms.StageLayout):
         self._post = None
         self._w = w
         self.g_fn = ca.Function("bench_g", [w], [self.nlp["g"]])
+
+    @functools.cached_property
+    def jets_linearisation(self) -> ca.Function:
+        """:attr:`linearisation` with the dynamics' curvature in :data:`JET_CURVATURE` alone
+        (``hessian="jets"``), built on first use."""
+        return stagewise.linearisation(self, self.stage_functions, "bench_jets",
+                                       curvature=JET_CURVATURE)
 
     def hess_cost(self) -> ca.DM:
         """The constant Hessian of the objective (sparse DM)."""

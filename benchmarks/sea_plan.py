@@ -37,7 +37,7 @@ from model.validation import check_int  # noqa: E402
 from sim.environment import SeaEnvironment  # noqa: E402
 from sim.harmonics import Phasors  # noqa: E402
 from sim.io import loadavg, machine_info, write_json  # noqa: E402
-from sim.sea import GustyWind, IrregularWaves  # noqa: E402
+from sim.sea import GustyWind, IrregularWaves, combine_time_factors  # noqa: E402
 from sim.study.engine.spec import RunSpec, execute  # noqa: E402
 
 VARIANTS = ("row by row", "whole block")
@@ -47,14 +47,8 @@ SPEC = RunSpec(task="A", controller="nmpc", environment="sea", sensor="gps", see
 
 def time_factors_whole(waves: IrregularWaves, times) -> np.ndarray:
     """Every row's time factors at once: an array (n, 2 m, 2 N)."""
-    cA, sA = Phasors(waves.omega, waves.eps, times).all()
-    n, m, N = cA.shape
-    out = np.empty((n, 2 * m, 2 * N))
-    np.multiply(cA, waves._av, out=out[:, :m, :N])
-    np.multiply(sA, waves._av, out=out[:, :m, N:])
-    np.multiply(sA, -waves._aa, out=out[:, m:, :N])
-    np.multiply(cA, waves._aa, out=out[:, m:, N:])
-    return out
+    return combine_time_factors(*Phasors(waves.omega, waves.eps, times).all(), waves._av,
+                                waves._aa)
 
 
 def speed_whole(wind: GustyWind, times) -> np.ndarray:

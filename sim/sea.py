@@ -387,14 +387,21 @@ class TimeFactors:
         return len(self.phasors)
 
     def __getitem__(self, i: int) -> np.ndarray:
-        cA, sA = self.phasors.row(i)                                   # (m, N)
-        m, N = cA.shape
-        out = np.empty((2 * m, 2 * N))
-        np.multiply(cA, self.av, out=out[:m, :N])          # velocity: times cos B
-        np.multiply(sA, self.av, out=out[:m, N:])          # velocity: times sin B
-        np.multiply(sA, -self.aa, out=out[m:, :N])         # acceleration: times cos B
-        np.multiply(cA, self.aa, out=out[m:, N:])          # acceleration: times sin B
-        return out
+        return combine_time_factors(*self.phasors.row(i), self.av, self.aa)
+
+
+def combine_time_factors(cA: np.ndarray, sA: np.ndarray, av: np.ndarray,
+                         aa: np.ndarray) -> np.ndarray:
+    """The waves' time factors in :class:`TimeFactors`' layout from the phasors ``cos A``,
+    ``sin A`` (..., m, N) and the amplitudes ``av``, ``aa`` (N,): (..., 2 m, 2 N), the same
+    products for one period or for many at once."""
+    m, N = cA.shape[-2:]
+    out = np.empty(cA.shape[:-2] + (2 * m, 2 * N))
+    np.multiply(cA, av, out=out[..., :m, :N])          # velocity: times cos B
+    np.multiply(sA, av, out=out[..., :m, N:])          # velocity: times sin B
+    np.multiply(sA, -aa, out=out[..., m:, :N])         # acceleration: times cos B
+    np.multiply(cA, aa, out=out[..., m:, N:])          # acceleration: times sin B
+    return out
 
 
 class GustyWind:
