@@ -15,12 +15,18 @@ real-time targets are the p99 step against the 1 s control period and the feedba
 against the whole step's median. ``--busy`` keeps one more process spinning on the memory bus
 during every run (the other core busy, as on a platform computer that does more than DP).
 
+``--compare KEY=VALUE`` (repeatable) adds a second variant, the same settings plus these,
+run interleaved with the first one run by run (which of the two goes first alternates from one
+repeat to the next), so that the two figures share the machine's spell: this VM's speed moves
+by up to 2x between spells, and a start-up's CPU by a second.
+
 Prints a table and writes ``benchmarks/results/nmpc_run_cpu.json`` (per seed the two CPU times
-and their difference, the step times, the median over seeds, machine info; ``--busy``:
-``nmpc_run_cpu_busy.json``). Not a test: it asserts nothing.
+and their difference, the step times, the median over seeds, machine info; with ``--compare``
+the second variant's under ``compare``; ``--busy``: ``nmpc_run_cpu_busy.json``). Not a test: it
+asserts nothing. Bad input is refused before any run, in one line with exit 2.
 
     python benchmarks/nmpc_run_cpu.py [--seeds 0,1,2] [--repeats 1] [--set KEY=VALUE ...]
-        [--busy] [--out benchmarks/results/nmpc_run_cpu.json]
+        [--compare KEY=VALUE ...] [--busy] [--out benchmarks/results/nmpc_run_cpu.json]
 """
 
 from __future__ import annotations
@@ -34,7 +40,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-from sim.io import machine_info
+from ocp.interface import config_from_settings, parse_setting_value
+from ocp.nmpc import NMPCConfig
+from sim.io import loadavg, machine_info, write_json
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
@@ -66,45 +74,51 @@ def run_cpu(t_final: float, seed: int, settings: list, out_dir: str) -> tuple[fl
     return usage.ru_utime + usage.ru_stime, {k: metrics.get(k) for k in STEP_KEYS}
 
 
-def main(argv=None) -> dict:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", default="0,1,2")
-    ap.add_argument("--repeats", type=int, default=1, help="pairs per seed (least kept)")
-    ap.add_argument("--set", action="append", default=[], dest="settings",
-                    help="further NMPC settings KEY=VALUE (besides mode=rti)")
-    ap.add_argument("--busy", action="store_true", help="one more process busy during the runs")
-    ap.add_argument("--out", default=None)
-    args = ap.parse_args(argv)
-    out = Path(args.out or RESULTS / ("nmpc_run_cpu_busy.json" if args.busy
-                                      else "nmpc_run_cpu.json"))
-    seeds = [int(s) for s in args.seeds.split(",")]
-    rows = []
-    load = (subprocess.Popen([sys.executable, "-c", LOAD]) if args.busy else None)
+def settings_problem(settings: list) -> str | None:
+    """Why the NMPC settings ``KEY=VALUE`` (with ``mode=rti``) are refused, or ``None``."""
     try:
-        with tempfile.TemporaryDirectory() as tmp:
-            run_cpu(1.0, seeds[0], args.settings, tmp)      # compiles, if anything is missing
-            for seed in seeds:
-                full, short, steps = [], [], []
-                for _ in range(args.repeats):
-                    cpu, times = run_cpu(600.0, seed, args.settings, tmp)
-                    full.append(cpu)
-                    steps.append(times)
-                    short.append(run_cpu(1.0, seed, args.settings, tmp)[0])
-                rows.append({"seed": seed, "cpu_600s_s": min(full), "cpu_1s_s": min(short),
-                             "beyond_startup_s": min(full) - min(short),
-                             "all_600s_s": full, "all_1s_s": short,
-                             "steps_ms": steps[full.index(min(full))]})
-    finally:
-        if load is not None:
-            load.kill()
-            load.wait()
+        pairs = dict(item.split("=", 1) for item in settings)
+        config_from_settings(NMPCConfig, {"mode": "rti", **{k.strip(): parse_setting_value(v)
+                                                            for k, v in pairs.items()}})
+    except ValueError as exc:
+        return f"--set/--compare {settings!r}: {exc} (NAME=VALUE pairs of NMPC settings)"
+    return None
+
+
+def seed_row(seed: int, full: list, short: list, steps: list) -> dict:
+    """One seed's figures: the least 600 s and 1 s runs and their difference."""
+    return {"seed": seed, "cpu_600s_s": min(full), "cpu_1s_s": min(short),
+            "beyond_startup_s": min(full) - min(short), "all_600s_s": full, "all_1s_s": short,
+            "steps_ms": steps[full.index(min(full))]}
+
+
+def summary(rows: list) -> dict:
     beyond = [r["beyond_startup_s"] for r in rows]
-    result = {"command": "vereniki run --task A --controller nmpc --set mode=rti "
-                         + " ".join(f"--set {s}" for s in args.settings)
-                         + " --t-final 600 (minus --t-final 1)",
-              "runs": rows, "beyond_startup_median_s": statistics.median(beyond),
-              "beyond_startup_max_s": max(beyond), "busy": args.busy,
-              "machine": machine_info()}
+    return {"runs": rows, "beyond_startup_median_s": statistics.median(beyond),
+            "beyond_startup_max_s": max(beyond)}
+
+
+def measure(seeds: list, repeats: int, variants: list, tmp: str) -> list:
+    """Per variant (a list of settings) the seeds' rows, the variants interleaved run by run."""
+    for settings in variants:                    # compiles, if anything is missing
+        run_cpu(1.0, seeds[0], settings, tmp)
+    rows = [[] for _ in variants]
+    for seed in seeds:
+        got = [([], [], []) for _ in variants]
+        for rep in range(repeats):
+            order = range(len(variants)) if rep % 2 == 0 else reversed(range(len(variants)))
+            for v in order:
+                cpu, times = run_cpu(600.0, seed, variants[v], tmp)
+                got[v][0].append(cpu)
+                got[v][2].append(times)
+                got[v][1].append(run_cpu(1.0, seed, variants[v], tmp)[0])
+        for v, (full, short, steps) in enumerate(got):
+            rows[v].append(seed_row(seed, full, short, steps))
+    return rows
+
+
+def print_table(title: str, rows: list) -> None:
+    print(title)
     print(f"{'seed':>4} {'600 s run':>10} {'1 s run':>9} {'beyond':>8}   [CPU s, user+sys]  "
           "step p50/p99 | prepare p50/p99 | feedback p50/p99/max [ms], failures")
     for r in rows:
@@ -115,12 +129,62 @@ def main(argv=None) -> dict:
               f"{m['prepare_time_p99_ms']:.2f} | {m['feedback_time_p50_ms']:.2f}/"
               f"{m['feedback_time_p99_ms']:.1f}/{m['feedback_time_max_ms']:.1f}, "
               f"{m['controller_failures']}")
-    print(f"median beyond start-up {result['beyond_startup_median_s']:.3f} s, "
-          f"max {result['beyond_startup_max_s']:.3f} s")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(result, indent=2))
-    return result
+    s = summary(rows)
+    print(f"median beyond start-up {s['beyond_startup_median_s']:.3f} s, "
+          f"max {s['beyond_startup_max_s']:.3f} s")
+
+
+def command(settings: list) -> str:
+    return ("vereniki run --task A --controller nmpc --set mode=rti "
+            + "".join(f"--set {s} " for s in settings) + "--t-final 600 (minus --t-final 1)")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", default="0,1,2")
+    ap.add_argument("--repeats", type=int, default=1, help="pairs per seed (least kept)")
+    ap.add_argument("--set", action="append", default=[], dest="settings",
+                    help="further NMPC settings KEY=VALUE (besides mode=rti)")
+    ap.add_argument("--compare", action="append", default=[],
+                    help="a second variant's settings KEY=VALUE on top of --set, interleaved")
+    ap.add_argument("--busy", action="store_true", help="one more process busy during the runs")
+    ap.add_argument("--out", default=None)
+    args = ap.parse_args(argv)
+    try:
+        seeds = [int(s) for s in args.seeds.split(",")]
+    except ValueError:
+        print(f"--seeds {args.seeds!r}: comma-separated integers")
+        return 2
+    if args.repeats < 1:
+        print(f"--repeats={args.repeats} is not allowed: at least 1")
+        return 2
+    variants = [args.settings] + ([args.settings + args.compare] if args.compare else [])
+    for settings in variants:
+        why = settings_problem(settings)
+        if why:
+            print(why)
+            return 2
+    out = Path(args.out or RESULTS / ("nmpc_run_cpu_busy.json" if args.busy
+                                      else "nmpc_run_cpu.json"))
+    load = (subprocess.Popen([sys.executable, "-c", LOAD]) if args.busy else None)
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            rows = measure(seeds, args.repeats, variants, tmp)
+    finally:
+        if load is not None:
+            load.kill()
+            load.wait()
+    result = {"command": command(args.settings), **summary(rows[0]), "busy": args.busy,
+              "repeats": args.repeats, "machine": machine_info()}
+    print_table(command(args.settings), rows[0])
+    if args.compare:
+        result["compare"] = {"settings": args.compare, "command": command(variants[1]),
+                             **summary(rows[1])}
+        print_table(command(variants[1]), rows[1])
+    result["machine"]["loadavg_end"] = loadavg()
+    print(f"written {write_json(result, out)}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -350,6 +350,32 @@ def sea_plan(doc: dict) -> str:
             f"{doc['repeats']} fresh processes per variant, alternately.")
 
 
+def nmpc_run_cpu(doc: dict) -> str:
+    """``benchmarks/nmpc_run_cpu.py``: a 600 s real-time run's whole-process CPU beyond
+    start-up per seed, and the second variant's beside it when one was interleaved."""
+    head = ("command", "seed", "600 s run [s]", "1 s run [s]", "beyond start-up [s]",
+            "step p50 / p99 [ms]", "feedback p50 / p99 / max [ms]")
+    variants = [doc] + ([doc["compare"]] if doc.get("compare") else [])
+    rows = []
+    for v in variants:
+        for r in v["runs"]:
+            m = r["steps_ms"]
+            rows.append((f"`{v['command']}`" if r is v["runs"][0] else "", r["seed"],
+                         f"{r['cpu_600s_s']:.3f}", f"{r['cpu_1s_s']:.3f}",
+                         f"{r['beyond_startup_s']:.3f}",
+                         f"{m['solve_time_median_ms']:.2f} / {m['solve_time_p99_ms']:.1f}",
+                         f"{m['feedback_time_p50_ms']:.2f} / {m['feedback_time_p99_ms']:.1f} / "
+                         f"{m['feedback_time_max_ms']:.0f}"))
+    medians = "; ".join(f"`{v['command']}`: median {v['beyond_startup_median_s']:.3f} s, "
+                        f"max {v['beyond_startup_max_s']:.3f} s" for v in variants)
+    repeats = doc.get("repeats", 1)
+    how = (f"the least of {repeats} runs each" if repeats > 1 else "one run each")
+    order = (", the two variants interleaved run by run" if len(variants) > 1 else "")
+    return (table(head, rows) + f"\n\nWhole-process CPU (user + sys), {how}{order}; beyond "
+            f"start-up is the 600 s run's less the 1 s run's. {medians}. The target: at most "
+            "1.0 s beyond start-up.")
+
+
 def nmpc_feedback_latency(doc: dict) -> str:
     """``benchmarks/nmpc_feedback_latency.py``: the feedback phase against the whole step per
     feedback and seed, and the ratio's spread against its target."""
@@ -450,6 +476,11 @@ KNOWN: dict[str, Benchmark] = {
         "The planned sea", "A 600 s real-time NMPC run in the realistic sea with the sea's "
         "time-only parts combined period by period (shipped) and held as whole blocks of 512 "
         "periods, each in a fresh process.", "python benchmarks/sea_plan.py", sea_plan),
+    "nmpc_run_cpu": Benchmark(
+        "A 600 s real-time NMPC run as a user runs it", "`vereniki run --task A --controller "
+        "nmpc` for 600 s and for 1 s (start-up) in the realistic sea, whole process, per seed; "
+        "the CPU of 599 simulated seconds is the difference.",
+        "python benchmarks/nmpc_run_cpu.py", nmpc_run_cpu),
     "capability_transient": Benchmark(
         "Failure-transient limits", "The jet fails at the settling time and the controller is "
         "told 1 s later (`--failure transient`, `--quick` runs), at 4 directions, per "

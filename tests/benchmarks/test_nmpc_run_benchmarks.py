@@ -1,6 +1,6 @@
 """The NMPC run benchmarks refuse bad input before any run, in one line with exit 2, and leave
 no results file (``benchmarks/nmpc_step_kinds.py``, ``benchmarks/nmpc_feedback_latency.py``,
-``benchmarks/fatrop_derivatives.py``, ``benchmarks/sea_plan.py``)."""
+``benchmarks/fatrop_derivatives.py``, ``benchmarks/sea_plan.py``, ``benchmarks/nmpc_run_cpu.py``)."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ sys.path.insert(0, str(BENCH))
 
 import fatrop_derivatives  # noqa: E402
 import nmpc_feedback_latency  # noqa: E402
+import nmpc_run_cpu  # noqa: E402
 import nmpc_step_kinds  # noqa: E402
 import sea_plan  # noqa: E402
 
@@ -31,6 +32,10 @@ import sea_plan  # noqa: E402
     (fatrop_derivatives, ["--t-final", "inf"], "--t-final=inf is not finite"),
     (fatrop_derivatives, ["--rounds", "0"], "--rounds 0: at least 1"),
     (sea_plan, ["--repeats", "0"], "--repeats=0 is not allowed"),
+    (nmpc_run_cpu, ["--repeats", "0"], "--repeats=0 is not allowed"),
+    (nmpc_run_cpu, ["--seeds", "0,x"], "comma-separated integers"),
+    (nmpc_run_cpu, ["--set", "nonsense=1"], "'nonsense' is not known"),
+    (nmpc_run_cpu, ["--compare", "host_blas=/no/such/build"], "host_blas"),
 ])
 def test_bad_input_gives_exit_2_one_line_and_no_file(module, args, fragment, tmp_path, capsys):
     out = tmp_path / "result.json"

@@ -56,6 +56,27 @@ def test_known_benchmark_gets_its_table_and_machine(hook, tmp_path):
     assert "`python benchmarks/solver_bench.py` writes it" in text
 
 
+def _run_row(seed, full, short, p50):
+    return {"seed": seed, "cpu_600s_s": full, "cpu_1s_s": short, "beyond_startup_s": full - short,
+            "steps_ms": {"solve_time_median_ms": p50, "solve_time_p99_ms": 25.0,
+                         "feedback_time_p50_ms": p50 / 2, "feedback_time_p99_ms": 24.0,
+                         "feedback_time_max_ms": 300.0}}
+
+
+def test_run_cpu_table_shows_both_interleaved_variants(hook, tmp_path):
+    doc = {"machine": MACHINE, "command": "base", "repeats": 3, "runs": [_run_row(0, 5.0, 3.75, 1.3)],
+           "beyond_startup_median_s": 1.25, "beyond_startup_max_s": 1.25,
+           "compare": {"command": "host", "runs": [_run_row(0, 4.5, 3.625, 1.1)],
+                       "beyond_startup_median_s": 0.875, "beyond_startup_max_s": 0.875}}
+    (tmp_path / "nmpc_run_cpu.json").write_text(json.dumps(doc))
+    text = hook.render_results(tmp_path, root=tmp_path)
+    rows = _table_rows(text)
+    assert ["`base`", "0", "5.000", "3.750", "1.250", "1.30 / 25.0", "0.65 / 24.0 / 300"] in rows
+    assert ["`host`", "0", "4.500", "3.625", "0.875", "1.10 / 25.0", "0.55 / 24.0 / 300"] in rows
+    assert "the least of 3 runs each, the two variants interleaved" in text
+    assert "`host`: median 0.875 s" in text
+
+
 def test_unknown_file_is_rendered_generically(hook, tmp_path):
     doc = {"machine": MACHINE, "startup_ms": {"vereniki --help": 812.5, "vereniki list": 640.0},
            "runs": [{"command": "run", "median_ms": 1.5}, {"command": "list", "median_ms": 2.0}]}
