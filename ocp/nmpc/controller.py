@@ -64,7 +64,7 @@ from . import multiple_shooting as ms
 from . import rti as nmpc_rti
 from .config import NMPCConfig
 from .layout import FUNCTION_OUTPUTS
-from .observer import DisturbanceEKF, unwrap_like
+from .observer import EKF_FUNCTIONS, DisturbanceEKF, unwrap_like
 from .phases import RealTimePhases
 from .problem import NMPCProblem
 
@@ -105,7 +105,8 @@ class NMPC(RealTimePhases):
         The OCP, when the caller built it already (the factory, for the Functions it generated);
         default one built from ``platform``, ``config`` and ``power_curve``.
     functions : dict, optional
-        Solver name -> a loaded generated solver (:meth:`use_function`). Without any, the NMPC
+        Solver name -> a loaded generated solver, and the EKF's updates by name
+        (:meth:`use_function`). Without any, the NMPC
         solves in memory and its ``config.codegen`` is ``False``: this class never generates
         code; :func:`ocp.nmpc.factory.make_nmpc` does.
     codegen_status : str, optional
@@ -121,7 +122,7 @@ class NMPC(RealTimePhases):
     functions : dict
         Solver name -> a CasADi Function with the signature of :meth:`NMPCProblem.function`
         (e.g. the generated C loaded by ``casadi.external``) used instead of the in-memory
-        solver; see :meth:`use_function`.
+        solver, and ``"ekf_predict"``/``"ekf_update"`` -> the EKF's; see :meth:`use_function`.
     """
 
     name = "nmpc"
@@ -145,7 +146,11 @@ class NMPC(RealTimePhases):
         self.dt = cfg.control_dt
         self.ocp = ocp if ocp is not None else NMPCProblem(platform, cfg, power_curve)
         self.eta_ref = np.asarray(problem.eta_target, float)
-        self.observer = DisturbanceEKF(platform, self.dt, cfg) if cfg.observer == "ekf" else None
+        # the problem's EKF Functions where it models this platform: built once, generated with
+        # the solvers
+        shared = self.ocp.observer_functions() if self.ocp.platform is platform else None
+        self.observer = (DisturbanceEKF(platform, self.dt, cfg, functions=shared)
+                         if cfg.observer == "ekf" else None)
         self._jet_wrench = NumericFunction(platform.jet_wrench)    # no DM conversions per step
         self.functions: dict = {}
         self._numeric: dict = {}
@@ -158,14 +163,22 @@ class NMPC(RealTimePhases):
 
     # --- setup ----------------------------------------------------------------------------------
     def use_function(self, solver: str, function) -> None:
-        """Solve with ``function`` (same signature as ``ocp.function(solver)``) for ``solver``.
+        """Solve with ``function`` (same signature as ``ocp.function(solver)``) for ``solver``;
+        for ``"ekf_predict"`` and ``"ekf_update"`` run the EKF's update with it.
 
         The factory passes the generated, compiled and loaded solvers here; they have no
         statistics, so acceptance then rests on their ``max_violation`` and ``kkt_inf``.
         """
+        if solver in EKF_FUNCTIONS:
+            if self.observer is None:
+                raise ValueError(f"solver={solver!r}: this NMPC has no EKF (observer="
+                                 f"{self.config.observer!r})")
+            self.observer.use_function(solver, function)
+            self.functions[solver] = function
+            return
         if solver not in ("sqp", "fatrop", "ipopt", *PHASES):
             raise ValueError(f"solver={solver!r} is not known; choose one of sqp, fatrop, "
-                             f"ipopt, {', '.join(PHASES)}")
+                             f"ipopt, {', '.join(PHASES)}, {', '.join(EKF_FUNCTIONS)}")
         expected = (self.ocp.rti_split_functions()[solver].name_out() if solver in PHASES
                     else FUNCTION_OUTPUTS)
         if list(function.name_out()) != list(expected):

@@ -35,6 +35,8 @@ from model.numeric import NumericFunction
 from .config import NMPCConfig
 
 ANGLE_INDEX = (2, 9, 10, 11)   # psi and the jet angles: innovations are wrapped, states unwrapped
+#: The EKF's Functions by name: the time update and the measurement update.
+EKF_FUNCTIONS = ("ekf_predict", "ekf_update")
 
 
 def unwrap_like(x, ref) -> np.ndarray:
@@ -56,6 +58,9 @@ class DisturbanceEKF:
         Period between two updates [s] (the control period).
     config : NMPCConfig
         Noise settings (``ekf_*`` fields).
+    functions : dict, optional
+        The two updates' Functions (:meth:`functions` of an EKF of the same platform, period
+        and config) instead of building them.
 
     Attributes
     ----------
@@ -69,32 +74,60 @@ class DisturbanceEKF:
         ``(z, P, y) -> (z_next, P_next)``: the measurement update (:meth:`update`).
     """
 
-    def __init__(self, platform: Platform, dt: float, config: NMPCConfig):
+    def __init__(self, platform: Platform, dt: float, config: NMPCConfig,
+                 functions: dict | None = None):
         self.platform = platform
         self.dt = float(dt)
         self.config = config
-        nz = NX + ND
-        self.nz = nz
-        z = ca.SX.sym("z", nz)
-        u = ca.SX.sym("u", NU)
-        x, d = z[:NX], z[NX:]
-        n = max(1, int(np.ceil(self.dt / 0.5)))       # RK4 steps of <= 0.5 s
-        xk = rk4(lambda xx: platform.smooth_ode(xx, u, disturbance_w(xx, d)), x, self.dt, n)
-        z_next = ca.vertcat(xk, d)
-        A = ca.jacobian(z_next, z)
-        P = ca.SX.sym("P", nz, nz)
-        Q = ca.DM(self._process_noise())
-        P_next = A @ P @ A.T + Q
-        self.predict_fn = ca.Function("ekf_predict", [z, P, u], [z_next, P_next],
-                                      ["z", "P", "u"], ["z_next", "P_next"])
-        self._predict = NumericFunction(self.predict_fn)
+        self.nz = NX + ND
         self.R = np.diag(self._measurement_std() ** 2)
         self.H = np.hstack([np.eye(NX), np.zeros((NX, ND))])
         self.d_max = np.asarray(config.ekf_disturbance_max, float)
-        self.update_fn = self._update_function()
+        # the same Functions (not rebuilt: 50 ms) where the NMPC's problem has them
+        fns = functions if functions is not None else {"ekf_predict": self._predict_function(),
+                                                       "ekf_update": self._update_function()}
+        self.predict_fn, self.update_fn = fns["ekf_predict"], fns["ekf_update"]
+        self._predict = NumericFunction(self.predict_fn)
         self._update = NumericFunction(self.update_fn)
-        self.z = np.zeros(nz)
-        self.P = np.eye(nz)
+        self.z = np.zeros(self.nz)
+        self.P = np.eye(self.nz)
+
+    def functions(self) -> dict:
+        """Name -> Function of the two updates (:data:`EKF_FUNCTIONS`): what the NMPC's
+        factory generates to C with its solvers."""
+        return {"ekf_predict": self.predict_fn, "ekf_update": self.update_fn}
+
+    def use_function(self, name: str, function) -> None:
+        """Run the update ``name`` (``"ekf_predict"`` or ``"ekf_update"``) with ``function``
+        (the same inputs and outputs, e.g. its generated C loaded by ``casadi.external``)."""
+        if name not in EKF_FUNCTIONS:
+            raise ValueError(f"name={name!r} is not known; choose one of {EKF_FUNCTIONS}")
+        ref = self.functions()[name]
+        if (list(function.name_in()) != list(ref.name_in())
+                or list(function.name_out()) != list(ref.name_out())):
+            raise ValueError(f"function {function.name()!r} has inputs {function.name_in()} "
+                             f"and outputs {function.name_out()}; {name} has {ref.name_in()} "
+                             f"and {ref.name_out()}")
+        if name == "ekf_predict":
+            self._predict = NumericFunction(function)
+        else:
+            self._update = NumericFunction(function)
+
+    def _predict_function(self) -> ca.Function:
+        """``(z, P, u) -> (z, P)``: the model's RK4 over one period (steps of at most 0.5 s)
+        and the covariance through its Jacobian, plus the process noise."""
+        z = ca.SX.sym("z", self.nz)
+        u = ca.SX.sym("u", NU)
+        x, d = z[:NX], z[NX:]
+        n = max(1, int(np.ceil(self.dt / 0.5)))       # RK4 steps of <= 0.5 s
+        xk = rk4(lambda xx: self.platform.smooth_ode(xx, u, disturbance_w(xx, d)), x, self.dt, n)
+        z_next = ca.vertcat(xk, d)
+        A = ca.jacobian(z_next, z)
+        P = ca.SX.sym("P", self.nz, self.nz)
+        Q = ca.DM(self._process_noise())
+        P_next = A @ P @ A.T + Q
+        return ca.Function("ekf_predict", [z, P, u], [z_next, P_next], ["z", "P", "u"],
+                           ["z_next", "P_next"])
 
     def _update_function(self) -> ca.Function:
         """``(z, P, y) -> (z, P)``: the innovation with wrapped angles, the Kalman gain

@@ -22,6 +22,7 @@ from . import rti as nmpc_rti
 from . import sensitivity as nmpc_sensitivity
 from . import stagewise
 from .layout import FUNCTION_INPUTS, FUNCTION_OUTPUTS, NJ, NPW
+from .observer import DisturbanceEKF
 from .target import NREF
 
 
@@ -262,10 +263,23 @@ class ProblemSolvers:
             self._functions["rti_split"] = fns
         return self._functions["rti_split"]
 
+    def observer_functions(self) -> dict:
+        """The EKF's two updates of this config (``observer="ekf"``), built on first use:
+        ``{"ekf_predict", "ekf_update"}`` -> Function (:class:`ocp.nmpc.observer.DisturbanceEKF`
+        on the OCP's platform over one control period); empty without the EKF. The NMPC's EKF
+        runs these Functions, or their generated C."""
+        if "observer" not in self._functions:
+            self._functions["observer"] = (
+                DisturbanceEKF(self.platform, self.config.control_dt, self.config).functions()
+                if self.config.observer == "ekf" else {})
+        return self._functions["observer"]
+
     def solver_specs(self) -> dict:
         """Solver name -> :meth:`solver_function` of every solver the NMPC of this config uses
-        (:meth:`NMPCConfig.solver_plan`), and in ``mode="rti"`` the real-time step's two phases
-        (:meth:`rti_split_functions`): what its factory generates to C."""
+        (:meth:`NMPCConfig.solver_plan`), in ``mode="rti"`` the real-time step's two phases
+        (:meth:`rti_split_functions`), and with the EKF its two updates
+        (:meth:`observer_functions`; why generated: in CasADi's virtual machine they take
+        0.07 and 0.08 ms per call, generated C about a sixth): what its factory generates to C."""
         specs = {s: self.solver_function(s, **ov)
                  for s, ov in self.config.solver_plan().items()}
         if self.config.mode == "rti":
@@ -273,4 +287,6 @@ class ProblemSolvers:
                     "interval_s": self.h}
             for name, fn in self.rti_split_functions().items():
                 specs[name] = (fn, dict(meta, phase=name))
+        for name, fn in self.observer_functions().items():
+            specs[name] = (fn, {"observer": self.config.observer})
         return specs

@@ -106,6 +106,33 @@ def test_generated_solver_equals_in_memory_on_the_same_inputs(compiler, cache_di
     np.testing.assert_allclose(b, a, rtol=1e-10, atol=1e-8, err_msg="cost")
 
 
+def test_the_ekf_runs_its_generated_updates_with_the_in_memory_results(compiler, cache_dir):
+    gen = controller(codegen=True)
+    mem = controller(codegen=False)
+    ekf = gen.observer
+    for name in ("ekf_predict", "ekf_update"):
+        assert name in gen.codegen_builds and gen.functions[name] is not ekf.functions()[name]
+    assert ekf._predict.function is gen.functions["ekf_predict"]
+    assert ekf._update.function is gen.functions["ekf_update"]
+    # a state away from rest, jets loaded and turned, a wide covariance
+    rng = np.random.default_rng(3)
+    x = PLATFORM.initial_state(TASKS["A"].eta_start) + 0.1 * rng.standard_normal(12)
+    x[6:9] = [6e3, 9e3, 12e3]
+    for e in (ekf, mem.observer):
+        e.reset(x, d0=np.array([2e3, -1e3, 3e4]))
+        e.predict(np.array([7e3, 8e3, 1e4, 0.3, -0.2, 1.1]))
+        e.update(x + 0.05)
+    # the same operations in C as in CasADi's virtual machine: rounding apart
+    np.testing.assert_allclose(ekf.z, mem.observer.z, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(ekf.P, mem.observer.P, rtol=1e-12, atol=1e-12)
+    assert not np.array_equal(ekf.z[12:], [2e3, -1e3, 3e4])      # the updates moved it
+    with pytest.raises(ValueError, match="outputs"):
+        ekf.use_function("ekf_update", gen.functions["fatrop"])
+    with pytest.raises(ValueError, match="no EKF"):
+        controller(codegen=False, observer="none").use_function("ekf_predict",
+                                                                 gen.functions["ekf_predict"])
+
+
 def test_closed_loop_with_generated_solvers_equals_in_memory(compiler, cache_dir):
     gen = controller(codegen=True)
     assert gen.codegen_status.startswith("generated"), gen.codegen_status
@@ -147,10 +174,8 @@ def test_cli_codegen_prints_key_path_size_time_and_reuses(compiler, cache_dir):
     second = _vereniki(*args)
     assert second.returncode == 0, second.stderr
     ctrl = controller(codegen=False)
-    for solver in ctrl.solver_specs():
-        block = [ln for ln in second.stdout.splitlines()]
-        text = "\n".join(block)
-        assert f"{solver}: nmpc_ocp_{solver}: reused key" in text, second.stdout
+    for solver, (fn, _) in ctrl.solver_specs().items():
+        assert f"{solver}: {fn.name()}: reused key" in second.stdout, second.stdout
     n = len(ctrl.solver_specs())             # every solver the controller uses
     for out in (first.stdout, second.stdout):
         keys = [ln.split()[1] for ln in out.splitlines() if ln.strip().startswith("key ")]

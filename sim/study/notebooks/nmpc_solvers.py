@@ -27,6 +27,7 @@ from model.validation import check_int
 from ocp.nmpc import codegen as nmpc_codegen
 from ocp.nmpc import unbuilt_nmpc
 from ocp.nmpc.config import NMPCConfig
+from ocp.nmpc.observer import EKF_FUNCTIONS, DisturbanceEKF
 from ocp.registry import make_controller
 from sim.tasks import get_task
 
@@ -47,8 +48,9 @@ from ..tables import markdown_table
 __all__ = ["BENCH_LABELS", "BENCH_SECTIONS", "BENCH_VARIANTS", "GENERATED", "IN_MEMORY",
            "QUICK_CODEGEN", "BenchResults", "CodegenDemo", "StepTimes", "build_solvers",
            "codegen_demo", "compare_functions", "function_summary", "functions_table",
-           "generated_controller", "load_solver_bench", "make_nmpc", "manifest_summary",
-           "missing_solvers", "nmpc_ocp_inputs", "prepare", "run_settings", "solver_bench",
+           "function_inputs", "generated_controller", "load_solver_bench", "make_nmpc",
+           "manifest_summary", "missing_solvers", "nmpc_ocp_inputs", "prepare", "run_settings",
+           "solver_bench",
            "solver_bench_conclusions", "solver_bench_path", "solver_bench_table",
            "solver_variants", "step_times", "variant_of"]
 
@@ -383,6 +385,25 @@ def nmpc_ocp_inputs(controller, task: str = "A", warm: bool = False, specs: dict
     x1 = np.asarray(res[4], float)[:, 1]           # the plan's state one interval later
     lx, lg = ocp.shift_dual(lam_x, lam_g, 1)
     return [x1, args[1], args[2], ocp.shift_primal(w, x1, 1), lx, lg, args[6]]
+
+
+def function_inputs(controller, solver: str, task: str = "A", warm: bool = False,
+                    specs: dict | None = None) -> list:
+    """Inputs of the NMPC's generated Function ``solver``: the OCP's (:func:`nmpc_ocp_inputs`)
+    or, for the EKF's updates (``"ekf_predict"``, ``"ekf_update"``), its estimate and covariance
+    at the task's start with the idle command or the start state as the measurement; ``warm``:
+    one control period later, after a time and a measurement update at rest."""
+    if solver not in EKF_FUNCTIONS:
+        return nmpc_ocp_inputs(controller, task, warm, specs)
+    ekf = DisturbanceEKF(controller.platform, controller.dt, controller.config,
+                         functions=controller.ocp.observer_functions())
+    x0 = np.asarray(controller.platform.initial_state(get_task(task).eta_start), float)
+    ekf.reset(x0)
+    u = np.concatenate([controller.ocp.u_lower[0:3], x0[9:12]])
+    if warm:
+        ekf.predict(u)
+        ekf.update(x0)
+    return [ekf.z.copy(), ekf.P.copy(), u if solver == "ekf_predict" else x0]
 
 
 def compare_functions(reference, other, args, repeats: int = 3) -> dict:
