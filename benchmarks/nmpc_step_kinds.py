@@ -3,15 +3,23 @@
 One 600 s run as ``vereniki run --task A --controller nmpc`` makes it (the sea, GPS sensor,
 generated solvers, the default ``mode="rti"``), after a 1 s run that compiles and loads them.
 Every feedback phase is timed in thread CPU and sorted by what it took: one SQP step (the
-prepared QP), two or three (the plan still violated the constraints), or the converged rescue
-(``cold_start_solver``) after a violation or an hpipm failure.
+prepared QP), two or three (the plan still violated the constraints; the last one applied
+within ``rti_last_violation``), or the converged rescue (``cold_start_solver``) after a
+violation or an hpipm failure.
 
-    python benchmarks/nmpc_step_kinds.py [--seeds 0,1,2] [--t-final 600]
-        [--set name=value ...] [--out benchmarks/results/nmpc_step_kinds.json]
+``--compare name=value`` (repeatable) runs a second variant, the same settings plus these, and
+``--repeats R`` each seed R times per variant, the variants interleaved run by run (which goes
+first alternates), so that both share the machine's spell; per seed and variant the run of the
+least thread CPU is kept, with every run's CPU beside it.
+
+    python benchmarks/nmpc_step_kinds.py [--seeds 0,1,2] [--t-final 600] [--repeats 1]
+        [--set name=value ...] [--compare name=value ...]
+        [--out benchmarks/results/nmpc_step_kinds.json]
 
 Prints a table per run; writes the JSON (machine info; per run the whole run's thread CPU, the
-feedback phases' CPU by kind, the ten slowest steps). Exits 1 when a run failed (its error is
-in the JSON), 2 on bad input. Not a test: nothing is asserted about time.
+feedback phases' CPU by kind, the ten slowest steps; the second variant's under ``compare``).
+Exits 1 when a run failed (its error is in the JSON), 2 on bad input. Not a test: nothing is
+asserted about time.
 """
 
 from __future__ import annotations
@@ -43,7 +51,8 @@ def kind(attempts: list) -> str:
         cause = "an hpipm failure" if first["status"] == "exception" else "a violation"
         return f"rescue after {cause}"
     n = first["iterations"] or 1
-    return f"{n} SQP step" + ("s" if n > 1 else "")
+    last = ", the last applied" if first["status"] == "real_time_last" else ""
+    return f"{n} SQP step" + ("s" if n > 1 else "") + last
 
 
 def runs_problem(seeds: str, t_final: float) -> tuple[list, str | None]:
@@ -103,44 +112,74 @@ def one_run(seed: int, t_final: float, settings: dict) -> dict:
                         for s in slow]}
 
 
+def parse_settings(items: list) -> dict:
+    """``NAME=VALUE`` pairs as NMPC settings (``ValueError`` for a malformed pair or value)."""
+    return {k.strip(): parse_setting_value(v) for k, v in (item.split("=", 1) for item in items)}
+
+
+def print_run(label: str, run: dict) -> None:
+    print(f"{label}seed {run['seed']}: {run['status']}, run {run['run_cpu_s']:.3f} s of thread "
+          f"CPU, feedback {run['feedback_cpu_s']:.3f} s"
+          + (f" ({run['error']})" if run["error"] else ""), flush=True)
+    for k, v in run["kinds"].items():
+        print(f"  {k:40s} {v['steps']:4d} steps {v['cpu_s']:7.3f} s "
+              f"({v['cpu_per_step_ms']:.2f} ms each)", flush=True)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="0")
     ap.add_argument("--t-final", type=float, default=600.0)
+    ap.add_argument("--repeats", type=int, default=1, help="runs per seed and variant")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    ap.add_argument("--compare", action="append", default=[], metavar="NAME=VALUE",
+                    help="a second variant's settings on top of --set, interleaved")
     ap.add_argument("--out", default=str(HERE / "results" / "nmpc_step_kinds.json"))
     args = ap.parse_args(argv)
     try:
         seeds = [int(s) for s in args.seeds.split(",")]
-        settings = {k.strip(): parse_setting_value(v)
-                    for k, v in (item.split("=", 1) for item in args.set)}
+        settings = parse_settings(args.set)
+        variants = [settings] + ([{**settings, **parse_settings(args.compare)}]
+                                 if args.compare else [])
     except ValueError:
-        print(f"--seeds {args.seeds!r} / --set {args.set!r}: comma-separated integers, and "
-              "NAME=VALUE pairs whose value is a number, a comma list, a boolean or a word")
+        print(f"--seeds {args.seeds!r} / --set {args.set!r} / --compare {args.compare!r}: "
+              "comma-separated integers, and NAME=VALUE pairs whose value is a number, a comma "
+              "list, a boolean or a word")
         return 2
     try:                              # the NMPC's own check of its settings, before any run
-        config_from_settings(NMPCConfig, settings)
+        for v in variants:
+            config_from_settings(NMPCConfig, v)
     except ValueError as exc:
-        print(f"--set: {exc}")
+        print(f"--set/--compare: {exc}")
+        return 2
+    if args.repeats < 1:
+        print(f"--repeats={args.repeats} is not allowed: at least 1")
         return 2
     why = t_final_problem(args.t_final)
     if why:
         print(why)
         return 2
     doc = {"machine": machine_info(), "command": "vereniki run --task A --controller nmpc "
-           f"--t-final {args.t_final:g} (sea, GPS)", "settings": settings, "runs": []}
+           f"--t-final {args.t_final:g} (sea, GPS)", "settings": settings,
+           "repeats": args.repeats, "runs": []}
+    if args.compare:
+        doc["compare"] = {"settings": variants[1], "runs": []}
+    outs = [doc["runs"]] + ([doc["compare"]["runs"]] if args.compare else [])
     for seed in seeds:
-        run = one_run(seed, args.t_final, settings)
-        doc["runs"].append(run)
-        print(f"seed {seed}: {run['status']}, run {run['run_cpu_s']:.3f} s of thread CPU, "
-              f"feedback {run['feedback_cpu_s']:.3f} s"
-              + (f" ({run['error']})" if run["error"] else ""), flush=True)
-        for k, v in run["kinds"].items():
-            print(f"  {k:28s} {v['steps']:4d} steps {v['cpu_s']:7.3f} s "
-                  f"({v['cpu_per_step_ms']:.2f} ms each)", flush=True)
+        got = [[] for _ in variants]
+        for rep in range(args.repeats):
+            order = list(range(len(variants)))
+            for v in (order if rep % 2 == 0 else order[::-1]):
+                got[v].append(one_run(seed, args.t_final, variants[v]))
+        for v, runs in enumerate(got):
+            run = min(runs, key=lambda r: r["run_cpu_s"])
+            run["run_cpu_all_s"] = [r["run_cpu_s"] for r in runs]
+            outs[v].append(run)
+            print_run("" if v == 0 else "compare: ", run)
     doc["machine"]["loadavg_end"] = loadavg()
     print(f"written {write_json(doc, args.out)}")
-    return 1 if any(r["status"] == "failed" for r in doc["runs"]) else 0
+    failed = any(r["status"] == "failed" for runs in outs for r in runs)
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":

@@ -325,17 +325,29 @@ def acados_ratio(doc: dict) -> str:
 
 def nmpc_step_kinds(doc: dict) -> str:
     """``benchmarks/nmpc_step_kinds.py``: a real-time run's feedback CPU by what each step took,
-    per seed, and where its slowest steps were."""
-    rows = [(r["seed"], k, v["steps"], v["cpu_s"], v["cpu_per_step_ms"])
-            for r in doc["runs"] for k, v in r["kinds"].items()]
+    per seed, and where its slowest steps were; a second, interleaved variant beside it."""
+    variants = [("shipped" if not doc.get("settings") else _settings(doc["settings"]), doc)]
+    if doc.get("compare"):
+        variants.append((_settings(doc["compare"]["settings"]), doc["compare"]))
+    rows = [(name, r["seed"], k, v["steps"], v["cpu_s"], v["cpu_per_step_ms"])
+            for name, v_doc in variants for r in v_doc["runs"] for k, v in r["kinds"].items()]
+
     def slowest(r):
         return ", ".join(format(s["t"], "g") for s in r["slowest"][:5])
 
-    runs = "; ".join(f"seed {r['seed']}: {r['run_cpu_s']:.2f} s for the run, "
+    runs = "; ".join(f"{name}, seed {r['seed']}: {r['run_cpu_s']:.2f} s for the run, "
                      f"{r['feedback_cpu_s']:.2f} s in the feedback phases, the slowest steps at "
-                     f"t = {slowest(r)} s" for r in doc["runs"])
-    return (table(("seed", "the step took", "steps", "CPU [s]", "CPU per step [ms]"), rows)
-            + f"\n\n`{doc['command']}`, thread CPU. {runs}.")
+                     f"t = {slowest(r)} s" for name, v_doc in variants for r in v_doc["runs"])
+    repeats = doc.get("repeats", 1)
+    how = (f", the least of {repeats} runs per seed" if repeats > 1 else "")
+    how += ", the variants interleaved run by run" if len(variants) > 1 else ""
+    return (table(("variant", "seed", "the step took", "steps", "CPU [s]", "CPU per step [ms]"),
+                  rows)
+            + f"\n\n`{doc['command']}`, thread CPU{how}. {runs}.")
+
+
+def _settings(settings: dict) -> str:
+    return ", ".join(f"{k}={v}" for k, v in settings.items())
 
 
 def sea_plan(doc: dict) -> str:

@@ -23,6 +23,8 @@ import sea_plan  # noqa: E402
     (nmpc_step_kinds, ["--t-final", "inf"], "--t-final=inf is not finite"),
     (nmpc_step_kinds, ["--t-final", "1e9"], "outside the allowed range [2, 86400] s"),
     (nmpc_step_kinds, ["--set", "nonsense=1"], "'nonsense' is not known"),
+    (nmpc_step_kinds, ["--compare", "rti_last_violation=-1"], "rti_last_violation"),
+    (nmpc_step_kinds, ["--repeats", "0"], "--repeats=0 is not allowed"),
     (nmpc_step_kinds, ["--set", "mode=converged", "--set", "rti_feedback=predictor"],
      "applies to mode='rti' only"),
     (nmpc_feedback_latency, ["--t-final", "nan"], "--t-final=nan is not finite"),

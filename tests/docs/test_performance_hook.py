@@ -195,8 +195,17 @@ def test_nmpc_step_kinds_gets_a_row_per_kind_and_seed(hook, tmp_path):
     (tmp_path / "nmpc_step_kinds.json").write_text(json.dumps(doc))
     text = hook.render_results(tmp_path, root=tmp_path)
     rows = _table_rows(text)
-    assert ["1", "rescue after a violation", "8", "0.8", "100"] in rows
+    assert ["shipped", "1", "rescue after a violation", "8", "0.8", "100"] in rows
     assert "slowest steps at t = 53 s" in text
+    # a second variant, interleaved: its rows beside the first's, named by its settings
+    fewer = {"rescue after a violation": {"steps": 3, "cpu_s": 0.25, "cpu_per_step_ms": 83.3}}
+    doc.update(repeats=2, compare={"settings": {"rti_last_violation": 0.01}, "runs": [
+        dict(doc["runs"][0], kinds=fewer)]})
+    (tmp_path / "nmpc_step_kinds.json").write_text(json.dumps(doc))
+    text = hook.render_results(tmp_path, root=tmp_path)
+    rows = _table_rows(text)
+    assert ["rti_last_violation=0.01", "1", "rescue after a violation", "3", "0.25", "83.3"] in rows
+    assert "the least of 2 runs per seed, the variants interleaved" in text
 
 
 def test_nmpc_feedback_latency_gets_a_row_per_run_and_the_ratio_spread(hook, tmp_path):
