@@ -202,6 +202,7 @@ class NMPC(RealTimePhases):
         self._age = 0             # intervals since the accepted plan's first command
         self._x_last = None       # last finite (unwrapped) measured state
         self._failures = 0        # consecutive failed steps
+        self._inexact = False     # the last step applied its last real-time iterate
         self._prepared = None     # the next step's preparation (ocp.nmpc.phases)
         self._applied = None      # the last command, until the EKF's time update takes it
         self._last_target = None  # (estimate, its steady-state target) of the last solve
@@ -252,6 +253,7 @@ class NMPC(RealTimePhases):
                 out, reason = self._solve(x0, d_hat, info, prep)
                 d_solved = d_hat
             info["reason"] = reason
+            self._inexact = reason == "real_time_last"
             if out is not None:
                 self._last_target = (d_solved, np.asarray(out["J_target"], float).reshape(-1))
                 info["status"] = Status.OK
@@ -370,6 +372,12 @@ class NMPC(RealTimePhases):
                                      overrides)
                     ok, why = self._judge(out, solver, overrides)
                     n += 1
+                # the last iterate just above the threshold: applied, as a rescue by the
+                # converged solver costs 20-50 iterations; not twice in a row, where the SQP
+                # stalls on its own drifted guess and the rescue resets it
+                if (why == "violation" and out["max_violation"] <= cfg.rti_last_violation
+                        and not self._inexact):
+                    ok, why = True, "real_time_last"
                 out["iterations"] = n
             spent = clock() - cpu0
             if cfg.deadline:

@@ -8,7 +8,9 @@ instead of 2.6 ms at the median on Task A's sea run), one QP solved by hpipm
 on the OCP's stage structure (:meth:`ocp.nmpc.multiple_shooting.StageLayout.hpipm_options`), the QP's
 multipliers as the next ones (:func:`ocp.nmpc.multiple_shooting.rti_step`). The NMPC
 (:meth:`ocp.nmpc.NMPC.step`) accepts the plan when it violates the constraints by at most
-``rti_accept_violation``, else takes a further step from it (up to ``real_time_iterations``). A
+``rti_accept_violation``, else takes a further step from it (up to ``real_time_iterations``),
+and applies the last one while it violates them by at most ``rti_last_violation`` (not in
+two steps in a row: the second is rescued, which resets the drifted guess). A
 QP that hpipm does not solve raises (in memory, with ``error_on_fail``, as in the generated C,
 which always does); the NMPC then tries the same step once more without the multipliers (the
 cost's convex Hessian), and after that runs the converged ``cold_start_solver`` (fatrop) as the

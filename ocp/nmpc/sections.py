@@ -258,6 +258,11 @@ class RealTime:
         In ``mode="rti"``: at most this many SQP steps per control step (0: 3; at most 10) [-].
     rti_accept_violation : float
         Largest constraint violation of a real-time plan before a further step [scaled units].
+    rti_last_violation : float
+        Largest constraint violation of the last real-time iterate (after
+        ``real_time_iterations`` steps) that is applied instead of the rescue, not in two steps
+        in a row; at or below ``rti_accept_violation`` every such iterate is rescued
+        [scaled units].
     rti_angle_regularisation : float
         Added to the real-time QP's Hessian at the jets' commanded angles, times ``sum(q_nu)``
         over the shipped one: shorter angle steps, the SQP's fixed point unchanged [1/rad^2].
@@ -275,6 +280,7 @@ class RealTime:
     mode: str = "rti"
     real_time_iterations: int = 0
     rti_accept_violation: float = 0.01
+    rti_last_violation: float = 0.02
     rti_angle_regularisation: float = 0.3
     rti_feedback: str = "qp"
     deadline: bool = False
@@ -287,6 +293,7 @@ class RealTime:
             raise ValueError(f"rti_feedback={self.rti_feedback!r} applies to mode='rti' only "
                              "(the converged mode has no preparation); set mode=rti")
         check_positive("rti_accept_violation", self.rti_accept_violation)
+        check_positive("rti_last_violation", self.rti_last_violation)
         check_nonnegative("rti_angle_regularisation", self.rti_angle_regularisation)
         _set(self, "real_time_iterations",
              check_int("real_time_iterations", self.real_time_iterations, 0, 100))

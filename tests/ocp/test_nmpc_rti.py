@@ -94,7 +94,8 @@ def test_a_converged_solver_without_the_mode_is_refused_not_replaced(kwargs):
                                                 "hpipm_square_root_alg"),
     ({"mode": "rti", "cold_start_solver": "sqp"}, "cold_start_solver"),
     ({"mode": "rti", "real_time_iterations": 11}, "real_time_iterations"),
-    ({"rti_accept_violation": 0.0}, "rti_accept_violation")])
+    ({"rti_accept_violation": 0.0}, "rti_accept_violation"),
+    ({"rti_last_violation": -0.01}, "rti_last_violation")])
 def test_bad_settings_name_the_field(kwargs, field):
     with pytest.raises(ValueError, match=field):
         NMPCConfig(**kwargs)
@@ -314,7 +315,8 @@ def test_a_rescue_that_fails_from_the_shifted_guess_is_tried_again_from_the_cold
 @pytest.mark.parametrize("iterations", [1, 3])
 def test_a_violating_plan_gets_further_sqp_steps_from_the_last_then_the_rescue(iterations):
     ctrl = controller(mode="rti", codegen=False, real_time_iterations=iterations,
-                      rti_accept_violation=1e-300)       # nothing is ever feasible enough
+                      rti_accept_violation=1e-300,       # nothing is ever feasible enough
+                      rti_last_violation=1e-300)
     real = ctrl.ocp.solve
     calls = []
 
@@ -332,6 +334,32 @@ def test_a_violating_plan_gets_further_sqp_steps_from_the_last_then_the_rescue(i
         if k1 == k2 == "sqp":                 # each further step starts from the last one
             np.testing.assert_array_equal(w_in, w_out)
     assert all(r == "solved" for r in res.reasons)
+
+
+@pytest.mark.parametrize("iterations", [1, 3])
+def test_a_last_iterate_within_its_violation_is_applied_but_not_twice_in_a_row(iterations):
+    ctrl = controller(mode="rti", codegen=False, real_time_iterations=iterations,
+                      rti_accept_violation=1e-300, rti_last_violation=1e9)
+    real = ctrl.ocp.solve
+    kinds = []
+
+    def spy(solver, *args, **kw):
+        kinds.append(solver if not kw else "rescue")
+        return real(solver, *args, **kw)
+
+    ctrl.ocp.solve = spy
+    res = simulate("A", through_solve(ctrl), t_final=6.0, seed=0)
+    # every step takes all its SQP steps (none is within 1e-300) and applies the last one,
+    # but not twice in a row: the step after one is rescued
+    steps = len(res.t) - 1
+    assert steps >= 4
+    expected = ["rescue"]
+    for k in range(1, steps + 1):
+        expected += ["sqp"] * iterations + ([] if k % 2 else ["rescue"])
+    assert kinds == expected
+    assert res.reasons[1:] == ["real_time_last" if k % 2 else "solved"
+                               for k in range(1, steps + 1)]
+    assert res.metrics["controller_failures"] == 0
 
 
 def test_a_plan_within_the_violation_needs_one_sqp_step():

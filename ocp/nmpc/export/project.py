@@ -100,6 +100,7 @@ def _generated_header(ocp: NMPCProblem, ekf: DisturbanceEKF | None, roles: dict)
         "VN_J_MIN": repr(float(p.J_min)), "VN_J_MAX": repr(float(p.J_max)),
         "VN_DPHI_MAX": repr(float(ocp.dphi_max)),
         "VN_RTI_ACCEPT_VIOLATION": repr(float(cfg.rti_accept_violation)),
+        "VN_RTI_LAST_VIOLATION": repr(float(cfg.rti_last_violation)),
         "VN_ACCEPT_VIOLATION": repr(float(cfg.accept_violation)),
         "VN_MAX_KKT": repr(float(cfg.max_kkt)), "VN_STATE_RANGE": "1e4",
         "VN_ANGLE_WRAP_RAD": "1e4", "VN_POOL_BYTES": f"((size_t) {POOL_BYTES})",

@@ -31,7 +31,8 @@ def readme_text(info, cflags: str) -> str:
 Written by `vereniki export`. The constrained NMPC of the Vereniki DP test bench in its
 real-time mode (`mode={cfg.mode}`: one SQP step per control period on hpipm's structured QP,
 further steps while the plan violates the constraints by more than
-{cfg.rti_accept_violation:g} (scaled units), up to {cfg.real_time_iterations} steps; the converged
+{cfg.rti_accept_violation:g} (scaled units), up to {cfg.real_time_iterations} steps, the last one
+applied while within {cfg.rti_last_violation:g} but not in two steps in a row; the converged
 `{cfg.cold_solver}` solver for the first step and as the rescue, once more from the cold
 guess when it fails from the shifted one), with its disturbance EKF,
 its steady-state target, the warm-start shift, the fallback to the shifted plan and the

@@ -67,6 +67,7 @@ struct vn_controller {
   double w[VN_NW], lam_x[VN_NW], lam_g[VN_NG];
   int has_plan; double plan[VN_N * VN_NU];      /* NMPC._plan (N rows of 6) */
   int age, failures;
+  int inexact;               /* the last step applied its last real-time iterate */
   int has_x_last; double x_last[VN_NX];
   vn_prepared prep;
   int has_applied; double applied[VN_NU];
@@ -350,7 +351,8 @@ static const char* check_guess(vn_controller* c, const double* x0, const double*
 #define VN_COLD_GUESS (-1)
 
 /* NMPC._solve in the real-time mode: the prepared QP (or the unsplit step), a further SQP
- * step while the plan violates the constraints, the rescue, once more from the cold guess.
+ * step while the plan violates the constraints, the last one applied while within
+ * VN_RTI_LAST_VIOLATION, else the rescue, once more from the cold guess.
  * Returns the accepted output or NULL; reason says why. */
 static vn_out* solve(vn_controller* c, const double* x0, const double* d, char* reason,
                      int* iterations, int* rescued) {
@@ -397,6 +399,11 @@ static vn_out* solve(vn_controller* c, const double* x0, const double* d, char* 
           cur = 1 - cur; o = nxt;
           ok = judge(o, 1, &why);
           ++n;
+        }
+        /* the last iterate just above the threshold: applied instead of the rescue, not
+         * twice in a row */
+        if (!strcmp(why, "violation") && o->viol <= VN_RTI_LAST_VIOLATION && !c->inexact) {
+          ok = 1; why = "real_time_last";
         }
         *iterations = n;
       } else {
@@ -600,6 +607,7 @@ int vn_feedback(vn_controller* c, const vn_measurement* m, vn_command* cmd) {
     memcpy(x0, y, sizeof x0);
   }
   o = solve(c, x0, d, cmd->reason, &cmd->iterations, &cmd->rescued);
+  c->inexact = o != NULL && !strcmp(cmd->reason, "real_time_last");
   if (o != NULL) {
     memcpy(c->last_d, d, sizeof d);
     memcpy(c->last_J, o->J, sizeof(double) * VN_NJ);
@@ -641,6 +649,7 @@ int vn_reset(vn_controller* c, double t0, const vn_measurement* m) {
   (void) t0;
   if (m != NULL && guard_check(c, m, reason) != VN_OK) m = NULL;
   c->has_warm = 0; c->sol = 0; c->has_plan = 0; c->age = 0; c->failures = 0;
+  c->inexact = 0;
   c->has_x_last = 0; c->prep.valid = 0; c->has_applied = 0; c->has_last_target = 0;
   if (m != NULL) {
     memcpy(x, m->eta, 3 * sizeof(double)); memcpy(x + 3, m->nu, 3 * sizeof(double));
