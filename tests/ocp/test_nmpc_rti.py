@@ -336,19 +336,23 @@ def test_a_violating_plan_gets_further_sqp_steps_from_the_last_then_the_rescue(i
     assert all(r == "solved" for r in res.reasons)
 
 
-@pytest.mark.parametrize("iterations", [1, 3])
-def test_a_last_iterate_within_its_violation_is_applied_but_not_twice_in_a_row(iterations):
-    ctrl = controller(mode="rti", codegen=False, real_time_iterations=iterations,
-                      rti_accept_violation=1e-300, rti_last_violation=1e9)
-    real = ctrl.ocp.solve
-    kinds = []
+def solves_of(ctrl) -> tuple[list, object]:
+    """A 6 s Task A run of ``ctrl`` (:func:`through_solve`) and the solves it made in order:
+    ``"sqp"`` for a real-time step, ``"rescue"`` for a converged solve (it has overrides)."""
+    real, kinds = ctrl.ocp.solve, []
 
     def spy(solver, *args, **kw):
         kinds.append(solver if not kw else "rescue")
         return real(solver, *args, **kw)
 
     ctrl.ocp.solve = spy
-    res = simulate("A", through_solve(ctrl), t_final=6.0, seed=0)
+    return kinds, simulate("A", through_solve(ctrl), t_final=6.0, seed=0)
+
+
+@pytest.mark.parametrize("iterations", [1, 3])
+def test_a_last_iterate_within_its_violation_is_applied_but_not_twice_in_a_row(iterations):
+    kinds, res = solves_of(controller(mode="rti", codegen=False, real_time_iterations=iterations,
+                                      rti_accept_violation=1e-300, rti_last_violation=1e9))
     # every step takes all its SQP steps (none is within 1e-300) and applies the last one,
     # but not twice in a row: the step after one is rescued
     steps = len(res.t) - 1
@@ -363,16 +367,7 @@ def test_a_last_iterate_within_its_violation_is_applied_but_not_twice_in_a_row(i
 
 
 def test_a_plan_within_the_violation_needs_one_sqp_step():
-    ctrl = controller(mode="rti", codegen=False, rti_accept_violation=1e9)
-    real = ctrl.ocp.solve
-    kinds = []
-
-    def spy(solver, *args, **kw):
-        kinds.append(solver if not kw else "rescue")
-        return real(solver, *args, **kw)
-
-    ctrl.ocp.solve = spy
-    res = simulate("A", through_solve(ctrl), t_final=6.0, seed=0)
+    kinds, res = solves_of(controller(mode="rti", codegen=False, rti_accept_violation=1e9))
     assert kinds == ["rescue"] + ["sqp"] * (len(res.t) - 1)
     assert set(res.reasons[1:]) == {"real_time"}
 
