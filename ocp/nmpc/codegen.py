@@ -177,8 +177,8 @@ def build_functions(ocp, solvers=None, *, force: bool = False, cache_dir=None,
             out[name] = found
             continue
         if notify is not None:
-            notify(f"NMPC: compiling the {name!r} solver to C (first use of this "
-                   f"configuration, about a minute at -O2; cached for later runs) ...")
+            notify(f"NMPC: compiling {name!r} to C (first use of this configuration; its "
+                   f"Functions take about a minute in all at -O2, cached for later runs) ...")
         # the plugin options are part of the key (the serialised Function, and its C where
         # the serialisation omits them: codegen.keys.OPTIONS_NOT_SERIALIZED)
         try:
