@@ -380,7 +380,8 @@ def nmpc_run_cpu(doc: dict) -> str:
                          f"{m['feedback_time_max_ms']:.0f}"))
     medians = "; ".join(f"`{v['command']}`: median {v['beyond_startup_median_s']:.3f} s, "
                         f"max {v['beyond_startup_max_s']:.3f} s" for v in variants)
-    repeats = doc.get("repeats", 1)
+    # a file without the key: each seed lists every run's CPU
+    repeats = doc.get("repeats") or max(len(r.get("all_600s_s", [0])) for r in doc["runs"])
     how = (f"the least of {repeats} runs each" if repeats > 1 else "one run each")
     order = (", the two variants interleaved run by run" if len(variants) > 1 else "")
     return (table(head, rows) + f"\n\nWhole-process CPU (user + sys), {how}{order}; beyond "

@@ -75,6 +75,11 @@ def test_run_cpu_table_shows_both_interleaved_variants(hook, tmp_path):
     assert ["`host`", "0", "4.500", "3.625", "0.875", "1.10 / 25.0", "0.55 / 24.0 / 300"] in rows
     assert "the least of 3 runs each, the two variants interleaved" in text
     assert "`host`: median 0.875 s" in text
+    # without the repeats key, each seed's list of runs says how many there were
+    del doc["repeats"], doc["compare"]
+    doc["runs"][0]["all_600s_s"] = [5.0, 5.5]
+    (tmp_path / "nmpc_run_cpu.json").write_text(json.dumps(doc))
+    assert "the least of 2 runs each; beyond" in hook.render_results(tmp_path, root=tmp_path)
 
 
 def test_unknown_file_is_rendered_generically(hook, tmp_path):
