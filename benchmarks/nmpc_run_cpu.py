@@ -40,7 +40,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-from ocp.interface import config_from_settings, parse_setting_value
+from nmpc_step_kinds import interleaved, parse_settings
+
+from ocp.interface import config_from_settings
 from ocp.nmpc import NMPCConfig
 from sim.io import loadavg, machine_info, write_json
 
@@ -77,9 +79,7 @@ def run_cpu(t_final: float, seed: int, settings: list, out_dir: str) -> tuple[fl
 def settings_problem(settings: list) -> str | None:
     """Why the NMPC settings ``KEY=VALUE`` (with ``mode=rti``) are refused, or ``None``."""
     try:
-        pairs = dict(item.split("=", 1) for item in settings)
-        config_from_settings(NMPCConfig, {"mode": "rti", **{k.strip(): parse_setting_value(v)
-                                                            for k, v in pairs.items()}})
+        config_from_settings(NMPCConfig, {"mode": "rti", **parse_settings(settings)})
     except ValueError as exc:
         return f"--set/--compare {settings!r}: {exc} (NAME=VALUE pairs of NMPC settings)"
     return None
@@ -106,8 +106,7 @@ def measure(seeds: list, repeats: int, variants: list, tmp: str) -> list:
     for seed in seeds:
         got = [([], [], []) for _ in variants]
         for rep in range(repeats):
-            order = range(len(variants)) if rep % 2 == 0 else reversed(range(len(variants)))
-            for v in order:
+            for v in interleaved(len(variants), rep):
                 cpu, times = run_cpu(600.0, seed, variants[v], tmp)
                 got[v][0].append(cpu)
                 got[v][2].append(times)

@@ -117,6 +117,13 @@ def parse_settings(items: list) -> dict:
     return {k.strip(): parse_setting_value(v) for k, v in (item.split("=", 1) for item in items)}
 
 
+def interleaved(n_variants: int, repeat: int) -> list:
+    """The order of the variants in repeat ``repeat`` (from 0): forward, then backward, so that
+    neither variant always runs first."""
+    order = list(range(n_variants))
+    return order if repeat % 2 == 0 else order[::-1]
+
+
 def print_run(label: str, run: dict) -> None:
     print(f"{label}seed {run['seed']}: {run['status']}, run {run['run_cpu_s']:.3f} s of thread "
           f"CPU, feedback {run['feedback_cpu_s']:.3f} s"
@@ -168,8 +175,7 @@ def main(argv=None) -> int:
     for seed in seeds:
         got = [[] for _ in variants]
         for rep in range(args.repeats):
-            order = list(range(len(variants)))
-            for v in (order if rep % 2 == 0 else order[::-1]):
+            for v in interleaved(len(variants), rep):
                 got[v].append(one_run(seed, args.t_final, variants[v]))
         for v, runs in enumerate(got):
             run = min(runs, key=lambda r: r["run_cpu_s"])
