@@ -45,6 +45,7 @@ from nmpc_step_kinds import interleaved, parse_settings
 from ocp.interface import config_from_settings
 from ocp.nmpc import NMPCConfig
 from sim.io import loadavg, machine_info, write_json
+from sim.progress import Progress
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
@@ -99,20 +100,24 @@ def summary(rows: list) -> dict:
 
 
 def measure(seeds: list, repeats: int, variants: list, tmp: str) -> list:
-    """Per variant (a list of settings) the seeds' rows, the variants interleaved run by run."""
-    for settings in variants:                    # compiles, if anything is missing
-        run_cpu(1.0, seeds[0], settings, tmp)
-    rows = [[] for _ in variants]
-    for seed in seeds:
-        got = [([], [], []) for _ in variants]
-        for rep in range(repeats):
-            for v in interleaved(len(variants), rep):
-                cpu, times = run_cpu(600.0, seed, variants[v], tmp)
-                got[v][0].append(cpu)
-                got[v][2].append(times)
-                got[v][1].append(run_cpu(1.0, seed, variants[v], tmp)[0])
-        for v, (full, short, steps) in enumerate(got):
-            rows[v].append(seed_row(seed, full, short, steps))
+    """Per variant (a list of settings) the seeds' rows, the variants interleaved run by run
+    (progress on stderr: a pair is a 600 s run and its 1 s run)."""
+    with Progress(len(variants) * (1 + len(seeds) * repeats), "nmpc_run_cpu", "pair") as bar:
+        for settings in variants:                    # compiles, if anything is missing
+            run_cpu(1.0, seeds[0], settings, tmp)
+            bar.update()
+        rows = [[] for _ in variants]
+        for seed in seeds:
+            got = [([], [], []) for _ in variants]
+            for rep in range(repeats):
+                for v in interleaved(len(variants), rep):
+                    cpu, times = run_cpu(600.0, seed, variants[v], tmp)
+                    got[v][0].append(cpu)
+                    got[v][2].append(times)
+                    got[v][1].append(run_cpu(1.0, seed, variants[v], tmp)[0])
+                    bar.update()
+            for v, (full, short, steps) in enumerate(got):
+                rows[v].append(seed_row(seed, full, short, steps))
     return rows
 
 

@@ -39,6 +39,7 @@ from ocp.nmpc import NMPCConfig  # noqa: E402
 from ocp.nmpc.controller import NMPC  # noqa: E402
 from sim.io import loadavg, machine_info, write_json  # noqa: E402
 from sim.limits import T_FINAL_MAX  # noqa: E402
+from sim.progress import Progress  # noqa: E402
 from sim.study.engine.spec import RunSpec, execute  # noqa: E402
 
 
@@ -172,16 +173,18 @@ def main(argv=None) -> int:
     if args.compare:
         doc["compare"] = {"settings": variants[1], "runs": []}
     outs = [doc["runs"]] + ([doc["compare"]["runs"]] if args.compare else [])
-    for seed in seeds:
-        got = [[] for _ in variants]
-        for rep in range(args.repeats):
-            for v in interleaved(len(variants), rep):
-                got[v].append(one_run(seed, args.t_final, variants[v]))
-        for v, runs in enumerate(got):
-            run = min(runs, key=lambda r: r["run_cpu_s"])
-            run["run_cpu_all_s"] = [r["run_cpu_s"] for r in runs]
-            outs[v].append(run)
-            print_run("" if v == 0 else "compare: ", run)
+    with Progress(len(seeds) * args.repeats * len(variants), "nmpc_step_kinds", "run") as bar:
+        for seed in seeds:
+            got = [[] for _ in variants]
+            for rep in range(args.repeats):
+                for v in interleaved(len(variants), rep):
+                    got[v].append(one_run(seed, args.t_final, variants[v]))
+                    bar.update(failed=int(got[v][-1]["status"] == "failed"))
+            for v, runs in enumerate(got):
+                run = min(runs, key=lambda r: r["run_cpu_s"])
+                run["run_cpu_all_s"] = [r["run_cpu_s"] for r in runs]
+                outs[v].append(run)
+                print_run("" if v == 0 else "compare: ", run)
     doc["machine"]["loadavg_end"] = loadavg()
     print(f"written {write_json(doc, args.out)}")
     failed = any(r["status"] == "failed" for runs in outs for r in runs)

@@ -45,3 +45,21 @@ def test_bad_input_gives_exit_2_one_line_and_no_file(module, args, fragment, tmp
     lines = [ln for ln in capsys.readouterr().out.splitlines() if ln.strip()]
     assert len(lines) == 1 and fragment in lines[0], lines
     assert not out.exists()
+
+
+def test_the_run_cpu_benchmark_reports_progress_off_a_terminal_pair_by_pair(monkeypatch, capsys):
+    # its runs are child processes of minutes in all: stubbed here, the order and the lines kept
+    calls = []
+
+    def run_cpu(t_final, seed, settings, out_dir):
+        calls.append((t_final, seed, tuple(settings)))
+        return 4.0 + t_final / 600.0, {}
+
+    monkeypatch.setattr(nmpc_run_cpu, "run_cpu", run_cpu)
+    rows = nmpc_run_cpu.measure([0, 1], 2, [[], ["host_blas=auto"]], "unused")
+    err = capsys.readouterr().err.splitlines()
+    # two compiles, then per seed and repeat both variants (a 600 s run and its 1 s run each)
+    assert len(calls) == 2 + 2 * 2 * 2 * 2
+    assert err[-1].startswith("[nmpc_run_cpu] 10/10 pairs (100 %)") and "0 failed" in err[-1]
+    # the figure is the 600 s run's CPU less the 1 s run's, per seed and variant
+    assert [r["beyond_startup_s"] for r in rows[0]] == pytest.approx([1.0 - 1.0 / 600.0] * 2)
