@@ -54,5 +54,15 @@ def test_export_writes_the_project(tmp_path):
     generated = (out / "src" / "vn_generated.h").read_text()
     upper = next(ln for ln in generated.splitlines() if "VN_U_UPPER" in ln)
     assert upper.count("20000.0") == 2
+    # the sizes the driver copies the runtime weights by are the weights' own: the guess check
+    # builds the OCP's parameter vector from them (state, reference, estimate, target, weights)
+    defines = dict(ln.split()[1:3] for ln in generated.splitlines()
+                   if ln.startswith("#define VN_") and len(ln.split()) == 3)
+    weights = next(ln for ln in generated.splitlines() if "VN_POSE_WEIGHTS[" in ln)
+    n_weights = int(weights.split("[")[1].split("]")[0])
+    assert n_weights == len(weights.split("{")[1].split("}")[0].split(","))
+    assert int(defines["VN_NPW"]) == n_weights
+    assert int(defines["VN_NP"]) == int(defines["VN_NX"]) + 3 + int(defines["VN_ND"]) \
+        + int(defines["VN_NJ"]) + n_weights
     readme = (out / "README.md").read_text()
     assert "vn_feedback" in readme and "make" in readme and "Licences" in readme

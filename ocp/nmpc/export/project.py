@@ -25,6 +25,7 @@ from ...interface import config_from_settings
 from .. import codegen as nmpc_codegen
 from .. import rti as nmpc_rti
 from ..config import NMPCConfig
+from ..layout import NPW
 from ..observer import DisturbanceEKF
 from ..problem import NMPCProblem
 from .functions import c_array, check_exportable, export_functions
@@ -92,7 +93,7 @@ def _generated_header(ocp: NMPCProblem, ekf: DisturbanceEKF | None, roles: dict)
     fns = " ".join(f"X({role}, {fn.name()})" for role, (_, fn) in roles.items())
     defines = {
         "VN_N": ocp.N, "VN_NX": ocp.nx, "VN_NU": ocp.nu, "VN_ND": 3, "VN_NJ": 3, "VN_NZ": 15,
-        "VN_NW": ocp.nw, "VN_NG": ocp.ng, "VN_NPATH": ocp.n_path, "VN_NP": ocp.np, "VN_NPW": 12,
+        "VN_NW": ocp.nw, "VN_NG": ocp.ng, "VN_NPATH": ocp.n_path, "VN_NP": ocp.np, "VN_NPW": NPW,
         "VN_NQP": sum(nmpc_rti.qp_sizes(ocp)), "VN_SHIFT": cfg.shift,
         "VN_RTI_ITERATIONS": cfg.real_time_iterations,
         "VN_USE_ESTIMATED_STATE": int(cfg.use_estimated_state),
