@@ -8,6 +8,11 @@ import sys
 
 import pytest
 
+from model import ND, NX
+from ocp.guard import ANGLE_WRAP_RAD
+from ocp.nmpc.controller import STATE_RANGE
+from ocp.nmpc.layout import NJ, NPW
+
 
 def vereniki(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", "sim.cli", *args], capture_output=True, text=True,
@@ -64,5 +69,10 @@ def test_export_writes_the_project(tmp_path):
     assert int(defines["VN_NPW"]) == n_weights
     assert int(defines["VN_NP"]) == int(defines["VN_NX"]) + 3 + int(defines["VN_ND"]) \
         + int(defines["VN_NJ"]) + n_weights
+    # and the sizes and limits the Python controller reads, from the same constants
+    assert (int(defines["VN_NX"]), int(defines["VN_ND"]), int(defines["VN_NJ"])) == (NX, ND, NJ)
+    assert int(defines["VN_NZ"]) == NX + ND and n_weights == NPW
+    assert float(defines["VN_STATE_RANGE"]) == STATE_RANGE
+    assert float(defines["VN_ANGLE_WRAP_RAD"]) == ANGLE_WRAP_RAD
     readme = (out / "README.md").read_text()
     assert "vn_feedback" in readme and "make" in readme and "Licences" in readme

@@ -18,14 +18,15 @@ from pathlib import Path
 
 import numpy as np
 
-from model import Platform, PowerCurve, VerenikiParams
+from model import ND, NX, Platform, PowerCurve, VerenikiParams
 
-from ...guard import PlausibilityEnvelope
+from ...guard import ANGLE_WRAP_RAD, PlausibilityEnvelope
 from ...interface import config_from_settings
 from .. import codegen as nmpc_codegen
 from .. import rti as nmpc_rti
 from ..config import NMPCConfig
-from ..layout import NPW
+from ..controller import STATE_RANGE
+from ..layout import NJ, NPW
 from ..observer import DisturbanceEKF
 from ..problem import NMPCProblem
 from .functions import c_array, check_exportable, export_functions
@@ -88,11 +89,13 @@ def _template(name: str) -> str:
 def _generated_header(ocp: NMPCProblem, ekf: DisturbanceEKF | None, roles: dict) -> str:
     cfg, p = ocp.config, ocp.params
     env = PlausibilityEnvelope()
+    nz = NX + ND                    # the EKF's state: the platform's and the disturbance
     p0 = (np.concatenate([ekf._measurement_std(), 0.5 * ekf.d_max]) ** 2 if ekf is not None
-          else np.ones(15))
+          else np.ones(nz))
     fns = " ".join(f"X({role}, {fn.name()})" for role, (_, fn) in roles.items())
+    # every size and limit from where the Python controller reads it: a copy would drift
     defines = {
-        "VN_N": ocp.N, "VN_NX": ocp.nx, "VN_NU": ocp.nu, "VN_ND": 3, "VN_NJ": 3, "VN_NZ": 15,
+        "VN_N": ocp.N, "VN_NX": ocp.nx, "VN_NU": ocp.nu, "VN_ND": ND, "VN_NJ": NJ, "VN_NZ": nz,
         "VN_NW": ocp.nw, "VN_NG": ocp.ng, "VN_NPATH": ocp.n_path, "VN_NP": ocp.np, "VN_NPW": NPW,
         "VN_NQP": sum(nmpc_rti.qp_sizes(ocp)), "VN_SHIFT": cfg.shift,
         "VN_RTI_ITERATIONS": cfg.real_time_iterations,
@@ -103,8 +106,9 @@ def _generated_header(ocp: NMPCProblem, ekf: DisturbanceEKF | None, roles: dict)
         "VN_RTI_ACCEPT_VIOLATION": repr(float(cfg.rti_accept_violation)),
         "VN_RTI_LAST_VIOLATION": repr(float(cfg.rti_last_violation)),
         "VN_ACCEPT_VIOLATION": repr(float(cfg.accept_violation)),
-        "VN_MAX_KKT": repr(float(cfg.max_kkt)), "VN_STATE_RANGE": "1e4",
-        "VN_ANGLE_WRAP_RAD": "1e4", "VN_POOL_BYTES": f"((size_t) {POOL_BYTES})",
+        "VN_MAX_KKT": repr(float(cfg.max_kkt)), "VN_STATE_RANGE": repr(float(STATE_RANGE)),
+        "VN_ANGLE_WRAP_RAD": repr(float(ANGLE_WRAP_RAD)),
+        "VN_POOL_BYTES": f"((size_t) {POOL_BYTES})",
         "VN_ENV_POSITION_RADIUS": repr(env.position_radius), "VN_ENV_SPEED_MAX": repr(env.speed_max),
         "VN_ENV_YAW_RATE_MAX": repr(env.yaw_rate_max),
         "VN_ENV_ACCELERATION_MAX": repr(env.acceleration_max),
