@@ -16,6 +16,7 @@ from unittest import mock
 import pytest
 
 from model.validation import setting_fields
+from ocp import registry
 from ocp.classical.mbpid import MBPIDConfig
 from ocp.nmpc.config import NMPCConfig
 from ocp.registry import available_controllers, config_class
@@ -175,7 +176,9 @@ def test_a_rejected_run_leaves_no_empty_out(tmp_path, capsys):
 
 # -- list --settings and the order of a vector setting ----------------------------------------
 
-@pytest.mark.parametrize("controller", sorted(available_controllers()))
+# the shipped controllers: other test modules register fakes of their own (test-boom ...), and
+# whether they are in available_controllers() at collection depends on the modules' order
+@pytest.mark.parametrize("controller", sorted(registry._BUILTIN))
 def test_every_setting_is_documented(controller):
     rows = settings_table(controller)
     names = [f.name for f in setting_fields(config_class(controller))]
