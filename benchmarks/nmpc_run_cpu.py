@@ -9,6 +9,12 @@ simulated seconds of the real-time NMPC in the realistic sea cost. The solvers a
 once before the clock (a first run), so the figure never contains a compile. Both runs of a
 seed follow each other, so a busy phase of a shared machine falls on both.
 
+Beside it, the same difference of the closed loop's own CPU (``cpu_time_s`` of each run's
+record: the process's CPU from the first step to the last, without the imports, the solvers'
+loading, the report and the figures): what the simulated time costs, without the start-up's
+noise (on this VM a 1 s run's whole CPU moves by up to 2 s from one run to the next, its loop's
+by milliseconds).
+
 Each 600 s run's record also gives its step times (the run's ``solve_time_*_ms``, and
 ``prepare_time_*_ms``, ``feedback_time_*_ms`` of the two phases, wall clock per step): the
 real-time targets are the p99 step against the 1 s control period and the feedback's p99
@@ -21,7 +27,8 @@ repeat to the next), so that the two figures share the machine's spell: this VM'
 by up to 2x between spells, and a start-up's CPU by a second.
 
 Prints a table and writes ``benchmarks/results/nmpc_run_cpu.json`` (per seed the two CPU times
-and their difference, the step times, the median over seeds, machine info; with ``--compare``
+and their difference, the same of the loops, the step times, the medians over seeds, machine
+info; with ``--compare``
 the second variant's under ``compare``; ``--busy``: ``nmpc_run_cpu_busy.json``). Not a test: it
 asserts nothing. Bad input is refused before any run, in one line with exit 2.
 
@@ -55,6 +62,8 @@ LOAD = "import numpy as np\na = np.ones(4_000_000)\nwhile True:\n    b = a.copy(
 STEP_KEYS = ("solve_time_median_ms", "solve_time_p99_ms", "solve_time_max_ms",
              "prepare_time_p50_ms", "prepare_time_p99_ms", "feedback_time_p50_ms",
              "feedback_time_p99_ms", "feedback_time_max_ms", "controller_failures")
+#: The closed loop's own CPU in a run's record [s].
+LOOP_KEY = "cpu_time_s"
 
 
 
@@ -74,7 +83,7 @@ def run_cpu(t_final: float, seed: int, settings: list, out_dir: str) -> tuple[fl
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}):\n{err}")
     metrics = json.loads((Path(out_dir) / "run.json").read_text())["metrics"]
-    return usage.ru_utime + usage.ru_stime, {k: metrics.get(k) for k in STEP_KEYS}
+    return usage.ru_utime + usage.ru_stime, {k: metrics.get(k) for k in (*STEP_KEYS, LOOP_KEY)}
 
 
 def settings_problem(settings: list) -> str | None:
@@ -86,17 +95,28 @@ def settings_problem(settings: list) -> str | None:
     return None
 
 
-def seed_row(seed: int, full: list, short: list, steps: list) -> dict:
-    """One seed's figures: the least 600 s and 1 s runs and their difference."""
-    return {"seed": seed, "cpu_600s_s": min(full), "cpu_1s_s": min(short),
-            "beyond_startup_s": min(full) - min(short), "all_600s_s": full, "all_1s_s": short,
-            "steps_ms": steps[full.index(min(full))]}
+def seed_row(seed: int, full: list, short: list, steps: list, short_loop: list) -> dict:
+    """One seed's figures: the least 600 s and 1 s runs and their difference, whole process and
+    the loop's own (the least of each over the repeats)."""
+    loop_full = [s.get(LOOP_KEY) for s in steps]
+    row = {"seed": seed, "cpu_600s_s": min(full), "cpu_1s_s": min(short),
+           "beyond_startup_s": min(full) - min(short), "all_600s_s": full, "all_1s_s": short,
+           "steps_ms": {k: v for k, v in steps[full.index(min(full))].items() if k != LOOP_KEY}}
+    if None not in loop_full + short_loop:
+        row.update(loop_600s_s=min(loop_full), loop_1s_s=min(short_loop),
+                   loop_beyond_s=min(loop_full) - min(short_loop), all_loop_600s_s=loop_full,
+                   all_loop_1s_s=short_loop)
+    return row
 
 
 def summary(rows: list) -> dict:
     beyond = [r["beyond_startup_s"] for r in rows]
-    return {"runs": rows, "beyond_startup_median_s": statistics.median(beyond),
-            "beyond_startup_max_s": max(beyond)}
+    out = {"runs": rows, "beyond_startup_median_s": statistics.median(beyond),
+           "beyond_startup_max_s": max(beyond)}
+    if all("loop_beyond_s" in r for r in rows):
+        loop = [r["loop_beyond_s"] for r in rows]
+        out.update(loop_beyond_median_s=statistics.median(loop), loop_beyond_max_s=max(loop))
+    return out
 
 
 def measure(seeds: list, repeats: int, variants: list, tmp: str) -> list:
@@ -108,34 +128,39 @@ def measure(seeds: list, repeats: int, variants: list, tmp: str) -> list:
             bar.update()
         rows = [[] for _ in variants]
         for seed in seeds:
-            got = [([], [], []) for _ in variants]
+            got = [([], [], [], []) for _ in variants]
             for rep in range(repeats):
                 for v in interleaved(len(variants), rep):
                     cpu, times = run_cpu(600.0, seed, variants[v], tmp)
                     got[v][0].append(cpu)
                     got[v][2].append(times)
-                    got[v][1].append(run_cpu(1.0, seed, variants[v], tmp)[0])
+                    cpu, times = run_cpu(1.0, seed, variants[v], tmp)
+                    got[v][1].append(cpu)
+                    got[v][3].append(times.get(LOOP_KEY))
                     bar.update()
-            for v, (full, short, steps) in enumerate(got):
-                rows[v].append(seed_row(seed, full, short, steps))
+            for v, (full, short, steps, short_loop) in enumerate(got):
+                rows[v].append(seed_row(seed, full, short, steps, short_loop))
     return rows
 
 
 def print_table(title: str, rows: list) -> None:
     print(title)
-    print(f"{'seed':>4} {'600 s run':>10} {'1 s run':>9} {'beyond':>8}   [CPU s, user+sys]  "
+    print(f"{'seed':>4} {'600 s run':>10} {'1 s run':>9} {'beyond':>8} {'loop':>6}   [CPU s]  "
           "step p50/p99 | prepare p50/p99 | feedback p50/p99/max [ms], failures")
     for r in rows:
         m = {k: (v if v is not None else float("nan")) for k, v in r["steps_ms"].items()}
         print(f"{r['seed']:>4} {r['cpu_600s_s']:>10.3f} {r['cpu_1s_s']:>9.3f} "
-              f"{r['beyond_startup_s']:>8.3f}   {m['solve_time_median_ms']:.2f}/"
+              f"{r['beyond_startup_s']:>8.3f} {r.get('loop_beyond_s', float('nan')):>6.3f}   "
+              f"{m['solve_time_median_ms']:.2f}/"
               f"{m['solve_time_p99_ms']:.1f} | {m['prepare_time_p50_ms']:.2f}/"
               f"{m['prepare_time_p99_ms']:.2f} | {m['feedback_time_p50_ms']:.2f}/"
               f"{m['feedback_time_p99_ms']:.1f}/{m['feedback_time_max_ms']:.1f}, "
               f"{m['controller_failures']}")
     s = summary(rows)
     print(f"median beyond start-up {s['beyond_startup_median_s']:.3f} s, "
-          f"max {s['beyond_startup_max_s']:.3f} s")
+          f"max {s['beyond_startup_max_s']:.3f} s (whole process, user + sys); the loop's own "
+          f"{s.get('loop_beyond_median_s', float('nan')):.3f} s, "
+          f"max {s.get('loop_beyond_max_s', float('nan')):.3f} s")
 
 
 def command(settings: list) -> str:

@@ -365,9 +365,12 @@ def sea_plan(doc: dict) -> str:
 def nmpc_run_cpu(doc: dict) -> str:
     """``benchmarks/nmpc_run_cpu.py``: a 600 s real-time run's whole-process CPU beyond
     start-up per seed, and the second variant's beside it when one was interleaved."""
-    head = ("command", "seed", "600 s run [s]", "1 s run [s]", "beyond start-up [s]",
-            "step p50 / p99 [ms]", "feedback p50 / p99 / max [ms]")
     variants = [doc] + ([doc["compare"]] if doc.get("compare") else [])
+    # files written before the runs' records had the loop's CPU have no loop column
+    loop = all("loop_beyond_median_s" in v for v in variants)
+    head = ("command", "seed", "600 s run [s]", "1 s run [s]", "beyond start-up [s]",
+            *(["the loop's, beyond [s]"] if loop else []), "step p50 / p99 [ms]",
+            "feedback p50 / p99 / max [ms]")
     rows = []
     for v in variants:
         for r in v["runs"]:
@@ -375,18 +378,24 @@ def nmpc_run_cpu(doc: dict) -> str:
             rows.append((f"`{v['command']}`" if r is v["runs"][0] else "", r["seed"],
                          f"{r['cpu_600s_s']:.3f}", f"{r['cpu_1s_s']:.3f}",
                          f"{r['beyond_startup_s']:.3f}",
+                         *([f"{r['loop_beyond_s']:.3f}"] if loop else []),
                          f"{m['solve_time_median_ms']:.2f} / {m['solve_time_p99_ms']:.1f}",
                          f"{m['feedback_time_p50_ms']:.2f} / {m['feedback_time_p99_ms']:.1f} / "
                          f"{m['feedback_time_max_ms']:.0f}"))
-    medians = "; ".join(f"`{v['command']}`: median {v['beyond_startup_median_s']:.3f} s, "
-                        f"max {v['beyond_startup_max_s']:.3f} s" for v in variants)
+    medians = "; ".join(
+        f"`{v['command']}`: median {v['beyond_startup_median_s']:.3f} s, max "
+        f"{v['beyond_startup_max_s']:.3f} s" + (f" (the loop's {v['loop_beyond_median_s']:.3f} "
+                                                 f"and {v['loop_beyond_max_s']:.3f} s)"
+                                                 if loop else "") for v in variants)
     # a file without the key: each seed lists every run's CPU
     repeats = doc.get("repeats") or max(len(r.get("all_600s_s", [0])) for r in doc["runs"])
     how = (f"the least of {repeats} runs each" if repeats > 1 else "one run each")
     order = (", the two variants interleaved run by run" if len(variants) > 1 else "")
+    loop_text = (" The loop's is the same difference of the closed loops' own CPU (the runs' "
+                 "`cpu_time_s`), without the start-up's noise." if loop else "")
     return (table(head, rows) + f"\n\nWhole-process CPU (user + sys), {how}{order}; beyond "
-            f"start-up is the 600 s run's less the 1 s run's. {medians}. The target: at most "
-            "1.0 s beyond start-up.")
+            f"start-up is the 600 s run's less the 1 s run's.{loop_text} {medians}. The target: "
+            "at most 1.0 s beyond start-up.")
 
 
 def nmpc_feedback_latency(doc: dict) -> str:

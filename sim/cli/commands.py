@@ -123,7 +123,7 @@ def _print_metrics(result) -> None:
         ("steps longer than the period", f"{m['steps_over_period']}"
          + ("" if not (result.config.get("controller_config") or {}).get("deadline")
             else " (deadline enforced: results depend on this machine)")),
-        ("wall time [s]", f"{m['wall_time_s']:.2f}"),
+        ("wall / CPU time of the loop [s]", f"{m['wall_time_s']:.2f} / {m['cpu_time_s']:.2f}"),
         ("controller failures", _failures_text(m, len(result.t))),
         ("healthy", "yes" if result.healthy else "NO (see the warning)"),
     ]

@@ -4,6 +4,7 @@ no results file (``benchmarks/nmpc_step_kinds.py``, ``benchmarks/nmpc_feedback_l
 
 from __future__ import annotations
 
+import statistics
 import sys
 from pathlib import Path
 
@@ -53,7 +54,7 @@ def test_the_run_cpu_benchmark_reports_progress_off_a_terminal_pair_by_pair(monk
 
     def run_cpu(t_final, seed, settings, out_dir):
         calls.append((t_final, seed, tuple(settings)))
-        return 4.0 + t_final / 600.0, {}
+        return 4.0 + t_final / 600.0, {"cpu_time_s": 0.05 + t_final / 600.0 + 0.01 * len(calls)}
 
     monkeypatch.setattr(nmpc_run_cpu, "run_cpu", run_cpu)
     rows = nmpc_run_cpu.measure([0, 1], 2, [[], ["host_blas=auto"]], "unused")
@@ -61,5 +62,11 @@ def test_the_run_cpu_benchmark_reports_progress_off_a_terminal_pair_by_pair(monk
     # two compiles, then per seed and repeat both variants (a 600 s run and its 1 s run each)
     assert len(calls) == 2 + 2 * 2 * 2 * 2
     assert err[-1].startswith("[nmpc_run_cpu] 10/10 pairs (100 %)") and "0 failed" in err[-1]
-    # the figure is the 600 s run's CPU less the 1 s run's, per seed and variant
+    # the figure is the 600 s run's CPU less the 1 s run's, per seed and variant, and the same of
+    # their loops (the least of each over the repeats)
     assert [r["beyond_startup_s"] for r in rows[0]] == pytest.approx([1.0 - 1.0 / 600.0] * 2)
+    for r in rows[0] + rows[1]:
+        assert r["loop_600s_s"] == min(r["all_loop_600s_s"]) and len(r["all_loop_1s_s"]) == 2
+        assert r["loop_beyond_s"] == pytest.approx(r["loop_600s_s"] - r["loop_1s_s"])
+    s = nmpc_run_cpu.summary(rows[0])
+    assert s["loop_beyond_median_s"] == statistics.median(r["loop_beyond_s"] for r in rows[0])

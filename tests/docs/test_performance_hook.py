@@ -82,6 +82,19 @@ def test_run_cpu_table_shows_both_interleaved_variants(hook, tmp_path):
     assert "the least of 2 runs each; beyond" in hook.render_results(tmp_path, root=tmp_path)
 
 
+def test_run_cpu_table_shows_the_loops_own_cpu_where_the_file_has_it(hook, tmp_path):
+    row = dict(_run_row(1, 5.0, 3.75, 1.3), loop_600s_s=1.125, loop_1s_s=0.125,
+               loop_beyond_s=1.0)
+    doc = {"machine": MACHINE, "command": "base", "repeats": 2, "runs": [row],
+           "beyond_startup_median_s": 1.25, "beyond_startup_max_s": 1.25,
+           "loop_beyond_median_s": 1.0, "loop_beyond_max_s": 1.0}
+    (tmp_path / "nmpc_run_cpu.json").write_text(json.dumps(doc))
+    text = hook.render_results(tmp_path, root=tmp_path)
+    assert ["`base`", "1", "5.000", "3.750", "1.250", "1.000", "1.30 / 25.0",
+            "0.65 / 24.0 / 300"] in _table_rows(text)
+    assert "the loop's, beyond [s]" in text and "(the loop's 1.000 and 1.000 s)" in text
+
+
 def test_unknown_file_is_rendered_generically(hook, tmp_path):
     doc = {"machine": MACHINE, "startup_ms": {"vereniki --help": 812.5, "vereniki list": 640.0},
            "runs": [{"command": "run", "median_ms": 1.5}, {"command": "list", "median_ms": 2.0}]}

@@ -38,7 +38,8 @@ from ...tasks import TASKS, get_task
 RUN_FORMAT = "vereniki-run/1"
 #: Metrics that measure compute time: the only ones that differ between repeated runs.
 TIMING_KEYS = frozenset({"solve_time_median_ms", "solve_time_max_ms", "solve_time_p99_ms",
-                         "steps_over_period", "wall_time_s", "sim_seconds_per_wall_second",
+                         "steps_over_period", "wall_time_s", "cpu_time_s",
+                         "sim_seconds_per_wall_second",
                          *(f"{phase}_time_{q}_ms" for phase in ("prepare", "feedback")
                            for q in ("p50", "p99", "max"))})
 

@@ -36,8 +36,8 @@ import re
 
 #: Keys whose values measure compute time (or the campaign's bookkeeping), never behaviour.
 TIMING_KEYS = frozenset({"solve_time_median_ms", "solve_time_max_ms", "solve_time_p99_ms",
-                         "steps_over_period", "wall_time_s", "sim_seconds_per_wall_second",
-                         "campaign", "std_timing",
+                         "steps_over_period", "wall_time_s", "cpu_time_s",
+                         "sim_seconds_per_wall_second", "campaign", "std_timing",
                          *(f"{phase}_time_{q}_ms" for phase in ("prepare", "feedback")
                            for q in ("p50", "p99", "max"))})
 #: Content hashes of run specs: compared only by the exact comparison.
