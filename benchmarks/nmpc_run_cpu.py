@@ -10,7 +10,7 @@ once before the clock (a first run), so the figure never contains a compile. Bot
 seed follow each other, so a busy phase of a shared machine falls on both.
 
 Beside it, the same difference of the closed loop's own CPU (``cpu_time_s`` of each run's
-record: the process's CPU from the first step to the last, without the imports, the solvers'
+record: its thread's CPU from the first step to the last, without the imports, the solvers'
 loading, the report and the figures): what the simulated time costs, without the start-up's
 noise (on this VM a 1 s run's whole CPU moves by up to 2 s from one run to the next, its loop's
 by milliseconds).

@@ -287,7 +287,7 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
     PT, FT = np.full(n + 1, np.nan), np.full(n + 1, np.nan)    # the two phases, where reported
     status, reasons = [], []
     n_failed = 0
-    wall0, cpu0 = time.perf_counter(), time.process_time()
+    wall0, cpu0 = time.perf_counter(), time.thread_time()
     for s in closed_loop(task, ctrl, plant, environment, sensor, seed, fault):
         k, info = s.k, s.info
         X[k], U[k], Xd[k] = s.x, s.u, s.xdot
@@ -305,7 +305,7 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
         n_failed += is_failure(status[-1])
         if progress is not None and (k % 10 == 0 or k == n):
             progress(k, n, n_failed)
-    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
+    wall, cpu = time.perf_counter() - wall0, time.thread_time() - cpu0
     metrics = compute_metrics(t, X, U, Xd, power_curve, task.eta_target, task.target_radius,
                               task.heading_tolerance, params.J_max, params.phi_rate_max)
     if getattr(fault, "transient", False):
@@ -320,7 +320,8 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
         # real-time capability, measured and not acted on (unless the controller's deadline is)
         "steps_over_period": int(np.sum(finite_st > ctrl.dt)),
         "wall_time_s": wall,
-        # the loop's CPU (this process, every thread): what the simulated time cost, without
+        # the loop's CPU (this thread's, as the campaigns' run records count it: a threaded
+        # executor runs several runs in one process): what the simulated time cost, without
         # the start-up, the report or the figures
         "cpu_time_s": cpu,
         "sim_seconds_per_wall_second": task.t_final / wall if wall > 0 else None,
