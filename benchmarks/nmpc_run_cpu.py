@@ -67,8 +67,10 @@ LOOP_KEY = "cpu_time_s"
 
 
 
-def run_cpu(t_final: float, seed: int, settings: list, out_dir: str) -> tuple[float, dict]:
-    """User + sys CPU [s] of one ``vereniki run`` child process, and its run's step times."""
+def run_cpu(t_final: float, seed: int, settings: list,
+            out_dir: str) -> tuple[float, float, dict]:
+    """User + sys CPU [s] of one ``vereniki run`` child process, its closed loop's own CPU [s]
+    and its run's step times."""
     cmd = [sys.executable, "-m", "sim.cli", "run", "--task", "A", "--controller", "nmpc",
            "--set", "mode=rti", *[a for s in settings for a in ("--set", s)],
            "--t-final", f"{t_final:g}", "--seed", str(seed), "--out", out_dir, "--name", "run",
@@ -83,7 +85,8 @@ def run_cpu(t_final: float, seed: int, settings: list, out_dir: str) -> tuple[fl
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}):\n{err}")
     metrics = json.loads((Path(out_dir) / "run.json").read_text())["metrics"]
-    return usage.ru_utime + usage.ru_stime, {k: metrics.get(k) for k in (*STEP_KEYS, LOOP_KEY)}
+    return (usage.ru_utime + usage.ru_stime, metrics[LOOP_KEY],
+            {k: metrics.get(k) for k in STEP_KEYS})
 
 
 def settings_problem(settings: list) -> str | None:
@@ -95,28 +98,25 @@ def settings_problem(settings: list) -> str | None:
     return None
 
 
-def seed_row(seed: int, full: list, short: list, steps: list, short_loop: list) -> dict:
-    """One seed's figures: the least 600 s and 1 s runs and their difference, whole process and
-    the loop's own (the least of each over the repeats)."""
-    loop_full = [s.get(LOOP_KEY) for s in steps]
-    row = {"seed": seed, "cpu_600s_s": min(full), "cpu_1s_s": min(short),
-           "beyond_startup_s": min(full) - min(short), "all_600s_s": full, "all_1s_s": short,
-           "steps_ms": {k: v for k, v in steps[full.index(min(full))].items() if k != LOOP_KEY}}
-    if None not in loop_full + short_loop:
-        row.update(loop_600s_s=min(loop_full), loop_1s_s=min(short_loop),
-                   loop_beyond_s=min(loop_full) - min(short_loop), all_loop_600s_s=loop_full,
-                   all_loop_1s_s=short_loop)
-    return row
+def seed_row(seed: int, got: dict) -> dict:
+    """One seed's figures from its runs (:func:`measure`'s lists): the least 600 s and 1 s runs
+    and their difference, whole process and the loop's own (the least of each over the
+    repeats)."""
+    full, short, loop_full, loop_short = (got[k] for k in ("full", "short", "loop_full",
+                                                           "loop_short"))
+    return {"seed": seed, "cpu_600s_s": min(full), "cpu_1s_s": min(short),
+            "beyond_startup_s": min(full) - min(short), "all_600s_s": full, "all_1s_s": short,
+            "loop_600s_s": min(loop_full), "loop_1s_s": min(loop_short),
+            "loop_beyond_s": min(loop_full) - min(loop_short), "all_loop_600s_s": loop_full,
+            "all_loop_1s_s": loop_short, "steps_ms": got["steps"][full.index(min(full))]}
 
 
 def summary(rows: list) -> dict:
     beyond = [r["beyond_startup_s"] for r in rows]
-    out = {"runs": rows, "beyond_startup_median_s": statistics.median(beyond),
-           "beyond_startup_max_s": max(beyond)}
-    if all("loop_beyond_s" in r for r in rows):
-        loop = [r["loop_beyond_s"] for r in rows]
-        out.update(loop_beyond_median_s=statistics.median(loop), loop_beyond_max_s=max(loop))
-    return out
+    loop = [r["loop_beyond_s"] for r in rows]
+    return {"runs": rows, "beyond_startup_median_s": statistics.median(beyond),
+            "beyond_startup_max_s": max(beyond), "loop_beyond_median_s": statistics.median(loop),
+            "loop_beyond_max_s": max(loop)}
 
 
 def measure(seeds: list, repeats: int, variants: list, tmp: str) -> list:
@@ -128,18 +128,20 @@ def measure(seeds: list, repeats: int, variants: list, tmp: str) -> list:
             bar.update()
         rows = [[] for _ in variants]
         for seed in seeds:
-            got = [([], [], [], []) for _ in variants]
+            got = [{k: [] for k in ("full", "short", "loop_full", "loop_short", "steps")}
+                   for _ in variants]
             for rep in range(repeats):
                 for v in interleaved(len(variants), rep):
-                    cpu, times = run_cpu(600.0, seed, variants[v], tmp)
-                    got[v][0].append(cpu)
-                    got[v][2].append(times)
-                    cpu, times = run_cpu(1.0, seed, variants[v], tmp)
-                    got[v][1].append(cpu)
-                    got[v][3].append(times.get(LOOP_KEY))
+                    cpu, loop, steps = run_cpu(600.0, seed, variants[v], tmp)
+                    got[v]["full"].append(cpu)
+                    got[v]["loop_full"].append(loop)
+                    got[v]["steps"].append(steps)
+                    cpu, loop, _ = run_cpu(1.0, seed, variants[v], tmp)
+                    got[v]["short"].append(cpu)
+                    got[v]["loop_short"].append(loop)
                     bar.update()
-            for v, (full, short, steps, short_loop) in enumerate(got):
-                rows[v].append(seed_row(seed, full, short, steps, short_loop))
+            for v in range(len(variants)):
+                rows[v].append(seed_row(seed, got[v]))
     return rows
 
 
@@ -150,7 +152,7 @@ def print_table(title: str, rows: list) -> None:
     for r in rows:
         m = {k: (v if v is not None else float("nan")) for k, v in r["steps_ms"].items()}
         print(f"{r['seed']:>4} {r['cpu_600s_s']:>10.3f} {r['cpu_1s_s']:>9.3f} "
-              f"{r['beyond_startup_s']:>8.3f} {r.get('loop_beyond_s', float('nan')):>6.3f}   "
+              f"{r['beyond_startup_s']:>8.3f} {r['loop_beyond_s']:>6.3f}   "
               f"{m['solve_time_median_ms']:.2f}/"
               f"{m['solve_time_p99_ms']:.1f} | {m['prepare_time_p50_ms']:.2f}/"
               f"{m['prepare_time_p99_ms']:.2f} | {m['feedback_time_p50_ms']:.2f}/"
@@ -159,8 +161,7 @@ def print_table(title: str, rows: list) -> None:
     s = summary(rows)
     print(f"median beyond start-up {s['beyond_startup_median_s']:.3f} s, "
           f"max {s['beyond_startup_max_s']:.3f} s (whole process, user + sys); the loop's own "
-          f"{s.get('loop_beyond_median_s', float('nan')):.3f} s, "
-          f"max {s.get('loop_beyond_max_s', float('nan')):.3f} s")
+          f"{s['loop_beyond_median_s']:.3f} s, max {s['loop_beyond_max_s']:.3f} s")
 
 
 def command(settings: list) -> str:

@@ -54,7 +54,7 @@ def test_the_run_cpu_benchmark_reports_progress_off_a_terminal_pair_by_pair(monk
 
     def run_cpu(t_final, seed, settings, out_dir):
         calls.append((t_final, seed, tuple(settings)))
-        return 4.0 + t_final / 600.0, {"cpu_time_s": 0.05 + t_final / 600.0 + 0.01 * len(calls)}
+        return 4.0 + t_final / 600.0, 0.05 + t_final / 600.0 + 0.01 * len(calls), {}
 
     monkeypatch.setattr(nmpc_run_cpu, "run_cpu", run_cpu)
     rows = nmpc_run_cpu.measure([0, 1], 2, [[], ["host_blas=auto"]], "unused")
