@@ -56,6 +56,7 @@ from model import NU, NW, NX, Platform
 from model.numeric import NumericFunction
 from ocp.nmpc import multiple_shooting as ms
 from ocp.nmpc import stagewise
+from ocp.nmpc.layout import JET_VARIABLES
 from sim.plant import Plant
 
 N_DEFAULT = 40
@@ -66,8 +67,9 @@ Q_STATE = np.array([1e-1, 1e-1, 1e2, 1e2, 1e2, 1e5])        # x, y, psi, u, v, r
 R_THRUST = 1.0 / 1e4**2                                        # (J_des / 1e4)^2, J in N
 R_ANGLE = 1e-2
 #: The stage variables whose dynamics' curvature ``hessian="jets"`` keeps: the jets' thrusts
-#: and angles, as states (``z[6:12]``) and as commands (``v``).
-JET_CURVATURE = tuple(range(6, NX + NU))
+#: and angles, as states (``z[6:12]``) and as commands (``v``), as the project NMPC's
+#: ``rti_hessian="jets"`` does.
+JET_CURVATURE = JET_VARIABLES
 #: Hessians of the real-time variants (:meth:`BenchOCP.rti_function`).
 RTI_HESSIANS = ("exact", "jets")
 TERMINAL_FACTOR = 10.0

@@ -38,6 +38,9 @@ from .sections import (
 #: only while the plan violates the constraints by more than ``rti_accept_violation``.
 RTI_ITERATIONS = 3
 RTI_MAX_ITERATIONS = 10
+#: The real-time QP's Hessian of ``mode="rti"`` with ``hessian="exact"`` unless given
+#: (``docs/nmpc.md``, ``rti_hessian``).
+RTI_HESSIAN = "jets"
 
 #: Flat name -> the section attribute that holds it.
 _OWNER = {f.name: section for section, cls in SECTIONS.items() for f in dataclasses.fields(cls)}
@@ -64,9 +67,10 @@ class NMPCConfig:
 
     Every field of these is also a flat keyword and attribute (the module docstring). What
     spans two sections is checked here: ``mode="rti"`` sets ``solver="sqp"``,
-    ``qp_solver="hpipm"``, ``real_time_iterations`` (3 unless given, at most 10) and
+    ``qp_solver="hpipm"``, ``real_time_iterations`` (3 unless given, at most 10),
+    ``rti_hessian`` (``"jets"`` unless given; with ``hessian="exact"`` alone) and
     ``cold_start_solver`` (fatrop unless given; not ``"sqp"``), and ``real_time_iterations``
-    applies to it alone: the real-time iteration is one scheme, the converged mode solves to
+    and ``rti_hessian`` apply to it alone: the real-time iteration is one scheme, the converged mode solves to
     ``tol``. The tuning behind the defaults:
     ``docs/nmpc.md``.
     """
@@ -232,8 +236,14 @@ def _expand_rti(solving: dict, real_time: dict) -> None:
     solving.update(solver="sqp", qp_solver="hpipm",
                    cold_start_solver=solving.get("cold_start_solver") or "fatrop")
     real_time["real_time_iterations"] = n or RTI_ITERATIONS
+    if solving.get("hessian", SolverSettings.hessian) == "exact":
+        real_time["rti_hessian"] = real_time.get("rti_hessian") or RTI_HESSIAN
+    elif real_time.get("rti_hessian"):
+        raise ValueError(f"rti_hessian={real_time['rti_hessian']!r} applies with "
+                         f"hessian='exact' only; hessian={solving['hessian']!r} is the "
+                         "real-time QP's Hessian by itself")
 
 
-__all__ = ["HESSIANS", "HPIPM_MODES", "MODES", "QP_SOLVERS", "RTI_ITERATIONS",
+__all__ = ["HESSIANS", "HPIPM_MODES", "MODES", "QP_SOLVERS", "RTI_HESSIAN", "RTI_ITERATIONS",
            "RTI_MAX_ITERATIONS", "SOLVERS", "CostWeights", "Discretisation", "Estimation",
            "JetConstraints", "NMPCConfig", "RealTime", "SolverSettings"]

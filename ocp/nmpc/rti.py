@@ -1,10 +1,12 @@
 """The NMPC's real-time iteration on the structured QP (``NMPCConfig.mode="rti"``).
 
-Per control step a full SQP step from the shifted previous solution: the exact Lagrangian
-Hessian and the constraint Jacobian at the guess (one evaluation of the stage-wise
-linearisation, :func:`ocp.nmpc.stagewise.linearisation`: the values of the sqpmethod's
-``nlp_jac_fg`` and ``nlp_hess_l`` in one call; stage by stage a generated step takes 1.4
-instead of 2.6 ms at the median on Task A's sea run), one QP solved by hpipm
+Per control step a full SQP step from the shifted previous solution: the Lagrangian Hessian
+and the constraint Jacobian at the guess (one evaluation of the stage-wise linearisation,
+:func:`ocp.nmpc.stagewise.linearisation`: the values of the sqpmethod's ``nlp_jac_fg`` and
+``nlp_hess_l`` in one call; stage by stage a generated step takes 1.4 instead of 2.6 ms at the
+median on Task A's sea run; with ``rti_hessian="jets"``, the default, the Hessian keeps the
+dynamics' curvature in the jets' thrusts and angles alone, where the bilinear jet forces put
+it, and the cost's whole), one QP solved by hpipm
 on the OCP's stage structure (:meth:`ocp.nmpc.multiple_shooting.StageLayout.hpipm_options`), the QP's
 multipliers as the next ones (:func:`ocp.nmpc.multiple_shooting.rti_step`). The NMPC
 (:meth:`ocp.nmpc.NMPC.step`) accepts the plan when it violates the constraints by at most
@@ -122,13 +124,13 @@ def rti_solution(ocp, w0, par, lbw, ubw, lam_x0, lam_g0) -> dict:
     return {"x": w, "lam_x": lam_x, "lam_g": lam_g, "f": ocp.f_fn(w, par)}
 
 
-def _qp_parts(ocp, sqp):
-    """The sparsities of the QP's Hessian and Jacobian (those of the sqpmethod's derivative
-    Functions) and the lengths of the pieces of the packed QP vector, in order: the Hessian's
-    and the Jacobian's nonzeros, the gradient, the constraint bounds, the variable bounds but
-    those of ``z_0`` (which the feedback sets from the measured state)."""
-    h_sp = sqp.get_function("nlp_hess_l").sparsity_out(0)
-    a_sp = sqp.get_function("nlp_jac_fg").sparsity_out("jac_g_x")
+def _qp_parts(ocp):
+    """The sparsities of the QP's Hessian and Jacobian (those of the OCP's
+    ``rti_linearisation``) and the lengths of the pieces of the packed QP vector, in order:
+    the Hessian's and the Jacobian's nonzeros, the gradient, the constraint bounds, the
+    variable bounds but those of ``z_0`` (which the feedback sets from the measured state)."""
+    lin = ocp.rti_linearisation
+    h_sp, a_sp = lin.sparsity_out("hess_gamma_x_x"), lin.sparsity_out("jac_g_x")
     rest = ocp.nw - ocp.nx
     return h_sp, a_sp, (h_sp.nnz(), a_sp.nnz(), ocp.nw, ocp.ng, ocp.ng, rest, rest, ND * ocp.ng,
                         NJ * ocp.nw)
@@ -161,7 +163,7 @@ def qp_sizes(ocp) -> tuple[int, ...]:
     nonzeros, Jacobian nonzeros, gradient, lower and upper constraint bounds, lower and upper
     variable bounds of ``w`` without ``z_0``, the constraints' sensitivity to ``d_hat``
     (``ng x 3``, column-major) and the gradient's to ``J_s`` (``nw x 3``)."""
-    return _qp_parts(ocp, ocp.nlpsol("sqp"))[2]
+    return _qp_parts(ocp)[2]
 
 
 def unpack_qp(ocp, qp) -> dict:
@@ -169,7 +171,7 @@ def unpack_qp(ocp, qp) -> dict:
     ``h`` and ``a`` (the Hessian and the Jacobian, sparse), ``g``, ``lba``, ``uba``, ``lbx``,
     ``ubx`` (``lbx``/``ubx`` of ``w`` but ``z_0``), ``gd`` (``dg/dd_hat``, ``ng x 3``) and
     ``gj`` (``d(grad f)/dJ_s``, ``nw x 3``)."""
-    h_sp, a_sp, sizes = _qp_parts(ocp, ocp.nlpsol("sqp"))
+    h_sp, a_sp, sizes = _qp_parts(ocp)
     parts, o = [], 0
     for n in sizes:
         parts.append(qp[o:o + n])

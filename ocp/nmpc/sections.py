@@ -36,6 +36,9 @@ HESSIANS = ("exact", "gauss-newton")
 MODES = ("converged", "rti")
 #: How a real-time step's feedback computes the command (:class:`RealTime`).
 RTI_FEEDBACKS = ("qp", "predictor")
+#: The real-time QP's Hessian with ``hessian="exact"`` (:class:`RealTime`): the Lagrangian's
+#: whole, or with the dynamics' curvature in the jets' variables alone.
+RTI_HESSIANS = ("exact", "jets")
 QP_SOLVERS = ("qrqp", "hpipm")
 HPIPM_MODES = ("speed_abs", "speed", "balance", "robust")
 OBSERVERS = ("ekf", "none")
@@ -270,6 +273,10 @@ class RealTime:
         ``"qp"`` (default: the feedback solves the prepared QP at the measured state) or
         ``"predictor"`` (the preparation solves it at the predicted state, the feedback adds
         its first-order sensitivity, :mod:`ocp.nmpc.sensitivity`) [-].
+    rti_hessian : str
+        In ``mode="rti"`` with ``hessian="exact"``: ``"jets"`` (the dynamics' curvature in the
+        jets' thrusts and angles only, the cost's whole) or ``"exact"``; ``""``: ``"jets"``
+        there, and not applicable elsewhere [-].
     deadline : bool
         Act on the CPU-time budget (results then depend on the machine) [-].
     time_budget_s : float or None
@@ -283,6 +290,7 @@ class RealTime:
     rti_last_violation: float = 0.02
     rti_angle_regularisation: float = 0.3
     rti_feedback: str = "qp"
+    rti_hessian: str = ""
     deadline: bool = False
     time_budget_s: float | None = None
 
@@ -292,6 +300,12 @@ class RealTime:
         if self.rti_feedback != "qp" and self.mode != "rti":
             raise ValueError(f"rti_feedback={self.rti_feedback!r} applies to mode='rti' only "
                              "(the converged mode has no preparation); set mode=rti")
+        if self.rti_hessian not in ("",) + RTI_HESSIANS:
+            raise ValueError(f"rti_hessian={self.rti_hessian!r} is not known; choose one of "
+                             f"{', '.join(RTI_HESSIANS)}, or '' for the mode's own")
+        if self.rti_hessian and self.mode != "rti":
+            raise ValueError(f"rti_hessian={self.rti_hessian!r} applies to mode='rti' only "
+                             "(the converged mode's Hessian is hessian's); set mode=rti")
         check_positive("rti_accept_violation", self.rti_accept_violation)
         check_positive("rti_last_violation", self.rti_last_violation)
         check_nonnegative("rti_angle_regularisation", self.rti_angle_regularisation)

@@ -21,7 +21,7 @@ from . import multiple_shooting as ms
 from . import rti as nmpc_rti
 from . import sensitivity as nmpc_sensitivity
 from . import stagewise
-from .layout import FUNCTION_INPUTS, FUNCTION_OUTPUTS, NJ, NPW
+from .layout import FUNCTION_INPUTS, FUNCTION_OUTPUTS, JET_VARIABLES, NJ, NPW
 from .observer import DisturbanceEKF
 from .target import NREF
 
@@ -53,8 +53,14 @@ class ProblemSolvers:
     def rti_linearisation(self) -> ca.Function:
         """The real-time step's linearisation ``(x, p, lam_f, lam_g) -> (f, grad_f_x, g,
         jac_g_x, hess_gamma_x_x)``, built on first use: with the exact Hessian
-        :attr:`exact_linearisation`; with ``hessian="gauss-newton"`` the sqpmethod's own
-        ``nlp_jac_fg`` and its Hessian approximation."""
+        :attr:`exact_linearisation`, or with ``rti_hessian="jets"`` the same with the
+        dynamics' curvature in :data:`ocp.nmpc.layout.JET_VARIABLES` alone (the gradient and
+        the constraints are exact, so the SQP's fixed points stay); with
+        ``hessian="gauss-newton"`` the sqpmethod's own ``nlp_jac_fg`` and its Hessian
+        approximation."""
+        if self.config.hessian == "exact" and self.config.rti_hessian == "jets":
+            return stagewise.linearisation(self, self.stage_functions, "nmpc_jets",
+                                           curvature=JET_VARIABLES)
         if self.config.hessian == "exact":
             return self.exact_linearisation
         S = self.nlpsol("sqp")

@@ -13,9 +13,10 @@ PLATFORM = Platform()
 N = 8
 
 
-def problem(mu: float) -> NMPCProblem:
+def problem(mu: float, rti_hessian: str = "") -> NMPCProblem:
     return NMPCProblem(PLATFORM, NMPCConfig(mode="rti", codegen=False, horizon=N,
-                                            rti_angle_regularisation=mu))
+                                            rti_angle_regularisation=mu,
+                                            rti_hessian=rti_hessian))
 
 
 def angle_entries(ocp) -> list:
@@ -41,7 +42,7 @@ def test_the_regularisation_is_added_on_the_hessian_diagonal_at_the_angles_only(
     q0 = np.asarray(plain.rti_split_functions()["rti_prepare"](*args)).ravel()
     q1 = np.asarray(reg.rti_split_functions()["rti_prepare"](*args)).ravel()
     np.testing.assert_array_equal(q1[h_nnz:], q0[h_nnz:])       # gradient, bounds: the same
-    sp = plain.nlpsol("sqp").get_function("nlp_hess_l").sparsity_out(0)
+    sp = plain.rti_linearisation.sparsity_out("hess_gamma_x_x")
     rows, cols = (np.asarray(v) for v in sp.get_triplet())
     on = np.isin(rows, angle_entries(plain)) & (rows == cols)
     assert on.sum() == 3 * N
@@ -55,11 +56,12 @@ def test_the_regularisation_is_added_on_the_hessian_diagonal_at_the_angles_only(
     np.testing.assert_allclose(q2[:h_nnz][on] - q3[:h_nnz][on], 0.7 * 0.25, rtol=1e-12)
 
 
+@pytest.mark.parametrize("rti_hessian", ["jets", "exact"])
 @pytest.mark.parametrize("mu", [0.0, 1.0])
-def test_a_real_time_step_from_a_converged_solution_stays_there(mu):
-    # a KKT point of the NLP is one of the QP for any Hessian: the regularisation shortens the
-    # steps but moves no solution
-    ocp = problem(mu)
+def test_a_real_time_step_from_a_converged_solution_stays_there(mu, rti_hessian):
+    # a KKT point of the NLP is one of the QP for any Hessian: the regularisation and the
+    # dynamics' curvature kept in the jets' variables alone change the steps, no solution
+    ocp = problem(mu, rti_hessian)
     x0, eta_ref, d, sol = converged_point(ocp)
     out = ocp.solve("sqp", x0, eta_ref, d, sol["w"], sol["lam_x"], sol["lam_g"])
     np.testing.assert_allclose(out["w"], sol["w"], atol=1e-5)

@@ -13,6 +13,7 @@ from model import Platform
 from ocp.nmpc import multiple_shooting as ms
 from ocp.nmpc import stagewise
 from ocp.nmpc.config import NMPCConfig
+from ocp.nmpc.layout import JET_VARIABLES
 from ocp.nmpc.problem import NMPCProblem
 
 
@@ -71,7 +72,8 @@ def test_the_one_call_linearisation_is_the_two_derivative_functions_bit_for_bit(
                                            codegen=False))
     jac_fg, hess_l = stagewise.derivatives(ocp, ocp.stage_functions, "t")
     lin = stagewise.linearisation(ocp, ocp.stage_functions, "t")
-    assert lin is not None and ocp.rti_linearisation.name() == "nmpc_nlp_lin"
+    assert ocp.exact_linearisation.name() == "nmpc_nlp_lin"        # the NMPC's is this one
+    assert ocp.rti_linearisation.name() == "nmpc_jets_nlp_lin"     # and its curvature-held one
     for i, name in enumerate(("f", "grad_f_x", "g", "jac_g_x")):
         assert lin.sparsity_out(name) == jac_fg.sparsity_out(i)
     assert lin.sparsity_out("hess_gamma_x_x") == hess_l.sparsity_out(0)
@@ -116,6 +118,22 @@ def test_a_linearisation_with_the_curvature_of_some_variables_keeps_their_block(
     for bad in ((), (n,), (-1, 3), "jets"):
         with pytest.raises(ValueError, match="curvature=.*stage variables by index"):
             stagewise.linearisation(ocp, st, "bad", curvature=bad)
+
+
+@pytest.mark.parametrize("rti_hessian, curvature", [("", JET_VARIABLES), ("jets", JET_VARIABLES),
+                                                    ("exact", None)])
+def test_the_real_time_step_keeps_the_jets_curvature_unless_told(platform, rti_hessian,
+                                                                  curvature):
+    ocp = NMPCProblem(platform, NMPCConfig(horizon=4, codegen=False, rti_hessian=rti_hessian))
+    w, par, lam = _point(ocp, 1)
+    ref = stagewise.linearisation(ocp, ocp.stage_functions, "t", curvature=curvature)
+    got = ocp.rti_linearisation(x=w, p=par, lam_f=1.0, lam_g=lam)["hess_gamma_x_x"]
+    want = ref(x=w, p=par, lam_f=1.0, lam_g=lam)["hess_gamma_x_x"]
+    assert got.sparsity() == want.sparsity()
+    np.testing.assert_array_equal(np.array(got.nonzeros()), np.array(want.nonzeros()))
+    other = stagewise.linearisation(ocp, ocp.stage_functions, "o",
+                                    curvature=None if curvature else JET_VARIABLES)
+    assert other.sparsity_out("hess_gamma_x_x").nnz() != got.nnz()    # the check can fail
 
 
 def test_a_gauss_newton_real_time_step_keeps_the_sqpmethods_hessian(platform):
