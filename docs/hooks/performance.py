@@ -477,6 +477,11 @@ KNOWN: dict[str, Benchmark] = {
         "The real-time NMPC's steps by kind", "A 600 s Task A sea run of the default NMPC: the "
         "feedback phases' CPU split into ordinary steps (one SQP step), further SQP steps and "
         "the converged rescues.", "python benchmarks/nmpc_step_kinds.py", nmpc_step_kinds),
+    "nmpc_step_kinds_rti_hessian": Benchmark(
+        "The real-time QP's Hessian, step by step", "600 s Task A sea runs of the default NMPC "
+        "(the dynamics' curvature in the jets' variables alone, `rti_hessian=jets`) and with "
+        "the whole Lagrangian Hessian (`rti_hessian=exact`), interleaved: the feedback phases' "
+        "CPU by what each step took.", "python benchmarks/nmpc_step_kinds.py", nmpc_step_kinds),
     "nmpc_feedback_latency": Benchmark(
         "The real-time NMPC's feedback latency", "600 s Task A sea runs of the NMPC with "
         "`rti_feedback=qp` (the default: the QP solved at the measurement) and `predictor` (the "
