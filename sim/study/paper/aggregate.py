@@ -13,7 +13,7 @@ from .options import mass_key
 _SCALARS = ("E_J", "G", "PI", "d_max_m", "time_to_target_s", "final_heading_deg", "max_thrust_N",
             "max_commanded_thrust_N", "max_angle_rate_rad_s", "mean_power_W", "final_error_m",
             "solve_time_median_ms", "solve_time_max_ms", "solve_time_p99_ms",
-            "steps_over_period", "wall_time_s",
+            "steps_over_period", "wall_time_s", "cpu_time_s",
             "sim_seconds_per_wall_second", "controller_failures", "angle_error_mean_deg",
             "angle_error_above_30deg_fraction", *WEAR_TOTALS.values())
 _VECTORS = ("final_position_m", "thrust_command_on_bound_fraction", "angle_rate_on_bound_fraction",
