@@ -47,17 +47,22 @@ from __future__ import annotations
 
 import functools
 import math
+import sys
 import time
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from model import NU, NW, NX, Platform
-from model.numeric import NumericFunction
-from ocp.nmpc import multiple_shooting as ms
-from ocp.nmpc import stagewise
-from ocp.nmpc.layout import JET_VARIABLES
-from sim.plant import Plant
+HERE = Path(__file__).resolve().parent
+sys.path[:0] = [str(HERE.parent), str(HERE)]     # this checkout's code, not an installed one
+
+from model import NU, NW, NX, Platform  # noqa: E402
+from model.numeric import NumericFunction  # noqa: E402
+from ocp.nmpc import multiple_shooting as ms  # noqa: E402
+from ocp.nmpc import stagewise  # noqa: E402
+from ocp.nmpc.layout import JET_VARIABLES  # noqa: E402
+from sim.plant import Plant  # noqa: E402
 
 N_DEFAULT = 40
 H = 1.0

@@ -14,15 +14,19 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
 
-from model import Platform
-from ocp.classical.backstepping import REF_COLUMNS, Backstepping, BacksteppingLaw, default_config
-from sim.environment import ConstantCurrent
-from sim.simulate import simulate
-from sim.tasks import TASKS, Task
+HERE = Path(__file__).resolve().parent
+sys.path[:0] = [str(HERE.parent), str(HERE)]     # this checkout's code, not an installed one
+
+from model import Platform  # noqa: E402
+from ocp.classical.backstepping import REF_COLUMNS, Backstepping, BacksteppingLaw, default_config  # noqa: E402
+from sim.environment import ConstantCurrent  # noqa: E402
+from sim.simulate import simulate  # noqa: E402
+from sim.tasks import TASKS, Task  # noqa: E402
 
 
 class _Shadow(Backstepping):

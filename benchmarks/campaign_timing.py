@@ -21,9 +21,12 @@ import time
 import warnings
 from pathlib import Path
 
-from sim.cli import build_parser, campaign_config
-from sim.study import STUDIES, run_campaign
-from sim.study.report import build_report
+HERE = Path(__file__).resolve().parent
+sys.path[:0] = [str(HERE.parent), str(HERE)]     # this checkout's code, not an installed one
+
+from sim.cli import build_parser, campaign_config  # noqa: E402
+from sim.study import STUDIES, run_campaign  # noqa: E402
+from sim.study.report import build_report  # noqa: E402
 
 #: The studies of the paper's evaluation (Sec. V): ``reproduce`` without the parasitic-thrust
 #: study.

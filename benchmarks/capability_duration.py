@@ -24,11 +24,14 @@ import sys
 import time
 from pathlib import Path
 
-from sim.io import all_versions, loadavg, machine_info
-from sim.study.capability import CapabilityConfig
-from sim.study.capability.config import DEFAULT_DURATION_S, DEFAULT_SETTLING_TIME_S
-from sim.study.capability.dynamic import run_dynamic
-from sim.study.capability.run import static_capability
+HERE = Path(__file__).resolve().parent
+sys.path[:0] = [str(HERE.parent), str(HERE)]     # this checkout's code, not an installed one
+
+from sim.io import all_versions, loadavg, machine_info  # noqa: E402
+from sim.study.capability import CapabilityConfig  # noqa: E402
+from sim.study.capability.config import DEFAULT_DURATION_S, DEFAULT_SETTLING_TIME_S  # noqa: E402
+from sim.study.capability.dynamic import run_dynamic  # noqa: E402
+from sim.study.capability.run import static_capability  # noqa: E402
 
 OUT = Path("benchmarks/results")
 

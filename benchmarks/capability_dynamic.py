@@ -24,11 +24,14 @@ import sys
 import time
 from pathlib import Path
 
-from sim.study.capability import QUICK_DIRECTIONS, CapabilityConfig
-from sim.study.capability.config import QUICK_DURATION_S, QUICK_SETTLING_TIME_S
-from sim.study.capability.dynamic import capability_spec, run_dynamic
-from sim.study.capability.run import static_capability
-from sim.study.engine.spec import execute
+HERE = Path(__file__).resolve().parent
+sys.path[:0] = [str(HERE.parent), str(HERE)]     # this checkout's code, not an installed one
+
+from sim.study.capability import QUICK_DIRECTIONS, CapabilityConfig  # noqa: E402
+from sim.study.capability.config import QUICK_DURATION_S, QUICK_SETTLING_TIME_S  # noqa: E402
+from sim.study.capability.dynamic import capability_spec, run_dynamic  # noqa: E402
+from sim.study.capability.run import static_capability  # noqa: E402
+from sim.study.engine.spec import execute  # noqa: E402
 
 OUT = Path("benchmarks/results")
 

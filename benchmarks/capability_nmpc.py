@@ -47,22 +47,24 @@ import sys
 import time
 from pathlib import Path
 
-from model import VerenikiParams
-from ocp.nmpc.config import NMPCConfig
-from sim.cli.capability import capability_config, capability_options
-from sim.io import loadavg, machine_info
-from sim.study.capability import CapabilityConfig
-from sim.study.capability.dynamic import TASK, DynamicPlan, SearchSettings, capability_spec
-from sim.study.capability.footprint import Footprint, judge
-from sim.study.capability.report import build_document, settings_entry, static_entry
-from sim.study.capability.run import static_capability, write_outputs
-from sim.study.engine.schedule import RunQueue
-from sim.study.engine.spec import execute
-from sim.study.engine.store import RunStore
-from sim.tasks import get_task
+HERE = Path(__file__).resolve().parent
+sys.path[:0] = [str(HERE.parent), str(HERE)]     # this checkout's code, not an installed one
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 from process_timing import LoadSampler, children_cpu  # noqa: E402
+
+from model import VerenikiParams  # noqa: E402
+from ocp.nmpc.config import NMPCConfig  # noqa: E402
+from sim.cli.capability import capability_config, capability_options  # noqa: E402
+from sim.io import loadavg, machine_info  # noqa: E402
+from sim.study.capability import CapabilityConfig  # noqa: E402
+from sim.study.capability.dynamic import TASK, DynamicPlan, SearchSettings, capability_spec  # noqa: E402
+from sim.study.capability.footprint import Footprint, judge  # noqa: E402
+from sim.study.capability.report import build_document, settings_entry, static_entry  # noqa: E402
+from sim.study.capability.run import static_capability, write_outputs  # noqa: E402
+from sim.study.engine.schedule import RunQueue  # noqa: E402
+from sim.study.engine.spec import execute  # noqa: E402
+from sim.study.engine.store import RunStore  # noqa: E402
+from sim.tasks import get_task  # noqa: E402
 
 RESULTS = Path("benchmarks/results")
 DIRECTIONS_4 = "0,90,180,270"

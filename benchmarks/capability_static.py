@@ -17,11 +17,15 @@ import argparse
 import json
 import math
 import statistics
+import sys
 import time
 from pathlib import Path
 
-from sim.io import all_versions, machine_info
-from sim.study.capability import (
+HERE = Path(__file__).resolve().parent
+sys.path[:0] = [str(HERE.parent), str(HERE)]     # this checkout's code, not an installed one
+
+from sim.io import all_versions, machine_info  # noqa: E402
+from sim.study.capability import (  # noqa: E402
     CASES,
     DEFAULT_DIRECTIONS,
     CapabilityConfig,
@@ -30,7 +34,7 @@ from sim.study.capability import (
     StaticCapability,
     static_capability,
 )
-from sim.study.capability import loads as loads_module
+from sim.study.capability import loads as loads_module  # noqa: E402
 
 
 def _timed(fn):

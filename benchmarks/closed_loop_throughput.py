@@ -42,8 +42,11 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
-from sim.io import machine_info
-from sim.study.engine.spec import RunSpec, execute
+HERE = Path(__file__).resolve().parent
+sys.path[:0] = [str(HERE.parent), str(HERE)]     # this checkout's code, not an installed one
+
+from sim.io import machine_info  # noqa: E402
+from sim.study.engine.spec import RunSpec, execute  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -24,7 +25,10 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-import codegen
+HERE = Path(__file__).resolve().parent
+sys.path[:0] = [str(HERE.parent), str(HERE)]     # this checkout's code, not an installed one
+
+import codegen  # noqa: E402
 
 NX, NU, DT, SUBSTEPS = 6, 3, 0.5, 4
 

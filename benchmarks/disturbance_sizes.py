@@ -14,13 +14,17 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
 
-from model import VerenikiParams
-from sim.io import all_versions, machine_info
-from sim.sea_forces import SOURCES, force_sizes, rest_forces
+HERE = Path(__file__).resolve().parent
+sys.path[:0] = [str(HERE.parent), str(HERE)]     # this checkout's code, not an installed one
+
+from model import VerenikiParams  # noqa: E402
+from sim.io import all_versions, machine_info  # noqa: E402
+from sim.sea_forces import SOURCES, force_sizes, rest_forces  # noqa: E402
 
 KEYS = ("F_push_mean_N", "F_rms_N", "F_peak_N", "N_rms_Nm", "N_peak_Nm")
 

@@ -9,16 +9,20 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from model import Platform
-from ocp.lmpc.controller import TUNINGS, LaguerreMPCDesign, critical_alpha, stability_table
-from sim import TASKS, simulate
-from sim.environment import CalmWater, ConstantCurrent, SeaConfig, SeaEnvironment
-from sim.sensors import GPSCompassSensor
+HERE = Path(__file__).resolve().parent
+sys.path[:0] = [str(HERE.parent), str(HERE)]     # this checkout's code, not an installed one
+
+from model import Platform  # noqa: E402
+from ocp.lmpc.controller import TUNINGS, LaguerreMPCDesign, critical_alpha, stability_table  # noqa: E402
+from sim import TASKS, simulate  # noqa: E402
+from sim.environment import CalmWater, ConstantCurrent, SeaConfig, SeaEnvironment  # noqa: E402
+from sim.sensors import GPSCompassSensor  # noqa: E402
 
 ALPHAS = (-0.05, -0.01, -1e-5, 0.0, 0.01, 0.02, 0.03, 0.05, 0.1, 0.3)
 

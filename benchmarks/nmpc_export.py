@@ -16,16 +16,20 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from ocp.nmpc.codegen import compiler_argv
-from ocp.nmpc.export import export_config, write_project
-from ocp.nmpc.export.library import build_library, compiler_identity
-from sim import deploy
-from sim.io import machine_info
+HERE = Path(__file__).resolve().parent
+sys.path[:0] = [str(HERE.parent), str(HERE)]     # this checkout's code, not an installed one
+
+from ocp.nmpc.codegen import compiler_argv  # noqa: E402
+from ocp.nmpc.export import export_config, write_project  # noqa: E402
+from ocp.nmpc.export.library import build_library, compiler_identity  # noqa: E402
+from sim import deploy  # noqa: E402
+from sim.io import machine_info  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"

@@ -14,15 +14,19 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from model import Platform
-from ocp.nmpc import make_nmpc
-from sim import TASKS, simulate
-from sim.io import machine_info
+HERE = Path(__file__).resolve().parent
+sys.path[:0] = [str(HERE.parent), str(HERE)]     # this checkout's code, not an installed one
+
+from model import Platform  # noqa: E402
+from ocp.nmpc import make_nmpc  # noqa: E402
+from sim import TASKS, simulate  # noqa: E402
+from sim.io import machine_info  # noqa: E402
 
 VARIANTS = {
     # sqpmethod + qrqp (exact Hessian) warm-started, fatrop for the first step and as rescue

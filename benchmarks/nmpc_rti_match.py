@@ -31,10 +31,13 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from sim.io import loadavg, machine_info
-from sim.sensors import DEFAULT_SENSOR
-from sim.study.engine.campaign import DEFAULT_ENVIRONMENT, DEFAULT_ENVIRONMENT_CONFIG
-from sim.study.engine.spec import RunSpec, execute, pairs
+HERE = Path(__file__).resolve().parent
+sys.path[:0] = [str(HERE.parent), str(HERE)]     # this checkout's code, not an installed one
+
+from sim.io import loadavg, machine_info  # noqa: E402
+from sim.sensors import DEFAULT_SENSOR  # noqa: E402
+from sim.study.engine.campaign import DEFAULT_ENVIRONMENT, DEFAULT_ENVIRONMENT_CONFIG  # noqa: E402
+from sim.study.engine.spec import RunSpec, execute, pairs  # noqa: E402
 
 MODES = ("converged", "rti")
 METRICS = ("E_J", "G", "PI")

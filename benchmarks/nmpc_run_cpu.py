@@ -47,12 +47,15 @@ import sys
 import tempfile
 from pathlib import Path
 
-from nmpc_step_kinds import interleaved, parse_settings
+HERE = Path(__file__).resolve().parent
+sys.path[:0] = [str(HERE.parent), str(HERE)]     # this checkout's code, not an installed one
 
-from ocp.interface import config_from_settings
-from ocp.nmpc import NMPCConfig
-from sim.io import loadavg, machine_info, write_json
-from sim.progress import Progress
+from nmpc_step_kinds import interleaved, parse_settings  # noqa: E402
+
+from ocp.interface import config_from_settings  # noqa: E402
+from ocp.nmpc import NMPCConfig  # noqa: E402
+from sim.io import loadavg, machine_info, write_json  # noqa: E402
+from sim.progress import Progress  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"

@@ -23,14 +23,18 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from ocp.registry import available_controllers
-from sim import TASKS, simulate
-from sim.environment import CalmWater, ConstantCurrent
+HERE = Path(__file__).resolve().parent
+sys.path[:0] = [str(HERE.parent), str(HERE)]     # this checkout's code, not an installed one
+
+from ocp.registry import available_controllers  # noqa: E402
+from sim import TASKS, simulate  # noqa: E402
+from sim.environment import CalmWater, ConstantCurrent  # noqa: E402
 
 # label -> (registry name, settings)
 VARIANTS = {

@@ -13,18 +13,22 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from model import Platform
-from ocp.registry import make_controller
-from sim import simulate
-from sim.io import machine_info
-from sim.plant import Plant
-from sim.sensors import IdealSensor
-from sim.tasks import get_task
+HERE = Path(__file__).resolve().parent
+sys.path[:0] = [str(HERE.parent), str(HERE)]     # this checkout's code, not an installed one
+
+from model import Platform  # noqa: E402
+from ocp.registry import make_controller  # noqa: E402
+from sim import simulate  # noqa: E402
+from sim.io import machine_info  # noqa: E402
+from sim.plant import Plant  # noqa: E402
+from sim.sensors import IdealSensor  # noqa: E402
+from sim.tasks import get_task  # noqa: E402
 
 
 def main() -> None:

@@ -26,10 +26,12 @@ import sys
 import time
 from pathlib import Path
 
-from sim.io import machine_info
+HERE = Path(__file__).resolve().parent
+sys.path[:0] = [str(HERE.parent), str(HERE)]     # this checkout's code, not an installed one
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 from process_timing import LoadSampler, children_cpu  # noqa: E402
+
+from sim.io import machine_info  # noqa: E402
 
 OUT = Path("benchmarks/results")
 

@@ -94,7 +94,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+HERE = Path(__file__).resolve().parent
+sys.path[:0] = [str(HERE.parent), str(HERE)]
 
 import bench_ocp as bo  # noqa: E402
 from peers import bench as peer_bench  # noqa: E402
