@@ -70,9 +70,8 @@ class NMPCConfig:
     ``qp_solver="hpipm"``, ``real_time_iterations`` (3 unless given, at most 10),
     ``rti_hessian`` (``"jets"`` unless given; with ``hessian="exact"`` alone) and
     ``cold_start_solver`` (fatrop unless given; not ``"sqp"``), and ``real_time_iterations``
-    and ``rti_hessian`` apply to it alone: the real-time iteration is one scheme, the converged mode solves to
-    ``tol``. The tuning behind the defaults:
-    ``docs/nmpc.md``.
+    and ``rti_hessian`` apply to it alone: the real-time iteration is one scheme, the converged
+    mode solves to ``tol``. The tuning behind the defaults: ``docs/nmpc.md``.
     """
 
     discretisation: Discretisation

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from model import NU, NX
+
 #: Scale of the state: the NLP's variables are ``z = x / X_SCALE``, O(1) in operation.
 X_SCALE = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.01, 1e3, 1e3, 1e3, 1.0, 1.0, 1.0])
 #: Scale of the command: ``v = u / U_SCALE``.
@@ -13,7 +15,7 @@ U_SCALE = np.array([1e3, 1e3, 1e3, 1.0, 1.0, 1.0])
 #: The jets' thrusts and angles among one stage's variables ``(z, v)``, as states (``z[6:12]``)
 #: and as commands (``v``): where the bilinear jet forces ``J sin phi`` put the dynamics'
 #: curvature that a real-time step needs (``rti_hessian="jets"``).
-JET_VARIABLES = tuple(range(6, 18))
+JET_VARIABLES = tuple(range(6, NX + NU))
 NJ = 3          # steady-state thrust target of the jets [N]
 NPW = 14        # runtime: q_eta, terminal_eta, q_nu, terminal_nu (3 each), w_travel, travel_smoothing
 
