@@ -179,7 +179,6 @@ class ProblemSolvers:
         key = (solver, tuple(sorted(overrides.items())))
         if key in self._functions:
             return self._functions[key]
-        S = self.nlpsol(solver, **overrides)
         x0 = ca.MX.sym("x0", NX)
         eta_ref = ca.MX.sym("eta_ref", NREF)
         d_hat = ca.MX.sym("d_hat", ND)
@@ -193,7 +192,8 @@ class ProblemSolvers:
         rti = nmpc_rti.is_rti(self.config, solver, overrides)
         if rti:
             sol = nmpc_rti.rti_solution(self, w0, par, lbw, ubw, lam_x0, lam_g0)
-        else:
+        else:   # the real-time step is its own QP: no nlpsol to build for it
+            S = self.nlpsol(solver, **overrides)
             sol = S(x0=w0, p=par, lbx=lbw, ubx=ubw, lbg=ca.DM(self.lbg), ubg=ca.DM(self.ubg),
                     lam_x0=lam_x0, lam_g0=lam_g0)
         post = self.post_rti if rti else self.post
