@@ -310,6 +310,19 @@ def test_the_real_time_iteration_is_one_scheme():
     assert NMPCConfig(mode="rti", real_time_iterations=1).real_time_iterations == 1
 
 
+@pytest.mark.parametrize("settings, fragment", [
+    ({"mode": "converged", "rti_hessian": "jets"}, "rti_hessian='jets' applies to mode='rti'"),
+    ({"hessian": "gauss-newton", "rti_hessian": "exact"}, "applies with hessian='exact' only"),
+    ({"rti_hessian": "gauss-newton"}, "rti_hessian='gauss-newton' is not known"),
+])
+def test_the_real_time_hessian_is_refused_where_it_does_not_apply(settings, fragment):
+    with pytest.raises(ValueError, match=fragment):
+        NMPCConfig(**settings)
+    assert NMPCConfig().rti_hessian == "jets"
+    assert NMPCConfig(mode="converged").rti_hessian == ""
+    assert NMPCConfig(hessian="gauss-newton").rti_hessian == ""
+
+
 def test_stats_free_function_path_gives_the_same_closed_loop():
     # A generated solver has no stats(): the controller then judges a plan by the Function's own
     # max_violation and kkt_inf outputs. The in-memory Function stands in for the generated one.
