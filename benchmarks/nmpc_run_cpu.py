@@ -24,7 +24,11 @@ during every run (the other core busy, as on a platform computer that does more 
 ``--compare KEY=VALUE`` (repeatable) adds a second variant, the same settings plus these,
 run interleaved with the first one run by run (which of the two goes first alternates from one
 repeat to the next), so that the two figures share the machine's spell: this VM's speed moves
-by up to 2x between spells, and a start-up's CPU by a second.
+by up to 2x between spells, and a start-up's CPU by a second. ``--compare-controller nmpc-c``
+makes the second variant the exported C library of the same settings (``vereniki run
+--controller nmpc-c``: the same generated Functions behind its own C driver, EKF and guard, no
+Python in the step), built before the clock: what the same run costs without the Python
+NMPC's own work.
 
 Prints a table and writes ``benchmarks/results/nmpc_run_cpu.json`` (per seed the two CPU times
 and their difference, the same of the loops, the step times, the medians over seeds, machine
@@ -33,7 +37,8 @@ the second variant's under ``compare``; ``--busy``: ``nmpc_run_cpu_busy.json``).
 asserts nothing. Bad input is refused before any run, in one line with exit 2.
 
     python benchmarks/nmpc_run_cpu.py [--seeds 0,1,2] [--repeats 1] [--set KEY=VALUE ...]
-        [--compare KEY=VALUE ...] [--busy] [--out benchmarks/results/nmpc_run_cpu.json]
+        [--compare KEY=VALUE ...] [--compare-controller nmpc|nmpc-c] [--busy]
+        [--out benchmarks/results/nmpc_run_cpu.json]
 """
 
 from __future__ import annotations
@@ -54,6 +59,7 @@ from nmpc_step_kinds import interleaved, parse_settings  # noqa: E402
 
 from ocp.interface import config_from_settings  # noqa: E402
 from ocp.nmpc import NMPCConfig  # noqa: E402
+from ocp.nmpc.export import export_config  # noqa: E402
 from sim.io import loadavg, machine_info, write_json  # noqa: E402
 from sim.progress import Progress  # noqa: E402
 
@@ -67,14 +73,17 @@ STEP_KEYS = ("solve_time_median_ms", "solve_time_p99_ms", "solve_time_max_ms",
              "feedback_time_p99_ms", "feedback_time_max_ms", "controller_failures")
 #: The closed loop's own CPU in a run's record [s].
 LOOP_KEY = "cpu_time_s"
+#: The controllers a variant can run: the Python NMPC and its exported C library.
+CONTROLLERS = ("nmpc", "nmpc-c")
 
 
 
-def run_cpu(t_final: float, seed: int, settings: list,
+def run_cpu(t_final: float, seed: int, variant: tuple,
             out_dir: str) -> tuple[float, float, dict]:
-    """User + sys CPU [s] of one ``vereniki run`` child process, its closed loop's own CPU [s]
-    and its run's step times."""
-    cmd = [sys.executable, "-m", "sim.cli", "run", "--task", "A", "--controller", "nmpc",
+    """User + sys CPU [s] of one ``vereniki run`` child process of ``variant`` (controller,
+    settings), its closed loop's own CPU [s] and its run's step times."""
+    controller, settings = variant
+    cmd = [sys.executable, "-m", "sim.cli", "run", "--task", "A", "--controller", controller,
            "--set", "mode=rti", *[a for s in settings for a in ("--set", s)],
            "--t-final", f"{t_final:g}", "--seed", str(seed), "--out", out_dir, "--name", "run",
            "--overwrite"]
@@ -92,10 +101,15 @@ def run_cpu(t_final: float, seed: int, settings: list,
             {k: metrics.get(k) for k in STEP_KEYS})
 
 
-def settings_problem(settings: list) -> str | None:
-    """Why the NMPC settings ``KEY=VALUE`` (with ``mode=rti``) are refused, or ``None``."""
+def settings_problem(settings: list, controller: str = "nmpc") -> str | None:
+    """Why the NMPC settings ``KEY=VALUE`` (with ``mode=rti``) are refused for
+    ``controller``, or ``None``."""
     try:
-        config_from_settings(NMPCConfig, {"mode": "rti", **parse_settings(settings)})
+        given = {"mode": "rti", **parse_settings(settings)}
+        if controller == "nmpc-c":
+            export_config(given)            # what the export cannot reproduce, too
+        else:
+            config_from_settings(NMPCConfig, given)
     except ValueError as exc:
         return f"--set/--compare {settings!r}: {exc} (NAME=VALUE pairs of NMPC settings)"
     return None
@@ -123,11 +137,11 @@ def summary(rows: list) -> dict:
 
 
 def measure(seeds: list, repeats: int, variants: list, tmp: str) -> list:
-    """Per variant (a list of settings) the seeds' rows, the variants interleaved run by run
+    """Per variant (controller, list of settings) the seeds' rows, the variants interleaved run by run
     (progress on stderr: a pair is a 600 s run and its 1 s run)."""
     with Progress(len(variants) * (1 + len(seeds) * repeats), "nmpc_run_cpu", "pair") as bar:
-        for settings in variants:                    # compiles, if anything is missing
-            run_cpu(1.0, seeds[0], settings, tmp)
+        for variant in variants:                     # compiles, if anything is missing
+            run_cpu(1.0, seeds[0], variant, tmp)
             bar.update()
         rows = [[] for _ in variants]
         for seed in seeds:
@@ -167,8 +181,9 @@ def print_table(title: str, rows: list) -> None:
           f"{s['loop_beyond_median_s']:.3f} s, max {s['loop_beyond_max_s']:.3f} s")
 
 
-def command(settings: list) -> str:
-    return ("vereniki run --task A --controller nmpc --set mode=rti "
+def command(variant: tuple) -> str:
+    controller, settings = variant
+    return (f"vereniki run --task A --controller {controller} --set mode=rti "
             + "".join(f"--set {s} " for s in settings) + "--t-final 600 (minus --t-final 1)")
 
 
@@ -180,6 +195,9 @@ def main(argv=None) -> int:
                     help="further NMPC settings KEY=VALUE (besides mode=rti)")
     ap.add_argument("--compare", action="append", default=[],
                     help="a second variant's settings KEY=VALUE on top of --set, interleaved")
+    ap.add_argument("--compare-controller", default=None,
+                    help=f"the second variant's controller, one of {', '.join(CONTROLLERS)} "
+                    "(nmpc-c: the exported C library)")
     ap.add_argument("--busy", action="store_true", help="one more process busy during the runs")
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
@@ -191,9 +209,15 @@ def main(argv=None) -> int:
     if args.repeats < 1:
         print(f"--repeats={args.repeats} is not allowed: at least 1")
         return 2
-    variants = [args.settings] + ([args.settings + args.compare] if args.compare else [])
-    for settings in variants:
-        why = settings_problem(settings)
+    if args.compare_controller is not None and args.compare_controller not in CONTROLLERS:
+        print(f"--compare-controller {args.compare_controller!r} is not allowed; choose one of "
+              f"{', '.join(CONTROLLERS)}")
+        return 2
+    variants = [("nmpc", args.settings)]
+    if args.compare or args.compare_controller:
+        variants.append((args.compare_controller or "nmpc", args.settings + args.compare))
+    for controller, settings in variants:
+        why = settings_problem(settings, controller)
         if why:
             print(why)
             return 2
@@ -207,12 +231,12 @@ def main(argv=None) -> int:
         if load is not None:
             load.kill()
             load.wait()
-    result = {"command": command(args.settings), **summary(rows[0]), "busy": args.busy,
+    result = {"command": command(variants[0]), **summary(rows[0]), "busy": args.busy,
               "repeats": args.repeats, "machine": machine_info()}
-    print_table(command(args.settings), rows[0])
-    if args.compare:
-        result["compare"] = {"settings": args.compare, "command": command(variants[1]),
-                             **summary(rows[1])}
+    print_table(command(variants[0]), rows[0])
+    if len(variants) > 1:
+        result["compare"] = {"settings": args.compare, "controller": variants[1][0],
+                             "command": command(variants[1]), **summary(rows[1])}
         print_table(command(variants[1]), rows[1])
     result["machine"]["loadavg_end"] = loadavg()
     print(f"written {write_json(result, out)}")

@@ -39,6 +39,10 @@ import sea_plan  # noqa: E402
     (nmpc_run_cpu, ["--seeds", "0,x"], "comma-separated integers"),
     (nmpc_run_cpu, ["--set", "nonsense=1"], "'nonsense' is not known"),
     (nmpc_run_cpu, ["--compare", "host_blas=/no/such/build"], "host_blas"),
+    (nmpc_run_cpu, ["--compare-controller", "lmpc"], "--compare-controller 'lmpc' is not allowed"),
+    # the export reproduces the QP feedback alone: refused before the build, not after it
+    (nmpc_run_cpu, ["--compare-controller", "nmpc-c", "--set", "rti_feedback=predictor"],
+     "rti_feedback='predictor' is not allowed in an export"),
 ])
 def test_bad_input_gives_exit_2_one_line_and_no_file(module, args, fragment, tmp_path, capsys):
     out = tmp_path / "result.json"
@@ -52,15 +56,19 @@ def test_the_run_cpu_benchmark_reports_progress_off_a_terminal_pair_by_pair(monk
     # its runs are child processes of minutes in all: stubbed here, the order and the lines kept
     calls = []
 
-    def run_cpu(t_final, seed, settings, out_dir):
-        calls.append((t_final, seed, tuple(settings)))
+    def run_cpu(t_final, seed, variant, out_dir):
+        calls.append((t_final, seed, variant[0], tuple(variant[1])))
         return 4.0 + t_final / 600.0, 0.05 + t_final / 600.0 + 0.01 * len(calls), {}
 
     monkeypatch.setattr(nmpc_run_cpu, "run_cpu", run_cpu)
-    rows = nmpc_run_cpu.measure([0, 1], 2, [[], ["host_blas=auto"]], "unused")
+    rows = nmpc_run_cpu.measure([0, 1], 2, [("nmpc", []), ("nmpc-c", [])], "unused")
     err = capsys.readouterr().err.splitlines()
     # two compiles, then per seed and repeat both variants (a 600 s run and its 1 s run each)
     assert len(calls) == 2 + 2 * 2 * 2 * 2
+    # each variant's controller runs its own runs, the order alternating from repeat to repeat
+    assert [c[2] for c in calls[:2]] == ["nmpc", "nmpc-c"]
+    assert [c[2] for c in calls[2:10:2]] == ["nmpc", "nmpc-c", "nmpc-c", "nmpc"]
+    assert [c[0] for c in calls[2:6]] == [600.0, 1.0, 600.0, 1.0]
     assert err[-1].startswith("[nmpc_run_cpu] 10/10 pairs (100 %)") and "0 failed" in err[-1]
     # the figure is the 600 s run's CPU less the 1 s run's, per seed and variant, and the same of
     # their loops (the least of each over the repeats)
