@@ -223,6 +223,7 @@ def main(argv=None) -> int:
             return 2
     out = Path(args.out or RESULTS / ("nmpc_run_cpu_busy.json" if args.busy
                                       else "nmpc_run_cpu.json"))
+    machine = machine_info()                 # its load average is the start's
     load = (subprocess.Popen([sys.executable, "-c", LOAD]) if args.busy else None)
     try:
         with tempfile.TemporaryDirectory() as tmp:
@@ -232,7 +233,7 @@ def main(argv=None) -> int:
             load.kill()
             load.wait()
     result = {"command": command(variants[0]), **summary(rows[0]), "busy": args.busy,
-              "repeats": args.repeats, "machine": machine_info()}
+              "repeats": args.repeats, "machine": machine}
     print_table(command(variants[0]), rows[0])
     if len(variants) > 1:
         result["compare"] = {"settings": args.compare, "controller": variants[1][0],
