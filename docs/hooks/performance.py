@@ -430,8 +430,9 @@ class Benchmark(NamedTuple):
 
     @property
     def script(self) -> str:
-        """The benchmark's script, relative to the repository (the command's last word)."""
-        return self.command.split()[-1]
+        """The benchmark's script, relative to the repository (the command's ``.py`` word;
+        options may follow it)."""
+        return next(w for w in self.command.split() if w.endswith(".py"))
 
 
 #: The benchmarks whose results files the page expects, by file stem.
@@ -508,6 +509,12 @@ KNOWN: dict[str, Benchmark] = {
         "nmpc` for 600 s and for 1 s (start-up) in the realistic sea, whole process, per seed; "
         "the CPU of 599 simulated seconds is the difference.",
         "python benchmarks/nmpc_run_cpu.py", nmpc_run_cpu),
+    "nmpc_run_cpu_exported": Benchmark(
+        "The same run on the exported C library", "The run above with the Python NMPC and "
+        "with `--controller nmpc-c` (the exported library: the same generated Functions behind "
+        "its own C driver, EKF and guard), interleaved: what the run costs without the Python "
+        "NMPC's own work.", "python benchmarks/nmpc_run_cpu.py --compare-controller nmpc-c",
+        nmpc_run_cpu),
     "capability_transient": Benchmark(
         "Failure-transient limits", "The jet fails at the settling time and the controller is "
         "told 1 s later (`--failure transient`, `--quick` runs), at 4 directions, per "
