@@ -398,6 +398,27 @@ def nmpc_run_cpu(doc: dict) -> str:
             "at most 1.0 s beyond start-up.")
 
 
+def nmpc_horizon(doc: dict) -> str:
+    """``benchmarks/nmpc_horizon.py``: per case and horizon the means over the seeds, their
+    differences from the first horizon's, and the loop's CPU per run."""
+    head = ("case", "N", "E [MJ]", "G [m s]", "PI [W m]", "d_max [m]", "ΔE", "ΔG", "ΔPI",
+            "loop CPU least / median [s]", "failed steps")
+    rows = []
+    for label, case in doc["summary"].items():
+        for n, v in case.items():
+            rel = v.get("relative") or {}
+            rows.append((label if n == next(iter(case)) else "", n, f"{v['E_J'] / 1e6:.3f}",
+                         f"{v['G']:.1f}", f"{v['PI']:.4g}", f"{v['d_max_m']:.2f}",
+                         *(f"{100 * rel[k]:+.2f} %" if k in rel else "" for k in
+                           ("E_J", "G", "PI")),
+                         f"{v['cpu_least_s']:.3f} / {v['cpu_median_s']:.3f}",
+                         v["failed_steps"]))
+    return (table(head, rows) + f"\n\n`{doc['command']}`: {doc['t_final_s']:g} s runs, seeds "
+            f"{', '.join(map(str, doc['seeds']))}, means over the seeds; Δ against N = "
+            f"{doc['horizons'][0]}; the loop's thread CPU per run, the horizons of a seed back "
+            "to back.")
+
+
 def nmpc_feedback_latency(doc: dict) -> str:
     """``benchmarks/nmpc_feedback_latency.py``: the feedback phase against the whole step per
     feedback and seed, and the ratio's spread against its target."""
@@ -515,6 +536,15 @@ KNOWN: dict[str, Benchmark] = {
         "its own C driver, EKF and guard), interleaved: what the run costs without the Python "
         "NMPC's own work.", "python benchmarks/nmpc_run_cpu.py --compare-controller nmpc-c",
         nmpc_run_cpu),
+    "nmpc_run_cpu_horizon_30": Benchmark(
+        "The same run with a 30 s horizon", "The run above at the shipped horizon (40 "
+        "intervals of 1 s) and at 30, interleaved.",
+        "python benchmarks/nmpc_run_cpu.py --compare horizon=30", nmpc_run_cpu),
+    "nmpc_horizon": Benchmark(
+        "The NMPC's horizon", "600 s sea runs of the real-time NMPC at each horizon: Tasks A "
+        "and B at the shipped tuning and Task B at the studies' d_max-matched one; what a "
+        "shorter horizon saves in CPU and what it costs in E, G and PI.",
+        "python benchmarks/nmpc_horizon.py", nmpc_horizon),
     "capability_transient": Benchmark(
         "Failure-transient limits", "The jet fails at the settling time and the controller is "
         "told 1 s later (`--failure transient`, `--quick` runs), at 4 directions, per "

@@ -1,9 +1,11 @@
 """The NMPC run benchmarks refuse bad input before any run, in one line with exit 2, and leave
 no results file (``benchmarks/nmpc_step_kinds.py``, ``benchmarks/nmpc_feedback_latency.py``,
-``benchmarks/fatrop_derivatives.py``, ``benchmarks/sea_plan.py``, ``benchmarks/nmpc_run_cpu.py``)."""
+``benchmarks/fatrop_derivatives.py``, ``benchmarks/sea_plan.py``, ``benchmarks/nmpc_run_cpu.py``,
+``benchmarks/nmpc_horizon.py``)."""
 
 from __future__ import annotations
 
+import json
 import statistics
 import sys
 from pathlib import Path
@@ -15,6 +17,7 @@ sys.path.insert(0, str(BENCH))
 
 import fatrop_derivatives  # noqa: E402
 import nmpc_feedback_latency  # noqa: E402
+import nmpc_horizon  # noqa: E402
 import nmpc_run_cpu  # noqa: E402
 import nmpc_step_kinds  # noqa: E402
 import sea_plan  # noqa: E402
@@ -39,6 +42,11 @@ import sea_plan  # noqa: E402
     (nmpc_run_cpu, ["--seeds", "0,x"], "comma-separated integers"),
     (nmpc_run_cpu, ["--set", "nonsense=1"], "'nonsense' is not known"),
     (nmpc_run_cpu, ["--compare", "host_blas=/no/such/build"], "host_blas"),
+    (nmpc_horizon, ["--horizons", "40,x"], "comma-separated integers"),
+    (nmpc_horizon, ["--horizons", "40,0"], "horizon=0 is not allowed"),
+    (nmpc_horizon, ["--horizons", "30,30"], "each horizon once"),
+    (nmpc_horizon, ["--seeds", "0"], "--seeds=0 is not allowed"),
+    (nmpc_horizon, ["--t-final", "nan"], "outside the allowed range [2, 86400] s"),
     (nmpc_run_cpu, ["--compare-controller", "lmpc"], "--compare-controller 'lmpc' is not allowed"),
     # the export reproduces the QP feedback alone: refused before the build, not after it
     (nmpc_run_cpu, ["--compare-controller", "nmpc-c", "--set", "rti_feedback=predictor"],
@@ -78,3 +86,32 @@ def test_the_run_cpu_benchmark_reports_progress_off_a_terminal_pair_by_pair(monk
         assert r["loop_beyond_s"] == pytest.approx(r["loop_600s_s"] - r["loop_1s_s"])
     s = nmpc_run_cpu.summary(rows[0])
     assert s["loop_beyond_median_s"] == statistics.median(r["loop_beyond_s"] for r in rows[0])
+
+
+def test_the_horizon_benchmark_alternates_the_horizons_and_compares_with_the_first(monkeypatch,
+                                                                                   tmp_path):
+    # its runs are 600 s closed loops: stubbed, each horizon's E 1 % lower per interval less
+    calls = []
+
+    def run(task, aggressiveness, horizon, seed, t_final):
+        calls.append((task, aggressiveness, horizon, seed, t_final))
+        e = 1e8 * (1.0 - 0.01 * (40 - horizon)) + seed
+        return {"status": "ok", "failed_steps": seed, "cpu_s": horizon / 40.0 + seed,
+                "E_J": e, "G": 100.0, "PI": e * 1e-6, "d_max_m": 1.0}
+
+    monkeypatch.setattr(nmpc_horizon, "run", run)
+    out = tmp_path / "h.json"
+    assert nmpc_horizon.main(["--horizons", "40,30", "--seeds", "2", "--out", str(out)]) == 0
+    # one 1 s compile run per horizon, then per case and seed both horizons, the order turned
+    assert [(c[2], c[4]) for c in calls[:2]] == [(40, 1.0), (30, 1.0)]
+    timed = calls[2:]
+    assert len(timed) == len(nmpc_horizon.CASES) * 2 * 2
+    assert [c[2] for c in timed[:4]] == [40, 30, 30, 40] and {c[4] for c in timed} == {600.0}
+    assert {(c[0], c[1]) for c in timed} == {(t, a) for _, t, a in nmpc_horizon.CASES}
+    doc = json.loads(out.read_text())
+    for label, *_ in nmpc_horizon.CASES:
+        short, ref = doc["summary"][label]["30"], doc["summary"][label]["40"]
+        assert ref["relative"]["E_J"] == 0.0
+        assert short["relative"]["E_J"] == pytest.approx(-0.1, rel=1e-6)
+        assert short["cpu_least_s"] == 0.75 and short["cpu_median_s"] == pytest.approx(1.25)
+        assert short["failed_steps"] == 1 and short["seeds"] == 2

@@ -1,0 +1,172 @@
+"""The NMPC's horizon against its closed loop: what a shorter horizon saves, and what it costs.
+
+For each horizon N (``--horizons``, intervals of the shipped 1 s) the real-time NMPC (the
+default ``mode="rti"``) runs 600 s in the realistic sea (the campaigns' environment and sensor,
+through the campaign's own path, :func:`sim.study.engine.spec.execute`, generated solvers) on
+seeds 0..n-1, in three cases: Task A and Task B at the shipped tuning, and Task B at the
+campaign's d_max-matched tuning (the aggressiveness ``vereniki reproduce`` finds,
+``nmpc_rti_match.B_AGGRESSIVENESS``). Per case and horizon it reports the means over the seeds
+of E, G, PI and d_max, their differences relative to the first horizon's, the failed steps, and
+the closed loop's own thread CPU per run (the metrics' ``cpu_time_s``: from the first step to
+the last, without loading the solvers). The
+horizons of one case and seed run back to back, the order alternating from seed to seed, so that
+their CPU shares the machine's spell; each horizon's solvers are compiled before the clock (a
+1 s run each). The whole-process figure of the 600 s target is ``nmpc_run_cpu.py --compare
+horizon=N``.
+
+Not a test: it prints a table and saves it, asserting nothing. Bad input is refused before any
+run, in one line with exit 2.
+
+    python benchmarks/nmpc_horizon.py [--horizons 40,35,30] [--seeds 3]
+        [--out benchmarks/results/nmpc_horizon.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path[:0] = [str(HERE.parent), str(HERE)]     # this checkout's code, not an installed one
+
+from nmpc_rti_match import B_AGGRESSIVENESS  # noqa: E402
+
+from ocp.nmpc.sections import Discretisation  # noqa: E402
+from sim.io import loadavg, machine_info, write_json  # noqa: E402
+from sim.progress import Progress  # noqa: E402
+from sim.sensors import DEFAULT_SENSOR  # noqa: E402
+from sim.study.engine.campaign import DEFAULT_ENVIRONMENT, DEFAULT_ENVIRONMENT_CONFIG  # noqa: E402
+from sim.study.engine.spec import RunSpec, execute, pairs  # noqa: E402
+
+RESULTS = HERE / "results"
+#: (label, task, aggressiveness) of each case.
+CASES = (("A", "A", 1.0), ("B", "B", 1.0), (f"B at {B_AGGRESSIVENESS:g}", "B", B_AGGRESSIVENESS))
+METRICS = ("E_J", "G", "PI", "d_max_m")
+
+
+def spec(task: str, aggressiveness: float, horizon: int, seed: int, t_final: float) -> RunSpec:
+    """The campaign's run of the real-time NMPC with ``horizon`` intervals."""
+    settings = {"horizon": horizon}
+    if aggressiveness != 1.0:
+        settings["aggressiveness"] = aggressiveness
+    return RunSpec(task=task, controller="nmpc", settings=pairs(settings), seed=seed,
+                   t_final=t_final, environment=DEFAULT_ENVIRONMENT,
+                   environment_config=pairs(DEFAULT_ENVIRONMENT_CONFIG), sensor=DEFAULT_SENSOR)
+
+
+def run(task: str, aggressiveness: float, horizon: int, seed: int, t_final: float) -> dict:
+    """One run: its metrics, the loop's thread CPU [s] and its failed steps."""
+    record, _ = execute(spec(task, aggressiveness, horizon, seed, t_final))
+    if record["status"] == "failed":
+        return {"status": "failed", "error": record["error"]}
+    m = record["metrics"]
+    return {"status": record["status"], "failed_steps": record["failed_steps"],
+            "cpu_s": float(m["cpu_time_s"]), **{k: float(m[k]) for k in METRICS}}
+
+
+def order(horizons: list, seed: int) -> list:
+    """The horizons in the order seed ``seed`` runs them: forward, then backward."""
+    return list(horizons) if seed % 2 == 0 else list(horizons)[::-1]
+
+
+def summary(runs: list, horizons: list) -> dict:
+    """Per case and horizon: the means of the metrics over the seeds, their differences relative
+    to the first horizon's means, the loop's CPU (least, median) and the failed steps."""
+    out = {}
+    for label, *_ in CASES:
+        case = {}
+        for n in horizons:
+            rows = [r for r in runs if r["case"] == label and r["horizon"] == n
+                    and r["status"] != "failed"]
+            if not rows:
+                continue
+            means = {k: statistics.fmean(r[k] for r in rows) for k in METRICS}
+            cpu = [r["cpu_s"] for r in rows]
+            case[str(n)] = {**means, "seeds": len(rows), "cpu_least_s": min(cpu),
+                            "cpu_median_s": statistics.median(cpu),
+                            "failed_steps": sum(r["failed_steps"] for r in rows),
+                            "failed_runs": sum(1 for r in runs if r["case"] == label
+                                               and r["horizon"] == n and r["status"] == "failed")}
+        first = case.get(str(horizons[0]))
+        for v in case.values():
+            v["relative"] = ({k: (v[k] - first[k]) / abs(first[k]) if first[k] else float("nan")
+                              for k in METRICS} if first else None)
+        if case:
+            out[label] = case
+    return out
+
+
+def print_table(doc: dict) -> None:
+    print(f"{'case':>10} {'N':>4} {'E [MJ]':>8} {'G':>8} {'PI':>10} {'d_max':>6}   "
+          f"{'dE':>7} {'dG':>7} {'dPI':>7}   loop CPU least/median [s], failed steps")
+    for label, case in doc["summary"].items():
+        for n, v in case.items():
+            rel = v["relative"] or {}
+            print(f"{label:>10} {n:>4} {v['E_J'] / 1e6:8.3f} {v['G']:8.1f} {v['PI']:10.4g} "
+                  f"{v['d_max_m']:6.2f}   "
+                  + " ".join(f"{100 * rel.get(k, float('nan')):+6.2f}%" for k in METRICS[:3])
+                  + f"   {v['cpu_least_s']:.3f} / {v['cpu_median_s']:.3f}, {v['failed_steps']}")
+
+
+def parse(argv=None):
+    """The options, or the one line that refuses them."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--horizons", default="40,35,30",
+                    help="the horizons N to compare, the first the reference (default 40,35,30)")
+    ap.add_argument("--seeds", type=int, default=3, help="seeds 0..n-1 (default 3)")
+    ap.add_argument("--t-final", type=float, default=600.0, help="run length [s] (default 600)")
+    ap.add_argument("--out", default=str(RESULTS / "nmpc_horizon.json"))
+    args = ap.parse_args(argv)
+    try:
+        horizons = [int(h) for h in args.horizons.split(",")]
+    except ValueError:
+        return args, f"--horizons {args.horizons!r}: comma-separated integers"
+    if len(set(horizons)) != len(horizons):
+        return args, f"--horizons {args.horizons!r}: each horizon once"
+    for n in horizons:
+        try:
+            Discretisation(horizon=n)
+        except ValueError as exc:
+            return args, f"--horizons: {exc}"
+    if args.seeds < 1:
+        return args, f"--seeds={args.seeds} is not allowed: at least 1"
+    if not 2.0 <= args.t_final <= 86400.0:
+        return args, f"--t-final={args.t_final:g} is outside the allowed range [2, 86400] s"
+    args.horizons = horizons
+    return args, None
+
+
+def main(argv=None) -> int:
+    args, why = parse(argv)
+    if why:
+        print(why)
+        return 2
+    horizons, seeds = args.horizons, list(range(args.seeds))
+    doc = {"command": "python benchmarks/nmpc_horizon.py --horizons "
+                      + ",".join(map(str, horizons)) + f" --seeds {args.seeds}",
+           "horizons": horizons, "seeds": seeds, "t_final_s": args.t_final,
+           "environment": DEFAULT_ENVIRONMENT, "sensor": DEFAULT_SENSOR,
+           "cases": [{"label": c[0], "task": c[1], "aggressiveness": c[2]} for c in CASES],
+           "machine": machine_info(), "runs": []}
+    total = len(horizons) + len(CASES) * len(seeds) * len(horizons)
+    with Progress(total, "nmpc_horizon") as bar:
+        for n in horizons:                          # compiles, if anything is missing
+            run("A", 1.0, n, 0, 1.0)
+            bar.update()
+        for label, task, aggressiveness in CASES:
+            for seed in seeds:
+                for n in order(horizons, seed):
+                    r = run(task, aggressiveness, n, seed, args.t_final)
+                    doc["runs"].append({"case": label, "horizon": n, "seed": seed, **r})
+                    bar.update(failed=r["status"] == "failed")
+    doc["summary"] = summary(doc["runs"], horizons)
+    doc["machine"]["loadavg_end"] = loadavg()
+    print_table(doc)
+    print(f"written {write_json(doc, args.out)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
