@@ -3,14 +3,18 @@
 For each horizon N (``--horizons``, intervals of the shipped 1 s) the real-time NMPC (the
 default ``mode="rti"``) runs 600 s in the realistic sea (the campaigns' environment and sensor,
 through the campaign's own path, :func:`sim.study.engine.spec.execute`, generated solvers) on
-seeds 0..n-1, in three cases: Task A and Task B at the shipped tuning, and Task B at the
-campaign's d_max-matched tuning (the aggressiveness ``vereniki reproduce`` finds,
-``nmpc_rti_match.B_AGGRESSIVENESS``). Per case and horizon it reports the means over the seeds
-of E, G, PI and d_max, their differences relative to the first horizon's, the failed steps, and
-the closed loop's own thread CPU per run (the metrics' ``cpu_time_s``: from the first step to
+seeds 0..n-1, in four cases: Task A and Task B at the shipped tuning; Task B at one fixed
+aggressiveness, :data:`FIXED_B_AGGRESSIVENESS` (the scale that gives the paper's d_max of 13 m
+with 40 intervals), which shows what the horizon alone does to the weak-weight tuning; and Task
+B under the studies' protocol, each horizon tuned to d_max = 13 m first (``vereniki
+reproduce``'s search, :class:`sim.study.DmaxSearch`, on seed 0 with its tolerance and run
+limit), the seeds then run at the scale found. Per case and horizon it reports the means over
+the seeds of E, G, PI and d_max, their differences relative to the first horizon's, the failed
+steps, and the closed loop's own thread CPU per run (the metrics' ``cpu_time_s``: from the first step to
 the last, without loading the solvers). The
 horizons of one case and seed run back to back, the order alternating from seed to seed, so that
-their CPU shares the machine's spell; each horizon's solvers are compiled before the clock (a
+their CPU shares the machine's spell (in the protocol's case the searches come first, one
+horizon after the other); each horizon's solvers are compiled before the clock (a
 1 s run each). The whole-process figure of the 600 s target is ``nmpc_run_cpu.py --compare
 horizon=N``.
 
@@ -31,18 +35,25 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path[:0] = [str(HERE.parent), str(HERE)]     # this checkout's code, not an installed one
 
-from nmpc_rti_match import B_AGGRESSIVENESS  # noqa: E402
-
 from ocp.nmpc.sections import Discretisation  # noqa: E402
 from sim.io import loadavg, machine_info, write_json  # noqa: E402
 from sim.progress import Progress  # noqa: E402
 from sim.sensors import DEFAULT_SENSOR  # noqa: E402
+from sim.study import DmaxSearch  # noqa: E402
 from sim.study.engine.campaign import DEFAULT_ENVIRONMENT, DEFAULT_ENVIRONMENT_CONFIG  # noqa: E402
 from sim.study.engine.spec import RunSpec, execute, pairs  # noqa: E402
+from sim.study.paper.options import PAPER_DMAX_B  # noqa: E402
+from sim.study.presets import FULL  # noqa: E402
 
 RESULTS = HERE / "results"
-#: (label, task, aggressiveness) of each case.
-CASES = (("A", "A", 1.0), ("B", "B", 1.0), (f"B at {B_AGGRESSIVENESS:g}", "B", B_AGGRESSIVENESS))
+#: Task B's NMPC aggressiveness that gives d_max = 13 m with 40 intervals of 1 s (``vereniki
+#: reproduce``'s search; 0.190 in either mode).
+FIXED_B_AGGRESSIVENESS = 0.19
+#: (label, task, aggressiveness) of each case at a fixed tuning.
+CASES = (("A", "A", 1.0), ("B", "B", 1.0),
+         (f"B at {FIXED_B_AGGRESSIVENESS:g}", "B", FIXED_B_AGGRESSIVENESS))
+#: The case tuned to the paper's d_max per horizon (the studies' protocol).
+MATCHED = f"B at d_max {PAPER_DMAX_B:g} m"
 METRICS = ("E_J", "G", "PI", "d_max_m")
 
 
@@ -66,6 +77,17 @@ def run(task: str, aggressiveness: float, horizon: int, seed: int, t_final: floa
             "cpu_s": float(m["cpu_time_s"]), **{k: float(m[k]) for k in METRICS}}
 
 
+def matched_scale(horizon: int, t_final: float) -> dict:
+    """The studies' Task B search for ``horizon``: the aggressiveness whose seed-0 run gives
+    the paper's d_max (:meth:`sim.study.DmaxSearch.to_dict`, the runs' d_max in it)."""
+    search = DmaxSearch(PAPER_DMAX_B, FULL.match_tolerance, FULL.match_max_evals)
+    while not search.done:
+        scale = search.next_scale
+        r = run("B", scale, horizon, 0, t_final)
+        search.update(scale, r.get("d_max_m"), r.get("error"))
+    return search.to_dict()
+
+
 def order(horizons: list, seed: int) -> list:
     """The horizons in the order seed ``seed`` runs them: forward, then backward."""
     return list(horizons) if seed % 2 == 0 else list(horizons)[::-1]
@@ -75,7 +97,7 @@ def summary(runs: list, horizons: list) -> dict:
     """Per case and horizon: the means of the metrics over the seeds, their differences relative
     to the first horizon's means, the loop's CPU (least, median) and the failed steps."""
     out = {}
-    for label, *_ in CASES:
+    for label in [c[0] for c in CASES] + [MATCHED]:
         case = {}
         for n in horizons:
             rows = [r for r in runs if r["case"] == label and r["horizon"] == n
@@ -150,7 +172,7 @@ def main(argv=None) -> int:
            "environment": DEFAULT_ENVIRONMENT, "sensor": DEFAULT_SENSOR,
            "cases": [{"label": c[0], "task": c[1], "aggressiveness": c[2]} for c in CASES],
            "machine": machine_info(), "runs": []}
-    total = len(horizons) + len(CASES) * len(seeds) * len(horizons)
+    total = len(horizons) * (2 + (len(CASES) + 1) * len(seeds))
     with Progress(total, "nmpc_horizon") as bar:
         for n in horizons:                          # compiles, if anything is missing
             run("A", 1.0, n, 0, 1.0)
@@ -161,6 +183,18 @@ def main(argv=None) -> int:
                     r = run(task, aggressiveness, n, seed, args.t_final)
                     doc["runs"].append({"case": label, "horizon": n, "seed": seed, **r})
                     bar.update(failed=r["status"] == "failed")
+        doc["searches"] = {}
+        for n in horizons:                          # one search a unit: its runs vary
+            doc["searches"][str(n)] = found = matched_scale(n, args.t_final)
+            bar.update(failed=not found["matched"])
+        for seed in seeds:
+            for n in order(horizons, seed):
+                scale = doc["searches"][str(n)]["aggressiveness"]
+                r = (run("B", scale, n, seed, args.t_final) if scale is not None
+                     else {"status": "failed", "error": "no scale found"})
+                doc["runs"].append({"case": MATCHED, "horizon": n, "seed": seed,
+                                    "aggressiveness": scale, **r})
+                bar.update(failed=r["status"] == "failed")
     doc["summary"] = summary(doc["runs"], horizons)
     doc["machine"]["loadavg_end"] = loadavg()
     print_table(doc)

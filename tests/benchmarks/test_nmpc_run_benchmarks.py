@@ -96,19 +96,29 @@ def test_the_horizon_benchmark_alternates_the_horizons_and_compares_with_the_fir
     def run(task, aggressiveness, horizon, seed, t_final):
         calls.append((task, aggressiveness, horizon, seed, t_final))
         e = 1e8 * (1.0 - 0.01 * (40 - horizon)) + seed
+        # d_max falls with the scale as s^-1.5; a shorter horizon needs a larger scale
+        d_max = 13.0 * (0.19 * 40 / horizon / aggressiveness) ** 1.5
         return {"status": "ok", "failed_steps": seed, "cpu_s": horizon / 40.0 + seed,
-                "E_J": e, "G": 100.0, "PI": e * 1e-6, "d_max_m": 1.0}
+                "E_J": e, "G": 100.0, "PI": e * 1e-6, "d_max_m": d_max}
 
     monkeypatch.setattr(nmpc_horizon, "run", run)
     out = tmp_path / "h.json"
     assert nmpc_horizon.main(["--horizons", "40,30", "--seeds", "2", "--out", str(out)]) == 0
     # one 1 s compile run per horizon, then per case and seed both horizons, the order turned
     assert [(c[2], c[4]) for c in calls[:2]] == [(40, 1.0), (30, 1.0)]
-    timed = calls[2:]
-    assert len(timed) == len(nmpc_horizon.CASES) * 2 * 2
-    assert [c[2] for c in timed[:4]] == [40, 30, 30, 40] and {c[4] for c in timed} == {600.0}
-    assert {(c[0], c[1]) for c in timed} == {(t, a) for _, t, a in nmpc_horizon.CASES}
+    fixed = calls[2:2 + len(nmpc_horizon.CASES) * 2 * 2]
+    assert [c[2] for c in fixed[:4]] == [40, 30, 30, 40] and {c[4] for c in fixed} == {600.0}
+    assert {(c[0], c[1]) for c in fixed} == {(t, a) for _, t, a in nmpc_horizon.CASES}
     doc = json.loads(out.read_text())
+    # the protocol's case: each horizon searched on seed 0, then every seed at its own scale
+    for n, want in ((40, 0.19), (30, 0.19 * 40 / 30)):
+        found = doc["searches"][str(n)]
+        assert found["matched"] and found["aggressiveness"] == pytest.approx(want, rel=0.05)
+    matched = [r for r in doc["runs"] if r["case"] == nmpc_horizon.MATCHED]
+    assert len(matched) == 4 and {r["horizon"] for r in matched} == {40, 30}
+    for r in matched:
+        assert r["aggressiveness"] == doc["searches"][str(r["horizon"])]["aggressiveness"]
+    assert set(doc["summary"]) == {c[0] for c in nmpc_horizon.CASES} | {nmpc_horizon.MATCHED}
     for label, *_ in nmpc_horizon.CASES:
         short, ref = doc["summary"][label]["30"], doc["summary"][label]["40"]
         assert ref["relative"]["E_J"] == 0.0
