@@ -45,8 +45,9 @@ TOLERANCE = 0.02
 
 
 #: Task B's NMPC tuning in ``vereniki reproduce``: the aggressiveness its d_max = 13 m search
-#: finds (``metrics.json`` ``tuning.B.nmpc``; 0.190 with either mode).
-B_AGGRESSIVENESS = 0.19
+#: finds (``metrics.json`` ``tuning.B.nmpc``; 0.209 in the real-time mode at the shipped
+#: horizon, ``nmpc_horizon.json``'s search).
+B_AGGRESSIVENESS = 0.209
 
 
 def spec(task: str, mode: str, seed: int, t_final: float | None,

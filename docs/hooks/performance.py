@@ -536,10 +536,10 @@ KNOWN: dict[str, Benchmark] = {
         "its own C driver, EKF and guard), interleaved: what the run costs without the Python "
         "NMPC's own work.", "python benchmarks/nmpc_run_cpu.py --compare-controller nmpc-c",
         nmpc_run_cpu),
-    "nmpc_run_cpu_horizon_30": Benchmark(
-        "The same run with a 30 s horizon", "The run above at the shipped horizon (40 "
-        "intervals of 1 s) and at 30, interleaved.",
-        "python benchmarks/nmpc_run_cpu.py --compare horizon=30", nmpc_run_cpu),
+    "nmpc_run_cpu_horizon_40": Benchmark(
+        "The same run with a 40 s horizon", "The run above at the shipped horizon (30 "
+        "intervals of 1 s) and at 40, interleaved.",
+        "python benchmarks/nmpc_run_cpu.py --compare horizon=40", nmpc_run_cpu),
     "nmpc_horizon": Benchmark(
         "The NMPC's horizon", "600 s sea runs of the real-time NMPC at each horizon: Tasks A "
         "and B at the shipped tuning and Task B at the studies' d_max-matched one; what a "

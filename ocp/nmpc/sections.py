@@ -65,7 +65,7 @@ class Discretisation:
         one interval.
     """
 
-    horizon: int = 40
+    horizon: int = 30
     interval: float = 1.0
     rk4_steps: int = 1
     dt: float | None = None
