@@ -5,7 +5,7 @@ Imports nothing else from this project.
 """
 
 from .disturbance import ND, disturbance_w
-from .jets import PowerCurve, jet_lag, wrap_to_pi
+from .jets import PowerCurve, jet_lag, wrap_angle, wrap_to_pi
 from .params import VerenikiParams
 from .platform import (
     COMMAND_NAMES,
@@ -21,5 +21,6 @@ from .platform import (
 
 __all__ = [
     "COMMAND_NAMES", "DISTURBANCE_NAMES", "JETS", "ND", "NU", "NW", "NX", "STATE_NAMES",
-    "Platform", "PowerCurve", "VerenikiParams", "disturbance_w", "jet_lag", "rotation", "wrap_to_pi",
+    "Platform", "PowerCurve", "VerenikiParams", "disturbance_w", "jet_lag", "rotation",
+    "wrap_angle", "wrap_to_pi",
 ]

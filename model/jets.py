@@ -7,6 +7,7 @@ smooth CasADi B-spline of the same table that an optimiser can differentiate.
 
 from __future__ import annotations
 
+import math
 from importlib import resources
 from pathlib import Path
 
@@ -23,6 +24,14 @@ def wrap_to_pi(angle):
     if isinstance(angle, (ca.SX, ca.MX, ca.DM)):
         return ca.atan2(ca.sin(angle), ca.cos(angle))
     return np.arctan2(np.sin(angle), np.cos(angle))
+
+
+def wrap_angle(angle: float) -> float:
+    """:func:`wrap_to_pi` of one angle by the C library's ``atan2``, ``sin`` and ``cos``: what
+    the exported C controller computes, to the bit. NumPy's vectorised ``arctan2`` (and its
+    ``sin`` and ``cos``) may differ from them in the last place, and which of its kernels runs
+    depends on the CPU, so a controller whose state passes through a wrap uses this one."""
+    return math.atan2(math.sin(angle), math.cos(angle))
 
 
 def jet_lag(J, phi, J_des, phi_des, p: VerenikiParams, limited: bool = True):

@@ -49,7 +49,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from model import VerenikiParams, wrap_to_pi
+from model import VerenikiParams, wrap_angle
 from model.validation import check_positive
 
 from .interface import MEASUREMENT_ENTRIES, STATUSES, Measurement, Status
@@ -402,9 +402,9 @@ class GuardedController:
         # np.minimum(np.maximum(.)) on floats: the same numbers (NaN stays NaN)
         u = np.array([min(max(v[0], J_min), J_max), min(max(v[1], J_min), J_max),
                       min(max(v[2], J_min), J_max), v[3], v[4], v[5]])
-        if abs(v[3]) > ANGLE_WRAP_RAD or abs(v[4]) > ANGLE_WRAP_RAD or abs(v[5]) > ANGLE_WRAP_RAD:
-            far = np.abs(u[3:]) > ANGLE_WRAP_RAD
-            u[3:] = np.where(far, wrap_to_pi(u[3:]), u[3:])
+        for i in (3, 4, 5):     # by the C library's functions, as the exported C's guard
+            if abs(v[i]) > ANGLE_WRAP_RAD:
+                u[i] = wrap_angle(v[i])
         return u
 
 

@@ -28,7 +28,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from model import ND, NU, NX, Platform, disturbance_w, wrap_to_pi
+from model import ND, NU, NX, Platform, disturbance_w, wrap_angle, wrap_to_pi
 from model.integrators import rk4
 from model.numeric import NumericFunction
 
@@ -40,10 +40,11 @@ EKF_FUNCTIONS = ("ekf_predict", "ekf_update")
 
 
 def unwrap_like(x, ref) -> np.ndarray:
-    """``x`` with its angles (psi, phi_A..C) moved by multiples of 2 pi next to ``ref``."""
+    """``x`` with its angles (psi, phi_A..C) moved by multiples of 2 pi next to ``ref``
+    (:func:`model.wrap_angle`: the same bits as the exported C's)."""
     x = np.array(x, float)
     for i in ANGLE_INDEX:
-        x[i] = ref[i] + wrap_to_pi(x[i] - ref[i])
+        x[i] = ref[i] + wrap_angle(float(x[i] - ref[i]))
     return x
 
 

@@ -18,7 +18,7 @@ from ocp.interface import Measurement
 from ocp.nmpc import NMPC, NMPCConfig, make_nmpc
 from ocp.nmpc import multiple_shooting as ms
 from ocp.nmpc.layout import X_SCALE
-from ocp.nmpc.observer import DisturbanceEKF
+from ocp.nmpc.observer import DisturbanceEKF, unwrap_like
 from ocp.nmpc.problem import NMPCProblem
 from ocp.registry import make_controller
 from sim import TASKS, simulate
@@ -211,6 +211,22 @@ def test_target_with_a_jet_out_of_service_uses_the_other_two():
 
 
 # --- the observer ------------------------------------------------------------------------------
+def test_the_measured_angles_are_unwrapped_as_the_exported_c_unwraps_them():
+    # the C library's atan2(sin, cos), bit for bit: NumPy's vectorised arctan2 differs from it
+    # in the last place on about a tenth of these angles on an AVX-512 machine, and a one-ulp
+    # initial state parted the exported controller's commands from the Python one's
+    rng = np.random.default_rng(3)
+    for _ in range(2000):
+        ref = rng.uniform(-20.0, 20.0, 12)
+        x = ref + rng.uniform(-7.0, 7.0, 12)
+        got = unwrap_like(x, ref)
+        for i in (2, 9, 10, 11):
+            d = float(x[i] - ref[i])
+            assert got[i] == ref[i] + math.atan2(math.sin(d), math.cos(d))
+        others = [i for i in range(12) if i not in (2, 9, 10, 11)]
+        assert np.array_equal(got[others], x[others])
+
+
 def test_ekf_estimates_a_constant_inertial_wrench():
     cfg = NMPCConfig()
     ekf = DisturbanceEKF(PLATFORM, 1.0, cfg)
