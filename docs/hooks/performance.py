@@ -536,6 +536,11 @@ KNOWN: dict[str, Benchmark] = {
         "its own C driver, EKF and guard), interleaved: what the run costs without the Python "
         "NMPC's own work.", "python benchmarks/nmpc_run_cpu.py --compare-controller nmpc-c",
         nmpc_run_cpu),
+    "nmpc_run_cpu_default": Benchmark(
+        "The same run, the default alone", "The run above with the shipped settings only, 5 "
+        "repeats, in another spell of the machine.",
+        "python benchmarks/nmpc_run_cpu.py --repeats 5 --out "
+        "benchmarks/results/nmpc_run_cpu_default.json", nmpc_run_cpu),
     "nmpc_run_cpu_horizon_40": Benchmark(
         "The same run with a 40 s horizon", "The run above at the shipped horizon (30 "
         "intervals of 1 s) and at 40, interleaved.",
