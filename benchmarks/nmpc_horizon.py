@@ -35,13 +35,15 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path[:0] = [str(HERE.parent), str(HERE)]     # this checkout's code, not an installed one
 
+from nmpc_rti_match import spec  # noqa: E402
+
 from ocp.nmpc.sections import Discretisation  # noqa: E402
 from sim.io import loadavg, machine_info, write_json  # noqa: E402
 from sim.progress import Progress  # noqa: E402
 from sim.sensors import DEFAULT_SENSOR  # noqa: E402
 from sim.study import DmaxSearch  # noqa: E402
-from sim.study.engine.campaign import DEFAULT_ENVIRONMENT, DEFAULT_ENVIRONMENT_CONFIG  # noqa: E402
-from sim.study.engine.spec import RunSpec, execute, pairs  # noqa: E402
+from sim.study.engine.campaign import DEFAULT_ENVIRONMENT  # noqa: E402
+from sim.study.engine.spec import execute  # noqa: E402
 from sim.study.paper.options import PAPER_DMAX_B  # noqa: E402
 from sim.study.presets import FULL  # noqa: E402
 
@@ -57,19 +59,11 @@ MATCHED = f"B at d_max {PAPER_DMAX_B:g} m"
 METRICS = ("E_J", "G", "PI", "d_max_m")
 
 
-def spec(task: str, aggressiveness: float, horizon: int, seed: int, t_final: float) -> RunSpec:
-    """The campaign's run of the real-time NMPC with ``horizon`` intervals."""
-    settings = {"horizon": horizon}
-    if aggressiveness != 1.0:
-        settings["aggressiveness"] = aggressiveness
-    return RunSpec(task=task, controller="nmpc", settings=pairs(settings), seed=seed,
-                   t_final=t_final, environment=DEFAULT_ENVIRONMENT,
-                   environment_config=pairs(DEFAULT_ENVIRONMENT_CONFIG), sensor=DEFAULT_SENSOR)
-
-
 def run(task: str, aggressiveness: float, horizon: int, seed: int, t_final: float) -> dict:
-    """One run: its metrics, the loop's thread CPU [s] and its failed steps."""
-    record, _ = execute(spec(task, aggressiveness, horizon, seed, t_final))
+    """One campaign run of the real-time NMPC with ``horizon`` intervals
+    (:func:`nmpc_rti_match.spec`; ``aggressiveness`` applies to Task B): its metrics, the
+    loop's thread CPU [s] and its failed steps."""
+    record, _ = execute(spec(task, "rti", seed, t_final, aggressiveness, {"horizon": horizon}))
     if record["status"] == "failed":
         return {"status": "failed", "error": record["error"]}
     m = record["metrics"]
