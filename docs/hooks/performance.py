@@ -366,7 +366,7 @@ def nmpc_run_cpu(doc: dict) -> str:
     """``benchmarks/nmpc_run_cpu.py``: a 600 s real-time run's whole-process CPU beyond
     start-up per seed, and the second variant's beside it when one was interleaved."""
     variants = [doc] + ([doc["compare"]] if doc.get("compare") else [])
-    # files written before the runs' records had the loop's CPU have no loop column
+    # a file whose runs lack the loop's CPU gets no loop column
     loop = all("loop_beyond_median_s" in v for v in variants)
     head = ("command", "seed", "600 s run [s]", "1 s run [s]", "beyond start-up [s]",
             *(["the loop's, beyond [s]"] if loop else []), "step p50 / p99 [ms]",
