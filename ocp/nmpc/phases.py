@@ -17,10 +17,10 @@ step splits in two:
 
 With ``rti_feedback="predictor"`` the preparation also solves the step at the EKF's predicted
 state (the QP, its judgement, any further step or the rescue) and takes the QP's sensitivity
-(:mod:`ocp.nmpc.sensitivity`); the feedback then moves the plan, its first command included,
-by its slope times the measured state's and the updated estimate's difference from the
-prediction (:meth:`RealTimePhases._predicted_step`), and solves at the measured state only where
-the predicted solve or its sensitivity failed.
+gain (:mod:`ocp.nmpc.sensitivity`); the feedback then corrects the planned first command by the
+gain times the measured state's and the updated estimate's difference from the prediction
+(:meth:`RealTimePhases._predicted_step`), and solves at the measured state only where the
+predicted solve or its gain failed.
 
 The disturbance estimate enters the linearisation (the dynamics and the steady-state target
 depend on it), so the preparation takes the EKF's prediction of it (its value after the time
@@ -76,11 +76,10 @@ class Prepared:
         prepared QP (converged mode, no solution yet, or the preparation failed).
     predicted : dict or None
         With ``rti_feedback="predictor"``: the step solved at the predicted state, ``{"out",
-        "reason", "info", "x", "gain", "slope"}`` (the accepted solution, why it was accepted,
-        the step's solver fields of ``info``, the predicted state [SI], and the first command's
-        gain ``G`` and the plan's slope ``S`` of :func:`ocp.nmpc.sensitivity.gain_function`);
-        ``None`` otherwise or where that solve or its sensitivity failed (the feedback then
-        solves at the measured state).
+        "reason", "info", "x", "gain"}`` (the accepted solution, why it was accepted, the
+        step's solver fields of ``info``, the predicted state [SI] and the gain ``G`` of
+        :func:`ocp.nmpc.sensitivity.gain_function`); ``None`` otherwise or where that solve
+        or its gain failed (the feedback then solves at the measured state).
     time_s : float
         Wall time of the preparation [s].
     """
@@ -150,7 +149,7 @@ class RealTimePhases:
         self._prepared = prep
 
     def _solve_predicted(self, prep: Prepared) -> dict | None:
-        """The step solved at the predicted state, with the sensitivity of its QP
+        """The step solved at the predicted state, with the sensitivity gain of its QP
         (``rti_feedback="predictor"``), or ``None`` where either fails. The predicted state is
         the EKF's (its time update is done), without an EKF the shifted plan's own."""
         ocp = self.ocp
@@ -174,28 +173,28 @@ class RealTimePhases:
                 return None
             dw = np.zeros(ocp.nw)
         try:
-            gain, slope = self._phase_function("rti_gain")(qp, dw, lam_x, lam_g, self.eta_ref,
-                                                           prep.d_hat)
+            gain = self._phase_function("rti_gain")(qp, dw, lam_x, lam_g, self.eta_ref,
+                                                    prep.d_hat)
         except RuntimeError:
             return None
-        if not (np.all(np.isfinite(gain)) and np.all(np.isfinite(slope))):
+        if not np.all(np.isfinite(gain)):
             return None
-        return {"out": out, "reason": reason, "info": info, "x": x_pred, "gain": gain,
-                "slope": slope}
+        return {"out": out, "reason": reason, "info": info, "x": x_pred, "gain": gain}
 
     def _predicted_step(self, prep, x0, d_hat, info) -> tuple[dict, str, np.ndarray]:
-        """The step prepared at the predicted state (``rti_feedback="predictor"``), its plan
-        moved by the QP's sensitivity to the measured state and the updated estimate
-        (:func:`ocp.nmpc.sensitivity.corrected_plan`): ``(out, reason, d_hat it was solved
+        """The step prepared at the predicted state (``rti_feedback="predictor"``), its first
+        command moved by the QP's sensitivity to the measured state and the updated estimate
+        (:func:`ocp.nmpc.sensitivity.predicted_command`): ``(out, reason, d_hat it was solved
         at)``."""
         pred = prep.predicted
         info.update(pred["info"])
+        out = dict(pred["out"])
+        u_plan = np.array(out["u_plan"], float)
         dx = np.asarray(x0, float).reshape(NX) - pred["x"]
-        out = nmpc_sensitivity.corrected_plan(pred["out"], pred["slope"], dx,
-                                              np.asarray(d_hat) - prep.d_hat,
-                                              self.ocp.x_scale, self.ocp.u_scale)
-        info["predictor_correction"] = (out["u_plan"][:, 0]
-                                        - np.asarray(pred["out"]["u_plan"])[:, 0])
+        u_plan[:, 0] = nmpc_sensitivity.predicted_command(u_plan[:, 0], pred["gain"], dx,
+                                                          np.asarray(d_hat) - prep.d_hat)
+        out["u_plan"] = u_plan
+        info["predictor_correction"] = u_plan[:, 0] - np.asarray(pred["out"]["u_plan"])[:, 0]
         return out, pred["reason"], prep.d_hat
 
     def _target_of(self, d) -> np.ndarray:

@@ -19,12 +19,6 @@ stage the command's step solves the stage's small KKT system with its active com
 and path constraints held exactly (``dv = K_k dz + k_k dd``); a state held at a bound (this
 OCP has none) by a penalty ``rho``. ``G`` is ``K_0`` and ``k_0`` in physical units. Checked
 against finite differences of the QP itself (``tests/ocp/test_nmpc_sensitivity.py``).
-
-The same recursion run forward from ``dz_0`` (a second ``mapaccum``) gives the whole plan's
-slope ``S``, ``dw = S [dx_0; dd]``: the feedback moves the stored plan with it, so that the
-next step's guess and linearisation are the plan of the measured state, not of the prediction
-(the real-time iteration carries its plan from step to step). The multipliers stay at the
-prediction's.
 """
 
 from __future__ import annotations
@@ -37,7 +31,7 @@ from model import ND, NX
 from . import rti as nmpc_rti
 from .target import NREF
 
-__all__ = ["ACTIVE_PENALTY", "GAIN_INPUTS", "GAIN_OUTPUTS", "corrected_plan", "gain_function"]
+__all__ = ["ACTIVE_PENALTY", "GAIN_INPUTS", "gain_function", "predicted_command"]
 
 #: The penalty that holds a state at an active bound in the sensitivity [scaled cost per
 #: scaled unit^2] (the OCP's states have no finite bounds; the commands' and the path
@@ -46,10 +40,6 @@ ACTIVE_PENALTY = 1e6
 
 #: Inputs of the gain Function (:func:`gain_function`).
 GAIN_INPUTS = ("qp", "dw", "lam_x", "lam_g", "eta_ref", "d_hat")
-
-#: Outputs of the gain Function: the first command's gain ``G`` (physical units) and the whole
-#: plan's slope ``S`` (scaled ``w`` per physical ``[dx_0; dd]``).
-GAIN_OUTPUTS = ("G", "S")
 
 
 def _stage_function(nx: int, nu: int, n_path: int) -> ca.Function:
@@ -89,29 +79,14 @@ def _stage_function(nx: int, nu: int, n_path: int) -> ca.Function:
                        [P_next, p_next, K, kk])
 
 
-def _forward_stage_function(nx: int, nu: int) -> ca.Function:
-    """One forward step of the sensitivity's LQ problem: from the slope ``Z`` of ``dz_k`` in
-    ``[dx_0; dd]``, the command's ``V = K Z + [0, k]`` and the next state's ``-D [Z; V] -
-    [0, gd]`` (the gaps' linearisation, as in :func:`_stage_function`)."""
-    ncol = NX + ND
-    Z, Dk = ca.SX.sym("Z", nx, ncol), ca.SX.sym("D", nx, nx + nu)
-    gd, K, kk = ca.SX.sym("gd", nx, ND), ca.SX.sym("K", nu, nx), ca.SX.sym("k", nu, ND)
-    V = ca.mtimes(K, Z) + ca.horzcat(ca.SX(nu, NX), kk)
-    Z_next = -ca.mtimes(Dk, ca.vertcat(Z, V)) - ca.horzcat(ca.SX(nx, NX), gd)
-    return ca.Function("nmpc_sensitivity_stage", [Z, Dk, gd, K, kk], [Z_next, V])
-
-
 def gain_function(ocp) -> ca.Function:
-    """The sensitivity of the real-time QP's solution: its first command's gain and its whole
-    plan's slope (module docstring).
+    """The sensitivity gain of the real-time QP's first command (module docstring).
 
-    ``(qp, dw, lam_x, lam_g, eta_ref, d_hat) -> (G, S)``: ``qp`` the packed QP of
+    ``(qp, dw, lam_x, lam_g, eta_ref, d_hat) -> G`` (``6 x (12 + 3)``): ``qp`` the packed QP of
     :func:`ocp.nmpc.rti.prepare_function`, ``dw`` its solution (the step from the guess),
     ``lam_x`` and ``lam_g`` its multipliers, ``d_hat`` the estimate it was solved at (its
-    steady-state target's slope enters the gradient) and ``eta_ref`` the reference. ``G``
-    (``6 x (12 + 3)``) in physical units: ``du_0 = G [dx_0; dd]`` [N, rad per m, rad, m/s,
-    rad/s, N, N m]. ``S`` (``nw x (12 + 3)``): ``dw = S [dx_0; dd]``, the scaled plan per
-    physical unit.
+    steady-state target's slope enters the gradient) and ``eta_ref`` the reference; ``G`` in
+    physical units: ``du_0 = G [dx_0; dd]`` [N, rad per m, rad, m/s, rad/s, N, N m].
     """
     N, nx, nu = ocp.N, ocp.nx, ocp.nu
     ns, n_path = nx + nu, ocp.n_path
@@ -154,36 +129,15 @@ def gain_function(ocp) -> ca.Function:
     sweep = stage.mapaccum("nmpc_riccati", N, 2)
     _, _, K, kk = sweep(P_N, p_N, *(ca.horzcat(*cols[key]) for key in
                                     ("H", "D", "gd", "q", "C", "m", "mc")))
-    # forward from the first stage: the sweep's blocks come last stage first
-    K_fwd = ca.horzcat(*reversed(ca.horzsplit(K, nx)))
-    kk_fwd = ca.horzcat(*reversed(ca.horzsplit(kk, ND)))
-    D_fwd = ca.horzcat(*reversed(cols["D"]))
-    gd_fwd = ca.horzcat(*reversed(cols["gd"]))
-    Z_0 = ca.horzcat(ca.diag(1.0 / ca.DM(ocp.x_scale)), ca.DM.zeros(nx, ND))
-    forward = _forward_stage_function(nx, nu).mapaccum("nmpc_sensitivity", N, 1)
-    Zs, Vs = forward(Z_0, D_fwd, gd_fwd, K_fwd, kk_fwd)
-    ncol = NX + ND
-    Z_k = [Z_0] + ca.horzsplit(Zs, ncol)
-    V_k = ca.horzsplit(Vs, ncol)
-    S = ca.densify(ca.vertcat(*[blk for k in range(N) for blk in (Z_k[k], V_k[k])], Z_k[N]))
-    assert S.shape == (ocp.nw, ncol)
-    G = ca.densify(ca.mtimes(ca.diag(ca.DM(ocp.u_scale)), V_k[0]))
-    return ca.Function("nmpc_rti_gain", [qp, dw, lam_x, lam_g, eta_ref, d_hat], [G, S],
-                       list(GAIN_INPUTS), list(GAIN_OUTPUTS))
+    K0, k0 = K[:, -nx:], kk[:, -ND:]          # the first stage's, computed last
+    u_scale = ca.DM(ocp.u_scale)
+    G = ca.horzcat(ca.mtimes(ca.diag(u_scale), ca.mtimes(K0, ca.diag(1.0 / ca.DM(ocp.x_scale)))),
+                   ca.mtimes(ca.diag(u_scale), k0))
+    assert G.shape == (nu, NX + ND)
+    return ca.Function("nmpc_rti_gain", [qp, dw, lam_x, lam_g, eta_ref, d_hat], [G],
+                       list(GAIN_INPUTS), ["G"])
 
 
-def corrected_plan(out: dict, S, dx, dd, x_scale, u_scale) -> dict:
-    """The solution ``out`` (the OCP Function's outputs by name) moved by the plan's slope ``S``
-    to the measured state and the updated estimate: ``w + S [dx; dd]`` and its plans in
-    physical units (``u_plan`` (6, N), ``x_plan`` (12, N + 1)); the rest as it is."""
-    dw = S @ np.concatenate([dx, dd])
-    nx, nu = len(x_scale), len(u_scale)
-    n = (len(dw) - nx) // (nx + nu)
-    stages = dw[:n * (nx + nu)].reshape(n, nx + nu)
-    d_z = np.vstack([stages[:, :nx], dw[n * (nx + nu):]]).T
-    d_v = stages[:, nx:].T
-    moved = dict(out)
-    moved["w"] = np.asarray(out["w"], float).reshape(-1) + dw
-    moved["u_plan"] = np.asarray(out["u_plan"], float) + np.asarray(u_scale)[:, None] * d_v
-    moved["x_plan"] = np.asarray(out["x_plan"], float) + np.asarray(x_scale)[:, None] * d_z
-    return moved
+def predicted_command(u_pred, G, dx, dd) -> np.ndarray:
+    """The tangential predictor's command ``u_pred + G [dx; dd]`` (physical units)."""
+    return np.asarray(u_pred, float).reshape(-1) + G @ np.concatenate([dx, dd])

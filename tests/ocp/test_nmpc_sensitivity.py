@@ -71,38 +71,6 @@ def test_the_gain_equals_central_differences_of_the_qp(t_final):
         assert np.max(np.abs(change[:3])) > 10.0      # and the pushing jets' thrust
 
 
-@pytest.mark.parametrize("t_final", [3.0, 60.0])
-def test_the_plans_slope_equals_central_differences_of_the_qp(t_final):
-    # the whole plan, states and commands of every stage: S's columns against the QP's own
-    ctrl, prep = _prepared_after(t_final)
-    pred = prep.predicted
-    S = pred["slope"]
-    assert S.shape == (ctrl.ocp.nw, NX + 3) and np.all(np.isfinite(S))
-    steps = _steps()
-    worst, largest = 0.0, 0.0
-    for j in range(NX + 3):
-        h = 1e-4 * steps[j]
-        sides = []
-        for s in (1.0, -1.0):
-            x0, d = pred["x"].copy(), prep.d_hat.copy()
-            if j < NX:
-                x0[j] += s * h
-            else:
-                d[j - NX] += s * h
-            sides.append(np.asarray(ctrl._feedback_qp(x0, d, prep)["w"], float))
-        change = (sides[0] - sides[1]) / (2 * h) * steps[j]
-        worst = max(worst, np.max(np.abs(S[:, j] * steps[j] - change)))
-        largest = max(largest, np.max(np.abs(change)))
-    # scaled units (O(1) per variable): the plan moves by up to 0.1 or more for each physical
-    # change, and the slope is the QP's within 1e-5 of it (measured 2e-9)
-    assert largest > 1e-2
-    assert worst < 1e-5 * max(1.0, largest), (worst, largest)
-    # the first command's gain is the slope's first command in physical units
-    nx = NX
-    np.testing.assert_allclose(pred["gain"], ctrl.ocp.u_scale[:, None] * S[nx:nx + 6],
-                               rtol=1e-12, atol=0)
-
-
 def _measured(m, x):
     return dataclasses.replace(m, eta=x[0:3].copy(), nu=x[3:6].copy(), J=x[6:9].copy(),
                                phi=x[9:12].copy())
