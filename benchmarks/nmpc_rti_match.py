@@ -29,12 +29,15 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
 from tqdm import tqdm
 
 HERE = Path(__file__).resolve().parent
 sys.path[:0] = [str(HERE.parent), str(HERE)]     # this checkout's code, not an installed one
 
+from model import PowerCurve  # noqa: E402
 from sim.io import loadavg, machine_info  # noqa: E402
+from sim.metrics import energy_by_window  # noqa: E402
 from sim.sensors import DEFAULT_SENSOR  # noqa: E402
 from sim.study.engine.campaign import DEFAULT_ENVIRONMENT, DEFAULT_ENVIRONMENT_CONFIG  # noqa: E402
 from sim.study.engine.spec import RunSpec, execute, pairs  # noqa: E402
@@ -42,6 +45,10 @@ from sim.study.engine.spec import RunSpec, execute, pairs  # noqa: E402
 MODES = ("converged", "rti")
 METRICS = ("E_J", "G", "PI")
 TOLERANCE = 0.02
+
+#: Where a run's E is split [s]: Task A enters its target circle in the first minute, and its
+#: jets settle in the second (each run also gives its E by window, to see where two part).
+WINDOW_EDGES_S = (0.0, 60.0, 120.0)
 
 
 #: Task B's NMPC tuning in ``vereniki reproduce``: the aggressiveness its d_max = 13 m search
@@ -62,16 +69,28 @@ def spec(task: str, mode: str, seed: int, t_final: float | None,
                    environment_config=pairs(DEFAULT_ENVIRONMENT_CONFIG), sensor=DEFAULT_SENSOR)
 
 
+def windows(t_final: float) -> list[float]:
+    """Edges of the windows that E is split into [s]: the approach, the settling and the station
+    keeping of Task A (``WINDOW_EDGES_S``, then the run's end)."""
+    return [e for e in WINDOW_EDGES_S if e < t_final] + [t_final]
+
+
 def run(task: str, mode: str, seed: int, t_final: float | None,
         b_aggressiveness: float = B_AGGRESSIVENESS, extra: dict | None = None) -> dict:
-    """One run: its metrics, CPU time [s] and failed steps."""
-    record, _ = execute(spec(task, mode, seed, t_final, b_aggressiveness, extra))
+    """One run: its metrics, its E by window (:func:`windows`), CPU time [s] and failed
+    steps."""
+    record, series = execute(spec(task, mode, seed, t_final, b_aggressiveness, extra))
     if record["status"] == "failed":
         return {"status": "failed", "error": record["error"]}
     m = record["metrics"]
-    return {"status": record["status"], "failed_steps": record["failed_steps"],
-            "cpu_s": record["run_cpu_time_s"], "wall_s": record["run_wall_time_s"],
-            **{k: float(m[k]) for k in METRICS}, "error": record.get("error")}
+    row = {"status": record["status"], "failed_steps": record["failed_steps"],
+           "cpu_s": record["run_cpu_time_s"], "wall_s": record["run_wall_time_s"],
+           **{k: float(m[k]) for k in METRICS}, "error": record.get("error")}
+    if series is not None:          # the campaigns' runs keep them (RunSpec.wants_series)
+        t = np.asarray(series["t"], float)
+        row["E_windows_s"] = windows(float(t[-1]))
+        row["E_windows_J"] = energy_by_window(t, series["x"], PowerCurve(), row["E_windows_s"])
+    return row
 
 
 def compare(rows: dict) -> dict:
@@ -87,6 +106,28 @@ def compare(rows: dict) -> dict:
             worst[k] = max(worst[k], abs(out[key][k]))
     return {"relative": out, "max_abs_relative": worst,
             "within_tolerance": bool(out) and all(v <= TOLERANCE for v in worst.values())}
+
+
+def window_lines(runs: dict) -> list[str]:
+    """The runs' E by window [MJ], the real-time mode's beside the converged one's."""
+    rows = []
+    for key, r in runs.items():
+        c, t = r.get("converged") or {}, r.get("rti") or {}
+        if "E_windows_J" not in c or "E_windows_J" not in t or c["E_windows_s"] != t["E_windows_s"]:
+            continue
+        edges = c["E_windows_s"]
+        cells = [f"{ec / 1e6:.2f} / {et / 1e6:.2f} ({100 * (et - ec) / ec:+.1f} %)" if ec else
+                 f"{ec / 1e6:.2f} / {et / 1e6:.2f}"
+                 for ec, et in zip(c["E_windows_J"], t["E_windows_J"], strict=True)]
+        rows.append((key, edges, cells))
+    if not rows:
+        return []
+    edges = rows[0][1]
+    head = [f"{lo:g}-{hi:g} s" for lo, hi in zip(edges[:-1], edges[1:], strict=True)]
+    lines = ["", "E by window [MJ], converged / rti:", "",
+             "| task/seed | " + " | ".join(head) + " |", "|---" * (len(head) + 1) + "|"]
+    lines += [f"| {key} | " + " | ".join(cells) + " |" for key, e, cells in rows if e == edges]
+    return lines
 
 
 def markdown(doc: dict) -> str:
@@ -118,6 +159,7 @@ def markdown(doc: dict) -> str:
                                                           for k, v in w.items())
                   + f" — {'within' if cmp_['within_tolerance'] else 'NOT within'} "
                   f"{100 * TOLERANCE:g} %."]
+    lines += window_lines(doc["runs"])
     cpu = doc.get("cpu_per_run_s") or {}
     if cpu:
         lines += ["", "CPU time per run [s], mean over the runs: " + ", ".join(

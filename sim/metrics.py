@@ -46,6 +46,28 @@ def time_to_target(t: np.ndarray, inside: np.ndarray) -> float | None:
     return float(t[k])
 
 
+def energy(t, X, power_curve: PowerCurve) -> float:
+    """The jets' energy ``E = int sum_i P(J_i) dt`` [J] over the samples ``t`` of the states
+    ``X`` (the trapezoidal rule)."""
+    return float(trapezoid(power_curve.power(np.asarray(X, float)[:, 6:9]).sum(axis=1),
+                           np.asarray(t, float)))
+
+
+def energy_by_window(t, X, power_curve: PowerCurve, edges) -> list[float]:
+    """:func:`energy` over the windows ``[edges[k], edges[k+1]]`` [s] (each on the samples it
+    holds, its ends included; where the edges are sample times, the windows end to end give
+    ``E`` of the whole span)."""
+    t = np.asarray(t, float)
+    edges = np.asarray(edges, float)
+    if edges.ndim != 1 or edges.size < 2 or np.any(np.diff(edges) <= 0):
+        raise ValueError(f"edges={edges.tolist()} must be at least two increasing times [s]")
+    out = []
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        keep = (t >= lo) & (t <= hi)
+        out.append(energy(t[keep], np.asarray(X)[keep], power_curve) if keep.sum() > 1 else 0.0)
+    return out
+
+
 def compute_metrics(t, X, U, Xdot, power_curve: PowerCurve, eta_target, radius: float,
                     heading_tol: float, J_max: float, phi_rate_max: float,
                     wear_from_s: float = 0.0) -> dict:
@@ -76,8 +98,7 @@ def compute_metrics(t, X, U, Xdot, power_curve: PowerCurve, eta_target, radius: 
     Xdot = np.asarray(Xdot, float)
     T = float(t[-1] - t[0])
     tgt = np.asarray(eta_target, float)
-    P = power_curve.power(X[:, 6:9]).sum(axis=1)
-    E = float(trapezoid(P, t))
+    E = energy(t, X, power_curve)
     d, psi_e = pose_errors(X, tgt)
     e = np.sqrt(d**2 + psi_e**2)
     G = float(trapezoid(e, t))

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from model import PowerCurve
-from sim.metrics import compute_metrics, time_to_target
+from sim.metrics import compute_metrics, energy_by_window, time_to_target
 
 
 def write_curve(tmp_path, a, b):
@@ -40,6 +40,27 @@ def test_energy_of_a_linear_thrust_ramp(tmp_path):
     m = run(t, X, U, Xd, pc)
     T = 600.0
     assert m["E_J"] == pytest.approx(3 * (a * T + b * k * T**2 / 2), rel=1e-12)
+
+
+def test_energy_by_window_of_a_linear_thrust_ramp(tmp_path):
+    # the same ramp: E over [t0, t1] = 3 (a (t1 - t0) + b k (t1^2 - t0^2) / 2), and the
+    # windows add up to the whole run's E
+    a, b, k = 1000.0, 5.0, 20.0
+    pc = write_curve(tmp_path, a, b)
+    t, X, U, Xd = base()
+    X[:, 6:9] = (k * t)[:, None]
+    edges = [0.0, 60.0, 120.0, 600.0]
+    parts = energy_by_window(t, X, pc, edges)
+    for t0, t1, e in zip(edges[:-1], edges[1:], parts, strict=True):
+        assert e == pytest.approx(3 * (a * (t1 - t0) + b * k * (t1**2 - t0**2) / 2), rel=1e-12)
+    assert sum(parts) == pytest.approx(run(t, X, U, Xd, pc)["E_J"], rel=1e-12)
+
+
+@pytest.mark.parametrize("edges", [[0.0], [0.0, 60.0, 60.0], [120.0, 60.0], [[0.0, 1.0]]])
+def test_energy_windows_must_be_increasing_times(tmp_path, edges):
+    t, X, _, _ = base()
+    with pytest.raises(ValueError, match="edges="):
+        energy_by_window(t, X, write_curve(tmp_path, 1.0, 1.0), edges)
 
 
 def test_accuracy_G_and_PI_on_an_exponential_approach(tmp_path):
