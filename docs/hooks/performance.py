@@ -419,6 +419,38 @@ def nmpc_horizon(doc: dict) -> str:
             "to back.")
 
 
+def nmpc_rti_match(doc: dict) -> str:
+    """``benchmarks/nmpc_rti_match.py``: per run the real-time mode's E, G, PI against the
+    converged mode's, and where the file has it, E by window side by side."""
+    rel = doc["comparison"]["relative"]
+    rows, windows = [], []
+    for key, r in doc["runs"].items():
+        c, t = r.get("converged") or {}, r.get("rti") or {}
+        d = rel.get(key, {})
+        rows.append((key, *(f"{c[k] / 1e6:.3f} / {t[k] / 1e6:.3f}" if k == "E_J" else
+                            f"{c[k]:.4g} / {t[k]:.4g}" for k in ("E_J", "G", "PI")),
+                     *(f"{100 * d[k]:+.2f} %" if k in d else "" for k in ("E_J", "G", "PI"))))
+        if "E_windows_J" in c and "E_windows_J" in t and c["E_windows_s"] == t["E_windows_s"]:
+            windows.append((key, c["E_windows_s"], [
+                f"{ec / 1e6:.2f} / {et / 1e6:.2f} ({100 * (et - ec) / ec:+.1f} %)"
+                for ec, et in zip(c["E_windows_J"], t["E_windows_J"], strict=True)]))
+    worst = doc["comparison"]["max_abs_relative"]
+    rti = ", ".join(f"{k}={v}" for k, v in (doc.get("rti_settings") or {}).items())
+    out = (table(("task/seed", "E [MJ] converged / rti", "G", "PI", "ΔE", "ΔG", "ΔPI"), rows)
+           + f"\n\n{doc['t_final_s']:g} s sea runs (`{doc['environment']}`, sensor "
+           f"`{doc['sensor']}`), Task B at aggressiveness {doc.get('b_aggressiveness', 1.0):g}"
+           + (f", the real-time mode with {rti}" if rti else "") + ". Largest differences: "
+           + ", ".join(f"{k} {100 * v:.2f} %" for k, v in worst.items())
+           + f" ({'within' if doc['comparison']['within_tolerance'] else 'not within'} "
+           f"{100 * doc['tolerance']:g} %).")
+    edges = windows[0][1] if windows else None
+    if edges:
+        head = ["task/seed"] + [f"E {lo:g}-{hi:g} s [MJ], converged / rti"
+                                for lo, hi in zip(edges[:-1], edges[1:], strict=True)]
+        out += "\n\n" + table(head, [(key, *cells) for key, e, cells in windows if e == edges])
+    return out
+
+
 def nmpc_feedback_latency(doc: dict) -> str:
     """``benchmarks/nmpc_feedback_latency.py``: the feedback phase against the whole step per
     feedback and seed, and the ratio's spread against its target."""
@@ -510,6 +542,15 @@ KNOWN: dict[str, Benchmark] = {
         "QP solved at the predicted state in the preparation, the feedback its sensitivity), "
         "interleaved: the feedback phase against the whole step.",
         "python benchmarks/nmpc_feedback_latency.py", nmpc_feedback_latency),
+    "nmpc_rti_match": Benchmark(
+        "The real-time NMPC against the converged one", "600 s sea runs (GPS) of the NMPC in "
+        "the real-time mode (the default) and the converged mode, Tasks A and B, seeds 0-2: E, "
+        "G and PI of the two, and E by window (the approach, the settling, the station "
+        "keeping).", "python benchmarks/nmpc_rti_match.py", nmpc_rti_match),
+    "nmpc_rti_match_rti_feedback_predictor": Benchmark(
+        "The predictor feedback against the converged NMPC", "The same runs with the "
+        "real-time mode's `rti_feedback=predictor`.",
+        "python benchmarks/nmpc_rti_match.py --rti-feedback predictor", nmpc_rti_match),
     "linearisation": Benchmark(
         "The real-time step's linearisation", "The NLP's derivatives at one point from one "
         "stage call per interval against sqpmethod's two Functions, generated C, timed "

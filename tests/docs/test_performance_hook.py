@@ -240,3 +240,29 @@ def test_nmpc_feedback_latency_gets_a_row_per_run_and_the_ratio_spread(hook, tmp
     row = next(r for r in _table_rows(text) if r[0] == "predictor")
     assert row[1:6] == ["2", "2.50 / 90.0", "2.30 / 89.0", "0.17 / 0.39", "0.156"]
     assert "0.150 / 0.156 / 0.200 (min / median / max over 3 runs), every run within" in text
+
+
+def test_nmpc_rti_match_gets_the_differences_and_the_energy_by_window(hook, tmp_path):
+    def run(E, G, PI, windows):
+        return {"status": "ok", "E_J": E, "G": G, "PI": PI, "E_windows_s": [0.0, 60.0, 600.0],
+                "E_windows_J": windows}
+    doc = {"machine": MACHINE, "t_final_s": 600.0, "environment": "sea", "sensor": "gps",
+           "tolerance": 0.02, "b_aggressiveness": 0.25, "rti_settings": {"rti_feedback": "x"},
+           "runs": {"A/0": {"converged": run(80e6, 1000.0, 2.0e5, [30e6, 50e6]),
+                            "rti": run(76e6, 1010.0, 1.9e5, [30e6, 46e6])}},
+           "comparison": {"relative": {"A/0": {"E_J": -0.05, "G": 0.01, "PI": -0.05}},
+                          "max_abs_relative": {"E_J": 0.05, "G": 0.01, "PI": 0.05},
+                          "within_tolerance": False}}
+    (tmp_path / "nmpc_rti_match_rti_feedback_predictor.json").write_text(json.dumps(doc))
+    text = hook.render_results(tmp_path, root=tmp_path)
+    rows = _table_rows(text)
+    assert ["A/0", "80.000 / 76.000", "1000 / 1010", "2e+05 / 1.9e+05", "-5.00 %", "+1.00 %",
+            "-5.00 %"] in rows
+    assert ["A/0", "30.00 / 30.00 (+0.0 %)", "50.00 / 46.00 (-8.0 %)"] in rows
+    assert "with rti_feedback=x" in text and "(not within 2 %)" in text
+    # a file without the windows still gets its differences
+    for r in doc["runs"]["A/0"].values():
+        del r["E_windows_s"], r["E_windows_J"]
+    (tmp_path / "nmpc_rti_match_rti_feedback_predictor.json").write_text(json.dumps(doc))
+    text = hook.render_results(tmp_path, root=tmp_path)
+    assert "E 0-60 s" not in text and "-5.00 %" in text
