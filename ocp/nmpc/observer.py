@@ -69,8 +69,13 @@ class DisturbanceEKF:
         Present estimate ``[x, d]``.
     P : numpy.ndarray (15, 15)
         Its covariance.
+    q_diag : numpy.ndarray (15,)
+        The process noise of one period, the diagonal of its covariance (``ekf_*`` settings
+        times the period) [m^2, rad^2, m^2/s^2, rad^2/s^2, N^2, rad^2, N^2, N^2, N^2 m^2].
     predict_fn : casadi.Function
-        ``(z, P, u) -> (z_next, P_next)``.
+        ``(z, P, u, q) -> (z_next, P_next)``, ``q`` the process noise's diagonal: an input,
+        not a constant, so that one Function (and its generated C) serves every noise setting,
+        such as the studies' tuning search, which scales the disturbance's rate.
     update_fn : casadi.Function
         ``(z, P, y) -> (z_next, P_next)``: the measurement update (:meth:`update`).
     """
@@ -84,6 +89,7 @@ class DisturbanceEKF:
         self.R = np.diag(self._measurement_std() ** 2)
         self.H = np.hstack([np.eye(NX), np.zeros((NX, ND))])
         self.d_max = np.asarray(config.ekf_disturbance_max, float)
+        self.q_diag = self._process_noise()
         # the same Functions (not rebuilt: 50 ms) where the NMPC's problem has them
         fns = functions if functions is not None else {"ekf_predict": self._predict_function(),
                                                        "ekf_update": self._update_function()}
@@ -115,19 +121,19 @@ class DisturbanceEKF:
             self._update = NumericFunction(function)
 
     def _predict_function(self) -> ca.Function:
-        """``(z, P, u) -> (z, P)``: the model's RK4 over one period (steps of at most 0.5 s)
-        and the covariance through its Jacobian, plus the process noise."""
+        """``(z, P, u, q) -> (z, P)``: the model's RK4 over one period (steps of at most
+        0.5 s) and the covariance through its Jacobian, plus the process noise ``diag(q)``."""
         z = ca.SX.sym("z", self.nz)
         u = ca.SX.sym("u", NU)
+        q = ca.SX.sym("q", self.nz)
         x, d = z[:NX], z[NX:]
         n = max(1, int(np.ceil(self.dt / 0.5)))       # RK4 steps of <= 0.5 s
         xk = rk4(lambda xx: self.platform.smooth_ode(xx, u, disturbance_w(xx, d)), x, self.dt, n)
         z_next = ca.vertcat(xk, d)
         A = ca.jacobian(z_next, z)
         P = ca.SX.sym("P", self.nz, self.nz)
-        Q = ca.DM(self._process_noise())
-        P_next = A @ P @ A.T + Q
-        return ca.Function("ekf_predict", [z, P, u], [z_next, P_next], ["z", "P", "u"],
+        P_next = A @ P @ A.T + ca.diag(q)
+        return ca.Function("ekf_predict", [z, P, u, q], [z_next, P_next], ["z", "P", "u", "q"],
                            ["z_next", "P_next"])
 
     def _update_function(self) -> ca.Function:
@@ -152,12 +158,12 @@ class DisturbanceEKF:
                            ["z_next", "P_next"])
 
     def _process_noise(self) -> np.ndarray:
-        """Discrete process covariance for one period: intensities times dt."""
+        """Discrete process covariance for one period, its diagonal: intensities times dt."""
         c = self.config
         pos, psi, vel, rate = c.ekf_process_std
         std = np.concatenate([[pos, pos, psi, vel, vel, rate], np.full(3, 1.0),
                               np.full(3, 1e-4), c.ekf_disturbance_rate])
-        return np.diag(std**2 * self.dt)
+        return std**2 * self.dt
 
     def _measurement_std(self) -> np.ndarray:
         pos, psi, vel, rate = self.config.ekf_measurement_std
@@ -186,14 +192,14 @@ class DisturbanceEKF:
         y = np.asarray(y, float).reshape(NX)
         innov = y - self.z[:NX]
         for i in ANGLE_INDEX:
-            innov[i] = wrap_to_pi(innov[i])
+            innov[i] = wrap_angle(float(innov[i]))
         z, P = self._update(self.z, self.P, y)              # update_fn
         self.z, self.P = z.reshape(self.nz), P
         return innov
 
     def predict(self, u) -> None:
         """Time update over one period under the applied command ``u`` (6)."""
-        z, P = self._predict(self.z, self.P, np.asarray(u, float).reshape(NU))
+        z, P = self._predict(self.z, self.P, np.asarray(u, float).reshape(NU), self.q_diag)
         if np.all(np.isfinite(z)) and np.all(np.isfinite(P)):
             self.z = z
             self.P = 0.5 * (P + P.T)

@@ -133,6 +133,25 @@ def test_the_ekf_runs_its_generated_updates_with_the_in_memory_results(compiler,
                                                                  gen.functions["ekf_predict"])
 
 
+def test_one_generated_ekf_prediction_serves_every_process_noise(compiler, cache_dir):
+    # the studies' tuning search scales the disturbance's rate: the prediction's generated C
+    # is the same build, and each EKF adds its own noise
+    slow = controller(codegen=True)
+    fast = controller(codegen=True, ekf_disturbance_rate=(300.0, 300.0, 1.0e4))
+    assert slow.codegen_builds["ekf_predict"].key == fast.codegen_builds["ekf_predict"].key
+    assert fast.codegen_builds["ekf_predict"].reused
+    q_slow, q_fast = slow.observer.q_diag, fast.observer.q_diag
+    assert np.array_equal(q_slow[:12], q_fast[:12]) and np.all(q_fast[12:] > q_slow[12:])
+    x = PLATFORM.initial_state(TASKS["A"].eta_start)
+    for e in (slow.observer, fast.observer):
+        e.reset(x, d0=np.array([2e3, -1e3, 3e4]))
+        e.predict(np.array([7e3, 8e3, 1e4, 0.3, -0.2, 1.1]))
+    np.testing.assert_array_equal(slow.observer.z, fast.observer.z)
+    # P = A P A^T + diag(q): the two differ by the two noises' difference, rounding apart
+    np.testing.assert_allclose(fast.observer.P - slow.observer.P, np.diag(q_fast - q_slow),
+                               rtol=0, atol=1e-9 * np.max(np.abs(slow.observer.P)))
+
+
 def test_closed_loop_with_generated_solvers_equals_in_memory(compiler, cache_dir):
     gen = controller(codegen=True)
     assert gen.codegen_status.startswith("generated"), gen.codegen_status

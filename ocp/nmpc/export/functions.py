@@ -52,8 +52,9 @@ def export_functions(ocp, ekf: DisturbanceEKF | None) -> dict:
     P = ca.SX.sym("P", NX + ND, NX + ND)
     u = ca.SX.sym("u", 6)
     # without an EKF the driver never calls these two; they keep the library's shape
+    q = ca.SX.sym("q", NX + ND)
     predict = ekf.predict_fn if ekf is not None else ca.Function(
-        "ekf_predict", [z, P, u], [z, P], ["z", "P", "u"], ["z_next", "P_next"])
+        "ekf_predict", [z, P, u, q], [z, P], ["z", "P", "u", "q"], ["z_next", "P_next"])
     update = ekf.update_fn if ekf is not None else ca.Function(
         "ekf_update", [z, P, ca.SX.sym("y", NX)], [z, P], ["z", "P", "y"],
         ["z_next", "P_next"])

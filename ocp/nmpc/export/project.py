@@ -92,6 +92,7 @@ def _generated_header(ocp: NMPCProblem, ekf: DisturbanceEKF | None, roles: dict)
     nz = NX + ND                    # the EKF's state: the platform's and the disturbance
     p0 = (np.concatenate([ekf._measurement_std(), 0.5 * ekf.d_max]) ** 2 if ekf is not None
           else np.ones(nz))
+    q = ekf.q_diag if ekf is not None else np.zeros(nz)      # the prediction's process noise
     fns = " ".join(f"X({role}, {fn.name()})" for role, (_, fn) in roles.items())
     # every size and limit from where the Python controller reads it: a copy would drift
     defines = {
@@ -116,7 +117,8 @@ def _generated_header(ocp: NMPCProblem, ekf: DisturbanceEKF | None, roles: dict)
         "VN_ENV_ANGLE_MAX": repr(env.angle_max), "VN_ENV_THRUST_MARGIN": repr(env.thrust_margin),
     }
     arrays = {"VN_X_SCALE": ocp.x_scale, "VN_U_SCALE": ocp.u_scale, "VN_U_LOWER": ocp.u_lower,
-              "VN_U_UPPER": ocp.u_upper, "VN_POSE_WEIGHTS": ocp.pose_weights, "VN_P0_DIAG": p0}
+              "VN_U_UPPER": ocp.u_upper, "VN_POSE_WEIGHTS": ocp.pose_weights, "VN_P0_DIAG": p0,
+              "VN_Q_DIAG": q}
     lines = ["/* Written by vereniki export: the exported NMPC's sizes and constants. */",
              "#ifndef VN_GENERATED_H", "#define VN_GENERATED_H", "#include <math.h>",
              "#include <stddef.h>"]

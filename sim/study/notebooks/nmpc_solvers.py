@@ -403,7 +403,9 @@ def function_inputs(controller, solver: str, task: str = "A", warm: bool = False
     if warm:
         ekf.predict(u)
         ekf.update(x0)
-    return [ekf.z.copy(), ekf.P.copy(), u if solver == "ekf_predict" else x0]
+    if solver == "ekf_predict":
+        return [ekf.z.copy(), ekf.P.copy(), u, ekf.q_diag.copy()]
+    return [ekf.z.copy(), ekf.P.copy(), x0]
 
 
 def compare_functions(reference, other, args, repeats: int = 3) -> dict:

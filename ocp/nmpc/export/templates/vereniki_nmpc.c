@@ -119,10 +119,10 @@ static void ekf_reset(vn_controller* c, const double* x0) {
 
 static void ekf_time_update(vn_controller* c, const double* u) {   /* DisturbanceEKF.predict */
   double zn[VN_NZ], Pn[VN_NZ * VN_NZ];
-  const double* in[3] = {c->z, c->P, u};
+  const double* in[4] = {c->z, c->P, u, VN_Q_DIAG};
   double* out[2] = {zn, Pn};
   int i, j;
-  if (call(c, VN_F_ekf_predict, in, 3, out, 2) != 0) return;
+  if (call(c, VN_F_ekf_predict, in, 4, out, 2) != 0) return;
   if (!all_finite(zn, VN_NZ) || !all_finite(Pn, VN_NZ * VN_NZ)) return;
   memcpy(c->z, zn, sizeof zn);
   for (i = 0; i < VN_NZ; ++i)
