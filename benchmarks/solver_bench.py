@@ -503,6 +503,21 @@ def profile_rti(ocp: bo.BenchOCP, build: Builder, loop: dict) -> dict:
     return out
 
 
+def kept_sections(old: dict, problems: list, steps: int) -> dict:
+    """The sections of a saved results file that a run of ``problems`` keeps (``--keep``): those
+    of the other problems, where the file ran as many steps (the benchmark OCP's with its
+    acados checks and profile), and ``kept``: which, and when they were measured."""
+    if old.get("steps") != steps:
+        return {}
+    others = [p for p in PROBLEMS if p not in problems and p in old]
+    sections = {p: old[p] for p in others}
+    if "benchmark_ocp" in others:
+        sections.update({k: old[k] for k in ("acados_checks", "profile") if k in old})
+    if others:
+        sections["kept"] = {"problems": others, "from": old.get("machine", {}).get("date")}
+    return sections
+
+
 # --- main --------------------------------------------------------------------------------------
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -521,6 +536,10 @@ def main(argv=None) -> int:
                     help="peer solvers beside ours on the benchmark OCP: 'acados' (its own "
                          "environment under the cache, made on first use)")
     ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"))
+    ap.add_argument("--keep", action="store_true",
+                    help="keep the saved file's sections of the problems not run now (same "
+                         "steps; its acados checks and profile with the benchmark OCP's), e.g. "
+                         "the benchmark OCP's and acados' after a change of the project NMPC")
     ap.add_argument("--worker", nargs=2, metavar=("PROBLEM", "VARIANT"), help=argparse.SUPPRESS)
     ap.add_argument("--core", type=int, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -544,6 +563,9 @@ def main(argv=None) -> int:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    saved = out / "solver_bench.json"
+    if args.keep and saved.is_file():
+        doc.update(kept_sections(json.loads(saved.read_text()), problems, steps))
 
     def save() -> None:                   # after every phase: a crash later loses nothing
         doc["machine"]["loadavg_end"] = loadavg()

@@ -125,3 +125,20 @@ def test_the_horizon_benchmark_alternates_the_horizons_and_compares_with_the_fir
         assert short["relative"]["E_J"] == pytest.approx(-0.1, rel=1e-6)
         assert short["cpu_least_s"] == 0.75 and short["cpu_median_s"] == pytest.approx(1.25)
         assert short["failed_steps"] == 1 and short["seeds"] == 2
+
+
+def test_solver_bench_keeps_the_other_problems_sections_of_as_many_steps():
+    import solver_bench
+
+    old = {"machine": {"date": "then"}, "steps": 150, "benchmark_ocp": {"acados": {}},
+           "acados_checks": {"equivalence": True}, "profile": {"rti_total_ms": 1.0},
+           "project_nmpc": {"old": {}}, "project_nmpc_sea": {"old": {}}}
+    kept = solver_bench.kept_sections(old, ["project_nmpc", "project_nmpc_sea"], 150)
+    assert kept == {"benchmark_ocp": {"acados": {}}, "acados_checks": {"equivalence": True},
+                    "profile": {"rti_total_ms": 1.0},
+                    "kept": {"problems": ["benchmark_ocp"], "from": "then"}}
+    # the project NMPC's kept, the benchmark OCP's run now: no acados checks of another run
+    kept = solver_bench.kept_sections(old, ["benchmark_ocp"], 150)
+    assert set(kept) == {"project_nmpc", "project_nmpc_sea", "kept"}
+    # another number of steps: nothing is kept
+    assert solver_bench.kept_sections(old, ["project_nmpc"], 20) == {}
