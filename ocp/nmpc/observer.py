@@ -71,7 +71,8 @@ class DisturbanceEKF:
         Its covariance.
     q_diag : numpy.ndarray (15,)
         The process noise of one period, the diagonal of its covariance (``ekf_*`` settings
-        times the period) [m^2, rad^2, m^2/s^2, rad^2/s^2, N^2, rad^2, N^2, N^2, N^2 m^2].
+        times the period) [m^2 (x, y), rad^2 (psi), m^2/s^2 (u, v), rad^2/s^2 (r), N^2 (J),
+        rad^2 (phi), N^2, N^2, N^2 m^2 (d)].
     predict_fn : casadi.Function
         ``(z, P, u, q) -> (z_next, P_next)``, ``q`` the process noise's diagonal: an input,
         not a constant, so that one Function (and its generated C) serves every noise setting,
