@@ -432,7 +432,8 @@ def nmpc_rti_match(doc: dict) -> str:
                      *(f"{100 * d[k]:+.2f} %" if k in d else "" for k in ("E_J", "G", "PI"))))
         if "E_windows_J" in c and "E_windows_J" in t and c["E_windows_s"] == t["E_windows_s"]:
             windows.append((key, c["E_windows_s"], [
-                f"{ec / 1e6:.2f} / {et / 1e6:.2f} ({100 * (et - ec) / ec:+.1f} %)"
+                f"{ec / 1e6:.2f} / {et / 1e6:.2f}" + (f" ({100 * (et - ec) / ec:+.1f} %)"
+                                                      if ec else "")
                 for ec, et in zip(c["E_windows_J"], t["E_windows_J"], strict=True)]))
     worst = doc["comparison"]["max_abs_relative"]
     rti = ", ".join(f"{k}={v}" for k, v in (doc.get("rti_settings") or {}).items())

@@ -260,6 +260,11 @@ def test_nmpc_rti_match_gets_the_differences_and_the_energy_by_window(hook, tmp_
             "-5.00 %"] in rows
     assert ["A/0", "30.00 / 30.00 (+0.0 %)", "50.00 / 46.00 (-8.0 %)"] in rows
     assert "with rti_feedback=x" in text and "(not within 2 %)" in text
+    # a window without energy has no relative difference
+    doc["runs"]["A/0"]["converged"]["E_windows_J"][0] = 0.0
+    (tmp_path / "nmpc_rti_match_rti_feedback_predictor.json").write_text(json.dumps(doc))
+    assert ["A/0", "0.00 / 30.00", "50.00 / 46.00 (-8.0 %)"] in _table_rows(
+        hook.render_results(tmp_path, root=tmp_path))
     # a file without the windows still gets its differences
     for r in doc["runs"]["A/0"].values():
         del r["E_windows_s"], r["E_windows_J"]
