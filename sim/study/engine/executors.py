@@ -117,12 +117,21 @@ class Workers:
         """End the workers: wait for them, or (``abort``) cancel what is pending and end them."""
         if abort:
             procs = list((getattr(self.executor, "_processes", None) or {}).values())
+            results = getattr(self.executor, "_result_queue", None)
             for f in self._owner:    # pending runs are cancelled, on every executor
                 f.cancel()
             self.executor.shutdown(wait=False)
             for p in procs:          # our own workers, by their process objects
                 if p.is_alive():
                     p.terminate()
+            for p in procs:
+                p.join()
+            if procs and results is not None:
+                # a worker ended while sending a run's result leaves half a message in the
+                # pipe, and the pool's thread waits for the rest, which would hold the
+                # process at exit: with the workers gone, closing the parent's writing end
+                # turns that wait into an end of file
+                results._writer.close()
         else:
             self.executor.shutdown(wait=True)
         if self.client is not None:
