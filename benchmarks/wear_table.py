@@ -2,7 +2,8 @@
 
 Each row is one ``vereniki run`` (a child process, the defaults of the command: the realistic
 sea, the GPS sensor, the shipped tunings, 600 s) of Tasks A and B with ``mbpid``, ``bs``,
-``lmpc`` and ``nmpc`` (its default mode and ``--set mode=rti``). From each run's time series
+``lmpc`` and ``nmpc`` (its default, the real-time mode, and ``--set mode=converged``). From
+each run's time series
 (``.npz``) it computes :func:`sim.metrics.wear_metrics` over the whole run and after a settling
 time (``--settle``, 100 s), and the time on the angle-rate bound
 (:func:`sim.metrics.rate_on_bound_fraction`) and the reversals at other deadbands
@@ -46,7 +47,8 @@ RESULTS = ROOT / "benchmarks" / "results"
 DEADBANDS = (0.0, 0.01, 0.02, 0.05, 0.1, 0.2)
 #: Row name -> the ``vereniki run`` options of its controller.
 ROWS = {"mbpid": ["--controller", "mbpid"], "lmpc": ["--controller", "lmpc"],
-        "nmpc": ["--controller", "nmpc"], "nmpc-rti": ["--controller", "nmpc", "--set", "mode=rti"],
+        "nmpc": ["--controller", "nmpc"],
+        "nmpc-converged": ["--controller", "nmpc", "--set", "mode=converged"],
         "bs": ["--controller", "bs"]}
 
 
