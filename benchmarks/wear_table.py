@@ -3,9 +3,8 @@
 Each row is one ``vereniki run`` (a child process, the defaults of the command: the realistic
 sea, the GPS sensor, the shipped tunings, 600 s) of Tasks A and B with ``mbpid``, ``bs``,
 ``lmpc`` and ``nmpc`` (its default, the real-time mode, and ``--set mode=converged``). From
-each run's time series
-(``.npz``) it computes :func:`sim.metrics.wear_metrics` over the whole run and after a settling
-time (``--settle``, 100 s), and the time on the angle-rate bound
+each run's time series (``.npz``) it computes :func:`sim.metrics.wear_metrics` over the whole
+run and after a settling time (``--settle``, 100 s), and the time on the angle-rate bound
 (:func:`sim.metrics.rate_on_bound_fraction`) and the reversals at other deadbands
 (:data:`DEADBANDS`) over the same windows; E, G and PI (always of the whole run) are read from
 the run's record.
