@@ -548,29 +548,36 @@ def main(argv=None) -> int:
         return worker(args)
     steps = args.steps or (20 if args.quick else 150)
     two = not (args.quick or args.no_two_cores)
+    problems = [p for p in args.problems.split(",") if p]
+    for prob in problems:
+        if prob not in PROBLEMS:
+            raise SystemExit(f"--problems: {prob!r} is not one of {PROBLEMS}")
+    out = Path(args.out)
+    saved = out / "solver_bench.json"
+    kept = {}
+    if args.keep and saved.is_file():
+        old = json.loads(saved.read_text())
+        others = [p for p in PROBLEMS if p not in problems and p in old]
+        kept = kept_sections(old, problems, steps)
+        if others and not kept:        # the file would lose them: refused before any run
+            print(f"solver_bench: --keep: {saved} has {', '.join(others)} of {old.get('steps')} "
+                  f"steps and this run {steps}; run {old.get('steps')} steps, or without --keep")
+            return 2
     options = codegen.CompileOptions(flags=tuple(args.flags))
     have_cc = codegen.have_compiler(options)
     if not have_cc:
         print("no working C compiler: generated variants are skipped", flush=True)
     build = Builder(options, args.cache_dir) if have_cc else None
     doc = {"machine": machine_info(options), "steps": steps,
-           "timing": "solver time per closed-loop step, steps 2..N (first step separately)"}
-    problems = [p for p in args.problems.split(",") if p]
-    for prob in problems:
-        if prob not in PROBLEMS:
-            raise SystemExit(f"--problems: {prob!r} is not one of {PROBLEMS}")
+           "timing": "solver time per closed-loop step, steps 2..N (first step separately)",
+           **kept}
     wanted = args.variants.split(",") if args.variants else None
-
-    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    saved = out / "solver_bench.json"
-    if args.keep and saved.is_file():
-        doc.update(kept_sections(json.loads(saved.read_text()), problems, steps))
 
     def save() -> None:                   # after every phase: a crash later loses nothing
         doc["machine"]["loadavg_end"] = loadavg()
         doc["targets"] = targets(doc)
-        (out / "solver_bench.json").write_text(json.dumps(doc, indent=2))
+        saved.write_text(json.dumps(doc, indent=2))
         (out / "solver_bench.md").write_text(markdown(doc) + "\n")
 
     if "benchmark_ocp" in problems:

@@ -142,3 +142,16 @@ def test_solver_bench_keeps_the_other_problems_sections_of_as_many_steps():
     assert set(kept) == {"project_nmpc", "project_nmpc_sea", "kept"}
     # another number of steps: nothing is kept
     assert solver_bench.kept_sections(old, ["project_nmpc"], 20) == {}
+
+
+def test_solver_bench_keep_refuses_a_run_that_would_lose_the_saved_sections(tmp_path, capsys):
+    import solver_bench
+
+    saved = tmp_path / "solver_bench.json"
+    text = json.dumps({"machine": {}, "steps": 150, "benchmark_ocp": {"acados": {}}})
+    saved.write_text(text)
+    assert solver_bench.main(["--problems", "project_nmpc", "--keep", "--quick",
+                              "--out", str(tmp_path)]) == 2
+    lines = [ln for ln in capsys.readouterr().out.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "has benchmark_ocp of 150 steps and this run 20" in lines[0], lines
+    assert saved.read_text() == text
