@@ -287,9 +287,12 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
     PT, FT = np.full(n + 1, np.nan), np.full(n + 1, np.nan)    # the two phases, where reported
     status, reasons = [], []
     n_failed = 0
+    solvers = None          # the controller's account of its solvers (the NMPC's codegen status)
     wall0, cpu0 = time.perf_counter(), time.thread_time()
     for s in closed_loop(task, ctrl, plant, environment, sensor, seed, fault):
         k, info = s.k, s.info
+        if solvers is None and info.get("codegen") is not None:
+            solvers = str(info["codegen"])
         X[k], U[k], Xd[k] = s.x, s.u, s.xdot
         if "tau_des" in info:
             TAU[k] = info["tau_des"]
@@ -348,6 +351,8 @@ def simulate(task: Task | str, controller="mbpid", *, controller_settings: dict 
         "control_dt_s": ctrl.dt, "plant_dt_s": plant.plant_dt, "seed": seed,
         "power_curve": power_curve.path, "software": software_versions(),
     }
+    if solvers is not None:     # which generated builds (content keys) or in-memory solvers ran
+        config["controller_solvers"] = solvers
     if fault is not None:
         config["fault"] = fault.describe()
     return SimulationResult(t, X, U, Xd, TAU, ST, status, metrics, jsonable(config),

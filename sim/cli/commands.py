@@ -4,6 +4,7 @@ library through :mod:`sim.cli.options`, each translated once."""
 from __future__ import annotations
 
 import json
+import re
 import sys
 import warnings
 from pathlib import Path
@@ -91,6 +92,12 @@ def _transient_rows(m: dict) -> list[tuple[str, str]]:
             ("target held after the failure", str(m["footprint_held_after_failure"]))]
 
 
+def _solvers_text(status: str) -> str:
+    """The controller's solver status (``config["controller_solvers"]``) without the generated
+    builds' content keys: which solvers ran and on which libraries."""
+    return re.sub(r" [0-9a-f]{16}\b", "", status)
+
+
 def _print_metrics(result) -> None:
     m = result.metrics
     rows = [
@@ -123,6 +130,8 @@ def _print_metrics(result) -> None:
         ("steps longer than the period", f"{m['steps_over_period']}"
          + ("" if not (result.config.get("controller_config") or {}).get("deadline")
             else " (deadline enforced: results depend on this machine)")),
+        *([("solvers", _solvers_text(result.config["controller_solvers"]))]
+          if result.config.get("controller_solvers") else []),
         ("wall / CPU time of the loop [s]", f"{m['wall_time_s']:.2f} / {m['cpu_time_s']:.2f}"),
         ("controller failures", _failures_text(m, len(result.t))),
         ("healthy", "yes" if result.healthy else "NO (see the warning)"),

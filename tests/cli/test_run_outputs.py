@@ -96,6 +96,18 @@ def _in_tmp(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
 
 
+def test_an_nmpc_run_says_which_solvers_ran(tmp_path):
+    code, out, err = _main("run", "--task", "A", "--controller", "nmpc", "--t-final", "2",
+                           "--calm", "--no-plots", "--quiet", "--out", str(tmp_path), "--name",
+                           "nmpc", "--set", "codegen=false", "--set", "horizon=8")
+    assert code == 0, err
+    assert re.search(r"^  solvers +in-memory: codegen=False$", out, re.M), out
+    record = json.loads((tmp_path / "nmpc.json").read_text())
+    assert record["config"]["controller_solvers"] == "in-memory: codegen=False"
+    _main(*RUN, "--no-plots", "--quiet", "--out", str(tmp_path), "--name", "pid")
+    assert "controller_solvers" not in json.loads((tmp_path / "pid.json").read_text())["config"]
+
+
 def test_the_run_record_says_healthy(tmp_path):
     _main(*RUN, "--no-plots", "--quiet", "--out", str(tmp_path), "--name", "ok")
     assert json.loads((tmp_path / "ok.json").read_text())["healthy"] is True

@@ -18,6 +18,7 @@ from ocp.nmpc.codegen import build_solvers, solver_compile_options
 from ocp.nmpc.config import RTI_ITERATIONS
 from ocp.nmpc.rti import qp_plugin
 from sim import TASKS, simulate
+from sim.cli.commands import _solvers_text
 
 PLATFORM = Platform()
 SMALL = {"horizon": 8, "compile_flags": ("-O0",)}
@@ -140,6 +141,23 @@ def test_host_blas_auto_without_a_build_runs_on_the_wheels_libraries_and_says_so
     ctrl = controller(mode="rti", codegen=True, host_blas="auto")
     assert "no host build for this CPU" in ctrl.codegen_status
     assert b"libhpipm_vereniki_" not in ctrl.codegen_builds["rti_feedback"].so_path.read_bytes()
+
+
+def test_the_run_record_names_the_solvers_and_libraries_that_ran(generated, monkeypatch):
+    monkeypatch.setattr(nc.hostblas, "find", lambda: None)
+    ctrl = controller(mode="rti", codegen=True, host_blas="auto")
+    res = simulate("A", ctrl, t_final=2.0, seed=0)
+    said = res.config["controller_solvers"]
+    assert said == ctrl.codegen_status
+    for name, build in ctrl.codegen_builds.items():     # each build by its content key
+        assert f"{name} {build.key[:16]}" in said
+    assert "no host build for this CPU" in said
+    # the command line prints it without the keys
+    text = _solvers_text(said)
+    assert not any(build.key[:16] in text for build in ctrl.codegen_builds.values())
+    assert all(name in text for name in ctrl.codegen_builds) and "host_blas=auto" in text
+    # a controller that reports no solvers gets no such key
+    assert "controller_solvers" not in simulate("A", "mbpid", t_final=2.0).config
 
 
 def test_host_blas_auto_links_the_host_build_and_keeps_the_closed_loop(generated):
