@@ -57,14 +57,14 @@ def energy_by_window(t, X, power_curve: PowerCurve, edges) -> list[float]:
     """:func:`energy` over the windows ``[edges[k], edges[k+1]]`` [s] (each on the samples it
     holds, its ends included; where the edges are sample times, the windows end to end give
     ``E`` of the whole span)."""
-    t = np.asarray(t, float)
+    t, X = np.asarray(t, float), np.asarray(X, float)
     edges = np.asarray(edges, float)
     if edges.ndim != 1 or edges.size < 2 or np.any(np.diff(edges) <= 0):
         raise ValueError(f"edges={edges.tolist()} must be at least two increasing times [s]")
     out = []
     for lo, hi in zip(edges[:-1], edges[1:], strict=True):
         keep = (t >= lo) & (t <= hi)
-        out.append(energy(t[keep], np.asarray(X)[keep], power_curve) if keep.sum() > 1 else 0.0)
+        out.append(energy(t[keep], X[keep], power_curve) if keep.sum() > 1 else 0.0)
     return out
 
 
