@@ -503,13 +503,20 @@ def profile_rti(ocp: bo.BenchOCP, build: Builder, loop: dict) -> dict:
     return out
 
 
+def other_problems(old: dict, problems: list) -> list:
+    """The problems a saved results file ``old`` has sections of that a run of ``problems``
+    does not run."""
+    return [p for p in PROBLEMS if p not in problems and p in old]
+
+
 def kept_sections(old: dict, problems: list, steps: int) -> dict:
     """The sections of a saved results file that a run of ``problems`` keeps (``--keep``): those
-    of the other problems, where the file ran as many steps (the benchmark OCP's with its
-    acados checks and profile), and ``kept``: which, and when they were measured."""
+    of the other problems (:func:`other_problems`), where the file ran as many steps (the
+    benchmark OCP's with its acados checks and profile), and ``kept``: which, and when they
+    were measured."""
     if old.get("steps") != steps:
         return {}
-    others = [p for p in PROBLEMS if p not in problems and p in old]
+    others = other_problems(old, problems)
     sections = {p: old[p] for p in others}
     if "benchmark_ocp" in others:
         sections.update({k: old[k] for k in ("acados_checks", "profile") if k in old})
@@ -557,7 +564,7 @@ def main(argv=None) -> int:
     kept = {}
     if args.keep and saved.is_file():
         old = json.loads(saved.read_text())
-        others = [p for p in PROBLEMS if p not in problems and p in old]
+        others = other_problems(old, problems)
         kept = kept_sections(old, problems, steps)
         if others and not kept:        # the file would lose them: refused before any run
             print(f"solver_bench: --keep: {saved} has {', '.join(others)} of {old.get('steps')} "
